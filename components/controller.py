@@ -1,0 +1,162 @@
+"""Backstepping depth controller (paper eq 10-21, SPEC §1 form of eq 21)
+with pitch-command saturation, plus simple heading and speed loops.
+
+Depth loop (vertical plane, eq 5 kinematics ``z' = -u sin(theta)``):
+
+* ``z_e = z_d - z`` (m), virtual pitch command
+  ``alpha_1 = sat(theta_ff - c1 z_e, theta_max)`` (rad), where
+  ``theta_ff = asin(-z_d_rate / u)`` is an optional feed-forward of the
+  command rate (0 in the paper);
+* ``theta_e = theta - alpha_1``, ``q_e = q + c2 theta_e``,
+  ``p1 = 1 / c1^2``;
+* ``theta_e' = q - alpha_1'`` with ``alpha_1' = -c1 (z_d_rate + u sin theta)``
+  while alpha_1 is not saturated and 0 while it is (SPEC §5: keeping the
+  derivative of a saturated command biases the vehicle on long slopes);
+* eq (21): ``delta_s = (m5 q'_des - (m3 - m1) u w + d4 q + g2) / b1`` with
+  ``q'_des = -c3 q_e - c2 theta_e' - (p1/p2) theta_e`` and ``b1 = u^2 M_ds``.
+  For the paper's literal law (``z_d_rate = 0``, unsaturated) this is
+  exactly ``(m5/b1)(-c3 q_e - c2 (q + c1 u sin theta) - (p1/p2) theta_e)
+  - (1/b1)((m3 - m1) u w - d4 q - g2 m5)`` with the paper's g2 per unit
+  inertia.
+
+Heading: line-of-sight to ``(x_goal, y_goal)`` with a model-based yaw-rate
+loop. Speed: model-based surge loop to ``u_ref``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from ._params import ParameterError, check_finite, check_positive, param
+from .vehicle import VehicleParams
+
+__all__ = ["ControllerParams", "ControllerOutput", "BacksteppingController", "wrap_angle"]
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    c1: float = param(1.5, "1/m", "depth-error gain of the virtual pitch command", "paper §4")
+    c2: float = param(5.0, "1/s", "pitch-error gain", "paper §4")
+    c3: float = param(2.5, "1/s", "pitch-rate-error gain", "paper §4")
+    p2: float = param(3.0, "1", "Lyapunov weight of the pitch-rate error", "paper §4")
+    theta_max: float = param(25.0 * DEG, "rad", "limit of the virtual pitch command alpha_1",
+                             "SPEC §5: needed for stability; above the 19 deg Table 3 slope")
+    feedforward: int = param(1, "1", "1 = use z_d_rate as pitch feed-forward, 0 = paper's law (z_d' = 0)",
+                             "docs/conventions.md")
+    u_min: float = param(0.5, "m/s", "speed floor used in b1 = u^2 M_ds and the feed-forward",
+                         "avoids division by ~0 at standstill")
+    u_ref: float = param(2.0, "m/s", "surge speed reference", "paper §4.3")
+    x_goal: float = param(400.0, "m", "goal north position", "paper §4.3")
+    y_goal: float = param(400.0, "m", "goal east position", "paper §4.3")
+    goal_radius: float = param(5.0, "m", "inside this distance the heading is held", "")
+    k_psi: float = param(0.2, "1/s", "heading-error to yaw-rate gain", "line-of-sight guidance")
+    r_max: float = param(0.1, "rad/s", "yaw-rate command limit", "")
+    k_r: float = param(1.0, "1/s", "yaw-rate loop bandwidth", "")
+    k_u: float = param(0.5, "1/s", "surge-speed loop bandwidth", "")
+    tau_max: float = param(2000.0, "N", "thrust limit", "about 3x the drag at 2 m/s")
+
+    def __post_init__(self):
+        for n in ("c1", "c2", "c3", "p2", "theta_max", "u_min", "k_psi", "r_max", "k_r", "k_u",
+                  "tau_max", "goal_radius"):
+            check_positive(n, getattr(self, n))
+        for n in ("u_ref", "x_goal", "y_goal"):
+            check_finite(n, getattr(self, n))
+        if self.theta_max >= math.pi / 2:
+            raise ParameterError("theta_max", self.theta_max, "must be < pi/2")
+        if self.feedforward not in (0, 1):
+            raise ParameterError("feedforward", self.feedforward, "must be 0 or 1")
+
+
+class ControllerOutput(NamedTuple):
+    delta_s: float   #: stern-plane command after saturation (rad)
+    delta_r: float   #: rudder command after saturation (rad)
+    tau_u: float     #: surge thrust (N)
+    theta_d: float   #: virtual pitch command alpha_1 after saturation (rad)
+    z_e: float       #: depth error z_d - z (m)
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi) (rad)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _clip(v: float, lim: float) -> float:
+    return lim if v > lim else (-lim if v < -lim else v)
+
+
+class BacksteppingController:
+    """Stateless control law; ``update`` maps the current measurements to the
+    actuator commands held until the next call."""
+
+    def __init__(self, params: ControllerParams = ControllerParams(),
+                 vehicle: VehicleParams = VehicleParams()):
+        self.params = params
+        self.vehicle = vehicle
+
+    def reset(self) -> None:  # stateless; kept for a uniform component API
+        pass
+
+    def depth_law(self, z_d: float, z: float, theta: float, q: float, u: float, w: float,
+                  z_d_rate: float = 0.0):
+        """Stern-plane command of eq (21) before fin saturation.
+
+        Returns
+        -------
+        (delta_s, alpha_1, z_e) : (float, float, float)
+            rad (unsaturated), rad, m.
+        """
+        p, v = self.params, self.vehicle
+        c1, c2, c3 = p.c1, p.c2, p.c3
+        z_e = z_d - z
+        us = u if u > p.u_min else p.u_min
+        zdr = z_d_rate if p.feedforward else 0.0
+        ff = math.asin(_clip(-zdr / us, math.sin(p.theta_max))) if zdr else 0.0
+        raw = ff - c1 * z_e
+        if raw > p.theta_max or raw < -p.theta_max:
+            alpha1 = _clip(raw, p.theta_max)
+            alpha1_dot = 0.0
+        else:
+            alpha1 = raw
+            alpha1_dot = -c1 * (zdr + u * math.sin(theta))
+        theta_e = theta - alpha1
+        theta_e_dot = q - alpha1_dot
+        q_e = q + c2 * theta_e
+        p1 = 1.0 / (c1 * c1)
+        qdot_des = -c3 * q_e - c2 * theta_e_dot - (p1 / p.p2) * theta_e
+        b1 = us * us * v.M_ds
+        delta_s = (v.m5 * qdot_des - (v.m3 - v.m1) * u * w + v.d4(q) * q
+                   + v.restoring_moment(theta)) / b1
+        return delta_s, alpha1, z_e
+
+    def update(self, z_d: float, z: float, theta: float, q: float, u: float, w: float,
+               x: float, y: float, psi: float, r: float, v_sway: float = 0.0,
+               z_d_rate: float = 0.0) -> ControllerOutput:
+        """All commands for the current measurements (SI, rad)."""
+        for name, val in (("z_d", z_d), ("z", z), ("theta", theta), ("q", q), ("u", u),
+                          ("w", w), ("x", x), ("y", y), ("psi", psi), ("r", r),
+                          ("z_d_rate", z_d_rate)):
+            if not math.isfinite(val):
+                raise ValueError(f"input {name}={val!r} is not finite")
+        p, vp = self.params, self.vehicle
+        ds, alpha1, z_e = self.depth_law(z_d, z, theta, q, u, w, z_d_rate)
+        ds = _clip(ds, vp.delta_s_max)
+
+        # heading: line of sight to the goal, model-based yaw-rate loop
+        dx, dy = p.x_goal - x, p.y_goal - y
+        if math.hypot(dx, dy) > p.goal_radius:
+            e_psi = wrap_angle(math.atan2(dy, dx) - psi)
+        else:
+            e_psi = 0.0
+        r_d = _clip(p.k_psi * e_psi, p.r_max)
+        us = u if u > p.u_min else p.u_min
+        b2 = us * us * vp.N_dr
+        dr = (vp.m6 * p.k_r * (r_d - r) - (vp.m1 - vp.m2) * u * v_sway + vp.d5(r) * r) / b2
+        dr = _clip(dr, vp.delta_r_max)
+
+        # surge: model-based speed loop
+        tau = vp.m1 * p.k_u * (p.u_ref - u) + vp.d1(u) * u + vp.m3 * w * q
+        tau = _clip(tau, p.tau_max)
+        return ControllerOutput(ds, dr, tau, alpha1, z_e)

@@ -1,0 +1,95 @@
+"""Controller: delta_s equals the paper's eq (21) evaluated independently."""
+import math
+
+import numpy as np
+import pytest
+
+from components._params import ParameterError
+from components.controller import BacksteppingController, ControllerParams
+from components.vehicle import VehicleParams
+
+V = VehicleParams()
+
+
+def eq21(z_d, z, theta, q, u, w, c1=1.5, c2=5.0, c3=2.5, p2=3.0, v=V):
+    """Paper eq (21) as corrected in SPEC §1, written from the paper with its
+    own g2 (per unit pitch inertia, eq 4): g2_paper = (z_g W - z_b B) sin(theta) / m5."""
+    m1, m3, m5 = v.m - v.X_udot, v.m - v.Z_wdot, v.Iy - v.M_qdot
+    b1 = u ** 2 * v.M_ds
+    d4 = -(v.M_q + v.M_qq * abs(q))
+    g2 = (v.z_g * v.W - v.z_b * v.B) * math.sin(theta) / m5
+    z_e = z_d - z
+    alpha1 = -c1 * z_e
+    theta_e = theta - alpha1
+    q_e = q + c2 * theta_e
+    p1 = 1 / c1 ** 2
+    return ((m5 / b1) * (-c3 * q_e - c2 * (q + c1 * u * math.sin(theta)) - (p1 / p2) * theta_e)
+            - (1 / b1) * ((m3 - m1) * u * w - d4 * q - g2 * m5))
+
+
+def test_delta_s_equals_eq21_on_random_states():
+    rng = np.random.default_rng(7)
+    ctl = BacksteppingController(ControllerParams(), V)
+    n_checked = 0
+    for _ in range(2000):
+        z = rng.uniform(20, 80)
+        z_d = z + rng.uniform(-0.05, 0.05)        # |c1 z_e| < theta_max: unsaturated alpha_1
+        theta = rng.uniform(-0.1, 0.1)
+        q = rng.uniform(-0.02, 0.02)
+        u = rng.uniform(1.0, 3.0)
+        w = rng.uniform(-0.1, 0.1)
+        ref = eq21(z_d, z, theta, q, u, w)
+        if abs(ref) >= V.delta_s_max:
+            continue
+        out = ctl.update(z_d, z, theta, q, u, w, 0.0, 0.0, 0.0, 0.0)
+        assert out.delta_s == pytest.approx(ref, rel=1e-10, abs=1e-12)
+        assert out.theta_d == pytest.approx(-1.5 * (z_d - z))
+        n_checked += 1
+    assert n_checked > 50
+
+
+def test_saturated_pitch_command_drops_its_derivative():
+    p = ControllerParams(c1=1.5, theta_max=0.3)
+    ctl = BacksteppingController(p, V)
+    z, theta, q, u, w = 50.0, 0.1, 0.01, 2.0, 0.0
+    out = ctl.depth_law(z + 5.0, z, theta, q, u, w)   # deep command: alpha_1 = -0.3 (saturated)
+    ds, alpha1, _ = out
+    assert alpha1 == -0.3
+    theta_e = theta - alpha1
+    q_e = q + p.c2 * theta_e
+    qdot = -p.c3 * q_e - p.c2 * q - (1 / p.c1 ** 2 / p.p2) * theta_e   # alpha_1' = 0
+    b1 = u * u * V.M_ds
+    expected = (V.m5 * qdot - (V.m3 - V.m1) * u * w + V.d4(q) * q + V.restoring_moment(theta)) / b1
+    assert ds == pytest.approx(expected, rel=1e-12)
+
+
+def test_command_below_means_nose_down():
+    ctl = BacksteppingController(ControllerParams(), V)
+    out = ctl.update(60.0, 50.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0)
+    assert out.theta_d < 0 and out.z_e == 10.0
+    # nose-down pitch moment needs b1 delta_s < 0 with b1 = u^2 M_ds < 0 -> delta_s > 0
+    assert out.delta_s > 0
+
+
+def test_feedforward_pitch_follows_command_rate():
+    p = ControllerParams(feedforward=1)
+    ctl = BacksteppingController(p, V)
+    _, alpha1, _ = ctl.depth_law(50.0, 50.0, 0.0, 0.0, 2.0, 0.0, z_d_rate=-0.5)
+    assert alpha1 == pytest.approx(math.asin(0.25))   # climb: sin(theta) = -z_d'/u
+    ctl0 = BacksteppingController(ControllerParams(feedforward=0), V)
+    assert ctl0.depth_law(50.0, 50.0, 0.0, 0.0, 2.0, 0.0, z_d_rate=-0.5)[1] == 0.0
+
+
+def test_heading_turns_towards_goal_and_speed_loop():
+    ctl = BacksteppingController(ControllerParams(x_goal=0.0, y_goal=100.0, u_ref=2.0), V)
+    out = ctl.update(50, 50, 0, 0, 2.0, 0, 0.0, 0.0, 0.0, 0.0)   # goal due east, heading north
+    # turn right (r > 0) needs b2 delta_r > 0 with b2 = u^2 N_dr < 0 -> delta_r < 0
+    assert out.delta_r < 0
+    assert out.tau_u == pytest.approx(V.d1(2.0) * 2.0)          # at speed: thrust = drag
+
+
+@pytest.mark.parametrize("kw,name", [({"c1": 0.0}, "c1"), ({"theta_max": -0.1}, "theta_max"),
+                                     ({"theta_max": 2.0}, "theta_max"), ({"c3": float("nan")}, "c3")])
+def test_bad_parameters(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        ControllerParams(**kw)
