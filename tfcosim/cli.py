@@ -1,0 +1,154 @@
+"""``tfcosim`` command line (SPEC §4).
+
+Subcommands register ``execute`` with ``set_defaults``; imports are lazy so
+``tfcosim --help`` is instant. Library code raises typed errors; only this
+module prints them (one line) and turns them into exit codes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 3
+EXIT_INTERRUPTED = 130
+
+
+def _cmd_build(args) -> int:
+    from .build import build_all
+    paths = build_all(Path(args.out), quiet=args.quiet)
+    if not args.quiet:
+        for p in paths:
+            print(p)
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from .build import validate_fmus
+    fmus = [Path(p) for p in args.fmus] or sorted((Path(args.out) / "fmus").glob("*.fmu"))
+    if not fmus:
+        raise FileNotFoundError(f"no FMUs in {Path(args.out) / 'fmus'}; run `tfcosim build` first")
+    problems = validate_fmus(fmus)
+    n = 0
+    for name, errs in problems.items():
+        print(f"{name}: {'OK' if not errs else f'{len(errs)} problem(s)'}")
+        for e in errs:
+            print(f"  - {e}")
+        n += len(errs)
+    return min(n, 100)
+
+
+def _cmd_run(args) -> int:
+    from .run import RunConfig, parse_set, run_mission
+    cfg = RunConfig(ssp=Path(args.ssp) if args.ssp else None, scenario=args.scenario,
+                    parameter_sets=list(args.parameter_set or []),
+                    speed=args.speed, alpha1=args.alpha1, alpha3=args.alpha3,
+                    control_rate=args.control_rate, sonar_rate=args.sonar_rate,
+                    coupling=args.coupling, engine=args.engine, stop_time=args.stop_time,
+                    sets=parse_set(args.set), stop_on_contact=args.stop_on_contact,
+                    progress=not args.quiet, plots=not args.no_plots)
+    res = run_mission(cfg, Path(args.out) if args.out else None)
+    s = res.summary
+    if not args.quiet:
+        def f(v, fmt="{:.3f}"):
+            return "n/a" if v is None else fmt.format(v)
+        print(f"{res.out_dir}: {s['status']}"
+              f" | max|err| {f(s['max_abs_altitude_error_m'])} m, rms {f(s['rms_altitude_error_m'])} m,"
+              f" min clearance {f(s['min_clearance_m'])} m, collided {s['collided']},"
+              f" goal {s['reached_goal']}, {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.2f} s")
+    if res.outcome.status == "interrupted":
+        print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if res.outcome.status != "ok":
+        print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return 0
+
+
+def _cmd_study(args) -> int:
+    from . import studies
+    return studies.main(args)
+
+
+def _cmd_bench(args) -> int:
+    from benchmarks.run import main as bench_main
+    return bench_main(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tfcosim", description=__doc__.splitlines()[0] if __doc__ else None)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    b = sub.add_parser("build", help="build the four FMUs and build/terrain_following.ssp")
+    b.add_argument("--out", default="build", help="output folder (default: build)")
+    b.add_argument("--quiet", action="store_true")
+    b.set_defaults(execute=_cmd_build)
+
+    v = sub.add_parser("validate", help="run fmpy's validation on the built FMUs")
+    v.add_argument("fmus", nargs="*", help="FMU files (default: build/fmus/*.fmu)")
+    v.add_argument("--out", default="build")
+    v.set_defaults(execute=_cmd_validate)
+
+    r = sub.add_parser("run", help="run a mission (default: the paper's Table 3 mission)")
+    r.add_argument("--out", help="output folder (default: a new folder under runs/)")
+    r.add_argument("--ssp", help="SSP file (default: build/terrain_following.ssp, built if missing)")
+    r.add_argument("--scenario", default="table3",
+                   help="table3 (default), profile2d, baseline, baseline-profile2d")
+    r.add_argument("--parameter-set", action="append",
+                   help="extra SSV parameter set from the SSP (name) or a file; repeatable")
+    r.add_argument("--speed", type=float, help="surge speed u0 = u_ref (m/s)")
+    r.add_argument("--alpha1", type=float, help="forward beam angle (deg), sounders and extractor")
+    r.add_argument("--alpha3", type=float, help="backward beam angle (deg), sounders and extractor")
+    r.add_argument("--control-rate", type=float, help="controller rate (Hz, default 50)")
+    r.add_argument("--sonar-rate", type=float, help="sounders and extractor rate (Hz, default 2)")
+    r.add_argument("--coupling", default="gauss-seidel", help="gauss-seidel (default) or jacobi")
+    r.add_argument("--engine", default="fmpy", help="fmpy (default), reference, libcosim, ecos")
+    r.add_argument("--stop-time", type=float, help="simulated time (s); default start-to-goal / speed")
+    r.add_argument("--set", action="append", metavar="Component.var=value",
+                   help="parameter override; repeatable")
+    r.add_argument("--stop-on-contact", action="store_true", help="stop at the first seabed contact")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
+    r.set_defaults(execute=_cmd_run)
+
+    try:
+        from .studies import add_arguments
+    except ImportError:
+        add_arguments = None
+    if add_arguments is not None:
+        s = sub.add_parser("study", help="paper studies and sweeps")
+        add_arguments(s)
+        s.set_defaults(execute=_cmd_study)
+    try:
+        from benchmarks.run import add_arguments as bench_arguments
+    except ImportError:
+        bench_arguments = None
+    if bench_arguments is not None:
+        k = sub.add_parser("bench", help="benchmarks side by side")
+        bench_arguments(k)
+        k.set_defaults(execute=_cmd_bench)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.execute(args)
+    except KeyboardInterrupt:
+        print("tfcosim: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (ValueError, KeyError, FileNotFoundError, OSError) as e:
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if isinstance(e, KeyError):
+            msg = msg.strip("'\"")
+        print(f"tfcosim {args.command}: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

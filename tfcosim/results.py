@@ -1,0 +1,58 @@
+"""Result files: ``results.csv`` and ``summary.json`` written atomically
+(temporary name in the same folder, then ``os.replace``), so an interrupted
+write never leaves a half file behind."""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Dict, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["write_csv", "read_csv", "write_json", "atomic_write"]
+
+
+def atomic_write(path: Path, writer, mode: str = "w") -> None:
+    """Call ``writer(file)`` on a temporary file, then rename it to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as f:
+            writer(f)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_csv(path: Path, time: np.ndarray, data: Mapping[str, np.ndarray], columns: Sequence[str]) -> None:
+    """One row per sample: ``time`` then ``columns``; values with 17
+    significant digits so that a CSV round trip is exact (``repr`` of a double)."""
+    mat = np.column_stack([np.asarray(time, float)] + [np.asarray(data[c], float) for c in columns]) \
+        if len(time) else np.zeros((0, len(columns) + 1))
+    header = ",".join(["time", *columns])
+
+    def w(f):
+        f.write(header + "\n")
+        if len(mat):
+            np.savetxt(f, mat, delimiter=",", fmt="%.17g")
+
+    atomic_write(path, w)
+
+
+def read_csv(path: Path) -> Dict[str, np.ndarray]:
+    """Read a results.csv back into ``name -> array``."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    mat = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: mat[:, i] for i, name in enumerate(header)}
+
+
+def write_json(path: Path, obj) -> None:
+    atomic_write(path, lambda f: (json.dump(obj, f, indent=2, sort_keys=True), f.write("\n")))
