@@ -1,0 +1,112 @@
+"""Decimation and coupling checks with tiny purpose-built FMUs that record
+when they are stepped and what input they saw (after libcosim's
+multi_fixed_step_algorithm_test)."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tfcosim.master import Master, MasterError, live_instances
+from tfcosim.ssp import ComponentDesc, ConnectionDesc, SystemDescription
+
+MOCKS = Path(__file__).parent / "mocks"
+
+
+@pytest.fixture(scope="module")
+def mock_fmus(tmp_path_factory):
+    from pythonfmu import FmuBuilder
+    out = tmp_path_factory.mktemp("mock_fmus")
+    return {name: FmuBuilder.build_FMU(MOCKS / f"{name}.py", dest=out)
+            for name in ("mock_clock", "mock_probe", "mock_faulty")}
+
+
+def _system(fmus, probe_step, base=0.02, extra=()):
+    d = fmus["mock_clock"].parent
+    comps = [ComponentDesc("clock", fmus["mock_clock"].name, "application/x-fmu-sharedlibrary", base, []),
+             ComponentDesc("probe", fmus["mock_probe"].name, "application/x-fmu-sharedlibrary", probe_step, [])]
+    comps += list(extra)
+    conns = [ConnectionDesc("clock", "t_out", "probe", "u")]
+    return SystemDescription(name="mock", components=comps, connections=conns, parameters={},
+                             base_step=base, start_time=0.0, stop_time=None, extract_dir=d)
+
+
+@pytest.mark.parametrize("ratio", [1, 3, 25])
+def test_gauss_seidel_samples_inputs_at_the_tick(mock_fmus, ratio):
+    dt = 0.02
+    out = Master(_system(mock_fmus, ratio * dt)).run(3.0)
+    assert out.status == "ok", out.reason
+    t = out.time
+    seen, t_step, n = out.data["probe.seen"], out.data["probe.t_step"], out.data["probe.n_steps"]
+    k = np.arange(len(t))
+    # the probe steps once per `ratio` ticks ...
+    np.testing.assert_array_equal(n, k // ratio)
+    ticked = (k % ratio == 0) & (k > 0)
+    # ... over [t - ratio dt, t], and sees the clock exactly at its tick end t
+    np.testing.assert_allclose(t_step[ticked], t[ticked] - ratio * dt, atol=1e-12)
+    np.testing.assert_allclose(seen[ticked], t[ticked], atol=1e-12)
+    # between its ticks the outputs are held (zero-order hold)
+    last = np.maximum.accumulate(np.where(ticked, k, 0))
+    np.testing.assert_allclose(seen[k > ratio - 1], t[last][k > ratio - 1], atol=1e-12)
+
+
+@pytest.mark.parametrize("ratio", [1, 3, 25])
+def test_jacobi_uses_values_transferred_at_the_previous_tick(mock_fmus, ratio):
+    dt = 0.02
+    out = Master(_system(mock_fmus, ratio * dt), coupling="jacobi").run(3.0)
+    assert out.status == "ok", out.reason
+    t = out.time
+    seen, t_step = out.data["probe.seen"], out.data["probe.t_step"]
+    k = np.arange(len(t))
+    ended = (k % ratio == 0) & (k > 0)          # a probe step ends at these rows
+    # its step started at t - ratio dt, from the clock value transferred then
+    np.testing.assert_allclose(t_step[ended], t[ended] - ratio * dt, atol=1e-12)
+    np.testing.assert_allclose(seen[ended], t[ended] - ratio * dt, atol=1e-12)
+
+
+def test_non_integer_ratio_is_refused(mock_fmus):
+    with pytest.raises(MasterError, match=r"probe: step size 0\.03 s is not an integer multiple"):
+        Master(_system(mock_fmus, 0.03))
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.5, float("nan"), float("inf")])
+def test_bad_step_size_is_refused(mock_fmus, bad):
+    with pytest.raises(MasterError, match="step size"):
+        Master(_system(mock_fmus, bad))
+
+
+@pytest.mark.parametrize("stop", [0.0, -1.0, float("nan"), 0.031])
+def test_bad_stop_time_is_refused(mock_fmus, stop):
+    with pytest.raises(MasterError, match="stop time"):
+        Master(_system(mock_fmus, 0.5)).run(stop)
+
+
+def test_unknown_connector_and_unknown_parameter(mock_fmus):
+    desc = _system(mock_fmus, 0.5)
+    desc.connections.append(ConnectionDesc("clock", "nope", "probe", "u"))
+    with pytest.raises(MasterError, match="component 'clock' has no variable 'nope'"):
+        Master(desc)
+    with pytest.raises(MasterError, match="component 'probe' has no variable 'gain'"):
+        Master(_system(mock_fmus, 0.5), parameters={("probe", "gain"): 1.0})
+
+
+def _faulty(mock_fmus, **params):
+    fc = ComponentDesc("faulty", mock_fmus["mock_faulty"].name, "application/x-fmu-sharedlibrary", 0.02, [])
+    desc = _system(mock_fmus, 0.5, extra=[fc])
+    return Master(desc, parameters={("faulty", k): v for k, v in params.items()})
+
+
+def test_fmu_error_mid_run_stops_cleanly_and_frees_instances(mock_fmus):
+    before = live_instances()
+    out = _faulty(mock_fmus, fail_at=1.0).run(3.0)
+    assert out.status == "failed"
+    assert "faulty: fmi2DoStep returned discard at t=1 s" in out.reason  # pythonfmu: do_step False -> discard
+    assert out.time[-1] == pytest.approx(1.0)      # rows up to the last good tick are kept
+    assert live_instances() == before
+
+
+def test_nan_output_stops_the_run(mock_fmus):
+    out = _faulty(mock_fmus, nan_at=2.0).run(5.0)
+    assert out.status == "failed"
+    assert "non-finite value in faulty.y at t=2.02" in out.reason
+    assert np.isfinite(out.data["faulty.y"]).all()
+    assert out.time[-1] == pytest.approx(2.0)
