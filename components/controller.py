@@ -19,6 +19,12 @@ Depth loop (vertical plane, eq 5 kinematics ``z' = -u sin(theta)``):
   - (1/b1)((m3 - m1) u w - d4 q - g2 m5)`` with the paper's g2 per unit
   inertia.
 
+Optional command extrapolation (``zd_extrapolate = 1``, off by default): the
+extractor's 2 Hz command is held between pings; the controller then uses
+``z_d + z_d_rate (t - t_ping)`` instead, with ``t - t_ping`` the time since the
+command inputs last changed (accumulated from the ``dt`` of each call, capped
+at ``extrapolate_max``), which turns the staircase of a slope into a ramp.
+
 Heading: line-of-sight to ``(x_goal, y_goal)`` with a model-based yaw-rate
 loop. Speed: model-based surge loop to ``u_ref``.
 """
@@ -46,6 +52,11 @@ class ControllerParams:
                              "SPEC §5: needed for stability; above the 19 deg Table 3 slope")
     feedforward: int = param(1, "1", "1 = use z_d_rate as pitch feed-forward, 0 = paper's law (z_d' = 0)",
                              "docs/conventions.md")
+    zd_extrapolate: int = param(0, "1",
+                                "1 = extrapolate the held 2 Hz command, z_d + z_d_rate (t - t_ping); "
+                                "0 = use z_d as held (paper)", "SPEC §5; docs/conventions.md D15")
+    extrapolate_max: float = param(1.0, "s", "longest time a held command is extrapolated",
+                                   "two ping periods; bounds the ramp if pings stop changing")
     u_min: float = param(0.5, "m/s", "speed floor used in b1 = u^2 M_ds and the feed-forward",
                          "avoids division by ~0 at standstill")
     u_ref: float = param(2.0, "m/s", "surge speed reference", "paper §4.3")
@@ -60,7 +71,7 @@ class ControllerParams:
 
     def __post_init__(self):
         for n in ("c1", "c2", "c3", "p2", "theta_max", "u_min", "k_psi", "r_max", "k_r", "k_u",
-                  "tau_max", "goal_radius"):
+                  "tau_max", "goal_radius", "extrapolate_max"):
             check_positive(n, getattr(self, n))
         for n in ("u_ref", "x_goal", "y_goal"):
             check_finite(n, getattr(self, n))
@@ -68,6 +79,8 @@ class ControllerParams:
             raise ParameterError("theta_max", self.theta_max, "must be < pi/2")
         if self.feedforward not in (0, 1):
             raise ParameterError("feedforward", self.feedforward, "must be 0 or 1")
+        if self.zd_extrapolate not in (0, 1):
+            raise ParameterError("zd_extrapolate", self.zd_extrapolate, "must be 0 or 1")
 
 
 class ControllerOutput(NamedTuple):
@@ -88,16 +101,34 @@ def _clip(v: float, lim: float) -> float:
 
 
 class BacksteppingController:
-    """Stateless control law; ``update`` maps the current measurements to the
-    actuator commands held until the next call."""
+    """Control law; ``update`` maps the current measurements to the actuator
+    commands held until the next call. The only state is the age of the held
+    depth command, used when ``zd_extrapolate = 1``."""
 
     def __init__(self, params: ControllerParams = ControllerParams(),
                  vehicle: VehicleParams = VehicleParams()):
         self.params = params
         self.vehicle = vehicle
+        self.reset()
 
-    def reset(self) -> None:  # stateless; kept for a uniform component API
-        pass
+    def reset(self) -> None:
+        self._held = None       # (z_d, z_d_rate) last seen
+        self._age = 0.0         # s since they last changed
+
+    def effective_command(self, z_d: float, z_d_rate: float, dt: float) -> float:
+        """Depth command used by the law: ``z_d`` (paper) or, with
+        ``zd_extrapolate``, ``z_d + z_d_rate * age`` (m). Advances the age."""
+        p = self.params
+        if not p.zd_extrapolate:
+            return z_d
+        key = (z_d, z_d_rate)
+        if key != self._held:
+            self._held = key
+            self._age = 0.0
+        else:
+            self._age += dt
+        age = self._age if self._age < p.extrapolate_max else p.extrapolate_max
+        return z_d + z_d_rate * age
 
     def depth_law(self, z_d: float, z: float, theta: float, q: float, u: float, w: float,
                   z_d_rate: float = 0.0):
@@ -133,15 +164,17 @@ class BacksteppingController:
 
     def update(self, z_d: float, z: float, theta: float, q: float, u: float, w: float,
                x: float, y: float, psi: float, r: float, v_sway: float = 0.0,
-               z_d_rate: float = 0.0) -> ControllerOutput:
-        """All commands for the current measurements (SI, rad)."""
+               z_d_rate: float = 0.0, *, dt: float = 0.02) -> ControllerOutput:
+        """All commands for the current measurements (SI, rad); ``dt`` (s) is
+        the time since the previous call (used only by ``zd_extrapolate``)."""
         for name, val in (("z_d", z_d), ("z", z), ("theta", theta), ("q", q), ("u", u),
                           ("w", w), ("x", x), ("y", y), ("psi", psi), ("r", r),
-                          ("z_d_rate", z_d_rate)):
+                          ("z_d_rate", z_d_rate), ("dt", dt)):
             if not math.isfinite(val):
                 raise ValueError(f"input {name}={val!r} is not finite")
         p, vp = self.params, self.vehicle
-        ds, alpha1, z_e = self.depth_law(z_d, z, theta, q, u, w, z_d_rate)
+        z_cmd = self.effective_command(z_d, z_d_rate, dt)
+        ds, alpha1, z_e = self.depth_law(z_cmd, z, theta, q, u, w, z_d_rate)
         ds = _clip(ds, vp.delta_s_max)
 
         # heading: line of sight to the goal, model-based yaw-rate loop

@@ -15,6 +15,21 @@ coordinate ``s`` forward of the vehicle:
 * eq (9) selects one slope, ``delta_h = u T k``, ``h_e = h_d + delta_h - h``
   and the depth command ``z_d = z - h_e``.
 
+Optional seabed preview (``preview = 1``, off by default = the paper's
+literal extractor): every valid hit point is stored in a small ring buffer in
+along-track coordinates ``S`` (the vehicle's along-track position is dead-
+reckoned, ``S += u cos(theta) dt`` with ``dt`` the time since the previous
+ping). The command is then limited by a safety envelope over the known seabed
+ahead, ``z_env = min_j (z_j - h_d + m + tan(gamma) (S_j - S))`` (``m =
+preview_margin``) over the stored
+points with ``0 <= S_j - S <= preview_horizon``, and ``z_d = min(z_d, z_env)``
+(shallower wins), so the vehicle starts climbing ``preview_horizon`` metres
+(at most) before a cliff or flank at the climb slope ``gamma =
+preview_climb_deg``. While the envelope is the binding term the command rate
+is that of the envelope, ``-u cos(theta) tan(gamma)``. The along-track
+coordinate assumes a straight track (the heading changes slowly on the
+missions here).
+
 Degraded modes and outlier rejection are documented in ``docs/conventions.md``.
 """
 from __future__ import annotations
@@ -48,6 +63,21 @@ class ExtractorParams:
                                    "safe-side choice, docs/conventions.md")
     slope_max: float = param(1.0, "1", "slopes are clipped to +-slope_max before use",
                              "45 deg; steeper estimates come from grazing or outlier returns")
+    preview: int = param(0, "1",
+                         "1 = limit z_d by the safety envelope over the stored seabed hit points ahead, "
+                         "0 = paper's extractor (eq 6-9 only)",
+                         "SPEC §5 (use the forward beam's preview); docs/conventions.md D14")
+    preview_climb_deg: float = param(15.0, "deg",
+                                     "climb slope gamma of the preview envelope: the allowed depth below "
+                                     "z_seabed - h_d grows by tan(gamma) per metre ahead",
+                                     "docs/conventions.md D14")
+    preview_horizon: float = param(40.0, "m",
+                                   "stored hit points further ahead than this (along track) are ignored "
+                                   "by the envelope", "docs/conventions.md D14")
+    preview_margin: float = param(0.0, "m",
+                                  "the envelope lets the vehicle come this much closer than h_d over a "
+                                  "previewed feature (trades the error above before a rise against the "
+                                  "error below on it)", "docs/conventions.md D14")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
@@ -62,6 +92,13 @@ class ExtractorParams:
         if self.lost_climb_rate < 0:
             raise ParameterError("lost_climb_rate", self.lost_climb_rate, "must be >= 0")
         check_positive("slope_max", self.slope_max)
+        if self.preview not in (0, 1):
+            raise ParameterError("preview", self.preview, "must be 0 (off) or 1 (on)")
+        check_range("preview_climb_deg", self.preview_climb_deg, 0.0, 90.0)
+        check_positive("preview_horizon", self.preview_horizon)
+        check_finite("preview_margin", self.preview_margin)
+        if not 0.0 <= self.preview_margin < self.h_d:
+            raise ParameterError("preview_margin", self.preview_margin, "must lie in [0, h_d)")
         if not self.alpha1_deg < self.alpha2_deg < self.alpha3_deg:
             raise ParameterError("alpha2_deg", self.alpha2_deg,
                                  "beams must be ordered alpha1 < alpha2 < alpha3 (forward, middle, back)")
@@ -118,18 +155,59 @@ class TerrainExtractor:
         self.params = params
         p = params
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
+        self._tan_climb = math.tan(p.preview_climb_deg * DEG)
         self.reset()
 
     def reset(self) -> None:
         self._last_z_d = None
+        self._s = 0.0                       # dead-reckoned along-track position (m)
+        self._first = True
+        self._buf_s = [0.0] * _PREVIEW_CAPACITY   # ring buffer of hit points: along-track (m)
+        self._buf_z = [0.0] * _PREVIEW_CAPACITY   # and seabed depth (m)
+        self._buf_n = 0
+        self._buf_i = 0
+
+    def _store(self, s_abs: float, z_seabed: float) -> None:
+        i = self._buf_i
+        self._buf_s[i] = s_abs
+        self._buf_z[i] = z_seabed
+        self._buf_i = (i + 1) % _PREVIEW_CAPACITY
+        if self._buf_n < _PREVIEW_CAPACITY:
+            self._buf_n += 1
+
+    def envelope(self):
+        """Safety envelope over the stored points ahead (D14): ``z_env`` (m),
+        or ``None`` when no stored point lies within the horizon."""
+        p = self.params
+        s0 = self._s
+        horizon = p.preview_horizon
+        tg = self._tan_climb
+        best = None
+        bs, bz = self._buf_s, self._buf_z
+        for j in range(self._buf_n):
+            rel = bs[j] - s0
+            if 0.0 <= rel <= horizon:
+                v = bz[j] + tg * rel
+                if best is None or v < best:
+                    best = v
+        return None if best is None else best - p.h_d + p.preview_margin
 
     def update(self, d1: float, d2: float, d3: float, valid1: bool, valid2: bool,
-               valid3: bool, z: float, theta: float, u: float) -> ExtractorOutput:
-        """Process one ping; see the module docstring for the geometry."""
+               valid3: bool, z: float, theta: float, u: float, *, dt: float = 0.5) -> ExtractorOutput:
+        """Process one ping; see the module docstring for the geometry.
+
+        ``dt`` (s) is the time since the previous ping; only the preview uses
+        it (along-track dead reckoning), and it is ignored on the first ping.
+        """
         p = self.params
-        for name, val in (("d1", d1), ("d2", d2), ("d3", d3), ("z", z), ("theta", theta), ("u", u)):
+        for name, val in (("d1", d1), ("d2", d2), ("d3", d3), ("z", z), ("theta", theta), ("u", u),
+                          ("dt", dt)):
             if not math.isfinite(val):
                 raise ValueError(f"input {name}={val!r} is not finite")
+        if self._first:
+            self._first = False
+        else:
+            self._s += u * math.cos(theta) * dt
         a = self._alpha
         d = (d1, d2, d3)
         valid = [bool(valid1), bool(valid2), bool(valid3)]
@@ -177,8 +255,17 @@ class TerrainExtractor:
         delta_h = u * p.T * k
         h_e = p.h_d + delta_h - h
         z_d = z - h_e
+        z_d_rate = -u * k
+        if p.preview:
+            for i in idx:
+                self._store(self._s + s_hit[i], z_hit[i])
+            z_env = self.envelope()
+            if z_env is not None and z_env < z_d:
+                z_d = z_env
+                h_e = z - z_d
+                z_d_rate = -u * math.cos(theta) * self._tan_climb
         self._last_z_d = z_d
-        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, -u * k)
+        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate)
 
     def _lost(self, z: float, u: float) -> ExtractorOutput:
         """No altitude: hold the last command, moving it up at lost_climb_rate
@@ -189,6 +276,9 @@ class TerrainExtractor:
         self._last_z_d = z_d
         return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate)
 
+
+#: Hit points kept for the preview envelope (3 per ping: 64 pings, 32 s at 2 Hz).
+_PREVIEW_CAPACITY = 192
 
 #: Sonar ping period used to advance the held command while the bottom is lost (s).
 _PING_PERIOD = 0.5

@@ -75,6 +75,13 @@ TABLE3 = (
 PROFILE2D_BASE_DEPTH = 100.0
 PROFILE2D_GOAL_X = 1200.0
 
+#: Tuned mission values of the depth loop (docs/results.md, "Closed loop
+#: (reference loop)"). The FMU defaults stay the paper's (SPEC section 2); these
+#: apply to every mission through the default parameter sets.
+TUNED_EXTRACTOR = (("T", 0.5), ("preview", 1), ("preview_climb_deg", 15.0), ("preview_horizon", 40.0))
+TUNED_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.5), ("theta_max", math.radians(30.0)),
+                    ("zd_extrapolate", 1))
+
 #: Schedule (SPEC section 3)
 BASE_STEP = 0.02
 STEP_SIZES = {"vehicle": 0.02, "sounders": 0.5, "extractor": 0.5, "controller": 0.02}
@@ -114,6 +121,8 @@ UNITS: Dict[str, Tuple[Dict[str, int], Optional[float]]] = {
     "m/s": ({"m": 1, "s": -1}, None),
     "rad/s": ({"rad": 1, "s": -1}, None),
     "N": ({"kg": 1, "m": 1, "s": -2}, None),
+    "1/m": ({"m": -1}, None),
+    "1/s": ({"s": -1}, None),
 }
 _BASE_UNIT_ORDER = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -166,7 +175,10 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("z_d_rate", "output", "Real", "m/s")
         + _c("h_d", "parameter", "Real", "m")
         + _c("alpha1_deg alpha3_deg", "parameter", "Real", "deg")
-        + _c("mode", "parameter", "Integer"))),
+        + _c("mode", "parameter", "Integer")
+        + _c("T", "parameter", "Real", "s") + _c("preview", "parameter", "Integer")
+        + _c("preview_climb_deg", "parameter", "Real", "deg")
+        + _c("preview_horizon", "parameter", "Real", "m"))),
     Component("controller", "BacksteppingController", "back-stepping depth control (eq 21)", tuple(
         _c("z_d z", "input", "Real", "m") + _c("theta", "input", "Real", "rad")
         + _c("q", "input", "Real", "rad/s") + _c("u w", "input", "Real", "m/s")
@@ -174,7 +186,10 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("r", "input", "Real", "rad/s") + _c("z_d_rate", "input", "Real", "m/s")
         + _c("delta_s delta_r", "output", "Real", "rad") + _c("tau_u", "output", "Real", "N")
         + _c("theta_d", "output", "Real", "rad") + _c("z_e", "output", "Real", "m")
-        + _c("u_ref", "parameter", "Real", "m/s") + _c("x_goal y_goal", "parameter", "Real", "m"))),
+        + _c("u_ref", "parameter", "Real", "m/s") + _c("x_goal y_goal", "parameter", "Real", "m")
+        + _c("c1", "parameter", "Real", "1/m") + _c("c2 c3", "parameter", "Real", "1/s")
+        + _c("theta_max", "parameter", "Real", "rad")
+        + _c("zd_extrapolate", "parameter", "Integer"))),
 )
 
 
@@ -209,8 +224,9 @@ def default_parameters() -> Dict[str, List[Tuple[str, object]]]:
         "vehicle": [("x0", mv["x0"]), ("y0", mv["y0"]), ("z0", mv["z0"]),
                     ("theta0", 0.0), ("psi0", mv["psi0"]), ("u0", MISSION_SPEED)],
         "sounders": [("terrain", "table3")],
-        "extractor": [("h_d", DESIRED_ALTITUDE)],
-        "controller": [("u_ref", MISSION_SPEED), ("x_goal", GOAL_XY[0]), ("y_goal", GOAL_XY[1])],
+        "extractor": [("h_d", DESIRED_ALTITUDE)] + list(TUNED_EXTRACTOR),
+        "controller": [("u_ref", MISSION_SPEED), ("x_goal", GOAL_XY[0]), ("y_goal", GOAL_XY[1])]
+        + list(TUNED_CONTROLLER),
     }
 
 

@@ -120,11 +120,11 @@ def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop
             row_s = ys
         if k % re_ == 0:
             ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3,
-                            yv.z, yv.theta, yv.u)
+                            yv.z, yv.theta, yv.u, dt=re_ * base_step)
             row_e = ye
         if k % rc == 0:
             yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
-                            z_d_rate=ye.z_d_rate)
+                            z_d_rate=ye.z_d_rate, dt=rc * base_step)
             row_c = yc
         row = out[k]
         row[:nv] = yv

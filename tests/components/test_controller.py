@@ -93,3 +93,40 @@ def test_heading_turns_towards_goal_and_speed_loop():
 def test_bad_parameters(kw, name):
     with pytest.raises(ParameterError, match=name):
         ControllerParams(**kw)
+
+
+# --------------------------------------------------------------------------
+# Extrapolation of the held 2 Hz command (docs/conventions.md D15), off by default
+# --------------------------------------------------------------------------
+def test_extrapolation_between_pings():
+    p = ControllerParams(zd_extrapolate=1, extrapolate_max=1.0)
+    ctl = BacksteppingController(p, V)
+    z, dt, rate = 50.0, 0.02, -0.6
+    for n in range(25):                             # one ping period at 50 Hz
+        out = ctl.update(52.0, z, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, z_d_rate=rate, dt=dt)
+        assert out.z_e == pytest.approx(52.0 + rate * n * dt - z, abs=1e-12)
+        ref = ctl.depth_law(52.0 + rate * n * dt, z, 0.0, 0.0, 2.0, 0.0, rate)[0]
+        assert out.delta_s == pytest.approx(max(-V.delta_s_max, min(V.delta_s_max, ref)), abs=1e-12)
+    # a new ping (changed command) restarts the ramp from its own value
+    out = ctl.update(51.7, z, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, z_d_rate=rate, dt=dt)
+    assert out.z_e == pytest.approx(51.7 - z, abs=1e-12)
+    out = ctl.update(51.7, z, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, z_d_rate=rate, dt=dt)
+    assert out.z_e == pytest.approx(51.7 + rate * dt - z, abs=1e-12)
+
+
+def test_extrapolation_is_capped_and_off_by_default():
+    ctl = BacksteppingController(ControllerParams(zd_extrapolate=1, extrapolate_max=0.1), V)
+    for _ in range(50):
+        out = ctl.update(52.0, 50.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, z_d_rate=1.0, dt=0.02)
+    assert out.z_e == pytest.approx(2.0 + 0.1)
+    ctl0 = BacksteppingController(ControllerParams(), V)
+    for _ in range(50):
+        out = ctl0.update(52.0, 50.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, z_d_rate=1.0, dt=0.02)
+    assert out.z_e == 2.0
+
+
+@pytest.mark.parametrize("kw,name", [({"zd_extrapolate": 2}, "zd_extrapolate"),
+                                     ({"extrapolate_max": 0.0}, "extrapolate_max")])
+def test_bad_extrapolation_parameters(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        ControllerParams(**kw)

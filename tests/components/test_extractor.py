@@ -136,3 +136,111 @@ def test_bad_parameters(kw, name):
 def test_non_finite_input_is_refused():
     with pytest.raises(ValueError, match="d2"):
         TerrainExtractor(P).update(10.0, float("nan"), 10.0, True, True, True, 50.0, 0.0, 2.0)
+
+
+# --------------------------------------------------------------------------
+# Seabed preview envelope (docs/conventions.md D14), off by default
+# --------------------------------------------------------------------------
+GAMMA = 20.0
+PV = ExtractorParams(T=0.0, preview=1, preview_climb_deg=GAMMA, preview_horizon=40.0)
+
+
+def cliff_ranges(S, x_cliff=30.0, z=90.0, deep=100.0, top=94.0, p=P):
+    """Exact slant ranges over a vertical cliff (flat ``deep`` before
+    ``x_cliff``, flat ``top`` after), vehicle level at depth ``z``, along-track
+    position ``S``: the three beams at 30/90/150 deg, theta = 0."""
+    out = []
+    for a in (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG):
+        c, s = math.cos(a), math.sin(a)
+        cands = []
+        for depth, lo, hi in ((deep, -math.inf, x_cliff), (top, x_cliff, math.inf)):
+            d = (depth - z) / s
+            if lo <= S + d * c <= hi:
+                cands.append(d)
+        if c > 0 and x_cliff >= S:                  # vertical face at x_cliff
+            d = (x_cliff - S) / c
+            if top <= z + d * s <= deep:
+                cands.append(d)
+        out.append(min(cands))
+    return out
+
+
+def test_preview_off_is_the_paper_extractor():
+    a, b = TerrainExtractor(P), TerrainExtractor(ExtractorParams(preview=0, preview_climb_deg=5.0))
+    for k in range(30):
+        d = cliff_ranges(float(k))
+        assert a.update(*d, True, True, True, 90.0, 0.0, 2.0) == b.update(*d, True, True, True, 90.0, 0.0, 2.0, dt=0.5)
+
+
+def test_preview_envelope_rises_at_climb_slope_before_cliff():
+    u, dt, z, x_cliff = 2.0, 0.5, 90.0, 30.0
+    tg = math.tan(GAMMA * DEG)
+    ext, paper = TerrainExtractor(PV), TerrainExtractor(ExtractorParams(T=0.0))
+    zd, zp, pts = [], [], []
+    for k in range(int(x_cliff)):
+        S = k * u * dt
+        d = cliff_ranges(S, x_cliff, z)
+        o = ext.update(*d, True, True, True, z, 0.0, u, dt=dt)
+        zp.append(paper.update(*d, True, True, True, z, 0.0, u, dt=dt).z_d)
+        # independent envelope: every hit point seen so far, ahead within the horizon
+        for di, a in zip(d, (30.0, 90.0, 150.0)):
+            pts.append((S + di * math.cos(a * DEG), z + di * math.sin(a * DEG)))
+        env = min([zj - 10.0 + tg * (sj - S) for sj, zj in pts if 0.0 <= sj - S <= 40.0])
+        assert o.z_d == pytest.approx(min(zp[-1], env), abs=1e-9)
+        zd.append((S, o.z_d, o.z_d_rate, env < zp[-1]))
+    assert all(v == pytest.approx(90.0) for v in zp)      # paper (T = 0): level until over the cliff
+    binding = [(S, c, r) for S, c, r, b in zd if b and S < x_cliff]
+    assert binding, "the envelope never acted before the cliff"
+    first = binding[0][0]
+    assert first >= x_cliff - 6.0 / tg - 1.0            # it acts no earlier than the geometry allows
+    # once the forward beam has seen the cliff top (4 m above the vehicle's
+    # beam origin: 4 / tan 30 deg ahead) the nearest top point binds and the
+    # command rises by tan(gamma) per metre travelled
+    seen_top = [b for b in binding if b[0] >= x_cliff - 4.0 / math.tan(30 * DEG)]
+    assert len(seen_top) >= 5
+    for (S0, c0, _), (S1, c1, r1) in zip(seen_top, seen_top[1:]):
+        assert c1 - c0 == pytest.approx(-tg * (S1 - S0), abs=1e-9)   # climb slope tan(gamma)
+        assert r1 == pytest.approx(-u * tg)
+    # just before the cliff the command has risen to within tan(gamma) * 1 m of the cliff-top level
+    S_last, c_last, _ = binding[-1]
+    assert c_last == pytest.approx(94.0 - 10.0 + tg * (x_cliff - S_last), abs=0.5)
+    assert c_last < 90.0 - 4.0
+
+
+def test_preview_ignores_points_behind_and_beyond_horizon():
+    ext = TerrainExtractor(ExtractorParams(T=0.0, preview=1, preview_climb_deg=GAMMA, preview_horizon=5.0))
+    # forward hit 6.93 m ahead at the cliff top, beyond a 5 m horizon
+    d = cliff_ranges(30.0 - 6.0)
+    o = ext.update(*d, True, True, True, 90.0, 0.0, 2.0)
+    assert o.z_d == pytest.approx(90.0)
+    ext2 = TerrainExtractor(PV)
+    ext2.update(*cliff_ranges(24.0), True, True, True, 90.0, 0.0, 2.0)
+    # travel 50 m: every stored point is behind, only the new (flat) ping counts
+    flat = cliff_ranges(0.0, x_cliff=1e6)
+    o = ext2.update(*flat, True, True, True, 90.0, 0.0, 2.0, dt=25.0)
+    assert o.z_d == pytest.approx(90.0)
+
+
+def test_preview_dead_reckons_along_track_with_pitch():
+    th, u, dt = 0.1, 2.0, 0.5
+    ext = TerrainExtractor(PV)
+    ext.update(0.0, 10.0 / math.cos(th), 0.0, False, True, False, 90.0, th, u)
+    ext.update(0.0, 10.0 / math.cos(th), 0.0, False, True, False, 90.0, th, u, dt=dt)
+    assert ext._s == pytest.approx(u * math.cos(th) * dt)
+
+
+def test_preview_margin_lets_vehicle_closer():
+    d = cliff_ranges(30.0 - 7.0)
+    a = TerrainExtractor(PV).update(*d, True, True, True, 90.0, 0.0, 2.0)
+    b = TerrainExtractor(ExtractorParams(T=0.0, preview=1, preview_climb_deg=GAMMA,
+                                         preview_margin=1.5)).update(*d, True, True, True, 90.0, 0.0, 2.0)
+    assert b.z_d == pytest.approx(a.z_d + 1.5)
+
+
+@pytest.mark.parametrize("kw,name", [({"preview": 2}, "preview"), ({"preview_climb_deg": 90.0}, "preview_climb_deg"),
+                                     ({"preview_horizon": 0.0}, "preview_horizon"),
+                                     ({"preview_margin": 10.0}, "preview_margin"),
+                                     ({"preview_margin": -1.0}, "preview_margin")])
+def test_bad_preview_parameters(kw, name):
+    with pytest.raises(ParameterError, match=name):
+        ExtractorParams(**kw)
