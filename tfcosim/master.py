@@ -320,7 +320,7 @@ class Master:
             self._unzipped.append(unzip)
             c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
                               modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
-            c.fmu.instantiate(callbacks=cb, loggingOn=False)
+            c.fmu.instantiate(callbacks=cb, loggingOn=True)
             c.alive = True
             _live.add(id(c))
 

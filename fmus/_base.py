@@ -1,0 +1,569 @@
+"""Table-driven pythonfmu base class shared by the four tfcosim FMUs.
+
+Each wrapper declares ONE ordered variable table (a tuple of :class:`Var`).
+The same table
+
+* registers the pythonfmu variables at run time (registration order = value
+  reference = table order), and
+* is read by ``tfcosim.modeldesc`` to write ``modelDescription.xml``
+  (units, descriptions, start values, dependencies),
+
+so the XML and the running FMU cannot drift apart. The table is FMI-version
+neutral (plain type/causality/variability words) so that an FMI 3 emitter can
+use it unchanged.
+
+Status behaviour of the pythonfmu 0.7 runtime (``pythonfmu-export``, file
+``src/pythonfmu/PySlaveInstance.cpp`` and ``fmi2.cpp`` of NTNU-IHB/PythonFMU):
+
+* a Python exception escaping any callback becomes ``fmi2Fatal``; before it
+  returns, the C++ side *releases its references* to the Python class, the
+  instance and its log queue (``cleanPyObject``) but keeps the dangling
+  pointers, and releases them again in ``fmi2FreeInstance``. Without care the
+  next call or the free crashes the host (seen: SIGSEGV on the third failing
+  instance). :meth:`TableSlave._fail` therefore parks one extra reference to
+  each of the three objects in :data:`_KEEPALIVE` before every raise, which
+  keeps the instance usable (terminate, free, reset) after the error;
+* ``do_step`` returning ``False`` becomes ``fmi2Discard`` (the instance stays
+  consistent);
+* the return value of ``exit_initialization_mode`` is ignored; there is no
+  way to return ``fmi2Error`` from Python with this runtime;
+* log messages reach the host's logger callback only when the instance was
+  created with ``loggingOn = fmi2True``.
+
+Hence: invalid parameters (or inputs) at ``fmi2ExitInitializationMode`` give
+``fmi2Fatal`` with an error-status log message naming the variable; a step
+that cannot be taken (non-finite input, bad step size, component error)
+gives ``fmi2Discard`` with an error-status log message naming the cause, and
+the instance keeps its state from before the step.
+
+No physics here: wrappers map variables to a component from ``components``.
+"""
+from __future__ import annotations
+
+import abc
+import copy
+import dataclasses
+import json
+import math
+import os
+import sys
+from typing import Any, Callable, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Tuple
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+from components._params import ParameterError, fields_with_meta
+
+__all__ = ["Var", "REAL", "INTEGER", "BOOLEAN", "STRING", "INPUT", "OUTPUT", "PARAMETER",
+           "input_var", "output_var", "parameter_var", "parameters_from", "outputs_from",
+           "variable_table", "dataclass_from", "TableSlave", "FmuError", "prefer_bundled_components"]
+
+REAL, INTEGER, BOOLEAN, STRING = "Real", "Integer", "Boolean", "String"
+INPUT, OUTPUT, PARAMETER = "input", "output", "parameter"
+_TYPES = (REAL, INTEGER, BOOLEAN, STRING)
+_CONVERT: Dict[str, Callable[[Any], Any]] = {REAL: float, INTEGER: int, BOOLEAN: bool, STRING: str}
+_ZERO = {REAL: 0.0, INTEGER: 0, BOOLEAN: False, STRING: ""}
+_PYFMU_VAR = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
+_PYFMU_CAUSALITY = {INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output,
+                    PARAMETER: Fmi2Causality.parameter}
+_PYFMU_VARIABILITY = {"continuous": Fmi2Variability.continuous, "discrete": Fmi2Variability.discrete,
+                      "fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable}
+
+#: References parked here before every exception that crosses into the C++
+#: runtime; see the module docstring. One tuple per raise, never released.
+_KEEPALIVE: List[tuple] = []
+
+
+class Var(NamedTuple):
+    """One FMU variable; the table order is the value-reference order."""
+
+    name: str
+    type: str                 #: "Real", "Integer", "Boolean" or "String"
+    causality: str            #: "input", "output" or "parameter"
+    variability: str          #: "continuous", "discrete", "fixed" (or "tunable")
+    start: Any                #: start value; None for outputs (initial="calculated")
+    unit: str                 #: unit symbol (Real only; "" otherwise)
+    description: str
+    #: outputs only: the inputs this output depends on directly at a
+    #: communication point (ModelStructure/Outputs)
+    depends_on: Optional[Tuple[str, ...]] = None
+    #: outputs only: the knowns (inputs and parameters) the value after
+    #: initialisation depends on (ModelStructure/InitialUnknowns);
+    #: None = depends_on plus every parameter
+    init_depends_on: Optional[Tuple[str, ...]] = None
+
+    @property
+    def initial(self) -> Optional[str]:
+        """FMI 2.0 ``initial`` attribute (None: not written, as for inputs)."""
+        return {INPUT: None, OUTPUT: "calculated", PARAMETER: "exact"}[self.causality]
+
+
+def _default_variability(type_: str) -> str:
+    return "continuous" if type_ == REAL else "discrete"
+
+
+def input_var(name: str, unit: str, description: str, start: Any = None, type: str = REAL) -> Var:
+    """An input; ``start`` defaults to 0 / False / ""."""
+    start = _ZERO[type] if start is None else _CONVERT[type](start)
+    return Var(name, type, INPUT, _default_variability(type), start, unit if type == REAL else "",
+               description)
+
+
+def output_var(name: str, unit: str, description: str, depends_on: Iterable[str],
+               type: str = REAL, init_depends_on: Optional[Iterable[str]] = None) -> Var:
+    """An output with ``initial="calculated"`` (no start value)."""
+    return Var(name, type, OUTPUT, _default_variability(type), None, unit if type == REAL else "",
+               description, tuple(depends_on),
+               None if init_depends_on is None else tuple(init_depends_on))
+
+
+def parameter_var(name: str, start: Any, unit: str, description: str, type: Optional[str] = None) -> Var:
+    """A fixed parameter (``initial="exact"``)."""
+    type = type or _type_of_value(start)
+    return Var(name, type, PARAMETER, "fixed", _CONVERT[type](start), unit if type == REAL else "",
+               description)
+
+
+def _type_of_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return BOOLEAN
+    if isinstance(value, int):
+        return INTEGER
+    if isinstance(value, str):
+        return STRING
+    if isinstance(value, float):
+        return REAL
+    raise TypeError(f"no FMI type for value {value!r} of type {type(value).__name__}")
+
+
+_ANNOTATION_TYPES = {"float": REAL, "int": INTEGER, "bool": BOOLEAN, "str": STRING,
+                     float: REAL, int: INTEGER, bool: BOOLEAN, str: STRING}
+
+
+def parameters_from(*dataclasses_: type) -> Tuple[Var, ...]:
+    """One fixed parameter per :func:`components._params.param` field, in field
+    order; type from the field annotation (float/int/bool/str), else from the
+    default; unit and description from the field metadata."""
+    out = []
+    for cls in dataclasses_:
+        for f in fields_with_meta(cls):
+            if f.default is dataclasses.MISSING:
+                raise TypeError(f"{cls.__name__}.{f.name} has no default value")
+            type_ = _ANNOTATION_TYPES.get(f.type) or _type_of_value(f.default)
+            md = f.metadata
+            out.append(parameter_var(f.name, f.default, md["unit"], md["description"], type_))
+    return tuple(out)
+
+
+def outputs_from(named_tuple: type, spec: Mapping[str, tuple]) -> Tuple[Var, ...]:
+    """Outputs in the field order of the component's result ``NamedTuple``.
+
+    ``spec`` maps every field name to ``(type, unit, description, depends_on)``
+    or ``(type, unit, description, depends_on, init_depends_on)``; a field
+    missing from ``spec`` (or an extra key) is an error, so a new component
+    output cannot silently stay unexposed.
+    """
+    fields = tuple(named_tuple._fields)
+    if set(spec) != set(fields):
+        missing = [f for f in fields if f not in spec]
+        extra = [k for k in spec if k not in fields]
+        raise TypeError(f"output spec for {named_tuple.__name__} does not match its fields: "
+                        f"missing {missing}, unknown {extra}")
+    out = []
+    for name in fields:
+        type_, unit, description, deps, *rest = spec[name]
+        out.append(output_var(name, unit, description, deps, type_, rest[0] if rest else None))
+    return tuple(out)
+
+
+def variable_table(inputs: Sequence[Var], outputs: Sequence[Var], parameters: Sequence[Var]) -> Tuple[Var, ...]:
+    """Concatenate and check a table: inputs, outputs, parameters (in this order)."""
+    table = tuple(inputs) + tuple(outputs) + tuple(parameters)
+    names = [v.name for v in table]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise TypeError(f"duplicate variable names {dup}")
+    input_names = {v.name for v in table if v.causality == INPUT}
+    known_names = input_names | {v.name for v in table if v.causality == PARAMETER}
+    for v in table:
+        if v.type not in _TYPES:
+            raise TypeError(f"{v.name}: unknown type {v.type!r}")
+        if not v.name.isidentifier() or v.name.startswith("_"):
+            raise TypeError(f"{v.name!r}: variable names must be identifiers without a leading underscore")
+        if not v.description:
+            raise TypeError(f"{v.name}: missing description")
+        if v.type == REAL and not v.unit:
+            raise TypeError(f"{v.name}: a Real variable needs a unit")
+        if v.causality == OUTPUT:
+            if v.depends_on is None or not set(v.depends_on) <= input_names:
+                raise TypeError(f"{v.name}: depends_on must list inputs, got {v.depends_on!r}")
+            if v.init_depends_on is not None and not set(v.init_depends_on) <= known_names:
+                raise TypeError(f"{v.name}: init_depends_on must list inputs/parameters, "
+                                f"got {v.init_depends_on!r}")
+        elif v.start is None:
+            raise TypeError(f"{v.name}: inputs and parameters need a start value")
+    return table
+
+
+def dataclass_from(cls: type, values: Mapping[str, Any]):
+    """Build a parameter dataclass from the FMU parameter values of its fields."""
+    return cls(**{f.name: values[f.name] for f in fields_with_meta(cls)})
+
+
+def prefer_bundled_components(resources_dir: str) -> None:
+    """Put ``<resources_dir>/components`` first on the search path of the
+    already imported ``components`` package.
+
+    All FMUs of a host process share one interpreter, so ``components`` is
+    imported once, from the first FMU's ``resources/``. Hosts such as
+    ``fmpy.simulate_fmu`` delete that folder after the run; the next FMU
+    would then fail to import a submodule it needs. Modules already imported
+    stay in memory; anything imported later comes from this FMU's copy.
+    """
+    pkg = sys.modules.get("components")
+    bundled = os.path.join(resources_dir, "components")
+    if pkg is not None and os.path.isdir(bundled):
+        paths = getattr(pkg, "__path__", None)
+        if paths is not None and (not paths or paths[0] != bundled):
+            try:
+                paths.remove(bundled)
+            except ValueError:
+                pass
+            paths.insert(0, bundled)
+
+
+class FmuError(Exception):
+    """A failed FMI call; the message is what the host's logger receives."""
+
+
+# phases of an instance
+_INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED = range(4)
+
+
+class TableSlave(Fmi2Slave, abc.ABC):
+    """Generic pythonfmu slave driven by the class attribute ``VARIABLES``.
+
+    Subclasses set ``MODEL_IDENTIFIER``, ``DESCRIPTION``, ``VARIABLES``,
+    ``OUTPUT_TYPE`` (the component's result NamedTuple), ``DEFAULT_STEP`` and
+    implement :meth:`_build`, :meth:`_initial_outputs` and :meth:`_step`.
+
+    FMU state (``CAN_GET_AND_SET_FMU_STATE``): a snapshot holds every
+    variable value, the phase, the time and the component's internal state.
+    pythonfmu's own hook would save the registered variables only, which
+    loses the integrator state. By default the component is deep-copied
+    (sharing the immutable objects named by :meth:`_shared_state`); a
+    subclass with a JSON-compatible state overrides
+    :meth:`_component_state` / :meth:`_restore_component_state` and sets
+    ``CAN_SERIALIZE_FMU_STATE``.
+
+    Variable values live in plain instance attributes named like the
+    variables. Outputs are copied from the component after initialisation and
+    after every step. Before ``exitInitializationMode`` an output read
+    returns the value computed from the current parameters and inputs on a
+    throw-away component (so an importer that exchanges values during
+    initialisation sees meaningful, side-effect-free values).
+    """
+
+    MODEL_IDENTIFIER: str = ""
+    DESCRIPTION: str = ""
+    VARIABLES: Tuple[Var, ...] = ()
+    OUTPUT_TYPE: Optional[type] = None
+    DEFAULT_STEP: float = 0.02
+    CAN_GET_AND_SET_FMU_STATE: bool = False
+    CAN_SERIALIZE_FMU_STATE: bool = False
+
+    # ------------------------------------------------------------------ class setup
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if not cls.VARIABLES:
+            return
+        if not cls.MODEL_IDENTIFIER.isidentifier():
+            raise TypeError(f"{cls.__name__}: MODEL_IDENTIFIER must be an identifier")
+        reserved = sorted(v.name for v in cls.VARIABLES
+                          if hasattr(TableSlave, v.name) or v.name in _INSTANCE_ATTRIBUTES)
+        if reserved:
+            raise TypeError(f"{cls.__name__}: variable names {reserved} clash with slave attributes")
+        outputs = tuple(v.name for v in cls.VARIABLES if v.causality == OUTPUT)
+        if cls.OUTPUT_TYPE is None or tuple(cls.OUTPUT_TYPE._fields) != outputs:
+            raise TypeError(f"{cls.__name__}: outputs {outputs} must equal the fields of OUTPUT_TYPE")
+        if cls.CAN_SERIALIZE_FMU_STATE and not cls.CAN_GET_AND_SET_FMU_STATE:
+            raise TypeError(f"{cls.__name__}: serialising FMU states needs canGetAndSetFMUstate")
+        get_maps: Dict[str, Dict[int, str]] = {t: {} for t in _TYPES}
+        set_maps: Dict[str, Dict[int, Tuple[str, bool]]] = {t: {} for t in _TYPES}
+        for vr, v in enumerate(cls.VARIABLES):
+            get_maps[v.type][vr] = v.name
+            if v.causality != OUTPUT:
+                set_maps[v.type][vr] = (v.name, v.causality == PARAMETER)
+        cls._GET = get_maps
+        cls._SET = set_maps
+        cls._OUTPUTS = tuple((v.name, _CONVERT[v.type]) for v in cls.VARIABLES if v.causality == OUTPUT)
+        cls._PARAMETERS = tuple(v.name for v in cls.VARIABLES if v.causality == PARAMETER)
+        cls._REAL_PARAMETERS = tuple(v.name for v in cls.VARIABLES
+                                     if v.causality == PARAMETER and v.type == REAL)
+        cls._REAL_INPUTS = tuple(v.name for v in cls.VARIABLES if v.causality == INPUT and v.type == REAL)
+        cls._NAMES = tuple(v.name for v in cls.VARIABLES)
+
+    # ------------------------------------------------------------------ instance
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        if self.resources:
+            prefer_bundled_components(self.resources)
+        cls = type(self)
+        self.modelName = cls.MODEL_IDENTIFIER
+        self.description = cls.DESCRIPTION
+        d = self.__dict__
+        for v in cls.VARIABLES:
+            d[v.name] = _ZERO[v.type] if v.start is None else v.start
+        for v in cls.VARIABLES:
+            self.register_variable(_PYFMU_VAR[v.type](
+                v.name, start=v.start, causality=_PYFMU_CAUSALITY[v.causality],
+                variability=_PYFMU_VARIABILITY[v.variability], description=v.description,
+                initial=None if v.initial is None else Fmi2Initial[v.initial]), nested=False)
+        self._component = None
+        self._phase = _INSTANTIATED
+        self._time = 0.0
+        self._init_dirty = True
+        self._warned: set = set()
+
+    # -- to implement ---------------------------------------------------------------
+    @abc.abstractmethod
+    def _build(self, p: Mapping[str, Any]):
+        """Return a new component built from the parameter values ``p``
+        (name -> value). Raise ParameterError/ValueError for invalid values."""
+
+    @abc.abstractmethod
+    def _initial_outputs(self, component):
+        """Outputs (an ``OUTPUT_TYPE``) right after initialisation, from the
+        parameters (already in ``component``) and the current inputs."""
+
+    @abc.abstractmethod
+    def _step(self, component, t: float, h: float):
+        """Advance ``component`` over [t, t + h] with the current inputs and
+        return its outputs (an ``OUTPUT_TYPE``)."""
+
+    def _shared_state(self, component) -> tuple:
+        """Objects of ``component`` that never change after construction and
+        are shared, not copied, by the default FMU-state snapshot."""
+        return ()
+
+    def _component_state(self, component):
+        """Snapshot of the component's internal state (default: a deep copy)."""
+        return copy.deepcopy(component, {id(o): o for o in self._shared_state(component)})
+
+    def _restore_component_state(self, component, state):
+        """Return the component to continue with, in the snapshot's state
+        (default: a fresh deep copy, so one snapshot can be restored twice)."""
+        return copy.deepcopy(state, {id(o): o for o in self._shared_state(state)})
+
+    # -- helpers -----------------------------------------------------------------------
+    def _label(self) -> str:
+        return f"{self.MODEL_IDENTIFIER} instance {self.instance_name!r}"
+
+    def _fail(self, exc: BaseException) -> None:
+        """Log ``exc`` with status error and raise it into the C++ runtime
+        (-> fmi2Fatal) without letting the runtime free the live objects."""
+        msg = f"{self._label()}: {exc}"
+        self.log(msg, Fmi2Status.error)
+        _KEEPALIVE.append((self, self.log_queue, type(self)))
+        raise FmuError(msg) from None
+
+    def _refuse_step(self, msg: str) -> bool:
+        self.log(f"{self._label()}: {msg}", Fmi2Status.error)
+        return False
+
+    def _parameter_values(self) -> Dict[str, Any]:
+        d = self.__dict__
+        for name in self._REAL_PARAMETERS:
+            if not math.isfinite(d[name]):
+                raise ParameterError(name, d[name], "must be a finite number")
+        return {name: d[name] for name in self._PARAMETERS}
+
+    def _check_inputs(self) -> Optional[str]:
+        d = self.__dict__
+        for name in self._REAL_INPUTS:
+            v = d[name]
+            if not (v - v == 0.0):          # NaN or +-inf
+                return f"input {name}={v!r} is not finite"
+        return None
+
+    def _store_outputs(self, out) -> None:
+        d = self.__dict__
+        for (name, conv), value in zip(self._OUTPUTS, out):
+            d[name] = conv(value)
+
+    def _refresh_initial_outputs(self) -> None:
+        """Outputs during instantiated/initialisation mode, computed on a
+        throw-away component; failures are reported at exitInitializationMode."""
+        self._init_dirty = False
+        try:
+            if self._check_inputs() is None:
+                self._store_outputs(self._initial_outputs(self._build(self._parameter_values())))
+        except Exception as exc:  # noqa: BLE001 - reported properly at exitInitializationMode
+            msg = f"{self._label()}: outputs not computable yet: {exc}"
+            if msg not in self._warned:
+                self._warned.add(msg)
+                self.log(msg, Fmi2Status.warning)
+
+    # ------------------------------------------------------------------ FMI callbacks
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
+        self._time = float(start_time)
+
+    def enter_initialization_mode(self):
+        self._phase = _INITIALIZATION
+        self._init_dirty = True
+
+    def exit_initialization_mode(self):
+        try:
+            problem = self._check_inputs()
+            if problem:
+                raise FmuError(problem)
+            component = self._build(self._parameter_values())
+            out = self._initial_outputs(component)
+        except Exception as exc:  # ParameterError, SeabedError, ValueError, ...
+            self._fail(exc)
+        self._component = component
+        self._store_outputs(out)
+        self._phase = _STEPPING
+        self._init_dirty = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._phase != _STEPPING:
+            return self._refuse_step("fmi2DoStep called outside step mode "
+                                     "(before fmi2ExitInitializationMode or after fmi2Terminate)")
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            return self._refuse_step(f"communication step size {step_size!r} must be finite and > 0")
+        problem = self._check_inputs()
+        if problem:
+            return self._refuse_step(problem)
+        try:
+            out = self._step(self._component, current_time, step_size)
+            self._store_outputs(out)
+        except Exception as exc:  # noqa: BLE001 - any component error refuses the step
+            return self._refuse_step(f"step at t={current_time!r} failed: {exc}")
+        self._time = current_time + step_size
+        return True
+
+    def terminate(self):
+        self._phase = _TERMINATED
+
+    # -- getters/setters: direct dictionary access by value reference -------------------
+    def _get(self, type_: str, vrs):
+        if self._init_dirty and self._phase < _STEPPING:
+            self._refresh_initial_outputs()
+        d, names = self.__dict__, self._GET[type_]
+        try:
+            return [d[names[vr]] for vr in vrs]
+        except KeyError:
+            bad = [vr for vr in vrs if vr not in names]
+            self._fail(FmuError(f"value reference(s) {bad} are not {type_} variables"))
+
+    def _set(self, type_: str, vrs, values) -> None:
+        d, targets, conv = self.__dict__, self._SET[type_], _CONVERT[type_]
+        try:
+            for vr, value in zip(vrs, values):
+                name, is_parameter = targets[vr]
+                if is_parameter and self._phase >= _STEPPING:
+                    raise FmuError(f"parameter {name} has variability fixed and cannot be set "
+                                   "after fmi2ExitInitializationMode")
+                d[name] = conv(value)
+        except KeyError as exc:
+            self._fail(FmuError(f"value reference {exc.args[0]} is not a settable {type_} "
+                                "(input or parameter)"))
+        except Exception as exc:  # noqa: BLE001
+            self._fail(exc)
+        self._init_dirty = True
+
+    def get_real(self, vrs):
+        return self._get(REAL, vrs)
+
+    def get_integer(self, vrs):
+        return self._get(INTEGER, vrs)
+
+    def get_boolean(self, vrs):
+        return self._get(BOOLEAN, vrs)
+
+    def get_string(self, vrs):
+        return self._get(STRING, vrs)
+
+    def set_real(self, vrs, values):
+        self._set(REAL, vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._set(INTEGER, vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set(BOOLEAN, vrs, values)
+
+    def set_string(self, vrs, values):
+        self._set(STRING, vrs, values)
+
+    # -- FMU state: every variable value plus the component's internal state ------------
+    def _get_fmu_state(self):
+        try:
+            if not self.CAN_GET_AND_SET_FMU_STATE:
+                raise FmuError("fmi2GetFMUstate is not supported (canGetAndSetFMUstate=false)")
+            d = self.__dict__
+            c = self._component
+            return {"model": self.MODEL_IDENTIFIER, "values": [d[n] for n in self._NAMES],
+                    "phase": self._phase, "time": self._time, "built": c is not None,
+                    "component": None if c is None else self._component_state(c),
+                    "owner": self}
+        except Exception as exc:  # noqa: BLE001
+            self._fail(exc)
+
+    def _set_fmu_state(self, state):
+        try:
+            if not self.CAN_GET_AND_SET_FMU_STATE:
+                raise FmuError("fmi2SetFMUstate is not supported (canGetAndSetFMUstate=false)")
+            if not isinstance(state, dict) or "invalid" in state:
+                raise FmuError(f"not an FMU state: {state.get('invalid') if isinstance(state, dict) else state!r}")
+            values = state["values"]
+            if state.get("model") != self.MODEL_IDENTIFIER or len(values) != len(self._NAMES):
+                raise FmuError(f"the FMU state belongs to {state.get('model')!r}, not to this FMU")
+            d = self.__dict__
+            for v, value in zip(self.VARIABLES, values):
+                d[v.name] = _CONVERT[v.type](value)
+            self._phase = int(state["phase"])
+            self._time = float(state["time"])
+            if state["built"]:
+                current = self._component
+                if current is None:
+                    current = self._build(self._parameter_values())
+                self._component = self._restore_component_state(current, state["component"])
+            else:
+                self._component = None
+            self._init_dirty = self._phase < _STEPPING
+        except Exception as exc:  # noqa: BLE001
+            self._fail(exc)
+
+    # The runtime calls these two on the class. pythonfmu's versions json-encode
+    # the state; an exception here would free the live instance (module
+    # docstring), so failures go through the owner's _fail or become a marker
+    # that _set_fmu_state rejects.
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        owner = state.get("owner") if isinstance(state, dict) else None
+        try:
+            if owner is None or not owner.CAN_SERIALIZE_FMU_STATE:
+                raise FmuError("fmi2SerializeFMUstate is not supported (canSerializeFMUstate=false)")
+            return json.dumps({k: v for k, v in state.items() if k != "owner"}).encode("utf-8")
+        except Exception as exc:  # noqa: BLE001
+            if isinstance(owner, TableSlave):
+                owner._fail(exc)
+            return b"{}"
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes):
+        try:
+            state = json.loads(bytes(data).decode("utf-8"))
+            if not isinstance(state, dict) or "values" not in state:
+                raise ValueError("missing values")
+            return state
+        except Exception as exc:  # noqa: BLE001
+            return {"invalid": f"cannot deserialise FMU state ({exc})"}
+
+
+#: Attributes set by pythonfmu's Fmi2Slave.__init__ or by TableSlave: no variable may use them.
+_INSTANCE_ATTRIBUTES = frozenset({
+    "vars", "instance_name", "resources", "visible", "log_queue", "guid", "author", "license",
+    "version", "copyright", "modelName", "description", "default_experiment", "log_categories"})

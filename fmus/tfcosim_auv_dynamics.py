@@ -1,0 +1,74 @@
+"""FMU wrapper ``AuvDynamics``: the 5-DOF vehicle of ``components.vehicle``.
+
+Inputs are the actuator commands, outputs the state. The outputs do not
+depend directly on the inputs (the inputs act through the integration), so
+``ModelStructure/Outputs`` declares ``dependencies=""`` and the vehicle breaks
+every algebraic loop of the coupled system. A communication step longer than
+``dt_internal`` is integrated in equal RK4 sub-steps by the component.
+"""
+from __future__ import annotations
+
+import os
+
+if __package__:   # source tree: fmus.tfcosim_auv_dynamics
+    from ._base import (REAL, TableSlave, dataclass_from, input_var, outputs_from, parameters_from,
+                        variable_table)
+else:             # inside the FMU: resources/ is on sys.path
+    from tfcosim_fmu_base import (prefer_bundled_components, REAL, TableSlave, dataclass_from,
+                                  input_var, outputs_from, parameters_from, variable_table)
+    prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
+
+from components import vehicle
+
+_NONE = ()   # no direct feedthrough
+
+_OUTPUTS = {
+    "x": (REAL, "m", "north position (earth frame, NED)", _NONE, ("x0",)),
+    "y": (REAL, "m", "east position (earth frame, NED)", _NONE, ("y0",)),
+    "z": (REAL, "m", "depth below the surface (positive down)", _NONE, ("z0",)),
+    "theta": (REAL, "rad", "pitch angle, positive nose-up", _NONE, ("theta0",)),
+    "psi": (REAL, "rad", "yaw angle, positive clockwise from north", _NONE, ("psi0",)),
+    "u": (REAL, "m/s", "surge velocity (body frame)", _NONE, ("u0",)),
+    "v": (REAL, "m/s", "sway velocity (body frame)", _NONE, _NONE),
+    "w": (REAL, "m/s", "heave velocity (body frame, positive down)", _NONE, _NONE),
+    "q": (REAL, "rad/s", "pitch rate (body frame)", _NONE, _NONE),
+    "r": (REAL, "rad/s", "yaw rate (body frame)", _NONE, _NONE),
+}
+
+
+class AuvDynamics(TableSlave):
+    MODEL_IDENTIFIER = "AuvDynamics"
+    DESCRIPTION = ("5-DOF AUV dynamics (paper eq 1-2, SNAME/NED), RK4 with internal steps "
+                   "of at most dt_internal")
+    DEFAULT_STEP = 0.02
+    CAN_GET_AND_SET_FMU_STATE = True
+    CAN_SERIALIZE_FMU_STATE = True    # the state is ten floats (JSON)
+    OUTPUT_TYPE = vehicle.VehicleOutputs
+    VARIABLES = variable_table(
+        inputs=(
+            input_var("delta_s", "rad", "stern-plane deflection command (clipped to +-delta_s_max)"),
+            input_var("delta_r", "rad", "rudder deflection command (clipped to +-delta_r_max)"),
+            input_var("tau_u", "N", "surge thrust"),
+        ),
+        outputs=outputs_from(vehicle.VehicleOutputs, _OUTPUTS),
+        parameters=parameters_from(vehicle.VehicleParams, vehicle.VehicleInitial),
+    )
+
+    def _build(self, p):
+        return vehicle.AuvDynamics(dataclass_from(vehicle.VehicleParams, p),
+                                   dataclass_from(vehicle.VehicleInitial, p))
+
+    def _initial_outputs(self, component):
+        return component.outputs()
+
+    def _step(self, component, t, h):
+        return component.step(h, self.delta_s, self.delta_r, self.tau_u)
+
+    def _component_state(self, component):
+        return list(component.state)
+
+    def _restore_component_state(self, component, state):
+        if len(state) != len(vehicle.STATE_NAMES):
+            raise ValueError(f"vehicle state must have {len(vehicle.STATE_NAMES)} entries")
+        component.state = tuple(float(s) for s in state)
+        return component

@@ -1,0 +1,213 @@
+"""Build and validate the four FMUs (FMI 2.0 co-simulation, pythonfmu 0.7 runtime).
+
+The archive is written here rather than by ``pythonfmu build`` so that it is
+reproducible (sorted entries, fixed timestamps and permissions, no
+generation date, content-derived GUID) and carries a complete
+``modelDescription.xml`` (units, dependencies) written by
+:mod:`tfcosim.modeldesc` from the wrapper's variable table.
+
+Layout of ``<ModelIdentifier>.fmu``::
+
+    modelDescription.xml
+    binaries/linux64/<ModelIdentifier>.so     pythonfmu's C++ FMI runtime
+    binaries/win64/<ModelIdentifier>.dll      (when the installed pythonfmu ships it)
+    resources/slavemodule.txt                 name of the wrapper module
+    resources/<wrapper module>.py             e.g. tfcosim_auv_dynamics.py
+    resources/tfcosim_fmu_base.py             fmus/_base.py
+    resources/components/...                  the physics package
+    resources/pythonfmu/*.py                  pythonfmu's Python sources
+    resources/<terrain files>                 SounderArray only, if given
+
+The runtime inserts ``resources/`` at the front of ``sys.path`` and imports
+the wrapper module, so the FMU does not need the project to be installed;
+it needs a Python with numpy (the one the host process runs, or whose
+libpython the host loads).
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Dict, Iterable, List, Mapping, Union
+
+from tfcosim import modeldesc
+
+__all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "build_fmu", "build_fmus",
+           "build_all", "validate_fmus"]
+
+PathLike = Union[str, os.PathLike]
+
+#: model identifier -> wrapper module in ``fmus/`` (unique names: several FMUs
+#: share one Python interpreter in a host process)
+FMU_MODULES: Dict[str, str] = {
+    "AuvDynamics": "tfcosim_auv_dynamics",
+    "SounderArray": "tfcosim_sounder_array",
+    "TerrainExtractor": "tfcosim_terrain_extractor",
+    "BacksteppingController": "tfcosim_backstepping_controller",
+}
+
+#: module name of ``fmus/_base.py`` inside the FMU
+BASE_MODULE = "tfcosim_fmu_base"
+
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+_SKIP_DIRS = {"__pycache__"}
+_SKIP_SUFFIXES = (".pyc", ".pyo", "~")
+_PLATFORMS = (("linux64", ".so"), ("win64", ".dll"), ("darwin64", ".dylib"))
+
+
+class BuildError(RuntimeError):
+    """An FMU cannot be built (missing runtime binary, bad table, ...)."""
+
+
+def wrapper_class(model_identifier: str):
+    """The wrapper class of an FMU, imported from the source tree."""
+    try:
+        module = importlib.import_module(f"fmus.{FMU_MODULES[model_identifier]}")
+    except KeyError:
+        raise BuildError(f"unknown FMU {model_identifier!r}; known: {', '.join(FMU_MODULES)}") from None
+    cls = getattr(module, model_identifier)
+    if cls.MODEL_IDENTIFIER != model_identifier:
+        raise BuildError(f"{module.__name__}.{model_identifier}.MODEL_IDENTIFIER is "
+                         f"{cls.MODEL_IDENTIFIER!r}")
+    return cls
+
+
+def _tree_files(root: Path, prefix: str) -> Dict[str, bytes]:
+    out = {}
+    for p in sorted(root.rglob("*")):
+        rel = p.relative_to(root)
+        if any(part in _SKIP_DIRS or part.startswith(".") for part in rel.parts):
+            continue
+        if p.is_file() and not p.name.endswith(_SKIP_SUFFIXES):
+            out[f"{prefix}/{rel.as_posix()}"] = p.read_bytes()
+    return out
+
+
+def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
+    """Every archive member except ``modelDescription.xml`` (arcname -> bytes)."""
+    import components
+    import fmus
+    import pythonfmu
+
+    module = FMU_MODULES[model_identifier]
+    fmus_dir = Path(fmus.__file__).resolve().parent
+    files: Dict[str, bytes] = {
+        f"resources/{module}.py": (fmus_dir / f"{module}.py").read_bytes(),
+        f"resources/{BASE_MODULE}.py": (fmus_dir / "_base.py").read_bytes(),
+        "resources/slavemodule.txt": module.encode(),
+    }
+    files.update(_tree_files(Path(components.__file__).resolve().parent, "resources/components"))
+    pyfmu_dir = Path(pythonfmu.__file__).resolve().parent
+    for p in sorted(pyfmu_dir.glob("*.py")):
+        files[f"resources/pythonfmu/{p.name}"] = p.read_bytes()
+    bin_dir = pyfmu_dir / "resources" / "binaries"
+    for platform, suffix in _PLATFORMS:
+        libs = sorted((bin_dir / platform).glob(f"*{suffix}"))
+        if len(libs) > 1:
+            raise BuildError(f"several pythonfmu runtimes in {bin_dir / platform}: {libs}")
+        if libs:
+            files[f"binaries/{platform}/{model_identifier}{suffix}"] = libs[0].read_bytes()
+    if "binaries/linux64/" + model_identifier + ".so" not in files:
+        raise BuildError(f"pythonfmu ships no linux64 runtime in {bin_dir}")
+    for t in terrain_files:
+        t = Path(t)
+        name = f"resources/{t.name}"
+        if name in files:
+            raise BuildError(f"terrain file name {t.name!r} clashes with a bundled file")
+        files[name] = t.read_bytes()
+    return files
+
+
+def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
+                for name in sorted(members):
+                    info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+                    info.compress_type = zipfile.ZIP_DEFLATED
+                    info.create_system = 3   # unix, so the permissions below are meaningful
+                    mode = 0o755 if name.startswith("binaries/") else 0o644
+                    info.external_attr = (0o100000 | mode) << 16
+                    zf.writestr(info, members[name])
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",
+              terrain_files: Iterable[PathLike] = ()) -> Path:
+    """Build one FMU into ``out_dir/<model_identifier>.fmu``; returns its path.
+
+    ``terrain_files`` (SounderArray only) are copied into ``resources/`` so a
+    ``terrain`` parameter naming them by file name works wherever the FMU runs.
+    """
+    cls = wrapper_class(model_identifier)
+    terrain_files = tuple(terrain_files)
+    if terrain_files and model_identifier != "SounderArray":
+        raise BuildError("terrain files can only be shipped with SounderArray")
+    files = fmu_files(model_identifier, terrain_files)
+    guid = modeldesc.fmu_guid(cls, files)
+    try:
+        xml = modeldesc.model_description_xml(cls, guid)
+    except ValueError as exc:
+        raise BuildError(f"{model_identifier}: {exc}") from exc
+    files["modelDescription.xml"] = xml
+    out = Path(out_dir) / f"{model_identifier}.fmu"
+    _atomic_write_zip(out, files)
+    return out
+
+
+def build_fmus(out_dir: PathLike = "build/fmus", terrain_files: Iterable[PathLike] = ()) -> Dict[str, Path]:
+    """Build the four FMUs; returns ``{model_identifier: path}``.
+
+    Same sources and pythonfmu runtime give byte-identical files.
+    ``terrain_files`` are shipped inside the SounderArray FMU.
+    """
+    terrain_files = tuple(terrain_files)
+    return {mi: build_fmu(mi, out_dir, terrain_files if mi == "SounderArray" else ())
+            for mi in FMU_MODULES}
+
+
+def build_all(out_dir: PathLike = "build", quiet: bool = True,
+              terrain_files: Iterable[PathLike] = ()) -> List[Path]:
+    """``tfcosim build``: the four FMUs into ``out_dir/fmus`` and the SSP
+    (``tfcosim.ssp.build_ssp``) into ``out_dir/terrain_following.ssp``.
+
+    Returns the written paths (FMUs in :data:`FMU_MODULES` order, then the
+    SSP). ``quiet`` is accepted for the command line; nothing is printed here.
+    """
+    from tfcosim.ssp import build_ssp
+
+    out = Path(out_dir)
+    fmus = build_fmus(out / "fmus", terrain_files=terrain_files)
+    ssp = build_ssp(out / "fmus", out / "terrain_following.ssp")
+    return [*fmus.values(), Path(ssp)]
+
+
+def validate_fmus(paths: Union[Mapping[str, PathLike], Iterable[PathLike]]) -> Dict[str, List[str]]:
+    """Problems per FMU (empty list = valid): ``fmpy.validation.validate_fmu``
+    (XML schema, variable names, model structure, start values, units) plus
+    :func:`tfcosim.modeldesc.check_model_description` (descriptions, units,
+    declared dependencies). Keys are the mapping's keys or the file stems."""
+    from fmpy.validation import validate_fmu
+
+    items = paths.items() if isinstance(paths, Mapping) else ((Path(p).stem, p) for p in paths)
+    result: Dict[str, List[str]] = {}
+    for name, path in items:
+        path = str(path)
+        problems = list(validate_fmu(path))
+        try:
+            problems += modeldesc.check_model_description(modeldesc.read_model_description_bytes(path))
+        except Exception as exc:  # noqa: BLE001 - unreadable archive or XML
+            problems.append(f"cannot read modelDescription.xml: {exc}")
+        result[name] = problems
+    return result
