@@ -470,8 +470,9 @@ class Master:
         """Simulate ``[start_time, stop_time]``; always frees every instance.
 
         ``monitor(time, data, k0, k1)`` is called every :data:`CHUNK` ticks
-        with the rows recorded so far; returning ``(row, reason)`` stops the
-        run there (e.g. seabed contact).
+        with the rows recorded so far; returning ``(row, reason)`` or
+        ``(row, reason, status)`` stops the run at ``row`` (e.g. seabed
+        contact, status "stopped"; goal reached, status "ok").
         """
         if not (isinstance(stop_time, (int, float)) and math.isfinite(stop_time)):
             raise MasterError(f"stop time {stop_time!r} must be a finite number")
@@ -577,6 +578,6 @@ class Master:
             data = {col: rec[:k1 + 1, i] for i, col in enumerate(self._rec_columns)}
             hit = monitor(time, data, k0, k1)
             if hit is not None:
-                row, why = hit
-                return (row, "stopped", why)
+                row, why, *st = hit
+                return (row, st[0] if st else "stopped", why)
         return None

@@ -28,6 +28,10 @@ ENGINES = ("fmpy", "reference", "libcosim", "ecos")
 SCENARIOS = {"table3": None, "profile2d": "profile2d", "baseline": "baseline_altimeter",
              "baseline-profile2d": ["profile2d", "baseline_altimeter"]}
 BASE_STEP = 0.02
+#: Default stop time = margin x straight-line distance / speed: the track over
+#: the seabed is longer than the straight line (pitching: horizontal speed is
+#: u cos(theta)); the run ends earlier when the goal is reached.
+STOP_TIME_MARGIN = 1.10
 
 
 class RunError(ValueError):
@@ -147,7 +151,7 @@ def _stop_time(cfg: RunConfig, params: Mapping[Tuple[str, str], object], desc_st
         dist = math.hypot(float(params[("controller", "x_goal")]) - float(params[("vehicle", "x0")]),
                           float(params[("controller", "y_goal")]) - float(params[("vehicle", "y0")]))
         u = float(params[("controller", "u_ref")])
-        return math.ceil(dist / u / BASE_STEP) * BASE_STEP
+        return math.ceil(STOP_TIME_MARGIN * dist / u / BASE_STEP) * BASE_STEP
     except (KeyError, ValueError, ZeroDivisionError):
         if desc_stop:
             return desc_stop
@@ -207,18 +211,23 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         goal = (float(params.get(("controller", "x_goal"), 400.0)),
                 float(params.get(("controller", "y_goal"), 400.0)))
 
-        monitor = None
-        if cfg.stop_on_contact:
-            from .evaluate import HULL_RADIUS_M
+        from .evaluate import GOAL_TOLERANCE_M, HULL_RADIUS_M
+        stop_at_goal = cfg.stop_time is None
 
-            def monitor(time, data, k0, k1):
-                alt = altitude_true(seabed, data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1],
-                                    data["vehicle.z"][k0:k1 + 1])
+        def monitor(time, data, k0, k1):
+            x, y = data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1]
+            if cfg.stop_on_contact:
+                alt = altitude_true(seabed, x, y, data["vehicle.z"][k0:k1 + 1])
                 bad = np.flatnonzero(alt < HULL_RADIUS_M)
                 if bad.size:
                     row = k0 + int(bad[0])
                     return row, f"seabed contact at t={time[row]:g} s (altitude {alt[bad[0]]:.2f} m)"
-                return None
+            if stop_at_goal:
+                near = np.flatnonzero(np.hypot(x - goal[0], y - goal[1]) < GOAL_TOLERANCE_M)
+                if near.size:
+                    row = k0 + int(near[0])
+                    return row, f"goal reached at t={time[row]:g} s", "ok"
+            return None
 
         wall0 = _time.perf_counter()
         outcome = _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir)
@@ -294,13 +303,29 @@ def _saturation_fraction(outcome, params) -> float:
     return float(np.mean(np.abs(ds) >= lim * (1 - 1e-9)))
 
 
+def _apply_monitor(out: RunOutcome, monitor) -> RunOutcome:
+    """Engines without a run-time hook: apply the monitor to the whole run
+    afterwards and truncate there (same rows as the fmpy master would keep)."""
+    if monitor is None or not len(out.time):
+        return out
+    hit = monitor(out.time, out.data, 0, len(out.time) - 1)
+    if hit is None:
+        return out
+    row, why, *st = hit
+    out.time = out.time[:row + 1]
+    out.data = {k: v[:row + 1] for k, v in out.data.items()}
+    out.status, out.reason, out.t_end = (st[0] if st else "stopped"), why, float(out.time[-1])
+    return out
+
+
 def _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir) -> RunOutcome:
     if cfg.engine == "fmpy":
         m = Master(desc, coupling=cfg.coupling, step_sizes=steps, parameters=overrides)
         return m.run(stop, progress=cfg.progress, monitor=monitor)
     if cfg.engine == "reference":
         from .reference import run_reference_outcome
-        return run_reference_outcome(desc, overrides, steps, stop, coupling=cfg.coupling)
+        out = run_reference_outcome(desc, overrides, steps, stop, coupling=cfg.coupling)
+        return _apply_monitor(out, monitor)
     if cfg.engine == "libcosim":
         from .engines import run_libcosim
         return run_libcosim(desc, overrides, steps, stop, out_dir=out_dir)

@@ -1,0 +1,45 @@
+"""The FMU master reproduces the in-process reference loop (issue 4):
+same schedule, same numbers to 1e-9 over the whole mission."""
+import math
+
+import numpy as np
+import pytest
+
+from tfcosim import ssp
+from tfcosim.master import Master, live_instances
+from tfcosim.reference import BASE_STEP, params_from_description, run_reference
+
+
+def _compare(ssp_path, tmp_path, sets, stop, steps=None):
+    desc = ssp.read_ssp(ssp_path, sets, extract_dir=tmp_path / "x")
+    before = live_instances()
+    out = Master(desc, step_sizes=steps or {}).run(stop)
+    assert out.status == "ok", out.reason
+    assert live_instances() == before
+    ratios = {c.name: int(round(((steps or {}).get(c.name) or c.step_size) / BASE_STEP))
+              for c in desc.components}
+    t, ref, sysm = run_reference(params_from_description(desc), stop, ratios)
+    np.testing.assert_array_equal(out.time, t)
+    alt_fmu = sysm.seabed.depth_array(out.data["vehicle.x"], out.data["vehicle.y"]) - out.data["vehicle.z"]
+    worst = {}
+    for col in out.columns:
+        worst[col] = float(np.max(np.abs(out.data[col] - ref[col])))
+    worst["altitude_true"] = float(np.max(np.abs(alt_fmu - ref["altitude_true"])))
+    for col in ("vehicle.z", "vehicle.theta", "altitude_true"):
+        assert worst[col] <= 1e-9, (col, worst[col])
+    assert max(worst.values()) <= 1e-9, max(worst.items(), key=lambda kv: kv[1])
+    # the run actually went somewhere interesting
+    assert np.ptp(out.data["vehicle.z"]) > 10.0
+    return worst
+
+
+def test_table3_mission_matches_reference(ssp_path, tmp_path):
+    _compare(ssp_path, tmp_path, None, 566.0)
+
+
+def test_profile2d_matches_reference(ssp_path, tmp_path):
+    _compare(ssp_path, tmp_path, ["profile2d"], 600.0)
+
+
+def test_paper_2hz_controller_matches_reference(ssp_path, tmp_path):
+    _compare(ssp_path, tmp_path, None, 100.0, steps={"controller": 0.5})
