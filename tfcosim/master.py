@@ -503,20 +503,27 @@ class Master:
                 except ImportError:  # pragma: no cover
                     bar = None
             gs = self.coupling == "gauss-seidel"
+            cycle, period = self._gs_cycle(comps)
             k0 = 0
             pull, push = self._pull, self._push
             try:
                 for n in range(n_ticks):
                     if gs:
                         n1 = n + 1
-                        for c, r, h, step, hnd in plan:
-                            if n1 % r == 0:
-                                t = start_time + (n1 - r) * dt
-                                push(c, t)
-                                st = step(hnd, t, h, 1)
-                                if st > _OK_OR_WARNING:
-                                    self._check(c, "fmi2DoStep", st, t)
-                                pull(c, t + h)
+                        # components due in this tick, in data-flow order, with
+                        # their set/step/get calls resolved once (see _gs_cycle)
+                        for c, r, h, step, hnd, setters, getters in cycle[n1 % period]:
+                            t = start_time + (n1 - r) * dt
+                            for fn, vr, m, ptr, take, idx, buf in setters:
+                                take(idx, out=buf)
+                                if fn(hnd, vr, m, ptr) > _OK_OR_WARNING:
+                                    self._push(c, t)   # repeats the call to raise with the FMU's message
+                            st = step(hnd, t, h, 1)
+                            if st > _OK_OR_WARNING:
+                                self._check(c, "fmi2DoStep", st, t)
+                            for fn, vr, m, ptr in getters:
+                                if fn(hnd, vr, m, ptr) > _OK_OR_WARNING:
+                                    self._pull(c, t + h)
                     else:
                         t = start_time + n * dt
                         for c, r, h, step, hnd in plan:
@@ -564,6 +571,27 @@ class Master:
         return RunOutcome(time=time, data=data, status=status, reason=reason,
                           t_end=float(time[-1]) if len(time) else start_time, wall_time_s=wall,
                           columns=list(self.columns))
+
+    @staticmethod
+    def _gs_cycle(comps):
+        """The gauss-seidel due pattern repeats with the least common multiple
+        of the ratios: ``cycle[(n + 1) % period]`` lists the components due in
+        tick ``n`` with everything their calls need, so the tick loop does no
+        modulo tests, attribute lookups or name resolution."""
+        period = 1
+        for c in comps:
+            period = period * c.ratio // math.gcd(period, c.ratio)
+        cycle = []
+        for phase in range(period):
+            due = []
+            for c in comps:
+                if phase % c.ratio == 0:
+                    setters = tuple((fn, vr, n, ptr, Y.take, idx, buf)
+                                    for fn, _label, vr, n, ptr, Y, idx, buf in c.setters)
+                    getters = tuple((fn, vr, n, ptr) for fn, _label, vr, n, ptr in c.getters)
+                    due.append((c, c.ratio, c.step, c.doStep, c.handle, setters, getters))
+            cycle.append(tuple(due))
+        return cycle, period
 
     def _scan(self, rec, k0, k1, start_time, monitor):
         block = rec[k0:k1 + 1]
