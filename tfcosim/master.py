@@ -24,6 +24,9 @@ from __future__ import annotations
 
 import ctypes
 import math
+import re
+import signal
+import threading
 import time as _time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -40,6 +43,9 @@ _OK_OR_WARNING = 1
 CHUNK = 250
 
 _live = set()
+#: pythonfmu's own log line after a Python exception (the FMU's message precedes it)
+_RUNTIME_FATAL = "Fatal py exception encountered"
+_INSTANCE_PREFIX = re.compile(r"^\w+ instance '[^']*': ")
 
 
 def live_instances() -> int:
@@ -139,6 +145,7 @@ class Master:
         self.desc = desc
         self.coupling = coupling
         self.log: List[str] = []
+        self._log_records: List[Tuple[str, int, str]] = []   # (instance, status, text)
         comps = {}
         for cd in desc.components:
             if cd.name in comps:
@@ -294,6 +301,7 @@ class Master:
         from fmpy import calloc, free
 
         log = self.log
+        records = self._log_records
 
         def logger(env, instance, status, category, message):
             try:
@@ -302,6 +310,7 @@ class Master:
             except Exception:  # noqa: BLE001
                 text, inst = str(message), "?"
             log.append(f"[{inst}] {text}")
+            records.append((inst, int(status), text))
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)
@@ -312,6 +321,9 @@ class Master:
             addLoggerProxy(ctypes.byref(cb))
         except Exception:  # noqa: BLE001 - plain messages without printf formatting
             pass
+        if getattr(self, "_reset_ready", False):
+            self._reset_ready = False
+            return                      # instances kept alive and reset by the previous run
         self._callbacks = cb
         self._unzipped = []
         for name in self._order:
@@ -342,11 +354,44 @@ class Master:
             shutil.rmtree(d, ignore_errors=True)
         self._unzipped = []
 
+    def _reset_all(self) -> None:
+        """fmi2Reset every instance (back to its instantiated state, default
+        start values) so the next :meth:`run` skips extraction and
+        instantiation; on any failure free everything instead."""
+        try:
+            for c in self.comps.values():
+                c.fmu.reset()
+            self._reset_ready = True
+        except Exception:  # noqa: BLE001 - fall back to a clean free
+            self._reset_ready = False
+            self._free()
+
+    def set_parameters(self, parameters: Optional[Mapping[Tuple[str, str], object]] = None) -> None:
+        """Replace the overrides applied (after the description's values) at the next run."""
+        self._resolve_parameters(parameters or {})
+
+    def close(self) -> None:
+        """Free instances kept alive by ``run(keep_instances=True)``."""
+        self._reset_ready = False
+        self._free()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
     def _last_log(self, comp: str) -> str:
-        for line in reversed(self.log):
-            if line.startswith(f"[{comp}]"):
-                return line.split("] ", 1)[1]
-        return ""
+        """The message that explains a failed call of ``comp``, on one line:
+        its last error-status message of its own (not the runtime's generic
+        "Fatal py exception" line that pythonfmu adds after it), else its last
+        message of any kind; the redundant "<Model> instance '<comp>': "
+        prefix is dropped."""
+        mine = [(st, text) for inst, st, text in self._log_records if inst == comp]
+        own = [text for st, text in mine if st >= 3 and not text.startswith(_RUNTIME_FATAL)]
+        text = own[-1] if own else (mine[-1][1] if mine else "")
+        text = _INSTANCE_PREFIX.sub("", text, count=1) if f"instance {comp!r}: " in text else text
+        return "; ".join(part.strip() for part in text.splitlines() if part.strip())
 
     def _check(self, c, fn: str, status: int, t: float):
         if status > _OK_OR_WARNING:
@@ -431,8 +476,8 @@ class Master:
                     fmu.setBoolean([v.valueReference], [value])
                 else:
                     fmu.setString([v.valueReference], [value])
-            except Exception:  # noqa: BLE001 - fmpy raises FMICallException
-                raise FmuCallError(comp, f"fmi2Set{v.type}({name}={value!r})", 3, 0.0,
+            except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
+                raise FmuCallError(comp, f"fmi2Set{v.type}({name}={value!r})", getattr(e, "status", 3), 0.0,
                                    self._last_log(comp)) from None
 
     def _initialize(self, start_time: float, stop_time: float):
@@ -444,8 +489,8 @@ class Master:
             c = self.comps[name]
             try:
                 c.fmu.enterInitializationMode()
-            except Exception:  # noqa: BLE001
-                raise FmuCallError(name, "fmi2EnterInitializationMode", 3, start_time,
+            except Exception as e:  # noqa: BLE001
+                raise FmuCallError(name, "fmi2EnterInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None
         self._layout()
         done = set()
@@ -455,8 +500,8 @@ class Master:
                 self._push(c, start_time)
             try:
                 c.fmu.exitInitializationMode()
-            except Exception:  # noqa: BLE001
-                raise FmuCallError(name, "fmi2ExitInitializationMode", 3, start_time,
+            except Exception as e:  # noqa: BLE001
+                raise FmuCallError(name, "fmi2ExitInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None
             self._pull(c, start_time)
             done.add(name)
@@ -465,8 +510,8 @@ class Master:
 
     # ------------------------------------------------------------------ run
     def run(self, stop_time: float, start_time: float = 0.0, progress: bool = False,
-            monitor: Optional[Callable[[np.ndarray, Dict[str, np.ndarray], int, int], Optional[Tuple[int, str]]]] = None
-            ) -> RunOutcome:
+            monitor: Optional[Callable[[np.ndarray, Dict[str, np.ndarray], int, int], Optional[Tuple[int, str]]]] = None,
+            keep_instances: bool = False) -> RunOutcome:
         """Simulate ``[start_time, stop_time]``; always frees every instance.
 
         ``monitor(time, data, k0, k1)`` is called every :data:`CHUNK` ticks
@@ -557,7 +602,16 @@ class Master:
         except FmuCallError as e:
             status, reason = "failed", str(e)
         finally:
-            self._free()
+            if keep_instances and status in ("ok", "stopped") and rec is not None:
+                for c in self.comps.values():
+                    try:
+                        c.fmu.terminate()
+                    except Exception:  # noqa: BLE001
+                        pass
+                self._reset_all()
+            else:
+                self._reset_ready = False
+                self._free()
         wall = _time.perf_counter() - wall0
         if rec is None:
             if status == "ok":

@@ -43,3 +43,23 @@ def test_profile2d_matches_reference(ssp_path, tmp_path):
 
 def test_paper_2hz_controller_matches_reference(ssp_path, tmp_path):
     _compare(ssp_path, tmp_path, None, 100.0, steps={"controller": 0.5})
+
+
+def test_batch_mode_reuses_instances_and_gives_the_same_numbers(ssp_path, tmp_path):
+    """keep_instances=True resets (fmi2Reset) instead of freeing; the next run
+    with other parameters equals a fresh master with those parameters."""
+    desc = ssp.read_ssp(ssp_path, None, extract_dir=tmp_path / "x")
+    before = live_instances()
+    fast = {("vehicle", "u0"): 3.0, ("controller", "u_ref"): 3.0}
+    with Master(desc) as m:
+        a = m.run(40.0, keep_instances=True)
+        assert live_instances() == before + 4          # kept alive, reset
+        m.set_parameters(fast)
+        b = m.run(40.0, keep_instances=True)
+    assert live_instances() == before
+    fresh_a = Master(desc).run(40.0)
+    fresh_b = Master(desc, parameters=fast).run(40.0)
+    for col in a.columns:
+        np.testing.assert_array_equal(a.data[col], fresh_a.data[col])
+        np.testing.assert_array_equal(b.data[col], fresh_b.data[col])
+    assert not np.array_equal(a.data["vehicle.x"], b.data["vehicle.x"])
