@@ -63,6 +63,26 @@ def test_jacobi_uses_values_transferred_at_the_previous_tick(mock_fmus, ratio):
     np.testing.assert_allclose(seen[ended], t[ended] - ratio * dt, atol=1e-12)
 
 
+def test_jacobi_transfers_between_slow_components_at_their_lcm(mock_fmus):
+    """libcosim's rule (fixed_step_algorithm.cpp, checked against libcosim in
+    test_interop_rules.py): a connection between decimations 3 and 5 is
+    transferred only every lcm(3, 5) = 15 ticks."""
+    dt = 0.02
+    p5 = ComponentDesc("probe5", mock_fmus["mock_probe"].name, "application/x-fmu-sharedlibrary", 5 * dt, [])
+    desc = _system(mock_fmus, 3 * dt, extra=[p5])
+    desc.connections.append(ConnectionDesc("probe", "seen", "probe5", "u"))
+    out = Master(desc, coupling="jacobi").run(1.2)
+    assert out.status == "ok", out.reason
+    k = np.arange(len(out.time))
+    ended = (k % 5 == 0) & (k > 0)
+    n_start = k[ended] - 5
+    # probe (r=3) outputs, at tick m, the clock value it saw at m - 3; probe5
+    # steps from n_start on the value transferred at the last multiple of 15
+    m = (n_start // 15) * 15
+    expect = np.where(m > 0, (m - 3) * dt, -1.0)      # -1: probe's initial 'seen'
+    np.testing.assert_allclose(out.data["probe5.seen"][ended], expect, atol=1e-12)
+
+
 def test_non_integer_ratio_is_refused(mock_fmus):
     with pytest.raises(MasterError, match=r"probe: step size 0\.03 s is not an integer multiple"):
         Master(_system(mock_fmus, 0.03))
