@@ -30,7 +30,30 @@ is that of the envelope, ``-u cos(theta) tan(gamma)``. The along-track
 coordinate assumes a straight track (the heading changes slowly on the
 missions here).
 
-Degraded modes and outlier rejection are documented in ``docs/conventions.md``.
+Optional outlier rejection (``outlier_gate = k > 0``, off by default; the
+full rule and its measured effect are in ``docs/reliability.md``): accepted
+hit points ``(S_j, z_j)`` are kept in the same ring buffer (only accepted
+ones). A new hit point ``(S_i, z_i)`` of beam i is compared with a Theil-Sen
+line through the stored points near it (within ``outlier_window`` of the
+stored point nearest to ``S_i``, at most 15, at least 5, else it is accepted
+unjudged) and rejected when its range residual
+
+    |z_i - z_line(S_i)| / max(sin(phi_i) - b cos(phi_i), 0.25)
+        > k * outlier_sigma + outlier_margin + outlier_slope * extrapolation
+
+(``phi_i = alpha_i - theta``, ``b`` the line's depth slope). A rejected
+return is accepted after all when ``outlier_confirm`` (closer returns:
+``outlier_confirm_closer``) rejected returns of the same beam in the last 4
+pings agree with it: a real change of the seabed repeats, a spike does not;
+the stored points near it that contradict it are then forgotten. A range
+that repeats bit for bit for ``stuck_pings - 1`` pings while the vehicle's
+depth or pitch changed, or another accepted beam's range changed, is
+rejected as stuck. Rejected beams degrade the extractor exactly like missing
+returns (fewer beams; none: hold and climb, ``bottom_lock`` false); when
+only beams more than 30 deg from vertical are left, the altitude is what the
+middle beam would measure against the stored seabed around the vehicle.
+
+Degraded modes are documented in ``docs/conventions.md`` (D10).
 """
 from __future__ import annotations
 
@@ -78,6 +101,36 @@ class ExtractorParams:
                                   "the envelope lets the vehicle come this much closer than h_d over a "
                                   "previewed feature (trades the error above before a rise against the "
                                   "error below on it)", "docs/conventions.md D14")
+    outlier_gate: float = param(0.0, "1",
+                                "outlier gate k: a return whose range residual against the seabed line fitted "
+                                "to earlier accepted hit points exceeds k*outlier_sigma + outlier_margin is "
+                                "rejected (0 = off)", "docs/reliability.md; mission value 3")
+    outlier_sigma: float = param(0.5, "m",
+                                 "range noise standard deviation assumed by the outlier gate",
+                                 "docs/reliability.md: the largest sounder noise considered (0.5 m)")
+    outlier_margin: float = param(1.0, "m",
+                                  "constant allowance of the outlier gate (heave, dead reckoning, "
+                                  "interpolation between hit points)", "docs/reliability.md")
+    outlier_window: float = param(10.0, "m",
+                                  "the gate's prediction is a line fitted to the accepted hit points within "
+                                  "this along-track distance of the new point (at least 5 points)",
+                                  "docs/reliability.md: about 10 pings of the forward beam at 2 m/s")
+    outlier_slope: float = param(0.2, "1",
+                                 "gate allowance per metre the new point lies beyond the fitted points "
+                                 "(change of seabed slope when extrapolating)", "docs/reliability.md")
+    outlier_confirm: int = param(2, "1",
+                                 "a return the gate rejects as farther than predicted is accepted when this many "
+                                 "rejected returns of the same beam in the last 4 pings agree with it (a real "
+                                 "change of the seabed repeats, a multipath spike does not)",
+                                 "docs/reliability.md")
+    outlier_confirm_closer: int = param(2, "1",
+                                        "as outlier_confirm, for a return closer than predicted (a possible "
+                                        "obstacle)", "docs/reliability.md")
+    stuck_pings: int = param(6, "1",
+                             "with the outlier gate on, a beam whose range repeats exactly for this many "
+                             "pings while the vehicle's depth or pitch or another beam's range changes is "
+                             "rejected as stuck (0 = no check)",
+                             "docs/reliability.md: 3 s at 2 Hz")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
@@ -99,6 +152,21 @@ class ExtractorParams:
         check_finite("preview_margin", self.preview_margin)
         if not 0.0 <= self.preview_margin < self.h_d:
             raise ParameterError("preview_margin", self.preview_margin, "must lie in [0, h_d)")
+        check_positive("outlier_window", self.outlier_window)
+        for n in ("outlier_gate", "outlier_sigma", "outlier_margin", "outlier_slope"):
+            check_finite(n, getattr(self, n))
+            if getattr(self, n) < 0:
+                raise ParameterError(n, getattr(self, n), "must be >= 0")
+        if isinstance(self.outlier_confirm, bool) or not isinstance(self.outlier_confirm, int) \
+                or self.outlier_confirm < 1:
+            raise ParameterError("outlier_confirm", self.outlier_confirm, "must be an integer >= 1")
+        if isinstance(self.outlier_confirm_closer, bool) or not isinstance(self.outlier_confirm_closer, int) \
+                or self.outlier_confirm_closer < 1:
+            raise ParameterError("outlier_confirm_closer", self.outlier_confirm_closer, "must be an integer >= 1")
+        if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
+            raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
+        if self.stuck_pings == 1:
+            raise ParameterError("stuck_pings", self.stuck_pings, "must be 0 (off) or >= 2")
         if not self.alpha1_deg < self.alpha2_deg < self.alpha3_deg:
             raise ParameterError("alpha2_deg", self.alpha2_deg,
                                  "beams must be ordered alpha1 < alpha2 < alpha3 (forward, middle, back)")
@@ -166,6 +234,15 @@ class TerrainExtractor:
         self._buf_z = [0.0] * _PREVIEW_CAPACITY   # and seabed depth (m)
         self._buf_n = 0
         self._buf_i = 0
+        self._rejected = [None, None, None]   # per beam: [(ping, S, z), ...] rejected recently
+        self._ping = 0
+        self._last_d = [None, None, None]     # per beam: previous valid range (stuck check)
+        self._same = [0, 0, 0]                # per beam: pings with an exactly repeated range
+        self._acc_prev = set()                # beams accepted on the previous ping
+        self._pose_prev = (None, None)        # (z, theta) at the previous ping
+        #: diagnostics (not FMU outputs): beams rejected so far by the gate / as stuck
+        self.rejected_outliers = 0
+        self.rejected_stuck = 0
 
     def _store(self, s_abs: float, z_seabed: float) -> None:
         i = self._buf_i
@@ -174,6 +251,109 @@ class TerrainExtractor:
         self._buf_i = (i + 1) % _PREVIEW_CAPACITY
         if self._buf_n < _PREVIEW_CAPACITY:
             self._buf_n += 1
+
+    def predict(self, s_abs: float):
+        """Seabed line near along-track position ``s_abs`` (m) fitted to the
+        stored accepted hit points within ``outlier_window`` of the stored
+        point nearest to ``s_abs`` (none within the window: ``None``).
+
+        A Theil-Sen line (median of pairwise slopes, clipped to ``slope_max``)
+        through the (at most 15) points nearest along track, so that a few bad
+        points cannot tilt the prediction.
+
+        Returns ``(z0, b, extra)``: the fitted depth at ``s_abs`` (m), the
+        depth slope ``dz/dS`` (positive = deeper ahead) and the distance (m)
+        from ``s_abs`` to the span of the points used (0 inside it); ``None``
+        with fewer than five points (no basis for a judgement)."""
+        p = self.params
+        w = p.outlier_window
+        bs, bz, n = self._buf_s, self._buf_z, self._buf_n
+        if n == 0:
+            return None
+        # the window is centred on the stored point nearest to s_abs, so that a
+        # point beyond the seabed seen so far is judged by extrapolating it
+        centre = min((bs[j] for j in range(n)), key=lambda sj: abs(sj - s_abs))
+        if abs(centre - s_abs) > w:
+            return None
+        pts = []
+        for j in range(n):
+            if abs(bs[j] - centre) <= w:
+                pts.append((bs[j] - s_abs, bz[j]))
+        if len(pts) > _FIT_POINTS:   # the points nearest along track
+            pts = sorted(pts, key=lambda q: abs(q[0]))[:_FIT_POINTS]
+        fit = _robust_line(pts, p.slope_max)
+        if fit is None:
+            return None
+        z0, b = fit
+        lo = min(x for x, _ in pts)
+        hi = max(x for x, _ in pts)
+        extra = lo if lo > 0.0 else (-hi if hi < 0.0 else 0.0)
+        return z0, b, extra
+
+    def _forget_near(self, s_abs, z_new, b, den, tol):
+        """Drop the stored points within ``outlier_window`` of ``s_abs`` that
+        disagree with a confirmed new point (the seabed changed there)."""
+        w = self.params.outlier_window
+        bs, bz = self._buf_s, self._buf_z
+        for j in range(self._buf_n):
+            x = bs[j] - s_abs
+            if -w <= x <= w and abs(bz[j] - z_new - b * x) / den > tol:
+                bs[j] = math.inf   # never selected again (ring buffer slot reused later)
+
+    def _gate(self, d, valid, s_hit, z_hit, phi, z, theta):
+        """Outlier and stuck-beam rejection (module docstring); returns the
+        accepted beam indices among ``valid``. ``phi[i] = alpha_i - theta``."""
+        p = self.params
+        base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        accepted = []
+        self._ping += 1
+        ping = self._ping
+        for i in range(3):
+            if not valid[i]:
+                continue
+            s_abs, zi = self._s + s_hit[i], z_hit[i]
+            pred = self.predict(s_abs)
+            b = 0.0 if pred is None else pred[1]
+            # range change per metre of depth residual along this beam (ray vs line);
+            # floored so that a grazing beam is judged by at most 4x its depth residual
+            den = math.sin(phi[i]) - b * math.cos(phi[i])
+            den = den if den > _GRAZING else _GRAZING
+            ok = pred is None or abs(zi - pred[0]) / den <= base + p.outlier_slope * pred[2]
+            history = [h for h in (self._rejected[i] or ()) if ping - h[0] <= _CONFIRM_PINGS]
+            if not ok:
+                # a real change of the seabed repeats, a multipath spike does not: count
+                # the rejected returns of this beam in the last pings that agree with this one
+                agree = sum(1 for _, sc, zc in history if abs(zi - zc - b * (s_abs - sc)) / den <= base)
+                ok = agree >= (p.outlier_confirm_closer if zi < pred[0] else p.outlier_confirm)
+                if ok:   # confirmed: the stored points near here that contradict it are stale
+                    self._forget_near(s_abs, zi, b, den, base)
+            if ok:
+                accepted.append(i)
+                self._rejected[i] = None
+            else:
+                self.rejected_outliers += 1
+                self._rejected[i] = history + [(ping, s_abs, zi)]
+        # stuck check: a range that repeats bit for bit while the vehicle's depth or
+        # pitch changed, or while another beam accepted on both pings changed its range,
+        # for stuck_pings - 1 pings in a row
+        prev_acc, (pz, pth) = self._acc_prev, self._pose_prev
+        moved = pz is not None and (abs(z - pz) > _STUCK_POSE_Z or abs(theta - pth) > _STUCK_POSE_THETA)
+        changed = [i in accepted and i in prev_acc and d[i] != self._last_d[i] for i in range(3)]
+        for i in range(3):
+            if not valid[i]:
+                continue
+            if self._last_d[i] is not None and d[i] == self._last_d[i] \
+                    and (moved or any(changed[j] for j in range(3) if j != i)):
+                self._same[i] += 1
+            else:
+                self._same[i] = 0
+            self._last_d[i] = d[i]
+        self._acc_prev, self._pose_prev = set(accepted), (z, theta)
+        if p.stuck_pings >= 2:
+            for i in [i for i in accepted if self._same[i] >= p.stuck_pings - 1]:
+                accepted.remove(i)
+                self.rejected_stuck += 1
+        return accepted
 
     def envelope(self):
         """Safety envelope over the stored points ahead (D14): ``z_env`` (m),
@@ -215,18 +395,33 @@ class TerrainExtractor:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
 
-        if not idx:
-            return self._lost(z, u)
-
         # hit points in the track's vertical plane (eq 7), s forward of the vehicle
         s_hit = [0.0, 0.0, 0.0]
         z_hit = [0.0, 0.0, 0.0]
         for i in idx:
             s_hit[i] = d[i] * math.cos(a[i] - theta)
             z_hit[i] = z + d[i] * math.sin(a[i] - theta)
+        gate = p.outlier_gate > 0.0
+        if gate:
+            idx = self._gate(d, [i in idx for i in range(3)], s_hit, z_hit, [ai - theta for ai in a], z, theta)
+            for i in idx:   # accepted points are the gate's reference (and the preview's)
+                self._store(self._s + s_hit[i], z_hit[i])
+
+        if not idx:
+            return self._lost(z, u)
         # altitude from the beam nearest vertical (eq 6)
         ib = min(idx, key=lambda i: abs(a[i] - theta - 0.5 * math.pi))
         h = d[ib] * math.sin(a[ib] - theta)
+        if gate and abs(a[ib] - theta - 0.5 * math.pi) > _SLANTED:
+            # only slanted beams left: what the middle beam would have measured,
+            # from the line through the accepted hit points around the vehicle
+            # (earlier forward-beam hits), if they cover it
+            mem = self.predict(self._s)
+            if mem is not None and mem[2] <= _MEMORY_EXTRAPOLATION:
+                phi2 = a[1] - theta
+                den = math.sin(phi2) - mem[1] * math.cos(phi2)
+                if den > _GRAZING and mem[0] > z:
+                    h = (mem[0] - z) / den * math.sin(phi2)
 
         def slope(i, j):  # elevation slope between hit i (ahead) and j (behind)
             ds = s_hit[i] - s_hit[j]
@@ -257,8 +452,9 @@ class TerrainExtractor:
         z_d = z - h_e
         z_d_rate = -u * k
         if p.preview:
-            for i in idx:
-                self._store(self._s + s_hit[i], z_hit[i])
+            if not gate:
+                for i in idx:
+                    self._store(self._s + s_hit[i], z_hit[i])
             z_env = self.envelope()
             if z_env is not None and z_env < z_d:
                 z_d = z_env
@@ -279,6 +475,52 @@ class TerrainExtractor:
 
 #: Hit points kept for the preview envelope (3 per ping: 64 pings, 32 s at 2 Hz).
 _PREVIEW_CAPACITY = 192
+
+def _median(v):
+    v = sorted(v)
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+
+
+def _robust_line(pts, slope_max):
+    """Theil-Sen line ``z = z0 + b x`` through ``[(x, z), ...]``: ``b`` the
+    median of the pairwise slopes (pairs at least 0.2 m apart; clipped to
+    ``+-slope_max``; 0 without such pairs), ``z0`` the median of ``z - b x``.
+    About a quarter of the points can be outliers without tilting it.
+    ``None`` with fewer than ``_MIN_POINTS`` points."""
+    n = len(pts)
+    if n < _MIN_POINTS:
+        return None
+    slopes = [(pts[j][1] - pts[i][1]) / (pts[j][0] - pts[i][0])
+              for i in range(n) for j in range(i + 1, n) if abs(pts[j][0] - pts[i][0]) > 0.2]
+    b = _median(slopes) if slopes else 0.0
+    b = slope_max if b > slope_max else (-slope_max if b < -slope_max else b)
+    return _median([zj - b * x for x, zj in pts]), b
+
+
+#: Points (nearest along track) the gate's line is fitted to, and the fewest
+#: that make a prediction (with fewer the gate accepts: no basis to judge).
+_FIT_POINTS = 15
+_MIN_POINTS = 5
+
+
+#: Stuck check: a change of depth (m) or pitch (rad) between pings after which
+#: a real range cannot repeat bit for bit.
+_STUCK_POSE_Z = 1e-4
+_STUCK_POSE_THETA = 1e-6
+
+#: Rejected returns older than this many pings do not confirm a new one.
+_CONFIRM_PINGS = 4
+
+#: With the gate on, a beam further than this from vertical (rad) does not give
+#: the altitude while the stored hit points cover the seabed under the vehicle.
+_SLANTED = math.radians(30.0)
+#: ... within this extrapolation distance (m).
+_MEMORY_EXTRAPOLATION = 2.0
+
+#: Floor of the range sensitivity sin(phi) - b cos(phi) of the outlier gate:
+#: a beam grazing the seabed is judged by at most 4x its depth residual.
+_GRAZING = 0.25
 
 #: Sonar ping period used to advance the held command while the bottom is lost (s).
 _PING_PERIOD = 0.5

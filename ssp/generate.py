@@ -78,7 +78,8 @@ PROFILE2D_GOAL_X = 1200.0
 #: Tuned mission values of the depth loop (docs/results.md, "Closed loop
 #: (reference loop)"). The FMU defaults stay the paper's (SPEC section 2); these
 #: apply to every mission through the default parameter sets.
-TUNED_EXTRACTOR = (("T", 0.5), ("preview", 1), ("preview_climb_deg", 15.0), ("preview_horizon", 40.0))
+TUNED_EXTRACTOR = (("T", 0.5), ("preview", 1), ("preview_climb_deg", 15.0), ("preview_horizon", 40.0),
+                   ("outlier_gate", 3.0))   # outlier rejection on (docs/reliability.md)
 TUNED_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.5), ("theta_max", math.radians(30.0)),
                     ("zd_extrapolate", 1))
 
@@ -178,7 +179,8 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("mode", "parameter", "Integer")
         + _c("T", "parameter", "Real", "s") + _c("preview", "parameter", "Integer")
         + _c("preview_climb_deg", "parameter", "Real", "deg")
-        + _c("preview_horizon", "parameter", "Real", "m"))),
+        + _c("preview_horizon", "parameter", "Real", "m")
+        + _c("outlier_gate", "parameter", "Real", "1"))),
     Component("controller", "BacksteppingController", "back-stepping depth control (eq 21)", tuple(
         _c("z_d z", "input", "Real", "m") + _c("theta", "input", "Real", "rad")
         + _c("q", "input", "Real", "rad/s") + _c("u w", "input", "Real", "m/s")

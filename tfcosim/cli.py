@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -140,14 +141,24 @@ def main(argv=None) -> int:
     try:
         return args.execute(args)
     except KeyboardInterrupt:
-        print("tfcosim: interrupted", file=sys.stderr)
+        print(f"tfcosim {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except (ValueError, KeyError, FileNotFoundError, OSError) as e:
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        if isinstance(e, KeyError):
-            msg = msg.strip("'\"")
-        print(f"tfcosim {args.command}: {msg}", file=sys.stderr)
+        print(f"tfcosim {args.command}: {_one_line(e)}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Exception as e:  # noqa: BLE001 - a bug must still end in one line and a status
+        if os.environ.get("TFCOSIM_TRACEBACK"):
+            raise
+        print(f"tfcosim {args.command}: internal error: {type(e).__name__}: {_one_line(e)} "
+              "(set TFCOSIM_TRACEBACK=1 for the traceback)", file=sys.stderr)
+        return EXIT_RUN_FAILED
+
+
+def _one_line(e: BaseException) -> str:
+    """The first line of an exception's message (KeyError quotes removed)."""
+    text = str(e).strip()
+    msg = text.splitlines()[0] if text else type(e).__name__
+    return msg.strip("'\"") if isinstance(e, KeyError) else msg
 
 
 if __name__ == "__main__":

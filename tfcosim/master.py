@@ -48,6 +48,65 @@ _RUNTIME_FATAL = "Fatal py exception encountered"
 _INSTANCE_PREFIX = re.compile(r"^\w+ instance '[^']*': ")
 
 
+class _SigintGuard:
+    """SIGINT handler for the duration of a run (main thread only).
+
+    The FMUs run Python code in this interpreter; a KeyboardInterrupt raised
+    inside an FMU callback becomes fmi2Fatal and the pythonfmu runtime drops
+    the instance's objects (docs/fmus.md). So the first Ctrl-C only sets
+    :attr:`hit`; the run stops at the next check (every :data:`CHUNK` ticks)
+    with status "interrupted" and every instance is freed normally. A second
+    Ctrl-C raises KeyboardInterrupt as usual.
+    """
+
+    def __init__(self):
+        self.hit = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            try:
+                if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:   # respect an ignored SIGINT
+                    self._previous = signal.signal(signal.SIGINT, self._handle)
+            except (ValueError, OSError, TypeError):  # pragma: no cover - embedded interpreters
+                self._previous = None
+
+    def _handle(self, signum, frame):
+        if self.hit:
+            raise KeyboardInterrupt
+        self.hit = True
+
+    def restore(self):
+        if self._previous is not None:
+            try:
+                signal.signal(signal.SIGINT, self._previous)
+            except (ValueError, OSError, TypeError):  # pragma: no cover
+                pass
+            self._previous = None
+
+
+def _check_pythonfmu(comp: str, path: Path, md) -> None:
+    """Refuse a pythonfmu FMU whose wrapper module is missing: the pythonfmu
+    0.7 runtime crashes the host process (SIGSEGV in fmi2Instantiate) when
+    ``resources/slavemodule.txt`` is missing or empty or names a module that
+    is not in ``resources/`` (an import error *inside* the module is reported
+    properly, as a failed fmi2Instantiate)."""
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            marker = "resources/slavemodule.txt"
+            if marker not in names and "pythonfmu" not in (md.generationTool or "").lower():
+                return
+            lines = z.read(marker).decode("utf-8", "replace").split() if marker in names else []
+    except (OSError, zipfile.BadZipFile) as e:
+        raise MasterError(f"{comp}: cannot read FMU {path.name}: {e}") from None
+    if not lines:
+        raise MasterError(f"{comp}: {path.name} is a pythonfmu FMU without a module name in {marker}")
+    module = lines[0]
+    if f"resources/{module}.py" not in names and f"resources/{module}/__init__.py" not in names:
+        raise MasterError(f"{comp}: {path.name}: {marker} names module {module!r}, "
+                          f"but resources/{module}.py is missing")
+
+
 def live_instances() -> int:
     """Number of FMU instances created by any Master and not yet freed."""
     return len(_live)
@@ -160,6 +219,7 @@ class Master:
                 raise MasterError(f"{cd.name}: cannot read FMU {c.fmu_path.name}: {e}") from None
             if c.md.coSimulation is None:
                 raise MasterError(f"{cd.name}: {c.fmu_path.name} does not support co-simulation")
+            _check_pythonfmu(cd.name, c.fmu_path, c.md)
             c.vars = {v.name: v for v in c.md.modelVariables}
             c.step_decl = cd.step_size
             comps[cd.name] = c
@@ -330,9 +390,15 @@ class Master:
             c = self.comps[name]
             unzip = extract(str(c.fmu_path))
             self._unzipped.append(unzip)
-            c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
-                              modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
-            c.fmu.instantiate(callbacks=cb, loggingOn=True)
+            try:
+                c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
+                                  modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
+                c.fmu.instantiate(callbacks=cb, loggingOn=True)
+            except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception (no binary, bad binary, NULL)
+                text = str(e).replace(str(unzip).rstrip("/\\") + "/", "").strip()
+                log = self._last_log(name)
+                raise MasterError(f"{name}: cannot instantiate {c.fmu_path.name}: {text}"
+                                  + (f": {log}" if log else "")) from None
             c.alive = True
             _live.add(id(c))
 
@@ -530,6 +596,7 @@ class Master:
         wall0 = _time.perf_counter()
         status, reason, last_row = "ok", "", 0
         rec = None
+        guard = self._sigint = _SigintGuard()   # Ctrl-C -> stop at the next chunk (see _SigintGuard)
         try:
             self._instantiate()
             self._initialize(start_time, stop_time)
@@ -570,10 +637,50 @@ class Master:
                                 if fn(hnd, vr, m, ptr) > _OK_OR_WARNING:
                                     self._pull(c, t + h)
                     else:
-                        t = start_time + n * dt
+                        # libcosim 0.11 fixed_step_algorithm.cpp (verified with
+                        # mock FMUs, tests/tfcosim/test_interop_rules.py): due
+                        # components step from t_n on the values transferred so
+                        # far; after tick n a connection is transferred when
+                        # (n + 1) % lcm(r_src, r_dst) == 0 (at n = 0: all of
+                        # them, from the initial values). Each destination keeps
+                        # its last transferred inputs in its own buffers. Time
+                        # as libcosim computes it: integer nanoseconds, t_n =
+                        # ns / 1e9 and h = t_(n+r) - t_n (+-1 ulp on h; the
+                        # closed loop amplifies such differences, so matching
+                        # libcosim over a whole mission needs them bit-equal).
+                        if n == 0:
+                            jac_ns0, jac_dns = int(round(start_time * 1e9)), int(round(dt * 1e9))
+                            jac_sets, jac_moves = {}, []
+                            ct_of = {"Real": ctypes.c_double, "Boolean": ctypes.c_int,
+                                     "Integer": ctypes.c_int}
+                            for c in comps:
+                                jac_sets[c.name] = []
+                                for ty in _FMI_TYPES:
+                                    lk = [(s, sv, dv) for s, sv, d, dv in self.links
+                                          if d == c.name and dv.type == ty]
+                                    if not lk:
+                                        continue
+                                    Yt = self.Y[ty]
+                                    src = np.array([self.comps[s].out[ty][0]
+                                                    + [v.name for v in self.comps[s].out[ty][1]].index(sv.name)
+                                                    for s, sv, dv in lk], np.intp)
+                                    buf = Yt[src].copy()
+                                    vr = (ctypes.c_uint * len(lk))(*[dv.valueReference for s, sv, dv in lk])
+                                    ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ct_of[ty]))
+                                    fn = getattr(c.fmu.dll, f"fmi2Set{ty}")
+                                    jac_sets[c.name].append((fn, f"fmi2Set{ty}", vr, len(lk), ptr, buf))
+                                    lcms = np.array([math.lcm(self.comps[s].ratio, c.ratio) for s, sv, dv in lk])
+                                    for L in sorted(set(lcms.tolist())):
+                                        sel = np.flatnonzero(lcms == L)
+                                        jac_moves.append((L, buf, sel, Yt, src[sel]))
+                        t = (jac_ns0 + n * jac_dns) / 1e9
                         for c, r, h, step, hnd in plan:
                             if n % r == 0:
-                                push(c, t)
+                                for fn, label, vr, m, ptr, buf in jac_sets[c.name]:
+                                    st = fn(hnd, vr, m, ptr)
+                                    if st > _OK_OR_WARNING:
+                                        self._check(c, label, st, t)
+                                h = (jac_ns0 + (n + r) * jac_dns) / 1e9 - t
                                 st = step(hnd, t, h, 1)
                                 if st > _OK_OR_WARNING:
                                     self._check(c, "fmi2DoStep", st, t)
@@ -581,6 +688,9 @@ class Master:
                         for c, r, h, step, hnd in plan:
                             if n1 % r == 0:
                                 pull(c, start_time + n1 * dt)
+                        for L, buf, sel, Yt, src in jac_moves:
+                            if n1 % L == 0:
+                                buf[sel] = Yt[src]
                     row = rec[n + 1]
                     row[:nr] = Yr
                     row[nr:nr + nb] = Yb
@@ -601,7 +711,10 @@ class Master:
             status, reason = "interrupted", f"interrupted by the user at t={start_time + last_row * dt:g} s"
         except FmuCallError as e:
             status, reason = "failed", str(e)
+            if guard.hit or "KeyboardInterrupt" in reason:   # a Ctrl-C that landed inside an FMU
+                status, reason = "interrupted", f"interrupted by the user at t={start_time + last_row * dt:g} s"
         finally:
+            guard.restore()
             if keep_instances and status in ("ok", "stopped") and rec is not None:
                 for c in self.comps.values():
                     try:
@@ -655,6 +768,8 @@ class Master:
             t = start_time + row * self.base_step
             return (max(row - 1, 0), "failed",
                     f"non-finite value in {self._rec_columns[int(bad_c)]} at t={t:g} s")
+        if self._sigint.hit:
+            return (k1, "interrupted", f"interrupted by the user at t={start_time + k1 * self.base_step:g} s")
         if monitor is not None:
             time = start_time + np.arange(k1 + 1) * self.base_step
             data = {col: rec[:k1 + 1, i] for i, col in enumerate(self._rec_columns)}

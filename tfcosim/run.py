@@ -21,7 +21,7 @@ from .master import COUPLINGS, Master, MasterError, RunOutcome
 from .results import write_csv, write_json
 
 __all__ = ["RunConfig", "RunResult", "run_mission", "parse_set", "ENGINES", "SCENARIOS",
-           "default_ssp_path", "ensure_built", "RunError"]
+           "default_ssp_path", "ensure_built", "RunError", "SetupError"]
 
 ENGINES = ("fmpy", "reference", "libcosim", "ecos")
 #: scenario name -> parameter set (SSV) inside the SSP; None = the archive's own bindings
@@ -36,6 +36,14 @@ STOP_TIME_MARGIN = 1.10
 
 class RunError(ValueError):
     """Bad run configuration (one line, names the option and the value)."""
+
+
+class SetupError(RunError):
+    """An FMU rejected the system before the first step (instantiation,
+    parameters, initialisation): bad input, nothing was simulated. The message
+    is the master's one line with the FMU's own log message, e.g.
+    ``vehicle: fmi2ExitInitializationMode returned fatal at t=0 s: parameter
+    m=0.0 is invalid: must be > 0``."""
 
 
 def default_ssp_path() -> Path:
@@ -201,12 +209,13 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         params = dict(desc.parameters)
         params.update(overrides)
         stop = _stop_time(cfg, params, desc.stop_time)
-        out_dir = Path(out_dir) if out_dir else _new_out_dir()
-        out_dir.mkdir(parents=True, exist_ok=True)
 
         terrain = str(params.get(("sounders", "terrain"), "table3"))
         sounder_res = tmp / "_sounder_resources"
-        seabed = load_seabed(terrain, search_dirs=_fmu_resource_dirs(desc, "sounders", sounder_res))
+        try:
+            seabed = load_seabed(terrain, search_dirs=_fmu_resource_dirs(desc, "sounders", sounder_res))
+        except ValueError as e:   # SeabedError: name the FMU's resources, not our temporary copy
+            raise RunError(str(e).replace(str(sounder_res / "resources"), "<SounderArray.fmu>/resources")) from None
         h_d = float(params.get(("extractor", "h_d"), 10.0))
         goal = (float(params.get(("controller", "x_goal"), 400.0)),
                 float(params.get(("controller", "y_goal"), 400.0)))
@@ -217,7 +226,7 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         def monitor(time, data, k0, k1):
             x, y = data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1]
             if cfg.stop_on_contact:
-                alt = altitude_true(seabed, x, y, data["vehicle.z"][k0:k1 + 1])
+                alt = _altitude(seabed, x, y, data["vehicle.z"][k0:k1 + 1])
                 bad = np.flatnonzero(alt < HULL_RADIUS_M)
                 if bad.size:
                     row = k0 + int(bad[0])
@@ -229,18 +238,36 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
                     return row, f"goal reached at t={time[row]:g} s", "ok"
             return None
 
+        out_dir = Path(out_dir) if out_dir else _new_out_dir()
+        created = _mkdir(out_dir)
         wall0 = _time.perf_counter()
-        outcome = _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir)
+        try:
+            outcome = _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir)
+        except BaseException:
+            _remove_if_empty(created)
+            raise
         wall = _time.perf_counter() - wall0
+        if outcome.status == "failed" and not len(outcome.time):
+            # rejected before the first step (an FMU refused a parameter or
+            # its initial inputs): bad input, nothing to write
+            _remove_if_empty(created)
+            raise SetupError(outcome.reason)
 
         # evaluation on the base grid, from the same seabed model
         cols = list(outcome.columns)
         if outcome.data:
-            alt = altitude_true(seabed, outcome.data["vehicle.x"], outcome.data["vehicle.y"],
-                                outcome.data["vehicle.z"])
+            alt = _altitude(seabed, outcome.data["vehicle.x"], outcome.data["vehicle.y"],
+                            outcome.data["vehicle.z"])
             outcome.data["altitude_true"] = alt
             cols.append("altitude_true")
-            summ = summarize(outcome.time, alt, h_d, outcome.data["vehicle.x"], outcome.data["vehicle.y"], goal)
+            ok = np.isfinite(alt)   # NaN where the vehicle is outside a gridded terrain
+            if ok.any():
+                summ = summarize(outcome.time[ok], alt[ok], h_d, outcome.data["vehicle.x"][ok],
+                                 outcome.data["vehicle.y"][ok], goal)
+            else:
+                summ = summarize(np.zeros(1), np.full(1, np.nan), h_d, np.zeros(1), np.zeros(1), goal)
+            if not ok.all():
+                summ["rows_outside_terrain"] = int(np.count_nonzero(~ok))
         else:
             summ = summarize(np.zeros(1), np.full(1, np.nan), h_d, np.zeros(1), np.zeros(1), goal)
         summ.update({
@@ -258,8 +285,9 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         if outcome.data:
             summ["lost_bottom_lock_pings"] = _lost_lock_count(outcome)
             summ["stern_plane_saturation_fraction"] = _saturation_fraction(outcome, params)
-        write_csv(out_dir / "results.csv", outcome.time, outcome.data, cols)
-        write_json(out_dir / "summary.json", summ)
+        with _sigint_deferred():   # a Ctrl-C now waits until both files are complete
+            write_csv(out_dir / "results.csv", outcome.time, outcome.data, cols)
+            write_json(out_dir / "summary.json", summ)
         if cfg.plots and outcome.data and len(outcome.time) > 2:
             from .plots import plot_run
             try:
@@ -270,6 +298,69 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         return RunResult(out_dir, summ, outcome)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _altitude(seabed, x, y, z) -> np.ndarray:
+    """True altitude (m) at every sample; NaN where the vehicle is outside a
+    gridded seabed (the run then stops with the SounderArray's error, but the
+    vehicle may have left the grid up to one sonar period earlier)."""
+    from components.seabed import SeabedOutOfBounds
+    from .evaluate import altitude_true
+    x, y, z = (np.asarray(a, float) for a in (x, y, z))
+    try:
+        return altitude_true(seabed, x, y, z)
+    except SeabedOutOfBounds:
+        x0, x1, y0, y1 = seabed.bounds
+        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        out = np.full(x.shape, np.nan)
+        if inside.any():
+            out[inside] = altitude_true(seabed, x[inside], y[inside], z[inside])
+        return out
+
+
+def _mkdir(path: Path) -> Optional[Path]:
+    """Create ``path`` (and parents); return it if this call created it."""
+    existed = path.exists()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RunError(f"--out {path}: cannot create the folder ({e.strerror or e})") from None
+    if not path.is_dir():
+        raise RunError(f"--out {path}: not a folder")
+    return None if existed else path
+
+
+def _remove_if_empty(path: Optional[Path]) -> None:
+    if path is not None:
+        try:
+            path.rmdir()
+        except OSError:
+            pass
+
+
+class _sigint_deferred:
+    """Hold SIGINT while result files are written; re-raise it afterwards."""
+
+    def __enter__(self):
+        import signal
+        import threading
+        self._got, self._prev = False, None
+        if threading.current_thread() is threading.main_thread():
+            prev = signal.getsignal(signal.SIGINT)
+            if prev is not signal.SIG_IGN:
+                self._prev = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self._got = True
+
+    def __exit__(self, *exc):
+        import signal
+        if self._prev is not None:
+            signal.signal(signal.SIGINT, self._prev)
+        if self._got and exc[0] is None:
+            raise KeyboardInterrupt
+        return False
 
 
 def _fmu_resource_dirs(desc, comp: str, dest: Path) -> Tuple[Path, ...]:

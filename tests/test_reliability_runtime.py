@@ -1,0 +1,233 @@
+"""Run-time reliability (issue 8): Ctrl-C, determinism, sensor-fault
+survival of the Table 3 mission, and checkpoint / resume of the four FMUs
+through fmpy. Bad inputs and run-time failures of single FMUs are in
+``test_reliability.py``; the numbers are discussed in docs/reliability.md."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+FAULTS = ["--set", "sounders.dropout_prob=0.5", "--set", "sounders.noise_std=0.5", "--set", "sounders.seed=1"]
+
+
+def _tfcosim(args, tmpdir, **kw):
+    env = dict(os.environ, TMPDIR=str(tmpdir))
+    return subprocess.Popen([sys.executable, "-m", "tfcosim", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, **kw)
+
+
+def test_ctrl_c_stops_cleanly_with_complete_partial_results(ssp_path, tmp_path):
+    out, tmpdir = tmp_path / "run", tmp_path / "tmp"
+    tmpdir.mkdir()
+    p = _tfcosim(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "3000", "--no-plots",
+                  "--quiet"], tmpdir, cwd=tmp_path)
+    # wait until the FMUs are instantiated (fmpy's extraction folders appear), then a bit
+    t0 = time.monotonic()
+    while not any(d.name.startswith("tmp") for d in tmpdir.iterdir()):
+        assert p.poll() is None and time.monotonic() - t0 < 60, p.communicate()
+        time.sleep(0.05)
+    time.sleep(1.5)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert err.strip().count("\n") == 0 and "interrupted by the user at t=" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    t_end = summary["t_end_s"]
+    assert 0.0 < t_end < 3000.0 and f"t={t_end:g} s" in summary["reason"]
+    text = (out / "results.csv").read_text()
+    assert text.endswith("\n")                                  # no half line
+    lines = text.splitlines()
+    assert len({len(line.split(",")) for line in lines}) == 1
+    assert float(lines[-1].split(",")[0]) == pytest.approx(t_end)
+    assert len(lines) - 1 == round(t_end / 0.02) + 1
+    assert sorted(f.name for f in out.iterdir()) == ["results.csv", "summary.json"]   # no temporary files
+    assert list(tmpdir.iterdir()) == []                         # extraction folders removed
+
+
+def test_same_ssp_parameters_and_seed_give_byte_identical_results(ssp_path, tmp_path):
+    runs = []
+    for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):
+        out = tmp_path / name
+        args = ["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "60", "--no-plots",
+                "--quiet", *FAULTS[:-1], f"sounders.seed={seed}", "--set", "sounders.spike_prob=0.1"]
+        runs.append((out, _tfcosim(args, tmp_path)))
+    for out, p in runs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    a, b, c = ((out / "results.csv").read_bytes() for out, _ in runs)
+    assert a == b                       # summary.json holds the wall time: compare results.csv only
+    assert a != c                       # and the seed matters
+
+
+def test_table3_mission_survives_half_dropout_and_half_metre_noise(ssp_path, tmp_path):
+    """`tfcosim run --set sounders.dropout_prob=0.5 --set sounders.noise_std=0.5
+    --set sounders.seed=1` (the numbers are in docs/reliability.md)."""
+    from tfcosim.run import RunConfig, parse_set, run_mission
+    cfg = RunConfig(ssp=ssp_path, sets=parse_set(FAULTS[1::2]), progress=False, plots=False)
+    res = run_mission(cfg, tmp_path / "faults")
+    s = res.summary
+    assert res.ok and s["reached_goal"] and not s["collided"], s["reason"]
+    assert s["min_clearance_m"] > 8.0
+    assert s["max_error_below_m"] < 1.5           # the unsafe side stays small
+    assert s["rms_altitude_error_m"] < 2.0
+    assert s["lost_bottom_lock_pings"] > 50       # the faults were there: all three beams lost at times
+
+
+# --------------------------------------------------------------------------- checkpoint / resume
+class _System:
+    """The four FMUs run by hand with fmpy on the gauss-seidel schedule of
+    docs/architecture.md (tick n: due components step over their period,
+    in data-flow order, reading what their sources produced in this tick)."""
+
+    ORDER = ("vehicle", "sounders", "extractor", "controller")
+
+    def __init__(self, desc, tmp):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        self.desc = desc
+        self.fmu, self.vars, self.ratio = {}, {}, {}
+        for name in self.ORDER:
+            c = desc.component(name)
+            unzip = extract(str(desc.component_path(name)), unzipdir=str(tmp / name))
+            md = read_model_description(unzip)
+            self.vars[name] = {v.name: v for v in md.modelVariables}
+            self.ratio[name] = int(round(c.step_size / desc.base_step))
+            f = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName=name)
+            f.instantiate(loggingOn=False)
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            self.fmu[name] = f
+        for (comp, var), value in desc.parameters.items():
+            self._set(comp, var, value)
+        self.links = [(cn.start_element, cn.start_connector, cn.end_element, cn.end_connector)
+                      for cn in desc.connections]
+        for name in self.ORDER:
+            self._inputs(name)
+            self.fmu[name].exitInitializationMode()
+        self.n = 0
+
+    def _set(self, comp, var, value):
+        v, f = self.vars[comp][var], self.fmu[comp]
+        {"Real": f.setReal, "Integer": f.setInteger, "Boolean": f.setBoolean,
+         "String": f.setString}[v.type]([v.valueReference], [value])
+
+    def _get(self, comp, var):
+        v, f = self.vars[comp][var], self.fmu[comp]
+        return {"Real": f.getReal, "Integer": f.getInteger, "Boolean": f.getBoolean}[v.type]([v.valueReference])[0]
+
+    def _inputs(self, name):
+        for s, sv, d, dv in self.links:
+            if d == name:
+                self._set(d, dv, self._get(s, sv))
+
+    def step(self, ticks):
+        """Advance ``ticks`` base steps; returns the vehicle state and the
+        command after each tick."""
+        dt, rows = self.desc.base_step, []
+        for _ in range(ticks):
+            n1 = self.n + 1
+            for name in self.ORDER:
+                r = self.ratio[name]
+                if n1 % r == 0:
+                    self._inputs(name)
+                    self.fmu[name].doStep(currentCommunicationPoint=(n1 - r) * dt, communicationStepSize=r * dt)
+            self.n = n1
+            rows.append([self._get("vehicle", v) for v in ("x", "z", "theta", "w")]
+                        + [self._get("extractor", "z_d"), self._get("controller", "delta_s"),
+                           self._get("sounders", "d1")])
+        return np.array(rows)
+
+    def get_state(self):
+        return {name: f.getFMUState() for name, f in self.fmu.items()}, self.n
+
+    def set_state(self, snapshot):
+        states, self.n = snapshot
+        for name, f in self.fmu.items():
+            f.setFMUState(states[name])
+
+    def close(self):
+        for f in self.fmu.values():
+            f.terminate()
+            f.freeInstance()
+
+
+def test_system_checkpoint_and_resume_through_fmpy_gives_the_same_numbers(ssp_path, tmp_path):
+    """Run 30 s, take fmi2GetFMUstate of all four FMUs, run 20 s, restore,
+    run the same 20 s again: bit-identical, also with noise and dropouts
+    (the sounders' random generator is part of the state)."""
+    from tfcosim import ssp
+    desc = ssp.read_ssp(ssp_path, extract_dir=tmp_path / "ssp")
+    desc.parameters.update({("sounders", "noise_std"): 0.5, ("sounders", "dropout_prob"): 0.3,
+                            ("sounders", "seed"): 7})
+    system = _System(desc, tmp_path)
+    try:
+        system.step(1500)
+        snap = system.get_state()
+        first = system.step(1000)
+        system.set_state(snap)
+        again = system.step(1000)
+        assert np.array_equal(first, again)
+        assert np.ptp(first[:, 1]) > 0.1              # the vehicle did move in depth meanwhile
+        # and a second restore of the same snapshot still works
+        system.set_state(snap)
+        assert np.array_equal(system.step(250), first[:250])
+    finally:
+        system.close()
+
+
+# --------------------------------------------------------------------------- survey for the docs
+SURVEY = [   # (scenario, --set overrides) on the Table 3 mission, fmpy master
+    ("no faults", []),
+    ("noise 0.5 m", ["sounders.noise_std=0.5"]),
+    ("dropout 50 %", ["sounders.dropout_prob=0.5"]),
+    ("noise 0.5 m + dropout 50 %", ["sounders.noise_std=0.5", "sounders.dropout_prob=0.5"]),
+    ("spikes 20 % (+-10 m)", ["sounders.spike_prob=0.2"]),
+    ("stuck forward beam", ["sounders.stuck_beam=1", "sounders.noise_std=0.1"]),
+    ("stuck middle beam", ["sounders.stuck_beam=2", "sounders.noise_std=0.1"]),
+    ("stuck back beam", ["sounders.stuck_beam=3", "sounders.noise_std=0.1"]),
+    ("range window 0.5-25 m, start 15 m up", ["sounders.range_max=25", "vehicle.z0=85"]),
+    ("noise 0.5 + dropout 50 % + spikes 10 %", ["sounders.noise_std=0.5", "sounders.dropout_prob=0.5",
+                                               "sounders.spike_prob=0.1"]),
+]
+
+
+def survey(ssp_path, seeds=(1,), scenarios=SURVEY, out=None):
+    """Markdown rows: each scenario with the outlier gate off and on (mission default)."""
+    import tempfile
+    from tfcosim.run import RunConfig, parse_set, run_mission
+    rows = []
+    for name, sets in scenarios:
+        for seed in seeds:
+            cells = []
+            for gate in ("0", None):
+                items = sets + [f"sounders.seed={seed}"] + ([f"extractor.outlier_gate={gate}"] if gate else [])
+                cfg = RunConfig(ssp=Path(ssp_path), sets=parse_set(items), progress=False, plots=False)
+                with tempfile.TemporaryDirectory() as d:
+                    s = run_mission(cfg, Path(d) / "run").summary
+                f = (lambda v: "n/a" if v is None else f"{v:.2f}")
+                cells.append(f"{f(s['max_abs_altitude_error_m'])} / {f(s['rms_altitude_error_m'])} / "
+                             f"{f(s['max_error_below_m'])} / {f(s['min_clearance_m'])} / "
+                             f"{100 * s['stern_plane_saturation_fraction']:.0f} %"
+                             + ("" if s["reached_goal"] and not s["collided"] else
+                                f" ({'contact' if s['collided'] else 'goal not reached'})"))
+            rows.append(f"| {name} | {seed} | {cells[0]} | {cells[1]} |")
+            print(rows[-1], flush=True)
+    return rows
+
+
+if __name__ == "__main__":   # python tests/test_reliability_runtime.py [--headline] [seeds...]
+    sys.path[0] = str(Path(__file__).resolve().parents[1])   # not tests/ (tests/components would shadow)
+    args = sys.argv[1:]
+    headline = "--headline" in args
+    seeds = tuple(int(a) for a in args if a != "--headline") or (1,)
+    survey(Path("build/terrain_following.ssp"), seeds, [SURVEY[3]] if headline else SURVEY)
