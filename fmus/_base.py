@@ -224,6 +224,8 @@ def prefer_bundled_components(resources_dir: str) -> None:
     bundled = os.path.join(resources_dir, "components")
     if pkg is not None and os.path.isdir(bundled):
         paths = getattr(pkg, "__path__", None)
+        if paths is not None and not isinstance(paths, list):
+            return   # a namespace package (``components`` without __init__ on the host path): leave it
         if paths is not None and (not paths or paths[0] != bundled):
             try:
                 paths.remove(bundled)

@@ -9,10 +9,11 @@ data-flow order and steps on an integer tick grid:
   component is due when ``(n + 1) % r == 0`` and calls
   ``doStep(t_{n+1} - r*dt, r*dt)``; due components step in data-flow order,
   each reading what its predecessors produced in this tick;
-* ``jacobi`` (libcosim's fixed-step rule): a component is due when
-  ``n % r == 0`` and calls ``doStep(t_n, r*dt)``; all due components step on
-  the inputs transferred at the end of the previous tick, and a component's
-  outputs are transferred when its step ends (``(n + 1) % r == 0``).
+* ``jacobi`` (libcosim's fixed-step rule, bit for bit): a component is due
+  when ``n % r == 0`` and calls ``doStep(t_n, r*dt)``; all due components
+  step on the inputs transferred so far; after tick ``n`` a connection is
+  transferred when ``(n + 1) % lcm(r_src, r_dst) == 0``; times are integer
+  nanoseconds as in libcosim (docs/interoperability.md).
 
 The hot loop makes raw ctypes calls with value-reference arrays and buffers
 resolved once; values travel through three flat numpy arrays (Real, Boolean,

@@ -13,6 +13,9 @@ import numpy as np
 
 __all__ = ["write_csv", "read_csv", "write_json", "atomic_write"]
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 
 def atomic_write(path: Path, writer, mode: str = "w") -> None:
     """Call ``writer(file)`` on a temporary file, then rename it to ``path``."""
@@ -22,6 +25,7 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
     try:
         with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as f:
             writer(f)
+        os.chmod(tmp, 0o666 & ~_UMASK)     # mkstemp creates 0600; results are ordinary files
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -282,6 +282,10 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
                           for (c, v), val in overrides.items()},
             "ssp": str(ssp_path),
         })
+        info = getattr(outcome, "engine_info", None)
+        if info:   # external engines: their own transfer rule and rates, not our --coupling
+            summ["engine_info"] = info
+            summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
         if outcome.data:
             summ["lost_bottom_lock_pings"] = _lost_lock_count(outcome)
             summ["stern_plane_saturation_fraction"] = _saturation_fraction(outcome, params)
@@ -419,8 +423,8 @@ def _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir) -> RunOutco
         return _apply_monitor(out, monitor)
     if cfg.engine == "libcosim":
         from .engines import run_libcosim
-        return run_libcosim(desc, overrides, steps, stop, out_dir=out_dir)
+        return run_libcosim(desc, overrides, steps, stop, out_dir=out_dir, monitor=monitor)
     if cfg.engine == "ecos":
         from .engines import run_ecos
-        return run_ecos(desc, overrides, steps, stop, out_dir=out_dir)
+        return run_ecos(desc, overrides, steps, stop, out_dir=out_dir, monitor=monitor)
     raise RunError(f"--engine {cfg.engine!r}")  # pragma: no cover

@@ -29,7 +29,7 @@ def test_fmi3_fmus_pass_fmpy_validation(fmus3):
 
 @pytest.mark.parametrize("model", list(FMU_MODULES))
 def test_fmpy_validate_command_line(fmus3, model):
-    proc = subprocess.run([sys.executable, "-m", "fmpy.command_line", "validate", str(fmus3[model])],
+    proc = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(fmus3[model])],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 

@@ -15,7 +15,7 @@ from tfcosim.master import Master
 def test_fmpy_simulate_command_line(built, model, tmp_path):
     """``fmpy simulate <fmu>``, all parameters and inputs at their defaults."""
     out = tmp_path / f"{model}.csv"
-    proc = subprocess.run([sys.executable, "-m", "fmpy.command_line", "simulate",
+    proc = subprocess.run([sys.executable, "-m", "fmpy", "simulate",
                            str(built / "fmus" / f"{model}.fmu"), "--stop-time", "2",
                            "--output-file", str(out)],
                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
@@ -25,7 +25,10 @@ def test_fmpy_simulate_command_line(built, model, tmp_path):
     header, data = rows[0], rows[1:]
     assert header[0] == "time" and len(header) > 1
     assert len(data) >= 5
-    assert all(np.isfinite([float(v) for v in row]).all() for row in data)
+    # fmpy writes Booleans as 0/1 or False/True depending on its version
+    as_num = {"False": 0.0, "True": 1.0}
+    assert all(np.isfinite([as_num.get(v, None) if v in as_num else float(v) for v in row]).all()
+               for row in data)
 
 
 @pytest.mark.parametrize("model, start, outputs", [
