@@ -1,0 +1,288 @@
+"""Studies (``tfcosim study ...``) in fast mode, and the Monte Carlo study on
+a real dask LocalCluster (worker processes, FMU co-simulations).
+
+Each deterministic study runs through the command line into a temporary
+folder; the test checks the files, that the table's metrics are finite, and
+recomputes metrics from each case's ``results.csv`` independently of
+``tfcosim.studies.compute_metrics``. The full studies (the numbers in
+docs/results.md) are marked ``slow``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tfcosim import cli
+from tfcosim.results import read_csv
+from tfcosim.studies import PROFILE2D_WINDOWS, read_table
+
+HULL = 0.55
+DS_MAX = math.radians(25.0)
+CORE = ("max_abs_err_m", "max_above_m", "max_below_m", "rms_err_m", "min_clearance_m", "settle_time_s",
+        "ds_sat_frac", "ds_flips_per_s", "ds_mean_rate_deg_s")
+
+
+def _study(ssp_path, out, name, *extra):
+    rc = cli.main(["study", name, "--fast", "--quiet", "--ssp", str(ssp_path), "--out", str(out), *extra])
+    return rc
+
+
+def _independent(csv_path, h_d=10.0):
+    """Metrics straight from results.csv (written out again on purpose)."""
+    d = read_csv(csv_path)
+    t, alt, ds = d["time"], d["altitude_true"], d["controller.delta_s"]
+    e = alt - h_d
+    k = next(i for i in range(len(e)) if abs(e[i]) < 1.0)
+    tail, dtail = e[k:], ds[k:]
+    flips = sum(1 for a, b in zip(dtail[:-1], dtail[1:]) if a * b < 0)
+    return d, {
+        "settle_time_s": t[k],
+        "max_abs_err_m": max(abs(v) for v in tail),
+        "max_below_m": -min(tail),
+        "rms_err_m": math.sqrt(sum(v * v for v in tail) / len(tail)),
+        "min_clearance_m": min(alt),
+        "ds_sat_frac": sum(1 for v in dtail if abs(v) >= DS_MAX * (1 - 1e-9)) / len(dtail),
+        "ds_flips_per_s": flips / (t[-1] - t[k]),
+        "ds_mean_rate_deg_s": math.degrees(sum(abs(b - a) for a, b in zip(dtail[:-1], dtail[1:]))) / (t[-1] - t[k]),
+        "collided": bool(min(alt) < HULL),
+    }
+
+
+def _check_study(out: Path, n_cases: int):
+    for f in ("metrics.csv", "metrics.md", "study.json"):
+        assert (out / f).is_file(), f
+    study = json.loads((out / "study.json").read_text())
+    assert study["fast"] is True and study["command"].startswith("tfcosim study ")
+    assert study["figures"]
+    for fig in study["figures"]:
+        p = out / fig
+        assert p.is_file() and p.stat().st_size > 5000, fig
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = read_table(out / "metrics.csv")
+    assert len(rows) == n_cases
+    md = (out / "metrics.md").read_text()
+    for r in rows:
+        assert r["status"] == "ok", r
+        for key in CORE:
+            assert isinstance(r[key], float) and math.isfinite(r[key]), (r["case"], key, r[key])
+        assert r["collided"] in (True, False)
+        csv_path = out / r["case"] / "results.csv"
+        assert csv_path.is_file() and (out / r["case"] / "summary.json").is_file()
+        d, ind = _independent(csv_path)
+        for key, v in ind.items():
+            if key == "collided":
+                assert r[key] == v
+            else:
+                assert r[key] == pytest.approx(v, rel=1e-9, abs=1e-12), (r["case"], key)
+        summ = json.loads((out / r["case"] / "summary.json").read_text())
+        # the run's own summary (SPEC §4 definitions) agrees with the table
+        assert r["max_abs_err_m"] == pytest.approx(summ["max_abs_altitude_error_m"], abs=1e-12)
+        assert r["min_clearance_m"] == pytest.approx(summ["min_clearance_m"], abs=1e-12)
+        assert f"{r['max_abs_err_m']:.2f}" in md
+    return rows, d
+
+
+def test_speeds(ssp_path, tmp_path):
+    out = tmp_path / "speeds"
+    assert _study(ssp_path, out, "speeds") == 0
+    rows, _ = _check_study(out, 3)
+    assert [r["speed_mps"] for r in rows] == [1.0, 2.0, 3.0]
+    for u in (1, 2, 3):
+        assert (out / f"speeds_u{u}.png").is_file()
+    assert (out / "speeds_compare.png").is_file()
+
+
+def test_angles(ssp_path, tmp_path):
+    out = tmp_path / "angles"
+    assert _study(ssp_path, out, "angles") == 0
+    rows, _ = _check_study(out, 4)
+    assert {(r["alpha1_deg"], r["alpha3_deg"]) for r in rows} == {(30, 120), (30, 150), (60, 120), (60, 150)}
+    for r in rows:
+        assert math.isfinite(r["ds_rms_deg"])
+        summ = json.loads((out / r["case"] / "summary.json").read_text())
+        assert summ["overrides"] == {} and f"angles_{r['alpha1_deg']}_{r['alpha3_deg']}" in summ["parameter_sets"]
+
+
+def test_table3(ssp_path, tmp_path):
+    out = tmp_path / "table3"
+    assert _study(ssp_path, out, "table3") == 0
+    rows, _ = _check_study(out, 3)
+    for f in ("table3_3d.png", "table3_plan.png", "table3_error.png", "table3_pitch.png"):
+        assert (out / f).is_file()
+    assert rows[0]["speed_mps"] == 2.0
+
+
+def test_baseline(ssp_path, tmp_path):
+    out = tmp_path / "baseline"
+    assert _study(ssp_path, out, "baseline") == 0
+    rows, _ = _check_study(out, 4)
+    systems = {(r["terrain"], r["system"]) for r in rows}
+    assert systems == {(t, s) for t in ("profile2d", "table3") for s in ("three-sounder", "altimeter")}
+    for r in rows:
+        summ = json.loads((out / r["case"] / "summary.json").read_text())
+        assert ("baseline_altimeter" in summ["parameter_sets"]) == (r["system"] == "altimeter")
+        d = read_csv(out / r["case"] / "results.csv")
+        assert r["lock_loss_events"] == int(np.count_nonzero(np.diff((d["extractor.bottom_lock"] < 0.5)
+                                                                     .astype(int)) == 1))
+        if r["system"] == "altimeter":           # mode 1: no slope, delta_h = 0 at every ping
+            assert np.all(d["extractor.delta_h"] == 0.0)
+        if r["terrain"] == "profile2d":          # the fast run crosses every steep part
+            x = d["vehicle.x"]
+            for w, (a, b) in PROFILE2D_WINDOWS.items():
+                m = (x >= a) & (x <= b) & (d["time"] >= r["settle_time_s"])
+                assert m.any(), w
+                assert r[f"{w}_min_clearance_m"] == pytest.approx(float(d["altitude_true"][m].min()), abs=1e-12)
+                assert r[f"{w}_max_abs_err_m"] == pytest.approx(
+                    float(np.abs(d["altitude_true"][m] - 10.0).max()), abs=1e-12)
+
+
+def test_rates(ssp_path, tmp_path):
+    out = tmp_path / "rates"
+    assert _study(ssp_path, out, "rates") == 0
+    rows, _ = _check_study(out, 12)
+    for r in rows:
+        summ = json.loads((out / r["case"] / "summary.json").read_text())
+        assert summ["steps_s"]["controller"] == pytest.approx(1.0 / r["control_hz"])
+        assert summ["steps_s"]["sounders"] == 0.5 and summ["steps_s"]["extractor"] == 0.5
+        if r["gains"] == "paper":
+            assert summ["overrides"] == {"controller.c1": 1.5, "controller.c2": 5.0,
+                                         "controller.c3": 2.5, "controller.p2": 3.0}
+        assert r["ds_flips_per_tick"] == pytest.approx(r["ds_flips_per_s"] / r["control_hz"])
+        if r["control_hz"] == 2:   # a 2 Hz command is held for 25 base steps
+            d = read_csv(out / r["case"] / "results.csv")
+            ds = d["controller.delta_s"]          # rows 25 m .. 25 m + 24 share one command
+            n = (len(ds) // 25) * 25
+            blocks = ds[:n].reshape(-1, 25)
+            assert np.all(blocks == blocks[:, :1])
+
+
+def test_bad_study_input(ssp_path, tmp_path, capsys):
+    rc = cli.main(["study", "speeds", "--runs", "3", "--ssp", str(ssp_path), "--out", str(tmp_path / "x")])
+    assert rc == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--runs" in err
+
+
+def test_fmu_builds_random_seabed(ssp_path, tmp_path):
+    """The SounderArray FMU builds ``random7:<seed>`` itself (no file)."""
+    from components.seabed import load_seabed
+    from tfcosim.run import RunConfig, run_mission
+    res = run_mission(RunConfig(ssp=ssp_path, stop_time=5.0, sets={("sounders", "terrain"): "random7:5"},
+                                progress=False, plots=False), tmp_path / "r")
+    assert res.ok
+    d = res.outcome.data
+    sb = load_seabed("random7:5")
+    tick = np.arange(len(res.outcome.time)) % 25 == 0        # the sounders' own samples
+    np.testing.assert_allclose(d["sounders.seabed_depth"][tick],
+                               sb.depth_array(d["vehicle.x"][tick], d["vehicle.y"][tick]), atol=1e-9)
+    assert res.summary["terrain"] == "random7:5"
+
+
+# ---------------------------------------------------------------------------
+# Monte Carlo on a LocalCluster
+# ---------------------------------------------------------------------------
+def test_montecarlo_failure_and_resume(ssp_path, tmp_path):
+    from tfcosim.montecarlo import aggregate, plan, run_plan
+    out = tmp_path / "mc"
+    bad_file = tmp_path / "bad.asc"
+    bad_file.write_text("this is not an ESRI ASCII grid\n")
+    specs = plan(3, seed=11, fast=True, baseline=True)            # 3 seeds x 2 systems
+    bad = dict(specs[0], run_id="bad-0000", terrain=str(bad_file))
+    first = specs[:4] + [bad]
+
+    r1 = run_plan(out, first, ssp_path, workers=2, quiet=True)
+    assert sorted(r1["executed"]) == sorted(s["run_id"] for s in first) and r1["skipped"] == []
+    rows = r1["rows"]
+    assert rows["bad-0000"]["status"] == "failed"
+    assert "bad.asc" in rows["bad-0000"]["reason"]
+    for s in specs[:4]:
+        row = rows[s["run_id"]]
+        assert row["status"] == "ok", row
+        assert math.isfinite(row["max_abs_err_m"]) and math.isfinite(row["min_clearance_m"])
+        assert row["terrain"].startswith("random7:")
+    workers = {rows[s["run_id"]]["worker"] for s in specs[:4]}
+    assert all(w.rsplit(":", 1)[1] != str(os.getpid()) for w in workers)     # ran in worker processes
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir()}
+    assert len(mtimes) == 5
+
+    # second invocation with the full plan: only the two new runs execute
+    r2 = run_plan(out, specs + [bad], ssp_path, workers=2, quiet=True)
+    assert sorted(r2["executed"]) == sorted(s["run_id"] for s in specs[4:])
+    assert sorted(r2["skipped"]) == sorted(s["run_id"] for s in first)
+    for name, m in mtimes.items():
+        assert (out / "rows" / name).stat().st_mtime_ns == m, name
+
+    # a different plan in the same folder is refused
+    with pytest.raises(ValueError, match="different plan"):
+        run_plan(out, plan(3, seed=12, fast=True), ssp_path, quiet=True)
+
+    # --retry-failed reruns the failed run only
+    r3 = run_plan(out, specs + [bad], ssp_path, workers=1, retry_failed=True, quiet=True)
+    assert r3["executed"] == ["bad-0000"] and r3["rows"]["bad-0000"]["status"] == "failed"
+
+    summ = aggregate(out, specs + [bad], r3["rows"])
+    table = read_table(out / "montecarlo.csv")
+    assert len(table) == 7
+    assert {r["run_id"] for r in table if r["status"] == "failed"} == {"bad-0000"}
+    assert summ["failed_runs"] == 1 and summ["failures"][0]["run_id"] == "bad-0000"
+    ts = [r for r in table if r["system"] == "three-sounder"]
+    s = summ["systems"]["three-sounder"]
+    assert s["runs"] == len(ts) == 4
+    assert s["contact_runs"] == sum(bool(r["collided"]) for r in ts if r["status"] == "ok")
+    ok_err = sorted(r["max_abs_err_m"] for r in ts if r["status"] == "ok")
+    assert s["max_abs_err_max_m"] == pytest.approx(ok_err[-1])
+    for f in ("mc_error_hist.png", "mc_clearance_vs_speed.png", "mc_success_rate.png", "montecarlo.md"):
+        assert (out / f).is_file()
+
+
+def test_montecarlo_cli(ssp_path, tmp_path):
+    out = tmp_path / "mc_cli"
+    rc = _study(ssp_path, out, "montecarlo", "--runs", "2", "--seed", "3", "--workers", "2")
+    assert rc == 0
+    table = read_table(out / "montecarlo.csv")
+    assert [r["run_id"] for r in table] == ["ts-0000", "ts-0001", "alt-0000", "alt-0001"]
+    assert all(r["status"] == "ok" for r in table)
+    # same seeds for both systems
+    for k in (0, 1):
+        a, b = table[k], table[k + 2]
+        for key in ("terrain", "speed_mps", "noise_std_m", "dropout_prob", "sounder_seed"):
+            assert a[key] == b[key]
+        assert (a["mode"], b["mode"]) == (0, 1)
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["runs_recorded"] == 4 and summ["failed_runs"] == 0
+    assert summ["systems"]["altimeter"]["lock_loss_events"] == sum(
+        r["lock_loss_events"] for r in table if r["system"] == "altimeter")
+    # resumed: nothing left to do
+    assert summ["executed"] == 4 and summ["skipped"] == 0
+    assert _study(ssp_path, out, "montecarlo", "--runs", "2", "--seed", "3") == 0
+    summ2 = json.loads((out / "summary.json").read_text())
+    assert summ2["executed"] == 0 and summ2["skipped"] == 4
+    assert summ2["systems"] == summ["systems"]
+
+
+# ---------------------------------------------------------------------------
+# full studies (the numbers in docs/results.md)
+# ---------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["speeds", "angles", "table3", "baseline", "rates"])
+def test_full_study(ssp_path, tmp_path, name):
+    out = tmp_path / name
+    assert cli.main(["study", name, "--quiet", "--ssp", str(ssp_path), "--out", str(out)]) == 0
+    rows = read_table(out / "metrics.csv")
+    assert rows and all(r["status"] == "ok" for r in rows)
+    assert all(math.isfinite(r["max_abs_err_m"]) and math.isfinite(r["min_clearance_m"]) for r in rows)
+
+
+@pytest.mark.slow
+def test_full_montecarlo(ssp_path, tmp_path):
+    out = tmp_path / "mc_full"
+    assert cli.main(["study", "montecarlo", "--quiet", "--runs", "200", "--ssp", str(ssp_path),
+                     "--out", str(out)]) == 0
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["failed_runs"] == 0
+    assert summ["systems"]["three-sounder"]["runs"] == 200
