@@ -617,6 +617,8 @@ class Master:
                     bar = None
             gs = self.coupling == "gauss-seidel"
             cycle, period = self._gs_cycle(comps)
+            if not gs:
+                jac_ns0, jac_dns, jac_sets, jac_moves = self._jacobi_plan(comps, start_time, dt)
             k0 = 0
             pull, push = self._pull, self._push
             try:
@@ -649,31 +651,6 @@ class Master:
                         # ns / 1e9 and h = t_(n+r) - t_n (+-1 ulp on h; the
                         # closed loop amplifies such differences, so matching
                         # libcosim over a whole mission needs them bit-equal).
-                        if n == 0:
-                            jac_ns0, jac_dns = int(round(start_time * 1e9)), int(round(dt * 1e9))
-                            jac_sets, jac_moves = {}, []
-                            ct_of = {"Real": ctypes.c_double, "Boolean": ctypes.c_int,
-                                     "Integer": ctypes.c_int}
-                            for c in comps:
-                                jac_sets[c.name] = []
-                                for ty in _FMI_TYPES:
-                                    lk = [(s, sv, dv) for s, sv, d, dv in self.links
-                                          if d == c.name and dv.type == ty]
-                                    if not lk:
-                                        continue
-                                    Yt = self.Y[ty]
-                                    src = np.array([self.comps[s].out[ty][0]
-                                                    + [v.name for v in self.comps[s].out[ty][1]].index(sv.name)
-                                                    for s, sv, dv in lk], np.intp)
-                                    buf = Yt[src].copy()
-                                    vr = (ctypes.c_uint * len(lk))(*[dv.valueReference for s, sv, dv in lk])
-                                    ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ct_of[ty]))
-                                    fn = getattr(c.fmu.dll, f"fmi2Set{ty}")
-                                    jac_sets[c.name].append((fn, f"fmi2Set{ty}", vr, len(lk), ptr, buf))
-                                    lcms = np.array([math.lcm(self.comps[s].ratio, c.ratio) for s, sv, dv in lk])
-                                    for L in sorted(set(lcms.tolist())):
-                                        sel = np.flatnonzero(lcms == L)
-                                        jac_moves.append((L, buf, sel, Yt, src[sel]))
                         t = (jac_ns0 + n * jac_dns) / 1e9
                         for c, r, h, step, hnd in plan:
                             if n % r == 0:
@@ -739,6 +716,35 @@ class Master:
         return RunOutcome(time=time, data=data, status=status, reason=reason,
                           t_end=float(time[-1]) if len(time) else start_time, wall_time_s=wall,
                           columns=list(self.columns))
+
+    def _jacobi_plan(self, comps, start_time: float, dt: float):
+        """Per-destination input buffers and transfer rules of libcosim's
+        fixed-step algorithm (see the jacobi branch of :meth:`run`)."""
+        jac_ns0, jac_dns = int(round(start_time * 1e9)), int(round(dt * 1e9))
+        jac_sets, jac_moves = {}, []
+        ct_of = {"Real": ctypes.c_double, "Boolean": ctypes.c_int,
+                 "Integer": ctypes.c_int}
+        for c in comps:
+            jac_sets[c.name] = []
+            for ty in _FMI_TYPES:
+                lk = [(s, sv, dv) for s, sv, d, dv in self.links
+                      if d == c.name and dv.type == ty]
+                if not lk:
+                    continue
+                Yt = self.Y[ty]
+                src = np.array([self.comps[s].out[ty][0]
+                                + [v.name for v in self.comps[s].out[ty][1]].index(sv.name)
+                                for s, sv, dv in lk], np.intp)
+                buf = Yt[src].copy()
+                vr = (ctypes.c_uint * len(lk))(*[dv.valueReference for s, sv, dv in lk])
+                ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ct_of[ty]))
+                fn = getattr(c.fmu.dll, f"fmi2Set{ty}")
+                jac_sets[c.name].append((fn, f"fmi2Set{ty}", vr, len(lk), ptr, buf))
+                lcms = np.array([math.lcm(self.comps[s].ratio, c.ratio) for s, sv, dv in lk])
+                for L in sorted(set(lcms.tolist())):
+                    sel = np.flatnonzero(lcms == L)
+                    jac_moves.append((L, buf, sel, Yt, src[sel]))
+        return jac_ns0, jac_dns, jac_sets, jac_moves
 
     @staticmethod
     def _gs_cycle(comps):
