@@ -25,6 +25,22 @@ extractor's 2 Hz command is held between pings; the controller then uses
 command inputs last changed (accumulated from the ``dt`` of each call, capped
 at ``extrapolate_max``), which turns the staircase of a slope into a ramp.
 
+Optional depth-command prefilter (``tau_zd > 0``, off by default = paper):
+a critically damped second-order reference model
+
+    z_r'' = w^2 (z_c - z_r) + 2 w (z_c' - z_r'),   w = 1 / tau_zd,
+
+driven by the command the law would otherwise use (``z_c`` = held ``z_d``
+or, with ``zd_extrapolate``, the extrapolated ramp, slope ``z_c'`` =
+``z_d_rate`` while extrapolating below ``extrapolate_max``, else 0). It is
+integrated exactly over each call's ``dt`` with the input of the previous
+call held (zero-order hold of the ramp): relative to the ramp the error
+``e = z_r - z_c`` decays as ``(e0 + (e0' + w e0) t) exp(-w t)``. The law
+then uses ``z_r`` as the depth command and ``z_r'`` as its rate
+(feed-forward and ``alpha_1'``). The state starts at the measured depth at
+the first call after ``reset`` (``z_r = z``, ``z_r' = 0``), so a step of the
+command gives ``z_r = z + (z_d - z)(1 - (1 + w t) exp(-w t))``.
+
 Heading: line-of-sight to ``(x_goal, y_goal)`` with a model-based yaw-rate
 loop. Speed: model-based surge loop to ``u_ref``.
 """
@@ -57,6 +73,10 @@ class ControllerParams:
                                 "0 = use z_d as held (paper)", "SPEC §5; docs/conventions.md D15")
     extrapolate_max: float = param(1.0, "s", "longest time a held command is extrapolated",
                                    "two ping periods; bounds the ramp if pings stop changing")
+    tau_zd: float = param(0.0, "s",
+                          "time constant of the critically damped 2nd-order depth-command prefilter "
+                          "(reference model z_r, z_r' fed by z_d / the extrapolated ramp); 0 = off (paper)",
+                          "docs/conventions.md D17")
     u_min: float = param(0.5, "m/s", "speed floor used in b1 = u^2 M_ds and the feed-forward",
                          "avoids division by ~0 at standstill")
     u_ref: float = param(2.0, "m/s", "surge speed reference", "paper §4.3")
@@ -75,6 +95,9 @@ class ControllerParams:
             check_positive(n, getattr(self, n))
         for n in ("u_ref", "x_goal", "y_goal"):
             check_finite(n, getattr(self, n))
+        check_finite("tau_zd", self.tau_zd)
+        if self.tau_zd < 0:
+            raise ParameterError("tau_zd", self.tau_zd, "must be >= 0 (0 = prefilter off)")
         if self.theta_max >= math.pi / 2:
             raise ParameterError("theta_max", self.theta_max, "must be < pi/2")
         if self.feedforward not in (0, 1):
@@ -102,8 +125,9 @@ def _clip(v: float, lim: float) -> float:
 
 class BacksteppingController:
     """Control law; ``update`` maps the current measurements to the actuator
-    commands held until the next call. The only state is the age of the held
-    depth command, used when ``zd_extrapolate = 1``."""
+    commands held until the next call. The state is the age of the held
+    depth command (``zd_extrapolate = 1``) and the prefilter state
+    (``tau_zd > 0``)."""
 
     def __init__(self, params: ControllerParams = ControllerParams(),
                  vehicle: VehicleParams = VehicleParams()):
@@ -114,6 +138,25 @@ class BacksteppingController:
     def reset(self) -> None:
         self._held = None       # (z_d, z_d_rate) last seen
         self._age = 0.0         # s since they last changed
+        self._ref = None        # prefilter (z_r, z_r', z_c, z_c') after the last call
+
+    def reference_model(self, z_c: float, z_c_rate: float, z: float, dt: float):
+        """Advance the depth-command prefilter by ``dt`` (s) with the input of
+        the previous call held, then latch ``(z_c, z_c_rate)`` for the next
+        interval. Returns ``(z_r, z_r_rate)`` (m, m/s) at the current time."""
+        if self._ref is None:
+            z_r, v_r = z, 0.0
+        else:
+            z_r, v_r, zc0, s0 = self._ref
+            if dt > 0.0:
+                w = 1.0 / self.params.tau_zd
+                e0, ev0 = z_r - zc0, v_r - s0
+                b = ev0 + w * e0
+                ex = math.exp(-w * dt)
+                z_r = zc0 + s0 * dt + (e0 + b * dt) * ex
+                v_r = s0 + (ev0 - w * b * dt) * ex
+        self._ref = (z_r, v_r, z_c, z_c_rate)
+        return z_r, v_r
 
     def effective_command(self, z_d: float, z_d_rate: float, dt: float) -> float:
         """Depth command used by the law: ``z_d`` (paper) or, with
@@ -166,7 +209,8 @@ class BacksteppingController:
                x: float, y: float, psi: float, r: float, v_sway: float = 0.0,
                z_d_rate: float = 0.0, *, dt: float = 0.02) -> ControllerOutput:
         """All commands for the current measurements (SI, rad); ``dt`` (s) is
-        the time since the previous call (used only by ``zd_extrapolate``)."""
+        the time since the previous call (used by ``zd_extrapolate`` and the
+        ``tau_zd`` prefilter)."""
         for name, val in (("z_d", z_d), ("z", z), ("theta", theta), ("q", q), ("u", u),
                           ("w", w), ("x", x), ("y", y), ("psi", psi), ("r", r),
                           ("z_d_rate", z_d_rate), ("dt", dt)):
@@ -174,7 +218,12 @@ class BacksteppingController:
                 raise ValueError(f"input {name}={val!r} is not finite")
         p, vp = self.params, self.vehicle
         z_cmd = self.effective_command(z_d, z_d_rate, dt)
-        ds, alpha1, z_e = self.depth_law(z_cmd, z, theta, q, u, w, z_d_rate)
+        rate = z_d_rate
+        if p.tau_zd > 0.0:
+            extrapolating = p.zd_extrapolate and self._age < p.extrapolate_max
+            slope = z_d_rate if (extrapolating and p.feedforward) else 0.0
+            z_cmd, rate = self.reference_model(z_cmd, slope, z, dt)
+        ds, alpha1, z_e = self.depth_law(z_cmd, z, theta, q, u, w, rate)
         ds = _clip(ds, vp.delta_s_max)
 
         # heading: line of sight to the goal, model-based yaw-rate loop

@@ -3,7 +3,9 @@
 Every step, and at initialisation, the outputs are the law evaluated on the
 current inputs; the step size is passed as ``dt`` (the only state is the age
 of the held depth command, used with ``zd_extrapolate = 1``; it starts at 0
-at initialisation). The declared direct dependencies follow the code of
+at initialisation; with ``tau_zd > 0`` also the depth-command prefilter,
+which starts at the measured depth at initialisation). The declared direct
+dependencies follow the code of
 ``BacksteppingController.update``, with ``z_cmd = z_d`` or, when
 extrapolating, ``z_d + z_d_rate * age``:
 
@@ -12,7 +14,9 @@ extrapolating, ``z_d + z_d_rate * age``:
 * ``tau_u`` (speed loop): u, w, q;
 * ``theta_d`` = sat(asin(-z_d_rate/u) - c1 (z_cmd - z)): z_d, z, u, z_d_rate;
 * ``z_e`` = z_cmd - z: z_d, z, z_d_rate (z_d_rate only when extrapolating;
-  a static declaration must hold for every parameter value).
+  a static declaration must hold for every parameter value). With the
+  prefilter on, ``z_cmd`` is its output ``z_r``, which depends on z_d and
+  z_d_rate only through earlier steps, so the declarations are a superset.
 
 ``tests/fmus/test_fmu_dependencies.py`` checks them numerically in both
 directions.
@@ -40,7 +44,8 @@ _OUTPUTS = {
     "tau_u": (REAL, "N", "surge thrust command (speed loop) after saturation", ("u", "w", "q")),
     "theta_d": (REAL, "rad", "virtual pitch command alpha_1 after saturation to +-theta_max",
                 ("z_d", "z", "u", "z_d_rate")),
-    "z_e": (REAL, "m", "depth error z_d - z (z_d extrapolated when zd_extrapolate = 1)",
+    "z_e": (REAL, "m", "depth error z_cmd - z (z_cmd = z_d, extrapolated when zd_extrapolate = 1, "
+                   "prefiltered when tau_zd > 0)",
             ("z_d", "z", "z_d_rate")),
 }
 

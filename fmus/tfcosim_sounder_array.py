@@ -62,7 +62,7 @@ class SounderArray(TableSlave):
         outputs=outputs_from(sounders.SounderReading, _OUTPUTS),
         parameters=parameters_from(sounders.SounderParams) + (
             parameter_var("terrain", DEFAULT_TERRAIN, "",
-                          "seabed: built-in name (table3, profile2d, flat) or terrain file path "
+                          "seabed: built-in name (table3, profile2d, flat, random<n>:<seed>) or terrain file path "
                           "(.asc, .nc), relative paths from the working directory, then the "
                           "FMU resources folder", type=STRING),
         ),

@@ -78,10 +78,10 @@ PROFILE2D_GOAL_X = 1200.0
 #: Tuned mission values of the depth loop (docs/results.md, "Closed loop
 #: (reference loop)"). The FMU defaults stay the paper's (SPEC section 2); these
 #: apply to every mission through the default parameter sets.
-TUNED_EXTRACTOR = (("T", 0.5), ("preview", 1), ("preview_climb_deg", 15.0), ("preview_horizon", 40.0),
+TUNED_EXTRACTOR = (("T", 0.5), ("preview", 1), ("preview_climb_deg", 17.5), ("preview_horizon", 40.0),
                    ("outlier_gate", 3.0))   # outlier rejection on (docs/reliability.md)
-TUNED_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.5), ("theta_max", math.radians(30.0)),
-                    ("zd_extrapolate", 1))
+TUNED_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.0), ("p2", 20.0), ("theta_max", math.radians(30.0)),
+                    ("zd_extrapolate", 1), ("tau_zd", 1.0))   # depth-command prefilter (D17)
 
 #: Schedule (SPEC section 3)
 BASE_STEP = 0.02
@@ -190,8 +190,9 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("theta_d", "output", "Real", "rad") + _c("z_e", "output", "Real", "m")
         + _c("u_ref", "parameter", "Real", "m/s") + _c("x_goal y_goal", "parameter", "Real", "m")
         + _c("c1", "parameter", "Real", "1/m") + _c("c2 c3", "parameter", "Real", "1/s")
-        + _c("theta_max", "parameter", "Real", "rad")
-        + _c("zd_extrapolate", "parameter", "Integer"))),
+        + _c("theta_max", "parameter", "Real", "rad") + _c("p2", "parameter", "Real", "1")
+        + _c("zd_extrapolate", "parameter", "Integer")
+        + _c("tau_zd", "parameter", "Real", "s"))),
 )
 
 

@@ -615,7 +615,7 @@ def study_rates(ctx: StudyContext) -> List[Dict[str, object]]:
             ("ds_flips_per_s", "flips/s"), ("ds_flips_per_tick", "flips/tick"),
             ("pitch_rms_deg", "θ RMS (°)"), ("reached_goal", "goal")]
     gain_md = ("\nGains: paper = c1 1.5, c2 5, c3 2.5, p2 3; mission = the SSP defaults "
-               "(c1 0.2, c2 3.5, c3 1.5, p2 3); 2hz = mission with c2 2, c3 1, p2 10. "
+               "(c1 0.2, c2 3.5, c3 1, p2 20, tau_zd 1 s); 2hz = mission with c2 2, c3 1, p2 10. "
                "Sonar and extractor at 2 Hz in every case.\n")
     return _finish(ctx, "rates", res, [("terrain", "terrain"), ("gains", "gains"), ("control_hz", "ctl (Hz)")],
                    metric_cols=cols, figures=figs, extra_md=gain_md)

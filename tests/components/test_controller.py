@@ -130,3 +130,64 @@ def test_extrapolation_is_capped_and_off_by_default():
 def test_bad_extrapolation_parameters(kw, name):
     with pytest.raises(ParameterError, match=name):
         ControllerParams(**kw)
+
+
+# --------------------------------------------------------------------------
+# Depth-command prefilter (docs/conventions.md D17), off by default
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("tau,dt", [(1.0, 0.02), (0.5, 0.5), (2.0, 0.1)])
+def test_prefilter_step_response_is_critically_damped(tau, dt):
+    """From z = 0 a step command z_d = 1 gives z_r = 1 - (1 + t/tau) exp(-t/tau)
+    and z_r' = t exp(-t/tau) / tau^2 at the sample times (exact integration)."""
+    ctl = BacksteppingController(ControllerParams(tau_zd=tau, feedforward=0), V)
+    w = 1.0 / tau
+    for n in range(200):
+        t = n * dt
+        ctl.update(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, dt=0.0 if n == 0 else dt)
+        z_r, v_r = ctl._ref[:2]
+        assert z_r == pytest.approx(1.0 - (1.0 + w * t) * math.exp(-w * t), abs=1e-9)
+        assert v_r == pytest.approx(w * w * t * math.exp(-w * t), abs=1e-9)
+
+
+def test_prefilter_rate_output_is_consistent_and_feeds_the_law():
+    """z_r' is the derivative of z_r (trapezoid check on a fine grid), follows a
+    ramp command without lag in the limit, and the law uses (z_r, z_r')."""
+    p = ControllerParams(tau_zd=0.8, zd_extrapolate=1, extrapolate_max=100.0)
+    ctl = BacksteppingController(p, V)
+    dt, rate, z = 0.001, -0.5, 50.0
+    zs, vs = [], []
+    for n in range(20000):
+        out = ctl.update(52.0, z, 0.05, 0.01, 2.0, 0.1, 0, 0, 0, 0, z_d_rate=rate,
+                         dt=0.0 if n == 0 else dt)
+        z_r, v_r = ctl._ref[:2]
+        zs.append(z_r)
+        vs.append(v_r)
+        assert out.z_e == pytest.approx(z_r - z, abs=1e-12)
+        ref = ctl.depth_law(z_r, z, 0.05, 0.01, 2.0, 0.1, v_r)[0]
+        assert out.delta_s == pytest.approx(max(-V.delta_s_max, min(V.delta_s_max, ref)), abs=1e-12)
+    zs, vs = np.array(zs), np.array(vs)
+    assert np.max(np.abs(np.diff(zs) - 0.5 * dt * (vs[1:] + vs[:-1]))) < 1e-9
+    t_end = 19999 * dt
+    assert vs[-1] == pytest.approx(rate, abs=1e-6)                 # ramp tracked without lag
+    assert zs[-1] == pytest.approx(52.0 + rate * t_end, abs=1e-5)
+
+
+def test_prefilter_off_is_unchanged_and_reset_clears_it():
+    args = (52.0, 50.0, 0.02, 0.01, 2.0, 0.1, 1.0, 2.0, 0.3, 0.01)
+    a = BacksteppingController(ControllerParams(zd_extrapolate=1), V)
+    b = BacksteppingController(ControllerParams(zd_extrapolate=1, tau_zd=0.0), V)
+    for _ in range(30):
+        assert a.update(*args, z_d_rate=-0.3, dt=0.02) == b.update(*args, z_d_rate=-0.3, dt=0.02)
+    assert b._ref is None
+    c = BacksteppingController(ControllerParams(tau_zd=1.0), V)
+    first = c.update(*args, dt=0.0)
+    for _ in range(10):
+        c.update(*args, dt=0.02)
+    c.reset()
+    assert c._ref is None and c.update(*args, dt=0.0) == first
+
+
+@pytest.mark.parametrize("value", [-1.0, float("nan"), float("inf")])
+def test_bad_prefilter_parameter(value):
+    with pytest.raises(ParameterError, match="tau_zd"):
+        ControllerParams(tau_zd=value)

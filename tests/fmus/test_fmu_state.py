@@ -35,7 +35,7 @@ CASES = {
     "AuvDynamics": ({"u0": 1.8}, _vehicle_inputs, 0.1),
     "SounderArray": ({"noise_std": 0.4, "dropout_prob": 0.2, "seed": 5}, _sounder_inputs, 0.5),
     "TerrainExtractor": ({"preview": 1}, _extractor_inputs, 0.5),
-    "BacksteppingController": ({"zd_extrapolate": 1, "c1": 0.3}, _controller_inputs, 0.02),
+    "BacksteppingController": ({"zd_extrapolate": 1, "c1": 0.3, "tau_zd": 0.8}, _controller_inputs, 0.02),
 }
 
 

@@ -69,8 +69,12 @@ def test_fmpy_simulate_ssp_with_our_values_matches_single_rate_jacobi(ssp_path, 
     comes from zero inputs and its second from the extractor's ping at the
     origin, the stern plane swings to the other limit for two steps and the
     vehicle ends up a few centimetres off (measured 0.077 m, acquired in the
-    first seconds; docs/interoperability.md)."""
+    first seconds; docs/interoperability.md). The controller's depth-command
+    prefilter is switched off here: with ``tau_zd > 0`` the zero inputs of
+    that first step also seed the prefilter at 0 m depth, and the two runs
+    differ by metres until its transient decays (measured 5.4 m over 20 s)."""
     desc = ssp.read_ssp(ssp_path, None, extract_dir=tmp_path / "x")
+    desc.parameters[("controller", "tau_zd")] = 0.0
     out = engines.run_fmpy_ssp(ssp_path, desc, 20.0)
     single = {c.name: 0.02 for c in desc.components}
     ja = Master(desc, coupling="jacobi", step_sizes=single).run(20.0)

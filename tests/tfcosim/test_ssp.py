@@ -313,11 +313,12 @@ def test_read_default_parameters(archive, tmp_path):
     assert (p[("controller", "x_goal")], p[("controller", "y_goal")]) == (400.0, 400.0)
     assert p[("extractor", "h_d")] == 10.0
     assert p[("sounders", "terrain")] == "table3"
-    # tuned depth loop (docs/results.md): 4 extractor + 5 controller values, and the
+    # tuned depth loop (docs/results.md): 4 extractor + 7 controller values, and the
     # extractor's outlier gate (docs/reliability.md)
     assert p[("extractor", "preview")] == 1 and p[("controller", "zd_extrapolate")] == 1
     assert p[("controller", "c1")] == 0.2 and p[("extractor", "T")] == 0.5
-    assert len(p) == 11 + 9 + 1
+    assert len(p) == 11 + 11 + 1
+    assert p[("controller", "tau_zd")] == 1.0
     assert p[("extractor", "outlier_gate")] == 3.0
     integers = {("extractor", "preview"), ("controller", "zd_extrapolate")}
     assert all(isinstance(v, int) for k, v in p.items() if k in integers)
@@ -704,7 +705,7 @@ def test_osp_system_structure(archive, tmp_path, fmus):
     assert ivs[("vehicle", "x0")] == ("Real", "-400.0")
     assert ivs[("sounders", "terrain")] == ("String", "table3")
     assert ivs[("extractor", "mode")] == ("Integer", "1")
-    assert len(ivs) == 12 + 9 + 1  # + tuned depth loop (4 extractor, 5 controller values), outlier gate
+    assert len(ivs) == 12 + 11 + 1  # + tuned depth loop (4 extractor, 7 controller values), outlier gate
     pairs = set()
     for vc in root.iter(f"{OSP_IS}VariableConnection"):
         a, b = vc.findall(f"{OSP_IS}Variable")
