@@ -27,12 +27,12 @@ from __future__ import annotations
 
 import importlib
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Union
 
 from tfcosim import modeldesc
+from tfcosim.results import atomic_write
 
 __all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "build_fmu", "build_fmus",
            "build_all", "validate_fmus"]
@@ -121,26 +121,19 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
 
 
 def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
-                for name in sorted(members):
-                    info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-                    info.compress_type = zipfile.ZIP_DEFLATED
-                    info.create_system = 3   # unix, so the permissions below are meaningful
-                    mode = 0o755 if name.startswith("binaries/") else 0o644
-                    info.external_attr = (0o100000 | mode) << 16
-                    zf.writestr(info, members[name])
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    """Deterministic zip (sorted entries, fixed dates and modes), written
+    atomically with :func:`tfcosim.results.atomic_write`."""
+    def write(fh):
+        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
+            for name in sorted(members):
+                info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.create_system = 3   # unix, so the permissions below are meaningful
+                mode = 0o755 if name.startswith("binaries/") else 0o644
+                info.external_attr = (0o100000 | mode) << 16
+                zf.writestr(info, members[name])
+
+    atomic_write(path, write, mode="wb")
 
 
 def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",

@@ -43,6 +43,8 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Optional, Union
 from xml.etree import ElementTree as ET
 
+from tfcosim.modeldesc import _literal
+
 __all__ = ["available", "ADAPTER_PREFIX", "model_description_xml_fmi3", "fmu3_files",
            "build_fmu3", "build_fmus3", "validate_fmus3"]
 
@@ -63,19 +65,6 @@ def available() -> Optional[str]:
     except Exception as e:  # noqa: BLE001
         return f"pythonfmu3 is not installed ({e}); pip install 'tfcosim[fmi3]'"
     return None
-
-
-def _literal(type_: str, value) -> str:
-    if type_ == "Real":
-        v = float(value)
-        if not math.isfinite(v):
-            raise ValueError(f"start value {value!r} is not finite")
-        return repr(v)
-    if type_ == "Boolean":
-        return "true" if value else "false"
-    if type_ == "Integer":
-        return str(int(value))
-    return str(value)
 
 
 def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] = None) -> bytes:
