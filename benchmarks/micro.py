@@ -1,0 +1,261 @@
+"""The cost of orchestration itself, with two trivial FMUs.
+
+``mock_clock`` (outputs its time) feeds ``mock_probe`` (records its input),
+both pythonfmu FMUs from ``tests/tfcosim/mocks``, both at 50 Hz. The
+per-tick cost of a master is the slope of wall time over two run lengths,
+so loading and initialisation cancel out. Raw fmpy call costs on the same
+FMU (fmpy's Python API and the bare ctypes call the master makes) and a
+ctypes call into libc show where a tick goes: ctypes itself, the pythonfmu
+C++ -> Python transition, or the master's own Python.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from typing import Dict, Optional
+
+__all__ = ["MOCKS", "build_mocks", "run_micro"]
+
+MOCKS = Path(__file__).resolve().parent.parent / "tests" / "tfcosim" / "mocks"
+BASE = 0.02
+
+
+def build_mocks(dest: Path) -> Dict[str, Path]:
+    """Build the two mock FMUs into ``dest``.
+
+    Call this before any pythonfmu FMU has run in the process: an FMU that
+    runs in-process imports ``pythonfmu`` from its own ``resources/`` when
+    the process has not imported it yet, and once that FMU is freed and its
+    unzip folder removed, ``import pythonfmu`` gives that copy, whose
+    ``FmuBuilder`` packs FMUs without binaries.
+    """
+    import zipfile
+    from pythonfmu import FmuBuilder
+    dest.mkdir(parents=True, exist_ok=True)
+    out = {name: Path(FmuBuilder.build_FMU(MOCKS / f"{name}.py", dest=dest))
+           for name in ("mock_clock", "mock_probe")}
+    for name, path in out.items():
+        if not any(n.startswith("binaries/") for n in zipfile.ZipFile(path).namelist()):
+            import pythonfmu
+            raise RuntimeError(f"{path.name} was built without binaries: pythonfmu was imported from "
+                               f"{Path(pythonfmu.__file__).parent} (an FMU's resources, not the installed package)")
+    return out
+
+
+def _system(fmus: Dict[str, Path]):
+    from tfcosim.ssp import ComponentDesc, ConnectionDesc, SystemDescription
+    mime = "application/x-fmu-sharedlibrary"
+    comps = [ComponentDesc("clock", fmus["mock_clock"].name, mime, BASE, []),
+             ComponentDesc("probe", fmus["mock_probe"].name, mime, BASE, [])]
+    conns = [ConnectionDesc("clock", "t_out", "probe", "u")]
+    return SystemDescription(name="micro", components=comps, connections=conns, parameters={},
+                             base_step=BASE, start_time=0.0, stop_time=None,
+                             extract_dir=fmus["mock_clock"].parent)
+
+
+def _best(fn, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _slope_us(run_ticks, n1: int, n2: int, repeats: int) -> Dict[str, float]:
+    """µs per tick from the best wall time of runs of n1 and n2 ticks
+    (after one untimed run)."""
+    run_ticks(n1)
+    w1 = _best(lambda: run_ticks(n1), repeats)
+    w2 = _best(lambda: run_ticks(n2), repeats)
+    return {"us_per_tick": (w2 - w1) / (n2 - n1) * 1e6, "wall_short_s": w1, "wall_long_s": w2,
+            "ticks_short": n1, "ticks_long": n2}
+
+
+def _master(desc, n1, n2, repeats):
+    from tfcosim.master import Master
+
+    def run(n):
+        out = Master(desc).run(n * BASE)
+        if out.status != "ok" or int(out.data["probe.n_steps"][-1]) != n:
+            raise RuntimeError(f"micro master run: {out.status} {out.reason}")
+    res = _slope_us(run, n1, n2, repeats)
+    # FMI calls the master makes per tick: clock doStep + getReal + getInteger,
+    # probe setReal + doStep + getReal + getInteger
+    res["fmi_calls_per_tick"] = 7
+    return res
+
+
+def _libcosim(fmus, n1, n2, repeats):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    # FATAL: the FMI Library logs an error for pythonfmu's Integer outputs
+    # declared variability="continuous" (the mocks), harmless here
+    log_output_level(CosimLogLevel.FATAL)
+
+    def run(n):
+        ex = CosimExecution.from_step_size(int(round(BASE * 1e9)))
+        c = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["mock_clock"]), instance_name="clock"))
+        p = ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmus["mock_probe"]), instance_name="probe"))
+        cref = {v.name.decode(): v.reference for v in ex.slave_variables(c)}
+        pref = {v.name.decode(): v.reference for v in ex.slave_variables(p)}
+        ex.connect_real_variables(c, cref["t_out"], p, pref["u"])
+        obs = CosimObserver.create_last_value()
+        ex.add_observer(obs)
+        if not ex.simulate_until(int(round(n * BASE * 1e9))):
+            raise RuntimeError("micro libcosim: simulate_until failed")
+        if int(obs.last_integer_values(p, [pref["n_steps"]])[0]) != n:
+            raise RuntimeError("micro libcosim: probe did not step every tick")
+        del obs, ex
+    try:
+        return _slope_us(run, n1, n2, repeats)
+    finally:
+        log_output_level(CosimLogLevel.ERROR)
+
+
+def _ecos(fmus, n1, n2, repeats):
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    def run(n):
+        st = EcosSimulationStructure()
+        st.add_model("clock", str(fmus["mock_clock"]))
+        st.add_model("probe", str(fmus["mock_probe"]))
+        st.make_real_connection("clock::t_out", "probe::u")
+        sim = EcosSimulation(structure=st, step_size=BASE)
+        try:
+            sim.init()
+            sim.step(n)
+            if int(sim.get_integer("probe::n_steps")) != n:
+                raise RuntimeError("micro ecos: probe did not step every tick")
+            sim.terminate()
+        finally:
+            sim.free()
+    return _slope_us(run, n1, n2, repeats)
+
+
+def _raw_calls(fmu_path: Path, n: int, repeats: int) -> Dict[str, float]:
+    """µs per call on one instance of the probe FMU."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(fmu_path), validate=False)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(str(fmu_path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="probe")
+    out = {}
+    try:
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        h = fmu.component
+        dll = fmu.dll
+        one_r = (ctypes.c_uint * 1)(vr["seen"])
+        one_i = (ctypes.c_uint * 1)(vr["n_steps"])
+        one_u = (ctypes.c_uint * 1)(vr["u"])
+        buf_r = (ctypes.c_double * 1)()
+        buf_i = (ctypes.c_int * 1)()
+        do_step, get_real, get_int, set_real = dll.fmi2DoStep, dll.fmi2GetReal, dll.fmi2GetInteger, dll.fmi2SetReal
+        t = [0.0]
+
+        def raw_step():
+            tt = t[0]
+            for _ in range(n):
+                do_step(h, tt, BASE, 1)
+                tt += BASE
+            t[0] = tt
+
+        def api_step():
+            tt = t[0]
+            for _ in range(n):
+                fmu.doStep(tt, BASE)
+                tt += BASE
+            t[0] = tt
+
+        def raw_get():
+            for _ in range(n):
+                get_real(h, one_r, 1, buf_r)
+
+        def raw_get_int():
+            for _ in range(n):
+                get_int(h, one_i, 1, buf_i)
+
+        def raw_set():
+            for _ in range(n):
+                set_real(h, one_u, 1, buf_r)
+
+        def api_get():
+            lst = [vr["seen"]]
+            for _ in range(n):
+                fmu.getReal(lst)
+
+        libc = ctypes.CDLL(None)
+        labs = libc.labs
+        labs.argtypes, labs.restype = [ctypes.c_long], ctypes.c_long
+
+        def ctypes_only():
+            for _ in range(n):
+                labs(-1)
+
+        for key, fn in (("ctypes_call_into_libc", ctypes_only), ("raw_ctypes_fmi2DoStep", raw_step),
+                        ("raw_ctypes_fmi2GetReal_1", raw_get), ("raw_ctypes_fmi2GetInteger_1", raw_get_int),
+                        ("raw_ctypes_fmi2SetReal_1", raw_set), ("fmpy_api_doStep", api_step),
+                        ("fmpy_api_getReal_1", api_get)):
+            out[key] = _best(fn, repeats) / n * 1e6
+        fmu.terminate()
+    finally:
+        try:
+            fmu.freeInstance()
+        finally:
+            shutil.rmtree(unzip, ignore_errors=True)
+    out["calls_per_sample"] = n
+    return out
+
+
+def run_micro(fmus: Optional[Dict[str, Path]] = None, tiny: bool = False,
+              engines=("fmpy-master", "libcosim", "ecos")) -> Dict:
+    """µs per tick for two trivial FMUs at 50 Hz, and raw FMI call costs.
+
+    ``fmus``: the mocks from :func:`build_mocks` (built here if None)."""
+    if fmus is None and not MOCKS.is_dir():
+        return {"unavailable": f"mock FMU sources not found in {MOCKS} (run from a source checkout)"}
+    n1, n2, repeats = (50, 550, 1) if tiny else (500, 10500, 5)
+    tmp = Path(tempfile.mkdtemp(prefix="tfcosim_micro_"))
+    res: Dict[str, Optional[Dict]] = {"fmus": "tests/tfcosim/mocks/mock_clock.py -> mock_probe.py (t_out -> u)",
+                                      "rate_hz": 1 / BASE, "ticks": [n1, n2], "repeats": repeats}
+    try:
+        if fmus is None:
+            fmus = build_mocks(tmp)
+        desc = _system(fmus)
+        rows = {}
+        for key, fn in (("fmpy-master", lambda: _master(desc, n1, n2, repeats)),
+                        ("libcosim", lambda: _libcosim(fmus, n1, n2, repeats)),
+                        ("ecos", lambda: _ecos(fmus, n1, n2, repeats))):
+            if key not in engines:
+                continue
+            try:
+                rows[key] = fn()
+            except ImportError as e:
+                rows[key] = {"unavailable": f"cannot import: {e}"}
+            except Exception as e:  # noqa: BLE001 - report, never abort the whole benchmark
+                rows[key] = {"unavailable": f"{type(e).__name__}: {e}"}
+        res["per_tick"] = rows
+        res["raw_calls_us"] = _raw_calls(fmus["mock_probe"], 2000 if tiny else 50000, repeats)
+        raw = res["raw_calls_us"]
+        m = rows.get("fmpy-master") or {}
+        if "us_per_tick" in m:
+            fmi = (2 * raw["raw_ctypes_fmi2DoStep"] + 2 * raw["raw_ctypes_fmi2GetReal_1"]
+                   + 2 * raw["raw_ctypes_fmi2GetInteger_1"] + raw["raw_ctypes_fmi2SetReal_1"])
+            ffi = 7 * raw["ctypes_call_into_libc"]
+            res["fmpy_master_split_us_per_tick"] = {
+                "fmi_calls_as_raw_ctypes": fmi, "of_which_ctypes_ffi": ffi,
+                "of_which_pythonfmu_and_fmu_body": fmi - ffi,
+                "master_python": m["us_per_tick"] - fmi}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return res

@@ -1,0 +1,541 @@
+"""The Table 3 mission through every engine we can compare against.
+
+Each engine is prepared once (imports, probes of what it can do, configs
+built from the SSP) and then run end to end as often as asked: load and
+initialise the system, simulate a fixed stop time, read the final vehicle
+state, free. The harness in :mod:`benchmarks.run` times ``Engine.run`` and
+checks every trajectory against the reference loop, so no row can time a
+no-op.
+
+Rows and what they run (a row that cannot run our multirate schedule runs
+its best honest configuration and says so in ``schedule``):
+
+``reference``           in-process loop on ``components/`` (no FMI)
+``fmpy-master``         :class:`tfcosim.master.Master`, gauss-seidel, 50 Hz / 2 Hz
+``fmpy-master-jacobi``  same, jacobi: the schedule libcosim and Ecos run
+``reference-single``    the reference loop with every component at 50 Hz
+                        (the physics cost of the single-rate rows below)
+``fmpy-master-single``  the master with every FMU at 50 Hz: the schedule
+                        CoFmuPy and ``simulate_ssp`` run
+``libcosim``            tfcosim.engines.run_libcosim (libcosim on the SSP, StepSizeHints
+                        50 Hz / 2 Hz, every output read back each step)
+``libcosim-bare``       libcosimpy simulate_until, no recording (libcosim's best case)
+``ecos``                tfcosim.engines.run_ecos (Ecos on the SSP, StepSizeHints)
+``ecos-bare``           ecospy step(n), no recording (Ecos's best case)
+``cofmupy``             CoFmuPy 1.0 Coordinator from a JSON config built
+                        from the SSP (one step size for all FMUs)
+``fmpy-simulate-ssp``   ``fmpy.ssp.simulate_ssp`` (one step size, jacobi)
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Mapping, Optional
+
+__all__ = ["Context", "Trial", "Unavailable", "RunFailed", "Engine", "make_engines", "ENGINE_KEYS",
+           "FINAL_VARIABLES"]
+
+#: the final-state variables every row reports and is checked on
+FINAL_VARIABLES = ("vehicle.x", "vehicle.y", "vehicle.z")
+
+
+class Unavailable(Exception):
+    """The engine cannot run here; the message says why (one line)."""
+
+
+class RunFailed(RuntimeError):
+    """The engine started but its run failed (the message says how)."""
+
+
+@dataclass
+class Context:
+    ssp_path: Path                 #: absolute path of the packed SSP
+    desc: object                   #: tfcosim.ssp.SystemDescription (FMUs extracted)
+    params: Mapping                #: per-component parameters for the reference loop
+    stop: float                    #: s, fixed stop time
+    work: Path                     #: scratch folder for configs
+    base: float = 0.02             #: s, base step
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.stop / self.base))
+
+
+@dataclass
+class Trial:
+    final: Dict[str, float]                 #: FINAL_VARIABLES -> value at the end
+    t_end: float                            #: s, simulated time reached
+    n_steps: Optional[int] = None           #: base steps actually taken
+    phases: Dict[str, float] = field(default_factory=dict)   #: s, optional split of the wall time
+    cleanup: Optional[Callable[[], None]] = None             #: run after the clock stops
+
+
+class Engine:
+    key = ""
+    label = ""
+    schedule = ""
+
+    def __init__(self):
+        self.notes: List[str] = []
+        self.info: Dict = {}
+
+    def prepare(self, ctx: Context) -> None:
+        """Import and probe; raise :class:`Unavailable` with the reason."""
+
+    def run(self, ctx: Context) -> Trial:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release anything :meth:`prepare` kept."""
+
+
+def _err(e: BaseException) -> str:
+    text = str(e).strip().splitlines()[0] if str(e).strip() else ""
+    return f"{type(e).__name__}: {text}" if text else type(e).__name__
+
+
+# --------------------------------------------------------------- (a) reference
+class ReferenceEngine(Engine):
+    key = "reference"
+    label = "in-process reference loop (components/, no FMI)"
+    schedule = "gauss-seidel, vehicle+controller 50 Hz, sounders+extractor 2 Hz"
+
+    def __init__(self, single_rate=False):
+        super().__init__()
+        self.single_rate = single_rate
+        if single_rate:
+            self.key = "reference-single"
+            self.label = "in-process reference loop, every component at 0.02 s"
+            self.schedule = "gauss-seidel, everything at 50 Hz: the physics cost of the single-rate rows"
+
+    def prepare(self, ctx):
+        from tfcosim.reference import COMPONENTS, run_reference
+        self._run = run_reference
+        self._ratios = {c: 1 for c in COMPONENTS} if self.single_rate else None
+
+    def run(self, ctx):
+        time_, data, _ = self._run(ctx.params, ctx.stop, self._ratios)
+        return Trial({k: float(data[k][-1]) for k in FINAL_VARIABLES}, float(time_[-1]), len(time_) - 1)
+
+
+# ------------------------------------------------------------- (b) fmpy master
+class MasterEngine(Engine):
+    def __init__(self, key, label, schedule, coupling="gauss-seidel", single_rate=False):
+        super().__init__()
+        self.key, self.label, self.schedule = key, label, schedule
+        self.coupling, self.single_rate = coupling, single_rate
+
+    def prepare(self, ctx):
+        from tfcosim.master import Master
+        self._Master = Master
+        self._steps = {c.name: ctx.base for c in ctx.desc.components} if self.single_rate else None
+
+    def run(self, ctx):
+        out = self._Master(ctx.desc, coupling=self.coupling, step_sizes=self._steps).run(ctx.stop)
+        if out.status != "ok":
+            raise RunFailed(f"status {out.status}: {out.reason}")
+        return Trial({k: float(out.data[k][-1]) for k in FINAL_VARIABLES}, float(out.t_end),
+                     len(out.time) - 1, {"instantiate_to_free_s": out.wall_time_s})
+
+
+# ---------------------------------------------------------------- (c) libcosim
+def _changes(values) -> List[int]:
+    """1-based indices at which a sequence of samples changed value."""
+    return [i + 1 for i in range(len(values)) if i == 0 or values[i] != values[i - 1]]
+
+
+def _via_engines(name):
+    """tfcosim.engines.run_<name> if that module is there and imports, else (None, reason)."""
+    try:
+        import tfcosim.engines as eng
+        return getattr(eng, f"run_{name}"), ""
+    except Exception as e:  # noqa: BLE001 - the module is written concurrently; any failure -> direct path
+        return None, _err(e)
+
+
+def _outcome_trial(out, phases_from_info=()) -> Trial:
+    if out.status != "ok":
+        raise RunFailed(f"status {out.status}: {out.reason}")
+    info = getattr(out, "engine_info", None) or {}
+    phases = {k: float(info[k]) for k in phases_from_info if isinstance(info.get(k), (int, float))}
+    return Trial({k: float(out.data[k][-1]) for k in FINAL_VARIABLES}, float(out.t_end), len(out.time) - 1, phases)
+
+
+class LibcosimEngine(Engine):
+    """``libcosim``: through :func:`tfcosim.engines.run_libcosim` (what
+    ``tfcosim run --engine libcosim`` does: every output read back after every
+    step, the same result as our master). ``libcosim-bare``: libcosimpy's own
+    ``simulate_until`` with a last-value observer only, libcosim's best case."""
+
+    schedule = "jacobi (libcosim fixed-step), multirate 0.02 / 0.5 s from the SSP's StepSizeHints"
+
+    def __init__(self, bare=False):
+        super().__init__()
+        self.bare = bare
+        self.key = "libcosim-bare" if bare else "libcosim"
+        self.label = ("libcosimpy simulate_until on the packed SSP, last-value observer only (no recording)"
+                      if bare else "libcosim via tfcosim.engines.run_libcosim (records every output every step)")
+
+    def prepare(self, ctx):
+        try:
+            from libcosimpy.CosimExecution import CosimExecution
+            from libcosimpy.CosimObserver import CosimObserver
+            from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        except Exception as e:  # noqa: BLE001 - any import failure makes the row unavailable
+            raise Unavailable(f"cannot import libcosimpy: {_err(e)}") from None
+        log_output_level(CosimLogLevel.ERROR)
+        self._Exec, self._Obs = CosimExecution, CosimObserver
+        self._via = None
+        if not self.bare:
+            self._via, why = _via_engines("libcosim")
+            if self._via is None:
+                self.label = "libcosimpy on the packed SSP, driven directly (last-value observer, no recording)"
+                self.notes.append(f"tfcosim.engines.run_libcosim not usable ({why}): libcosimpy driven directly")
+            return
+        # probe: is the 2 Hz component really decimated? (at 50 Hz the sounder
+        # reading changes every step because the vehicle moves)
+        ex = CosimExecution.from_ssp_file(str(ctx.ssp_path))
+        obs = CosimObserver.create_last_value()
+        ex.add_observer(obs)
+        s = ex.slave_index_from_instance_name("sounders")
+        ref = {v.name.decode(): v.reference for v in ex.slave_variables(s)}["d2"]
+        seen = []
+        for _ in range(30):
+            ex.step(1)
+            seen.append(obs.last_real_values(s, [ref])[0])
+        ch = _changes(seen)
+        self.info["multirate_probe"] = {"sounders.d2_changed_at_steps_1_to_30": ch,
+                                        "multirate": len(ch) <= 3}
+        del obs, ex
+
+    def run(self, ctx):
+        if self._via is not None:
+            out = self._via(ctx.desc, {}, {}, ctx.stop, out_dir=ctx.work / "libcosim_out")
+            self.info["engine_info"] = getattr(out, "engine_info", None)
+            return _outcome_trial(out, ("stepping_wall_s", "recording_wall_s"))
+        t0 = time.perf_counter()
+        ex = self._Exec.from_ssp_file(str(ctx.ssp_path))
+        obs = self._Obs.create_last_value()
+        ex.add_observer(obs)
+        v = ex.slave_index_from_instance_name("vehicle")
+        refs = {x.name.decode(): x.reference for x in ex.slave_variables(v)}
+        t1 = time.perf_counter()
+        if not ex.simulate_until(int(round(ctx.stop * 1e9))):
+            from libcosimpy._internal import get_last_error_message
+            raise RunFailed(f"simulate_until failed: {get_last_error_message()}")
+        t2 = time.perf_counter()
+        vals = obs.last_real_values(v, [refs[k.split(".")[1]] for k in FINAL_VARIABLES])
+        t_end = ex.status().current_time / 1e9
+        del obs, ex
+        return Trial(dict(zip(FINAL_VARIABLES, map(float, vals))), t_end, int(round(t_end / ctx.base)),
+                     {"load_s": t1 - t0, "simulate_s": t2 - t1})
+
+
+# -------------------------------------------------------------------- (d) Ecos
+class EcosEngine(Engine):
+    """``ecos``: through :func:`tfcosim.engines.run_ecos` (every output read
+    back after every step). ``ecos-bare``: ecospy's ``step(n)`` on the packed
+    SSP, final values only, Ecos's best case."""
+
+    schedule = ("jacobi, every connection transferred after every tick (Ecos fixed-step), multirate "
+                "0.02 / 0.5 s from the SSP's StepSizeHints")
+
+    def __init__(self, bare=False):
+        super().__init__()
+        self.bare = bare
+        self.key = "ecos-bare" if bare else "ecos"
+        self.label = ("ecospy step(n) on the packed SSP, final values only (no recording)" if bare
+                      else "Ecos via tfcosim.engines.run_ecos (records every output every step)")
+
+    def prepare(self, ctx):
+        try:
+            from ecospy import EcosLib, EcosSimulation
+        except Exception as e:  # noqa: BLE001
+            raise Unavailable(f"cannot import ecospy: {_err(e)}") from None
+        self._Sim = EcosSimulation
+        self._via = None
+        try:
+            self.info["ecos_library"] = repr(EcosLib.version())
+        except Exception:  # noqa: BLE001
+            pass
+        if not self.bare:
+            self._via, why = _via_engines("ecos")
+            if self._via is None:
+                self.label = "ecospy step(n) on the packed SSP, driven directly (final values only)"
+                self.notes.append(f"tfcosim.engines.run_ecos not usable ({why}): ecospy driven directly")
+            return
+        self.notes.append("Ecos applies the SSD's ParameterBindings only when init() is given the set "
+                          "name: init(parameter_set='default'); without it the vehicle starts at the "
+                          "FMU defaults (x0 = 0)")
+        sim = EcosSimulation(ssp_path=str(ctx.ssp_path), step_size=ctx.base)
+        try:
+            sim.init(parameter_set="default")
+            seen = []
+            for _ in range(30):
+                sim.step(1)
+                seen.append(sim.get_real("sounders::d2"))
+            ch = _changes(seen)
+            self.info["multirate_probe"] = {"sounders.d2_changed_at_steps_1_to_30": ch,
+                                            "multirate": len(ch) <= 3}
+            sim.terminate()
+        finally:
+            sim.free()
+
+    def run(self, ctx):
+        if self._via is not None:
+            out = self._via(ctx.desc, {}, {}, ctx.stop, out_dir=ctx.work / "ecos_out")
+            self.info["engine_info"] = getattr(out, "engine_info", None)
+            return _outcome_trial(out, ("stepping_wall_s", "recording_wall_s"))
+        t0 = time.perf_counter()
+        sim = self._Sim(ssp_path=str(ctx.ssp_path), step_size=ctx.base)
+        try:
+            if not sim.init(parameter_set="default"):
+                raise RunFailed("ecos_simulation_init failed")
+            t1 = time.perf_counter()
+            sim.step(ctx.n_ticks)
+            t2 = time.perf_counter()
+            final = {k: float(sim.get_real(k.replace(".", "::"))) for k in FINAL_VARIABLES}
+            t_end = sim.get_time()
+            sim.terminate()
+        finally:
+            sim.free()
+        return Trial(final, t_end, int(round(t_end / ctx.base)), {"load_init_s": t1 - t0, "step_s": t2 - t1})
+
+
+# ----------------------------------------------------------------- (e) CoFmuPy
+COFMUPY_INSTALL = ("pip install --no-deps cofmupy==1.0.0 && "
+                   "pip install pandas networkx plotly scipy confluent-kafka matplotlib")
+
+
+class _CofmupyPatch:
+    """The smallest changes that let CoFmuPy 1.0.0 run our FMUs, each
+    switchable so the probe can show what fails without it:
+
+    ``fmpy``  fmpy >= 0.3.2x returns ``DefaultExperiment.stepSize`` as text and
+              CoFmuPy (which pins fmpy 0.3.20) takes ``np.min`` of them;
+    ``set``   ``Fmu2Handler._set_variable`` calls ``fmi2SetReal`` for every
+              variable, also Integer / Boolean / String parameters;
+    ``get``   ``Fmu2Handler.step`` writes every connected input with
+              ``fmi2SetReal`` and reads every output with ``fmi2GetReal``, also
+              our Boolean and Integer ones; the patch sets inputs through the
+              typed ``_set_variable`` and reads outputs with CoFmuPy's own typed
+              ``get_variable`` (one FMI call per variable, as before).
+
+    Every FMU slave CoFmuPy creates is recorded so it can be freed and its
+    unzip folder removed afterwards (CoFmuPy itself never frees them).
+    """
+
+    def __init__(self, fmpy=True, set_=True, get=True):
+        self.fmpy, self.set_, self.get = fmpy, set_, get
+        self.slaves = []
+
+    def __enter__(self):
+        import cofmupy.wrappers as W
+        self.W = W
+        self.saved = {"read_model_description": W.read_model_description, "FMU2Slave": W.FMU2Slave,
+                      "_set_variable": W.Fmu2Handler._set_variable, "step": W.Fmu2Handler.step}
+        slaves = self.slaves
+        base = self.saved["FMU2Slave"]
+
+        class FMU2SlaveTracked(base):   # fmpy picks the FMI version from the class name prefix
+            def __init__(self, **kw):
+                super().__init__(**kw)
+                slaves.append(self)
+
+        W.FMU2Slave = FMU2SlaveTracked
+        if self.fmpy:
+            rmd = self.saved["read_model_description"]
+
+            def read_model_description(*a, **kw):
+                md = rmd(*a, **kw)
+                de = md.defaultExperiment
+                if de is not None and isinstance(de.stepSize, str):
+                    de.stepSize = float(de.stepSize)
+                return md
+            W.read_model_description = read_model_description
+        if self.set_:
+            def _set_variable(self, name, value):
+                var = self.var_name2attr[name]
+                kind = "Integer" if var.type == "Enumeration" else var.type
+                getattr(self.fmu, "set" + kind)([var.valueReference], value)
+            W.Fmu2Handler._set_variable = _set_variable
+        if self.get:
+            def step(self, current_time, step_size, input_dict):
+                for name, value in input_dict.items():
+                    self._set_variable(name, value)
+                self.fmu.doStep(currentCommunicationPoint=current_time, communicationStepSize=step_size)
+                return {name: self.get_variable(name) for name in self.get_output_names()}
+            W.Fmu2Handler.step = step
+        return self
+
+    def __exit__(self, *exc):
+        W = self.W
+        W.read_model_description = self.saved["read_model_description"]
+        W.FMU2Slave = self.saved["FMU2Slave"]
+        W.Fmu2Handler._set_variable = self.saved["_set_variable"]
+        W.Fmu2Handler.step = self.saved["step"]
+
+    def free(self):
+        for s in self.slaves:
+            if getattr(s, "component", None):      # instantiated
+                for fn in (s.terminate, s.freeInstance):
+                    try:
+                        fn()
+                    except Exception:  # noqa: BLE001 - an instance in error state may refuse
+                        pass
+            shutil.rmtree(getattr(s, "unzipDirectory", "") or "/nonexistent", ignore_errors=True)
+        self.slaves.clear()
+
+
+class CofmupyEngine(Engine):
+    key = "cofmupy"
+    label = "CoFmuPy 1.0 Coordinator (JSON config from the SSP)"
+    schedule = ("gauss_seidel, one step size for all FMUs (CoFmuPy has no per-FMU step): "
+                "everything at 0.02 s")
+
+    def prepare(self, ctx):
+        try:
+            import cofmupy
+            from cofmupy import Coordinator
+        except Exception as e:  # noqa: BLE001 - e.g. a missing dependency of its Coordinator
+            raise Unavailable(f"cannot import cofmupy: {_err(e)} (install: {COFMUPY_INSTALL})") from None
+        self._Coordinator = Coordinator
+        self.info["version"] = getattr(cofmupy, "__version__", None)
+        desc = ctx.desc
+        fmus = []
+        for c in desc.components:
+            init = {v: val for (comp, v), val in desc.parameters.items() if comp == c.name}
+            fmus.append({"id": c.name, "path": str(desc.component_path(c.name)), "initialization": init})
+        conns = [{"source": {"id": cn.start_element, "variable": cn.start_connector},
+                  "target": [{"id": cn.end_element, "variable": cn.end_connector}]}
+                 for cn in desc.connections]
+        cfg = {"fmus": fmus, "connections": conns, "cosim_method": "gauss_seidel", "iterative": False,
+               "data_storages": []}
+        self.config_path = ctx.work / "cofmupy_config.json"
+        self.config_path.write_text(json.dumps(cfg, indent=1))
+        self.info["config"] = str(self.config_path)
+        # what fails without each patch, tried one after the other
+        probes = {}
+        for name, patch in (("unpatched", _CofmupyPatch(False, False, False)),
+                            ("fmpy_shim_only", _CofmupyPatch(True, False, False)),
+                            ("fmpy_shim_and_typed_set", _CofmupyPatch(True, True, False))):
+            with patch, contextlib.redirect_stdout(io.StringIO()):
+                try:
+                    co = Coordinator()
+                    co.start(str(self.config_path))
+                    co.do_step(ctx.base)
+                    probes[name] = "ran one step"
+                except Exception as e:  # noqa: BLE001
+                    probes[name] = _err(e)
+            patch.free()
+        self.info["probe_without_patches"] = probes
+        self.notes.append("runs with three small compatibility patches (see _CofmupyPatch): stepSize "
+                          "text->float for fmpy>=0.3.2x, typed fmi2Set* for Integer/String parameters, "
+                          "typed fmi2Set*/fmi2Get* for Boolean/Integer inputs and outputs in step; without them: "
+                          + "; ".join(f"{k}: {v}" for k, v in probes.items()))
+        self.notes.append("every input starts at 0 (CoFmuPy's init_simulation sets inputs to 0 and does not "
+                          "exchange initial outputs)")
+        self.notes.append(f"not a declared dependency (it pins pythonfmu==0.6.3): {COFMUPY_INSTALL}")
+
+    def run(self, ctx):
+        patch = _CofmupyPatch()
+        t0 = time.perf_counter()
+        with patch:
+            with contextlib.redirect_stdout(io.StringIO()):
+                co = self._Coordinator()
+                co.start(str(self.config_path))
+            t1 = time.perf_counter()
+            step, h = co.do_step, ctx.base
+            for _ in range(ctx.n_ticks):
+                step(h)
+            t2 = time.perf_counter()
+            res = co.get_results()
+            final = {k: float(res[tuple(k.split("."))][-1]) for k in FINAL_VARIABLES}
+            t_end = float(co.master.current_time)
+            order = co.graph_engine.sequence_order
+        self.info["sequence_order"] = order
+        return Trial(final, t_end, len(res["time"]), {"start_s": t1 - t0, "steps_s": t2 - t1},
+                     cleanup=patch.free)
+
+
+# ------------------------------------------------------ (f) fmpy.ssp.simulate_ssp
+class SimulateSspEngine(Engine):
+    key = "fmpy-simulate-ssp"
+    label = "fmpy.ssp.simulate_ssp on the packed SSP"
+    schedule = "jacobi, one step size for all FMUs (simulate_ssp has no per-FMU step): everything at 0.02 s"
+
+    def prepare(self, ctx):
+        try:
+            from fmpy.ssp.simulation import simulate_ssp
+            from fmpy.ssp.ssd import Parameter, ParameterSet
+        except Exception as e:  # noqa: BLE001
+            raise Unavailable(f"cannot import fmpy.ssp: {_err(e)}") from None
+        from fmpy import read_model_description
+        self._sim = simulate_ssp
+        ps = ParameterSet(name="bench")
+        skipped = []
+        for (comp, var), val in ctx.desc.parameters.items():
+            if isinstance(val, str):
+                md = read_model_description(str(ctx.desc.component_path(comp)), validate=False)
+                start = next((v.start for v in md.modelVariables if v.name == var), None)
+                skipped.append(f"{comp}.{var}={val!r} (FMU default {start!r})")
+                continue
+            p = Parameter(name=f"{comp}.{var}")
+            p.value = val
+            ps.parameters.append(p)
+        self._ps = ps
+        # probe: simulate_ssp parses the SSD's ParameterBindings but never applies them
+        r = simulate_ssp(str(ctx.ssp_path), stop_time=ctx.base, step_size=ctx.base)
+        x0 = ctx.desc.parameters.get(("vehicle", "x0"))
+        self.info["bindings_applied_by_simulate_ssp"] = bool(abs(float(r["vehicle.x"][-1]) - float(x0)) < 1.0)
+        self.notes.append("simulate_ssp reads the SSD's ParameterBindings but does not apply them "
+                          f"(one step without a parameter set ends at vehicle.x = {float(r['vehicle.x'][-1]):.3f} m, "
+                          f"bound x0 = {x0} m): the bound values are passed as an explicit ParameterSet")
+        if skipped:
+            self.notes.append("String parameters skipped (simulate_ssp's set_value has no String): "
+                              + ", ".join(skipped))
+        self.notes.append("inputs start at 0.0 (simulate_ssp does not exchange initial outputs) and "
+                          "time advances by t += step_size")
+
+    def run(self, ctx):
+        r = self._sim(str(ctx.ssp_path), start_time=0.0, stop_time=ctx.stop, step_size=ctx.base,
+                      parameter_set=self._ps)
+        final = {k: float(r[k][-1]) for k in FINAL_VARIABLES}
+        # a row holds the time at the start of the step and the values after it
+        return Trial(final, float(r["time"][-1]) + ctx.base, len(r))
+
+
+ENGINE_KEYS = ("reference", "fmpy-master", "fmpy-master-jacobi", "reference-single", "fmpy-master-single",
+               "libcosim", "libcosim-bare", "ecos", "ecos-bare", "cofmupy", "fmpy-simulate-ssp")
+
+
+def make_engines(keys=None) -> List[Engine]:
+    all_ = [
+        ReferenceEngine(),
+        MasterEngine("fmpy-master", "tfcosim.master.Master (fmpy, raw ctypes)",
+                     "gauss-seidel, vehicle+controller 50 Hz, sounders+extractor 2 Hz"),
+        MasterEngine("fmpy-master-jacobi", "tfcosim.master.Master, --coupling jacobi",
+                     "jacobi, 50 Hz / 2 Hz: the schedule libcosim and Ecos run", coupling="jacobi"),
+        ReferenceEngine(single_rate=True),
+        MasterEngine("fmpy-master-single", "tfcosim.master.Master, every FMU at 0.02 s",
+                     "gauss-seidel, everything at 50 Hz: the rate CoFmuPy and simulate_ssp run",
+                     single_rate=True),
+        LibcosimEngine(),
+        LibcosimEngine(bare=True),
+        EcosEngine(),
+        EcosEngine(bare=True),
+        CofmupyEngine(),
+        SimulateSspEngine(),
+    ]
+    if keys is None:
+        return all_
+    unknown = set(keys) - set(ENGINE_KEYS)
+    if unknown:
+        raise ValueError(f"--engines: unknown engine(s) {', '.join(sorted(unknown))}; "
+                         f"choose from {', '.join(ENGINE_KEYS)}")
+    return [e for e in all_ if e.key in keys]
