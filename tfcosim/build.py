@@ -85,6 +85,20 @@ def _tree_files(root: Path, prefix: str) -> Dict[str, bytes]:
     return out
 
 
+def _installed_pythonfmu_dir(module) -> Path:
+    """The installed pythonfmu package folder. Once a pythonfmu FMU has run in
+    this process, ``sys.modules["pythonfmu"]`` may be the copy bundled in that
+    FMU's (since deleted) resources, so prefer the distribution's own files."""
+    try:
+        from importlib.metadata import distribution
+        d = Path(distribution("pythonfmu").locate_file("pythonfmu"))
+        if (d / "__init__.py").is_file():
+            return d.resolve()
+    except Exception:  # noqa: BLE001 - fall back to the imported module
+        pass
+    return Path(module.__file__).resolve().parent
+
+
 def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
     """Every archive member except ``modelDescription.xml`` (arcname -> bytes)."""
     import components
@@ -99,7 +113,7 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
         "resources/slavemodule.txt": module.encode(),
     }
     files.update(_tree_files(Path(components.__file__).resolve().parent, "resources/components"))
-    pyfmu_dir = Path(pythonfmu.__file__).resolve().parent
+    pyfmu_dir = _installed_pythonfmu_dir(pythonfmu)
     for p in sorted(pyfmu_dir.glob("*.py")):
         files[f"resources/pythonfmu/{p.name}"] = p.read_bytes()
     bin_dir = pyfmu_dir / "resources" / "binaries"

@@ -108,6 +108,20 @@ def _check_pythonfmu(comp: str, path: Path, md) -> None:
                           f"but resources/{module}.py is missing")
 
 
+def _preimport_shared_modules() -> None:
+    """Import the host's pythonfmu and components before any pythonfmu FMU
+    runs: all FMUs share this interpreter, and a module first imported by an
+    FMU is registered from that FMU's temporary resources folder, which is
+    deleted when the FMU is freed (later imports or builds would then fail).
+    FMUs of this project bundle the same code, so sharing it is exact."""
+    for name in ("pythonfmu", "components.vehicle", "components.seabed", "components.sounders",
+                 "components.extractor", "components.controller"):
+        try:
+            __import__(name)
+        except Exception:  # noqa: BLE001 - a host without them uses each FMU's bundled copy
+            pass
+
+
 def live_instances() -> int:
     """Number of FMU instances created by any Master and not yet freed."""
     return len(_live)
@@ -385,6 +399,7 @@ class Master:
         if getattr(self, "_reset_ready", False):
             self._reset_ready = False
             return                      # instances kept alive and reset by the previous run
+        _preimport_shared_modules()
         self._callbacks = cb
         self._unzipped = []
         for name in self._order:

@@ -63,3 +63,20 @@ def test_batch_mode_reuses_instances_and_gives_the_same_numbers(ssp_path, tmp_pa
         np.testing.assert_array_equal(a.data[col], fresh_a.data[col])
         np.testing.assert_array_equal(b.data[col], fresh_b.data[col])
     assert not np.array_equal(a.data["vehicle.x"], b.data["vehicle.x"])
+
+
+def test_shared_modules_stay_importable_after_a_run(ssp_path, tmp_path):
+    """FMUs share the host interpreter; after their temporary folders are
+    deleted, pythonfmu and components must still come from real files (the
+    master pre-imports the host's copies), so builds keep working."""
+    import sys
+    from pathlib import Path
+    from tfcosim.build import build_fmu
+    desc = ssp.read_ssp(ssp_path, None, extract_dir=tmp_path / "x")
+    assert Master(desc).run(2.0).status == "ok"
+    for name in ("pythonfmu", "components.seabed", "components.sounders", "components.extractor",
+                 "components.controller"):
+        assert Path(sys.modules[name].__file__).is_file(), name
+    fmu = build_fmu("AuvDynamics", tmp_path / "fmus")
+    import zipfile
+    assert any(n.startswith("binaries/linux64/") for n in zipfile.ZipFile(fmu).namelist())
