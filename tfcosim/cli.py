@@ -81,7 +81,10 @@ def _cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="tfcosim", description=__doc__.splitlines()[0] if __doc__ else None)
+    p = argparse.ArgumentParser(
+        prog="tfcosim",
+        description="Terrain-following AUV co-simulation (four FMI 2.0 FMUs, SSP 1.0, multirate fmpy master).",
+        epilog="`tfcosim run` with no option builds what is missing and runs the paper's Table 3 mission.")
     sub = p.add_subparsers(dest="command", required=True)
 
     b = sub.add_parser("build", help="build the four FMUs and build/terrain_following.ssp")
