@@ -79,7 +79,7 @@ def test_table3_mission_survives_half_dropout_and_half_metre_noise(ssp_path, tmp
     assert s["min_clearance_m"] > 8.0
     assert s["max_error_below_m"] < 1.5           # the unsafe side stays small
     assert s["rms_altitude_error_m"] < 2.0
-    assert s["lost_bottom_lock_pings"] > 50       # the faults were there: all three beams lost at times
+    assert s["lost_bottom_lock_events"] > 50      # the faults were there: all three beams lost at times
 
 
 # --------------------------------------------------------------------------- checkpoint / resume

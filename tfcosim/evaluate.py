@@ -7,7 +7,8 @@ from typing import Dict, Mapping
 
 import numpy as np
 
-__all__ = ["HULL_RADIUS_M", "GOAL_TOLERANCE_M", "SETTLE_BAND_M", "altitude_true", "summarize"]
+__all__ = ["HULL_RADIUS_M", "GOAL_TOLERANCE_M", "SETTLE_BAND_M", "altitude_true", "summarize",
+           "onsets", "saturation_fraction"]
 
 #: Half the hull diameter (m): with the body origin on the axis, the hull
 #: touches a level seabed when the true altitude drops below this.
@@ -23,6 +24,21 @@ SETTLE_BAND_M = 1.0
 def altitude_true(seabed, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
     """True vertical altitude above the seabed (m) at every sample."""
     return seabed.depth_array(np.asarray(x, float), np.asarray(y, float)) - np.asarray(z, float)
+
+
+def onsets(flag) -> int:
+    """Number of times ``flag`` becomes true (a true first sample counts):
+    contact events, lost-bottom-lock events."""
+    f = np.asarray(flag, bool)
+    if not f.size:
+        return 0
+    return int(np.count_nonzero(f[1:] & ~f[:-1]) + int(f[0]))
+
+
+def saturation_fraction(delta, limit: float) -> float:
+    """Fraction of samples with ``|delta|`` at its limit (rad, rad)."""
+    d = np.asarray(delta, float)
+    return float(np.mean(np.abs(d) >= limit * (1 - 1e-9))) if d.size else float("nan")
 
 
 def summarize(time: np.ndarray, alt_true: np.ndarray, h_d: float, x: np.ndarray,

@@ -17,7 +17,9 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .master import COUPLINGS, Master, MasterError, RunOutcome
+from components.vehicle import VehicleParams
+
+from .master import COUPLINGS, Master, RunOutcome
 from .results import write_csv, write_json
 
 __all__ = ["RunConfig", "RunResult", "run_mission", "parse_set", "ENGINES", "SCENARIOS",
@@ -176,7 +178,7 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
     """
     from . import ssp as sspmod
     from components.seabed import load_seabed
-    from .evaluate import altitude_true, summarize
+    from .evaluate import summarize
 
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
@@ -287,8 +289,12 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
             summ["engine_info"] = info
             summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
         if outcome.data:
-            summ["lost_bottom_lock_pings"] = _lost_lock_count(outcome)
-            summ["stern_plane_saturation_fraction"] = _saturation_fraction(outcome, params)
+            from .evaluate import onsets, saturation_fraction
+            lock = outcome.data.get("extractor.bottom_lock")
+            summ["lost_bottom_lock_events"] = onsets(lock < 0.5) if lock is not None else 0
+            ds = outcome.data.get("controller.delta_s")
+            lim = float(params.get(("vehicle", "delta_s_max"), VehicleParams.delta_s_max))
+            summ["stern_plane_saturation_fraction"] = saturation_fraction(ds, lim) if ds is not None else None
         with _sigint_deferred():   # a Ctrl-C now waits until both files are complete
             write_csv(out_dir / "results.csv", outcome.time, outcome.data, cols)
             write_json(out_dir / "summary.json", summ)
@@ -379,23 +385,6 @@ def _fmu_resource_dirs(desc, comp: str, dest: Path) -> Tuple[Path, ...]:
         return (dest / "resources",)
     except Exception:  # noqa: BLE001 - evaluation falls back to cwd-relative terrain
         return ()
-
-
-def _lost_lock_count(outcome) -> int:
-    lock = outcome.data.get("extractor.bottom_lock")
-    if lock is None:
-        return 0
-    # count pings (changes of state to False, and held False ticks at the sonar rate)
-    lost = lock < 0.5
-    return int(np.count_nonzero(lost[1:] & ~lost[:-1]) + (1 if lost[0] else 0))
-
-
-def _saturation_fraction(outcome, params) -> float:
-    ds = outcome.data.get("controller.delta_s")
-    if ds is None:
-        return 0.0
-    lim = float(params.get(("vehicle", "delta_s_max"), 25 * math.pi / 180))
-    return float(np.mean(np.abs(ds) >= lim * (1 - 1e-9)))
 
 
 def _apply_monitor(out: RunOutcome, monitor) -> RunOutcome:

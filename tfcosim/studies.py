@@ -49,7 +49,9 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .evaluate import HULL_RADIUS_M, SETTLE_BAND_M
+from components.vehicle import VehicleParams
+
+from .evaluate import HULL_RADIUS_M, SETTLE_BAND_M, onsets, saturation_fraction
 from .results import atomic_write, write_json
 
 __all__ = ["STUDIES", "StudyError", "StudyContext", "Case", "compute_metrics", "run_cases",
@@ -73,7 +75,7 @@ PROFILE2D_WINDOWS = {"ridge": (500.0, 700.0), "canyon": (700.0, 860.0), "step": 
 #: Simulated time of a run in ``--fast`` mode (s); enough to settle from
 #: 40 m altitude at 1 m/s.
 FAST_STOP_TIME = 120.0
-DEFAULT_DELTA_S_MAX = 25.0 * math.pi / 180.0
+DEFAULT_DELTA_S_MAX = VehicleParams.delta_s_max   # rad, the vehicle's default fin limit
 
 
 class StudyError(ValueError):
@@ -114,13 +116,13 @@ def compute_metrics(data: Mapping[str, np.ndarray], h_d: float = 10.0,
     }
     contact = alt < HULL_RADIUS_M
     out["collided"] = bool(contact.any())
-    out["contact_events"] = int(np.count_nonzero(contact[1:] & ~contact[:-1]) + int(contact[:1].any()))
+    out["contact_events"] = onsets(contact)
     ds = data.get("controller.delta_s")
     if ds is not None and len(ds) > k + 1:
         d = np.asarray(ds, float)[k:]
         dur = float(t[-1] - t[k])
         sgn = np.sign(d)
-        out["ds_sat_frac"] = _f(np.mean(np.abs(d) >= delta_s_max * (1 - 1e-9)))
+        out["ds_sat_frac"] = _f(saturation_fraction(d, delta_s_max))
         out["ds_flips_per_s"] = _f(np.count_nonzero(sgn[1:] * sgn[:-1] < 0) / dur)
         out["ds_mean_rate_deg_s"] = _f(np.degrees(np.sum(np.abs(np.diff(d)))) / dur)
         out["ds_rms_deg"] = _f(np.degrees(np.sqrt(np.mean(d * d))))
@@ -136,7 +138,7 @@ def compute_metrics(data: Mapping[str, np.ndarray], h_d: float = 10.0,
     lock = data.get("extractor.bottom_lock")
     if lock is not None and len(lock):
         lost = np.asarray(lock, float) < 0.5
-        out["lock_loss_events"] = int(np.count_nonzero(lost[1:] & ~lost[:-1]) + int(lost[0]))
+        out["lock_loss_events"] = onsets(lost)
         out["lock_lost_frac"] = _f(np.mean(lost))
     else:
         out["lock_loss_events"], out["lock_lost_frac"] = 0, None
@@ -150,8 +152,7 @@ def compute_metrics(data: Mapping[str, np.ndarray], h_d: float = 10.0,
             out[f"{name}_max_below_m"] = _f(-np.min(ew)) if ew.size else None
             out[f"{name}_min_clearance_m"] = _f(np.min(aw)) if aw.size else None
             if ds is not None and ew.size:
-                out[f"{name}_ds_sat_frac"] = _f(np.mean(np.abs(np.asarray(ds, float)[m])
-                                                        >= delta_s_max * (1 - 1e-9)))
+                out[f"{name}_ds_sat_frac"] = _f(saturation_fraction(np.asarray(ds, float)[m], delta_s_max))
             else:
                 out[f"{name}_ds_sat_frac"] = None
     return out

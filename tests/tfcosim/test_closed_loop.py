@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from tfcosim import ssp
-from tfcosim.evaluate import HULL_RADIUS_M, summarize
+from components.vehicle import VehicleParams
+from tfcosim.evaluate import HULL_RADIUS_M, saturation_fraction, summarize
 from tfcosim.reference import params_from_description, run_reference
 
 REPO = Path(__file__).resolve().parents[2]
@@ -47,7 +48,7 @@ def _run(archive, sets, stop_time):
     goal = (params["controller"]["x_goal"], params["controller"]["y_goal"])
     s = summarize(t, data["altitude_true"], params["extractor"]["h_d"], data["vehicle.x"],
                   data["vehicle.y"], goal)
-    sat = float(np.mean(np.abs(data["controller.delta_s"]) >= 25 * math.pi / 180 * (1 - 1e-9)))
+    sat = saturation_fraction(data["controller.delta_s"], VehicleParams.delta_s_max)
     print(f"\n{sets}: max {s['max_abs_altitude_error_m']:.2f} m (above {s['max_error_above_m']:.2f}, "
           f"below {s['max_error_below_m']:.2f}), rms {s['rms_altitude_error_m']:.2f} m, "
           f"min clearance {s['min_clearance_m']:.2f} m, delta_s saturated {sat:.1%}")
