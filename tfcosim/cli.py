@@ -166,3 +166,23 @@ def _one_line(e: BaseException) -> str:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def entry() -> None:
+    """Console-script entry point: :func:`main`, then exit.
+
+    pythonfmu 0.7's runtime finalises its embedded interpreter state from
+    C++ static destructors; after an FMU failed (fmi2Fatal) that teardown
+    has been seen to abort the process with a heap error *after* our
+    one-line message and files were complete (docs/fmus.md). Once an FMU
+    was loaded we therefore flush and leave with ``os._exit``, so the exit
+    status is ours. Every result file is closed by then (atomic writes).
+    """
+    import os
+    code = main()
+    from .master import fmus_were_loaded
+    if fmus_were_loaded():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)

@@ -44,6 +44,8 @@ _OK_OR_WARNING = 1
 CHUNK = 250
 
 _live = set()
+#: True once any pythonfmu-style FMU was instantiated in this process (see cli.entry)
+_loaded_fmus = False
 #: pythonfmu's own log line after a Python exception (the FMU's message precedes it)
 _RUNTIME_FATAL = "Fatal py exception encountered"
 _INSTANCE_PREFIX = re.compile(r"^\w+ instance '[^']*': ")
@@ -120,6 +122,16 @@ def _preimport_shared_modules() -> None:
             __import__(name)
         except Exception:  # noqa: BLE001 - a host without them uses each FMU's bundled copy
             pass
+
+
+def _mark_loaded() -> None:
+    global _loaded_fmus
+    _loaded_fmus = True
+
+
+def fmus_were_loaded() -> bool:
+    """Whether this process has instantiated an FMU (its runtime may still be loaded)."""
+    return _loaded_fmus
 
 
 def live_instances() -> int:
@@ -417,6 +429,7 @@ class Master:
                                   + (f": {log}" if log else "")) from None
             c.alive = True
             _live.add(id(c))
+            _mark_loaded()
 
     def _free(self):
         for c in self.comps.values():
