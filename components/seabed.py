@@ -1150,6 +1150,8 @@ class GridSeabed(Seabed):
         depth = grid[::-1, :]                       # rows south -> north
         if values == "elevation":
             depth = -depth
+        _check_sign(depth, str(path), values, f"append '#depth' to the file name: {Path(path).name}#depth",
+                    f"drop the '#depth' suffix of {Path(path).name}")
         north = n0 + dyn * np.arange(nrows)
         east = e0 + dxe * np.arange(ncols)
         return cls(north, east, depth, name=Path(path).stem, source=str(path))
@@ -1164,7 +1166,7 @@ class GridSeabed(Seabed):
             File name.
         variable : str, optional
             Data variable; default the first of ``depth``, ``elevation``,
-            ``z`` (case-insensitive).
+            ``z``, ``height``, ``band1`` (case-insensitive), else the one 2-D variable with a CF ``positive`` attribute or a depth/height/elevation/altitude ``standard_name``.
 
         Notes
         -----
@@ -1173,8 +1175,11 @@ class GridSeabed(Seabed):
         project's NED convention (x north, y east) unless their CF
         ``standard_name`` says otherwise (``projection_x_coordinate`` is
         easting, ``projection_y_coordinate`` northing, as GDAL writes).
-        Geographic ``lon``/``lat`` grids are rejected (project to metres
-        first). Sign: ``depth`` is positive down, ``elevation`` and ``z``
+        Geographic grids (1-D ``lat``/``lon`` or ``latitude``/``longitude``
+        in degrees, or CF ``standard_name`` latitude/longitude, used when
+        no metric coordinates are present) are projected to a local metric
+        frame about the grid centre (:func:`local_metric_axes`); the origin
+        ``(lat0, lon0)`` is kept in ``geographic_origin``. Sign: ``depth`` is positive down, ``elevation`` and ``z``
         positive up; a CF ``positive`` attribute ("up"/"down") overrides
         the name. ``_FillValue``/``missing_value`` cells become NaN (an
         error); ``scale_factor``/``add_offset`` are applied. The data
@@ -1222,22 +1227,25 @@ class GridSeabed(Seabed):
                         1 if low in ("north", "northing", "east", "easting") else 0)
                     if role not in roles or prio > roles[role][1]:
                         roles[role] = (key, prio)
+            geo = None
+            if ("north" not in roles or "east" not in roles) and geographic:
+                geo = _geographic_roles(f, geographic, path)
+                roles = {"north": (geo[0], 0), "east": (geo[1], 0)}
             for role in ("north", "east"):
-                if role not in roles and geographic:
-                    raise SeabedError(f"{path}: geographic coordinates {geographic} are "
-                                      "not supported; use metres (north/east)")
                 if role not in roles:
                     raise SeabedError(f"{path}: no {role} coordinate variable "
                                       f"(expected 'north'/'east' or 'x'/'y')")
             xkey, ykey = roles["north"][0], roles["east"][0]
             if variable is None:
-                for cand in ("depth", "elevation", "z"):
+                for cand in ("depth", "elevation", "z", "height", "band1"):
                     if cand in names:
                         variable = names[cand]
                         break
                 else:
-                    raise SeabedError(f"{path}: no data variable 'depth', 'elevation' "
-                                      "or 'z'")
+                    variable = _data_by_attributes(f)
+                if variable is None:
+                    raise SeabedError(f"{path}: no elevation variable: none named 'depth', 'elevation' "
+                                      "or 'z' (variables: " + ", ".join(sorted(f.variables)) + ")")
             elif variable not in f.variables:
                 raise SeabedError(f"{path}: no variable {variable!r}")
             var = f.variables[variable]
@@ -1266,12 +1274,188 @@ class GridSeabed(Seabed):
                     raise SeabedError(f"{path}: {variable!r} has positive={positive!r}, "
                                       "expected 'up' or 'down'")
             else:
-                positive = "down" if variable.lower() == "depth" else "up"
+                std = var.attrs.get("standard_name", b"")
+                std = (std.decode() if isinstance(std, bytes) else str(std)).lower()
+                positive = "down" if variable.lower() == "depth" or "depth" in std else "up"
             if positive == "up":
                 data = -data
+            _check_sign(data, str(path), "elevation" if positive == "up" else "depth",
+                        f"give {variable!r} the attribute positive=\"down\" or name it 'depth'",
+                        f"give {variable!r} the attribute positive=\"up\" or name it 'elevation'")
             xs = np.array(f.variables[xkey][...], dtype=float)
             ys = np.array(f.variables[ykey][...], dtype=float)
-        return cls(xs, ys, data, name=p.stem, source=str(path))
+        origin = None
+        if geo is not None:                  # degrees -> the local metric frame
+            xs, ys, origin = local_metric_axes(xs, ys, str(path))
+        grid = cls(xs, ys, data, name=p.stem, source=str(path))
+        grid.geographic_origin = origin
+        return grid
+
+    @classmethod
+    def from_bag(cls, path) -> "GridSeabed":
+        """Load a Bathymetric Attributed Grid (BAG 1.x / 2.x, HDF5) with h5py.
+
+        Reads ``BAG_root/elevation`` (metres, positive up; the BAG no-data
+        value 1000000 becomes NaN, an error) and the grid geometry from the
+        ISO 19115 metadata in ``BAG_root/metadata``: the corner points
+        (``gmd:cornerPoints``, the south-west and north-east node, easting
+        then northing in the file's projected coordinate system, usually
+        UTM). Row 0 of the elevation array is the southernmost row. The
+        frame is the file's own: ``x`` = northing, ``y`` = easting (m).
+        """
+        p = Path(path)
+        if not p.is_file():
+            raise SeabedError(f"{path}: BAG file not found")
+        try:
+            import h5py
+        except ImportError as exc:          # pragma: no cover - dependency
+            raise SeabedError(f"{path}: reading BAG needs h5py ({exc})") from None
+        try:
+            f = h5py.File(str(p), "r")
+        except Exception as exc:  # noqa: BLE001 - h5py raises OSError subclasses and more
+            raise SeabedError(f"{path}: cannot read BAG file ({type(exc).__name__}: "
+                              f"{exc})".replace("\n", " ")) from None
+        with f:
+            if "BAG_root/elevation" not in f:
+                raise SeabedError(f"{path}: not a BAG file (no BAG_root/elevation dataset)")
+            elev = np.array(f["BAG_root/elevation"][...], dtype=float)
+            if elev.ndim != 2:
+                raise SeabedError(f"{path}: BAG_root/elevation has {elev.ndim} dimensions, expected 2")
+            meta = f["BAG_root/metadata"][...] if "BAG_root/metadata" in f else None
+        if meta is None:
+            raise SeabedError(f"{path}: BAG without BAG_root/metadata (the grid geometry)")
+        text = b"".join(np.asarray(meta).ravel().tolist()) if np.asarray(meta).dtype.kind == "S" else \
+            "".join(str(v) for v in np.asarray(meta).ravel()).encode()
+        corners = _bag_corners(text, str(path))
+        (e0, n0), (e1, n1) = corners
+        nrows, ncols = elev.shape
+        if nrows < 2 or ncols < 2:
+            raise SeabedError(f"{path}: BAG grid of {nrows} x {ncols} nodes; need at least 2 x 2")
+        if max(abs(e0), abs(e1)) <= 180.0 and max(abs(n0), abs(n1)) <= 90.0 and abs(e1 - e0) < 1.0:
+            raise SeabedError(f"{path}: BAG corner points {corners} look like degrees; only BAGs in a "
+                              "projected (metric) coordinate system are supported")
+        elev[elev >= 1.0e6 - 1.0] = np.nan       # BAG no-data value
+        depth = -elev
+        _check_sign(depth, str(path), "elevation", "BAG elevations are positive up by definition; "
+                    "the file was written with the wrong sign", "")
+        north = np.linspace(n0, n1, nrows)
+        east = np.linspace(e0, e1, ncols)
+        return cls(north, east, depth, name=p.stem, source=str(path))
+
+
+def _data_by_attributes(f):
+    """The one 2-D variable with a CF ``positive`` attribute or a depth /
+    height / elevation / altitude ``standard_name``, else None."""
+    found = []
+    for key, var in f.variables.items():
+        if len(var.dimensions) != 2:
+            continue
+        std = var.attrs.get("standard_name", b"")
+        std = (std.decode() if isinstance(std, bytes) else str(std)).lower()
+        if "positive" in var.attrs or any(w in std for w in ("depth", "height", "elevation", "altitude")):
+            found.append(key)
+    return found[0] if len(found) == 1 else None
+
+
+def _geographic_roles(f, geographic, path):
+    """(lat variable, lon variable) of a CF geographic grid."""
+    lat = lon = None
+    for key in geographic:
+        var = f.variables[key]
+        std = var.attrs.get("standard_name", "")
+        std = (std.decode() if isinstance(std, bytes) else str(std)).lower()
+        low = key.lower()
+        if len(var.dimensions) != 1:
+            raise SeabedError(f"{path}: geographic coordinate {key!r} is not 1-D (curvilinear grids "
+                              "are not supported)")
+        if std == "latitude" or (not std and low in ("lat", "latitude")):
+            lat = lat or key
+        elif std == "longitude" or (not std and low in ("lon", "longitude")):
+            lon = lon or key
+    if lat is None or lon is None:
+        raise SeabedError(f"{path}: geographic grid needs both a latitude and a longitude "
+                          f"coordinate variable (found {geographic})")
+    return lat, lon
+
+
+def _bag_corners(xml: bytes, path: str):
+    """South-west and north-east corner nodes (easting, northing) from BAG metadata."""
+    try:
+        from lxml import etree
+        root = etree.fromstring(xml.strip(b"\x00 \n"))
+    except Exception as exc:  # noqa: BLE001 - lxml raises several types
+        raise SeabedError(f"{path}: BAG metadata is not XML ({type(exc).__name__}: {exc})") from None
+    for el in root.iter():
+        if isinstance(el.tag, str) and el.tag.rsplit("}", 1)[-1] == "coordinates" and el.text:
+            try:
+                pts = [tuple(float(v) for v in pt.split(",")) for pt in el.text.split()]
+            except ValueError:
+                break
+            if len(pts) == 2 and all(len(pt) == 2 for pt in pts):
+                return pts
+            break
+    raise SeabedError(f"{path}: BAG metadata has no corner points (gmd:cornerPoints/gml:coordinates "
+                      "'x1,y1 x2,y2')")
+
+
+#: WGS 84 ellipsoid (semi-major axis m, first eccentricity squared)
+_WGS84_A, _WGS84_E2 = 6378137.0, 6.69437999014e-3
+
+
+def local_metric_axes(lat, lon, source: str = "<array>"):
+    """Project geographic axes (degrees) to this project's local metric frame.
+
+    Local equirectangular projection about the grid centre
+    ``(lat0, lon0)`` on the WGS 84 ellipsoid: ``x = M(lat0) * (lat - lat0)``
+    (north) and ``y = N(lat0) * cos(lat0) * (lon - lon0)`` (east), with
+    ``M`` and ``N`` the meridional and prime-vertical radii of curvature
+    (angles in radians). A regular lat/lon grid stays a regular metric grid.
+    Distances are exact along the central meridian and parallel; east
+    distances elsewhere are off by the factor ``cos(lat) / cos(lat0)``:
+    about ``tan(lat0) * (lat - lat0)``, e.g. 0.15 % at the north and south
+    edges of a 0.1 deg tall grid at 60 deg N, 0.03 % at 20 deg N.
+
+    Returns ``(x, y, (lat0, lon0))``.
+    """
+    la = np.asarray(lat, float)
+    lo = np.asarray(lon, float)
+    if la.size and not (np.all(np.isfinite(la)) and np.all(np.abs(la) <= 90.0)):
+        raise SeabedError(f"{source}: latitude values {float(np.nanmin(la)):g} .. {float(np.nanmax(la)):g} "
+                          "lie outside [-90, 90] degrees")
+    if lo.size and not (np.all(np.isfinite(lo)) and np.all((lo >= -180.0) & (lo <= 360.0))):
+        raise SeabedError(f"{source}: longitude values {float(np.nanmin(lo)):g} .. {float(np.nanmax(lo)):g} "
+                          "lie outside [-180, 360] degrees")
+    lat0 = 0.5 * (float(la.min()) + float(la.max()))
+    lon0 = 0.5 * (float(lo.min()) + float(lo.max()))
+    if abs(lat0) > 85.0:
+        raise SeabedError(f"{source}: grid centre at latitude {lat0:g} deg: the local projection "
+                          "is not usable within 5 deg of a pole")
+    phi = math.radians(lat0)
+    w = math.sqrt(1.0 - _WGS84_E2 * math.sin(phi) ** 2)
+    m_rad = _WGS84_A * (1.0 - _WGS84_E2) / w ** 3
+    n_rad = _WGS84_A / w
+    x = m_rad * np.radians(la - lat0)
+    y = n_rad * math.cos(phi) * np.radians(lo - lon0)
+    return x, y, (lat0, lon0)
+
+
+def _check_sign(depth, source: str, marked_as: str, how_to_mark: str, how_to_unmark: str) -> None:
+    """Refuse a grid whose values, read with the sign they are marked with,
+    put most of the seabed above the sea surface."""
+    d = np.asarray(depth, float)
+    fin = d[np.isfinite(d)]
+    if not fin.size:
+        return
+    med = float(np.median(fin))
+    if med < 0.0:
+        n = int(np.count_nonzero(fin < 0.0))
+        if marked_as == "elevation":
+            raise SeabedError(f"{source}: read as elevations (positive up), {n} of {fin.size} cells put the "
+                              f"seabed above the sea surface (median {-med:+g} m): the values look like "
+                              f"depths; mark them as depths ({how_to_mark})")
+        raise SeabedError(f"{source}: read as depths (positive down), {n} of {fin.size} cells put the "
+                          f"seabed above the sea surface (median {med:g} m): the values look like "
+                          f"elevations; mark them as elevations ({how_to_unmark})")
 
 
 def _first_root(A: float, B: float, C: float, length: float) -> float | None:
@@ -1538,7 +1722,7 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
     found = next((c for c in tried if c.is_file()), None)
     suffix = p.suffix.lower()
     if found is None:
-        looks_like_file = suffix in (".asc", ".nc") or os.sep in key or "/" in key
+        looks_like_file = suffix in (".asc", ".nc", ".bag") or os.sep in key or "/" in key
         what = "file not found" if looks_like_file else "unknown terrain name and no such file"
         raise SeabedError(f"terrain {spec!r}: {what}; built-ins are "
                           f"{', '.join(sorted(BUILTIN_SEABEDS))}; tried "
@@ -1550,5 +1734,10 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
             raise SeabedError(f"terrain {spec!r}: '#{values}' applies to .asc files; "
                               "NetCDF files state their sign by variable name")
         return GridSeabed.from_netcdf(found)
+    if suffix == ".bag":
+        if fragment:
+            raise SeabedError(f"terrain {spec!r}: '#{values}' applies to .asc files; "
+                              "BAG elevations are positive up by definition")
+        return GridSeabed.from_bag(found)
     raise SeabedError(f"terrain {spec!r}: unsupported file type {suffix or '(none)'!r}; "
-                      "expected .asc (ESRI ASCII) or .nc (NetCDF)")
+                      "expected .asc (ESRI ASCII), .nc (NetCDF) or .bag (BAG)")

@@ -110,6 +110,30 @@ class Files:
     def asc(self, name, header, rows) -> Path:
         return self.write(name, "\n".join(header + [" ".join(map(str, r)) for r in rows]) + "\n")
 
+    def earlier_run(self) -> Path:
+        """A folder holding the files of an earlier run."""
+        p = self.path("earlier_run")
+        p.mkdir(exist_ok=True)
+        (p / "summary.json").write_text("{}\n")
+        return p
+
+    def geo_nc(self, file, lat=(59.99, 60.01), name="elevation") -> Path:
+        """A 3 x 3 geographic CF grid (lat/lon degrees), 100 m deep."""
+        p = self.path(file)
+        if not p.exists():
+            import h5netcdf
+            import numpy as np
+            with h5netcdf.File(p, "w") as f:
+                f.dimensions = {"lat": 3, "lon": 3}
+                v = f.create_variable("lat", ("lat",), float)
+                v[:] = np.linspace(lat[0], lat[1], 3)
+                v.attrs["standard_name"] = "latitude"
+                v = f.create_variable("lon", ("lon",), float)
+                v[:] = [10.0, 10.01, 10.02]
+                v.attrs["standard_name"] = "longitude"
+                f.create_variable(name, ("lat", "lon"), float)[:] = np.full((3, 3), -100.0)
+        return p
+
     def non_monotonic_nc(self) -> Path:
         p = self.path("non_monotonic.nc")
         if not p.exists():
@@ -282,9 +306,52 @@ CASES = [
     Case("vehicle_leaves_terrain_grid", "cli", "vehicle drives off a 50 m x 50 m grid (SeabedOutOfBounds)",
          _cli("--set", lambda f: f"sounders.terrain={f.small_grid()}", stop="40"),
          ("sounders: fmi2DoStep returned discard at t=21 s", "outside the grid 'small'", "partial results in"), 3),
-    Case("seabed_contact", "cli", "`--stop-on-contact` with h_d = 0.2 m from 2 m altitude",
-         _cli("--stop-on-contact", "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
-         ("seabed contact at t=4.68 s", "partial results in"), 3),
+    Case("seabed_contact", "cli", "h_d = 0.2 m from 2 m altitude: the hull touches the seabed (a contact ends the run)",
+         _cli("--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
+         ("seabed contact at t=4.68 s (altitude 0.5", "partial results in"), 3),
+    Case("seabed_contact_keep_flying", "cli", "the same with `--keep-flying`: flies on, still a failure",
+         _cli("--keep-flying", "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
+         ("seabed contact at t=4.68 s", "kept flying:", "contact(s)", "partial results in"), 3),
+    # ---- output folder (checked before anything is simulated)
+    Case("out_not_empty", "cli", "`--out` names a folder holding an earlier run",
+         _cli("--out", lambda f: f.earlier_run()), ("earlier_run", "folder exists and is not empty", "--overwrite"), 2),
+    Case("out_is_a_file", "cli", "`--overwrite --out FILE`", _cli("--overwrite", "--out", lambda f: f.write("afile", "x")),
+         ("afile", "is a file, not a folder"), 2),
+    Case("out_cannot_be_created", "cli", "`--out /proc/...` (cannot be created)",
+         _cli("--out", "/proc/tfcosim-no/run"), ("--out /proc/tfcosim-no/run", "cannot create the folder"), 2),
+    Case("keep_flying_and_stop_on_contact", "cli", "`--keep-flying --stop-on-contact`",
+         _cli("--keep-flying", "--stop-on-contact"), ("--keep-flying and --stop-on-contact",), 2),
+    Case("stop_time_below_base_step", "cli", "`--stop-time 0.001`", _cli(stop="0.001"),
+         ("--stop-time 0.001", "shorter than one base step (0.02 s)"), 2),
+    # ---- --terrain, --start, --goal
+    Case("terrain_option_missing_file", "cli", "`--terrain` names a missing .nc file",
+         _cli("--terrain", lambda f: str(f.path("nosuch.nc"))), ("nosuch.nc", "file not found"), 2),
+    Case("terrain_option_unreadable", "cli", "`--terrain` names a .nc file that is not NetCDF",
+         _cli("--terrain", lambda f: str(f.write("junk.nc", "plain text"))), ("junk.nc", "cannot read NetCDF file"), 2),
+    Case("terrain_no_elevation_variable", "cli", "geographic NetCDF without an elevation variable",
+         _cli("--terrain", lambda f: str(f.geo_nc("sst.nc", name="sst"))),
+         ("sst.nc", "no elevation variable", "sst"), 2),
+    Case("terrain_latitude_out_of_range", "cli", "geographic NetCDF with latitudes up to 95 deg",
+         _cli("--terrain", lambda f: str(f.geo_nc("lat95.nc", lat=(89.0, 95.0)))),
+         ("lat95.nc", "latitude values 89 .. 95 lie outside [-90, 90] degrees"), 2),
+    Case("terrain_depths_as_elevations", "cli", "ESRI grid of positive depths read as elevations",
+         _cli("--terrain", lambda f: str(f.asc("depths.asc", GRID_HEADER, [[80] * 4] * 4))),
+         ("depths.asc", "above the sea surface", "look like depths", "depths.asc#depth"), 2),
+    Case("terrain_bag_not_hdf5", "cli", "`--terrain` names a .bag file that is not HDF5",
+         _cli("--terrain", lambda f: str(f.write("junk.bag", b"not hdf5"))), ("junk.bag", "cannot read BAG file"), 2),
+    Case("start_outside_grid", "cli", "`--start 0,0` outside a 50 m grid",
+         _cli("--terrain", lambda f: str(f.small_grid()), "--start", "0,0"),
+         ("--start 0,0", "outside the terrain grid", "x north -420 .. -370 m"), 2),
+    Case("goal_outside_grid", "cli", "`--goal 1000,1000` outside a 50 m grid",
+         _cli("--terrain", lambda f: str(f.small_grid()), "--goal", "1000,1000"),
+         ("--goal 1000,1000", "outside the terrain grid"), 2),
+    Case("start_equals_goal", "cli", "`--start -400,-400 --goal -400,-400`",
+         _cli("--start", "-400,-400", "--goal", "-400,-400"),
+         ("--goal -400,-400", "less than 20 m from the start -400,-400"), 2),
+    Case("start_malformed", "cli", "`--start abc`", _cli("--start", "abc"),
+         ("--start 'abc'", "expected X,Y in metres (x north, y east)"), 2),
+    Case("goal_three_numbers", "cli", "`--goal 1,2,3`", _cli("--goal", "1,2,3"),
+         ("--goal '1,2,3'", "expected X,Y"), 2),
     # ---- Python API
     Case("api_step_size_zero", "api", "`Master(desc, step_sizes={'sounders': 0.0})`",
          lambda c: c.master(step_sizes={"sounders": 0.0}),
@@ -566,7 +633,8 @@ def test_bad_input(case, request):
             assert text.endswith("\n") and lines[0].startswith("time,")
             assert len({len(line.split(",")) for line in lines}) == 1
             summary = json.loads((out / "summary.json").read_text())
-            assert summary["status"] in ("failed", "stopped") and summary["reason"] in msg
+            assert summary["status"] in ("failed", "collided") and summary["reason"] in msg
+            assert summary["collided"] == (summary["status"] == "collided")    # never ok with a contact
             assert summary["t_end_s"] == pytest.approx(float(lines[-1].split(",")[0]))
             assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
     elif case.surface == "api":

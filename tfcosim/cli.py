@@ -16,7 +16,7 @@ __all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
-EXIT_INTERRUPTED = 130
+EXIT_INTERRUPTED = 130      #: SIGINT; SIGTERM 143, SIGHUP 129 (128 + the signal number)
 
 
 def _cmd_build(args) -> int:
@@ -44,17 +44,23 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from .run import RunConfig, parse_set, run_mission
+    from .run import RunConfig, parse_set, run_mission, signal_exit_code
+    if args.keep_flying and args.stop_on_contact:
+        raise ValueError("--keep-flying and --stop-on-contact: choose one")
     cfg = RunConfig(ssp=Path(args.ssp) if args.ssp else None, scenario=args.scenario,
                     parameter_sets=list(args.parameter_set or []),
                     speed=args.speed, alpha1=args.alpha1, alpha3=args.alpha3,
                     control_rate=args.control_rate, sonar_rate=args.sonar_rate,
                     coupling=args.coupling, engine=args.engine, stop_time=args.stop_time,
-                    sets=parse_set(args.set), stop_on_contact=args.stop_on_contact,
-                    progress=not args.quiet, plots=not args.no_plots)
+                    sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
+                    progress=not args.quiet, plots=not args.no_plots, terrain=args.terrain,
+                    start=args.start, goal=args.goal, overwrite=args.overwrite,
+                    keep_columns=())
     res = run_mission(cfg, Path(args.out) if args.out else None)
     s = res.summary
-    if not args.quiet:
+    if args.quiet:
+        print(res.out_dir)
+    else:
         def f(v, fmt="{:.3f}"):
             return "n/a" if v is None else fmt.format(v)
         print(f"{res.out_dir}: {s['status']}"
@@ -63,7 +69,7 @@ def _cmd_run(args) -> int:
               f" goal {s['reached_goal']}, {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.2f} s")
     if res.outcome.status == "interrupted":
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return signal_exit_code(res.outcome.signum)
     if res.outcome.status != "ok":
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
         return EXIT_RUN_FAILED
@@ -80,12 +86,32 @@ def _cmd_bench(args) -> int:
     return bench_main(args)
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Defaults in the help text (only where there is one)."""
+
+    def _get_help_string(self, action):
+        if action.default in (None, False, [], argparse.SUPPRESS) or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("tfcosim")
+    except Exception:  # noqa: BLE001 - a source tree without metadata
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="tfcosim",
+        prog="tfcosim", allow_abbrev=False, formatter_class=_Help,
         description="Terrain-following AUV co-simulation (four FMI 2.0 FMUs, SSP 1.0, multirate fmpy master).",
         epilog="`tfcosim run` with no option builds what is missing and runs the paper's Table 3 mission.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p.add_argument("--version", action="version", version=f"tfcosim {_version()}")
+    sub = p.add_subparsers(dest="command", required=True,
+                           parser_class=lambda **kw: argparse.ArgumentParser(
+                               allow_abbrev=False, formatter_class=_Help, **kw))
 
     b = sub.add_parser("build", help="build the four FMUs and build/terrain_following.ssp")
     b.add_argument("--out", default="build", help="output folder (default: build)")
@@ -98,25 +124,44 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(execute=_cmd_validate)
 
     r = sub.add_parser("run", help="run a mission (default: the paper's Table 3 mission)")
-    r.add_argument("--out", help="output folder (default: a new folder under runs/)")
+    r.add_argument("--out", help="output folder; must be new or empty unless --overwrite "
+                                 "(default: a new folder under runs/)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace the results of an earlier run in --out")
     r.add_argument("--ssp", help="SSP file (default: build/terrain_following.ssp, built if missing)")
     r.add_argument("--scenario", default="table3",
-                   help="table3 (default), profile2d, baseline, baseline-profile2d")
+                   help="table3, profile2d, baseline, baseline-profile2d")
+    r.add_argument("--terrain", metavar="FILE|NAME",
+                   help="seabed: table3, profile2d, flat, random<n>:<seed> or a grid file "
+                        "(.asc, .nc, .bag; .asc#depth for depths); default: the scenario's")
+    r.add_argument("--start", metavar="X,Y", help="start (m; x north, y east, in the terrain's frame); "
+                                                   "default: the scenario's, or 10 %% along a grid's diagonal")
+    r.add_argument("--goal", metavar="X,Y", help="goal (m; x north, y east); "
+                                                  "default: the scenario's, or 90 %% along a grid's diagonal")
     r.add_argument("--parameter-set", action="append",
                    help="extra SSV parameter set from the SSP (name) or a file; repeatable")
-    r.add_argument("--speed", type=float, help="surge speed u0 = u_ref (m/s)")
-    r.add_argument("--alpha1", type=float, help="forward beam angle (deg), sounders and extractor")
-    r.add_argument("--alpha3", type=float, help="backward beam angle (deg), sounders and extractor")
-    r.add_argument("--control-rate", type=float, help="controller rate (Hz, default 50)")
-    r.add_argument("--sonar-rate", type=float, help="sounders and extractor rate (Hz, default 2)")
-    r.add_argument("--coupling", default="gauss-seidel", help="gauss-seidel (default) or jacobi")
-    r.add_argument("--engine", default="fmpy", help="fmpy (default), reference, libcosim, ecos")
-    r.add_argument("--stop-time", type=float, help="simulated time (s); default start-to-goal / speed")
+    r.add_argument("--speed", type=float, metavar="M/S", help="surge speed u0 = u_ref (m/s; default 2)")
+    r.add_argument("--alpha1", type=float, metavar="DEG",
+                   help="forward beam angle (deg), sounders and extractor")
+    r.add_argument("--alpha3", type=float, metavar="DEG",
+                   help="backward beam angle (deg), sounders and extractor")
+    r.add_argument("--control-rate", type=float, metavar="HZ", help="controller rate (Hz, default 50)")
+    r.add_argument("--sonar-rate", type=float, metavar="HZ", help="sounders and extractor rate (Hz, default 2)")
+    r.add_argument("--coupling", default="gauss-seidel", help="gauss-seidel or jacobi")
+    r.add_argument("--engine", default="fmpy", help="fmpy, reference, libcosim, ecos")
+    r.add_argument("--stop-time", type=float, metavar="S",
+                   help="simulated time (s); default 1.1 x start-to-goal / speed; "
+                        "the run ends at the goal in any case")
     r.add_argument("--set", action="append", metavar="Component.var=value",
                    help="parameter override; repeatable")
-    r.add_argument("--stop-on-contact", action="store_true", help="stop at the first seabed contact")
+    r.add_argument("--keep-flying", action="store_true",
+                   help="do not stop at a seabed contact (count contacts); the run still ends "
+                        "with status collided and exit 3")
+    r.add_argument("--stop-on-contact", action="store_true",
+                   help="stop at the first seabed contact (the default; kept for scripts)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    r.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
+    r.add_argument("--quiet", action="store_true",
+                   help="no progress bar; print only the output folder")
     r.set_defaults(execute=_cmd_run)
 
     try:
@@ -140,12 +185,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    for i in range(len(argv) - 1):   # `--start -400,-400`: a negative X is a value, not an option
+        if argv[i] in ("--start", "--goal") and argv[i + 1][:2].lstrip("-")[:1].isdigit():
+            argv[i:i + 2] = [f"{argv[i]}={argv[i + 1]}", ""]
+    argv = [a for a in argv if a != ""]
+    args, extra = parser.parse_known_args(argv)
+    if extra:   # the subcommand's usage, not the top-level one
+        subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        subs.choices[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.execute(args)
-    except KeyboardInterrupt:
-        print(f"tfcosim {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as e:
+        signum = getattr(e, "signum", None)
+        what = "interrupted" if signum is None else f"interrupted by signal {signum}"
+        print(f"tfcosim {args.command}: {what}", file=sys.stderr)
+        return 128 + (signum or 2)
     except (ValueError, KeyError, FileNotFoundError, OSError) as e:
         print(f"tfcosim {args.command}: {_one_line(e)}", file=sys.stderr)
         return EXIT_BAD_INPUT

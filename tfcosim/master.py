@@ -52,38 +52,49 @@ _INSTANCE_PREFIX = re.compile(r"^\w+ instance '[^']*': ")
 
 
 class _SigintGuard:
-    """SIGINT handler for the duration of a run (main thread only).
+    """SIGINT, SIGTERM and SIGHUP handler for the duration of a run (main
+    thread only).
 
     The FMUs run Python code in this interpreter; a KeyboardInterrupt raised
     inside an FMU callback becomes fmi2Fatal and the pythonfmu runtime drops
-    the instance's objects (docs/fmus.md). So the first Ctrl-C only sets
-    :attr:`hit`; the run stops at the next check (every :data:`CHUNK` ticks)
-    with status "interrupted" and every instance is freed normally. A second
-    Ctrl-C raises KeyboardInterrupt as usual.
+    the instance's objects (docs/fmus.md). So the first signal only sets
+    :attr:`hit` (and :attr:`signum`); the run stops at the next check (every
+    :data:`CHUNK` ticks) with status "interrupted" and every instance is
+    freed normally. A second signal raises KeyboardInterrupt as usual.
     """
+
+    SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 
     def __init__(self):
         self.hit = False
-        self._previous = None
+        self.signum = None
+        self._previous = {}
         if threading.current_thread() is threading.main_thread():
-            try:
-                if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:   # respect an ignored SIGINT
-                    self._previous = signal.signal(signal.SIGINT, self._handle)
-            except (ValueError, OSError, TypeError):  # pragma: no cover - embedded interpreters
-                self._previous = None
+            for sig in self.SIGNALS:
+                try:
+                    if signal.getsignal(sig) is not signal.SIG_IGN:   # respect an ignored signal
+                        self._previous[sig] = signal.signal(sig, self._handle)
+                except (ValueError, OSError, TypeError):  # pragma: no cover - embedded interpreters
+                    pass
 
     def _handle(self, signum, frame):
         if self.hit:
             raise KeyboardInterrupt
-        self.hit = True
+        self.hit, self.signum = True, signum
+
+    def reason(self, t: float) -> str:
+        """``interrupted by the user at t=... s`` (SIGINT) or ``interrupted by SIGTERM at ...``."""
+        if self.signum in (None, getattr(signal, "SIGINT", 2)):
+            return f"interrupted by the user at t={t:g} s"
+        return f"interrupted by {signal.Signals(self.signum).name} at t={t:g} s"
 
     def restore(self):
-        if self._previous is not None:
+        for sig, prev in self._previous.items():
             try:
-                signal.signal(signal.SIGINT, self._previous)
+                signal.signal(sig, prev)
             except (ValueError, OSError, TypeError):  # pragma: no cover
                 pass
-            self._previous = None
+        self._previous = {}
 
 
 def _check_pythonfmu(comp: str, path: Path, md) -> None:
@@ -164,6 +175,7 @@ class RunOutcome:
     t_end: float = 0.0
     wall_time_s: float = 0.0
     columns: List[str] = field(default_factory=list)
+    signum: Optional[int] = None          #: the signal that interrupted the run (status "interrupted")
 
 
 _FMI_TYPES = ("Real", "Boolean", "Integer")
@@ -606,13 +618,22 @@ class Master:
     # ------------------------------------------------------------------ run
     def run(self, stop_time: float, start_time: float = 0.0, progress: bool = False,
             monitor: Optional[Callable[[np.ndarray, Dict[str, np.ndarray], int, int], Optional[Tuple[int, str]]]] = None,
-            keep_instances: bool = False) -> RunOutcome:
+            keep_instances: bool = False,
+            sink: Optional[Callable[[np.ndarray, np.ndarray, List[str]], None]] = None) -> RunOutcome:
         """Simulate ``[start_time, stop_time]``; always frees every instance.
 
         ``monitor(time, data, k0, k1)`` is called every :data:`CHUNK` ticks
         with the rows recorded so far; returning ``(row, reason)`` or
         ``(row, reason, status)`` stops the run at ``row`` (e.g. seabed
         contact, status "stopped"; goal reached, status "ok").
+
+        Streaming: with ``sink(time, block, columns)`` every recorded row is
+        handed over exactly once, in order, in blocks of up to :data:`CHUNK`
+        rows (``block[i, j]`` is column ``columns[j]`` at ``time[i]``; the
+        arrays are reused after the call). The master then holds only one
+        chunk in memory, whatever the stop time: ``monitor`` sees that window
+        (rows and indices relative to it), and the returned outcome holds
+        only the rows of the last window.
         """
         if not (isinstance(stop_time, (int, float)) and math.isfinite(stop_time)):
             raise MasterError(f"stop time {stop_time!r} must be a finite number")
@@ -625,12 +646,14 @@ class Master:
         wall0 = _time.perf_counter()
         status, reason, last_row = "ok", "", 0
         rec = None
+        off = 0            # absolute row of rec[0] (moves on with a sink)
+        delivered = -1     # last row handed to the sink
         guard = self._sigint = _SigintGuard()   # Ctrl-C -> stop at the next chunk (see _SigintGuard)
         try:
             self._instantiate()
             self._initialize(start_time, stop_time)
             nr, nb = len(self.Y["Real"]), len(self.Y["Boolean"])
-            rec = np.empty((n_ticks + 1, len(self._rec_columns)))
+            rec = np.empty(((n_ticks if sink is None else min(n_ticks, CHUNK)) + 1, len(self._rec_columns)))
             Yr, Yb, Yi = self.Y["Real"], self.Y["Boolean"], self.Y["Integer"]
             rec[0, :nr], rec[0, nr:nr + nb], rec[0, nr + nb:] = Yr, Yb, Yi
             comps = [self.comps[n] for n in self._order]
@@ -697,28 +720,34 @@ class Master:
                         for L, buf, sel, Yt, src in jac_moves:
                             if n1 % L == 0:
                                 buf[sel] = Yt[src]
-                    row = rec[n + 1]
+                    row = rec[n + 1 - off]
                     row[:nr] = Yr
                     row[nr:nr + nb] = Yb
                     row[nr + nb:] = Yi
                     last_row = n + 1
                     if last_row - k0 >= CHUNK or last_row == n_ticks:
-                        stop = self._scan(rec, k0, last_row, start_time, monitor)
+                        stop = self._scan(rec, k0, last_row, start_time, monitor, off)
                         if bar is not None:
                             bar.update(last_row - k0)
                         k0 = last_row
                         if stop is not None:
                             last_row, status, reason = stop
+                        if sink is not None:
+                            delivered = self._deliver(sink, rec, off, delivered, last_row, start_time)
+                            if stop is None:
+                                rec[0] = rec[last_row - off]
+                                off = last_row
+                        if stop is not None:
                             break
             finally:
                 if bar is not None:
                     bar.close()
         except KeyboardInterrupt:
-            status, reason = "interrupted", f"interrupted by the user at t={start_time + last_row * dt:g} s"
+            status, reason = "interrupted", guard.reason(start_time + last_row * dt)
         except FmuCallError as e:
             status, reason = "failed", str(e)
             if guard.hit or "KeyboardInterrupt" in reason:   # a Ctrl-C that landed inside an FMU
-                status, reason = "interrupted", f"interrupted by the user at t={start_time + last_row * dt:g} s"
+                status, reason = "interrupted", guard.reason(start_time + last_row * dt)
         finally:
             guard.restore()
             if keep_instances and status in ("ok", "stopped") and rec is not None:
@@ -731,6 +760,8 @@ class Master:
             else:
                 self._reset_ready = False
                 self._free()
+        if sink is not None and rec is not None and delivered < last_row:
+            delivered = self._deliver(sink, rec, off, delivered, last_row, start_time)   # rows before a failure
         wall = _time.perf_counter() - wall0
         if rec is None:
             if status == "ok":
@@ -738,12 +769,21 @@ class Master:
             time = np.zeros(0)
             data = {}
         else:
-            time = start_time + np.arange(last_row + 1) * dt
+            time = start_time + np.arange(off, last_row + 1) * dt
             pos = {col: i for i, col in enumerate(self._rec_columns)}
-            data = {col: rec[:last_row + 1, pos[col]] for col in self.columns}
+            data = {col: rec[:last_row + 1 - off, pos[col]] for col in self.columns}
         return RunOutcome(time=time, data=data, status=status, reason=reason,
-                          t_end=float(time[-1]) if len(time) else start_time, wall_time_s=wall,
-                          columns=list(self.columns))
+                          t_end=start_time + last_row * dt if rec is not None else start_time,
+                          wall_time_s=wall, columns=list(self.columns),
+                          signum=guard.signum if status == "interrupted" else None)
+
+    def _deliver(self, sink, rec, off, delivered, last_row, start_time) -> int:
+        """Hand rows ``delivered+1 .. last_row`` (absolute) to the sink."""
+        a, b = delivered + 1, last_row
+        if b >= a:
+            sink(start_time + np.arange(a, b + 1) * self.base_step, rec[a - off:b - off + 1],
+                 self._rec_columns)
+        return last_row
 
     def _jacobi_plan(self, comps, start_time: float, dt: float):
         """Per-destination input buffers and transfer rules of libcosim's
@@ -795,8 +835,9 @@ class Master:
             cycle.append(tuple(due))
         return cycle, period
 
-    def _scan(self, rec, k0, k1, start_time, monitor):
-        block = rec[k0:k1 + 1]
+    def _scan(self, rec, k0, k1, start_time, monitor, off=0):
+        """Check rows k0..k1 (absolute; ``rec[0]`` is row ``off``)."""
+        block = rec[k0 - off:k1 - off + 1]
         if not np.isfinite(block).all():
             bad_r, bad_c = np.argwhere(~np.isfinite(block))[0]
             row = k0 + int(bad_r)
@@ -804,12 +845,12 @@ class Master:
             return (max(row - 1, 0), "failed",
                     f"non-finite value in {self._rec_columns[int(bad_c)]} at t={t:g} s")
         if self._sigint.hit:
-            return (k1, "interrupted", f"interrupted by the user at t={start_time + k1 * self.base_step:g} s")
+            return (k1, "interrupted", self._sigint.reason(start_time + k1 * self.base_step))
         if monitor is not None:
-            time = start_time + np.arange(k1 + 1) * self.base_step
-            data = {col: rec[:k1 + 1, i] for i, col in enumerate(self._rec_columns)}
-            hit = monitor(time, data, k0, k1)
+            time = start_time + np.arange(off, k1 + 1) * self.base_step
+            data = {col: rec[:k1 - off + 1, i] for i, col in enumerate(self._rec_columns)}
+            hit = monitor(time, data, k0 - off, k1 - off)
             if hit is not None:
                 row, why, *st = hit
-                return (row, st[0] if st else "stopped", why)
+                return (row + off, st[0] if st else "stopped", why)
         return None

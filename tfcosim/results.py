@@ -11,10 +11,12 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["write_csv", "read_csv", "write_json", "atomic_write"]
+__all__ = ["write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE"]
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+#: permissions of every result file: an ordinary file (0644 with the usual umask 022)
+FILE_MODE = 0o666 & ~_UMASK
 
 
 def atomic_write(path: Path, writer, mode: str = "w") -> None:
@@ -25,7 +27,7 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
     try:
         with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as f:
             writer(f)
-        os.chmod(tmp, 0o666 & ~_UMASK)     # mkstemp creates 0600; results are ordinary files
+        os.chmod(tmp, FILE_MODE)     # mkstemp creates 0600; results are ordinary files
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -60,3 +62,44 @@ def read_csv(path: Path) -> Dict[str, np.ndarray]:
 
 def write_json(path: Path, obj) -> None:
     atomic_write(path, lambda f: (json.dump(obj, f, indent=2, sort_keys=True), f.write("\n")))
+
+
+class CsvStream:
+    """``results.csv`` written in chunks while the run goes on.
+
+    Rows go to a temporary file in the destination folder (created on
+    construction, so an unwritable folder is found before anything runs);
+    :meth:`commit` renames it to ``path``, :meth:`discard` removes it. The
+    format is :func:`write_csv`'s: ``time`` then the columns, 17 significant
+    digits, one line per row, so a streamed file and a file written in one
+    go are byte-identical.
+    """
+
+    def __init__(self, path: Path, columns: Sequence[str]):
+        self.path = Path(path)
+        self.columns = list(columns)
+        self.rows = 0
+        fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        self._f = os.fdopen(fd, "w", newline="")
+        self._f.write(",".join(["time", *self.columns]) + "\n")
+
+    def write(self, time: np.ndarray, block: np.ndarray) -> None:
+        """Append rows: ``time`` (n,) and ``block`` (n, len(columns))."""
+        if len(time):
+            np.savetxt(self._f, np.column_stack([np.asarray(time, float), block]), delimiter=",", fmt="%.17g")
+            self.rows += len(time)
+
+    def commit(self) -> Path:
+        self._f.close()
+        os.chmod(self._tmp, FILE_MODE)
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        try:
+            self._f.close()
+        finally:
+            try:
+                os.unlink(self._tmp)
+            except FileNotFoundError:
+                pass

@@ -7,6 +7,7 @@ mission geometry); :mod:`tfcosim.master` does not. ``run_mission`` is what
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import tempfile
 import time as _time
@@ -30,6 +31,9 @@ ENGINES = ("fmpy", "reference", "libcosim", "ecos")
 SCENARIOS = {"table3": None, "profile2d": "profile2d", "baseline": "baseline_altimeter",
              "baseline-profile2d": ["profile2d", "baseline_altimeter"]}
 BASE_STEP = 0.02
+#: altitude (m) of a start given by --start/--terrain (Table 3 starts at 40 m;
+#: in water shallower than 80 m the vehicle starts at half the depth)
+START_ALTITUDE_M = 40.0
 #: Default stop time = margin x straight-line distance / speed: the track over
 #: the seabed is longer than the straight line (pitching: horizontal speed is
 #: u cos(theta)); the run ends earlier when the goal is reached.
@@ -91,9 +95,21 @@ class RunConfig:
     engine: str = "fmpy"
     stop_time: Optional[float] = None
     sets: Dict[Tuple[str, str], object] = field(default_factory=dict)
-    stop_on_contact: bool = False
+    #: True (default): the first seabed contact ends the run (status "collided");
+    #: False: keep flying and count contacts (the status is "collided" all the same)
+    stop_on_contact: bool = True
     progress: bool = True
     plots: bool = True
+    #: a grid file or a terrain name (sets ``sounders.terrain``); None: the SSP's
+    terrain: Optional[str] = None
+    #: start / goal (x north, y east) in metres, "X,Y" or a pair; None: the
+    #: scenario's, or the grid's diagonal from 10 % to 90 % for a grid file
+    start: Optional[object] = None
+    goal: Optional[object] = None
+    #: replace the results of an earlier run in ``out_dir`` (else a non-empty folder is refused)
+    overwrite: bool = False
+    #: result columns kept in memory for the caller (None: all); results.csv always has all
+    keep_columns: Optional[Sequence[str]] = None
 
 
 @dataclass
@@ -147,6 +163,14 @@ def _overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
                 raise RunError(f"--{name.split('_')[0]} {val!r}: must lie in (0, 180) degrees")
             ov[("sounders", name)] = val
             ov[("extractor", name)] = val
+    if cfg.terrain is not None:
+        t = str(cfg.terrain).strip()
+        if not t:
+            raise RunError("--terrain '': give a built-in name, random<n>:<seed> or a .asc/.nc/.bag file")
+        base = t.rsplit("#", 1)[0]
+        if _is_file_spec(t) and Path(base).expanduser().is_file():
+            t = str(Path(base).expanduser().resolve()) + t[len(base):]   # the FMU may run elsewhere
+        ov[("sounders", "terrain")] = t
     ov.update(cfg.sets)
     return ov
 
@@ -156,6 +180,8 @@ def _stop_time(cfg: RunConfig, params: Mapping[Tuple[str, str], object], desc_st
         st = cfg.stop_time
         if not (isinstance(st, (int, float)) and math.isfinite(st) and st > 0):
             raise RunError(f"--stop-time {st!r}: must be a positive number of seconds")
+        if st < BASE_STEP:
+            raise RunError(f"--stop-time {st!r}: shorter than one base step ({BASE_STEP:g} s)")
         return round(st / BASE_STEP) * BASE_STEP
     try:
         dist = math.hypot(float(params[("controller", "x_goal")]) - float(params[("vehicle", "x0")]),
@@ -168,17 +194,217 @@ def _stop_time(cfg: RunConfig, params: Mapping[Tuple[str, str], object], desc_st
         raise RunError("no stop time: give --stop-time") from None
 
 
+def parse_xy(text, option: str) -> Tuple[float, float]:
+    """``"-400,-400"`` -> ``(-400.0, -400.0)`` (metres, x north, y east)."""
+    if isinstance(text, (tuple, list)) and len(text) == 2:
+        parts = [str(v) for v in text]
+    else:
+        parts = str(text).replace(" ", "").split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        x, y = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise RunError(f"{option} {text!r}: expected X,Y in metres (x north, y east), "
+                       f"e.g. {option} -400,-400") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise RunError(f"{option} {text!r}: X and Y must be finite numbers of metres")
+    return x, y
+
+
+#: result files a run writes into its folder (removed by ``--overwrite``)
+RUN_FILES = ("results.csv", "summary.json", "track.png", "profile.png", "timeseries.png",
+             "engine.json", "OspSystemStructure.xml")
+
+
+def _check_out(path: Path, overwrite: bool) -> None:
+    """Refuse an output folder that would mix or lose results (nothing is created)."""
+    if path.exists() and not path.is_dir():
+        raise RunError(f"--out {path}: is a file, not a folder")
+    if path.is_dir():
+        entries = sorted(p.name for p in path.iterdir())
+        if entries and not overwrite:
+            raise RunError(f"--out {path}: folder exists and is not empty ({len(entries)} entries, "
+                           f"e.g. {entries[0]}); give --overwrite to replace its results, or another folder")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise RunError(f"--out {path}: folder is not writable")
+
+
+def _clear_old_results(path: Path) -> None:
+    """``--overwrite``: remove the files an earlier run wrote (nothing else)."""
+    for p in path.iterdir():
+        if p.name in RUN_FILES or (p.name.startswith(".") and p.name.endswith(".tmp")
+                                  and p.name.split(".")[1] in RUN_FILES[:2]):
+            try:
+                p.unlink()
+            except OSError as e:
+                raise RunError(f"--out {path}: cannot remove the old {p.name} ({e.strerror or e})") from None
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP outside the simulation loop (SIGINT stays KeyboardInterrupt)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _signals:
+    """Within the block: SIGTERM and SIGHUP raise :class:`Interrupted`
+    (like Ctrl-C's KeyboardInterrupt); ``hold=True`` instead holds SIGINT,
+    SIGTERM and SIGHUP and raises once the block is complete (result files
+    written whole). Main thread only; elsewhere a no-op."""
+
+    def __init__(self, hold: bool = False):
+        self.hold = hold
+
+    def __enter__(self):
+        import signal
+        import threading
+        self._got, self._prev = None, {}
+        if threading.current_thread() is threading.main_thread():
+            names = ("SIGINT", "SIGTERM", "SIGHUP") if self.hold else ("SIGTERM", "SIGHUP")
+            for n in names:
+                sig = getattr(signal, n, None)
+                if sig is not None and signal.getsignal(sig) is not signal.SIG_IGN:
+                    self._prev[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        import signal
+        if self.hold:
+            self._got = self._got or signum
+            return
+        raise KeyboardInterrupt if signum == signal.SIGINT else Interrupted(signum)
+
+    def __exit__(self, *exc):
+        import signal
+        for sig, prev in self._prev.items():
+            signal.signal(sig, prev)
+        if self._got and exc[0] is None:
+            raise KeyboardInterrupt if self._got == signal.SIGINT else Interrupted(self._got)
+        return False
+
+
+def signal_exit_code(signum: Optional[int]) -> int:
+    """128 + the signal number: 130 SIGINT, 143 SIGTERM, 129 SIGHUP."""
+    return 128 + int(signum or 2)
+
+
+def _interrupt_reason(signum: Optional[int], where: str) -> str:
+    import signal
+    who = "the user" if signum in (None, signal.SIGINT) else signal.Signals(signum).name
+    return f"interrupted by {who} {where}"
+
+
 def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
     """Run one mission and write ``results.csv``, ``summary.json`` and plots.
 
     Raises :class:`RunError`, :class:`~tfcosim.master.MasterError` or
     :class:`~tfcosim.ssp.SspError` for bad input before anything runs; a
     failure during the run is reported in the result (status != "ok") with
-    the partial results written.
+    the partial results written. Status ``collided`` when the vehicle
+    touched the seabed (clearance below the hull radius): by default the
+    run ends there; ``cfg.stop_on_contact=False`` keeps flying, the status
+    is ``collided`` all the same. SIGTERM and SIGHUP are handled as Ctrl-C:
+    status ``interrupted``, partial results kept.
     """
+    with _signals():
+        return _run_mission(cfg, out_dir)
+
+
+def _terrain_geometry(cfg: RunConfig, seabed, params, from_file: bool):
+    """Start, goal and the parameters they set (``--start``/``--goal``/``--terrain``)."""
+    start = parse_xy(cfg.start, "--start") if cfg.start is not None else None
+    goal = parse_xy(cfg.goal, "--goal") if cfg.goal is not None else None
+    bounds = getattr(seabed, "bounds", None)
+    if from_file and bounds is not None:
+        x0, x1, y0, y1 = bounds
+        if start is None:
+            start = (x0 + 0.1 * (x1 - x0), y0 + 0.1 * (y1 - y0))
+        if goal is None:
+            goal = (x0 + 0.9 * (x1 - x0), y0 + 0.9 * (y1 - y0))
+    if start is None and goal is None and cfg.terrain is None:
+        return {}
+    if start is None:
+        start = (float(params[("vehicle", "x0")]), float(params[("vehicle", "y0")]))
+    if goal is None:
+        goal = (float(params[("controller", "x_goal")]), float(params[("controller", "y_goal")]))
+    if bounds is not None and all(math.isfinite(b) for b in bounds):
+        x0, x1, y0, y1 = bounds
+        for opt, (px, py) in (("--start", start), ("--goal", goal)):
+            if not (x0 <= px <= x1 and y0 <= py <= y1):
+                raise RunError(f"{opt} {px:g},{py:g}: outside the terrain grid (x north {x0:g} .. {x1:g} m, "
+                               f"y east {y0:g} .. {y1:g} m)")
+    if math.hypot(goal[0] - start[0], goal[1] - start[1]) < 2 * _goal_tolerance():
+        raise RunError(f"--goal {goal[0]:g},{goal[1]:g}: less than {2 * _goal_tolerance():g} m from the start "
+                       f"{start[0]:g},{start[1]:g}; nothing to fly")
+    depth = float(seabed.depth(*start))
+    if not depth > 0:
+        raise RunError(f"--start {start[0]:g},{start[1]:g}: the seabed there is {-depth:g} m above the sea surface")
+    z0 = max(depth - START_ALTITUDE_M, 0.5 * depth)
+    return {("vehicle", "x0"): start[0], ("vehicle", "y0"): start[1], ("vehicle", "z0"): z0,
+            ("vehicle", "psi0"): math.atan2(goal[1] - start[1], goal[0] - start[0]),
+            ("controller", "x_goal"): goal[0], ("controller", "y_goal"): goal[1]}
+
+
+def _goal_tolerance() -> float:
+    from .evaluate import GOAL_TOLERANCE_M
+    return GOAL_TOLERANCE_M
+
+
+class _Sink:
+    """Streams rows to ``results.csv`` (all columns plus ``altitude_true``)
+    and keeps ``keep`` columns (None: all) in memory for the evaluation."""
+
+    def __init__(self, out_dir: Path, seabed, keep: Optional[Sequence[str]]):
+        self.out_dir, self.seabed, self.keep = out_dir, seabed, keep
+        self.stream = None
+        self.columns: List[str] = []
+        self._perm = None
+        self._time: List[np.ndarray] = []
+        self._cols: Dict[str, List[np.ndarray]] = {}
+
+    def open(self, columns: Sequence[str]) -> None:
+        from .results import CsvStream
+        self.columns = list(columns) + ["altitude_true"]
+        try:
+            self.stream = CsvStream(self.out_dir / "results.csv", self.columns)
+        except OSError as e:
+            raise RunError(f"--out {self.out_dir}: cannot write there ({e.strerror or e})") from None
+        kept = self.columns if self.keep is None else [c for c in self.columns if c in set(self.keep)]
+        self._cols = {c: [] for c in kept}
+
+    def __call__(self, time, block, rec_columns, canonical=None):
+        if self._perm is None:
+            if self.stream is None:
+                self.open(canonical or rec_columns)
+            pos = {c: i for i, c in enumerate(rec_columns)}
+            self._perm = np.array([pos[c] for c in self.columns[:-1]], np.intp)
+        mat = block[:, self._perm]
+        ix = {c: i for i, c in enumerate(self.columns[:-1])}
+        alt = _altitude(self.seabed, mat[:, ix["vehicle.x"]], mat[:, ix["vehicle.y"]], mat[:, ix["vehicle.z"]]) \
+            if "vehicle.x" in ix else np.full(len(time), np.nan)
+        self.stream.write(time, np.column_stack([mat, alt]))
+        self._time.append(np.array(time, float))
+        for c, parts in self._cols.items():
+            parts.append(alt.copy() if c == "altitude_true" else mat[:, ix[c]].copy())
+
+    def result(self):
+        """(time, data) of every row, the kept columns; frees the chunk lists."""
+        time = np.concatenate(self._time) if self._time else np.zeros(0)
+        self._time = []
+        data = {}
+        for c in list(self._cols):
+            parts = self._cols.pop(c)
+            data[c] = np.concatenate(parts) if parts else np.zeros(0)
+        return time, data
+
+
+def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     from . import ssp as sspmod
     from components.seabed import load_seabed
-    from .evaluate import summarize
+    from .evaluate import summarize, HULL_RADIUS_M, GOAL_TOLERANCE_M, onsets
 
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
@@ -186,12 +412,19 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         raise RunError(f"--coupling {cfg.coupling!r}: choose one of {', '.join(COUPLINGS)}")
     if cfg.scenario not in SCENARIOS:
         raise RunError(f"--scenario {cfg.scenario!r}: choose one of {', '.join(SCENARIOS)}")
+    out_dir = Path(out_dir) if out_dir else _new_out_dir()
+    _check_out(out_dir, cfg.overwrite)
+    if cfg.start is not None:
+        parse_xy(cfg.start, "--start")
+    if cfg.goal is not None:
+        parse_xy(cfg.goal, "--goal")
     ssp_path = Path(cfg.ssp) if cfg.ssp else default_ssp_path()
     ssp_path = ensure_built(ssp_path)
     psets = SCENARIOS[cfg.scenario]
     psets = [] if psets is None else ([psets] if isinstance(psets, str) else list(psets))
     psets += list(cfg.parameter_sets)
     tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
+    stream_sink = None
     try:
         desc = sspmod.read_ssp(ssp_path, psets or None, extract_dir=tmp)
         overrides = _overrides(cfg)
@@ -210,72 +443,109 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
             steps["extractor"] = ss
         params = dict(desc.parameters)
         params.update(overrides)
-        stop = _stop_time(cfg, params, desc.stop_time)
 
         terrain = str(params.get(("sounders", "terrain"), "table3"))
         sounder_res = tmp / "_sounder_resources"
         try:
             seabed = load_seabed(terrain, search_dirs=_fmu_resource_dirs(desc, "sounders", sounder_res))
         except ValueError as e:   # SeabedError: name the FMU's resources, not our temporary copy
-            raise RunError(str(e).replace(str(sounder_res / "resources"), "<SounderArray.fmu>/resources")) from None
+            msg = str(e).replace(str(sounder_res / "resources"), "<SounderArray.fmu>/resources")
+            raise RunError(f"--terrain {msg}" if cfg.terrain is not None and not msg.startswith("terrain")
+                           else msg) from None
+        geometry = _terrain_geometry(cfg, seabed, params, from_file=cfg.terrain is not None and _is_file_spec(terrain))
+        for k, v in geometry.items():
+            if k not in cfg.sets:          # an explicit --set wins
+                overrides[k] = v
+                params[k] = v
+        stop = _stop_time(cfg, params, desc.stop_time)
         h_d = float(params.get(("extractor", "h_d"), 10.0))
         goal = (float(params.get(("controller", "x_goal"), 400.0)),
                 float(params.get(("controller", "y_goal"), 400.0)))
 
-        from .evaluate import GOAL_TOLERANCE_M, HULL_RADIUS_M
-        stop_at_goal = cfg.stop_time is None
-
         def monitor(time, data, k0, k1):
             x, y = data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1]
+            c_row = g_row = None
             if cfg.stop_on_contact:
                 alt = _altitude(seabed, x, y, data["vehicle.z"][k0:k1 + 1])
                 bad = np.flatnonzero(alt < HULL_RADIUS_M)
                 if bad.size:
-                    row = k0 + int(bad[0])
-                    return row, f"seabed contact at t={time[row]:g} s (altitude {alt[bad[0]]:.2f} m)"
-            if stop_at_goal:
-                near = np.flatnonzero(np.hypot(x - goal[0], y - goal[1]) < GOAL_TOLERANCE_M)
-                if near.size:
-                    row = k0 + int(near[0])
-                    return row, f"goal reached at t={time[row]:g} s", "ok"
+                    c_row = (k0 + int(bad[0]), float(alt[bad[0]]))
+            near = np.flatnonzero(np.hypot(x - goal[0], y - goal[1]) < GOAL_TOLERANCE_M)
+            if near.size:
+                g_row = k0 + int(near[0])
+            if c_row is not None and (g_row is None or c_row[0] <= g_row):
+                row, a = c_row
+                return row, f"seabed contact at t={time[row]:g} s (altitude {a:.2f} m)", "collided"
+            if g_row is not None:
+                return g_row, f"goal reached at t={time[g_row]:g} s", "ok"
             return None
 
-        out_dir = Path(out_dir) if out_dir else _new_out_dir()
         created = _mkdir(out_dir)
+        if cfg.overwrite:
+            _clear_old_results(out_dir)
+        keep = None if cfg.keep_columns is None else list(cfg.keep_columns) + list(_EVAL_COLUMNS)
+        stream_sink = _Sink(out_dir, seabed, keep)
+        if cfg.engine != "fmpy":
+            try:   # an unwritable folder is found before anything runs
+                probe = tempfile.NamedTemporaryFile(dir=out_dir, prefix=".write-test.")
+                probe.close()
+            except OSError as e:
+                _remove_if_empty(created)
+                raise RunError(f"--out {out_dir}: cannot write there ({e.strerror or e})") from None
         wall0 = _time.perf_counter()
         try:
-            outcome = _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir)
+            outcome = _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir, stream_sink)
         except BaseException:
+            if stream_sink.stream is not None:
+                stream_sink.stream.discard()
             _remove_if_empty(created)
             raise
         wall = _time.perf_counter() - wall0
-        if outcome.status == "failed" and not len(outcome.time):
+        if cfg.engine != "fmpy" and len(outcome.time):
+            stream_sink(outcome.time, np.column_stack([outcome.data[c] for c in outcome.columns]),
+                        list(outcome.columns), outcome.columns)
+        if outcome.status == "failed" and (stream_sink.stream is None or not stream_sink.stream.rows):
             # rejected before the first step (an FMU refused a parameter or
             # its initial inputs): bad input, nothing to write
+            if stream_sink.stream is not None:
+                stream_sink.stream.discard()
             _remove_if_empty(created)
             raise SetupError(outcome.reason)
-
-        # evaluation on the base grid, from the same seabed model
-        cols = list(outcome.columns)
-        if outcome.data:
-            alt = _altitude(seabed, outcome.data["vehicle.x"], outcome.data["vehicle.y"],
-                            outcome.data["vehicle.z"])
-            outcome.data["altitude_true"] = alt
-            cols.append("altitude_true")
+        if stream_sink.stream is None:      # interrupted before the first row
+            stream_sink.open(outcome.columns)
+        cols = list(stream_sink.columns)
+        time_, data = stream_sink.result()
+        outcome.time, outcome.data = time_, data
+        if len(time_):
+            alt = data["altitude_true"]
             ok = np.isfinite(alt)   # NaN where the vehicle is outside a gridded terrain
             if ok.any():
-                summ = summarize(outcome.time[ok], alt[ok], h_d, outcome.data["vehicle.x"][ok],
-                                 outcome.data["vehicle.y"][ok], goal)
+                summ = summarize(time_[ok], alt[ok], h_d, data["vehicle.x"][ok], data["vehicle.y"][ok], goal)
             else:
                 summ = summarize(np.zeros(1), np.full(1, np.nan), h_d, np.zeros(1), np.zeros(1), goal)
             if not ok.all():
                 summ["rows_outside_terrain"] = int(np.count_nonzero(~ok))
+            contact = np.where(ok, alt, np.inf) < HULL_RADIUS_M
+            summ["contact_events"] = onsets(contact)
+            summ["first_contact_time_s"] = float(time_[np.argmax(contact)]) if contact.any() else None
         else:
             summ = summarize(np.zeros(1), np.full(1, np.nan), h_d, np.zeros(1), np.zeros(1), goal)
+            summ["contact_events"], summ["first_contact_time_s"] = 0, None
+        status, reason = outcome.status, outcome.reason
+        if summ.get("collided") and status in ("ok", "stopped"):   # a contact is never a success
+            k = int(np.argmax(data["altitude_true"] < HULL_RADIUS_M))
+            reason = (f"seabed contact at t={time_[k]:g} s (altitude {data['altitude_true'][k]:.2f} m); "
+                      f"kept flying: {summ['contact_events']} contact(s), min clearance "
+                      f"{summ['min_clearance_m']:.2f} m")
+            status = "collided"
+        outcome.status, outcome.reason = status, reason
         summ.update({
-            "status": outcome.status, "reason": outcome.reason, "t_end_s": outcome.t_end,
+            "status": status, "reason": reason, "t_end_s": outcome.t_end,
             "wall_time_s": wall, "engine": cfg.engine, "coupling": cfg.coupling,
             "scenario": cfg.scenario, "parameter_sets": psets, "terrain": terrain,
+            "start_xy_m": [float(params.get(("vehicle", "x0"), math.nan)),
+                           float(params.get(("vehicle", "y0"), math.nan))],
+            "goal_xy_m": list(goal), "stop_on_contact": cfg.stop_on_contact,
             "h_d_m": h_d, "stop_time_s": stop,
             "real_time_factor": (outcome.t_end / wall) if wall > 0 else None,
             "steps_s": {c.name: (steps.get(c.name) or c.step_size or desc.base_step or BASE_STEP)
@@ -283,31 +553,66 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
             "overrides": {f"{c}.{v}": (val if isinstance(val, (int, float, bool)) else str(val))
                           for (c, v), val in overrides.items()},
             "ssp": str(ssp_path),
+            "signal": outcome.signum,
         })
         info = getattr(outcome, "engine_info", None)
         if info:   # external engines: their own transfer rule and rates, not our --coupling
             summ["engine_info"] = info
             summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
-        if outcome.data:
-            from .evaluate import onsets, saturation_fraction
-            lock = outcome.data.get("extractor.bottom_lock")
+        if len(time_):
+            from .evaluate import saturation_fraction
+            lock = data.get("extractor.bottom_lock")
             summ["lost_bottom_lock_events"] = onsets(lock < 0.5) if lock is not None else 0
-            ds = outcome.data.get("controller.delta_s")
+            ds = data.get("controller.delta_s")
             lim = float(params.get(("vehicle", "delta_s_max"), VehicleParams.delta_s_max))
             summ["stern_plane_saturation_fraction"] = saturation_fraction(ds, lim) if ds is not None else None
-        with _sigint_deferred():   # a Ctrl-C now waits until both files are complete
-            write_csv(out_dir / "results.csv", outcome.time, outcome.data, cols)
+        summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
+        with _signals(hold=True):   # a signal now waits until both files are complete
+            stream_sink.stream.commit()
+            stream_sink = None
             write_json(out_dir / "summary.json", summ)
-        if cfg.plots and outcome.data and len(outcome.time) > 2:
+        if summ["plots"] == "pending":
             from .plots import plot_run
             try:
-                plot_run(out_dir, outcome.time, outcome.data, seabed, h_d, summ)
+                with _signals():
+                    t0 = _time.perf_counter()
+                    plot_run(out_dir, time_, data, seabed, h_d, summ)
+                    summ["plot_time_s"] = _time.perf_counter() - t0
+                summ["plots"] = "written"
+            except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM, SIGHUP while plotting: results are complete
+                signum = getattr(e, "signum", None)
+                summ["plots"] = "interrupted"
+                summ["status"] = outcome.status = "interrupted"
+                summ["signal"] = outcome.signum = signum or 2
+                outcome.reason = summ["reason"] = _interrupt_reason(signum, "while plotting (results complete)")
             except Exception as e:  # noqa: BLE001 - a plot must never lose a result
+                summ["plots"] = "failed"
                 summ["plot_error"] = str(e)
+            with _signals(hold=True):
                 write_json(out_dir / "summary.json", summ)
         return RunResult(out_dir, summ, outcome)
     finally:
+        if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream._f.closed:
+            stream_sink.stream.discard()
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: columns the evaluation, the summary and the plots read (kept in memory
+#: when ``RunConfig.keep_columns`` restricts the rest)
+_EVAL_COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "vehicle.theta", "extractor.z_d", "extractor.h",
+                 "extractor.bottom_lock", "extractor.feature_case", "controller.delta_s",
+                 "controller.theta_d", "altitude_true")
+
+
+def _is_file_spec(terrain: str) -> bool:
+    from components.seabed import BUILTIN_SEABEDS, parse_random_spec
+    key = terrain.strip()
+    if key.lower() in BUILTIN_SEABEDS:
+        return False
+    try:
+        return parse_random_spec(key) is None
+    except ValueError:
+        return True
 
 
 def _altitude(seabed, x, y, z) -> np.ndarray:
@@ -348,31 +653,6 @@ def _remove_if_empty(path: Optional[Path]) -> None:
             pass
 
 
-class _sigint_deferred:
-    """Hold SIGINT while result files are written; re-raise it afterwards."""
-
-    def __enter__(self):
-        import signal
-        import threading
-        self._got, self._prev = False, None
-        if threading.current_thread() is threading.main_thread():
-            prev = signal.getsignal(signal.SIGINT)
-            if prev is not signal.SIG_IGN:
-                self._prev = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def _handle(self, signum, frame):
-        self._got = True
-
-    def __exit__(self, *exc):
-        import signal
-        if self._prev is not None:
-            signal.signal(signal.SIGINT, self._prev)
-        if self._got and exc[0] is None:
-            raise KeyboardInterrupt
-        return False
-
-
 def _fmu_resource_dirs(desc, comp: str, dest: Path) -> Tuple[Path, ...]:
     """Unpack a component's resources (shipped terrain files) for evaluation."""
     import zipfile
@@ -402,10 +682,14 @@ def _apply_monitor(out: RunOutcome, monitor) -> RunOutcome:
     return out
 
 
-def _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir) -> RunOutcome:
+def _run_engine(cfg, desc, overrides, steps, stop, monitor, out_dir, sink=None) -> RunOutcome:
     if cfg.engine == "fmpy":
         m = Master(desc, coupling=cfg.coupling, step_sizes=steps, parameters=overrides)
-        return m.run(stop, progress=cfg.progress, monitor=monitor)
+        if sink is not None:
+            # the result file is opened (and the folder found writable) before the FMUs load
+            sink.open([f"{name}.{v.name}" for name in m.order for v in m.comps[name].md.modelVariables
+                       if v.causality == "output" and v.type in ("Real", "Boolean", "Integer")])
+        return m.run(stop, progress=cfg.progress, monitor=monitor, sink=sink)
     if cfg.engine == "reference":
         from .reference import run_reference_outcome
         out = run_reference_outcome(desc, overrides, steps, stop, coupling=cfg.coupling)

@@ -347,8 +347,9 @@ def test_esri_header_semantics(tmp_path):
     assert g.depth(215.0, 125.0) == 52.0
     assert g.depth(205.0, 105.0) == 60.0
     assert g.depth(205.0, 115.0) == 61.0
-    gd = GridSeabed.from_esri_ascii(p, values="depth")
-    assert gd.depth(215.0, 105.0) == -50.0
+    # the same values read as depths would put the seabed 50-61 m above the surface: refused
+    with pytest.raises(SeabedError, match=r"read as depths .* 6 of 6 cells .* look like elevations"):
+        GridSeabed.from_esri_ascii(p, values="depth")
     assert g.name == "tiny"
 
 
@@ -476,12 +477,12 @@ def test_netcdf_errors(tmp_path):
     p = tmp_path / "novar.nc"
     _write_nc(p, {"north": np.arange(3.0), "east": np.arange(2.0)}, "temperature",
               np.zeros((3, 2)), ("north", "east"))
-    with pytest.raises(SeabedError, match=r"novar\.nc: no data variable"):
+    with pytest.raises(SeabedError, match=r"novar\.nc: no elevation variable.*temperature"):
         GridSeabed.from_netcdf(p)
-    p = tmp_path / "geo.nc"
-    _write_nc(p, {"lon": np.arange(3.0), "lat": np.arange(2.0)}, "depth",
-              np.zeros((3, 2)), ("lon", "lat"))
-    with pytest.raises(SeabedError, match=r"geo\.nc: geographic"):
+    p = tmp_path / "geo.nc"          # degrees out of range (projected otherwise: test_seabed_geo.py)
+    _write_nc(p, {"lon": np.arange(3.0), "lat": np.array([89.0, 95.0])}, "depth",
+              np.full((3, 2), 10.0), ("lon", "lat"))
+    with pytest.raises(SeabedError, match=r"geo\.nc: latitude values 89 \.\. 95 lie outside"):
         GridSeabed.from_netcdf(p)
     p = tmp_path / "fill.nc"
     d = np.full((3, 2), 10.0)
