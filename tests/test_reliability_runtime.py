@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -24,33 +23,77 @@ def _tfcosim(args, tmpdir, **kw):
                             stderr=subprocess.PIPE, text=True, env=env, **kw)
 
 
-def test_ctrl_c_stops_cleanly_with_complete_partial_results(ssp_path, tmp_path):
+#: runs `tfcosim` in this process after wrapping run_mission: at the first checked
+#: chunk at or after simulated time AT the process sends itself SIGNAL (or, with
+#: AT < 0, it does so from inside plot_run). Driven by simulated time, not by sleeps.
+SIGNAL_AT = """
+import os, signal, sys
+from tfcosim import cli, plots, run
+SIG, AT = getattr(signal, sys.argv[1]), float(sys.argv[2])
+_run = run.run_mission
+def run_mission(cfg, out=None):
+    sent = []
+    def hook(t):
+        if AT >= 0 and t >= AT and not sent:
+            sent.append(t)
+            os.kill(os.getpid(), SIG)
+    cfg.on_progress = hook
+    return _run(cfg, out)
+run.run_mission = run_mission
+if AT < 0:
+    _plot = plots.plot_run
+    def plot_run(*a, **k):
+        os.kill(os.getpid(), SIG)
+        return _plot(*a, **k)
+    plots.plot_run = plot_run
+sys.exit(cli.main(sys.argv[3:]))
+"""
+
+
+def _signal_run(args, tmpdir, signame, at):
+    env = dict(os.environ, TMPDIR=str(tmpdir))
+    return subprocess.run([sys.executable, "-c", SIGNAL_AT, signame, str(at), *args], capture_output=True,
+                          text=True, env=env, timeout=300)
+
+
+@pytest.mark.parametrize("signame, code, who", [("SIGINT", 130, "the user"), ("SIGTERM", 143, "SIGTERM"),
+                                                 ("SIGHUP", 129, "SIGHUP")])
+def test_signal_stops_cleanly_with_complete_partial_results(ssp_path, tmp_path, signame, code, who):
+    """Ctrl-C, `kill`/`timeout` and a closed terminal: the signal arrives after the chunk
+    ending at t = 30 s; the master notices it at the next check (every 250 ticks = 5 s)."""
     out, tmpdir = tmp_path / "run", tmp_path / "tmp"
     tmpdir.mkdir()
-    p = _tfcosim(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "3000", "--no-plots",
-                  "--quiet"], tmpdir, cwd=tmp_path)
-    # wait until the FMUs are instantiated (fmpy's extraction folders appear), then a bit
-    t0 = time.monotonic()
-    while not any(d.name.startswith("tmp") for d in tmpdir.iterdir()):
-        assert p.poll() is None and time.monotonic() - t0 < 60, p.communicate()
-        time.sleep(0.05)
-    time.sleep(1.5)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err
-    assert err.strip().count("\n") == 0 and "interrupted by the user at t=" in err
+    r = _signal_run(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "3000", "--no-plots",
+                     "--quiet"], tmpdir, signame, 30.0)
+    assert r.returncode == code, r.stderr
+    assert r.stderr.strip().count("\n") == 0 and f"interrupted by {who} at t=35 s" in r.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted"
-    t_end = summary["t_end_s"]
-    assert 0.0 < t_end < 3000.0 and f"t={t_end:g} s" in summary["reason"]
+    assert summary["status"] == "interrupted" and summary["signal"] == getattr(signal, signame)
+    assert summary["t_end_s"] == pytest.approx(35.0) and "t=35 s" in summary["reason"]
     text = (out / "results.csv").read_text()
     assert text.endswith("\n")                                  # no half line
     lines = text.splitlines()
     assert len({len(line.split(",")) for line in lines}) == 1
-    assert float(lines[-1].split(",")[0]) == pytest.approx(t_end)
-    assert len(lines) - 1 == round(t_end / 0.02) + 1
+    assert float(lines[-1].split(",")[0]) == pytest.approx(35.0)
+    assert len(lines) - 1 == round(35.0 / 0.02) + 1
     assert sorted(f.name for f in out.iterdir()) == ["results.csv", "summary.json"]   # no temporary files
     assert list(tmpdir.iterdir()) == []                         # extraction folders removed
+
+
+def test_signal_while_plotting_is_recorded_and_keeps_the_results(ssp_path, tmp_path):
+    out, tmpdir = tmp_path / "run", tmp_path / "tmp"
+    tmpdir.mkdir()
+    r = _signal_run(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "20", "--quiet"],
+                    tmpdir, "SIGTERM", -1)
+    assert r.returncode == 143, r.stderr
+    assert "interrupted by SIGTERM while plotting (results complete)" in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["plots"] == "interrupted"
+    assert summary["t_end_s"] == pytest.approx(20.0)
+    lines = (out / "results.csv").read_text().splitlines()
+    assert len(lines) - 1 == round(20.0 / 0.02) + 1
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []   # no half PNG
+    assert list(tmpdir.iterdir()) == []
 
 
 def test_same_ssp_parameters_and_seed_give_byte_identical_results(ssp_path, tmp_path):

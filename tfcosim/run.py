@@ -110,6 +110,9 @@ class RunConfig:
     overwrite: bool = False
     #: result columns kept in memory for the caller (None: all); results.csv always has all
     keep_columns: Optional[Sequence[str]] = None
+    #: called with the simulated time (s) after every checked chunk of rows (fmpy engine:
+    #: every 5 s of simulated time): progress displays, and tests that act at a simulated time
+    on_progress: Optional[object] = None
 
 
 @dataclass
@@ -463,6 +466,8 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 float(params.get(("controller", "y_goal"), 400.0)))
 
         def monitor(time, data, k0, k1):
+            if cfg.on_progress is not None:
+                cfg.on_progress(float(time[k1]))
             x, y = data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1]
             c_row = g_row = None
             if cfg.stop_on_contact:
@@ -555,6 +560,11 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             "ssp": str(ssp_path),
             "signal": outcome.signum,
         })
+        origin = getattr(seabed, "geographic_origin", None)
+        if origin is not None:
+            summ["terrain_frame"] = {"origin_lat_lon_deg": list(origin),
+                                     "projection": "local equirectangular on WGS 84 about the grid centre "
+                                                   "(x north, y east, m)"}
         info = getattr(outcome, "engine_info", None)
         if info:   # external engines: their own transfer rule and rates, not our --coupling
             summ["engine_info"] = info

@@ -98,3 +98,143 @@ def test_unknown_set_target(ssp_path, tmp_path, setting, needle):
 def test_bad_rate_is_refused(ssp_path, tmp_path):
     msg = _err(tfcosim("run", "--ssp", str(ssp_path), "--sonar-rate", "3", "--out", str(tmp_path / "o")))
     assert "--sonar-rate 3" in msg and "integer multiple" in msg
+
+
+# --------------------------------------------------------------------------- issue 14
+def test_overwrite_replaces_an_earlier_run_and_leaves_no_old_plots(ssp_path, tmp_path):
+    out = tmp_path / "run"
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "10", "--out", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(out)                  # --quiet still says where the results went
+    assert (out / "track.png").exists()
+    (out / "notes.txt").write_text("mine")
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "4", "--out", str(out), "--quiet", "--no-plots")
+    assert r.returncode == 2 and "folder exists and is not empty" in _err(r)
+    assert json.loads((out / "summary.json").read_text())["t_end_s"] == pytest.approx(10.0)   # untouched
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "4", "--out", str(out), "--quiet", "--no-plots",
+                "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "results.csv", "summary.json"]
+    assert json.loads((out / "summary.json").read_text())["t_end_s"] == pytest.approx(4.0)
+    for name in ("results.csv", "summary.json"):
+        assert (out / name).stat().st_mode & 0o777 == 0o666 & ~_umask()
+
+
+def _umask():
+    import os
+    m = os.umask(0)
+    os.umask(m)
+    return m
+
+
+def test_unwritable_out_is_found_before_any_fmu_is_loaded(ssp_path, tmp_path, monkeypatch):
+    """The results file is opened before the FMUs are instantiated: a folder that refuses
+    it (read-only file system, no permission) is bad input, not a lost run."""
+    import tempfile as tf
+    from tfcosim import master, results
+    from tfcosim.run import RunConfig, RunError, run_mission
+    real = tf.mkstemp
+
+    def refuse(*a, dir=None, **k):
+        if dir is not None and Path(dir) == tmp_path / "ro":
+            raise OSError(30, "Read-only file system")
+        return real(*a, dir=dir, **k)
+
+    monkeypatch.setattr(results.tempfile, "mkstemp", refuse)
+    monkeypatch.setattr(master.Master, "_instantiate", lambda self: pytest.fail("FMUs instantiated"))
+    with pytest.raises(RunError, match=r"--out .*ro: cannot write there \(Read-only file system\)"):
+        run_mission(RunConfig(ssp=ssp_path, stop_time=600, progress=False, plots=False), tmp_path / "ro")
+    assert not (tmp_path / "ro").exists()                 # the folder it created is removed again
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "geteuid") or __import__("os").geteuid() == 0,
+                    reason="root writes into read-only folders")
+def test_read_only_out_folder_is_refused(ssp_path, tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "4", "--out", str(ro), "--quiet")
+    assert r.returncode == 2 and "not writable" in _err(r)
+
+
+def test_long_stop_time_ends_at_the_goal(ssp_path, tmp_path):
+    """--stop-time 1e9 does not allocate anything for 1e9 s: the mission ends at the goal."""
+    out = tmp_path / "run"
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "1e9", "--start", "-400,-400",
+                "--goal", "-300,-300", "--out", str(out), "--quiet", "--no-plots")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["reached_goal"] and s["reason"].startswith("goal reached at t=")
+    assert s["start_xy_m"] == [-400.0, -400.0] and s["goal_xy_m"] == [-300.0, -300.0]
+    # 141 m at 2 m/s: the goal tolerance (10 m) is reached after roughly 65 s of flight
+    assert 55.0 < s["t_end_s"] < 90.0
+    data = read_csv(out / "results.csv")
+    assert np.hypot(data["vehicle.x"][-1] + 300.0, data["vehicle.y"][-1] + 300.0) < 10.0
+
+
+def test_streamed_results_equal_the_in_memory_rows(ssp_path, tmp_path):
+    """Master.run with a sink hands over every row once, in order, identical to the
+    rows it returns without one; a monitor stop inside the third chunk cuts both alike."""
+    from tfcosim import ssp as sspmod
+    from tfcosim.master import CHUNK, Master
+    desc = sspmod.read_ssp(ssp_path, extract_dir=tmp_path / "x")
+
+    def stop_at(row_abs):
+        def monitor(time, data, k0, k1):
+            hits = np.flatnonzero(np.isclose(time[k0:k1 + 1], row_abs * 0.02))
+            return (k0 + int(hits[0]), "stop", "stopped") if hits.size else None
+        return monitor
+
+    full = Master(desc).run(20.0, monitor=stop_at(2 * CHUNK + 17))
+    got_t, got = [], []
+
+    def sink(t, block, cols):
+        got_t.append(t.copy())
+        got.append(block.copy())
+        sink.cols = cols
+
+    part = Master(desc).run(20.0, monitor=stop_at(2 * CHUNK + 17), sink=sink)
+    t = np.concatenate(got_t)
+    rows = np.concatenate(got)
+    assert full.status == part.status == "stopped" and full.t_end == part.t_end
+    np.testing.assert_array_equal(t, full.time)
+    assert len(t) == 2 * CHUNK + 18 and len(part.time) <= CHUNK + 1
+    for j, c in enumerate(sink.cols):
+        np.testing.assert_array_equal(rows[:, j], full.data[c], err_msg=c)
+
+
+def test_cli_polish(ssp_path, tmp_path):
+    r = tfcosim("--version")
+    assert r.returncode == 0 and r.stdout.startswith("tfcosim ")
+    r = tfcosim("run", "--engin", "libcosim", "--ssp", str(ssp_path))   # no silent abbreviation
+    assert r.returncode == 2 and "usage: tfcosim run" in r.stderr and "unrecognized arguments: --engin" in r.stderr
+    r = tfcosim("run", "--help")
+    assert "(default: gauss-seidel)" in r.stdout and "(m/s" in r.stdout and "--keep-flying" in r.stdout
+
+
+def test_geographic_netcdf_flown_in_metres(ssp_path, tmp_path):
+    """A GEBCO-like grid in degrees (written here), flown with `--terrain FILE` along its
+    diagonal from 10 % to 90 %, in the local metric frame about the grid centre."""
+    import h5netcdf
+    lat = np.linspace(59.997, 60.003, 13)           # 0.006 deg = 668 m
+    lon = np.linspace(9.994, 10.006, 13)            # 0.012 deg at 60 deg N = 670 m
+    LA, LO = np.meshgrid(lat, lon, indexing="ij")
+    depth = 150.0 + 6.0 * np.sin((LA - 60.0) * 900.0) + 4.0 * np.cos((LO - 10.0) * 500.0)
+    p = tmp_path / "gebco_tile.nc"
+    with h5netcdf.File(p, "w") as f:
+        f.dimensions = {"lat": 13, "lon": 13}
+        for name, vals, std in (("lat", lat, "latitude"), ("lon", lon, "longitude")):
+            v = f.create_variable(name, (name,), float)
+            v[:] = vals
+            v.attrs["standard_name"] = std
+        f.create_variable("elevation", ("lat", "lon"), float)[...] = -depth
+    out = tmp_path / "run"
+    r = tfcosim("run", "--ssp", str(ssp_path), "--terrain", str(p), "--out", str(out), "--quiet", "--no-plots")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and s["reached_goal"] and not s["collided"]
+    half_n, half_e = 0.003 * 111_412.24, 0.006 * 55_800.97   # WGS 84 degree lengths at 60 deg N
+    assert s["start_xy_m"] == pytest.approx([-0.8 * half_n, -0.8 * half_e], rel=1e-3)
+    assert s["goal_xy_m"] == pytest.approx([0.8 * half_n, 0.8 * half_e], rel=1e-3)
+    assert s["terrain_frame"]["origin_lat_lon_deg"] == pytest.approx([60.0, 10.0])
+    assert s["max_abs_altitude_error_m"] < 3.0
