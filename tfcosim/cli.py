@@ -128,7 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  "(default: a new folder under runs/)")
     r.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out")
-    r.add_argument("--ssp", help="SSP file (default: build/terrain_following.ssp, built if missing)")
+    r.add_argument("--ssp", help="SSP file (default: built on demand in the per-user cache, "
+                                 "~/.cache/tfcosim/build-<source hash>/, rebuilt when a source changed)")
     r.add_argument("--scenario", default="table3",
                    help="table3, profile2d, baseline, baseline-profile2d")
     r.add_argument("--terrain", metavar="FILE|NAME",

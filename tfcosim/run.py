@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+import sys
 import tempfile
 import time as _time
 from dataclasses import dataclass, field
@@ -52,8 +53,61 @@ class SetupError(RunError):
     m=0.0 is invalid: must be > 0``."""
 
 
+def _build_sources() -> List[Path]:
+    """Every file that goes into the FMUs and the SSP (see :func:`build_key`)."""
+    import components
+    import fmus
+    from . import ssp as sspmod
+    here = Path(__file__).resolve().parent
+    files = []
+    for pkg in (Path(components.__file__).resolve().parent, Path(fmus.__file__).resolve().parent):
+        files += sorted(p for p in pkg.rglob("*") if p.is_file() and p.suffix in (".py", ".asc", ".nc", ".bag")
+                        and "__pycache__" not in p.parts)
+    src = Path(sspmod.SOURCE_DIR)
+    files += sorted(p for p in src.rglob("*") if p.is_file() and p.suffix in (".ssd", ".ssv", ".py")
+                    and "__pycache__" not in p.parts)
+    files += [here / n for n in ("build.py", "modeldesc.py", "ssp.py")]
+    files += sorted(p for p in here.rglob("*") if p.suffix in (".c", ".h") and p.is_file())
+    return files
+
+
+def build_key() -> str:
+    """Hash of the build inputs: the sources of :func:`_build_sources` (names
+    and contents), the pythonfmu version and the Python version. A changed
+    source gives a new key, hence a fresh build."""
+    import hashlib
+    import platform
+    h = hashlib.sha256()
+    try:
+        from importlib.metadata import version
+        h.update(f"pythonfmu {version('pythonfmu')}\n".encode())
+    except Exception:  # noqa: BLE001
+        pass
+    h.update(f"python {platform.python_version()}\n".encode())
+    for p in _build_sources():
+        h.update(p.name.encode() + b"\0")
+        try:
+            h.update(p.read_bytes())
+        except OSError:
+            h.update(b"<missing>")
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """Per-user build cache: ``$TFCOSIM_CACHE``, else ``$XDG_CACHE_HOME/tfcosim``,
+    else ``~/.cache/tfcosim``."""
+    env = os.environ.get("TFCOSIM_CACHE")
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "tfcosim"
+
+
 def default_ssp_path() -> Path:
-    return Path.cwd() / "build" / "terrain_following.ssp"
+    """The SSP ``tfcosim run`` uses without ``--ssp``: in the per-user cache,
+    in a folder named by :func:`build_key` (the same wherever the command
+    runs; rebuilt when a source changed)."""
+    return cache_dir() / f"build-{build_key()}" / "terrain_following.ssp"
 
 
 def ensure_built(ssp_path: Path, quiet: bool = True) -> Path:
@@ -63,7 +117,14 @@ def ensure_built(ssp_path: Path, quiet: bool = True) -> Path:
     if ssp_path.resolve() != default_ssp_path().resolve():
         raise RunError(f"--ssp {ssp_path}: no such file")
     from .build import build_all
-    build_all(ssp_path.parent, quiet=quiet)
+    if not quiet:
+        print(f"building the FMUs and the SSP into {ssp_path.parent} (sources changed or first run)",
+              file=sys.stderr)
+    try:
+        build_all(ssp_path.parent, quiet=True)
+    except OSError as e:
+        raise RunError(f"cannot build into {ssp_path.parent} ({e.strerror or e}); "
+                       "set TFCOSIM_CACHE to a writable folder") from None
     return ssp_path
 
 
@@ -422,7 +483,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     if cfg.goal is not None:
         parse_xy(cfg.goal, "--goal")
     ssp_path = Path(cfg.ssp) if cfg.ssp else default_ssp_path()
-    ssp_path = ensure_built(ssp_path)
+    ssp_path = ensure_built(ssp_path, quiet=not cfg.progress)
     psets = SCENARIOS[cfg.scenario]
     psets = [] if psets is None else ([psets] if isinstance(psets, str) else list(psets))
     psets += list(cfg.parameter_sets)

@@ -913,6 +913,8 @@ def _atomic_write(out: Path, writer: Callable[[Any], None]) -> Path:
             writer(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        from .results import FILE_MODE
+        os.chmod(tmp, FILE_MODE)     # mkstemp creates 0600; an SSP is an ordinary file
         os.replace(tmp, out)
     except BaseException:
         try:

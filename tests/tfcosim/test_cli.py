@@ -238,3 +238,32 @@ def test_geographic_netcdf_flown_in_metres(ssp_path, tmp_path):
     assert s["goal_xy_m"] == pytest.approx([0.8 * half_n, 0.8 * half_e], rel=1e-3)
     assert s["terrain_frame"]["origin_lat_lon_deg"] == pytest.approx([60.0, 10.0])
     assert s["max_abs_altitude_error_m"] < 3.0
+
+
+def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeypatch):
+    """`tfcosim run` without --ssp builds once into the per-user cache, whatever the
+    working directory, and a changed source gives a new key (a fresh build)."""
+    import os
+    from tfcosim import run as runmod
+    cache, cwd = tmp_path / "cache", tmp_path / "elsewhere"
+    cwd.mkdir()
+    env = dict(os.environ, TFCOSIM_CACHE=str(cache))
+    r = subprocess.run([sys.executable, "-m", "tfcosim", "run", "--stop-time", "1", "--no-plots", "--quiet",
+                        "--out", str(tmp_path / "r")], capture_output=True, text=True, cwd=cwd, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert list(cwd.iterdir()) == []                       # no ./build beside the user's files
+    monkeypatch.setenv("TFCOSIM_CACHE", str(cache))
+    ssp = runmod.default_ssp_path()
+    assert ssp.parent.name == f"build-{runmod.build_key()}" and ssp.is_file()
+    assert ssp.stat().st_mode & 0o777 == 0o666 & ~_umask()
+    # the key follows the sources
+    src = tmp_path / "seabed.py"
+    src.write_text("A = 1\n")
+    monkeypatch.setattr(runmod, "_build_sources", lambda: [src])
+    k1 = runmod.build_key()
+    src.write_text("A = 2\n")
+    assert runmod.build_key() != k1
+    monkeypatch.undo()
+    names = {p.name for p in runmod._build_sources()}
+    assert {"seabed.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
