@@ -738,6 +738,9 @@ class Master:
                                 rec[0] = rec[last_row - off]
                                 off = last_row
                         if stop is not None:
+                            if bar is not None:   # ended early (goal): the bar ends at 100 %
+                                bar.total = bar.n
+                                bar.refresh()
                             break
             finally:
                 if bar is not None:

@@ -131,14 +131,15 @@ def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[by
                 ("vehicle", "psi0"): math.atan2(GOAL[1] - START[1], GOAL[0] - START[0]),
                 ("controller", "x_goal"): GOAL[0], ("controller", "y_goal"): GOAL[1]}
         cfg = RunConfig(ssp=ssp, speed=float(spec["speed_mps"]), engine=str(spec.get("engine", "fmpy")),
-                        stop_time=spec.get("stop_time_s"), sets=sets, progress=False, plots=False)
+                        stop_time=spec.get("stop_time_s"), sets=sets, progress=False, plots=False,
+                        stop_on_contact=False)   # keep flying: contacts are counted (success is False)
         tmp = Path(tempfile.mkdtemp(prefix=f"tfcosim-mc-{spec['run_id']}-"))
         res = run_mission(cfg, tmp)
         data = dict(res.outcome.data)
         data["time"] = res.outcome.time
         if res.outcome.data:
             row.update(compute_metrics(data, float(res.summary["h_d_m"])))
-        ok = res.outcome.status == "ok"
+        ok = res.outcome.status in ("ok", "collided")   # a collided run is a valid sample, not a success
         row.update({"status": "ok" if ok else "failed",
                     "reason": res.outcome.reason if not ok else (res.outcome.reason or ""),
                     "reached_goal": bool(res.summary.get("reached_goal")),

@@ -620,6 +620,8 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                           for (c, v), val in overrides.items()},
             "ssp": str(ssp_path),
             "signal": outcome.signum,
+            "speed_mps": _float_or_none(params.get(("controller", "u_ref"))),
+            "build": _build_info(ssp_path),
         })
         origin = getattr(seabed, "geographic_origin", None)
         if origin is not None:
@@ -673,6 +675,33 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
 _EVAL_COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "vehicle.theta", "extractor.z_d", "extractor.h",
                  "extractor.bottom_lock", "extractor.feature_case", "controller.delta_s",
                  "controller.theta_d", "altitude_true")
+
+
+def _float_or_none(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return None
+
+
+def _build_info(ssp_path: Path) -> Dict[str, Optional[str]]:
+    """What the run was built from: the cache key (default SSP) and the git
+    commit of the sources when they are a git checkout."""
+    import subprocess
+    info: Dict[str, Optional[str]] = {"key": None, "git_commit": None}
+    name = Path(ssp_path).parent.name
+    if name.startswith("build-"):
+        info["key"] = name[len("build-"):]
+    root = Path(__file__).resolve().parent.parent
+    if (root / ".git").exists():
+        try:
+            r = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                               text=True, timeout=5)
+            if r.returncode == 0:
+                info["git_commit"] = r.stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return info
 
 
 def _is_file_spec(terrain: str) -> bool:

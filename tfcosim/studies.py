@@ -219,7 +219,8 @@ def run_case(case: Case, ctx: StudyContext) -> CaseResult:
     from .run import RunConfig, run_mission
     cfg = RunConfig(ssp=ctx.ssp, scenario=case.scenario, parameter_sets=list(case.parameter_sets),
                     speed=case.speed, control_rate=case.control_rate, engine=ctx.engine,
-                    stop_time=case.stop_time, sets=dict(case.sets), progress=False, plots=False)
+                    stop_time=case.stop_time, sets=dict(case.sets), progress=False, plots=False,
+                    stop_on_contact=False, overwrite=True)   # count contacts; status "collided" = not ok
     res = run_mission(cfg, ctx.out / case.name)
     s = res.summary
     data = dict(res.outcome.data)
