@@ -39,6 +39,11 @@ def test_run_writes_csv_summary_and_plots(ssp_path, tmp_path):
     assert summary["min_clearance_m"] == pytest.approx(float(np.min(data["altitude_true"])), abs=1e-9)
     for png in ("track.png", "profile.png", "timeseries.png"):
         assert (out / png).stat().st_size > 10_000
+    # every key is documented in the README's summary.json table
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    table = readme[readme.index("`summary.json` keys"):readme.index("## Fly your own bathymetry")]
+    missing = [k for k in summary if f"`{k}`" not in table]
+    assert not missing, f"summary.json keys not documented in README.md: {missing}"
 
 
 def _corrupt(ssp_path, tmp_path, name, edit):
