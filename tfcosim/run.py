@@ -426,6 +426,7 @@ class _Sink:
         self.stream = None
         self.columns: List[str] = []
         self._perm = None
+        self._merged = 0      # self._time[:_merged] (and every column's) are merged pieces
         self._time: List[np.ndarray] = []
         self._cols: Dict[str, List[np.ndarray]] = {}
 
@@ -453,6 +454,15 @@ class _Sink:
         self._time.append(np.array(time, float))
         for c, parts in self._cols.items():
             parts.append(alt.copy() if c == "altitude_true" else mat[:, ix[c]].copy())
+        if len(self._time) - self._merged >= self.CONSOLIDATE:   # few large arrays, not many small ones
+            m = self._merged
+            self._time[m:] = [np.concatenate(self._time[m:])]
+            for parts in self._cols.values():
+                parts[m:] = [np.concatenate(parts[m:])]
+            self._merged = m + 1
+
+    #: pieces between merges of the kept rows (64 chunks = 320 s of simulated time)
+    CONSOLIDATE = 64
 
     def result(self):
         """(time, data) of every row, the kept columns; frees the chunk lists."""
