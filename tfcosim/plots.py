@@ -30,9 +30,9 @@ __all__ = ["plot_run", "FEATURE_CASES", "figure_title"]
 #: terrain feature cases of eq (9) as numbered in the paper (extractor.feature_case)
 FEATURE_CASES = {0: "< 3 valid beams", 1: "1 steep uphill", 2: "2 small-scale sag", 3: "3 steep downhill",
                  4: "4 small-scale uplift", 5: "5 gentle uphill", 6: "6 gentle downhill / flat"}
-#: at most this many points per line (min/max per bucket)
-MAX_POINTS = 4000
-DPI = 100
+#: at most about this many points per line (min/max per bucket)
+MAX_POINTS = 3000
+DPI = 90
 
 
 def _plt():
