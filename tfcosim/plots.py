@@ -190,6 +190,7 @@ def plot_run(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], se
     plt.close(fig)
 
     # --- time series
+    from .evaluate import HULL_RADIUS_M
     t_settle = summary.get("settle_time_s")
     err = alt - h_d
     fig, axs = plt.subplots(4, 1, figsize=(12, 11), sharex=True,
@@ -222,7 +223,9 @@ def plot_run(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], se
                     va="top", ha="left", fontsize=8, color="purple")
     if kc is not None and kc < n:
         for a in axs[:2]:
-            a.axvline(contact_t, color="red", lw=1.2, label=f"first contact t = {contact_t:g} s")
+            a.axvline(contact_t, color="black", ls="--", lw=1.2, label=f"first contact t = {contact_t:g} s")
+    if kc is not None and kc < n:
+        axs[0].axhline(HULL_RADIUS_M, color="black", ls=":", lw=1, label=f"hull radius {HULL_RADIUS_M:g} m (contact)")
     axs[0].legend(fontsize=8, loc="lower right")
     axs[1].legend(fontsize=8, loc="lower right")
     axs[2].plot(ti, np.degrees(np.asarray(data["vehicle.theta"]))[idx], "g-", lw=1, label="pitch θ")
@@ -245,7 +248,7 @@ def plot_run(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], se
     for a in axs:
         a.grid(alpha=0.3)
     _suptitle(fig, summary, "altitude, error, pitch and terrain feature case over time")
-    fig.subplots_adjust(left=0.13, right=0.98, bottom=0.05, top=0.93, hspace=0.12)
+    fig.subplots_adjust(left=0.17, right=0.98, bottom=0.05, top=0.93, hspace=0.12)
     paths["timeseries"] = _save(fig, out_dir / "timeseries.png")
     plt.close(fig)
     return paths
