@@ -536,9 +536,20 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         goal = (float(params.get(("controller", "x_goal"), 400.0)),
                 float(params.get(("controller", "y_goal"), 400.0)))
 
+        bar = None
+        if cfg.progress and cfg.engine in ("libcosim", "ecos"):   # the fmpy master shows its own
+            try:
+                from tqdm import tqdm
+                bar = tqdm(total=round(stop / BASE_STEP), unit="step", delay=2.0, leave=False,
+                           desc=f"co-simulation ({cfg.engine})", mininterval=0.5)
+            except ImportError:  # pragma: no cover
+                bar = None
+
         def monitor(time, data, k0, k1):
             if cfg.on_progress is not None:
                 cfg.on_progress(float(time[k1]))
+            if bar is not None:
+                bar.update(round(float(time[k1]) / BASE_STEP) - bar.n)
             x, y = data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1]
             c_row = g_row = None
             if cfg.stop_on_contact:
@@ -576,6 +587,11 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 stream_sink.stream.discard()
             _remove_if_empty(created)
             raise
+        finally:
+            if bar is not None:
+                bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
+                bar.refresh()
+                bar.close()
         wall = _time.perf_counter() - wall0
         if cfg.engine != "fmpy" and len(outcome.time):
             stream_sink(outcome.time, np.column_stack([outcome.data[c] for c in outcome.columns]),
