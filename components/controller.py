@@ -7,6 +7,10 @@ Depth loop (vertical plane, eq 5 kinematics ``z' = -u sin(theta)``):
   ``alpha_1 = sat(theta_ff - c1 z_e, theta_max)`` (rad), where
   ``theta_ff = asin(-z_d_rate / u)`` is an optional feed-forward of the
   command rate (0 in the paper);
+* optional pull-out limit (``pullout_curvature_gain = k > 0``):
+  ``alpha_1 - theta_ff`` is limited to ``+-sqrt(2 k u |z_e|)`` before the
+  pitch limit, so that a vehicle diving or climbing towards its command can
+  still level out on a path of curvature ``k u`` (D19);
 * ``theta_e = theta - alpha_1``, ``q_e = q + c2 theta_e``,
   ``p1 = 1 / c1^2``;
 * ``theta_e' = q - alpha_1'`` with ``alpha_1' = -c1 (z_d_rate + u sin theta)``
@@ -77,6 +81,11 @@ class ControllerParams:
                           "time constant of the critically damped 2nd-order depth-command prefilter "
                           "(reference model z_r, z_r' fed by z_d / the extrapolated ramp); 0 = off (paper)",
                           "docs/conventions.md D17")
+    pullout_curvature_gain: float = param(0.0, "s/m2",
+                                          "pull-out limit of the virtual pitch command: |alpha_1 - theta_ff| <= "
+                                          "sqrt(2 k u |z_e|), the pitch from which the vehicle can level out within "
+                                          "the depth error on a path of curvature k u; 0 = off (paper)",
+                                          "docs/conventions.md D19; half the measured 0.031 1/m per m/s")
     u_min: float = param(0.5, "m/s", "speed floor used in b1 = u^2 M_ds and the feed-forward",
                          "avoids division by ~0 at standstill")
     u_ref: float = param(2.0, "m/s", "surge speed reference", "paper §4.3")
@@ -96,6 +105,9 @@ class ControllerParams:
         for n in ("u_ref", "x_goal", "y_goal"):
             check_finite(n, getattr(self, n))
         check_finite("tau_zd", self.tau_zd)
+        check_finite("pullout_curvature_gain", self.pullout_curvature_gain)
+        if self.pullout_curvature_gain < 0:
+            raise ParameterError("pullout_curvature_gain", self.pullout_curvature_gain, "must be >= 0 (0 = off)")
         if self.tau_zd < 0:
             raise ParameterError("tau_zd", self.tau_zd, "must be >= 0 (0 = prefilter off)")
         if self.theta_max >= math.pi / 2:
@@ -189,7 +201,15 @@ class BacksteppingController:
         zdr = z_d_rate if p.feedforward else 0.0
         ff = math.asin(_clip(-zdr / us, math.sin(p.theta_max))) if zdr else 0.0
         raw = ff - c1 * z_e
-        if raw > p.theta_max or raw < -p.theta_max:
+        lim = p.theta_max
+        if p.pullout_curvature_gain > 0.0:
+            # pull-out limit (D19): from a path angle gamma the vehicle levels out on an
+            # arc of curvature kappa after losing (1 - cos gamma)/kappa ~ gamma^2/(2 kappa)
+            pull = math.sqrt(2.0 * p.pullout_curvature_gain * us * abs(z_e))
+            if raw > ff + pull or raw < ff - pull:
+                raw = ff + _clip(raw - ff, pull)
+                lim = -1.0   # treated as saturated: no derivative term
+        if raw > p.theta_max or raw < -p.theta_max or lim < 0.0:
             alpha1 = _clip(raw, p.theta_max)
             alpha1_dot = 0.0
         else:

@@ -62,13 +62,16 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ._params import ParameterError, check_finite, check_positive, check_range, param
+from .seabed_estimator import SeabedEstimator, hit_points
 
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
-           "MODE_THREE_SOUNDERS", "MODE_ALTIMETER"]
+           "MODE_THREE_SOUNDERS", "MODE_ALTIMETER", "METHOD_PAPER", "METHOD_ESTIMATOR"]
 
 DEG = math.pi / 180.0
 MODE_THREE_SOUNDERS = 0
 MODE_ALTIMETER = 1
+METHOD_PAPER = 0
+METHOD_ESTIMATOR = 1
 
 
 @dataclass(frozen=True)
@@ -101,6 +104,10 @@ class ExtractorParams:
                                   "the envelope lets the vehicle come this much closer than h_d over a "
                                   "previewed feature (trades the error above before a rise against the "
                                   "error below on it)", "docs/conventions.md D14")
+    preview_curvature_gain: float = param(0.015, "s/m2",
+                                          "estimator's climb envelope: path curvature the vehicle is assumed to "
+                                          "reach per m/s of speed (arc radius 1 / (gain u))",
+                                          "half the measured 0.031 1/m per m/s (docs/conventions.md D18)")
     outlier_gate: float = param(0.0, "1",
                                 "outlier gate k: a return whose range residual against the seabed line fitted "
                                 "to earlier accepted hit points exceeds k*outlier_sigma + outlier_margin is "
@@ -126,6 +133,24 @@ class ExtractorParams:
     outlier_confirm_closer: int = param(2, "1",
                                         "as outlier_confirm, for a return closer than predicted (a possible "
                                         "obstacle)", "docs/reliability.md")
+    method: int = param(METHOD_PAPER, "1",
+                        "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
+                        "points (components/seabed_estimator.py)", "docs/conventions.md D18")
+    fit_behind: float = param(15.0, "m", "estimator: stored hit points up to this far behind the vehicle "
+                              "(along track) enter the seabed fit", "docs/conventions.md D18")
+    fit_ahead: float = param(25.0, "m", "estimator: stored hit points up to this far ahead enter the fit "
+                             "(the forward beam hits 7-33 m ahead at 10 m altitude)", "docs/conventions.md D18")
+    fit_memory: float = param(30.0, "s", "estimator: hit points older than this are not used", "docs/conventions.md D18")
+    fit_age_tau: float = param(10.0, "s", "estimator: weight exp(-age / fit_age_tau) of a stored hit point",
+                               "docs/conventions.md D18")
+    fit_cross: float = param(10.0, "m", "estimator: weight exp(-(c / fit_cross)^2) of a hit point c metres "
+                             "across the current track", "docs/conventions.md D18")
+    fit_margin: float = param(0.15, "m", "estimator: the command keeps the vehicle this much above h_d",
+                              "docs/conventions.md D18: safe side of the fit's noise")
+    fit_bridge: float = param(10.0, "s", "estimator: a fit whose youngest point is older than this does not "
+                              "give a command (lost-lock behaviour instead)", "docs/conventions.md D18")
+    fit_extrapolate: float = param(10.0, "m", "estimator: a fit whose points all lie more than this behind "
+                                   "the vehicle does not give a command", "docs/conventions.md D18")
     stuck_pings: int = param(6, "1",
                              "with the outlier gate on, a beam whose range repeats exactly for this many "
                              "pings while the vehicle's depth or pitch or another beam's range changes is "
@@ -149,6 +174,7 @@ class ExtractorParams:
             raise ParameterError("preview", self.preview, "must be 0 (off) or 1 (on)")
         check_range("preview_climb_deg", self.preview_climb_deg, 0.0, 90.0)
         check_positive("preview_horizon", self.preview_horizon)
+        check_positive("preview_curvature_gain", self.preview_curvature_gain)
         check_finite("preview_margin", self.preview_margin)
         if not 0.0 <= self.preview_margin < self.h_d:
             raise ParameterError("preview_margin", self.preview_margin, "must lie in [0, h_d)")
@@ -165,6 +191,16 @@ class ExtractorParams:
             raise ParameterError("outlier_confirm_closer", self.outlier_confirm_closer, "must be an integer >= 1")
         if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
+        if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
+            raise ParameterError("method", self.method, "must be 0 (paper, eq 6-9) or 1 (seabed estimator)")
+        for n in ("fit_behind", "fit_ahead", "fit_memory", "fit_age_tau", "fit_cross", "fit_bridge"):
+            check_positive(n, getattr(self, n))
+        for n in ("fit_margin", "fit_extrapolate"):
+            check_finite(n, getattr(self, n))
+            if getattr(self, n) < 0:
+                raise ParameterError(n, getattr(self, n), "must be >= 0")
+        if self.fit_margin >= self.h_d:
+            raise ParameterError("fit_margin", self.fit_margin, "must be < h_d")
         if self.stuck_pings == 1:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be 0 (off) or >= 2")
         if not self.alpha1_deg < self.alpha2_deg < self.alpha3_deg:
@@ -183,6 +219,9 @@ class ExtractorOutput(NamedTuple):
     z_d: float          #: depth command (m)
     bottom_lock: bool   #: an altitude could be formed from this ping
     z_d_rate: float     #: estimated rate of the depth command (m/s), -u k
+    z_seabed: float     #: seabed depth under the vehicle (m): z + h (paper), the fit (estimator)
+    seabed_slope: float  #: seabed elevation slope along track used for the command (1, uphill +)
+    seabed_curvature: float  #: seabed elevation curvature along track (1/m; 0 in the paper's method)
 
 
 def select_slope(k_ab: float, k_bc: float, k_ac: float):
@@ -224,11 +263,14 @@ class TerrainExtractor:
         p = params
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
+        self._est = SeabedEstimator(p)
         self.reset()
 
     def reset(self) -> None:
         self._last_z_d = None
         self._s = 0.0                       # dead-reckoned along-track position (m)
+        self._t = 0.0                       # time since the first ping (s)
+        self._est.reset()
         self._first = True
         self._buf_s = [0.0] * _PREVIEW_CAPACITY   # ring buffer of hit points: along-track (m)
         self._buf_z = [0.0] * _PREVIEW_CAPACITY   # and seabed depth (m)
@@ -333,6 +375,12 @@ class TerrainExtractor:
             else:
                 self.rejected_outliers += 1
                 self._rejected[i] = history + [(ping, s_abs, zi)]
+        return self._stuck_filter(d, valid, accepted, z, theta)
+
+    def _stuck_filter(self, d, valid, accepted, z, theta):
+        """Removes stuck beams from ``accepted`` (module docstring); ``valid``
+        per beam, ``accepted`` the beam indices that passed so far."""
+        p = self.params
         # stuck check: a range that repeats bit for bit while the vehicle's depth or
         # pitch changed, or while another beam accepted on both pings changed its range,
         # for stuck_pings - 1 pings in a row
@@ -373,27 +421,34 @@ class TerrainExtractor:
         return None if best is None else best - p.h_d + p.preview_margin
 
     def update(self, d1: float, d2: float, d3: float, valid1: bool, valid2: bool,
-               valid3: bool, z: float, theta: float, u: float, *, dt: float = 0.5) -> ExtractorOutput:
+               valid3: bool, z: float, theta: float, u: float, *, dt: float = 0.5,
+               x: float = 0.0, y: float = 0.0, psi: float = 0.0) -> ExtractorOutput:
         """Process one ping; see the module docstring for the geometry.
 
-        ``dt`` (s) is the time since the previous ping; only the preview uses
-        it (along-track dead reckoning), and it is ignored on the first ping.
+        ``dt`` (s) is the time since the previous ping (0 on the first):
+        the preview's along-track dead reckoning, the estimator's ages and
+        the lost-lock climb use it. ``x``, ``y`` (m) and ``psi`` (rad) place
+        the hits in the world frame for the estimator (``method = 1``); the
+        paper's method does not use them.
         """
         p = self.params
         for name, val in (("d1", d1), ("d2", d2), ("d3", d3), ("z", z), ("theta", theta), ("u", u),
-                          ("dt", dt)):
+                          ("dt", dt), ("x", x), ("y", y), ("psi", psi)):
             if not math.isfinite(val):
                 raise ValueError(f"input {name}={val!r} is not finite")
         if self._first:
             self._first = False
         else:
             self._s += u * math.cos(theta) * dt
+            self._t += dt
         a = self._alpha
         d = (d1, d2, d3)
         valid = [bool(valid1), bool(valid2), bool(valid3)]
         if p.mode == MODE_ALTIMETER:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
+        if p.method == METHOD_ESTIMATOR:
+            return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
 
         # hit points in the track's vertical plane (eq 7), s forward of the vehicle
         s_hit = [0.0, 0.0, 0.0]
@@ -408,7 +463,7 @@ class TerrainExtractor:
                 self._store(self._s + s_hit[i], z_hit[i])
 
         if not idx:
-            return self._lost(z, u)
+            return self._lost(z, u, dt)
         # altitude from the beam nearest vertical (eq 6)
         ib = min(idx, key=lambda i: abs(a[i] - theta - 0.5 * math.pi))
         h = d[ib] * math.sin(a[ib] - theta)
@@ -423,11 +478,35 @@ class TerrainExtractor:
                 if den > _GRAZING and mem[0] > z:
                     h = (mem[0] - z) / den * math.sin(phi2)
 
-        def slope(i, j):  # elevation slope between hit i (ahead) and j (behind)
+        k_ab, k_bc, k_ac, k, case = self._slopes(idx, s_hit, z_hit)
+        if p.mode == MODE_ALTIMETER:
+            k = 0.0
+        delta_h = u * p.T * k                  # eq (9)
+        h_e = p.h_d + delta_h - h
+        z_d = z - h_e
+        z_d_rate = -u * k
+        if p.preview:
+            if not gate:
+                for i in idx:
+                    self._store(self._s + s_hit[i], z_hit[i])
+            z_env = self.envelope()
+            if z_env is not None and z_env < z_d:
+                z_d = z_env
+                h_e = z - z_d
+                z_d_rate = -u * math.cos(theta) * self._tan_climb
+        self._last_z_d = z_d
+        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
+                               z + h, k, 0.0)
+
+    def _slopes(self, idx, s_hit, z_hit):
+        """Eq (8)-(9) on the valid hit points: ``(k_ab, k_bc, k_ac, k, case)``."""
+        lim = self.params.slope_max
+
+        def slope(i, j):  # elevation slope between hit i (ahead) and j (behind), eq (8)
             ds = s_hit[i] - s_hit[j]
             if abs(ds) < 1e-9:
                 return 0.0
-            return _clip((z_hit[j] - z_hit[i]) / ds, p.slope_max)
+            return _clip((z_hit[j] - z_hit[i]) / ds, lim)
 
         k_ab = k_bc = k_ac = 0.0
         case = 0
@@ -445,32 +524,57 @@ class TerrainExtractor:
                 k_ac = k
         else:
             k = 0.0
-        if p.mode == MODE_ALTIMETER:
-            k = 0.0
-        delta_h = u * p.T * k
-        h_e = p.h_d + delta_h - h
-        z_d = z - h_e
-        z_d_rate = -u * k
-        if p.preview:
-            if not gate:
-                for i in idx:
-                    self._store(self._s + s_hit[i], z_hit[i])
-            z_env = self.envelope()
-            if z_env is not None and z_env < z_d:
-                z_d = z_env
-                h_e = z - z_d
-                z_d_rate = -u * math.cos(theta) * self._tan_climb
-        self._last_z_d = z_d
-        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate)
+        return k_ab, k_bc, k_ac, k, case
 
-    def _lost(self, z: float, u: float) -> ExtractorOutput:
-        """No altitude: hold the last command, moving it up at lost_climb_rate
-        per ping period T_ping (taken as p.T when T > 0, else 0.5 s)."""
+    def _update_estimator(self, d, idx, z, theta, u, x, y, psi, dt):
+        """``method = 1``: command from the seabed fit of
+        :mod:`components.seabed_estimator` (eq E1-E4 there)."""
+        p, est, a = self.params, self._est, self._alpha
+        t = self._t
+        valid = [i in idx for i in range(3)]
+        if p.outlier_gate > 0.0:
+            idx = self._stuck_filter(d, valid, list(idx), z, theta)
+        hits = hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
+        idx = est.gate(hits, t)
+        # the paper's slopes of this ping, for the record (not used for the command)
+        s_hit = [0.0, 0.0, 0.0]
+        z_hit = [0.0, 0.0, 0.0]
+        for i in idx:
+            s_hit[i] = d[i] * math.cos(a[i] - theta)
+            z_hit[i] = z + d[i] * math.sin(a[i] - theta)
+        k_ab, k_bc, k_ac, _, case = self._slopes(idx, s_hit, z_hit)
+        fit = est.update_fit(x, y, psi, t)
+        if fit is None or fit.newest_age > p.fit_bridge or fit.s_max < -p.fit_extrapolate:
+            self._est_fit_ok = False
+            return self._lost(z, u, dt)
+        z_sb = fit.a0                              # seabed depth under the vehicle (E1)
+        h = z_sb - z                               # vertical altitude
+        v_track = u * math.cos(theta)              # along-track speed
+        z_d = z_sb - p.h_d - p.fit_margin
+        z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
+        if p.preview:
+            env = est.envelope(t, u, fit.a1)       # (E4)
+            if env is not None:
+                z_env = env[0] + p.preview_margin - p.h_d
+                if z_env < z_d:
+                    z_d = z_env
+                    z_d_rate = v_track * (fit.a1 - env[1])
+        delta_h = z_sb - p.h_d - z_d
+        h_e = z - z_d
+        self._last_z_d = z_d
+        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
+                               z_sb, -fit.a1, -2.0 * fit.a2)
+
+    def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
+        """No altitude: hold the last command (the current depth if there is
+        none), moving it up by lost_climb_rate times the time since the
+        previous ping ``dt``."""
         p = self.params
         last = z if self._last_z_d is None else self._last_z_d
-        z_d = min(last, z) - p.lost_climb_rate * _PING_PERIOD
+        z_d = min(last, z) - p.lost_climb_rate * dt
         self._last_z_d = z_d
-        return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate)
+        return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,
+                               0.0, 0.0, 0.0)
 
 
 #: Hit points kept for the preview envelope (3 per ping: 64 pings, 32 s at 2 Hz).
@@ -521,6 +625,3 @@ _MEMORY_EXTRAPOLATION = 2.0
 #: Floor of the range sensitivity sin(phi) - b cos(phi) of the outlier gate:
 #: a beam grazing the seabed is judged by at most 4x its depth residual.
 _GRAZING = 0.25
-
-#: Sonar ping period used to advance the held command while the bottom is lost (s).
-_PING_PERIOD = 0.5

@@ -1,4 +1,5 @@
-"""FMU wrapper ``TerrainExtractor``: ``components.extractor`` (paper eq 6-9).
+"""FMU wrapper ``TerrainExtractor``: ``components.extractor`` (paper eq 6-9,
+or the seabed estimator of ``components.seabed_estimator`` with ``method = 1``).
 
 Every step (one sonar ping) and at initialisation the outputs are
 ``TerrainExtractor.update`` on the current inputs, with the step size as the
@@ -32,30 +33,41 @@ from components import extractor
 _BEAMS = ("d1", "d2", "d3", "valid1", "valid2", "valid3")
 _H = _BEAMS + ("theta",)
 _SLOPE = _H + ("z",)
-_CMD = _SLOPE + ("u",)
+#: the estimator (method 1) places hits in the world frame and fits around the
+#: vehicle's position and heading: everything it derives depends on x, y, psi too
+_FIT = _SLOPE + ("x", "y", "psi")
+_CMD = _FIT + ("u",)
 
 _OUTPUTS = {
-    "h": (REAL, "m", "measured altitude from the beam nearest vertical (eq 6); 0 without bottom lock", _H),
+    "h": (REAL, "m", "measured altitude: from the beam nearest vertical (eq 6, paper) or the seabed fit "
+          "(estimator); 0 without bottom lock", _FIT),
     "k_ab": (REAL, "1", "seabed elevation slope between hit points A (forward) and B (middle), uphill positive",
-             _SLOPE),
+             _FIT),
     "k_bc": (REAL, "1", "seabed elevation slope between hit points B (middle) and C (back), uphill positive",
-             _SLOPE),
+             _FIT),
     "k_ac": (REAL, "1", "seabed elevation slope between hit points A (forward) and C (back), uphill positive",
-             _SLOPE),
+             _FIT),
     "delta_h": (REAL, "m", "altitude correction u T k (eq 9)", _CMD),
     "feature_case": (INTEGER, "1", "terrain case 1-6 as numbered in the paper (eq 9); 0 with fewer than "
-                     "three valid beams", _SLOPE),
+                     "three valid beams", _FIT),
     "h_e": (REAL, "m", "altitude error h_d + delta_h - h", _CMD),
     "z_d": (REAL, "m", "depth command z - h_e (positive down)", _CMD),
-    "bottom_lock": (BOOLEAN, "", "an altitude could be formed from this ping", _BEAMS),
-    "z_d_rate": (REAL, "m/s", "estimated rate of the depth command, -u k", _CMD),
+    "bottom_lock": (BOOLEAN, "", "an altitude could be formed from this ping", _FIT),
+    "z_d_rate": (REAL, "m/s", "rate of the depth command: -u k (paper), the fitted seabed's or the climb "
+                 "envelope's rate (estimator)", _CMD),
+    "z_seabed": (REAL, "m", "seabed depth under the vehicle: z + h (paper), the seabed fit (estimator); "
+                 "0 without bottom lock", _FIT),
+    "seabed_slope": (REAL, "1", "seabed elevation slope along track used for the command, uphill positive", _CMD),
+    "seabed_curvature": (REAL, "1/m", "seabed elevation curvature along track from the fit (0 in the paper's "
+                         "method)", _FIT),
 }
 
 
 class TerrainExtractor(TableSlave):
     MODEL_IDENTIFIER = "TerrainExtractor"
-    DESCRIPTION = ("Slope-based terrain-feature extraction from three single-beam sounders "
-                   "(paper eq 6-9); outputs the depth command")
+    DESCRIPTION = ("Terrain-feature extraction from three single-beam sounders: the paper's slope "
+                   "method (eq 6-9, method 0) or a seabed fit to remembered hits (method 1); "
+                   "outputs the depth command")
     DEFAULT_STEP = 0.5
     CAN_GET_AND_SET_FMU_STATE = True
     OUTPUT_TYPE = extractor.ExtractorOutput
@@ -70,6 +82,9 @@ class TerrainExtractor(TableSlave):
             input_var("z", "m", "vehicle depth (positive down)"),
             input_var("theta", "rad", "pitch angle, positive nose-up"),
             input_var("u", "m/s", "surge velocity"),
+            input_var("x", "m", "vehicle north position (estimator: hits in the world frame)"),
+            input_var("y", "m", "vehicle east position (estimator)"),
+            input_var("psi", "rad", "heading, clockwise from north (estimator)"),
         ),
         outputs=outputs_from(extractor.ExtractorOutput, _OUTPUTS),
         parameters=parameters_from(extractor.ExtractorParams),
@@ -80,11 +95,11 @@ class TerrainExtractor(TableSlave):
 
     def _initial_outputs(self, component):
         return component.update(self.d1, self.d2, self.d3, self.valid1, self.valid2, self.valid3,
-                                self.z, self.theta, self.u, dt=0.0)
+                                self.z, self.theta, self.u, dt=0.0, x=self.x, y=self.y, psi=self.psi)
 
     def _step(self, component, t, h):
         return component.update(self.d1, self.d2, self.d3, self.valid1, self.valid2, self.valid3,
-                                self.z, self.theta, self.u, dt=h)
+                                self.z, self.theta, self.u, dt=h, x=self.x, y=self.y, psi=self.psi)
 
     def _shared_state(self, component):
         return (component.params,)

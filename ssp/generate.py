@@ -75,13 +75,30 @@ TABLE3 = (
 PROFILE2D_BASE_DEPTH = 100.0
 PROFILE2D_GOAL_X = 1200.0
 
-#: Tuned mission values of the depth loop (docs/results.md, "Closed loop
-#: (reference loop)"). The FMU defaults stay the paper's (SPEC section 2); these
-#: apply to every mission through the default parameter sets.
-TUNED_EXTRACTOR = (("T", 0.5), ("preview", 1), ("preview_climb_deg", 17.5), ("preview_horizon", 40.0),
-                   ("outlier_gate", 3.0))   # outlier rejection on (docs/reliability.md)
-TUNED_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.0), ("p2", 20.0), ("theta_max", math.radians(30.0)),
-                    ("zd_extrapolate", 1), ("tau_zd", 1.0))   # depth-command prefilter (D17)
+#: Mission values (the default parameter set): the seabed estimator (extractor
+#: method 1, climb envelope, outlier gate) with the tuned depth loop
+#: (docs/results.md). The FMU defaults stay the paper's (eq 6-9 and eq 21 with
+#: the paper's gains); the paper's literal method is the set ``paper``.
+MISSION_EXTRACTOR = (("method", 1), ("T", 0.5), ("preview", 1), ("preview_climb_deg", 30.0),
+                     ("preview_horizon", 40.0), ("preview_curvature_gain", 0.015), ("fit_margin", 0.15),
+                     ("outlier_gate", 3.0))
+MISSION_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.0), ("p2", 20.0), ("theta_max", math.radians(30.0)),
+                      ("zd_extrapolate", 1), ("tau_zd", 1.0), ("pullout_curvature_gain", 0.015))
+#: The first round's mission values: the paper's slope extractor with the seabed
+#: preview envelope, outlier gate, tuned gains and the depth-command prefilter
+#: (set ``slope_preview``).
+SLOPE_PREVIEW_EXTRACTOR = (("method", 0), ("T", 0.5), ("preview", 1), ("preview_climb_deg", 17.5),
+                           ("preview_horizon", 40.0), ("outlier_gate", 3.0))
+SLOPE_PREVIEW_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.0), ("p2", 20.0),
+                            ("theta_max", math.radians(30.0)), ("zd_extrapolate", 1), ("tau_zd", 1.0),
+                            ("pullout_curvature_gain", 0.0))
+#: The paper's literal method and gains (eq 6-9, eq 21 with c1 = 1.5, c2 = 5,
+#: c3 = 2.5, p2 = 3, theta_max = 25 deg, T = 0.5 s; no feed-forward of the
+#: command rate, no preview, extrapolation, prefilter or outlier gate).
+PAPER_EXTRACTOR = (("method", 0), ("T", 0.5), ("preview", 0), ("outlier_gate", 0.0))
+PAPER_CONTROLLER = (("c1", 1.5), ("c2", 5.0), ("c3", 2.5), ("p2", 3.0), ("theta_max", math.radians(25.0)),
+                    ("feedforward", 0), ("zd_extrapolate", 0), ("tau_zd", 0.0), ("pullout_curvature_gain", 0.0))
+
 
 #: Schedule (SPEC section 3)
 BASE_STEP = 0.02
@@ -124,6 +141,7 @@ UNITS: Dict[str, Tuple[Dict[str, int], Optional[float]]] = {
     "N": ({"kg": 1, "m": 1, "s": -2}, None),
     "1/m": ({"m": -1}, None),
     "1/s": ({"s": -1}, None),
+    "s/m2": ({"m": -2, "s": 1}, None),
 }
 _BASE_UNIT_ORDER = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -170,16 +188,20 @@ COMPONENTS: Tuple[Component, ...] = (
         _c("d1 d2 d3", "input", "Real", "m") + _c("valid1 valid2 valid3", "input", "Boolean")
         + _c("z", "input", "Real", "m") + _c("theta", "input", "Real", "rad")
         + _c("u", "input", "Real", "m/s")
+        + _c("x y", "input", "Real", "m") + _c("psi", "input", "Real", "rad")
         + _c("h", "output", "Real", "m") + _c("k_ab k_bc k_ac", "output", "Real", "1")
         + _c("delta_h", "output", "Real", "m") + _c("feature_case", "output", "Integer")
         + _c("h_e z_d", "output", "Real", "m") + _c("bottom_lock", "output", "Boolean")
         + _c("z_d_rate", "output", "Real", "m/s")
+        + _c("z_seabed", "output", "Real", "m") + _c("seabed_slope", "output", "Real", "1")
+        + _c("seabed_curvature", "output", "Real", "1/m")
         + _c("h_d", "parameter", "Real", "m")
         + _c("alpha1_deg alpha3_deg", "parameter", "Real", "deg")
-        + _c("mode", "parameter", "Integer")
+        + _c("mode method", "parameter", "Integer")
         + _c("T", "parameter", "Real", "s") + _c("preview", "parameter", "Integer")
         + _c("preview_climb_deg", "parameter", "Real", "deg")
-        + _c("preview_horizon", "parameter", "Real", "m")
+        + _c("preview_horizon fit_margin", "parameter", "Real", "m")
+        + _c("preview_curvature_gain", "parameter", "Real", "s/m2")
         + _c("outlier_gate", "parameter", "Real", "1"))),
     Component("controller", "BacksteppingController", "back-stepping depth control (eq 21)", tuple(
         _c("z_d z", "input", "Real", "m") + _c("theta", "input", "Real", "rad")
@@ -191,8 +213,9 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("u_ref", "parameter", "Real", "m/s") + _c("x_goal y_goal", "parameter", "Real", "m")
         + _c("c1", "parameter", "Real", "1/m") + _c("c2 c3", "parameter", "Real", "1/s")
         + _c("theta_max", "parameter", "Real", "rad") + _c("p2", "parameter", "Real", "1")
-        + _c("zd_extrapolate", "parameter", "Integer")
-        + _c("tau_zd", "parameter", "Real", "s"))),
+        + _c("zd_extrapolate feedforward", "parameter", "Integer")
+        + _c("tau_zd", "parameter", "Real", "s")
+        + _c("pullout_curvature_gain", "parameter", "Real", "s/m2"))),
 )
 
 
@@ -204,7 +227,7 @@ def _links(src: str, dst: str, names: str) -> List[Tuple[str, str, str, str]]:
 CONNECTIONS: Tuple[Tuple[str, str, str, str], ...] = tuple(
     _links("vehicle", "sounders", "x y z theta psi")
     + _links("sounders", "extractor", "d1 d2 d3 valid1 valid2 valid3")
-    + _links("vehicle", "extractor", "z theta u")
+    + _links("vehicle", "extractor", "z theta u x y psi")
     + _links("extractor", "controller", "z_d z_d_rate")
     + _links("vehicle", "controller", "z theta q u w x y psi r")
     + _links("controller", "vehicle", "delta_s delta_r tau_u")
@@ -227,9 +250,9 @@ def default_parameters() -> Dict[str, List[Tuple[str, object]]]:
         "vehicle": [("x0", mv["x0"]), ("y0", mv["y0"]), ("z0", mv["z0"]),
                     ("theta0", 0.0), ("psi0", mv["psi0"]), ("u0", MISSION_SPEED)],
         "sounders": [("terrain", "table3")],
-        "extractor": [("h_d", DESIRED_ALTITUDE)] + list(TUNED_EXTRACTOR),
+        "extractor": [("h_d", DESIRED_ALTITUDE)] + list(MISSION_EXTRACTOR),
         "controller": [("u_ref", MISSION_SPEED), ("x_goal", GOAL_XY[0]), ("y_goal", GOAL_XY[1])]
-        + list(TUNED_CONTROLLER),
+        + list(MISSION_CONTROLLER),
     }
 
 
@@ -258,9 +281,25 @@ def alternative_sets() -> List[ParameterSet]:
          ("controller.x_goal", PROFILE2D_GOAL_X), ("controller.y_goal", 0.0))))
     sets.append(ParameterSet(
         "baseline_altimeter",
-        "baseline: a single downward altimeter (extractor mode 1) instead of three sounders",
+        "baseline: a single downward altimeter (extractor mode 1) instead of three sounders, "
+        "with the same processing as the run it is applied to (the seabed estimator by default)",
         (("extractor.mode", 1),)))
+    sets.append(ParameterSet(
+        "paper",
+        "the paper's literal method and gains: slope extractor eq 6-9 (T = 0.5 s), eq 21 with "
+        "c1 = 1.5, c2 = 5, c3 = 2.5, p2 = 3, theta_max = 25 deg; no command feed-forward, preview, "
+        "extrapolation, prefilter or outlier gate",
+        _qualified(PAPER_EXTRACTOR, PAPER_CONTROLLER)))
+    sets.append(ParameterSet(
+        "slope_preview",
+        "the first round's mission values: the paper's slope extractor with the seabed preview "
+        "envelope (17.5 deg), outlier gate, tuned gains, command extrapolation and prefilter",
+        _qualified(SLOPE_PREVIEW_EXTRACTOR, SLOPE_PREVIEW_CONTROLLER)))
     return sets
+
+
+def _qualified(extractor, controller):
+    return tuple((f"extractor.{n}", v) for n, v in extractor) + tuple((f"controller.{n}", v) for n, v in controller)
 
 
 # --------------------------------------------------------------------------

@@ -284,7 +284,7 @@ CASES = [
          ("sounders: fmi2DoStep returned discard at t=21 s", "outside the grid 'small'", "partial results in"), 3),
     Case("seabed_contact", "cli", "`--stop-on-contact` with h_d = 0.2 m from 2 m altitude",
          _cli("--stop-on-contact", "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
-         ("seabed contact at t=4.68 s", "partial results in"), 3),
+         ("seabed contact at t=4.84 s", "partial results in"), 3),
     # ---- Python API
     Case("api_step_size_zero", "api", "`Master(desc, step_sizes={'sounders': 0.0})`",
          lambda c: c.master(step_sizes={"sounders": 0.0}),

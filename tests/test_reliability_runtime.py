@@ -71,6 +71,7 @@ def test_same_ssp_parameters_and_seed_give_byte_identical_results(ssp_path, tmp_
 def test_table3_mission_survives_half_dropout_and_half_metre_noise(ssp_path, tmp_path):
     """`tfcosim run --set sounders.dropout_prob=0.5 --set sounders.noise_std=0.5
     --set sounders.seed=1` (the numbers are in docs/reliability.md)."""
+    from tfcosim.evaluate import onsets
     from tfcosim.run import RunConfig, parse_set, run_mission
     cfg = RunConfig(ssp=ssp_path, sets=parse_set(FAULTS[1::2]), progress=False, plots=False)
     res = run_mission(cfg, tmp_path / "faults")
@@ -79,7 +80,12 @@ def test_table3_mission_survives_half_dropout_and_half_metre_noise(ssp_path, tmp
     assert s["min_clearance_m"] > 8.0
     assert s["max_error_below_m"] < 1.5           # the unsafe side stays small
     assert s["rms_altitude_error_m"] < 2.0
-    assert s["lost_bottom_lock_events"] > 50      # the faults were there: all three beams lost at times
+    # the faults were there: pings (2 Hz) with no valid return on any beam ...
+    d = res.outcome.data
+    none = (d["sounders.valid1"] < 0.5) & (d["sounders.valid2"] < 0.5) & (d["sounders.valid3"] < 0.5)
+    assert onsets(none) > 50
+    # ... and the seabed estimate bridged them: far fewer losses of bottom lock
+    assert s["lost_bottom_lock_events"] < onsets(none) / 10
 
 
 # --------------------------------------------------------------------------- checkpoint / resume

@@ -103,7 +103,8 @@ def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop
 
     yv = veh.outputs()
     ys = snd.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
-    ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z, yv.theta, yv.u)
+    ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z, yv.theta, yv.u,
+                    dt=0.0, x=yv.x, y=yv.y, psi=yv.psi)
     yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
                     z_d_rate=ye.z_d_rate)
     row_s, row_e, row_c = ys, ye, yc
@@ -120,7 +121,7 @@ def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop
             row_s = ys
         if k % re_ == 0:
             ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3,
-                            yv.z, yv.theta, yv.u, dt=re_ * base_step)
+                            yv.z, yv.theta, yv.u, dt=re_ * base_step, x=yv.x, y=yv.y, psi=yv.psi)
             row_e = ye
         if k % rc == 0:
             yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,

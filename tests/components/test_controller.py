@@ -63,6 +63,32 @@ def test_saturated_pitch_command_drops_its_derivative():
     assert ds == pytest.approx(expected, rel=1e-12)
 
 
+@pytest.mark.parametrize("z_e,u", [(4.0, 2.0), (-3.0, 1.0), (4.0, 1.5)])
+def test_pullout_limit_bounds_the_pitch_command_and_drops_its_derivative(z_e, u):
+    # D19: |alpha_1 - theta_ff| <= sqrt(2 k u |z_e|), then the law as when saturated
+    k = 0.015
+    p = ControllerParams(c1=0.2, theta_max=math.radians(30.0), pullout_curvature_gain=k)
+    ctl = BacksteppingController(p, V)
+    z, theta, q, w = 50.0, 0.05, 0.01, 0.0
+    ds, alpha1, _ = ctl.depth_law(z + z_e, z, theta, q, u, w)
+    lim = math.sqrt(2 * k * u * abs(z_e))
+    assert lim < abs(p.c1 * z_e) and lim < p.theta_max          # the limit binds in these cases
+    assert alpha1 == pytest.approx(-math.copysign(lim, z_e), rel=1e-12)
+    theta_e = theta - alpha1
+    qdot = -p.c3 * (q + p.c2 * theta_e) - p.c2 * q - (1 / p.c1 ** 2 / p.p2) * theta_e   # alpha_1' = 0
+    b1 = u * u * V.M_ds
+    assert ds == pytest.approx((V.m5 * qdot - (V.m3 - V.m1) * u * w + V.d4(q) * q
+                                + V.restoring_moment(theta)) / b1, rel=1e-12)
+
+
+def test_pullout_limit_leaves_small_errors_alone():
+    # near the command sqrt(2 k u |z_e|) > c1 |z_e|: the law is the unlimited one
+    a = BacksteppingController(ControllerParams(c1=0.2, pullout_curvature_gain=0.015), V)
+    b = BacksteppingController(ControllerParams(c1=0.2), V)
+    for z_e in (0.5, -0.5, 1.0):
+        assert a.depth_law(50 + z_e, 50, 0.0, 0.0, 2.0, 0.0) == b.depth_law(50 + z_e, 50, 0.0, 0.0, 2.0, 0.0)
+
+
 def test_command_below_means_nose_down():
     ctl = BacksteppingController(ControllerParams(), V)
     out = ctl.update(60.0, 50.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0)
@@ -89,7 +115,9 @@ def test_heading_turns_towards_goal_and_speed_loop():
 
 
 @pytest.mark.parametrize("kw,name", [({"c1": 0.0}, "c1"), ({"theta_max": -0.1}, "theta_max"),
-                                     ({"theta_max": 2.0}, "theta_max"), ({"c3": float("nan")}, "c3")])
+                                     ({"theta_max": 2.0}, "theta_max"), ({"c3": float("nan")}, "c3"),
+                                     ({"pullout_curvature_gain": -0.01}, "pullout_curvature_gain"),
+                                     ({"pullout_curvature_gain": float("inf")}, "pullout_curvature_gain")])
 def test_bad_parameters(kw, name):
     with pytest.raises(ParameterError, match=name):
         ControllerParams(**kw)

@@ -108,15 +108,21 @@ def test_one_beam_gives_altitude_only():
     assert out.delta_h == 0.0 and out.h == pytest.approx(10.0) and out.bottom_lock
 
 
-def test_no_beam_holds_and_climbs():
+@pytest.mark.parametrize("ping_period", [0.5, 0.2, 1.0])
+def test_no_beam_holds_and_climbs_at_the_lost_climb_rate(ping_period):
+    # the held command rises lost_climb_rate per second of the actual ping period
+    # (the first round used a constant 0.5 s: at a 5 Hz sonar it climbed 2.5x too fast)
     ext = TerrainExtractor(P)
     (dA, dB, dC), _ = ranges_for_slopes(0.0, 0.0)
-    good = ext.update(dA, dB, dC, True, True, True, 50.0, 0.0, 2.0)
-    lost1 = ext.update(0.0, 0.0, 0.0, False, False, False, 50.0, 0.0, 2.0)
-    lost2 = ext.update(0.0, 0.0, 0.0, False, False, False, 50.0, 0.0, 2.0)
-    assert not lost1.bottom_lock and not lost2.bottom_lock
-    assert lost1.z_d < good.z_d and lost2.z_d < lost1.z_d   # climbing (shallower)
-    assert all(math.isfinite(v) for v in lost2[:8])
+    good = ext.update(dA, dB, dC, True, True, True, 50.0, 0.0, 2.0, dt=0.0)
+    lost = [ext.update(0.0, 0.0, 0.0, False, False, False, 50.0, 0.0, 2.0, dt=ping_period)
+            for _ in range(4)]
+    assert not any(o.bottom_lock for o in lost)
+    for k, o in enumerate(lost, start=1):
+        # the command never goes below the current depth (50 m), then climbs
+        assert o.z_d == pytest.approx(min(good.z_d, 50.0) - P.lost_climb_rate * ping_period * k, abs=1e-12)
+        assert o.z_d_rate == -P.lost_climb_rate
+    assert all(math.isfinite(v) for v in lost[-1])
 
 
 def test_altimeter_mode_uses_middle_beam_only():
@@ -127,7 +133,14 @@ def test_altimeter_mode_uses_middle_beam_only():
 
 @pytest.mark.parametrize("kw,name", [({"alpha1_deg": 0.0}, "alpha1_deg"), ({"alpha3_deg": 180.0}, "alpha3_deg"),
                                      ({"h_d": 0.0}, "h_d"), ({"h_d": -3.0}, "h_d"), ({"T": float("inf")}, "T"),
-                                     ({"mode": 3}, "mode")])
+                                     ({"mode": 3}, "mode"), ({"method": 2}, "method"),
+                                     ({"fit_behind": 0.0}, "fit_behind"), ({"fit_ahead": -5.0}, "fit_ahead"),
+                                     ({"fit_memory": 0.0}, "fit_memory"), ({"fit_age_tau": -1.0}, "fit_age_tau"),
+                                     ({"fit_cross": 0.0}, "fit_cross"), ({"fit_bridge": 0.0}, "fit_bridge"),
+                                     ({"fit_margin": -0.1}, "fit_margin"), ({"fit_margin": 10.0}, "fit_margin"),
+                                     ({"fit_extrapolate": -1.0}, "fit_extrapolate"),
+                                     ({"fit_behind": float("nan")}, "fit_behind"),
+                                     ({"preview_curvature_gain": 0.0}, "preview_curvature_gain")])
 def test_bad_parameters(kw, name):
     with pytest.raises(ParameterError, match=name):
         ExtractorParams(**kw)

@@ -78,7 +78,9 @@ def test_out_of_range_returns_are_invalid_and_the_extractor_uses_what_is_left():
     readings, outs, _ = fly(SounderParams(range_min=25.0, range_max=100.0), ExtractorParams(**GATE), pings=5)
     assert not any(r.valid1 or r.valid2 or r.valid3 for r in readings)
     assert not any(o.bottom_lock for o in outs)
-    assert outs[-1].z_d < outs[0].z_d < Z
+    # the first ping holds the current depth; each later one climbs lost_climb_rate * DT
+    rate = ExtractorParams().lost_climb_rate
+    assert [o.z_d for o in outs] == pytest.approx([Z - rate * DT * k for k in range(5)], abs=1e-12)
 
 
 @pytest.mark.parametrize("beam", [1, 2, 3])

@@ -27,7 +27,7 @@ def _extractor_point():
     r = SounderArray(SounderParams(), load_seabed("table3")).measure(**p)
     assert r.valid1 and r.valid2 and r.valid3
     return dict(d1=r.d1, d2=r.d2, d3=r.d3, valid1=True, valid2=True, valid3=True,
-                z=p["z"], theta=p["theta"], u=2.0)
+                z=p["z"], theta=p["theta"], u=2.0, x=p["x"], y=p["y"], psi=p["psi"])
 
 
 def _cases():
@@ -51,6 +51,8 @@ def _cases():
         "sounders": ("SounderArray", {}, son, {k: son[k] + d for k, d in son_d.items()}, set()),
         "extractor-paper": ("TerrainExtractor", {}, ext, ext_p, None),
         "extractor-preview": ("TerrainExtractor", {"preview": 1}, ext, ext_p, None),
+        "extractor-estimator": ("TerrainExtractor", {"method": 1, "preview": 1, "outlier_gate": 3.0},
+                                ext, ext_p, None),
     }
 
 

@@ -18,12 +18,13 @@ def test_saturation_fraction():
     assert math.isnan(saturation_fraction([], lim))
 
 
-def test_summary_errors_start_at_the_first_sample_within_one_metre():
-    t = np.arange(6) * 1.0
-    alt = np.array([40.0, 20.0, 10.5, 12.0, 9.0, 10.0])     # settles at t = 2
-    s = summarize(t, alt, 10.0, np.zeros(6), np.zeros(6), (100.0, 0.0))
-    assert s["settle_time_s"] == 2.0
+def test_summary_errors_start_at_the_first_sample_within_a_quarter_metre():
+    t = np.arange(7) * 1.0
+    # |error| 30, 10, 0.5 (outside the 0.25 m band), 0.2 (settles at t = 3), 2, -1, 0
+    alt = np.array([40.0, 20.0, 10.5, 10.2, 12.0, 9.0, 10.0])
+    s = summarize(t, alt, 10.0, np.zeros(7), np.zeros(7), (100.0, 0.0))
+    assert s["settle_time_s"] == 3.0
     assert s["max_abs_altitude_error_m"] == 2.0
     assert s["max_error_above_m"] == 2.0 and s["max_error_below_m"] == 1.0
-    assert math.isclose(s["rms_altitude_error_m"], math.sqrt((0.25 + 4 + 1 + 0) / 4))
+    assert math.isclose(s["rms_altitude_error_m"], math.sqrt((0.04 + 4 + 1 + 0) / 4))
     assert s["min_clearance_m"] == 9.0 and not s["collided"] and not s["reached_goal"]

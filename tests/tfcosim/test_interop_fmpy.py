@@ -58,7 +58,10 @@ def test_fmpy_simulate_ssp_runs_single_rate_without_our_bindings(ssp_path):
     res = simulate_ssp(str(ssp_path), stop_time=2.0, step_size=0.02)
     assert len(res) == 100
     assert res["vehicle.x"][0] == pytest.approx(2.0 * 0.02, abs=1e-3)          # from x0 = 0
-    assert res["controller.z_d"][0] == pytest.approx(-0.25)    # the extractor's first ping saw zero inputs
+    # the extractor's first ping saw zero inputs (no return, depth 0): it holds the
+    # depth and climbs lost_climb_rate over the step
+    from components.extractor import ExtractorParams
+    assert res["controller.z_d"][0] == pytest.approx(-ExtractorParams().lost_climb_rate * 0.02)
     assert res["extractor.valid2"].dtype == np.bool_ and res["extractor.valid2"][-1]   # Boolean connections work
 
 

@@ -35,7 +35,7 @@ def _links(src, dst, names):
 EXPECTED_CONNECTIONS = (
     _links("vehicle", "sounders", "x y z theta psi")
     | _links("sounders", "extractor", "d1 d2 d3 valid1 valid2 valid3")
-    | _links("vehicle", "extractor", "z theta u")
+    | _links("vehicle", "extractor", "z theta u x y psi")
     | _links("extractor", "controller", "z_d z_d_rate")
     | _links("vehicle", "controller", "z theta q u w x y psi r")
     | _links("controller", "vehicle", "delta_s delta_r tau_u"))
@@ -123,7 +123,8 @@ def test_expected_parameter_files_exist():
     names = {p.name for p in SSV_FILES}
     expected = {f"default_{c}.ssv" for c in MODELS} | {
         "speed1.ssv", "speed2.ssv", "speed3.ssv", "angles_30_120.ssv", "angles_30_150.ssv",
-        "angles_60_120.ssv", "angles_60_150.ssv", "profile2d.ssv", "baseline_altimeter.ssv"}
+        "angles_60_120.ssv", "angles_60_150.ssv", "profile2d.ssv", "baseline_altimeter.ssv",
+        "paper.ssv", "slope_preview.ssv"}
     assert names == expected
 
 
@@ -273,7 +274,7 @@ def test_read_components_connections_schedule(archive, tmp_path):
     got = {(c.start_element, c.start_connector, c.end_element, c.end_connector)
            for c in desc.connections}
     assert got == EXPECTED_CONNECTIONS
-    assert len(desc.connections) == len(EXPECTED_CONNECTIONS) == 28
+    assert len(desc.connections) == len(EXPECTED_CONNECTIONS) == 31
     assert desc.extract_dir == tmp_path / "x"
     assert desc.warnings == []
 
@@ -283,8 +284,9 @@ def test_read_connectors_cover_spec_interfaces(archive, tmp_path):
     spec = {
         "vehicle": ("x y z theta psi u v w q r", "delta_s delta_r tau_u"),
         "sounders": ("d1 d2 d3 valid1 valid2 valid3 h_true seabed_depth", "x y z theta psi"),
-        "extractor": ("h k_ab k_bc k_ac delta_h feature_case h_e z_d bottom_lock z_d_rate",
-                      "d1 d2 d3 valid1 valid2 valid3 z theta u"),
+        "extractor": ("h k_ab k_bc k_ac delta_h feature_case h_e z_d bottom_lock z_d_rate "
+                      "z_seabed seabed_slope seabed_curvature",
+                      "d1 d2 d3 valid1 valid2 valid3 z theta u x y psi"),
         "controller": ("delta_s delta_r tau_u theta_d z_e",
                        "z_d z theta q u w x y psi r z_d_rate"),
     }
@@ -313,14 +315,16 @@ def test_read_default_parameters(archive, tmp_path):
     assert (p[("controller", "x_goal")], p[("controller", "y_goal")]) == (400.0, 400.0)
     assert p[("extractor", "h_d")] == 10.0
     assert p[("sounders", "terrain")] == "table3"
-    # tuned depth loop (docs/results.md): 4 extractor + 7 controller values, and the
-    # extractor's outlier gate (docs/reliability.md)
-    assert p[("extractor", "preview")] == 1 and p[("controller", "zd_extrapolate")] == 1
+    # the mission's method (docs/results.md): the seabed estimator with its climb
+    # envelope and outlier gate (8 extractor values) and the tuned depth loop
+    # (8 controller values)
+    assert p[("extractor", "method")] == 1 and p[("extractor", "preview")] == 1
+    assert p[("controller", "zd_extrapolate")] == 1 and p[("controller", "pullout_curvature_gain")] == 0.015
     assert p[("controller", "c1")] == 0.2 and p[("extractor", "T")] == 0.5
-    assert len(p) == 11 + 11 + 1
+    assert len(p) == 6 + 1 + (1 + 8) + (3 + 8)
     assert p[("controller", "tau_zd")] == 1.0
     assert p[("extractor", "outlier_gate")] == 3.0
-    integers = {("extractor", "preview"), ("controller", "zd_extrapolate")}
+    integers = {("extractor", "preview"), ("extractor", "method"), ("controller", "zd_extrapolate")}
     assert all(isinstance(v, int) for k, v in p.items() if k in integers)
     assert all(isinstance(v, float) for k, v in p.items()
                if k != ("sounders", "terrain") and k not in integers)
@@ -367,6 +371,12 @@ def test_read_into_temporary_dir(archive):
                    ("vehicle", "y0"): 0.0, ("vehicle", "z0"): 60.0, ("vehicle", "psi0"): 0.0,
                    ("controller", "x_goal"): 1200.0, ("controller", "y_goal"): 0.0}),
     ("baseline_altimeter", {("extractor", "mode"): 1}),
+    ("paper", {("extractor", "method"): 0, ("extractor", "preview"): 0, ("extractor", "outlier_gate"): 0.0,
+               ("extractor", "T"): 0.5, ("controller", "c1"): 1.5, ("controller", "c2"): 5.0,
+               ("controller", "c3"): 2.5, ("controller", "p2"): 3.0,
+               ("controller", "theta_max"): math.radians(25.0), ("controller", "feedforward"): 0,
+               ("controller", "zd_extrapolate"): 0, ("controller", "tau_zd"): 0.0,
+               ("controller", "pullout_curvature_gain"): 0.0}),
 ])
 def test_alternative_sets_override(archive, tmp_path, name, changes):
     base = ssp.read_ssp(archive, extract_dir=tmp_path / "base").parameters
@@ -705,7 +715,7 @@ def test_osp_system_structure(archive, tmp_path, fmus):
     assert ivs[("vehicle", "x0")] == ("Real", "-400.0")
     assert ivs[("sounders", "terrain")] == ("String", "table3")
     assert ivs[("extractor", "mode")] == ("Integer", "1")
-    assert len(ivs) == 12 + 11 + 1  # + tuned depth loop (4 extractor, 7 controller values), outlier gate
+    assert len(ivs) == 6 + 1 + (1 + 8 + 1) + (3 + 8)   # the default set and mode = 1
     pairs = set()
     for vc in root.iter(f"{OSP_IS}VariableConnection"):
         a, b = vc.findall(f"{OSP_IS}Variable")
@@ -735,7 +745,7 @@ def test_osp_linear_transformation(tmp_path):
     root = _osp_tree(out)
     assert len(root.findall(f"{OSP_IS}Functions/{OSP_IS}LinearTransformation")) == 1
     assert len(root.findall(f"{OSP_IS}Connections/{OSP_IS}SignalConnection")) == 2
-    assert len(root.findall(f"{OSP_IS}Connections/{OSP_IS}VariableConnection")) == 27
+    assert len(root.findall(f"{OSP_IS}Connections/{OSP_IS}VariableConnection")) == 30
     if importlib.util.find_spec("libcosimpy"):
         assert ssp.validate_osp_system_structure(out) == []
 

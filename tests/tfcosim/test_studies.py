@@ -37,7 +37,7 @@ def _independent(csv_path, h_d=10.0):
     d = read_csv(csv_path)
     t, alt, ds = d["time"], d["altitude_true"], d["controller.delta_s"]
     e = alt - h_d
-    k = next(i for i in range(len(e)) if abs(e[i]) < 1.0)
+    k = next(i for i in range(len(e)) if abs(e[i]) < 0.25)
     tail, dtail = e[k:], ds[k:]
     flips = sum(1 for a, b in zip(dtail[:-1], dtail[1:]) if a * b < 0)
     return d, {
@@ -127,10 +127,12 @@ def test_baseline(ssp_path, tmp_path):
         summ = json.loads((out / r["case"] / "summary.json").read_text())
         assert ("baseline_altimeter" in summ["parameter_sets"]) == (r["system"] == "altimeter")
         d = read_csv(out / r["case"] / "results.csv")
-        assert r["lock_loss_events"] == int(np.count_nonzero(np.diff((d["extractor.bottom_lock"] < 0.5)
-                                                                     .astype(int)) == 1))
-        if r["system"] == "altimeter":           # mode 1: no slope, delta_h = 0 at every ping
-            assert np.all(d["extractor.delta_h"] == 0.0)
+        lost = (d["extractor.bottom_lock"] < 0.5).astype(int)
+        # events: a loss at the first sample counts, then every rising edge
+        assert r["lock_loss_events"] == int(lost[0]) + int(np.count_nonzero(np.diff(lost) == 1))
+        if r["system"] == "altimeter":           # mode 1: one beam, so never three hit points
+            assert np.all(d["extractor.feature_case"] == 0)
+            assert np.all(d["extractor.k_ab"] == 0.0) and np.all(d["extractor.k_ac"] == 0.0)
         if r["terrain"] == "profile2d":          # the fast run crosses every steep part
             x = d["vehicle.x"]
             for w, (a, b) in PROFILE2D_WINDOWS.items():

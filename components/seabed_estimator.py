@@ -1,0 +1,376 @@
+"""Seabed estimate from remembered sonar hits (the extractor's ``method = 1``).
+
+The paper's extractor (eq 6-9) forms a slope from the three hit points of one
+ping and forgets them. This estimator keeps the accepted hit points of the
+last pings in the world frame and fits the local seabed to them, so that
+
+* the depth under the vehicle comes from a fit through many hits instead of
+  one slanted range (no bias from the nose-up pitch on a rising flank),
+* the forward beam's preview (it hits 7-33 m ahead) is used for the slope
+  and for a climb envelope ahead, and
+* a ping without a valid return is bridged from the fit.
+
+Geometry (north x, east y, depth z down; pitch theta nose-up; heading psi):
+beam i at installation angle ``alpha_i`` with range ``d_i`` hits the seabed at
+
+    X_i = x + d_i cos(alpha_i - theta) cos(psi)
+    Y_i = y + d_i cos(alpha_i - theta) sin(psi)                 (eq 7, 3-D)
+    Z_i = z + d_i sin(alpha_i - theta)
+
+The fit is made at every ping in a frame centred on the vehicle along its
+current heading: ``s = (X - x) cos psi + (Y - y) sin psi`` along track,
+``c = -(X - x) sin psi + (Y - y) cos psi`` across. The local seabed model is
+
+    Z(s, c) = a0 + a1 s + a2 s^2 + a3 c                          (E1)
+
+fitted by weighted least squares to the stored points with
+``-fit_behind <= s <= fit_ahead`` and ``age <= fit_memory``, weights
+
+    w_j = exp(-age_j / fit_age_tau) exp(-(c_j / fit_cross)^2) r_j     (E2)
+
+with ``r_j`` the robust (Huber) weight of point j's residual from the
+previous iteration (two iterations; scale ``outlier_sigma``). Small ridge terms
+hold ``a2`` and ``a3`` at 0 when the points do not determine them (a straight
+track has no cross-track spread). A point old or far across carries little
+weight, so on a turning track the points near the path dominate.
+
+A fit steeper than ``slope_max``, curved more than ``CURVATURE_MAX`` or with
+a depth under the vehicle outside the depths of its points is implausible
+(the stored points contradict each other, e.g. after a host fed all-zero
+inputs before its first exchange): the memory is cleared and the fit starts
+again from the next hits.
+
+Outliers: a new hit is compared with the last fit (world frame, so it is
+valid after the vehicle moved); it is rejected when its *range* residual
+
+    |Z_i - Z_fit(X_i, Y_i)| / max(sin phi_i - b cos phi_i, 0.25)
+        > outlier_gate outlier_sigma + outlier_margin + outlier_slope extrapolation   (E3)
+
+(``phi_i = alpha_i - theta``, ``b = a1`` the fitted depth slope; the
+extrapolation is how far the point lies beyond the fitted span along
+track). A rejected return closer than the fit (a possible obstacle) is kept
+for the climb envelope (E4) at once, but not for the fit. A rejected return
+is accepted after all when ``outlier_confirm``
+(closer returns: ``outlier_confirm_closer``) rejected returns of the same beam
+in the last 4 pings agree with it: a real change of the seabed repeats, a
+spike does not; the stored points near it that contradict it are then
+dropped. Stuck beams are rejected by the extractor before this stage.
+
+Outputs of one fit (all at the vehicle, ``s = c = 0``): seabed depth ``a0``
+(m), depth slope along track ``a1`` (1, positive = deeper ahead) and
+curvature ``2 a2`` (1/m), plus the climb envelope over the stored points ahead
+
+    z_env = min_j (Z_j + f(s_j)),   0 < s_j <= preview_horizon     (E4)
+
+the shallowest depth from which the vehicle can still climb to the desired
+altitude above every previewed point: ``f(s)`` is the rise over ``s`` metres
+of a path that leaves level flight on a circular arc of radius
+``R = 1 / (preview_curvature_gain u)`` (the vehicle's path curvature grows
+with speed as the fin moment u^2 M_ds does, while the rate of turn needed
+grows with u) until it reaches the climb slope gamma, then climbs straight:
+
+    f(s) = R - sqrt(R^2 - s^2)                            for s < R sin(gamma)
+    f(s) = R (1 - cos(gamma)) + (s - R sin(gamma)) tan(gamma)   beyond.
+
+The estimator has bounded memory (``CAPACITY`` points in a ring buffer) and
+works on preallocated numpy arrays: the cost of one ping does not grow with
+the length of the mission.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+__all__ = ["SeabedFit", "SeabedEstimator", "CAPACITY", "hit_points"]
+
+#: Stored hit points: 3 beams x 120 pings (60 s at 2 Hz). The fit window and
+#: fit_memory select far fewer; the ring only bounds memory and work.
+CAPACITY = 360
+#: Points the fit needs at least (a0, a1 and one more for a check).
+MIN_POINTS = 3
+#: Huber threshold in units of fit_sigma.
+HUBER_K = 1.5
+#: Ridge weights holding curvature (per (10 m)^2) and the cross-track slope at 0.
+RIDGE_CURVATURE = 1e-2
+RIDGE_CROSS = 1e-2
+#: Length scale (m) of the along-track coordinate inside the fit (conditioning).
+S_SCALE = 10.0
+#: Floor of the range sensitivity of the gate (grazing beams), as in the paper-mode gate.
+GRAZING = 0.25
+#: A fit steeper than the extractor's slope_max, more curved than this (1/m) or
+#: with a depth under the vehicle more than PLAUSIBLE_DEPTH (m) outside the
+#: depths of its points is implausible: the memory is cleared.
+CURVATURE_MAX = 0.2
+PLAUSIBLE_DEPTH = 2.0
+#: Allowance (in outlier_sigma) of a fitted point in the envelope (E4).
+ENVELOPE_NOISE = 2.0
+#: Smallest climb angle (rad) the envelope allows beyond the current path slope.
+MIN_CLIMB_LEFT = math.radians(5.0)
+#: Rejected returns older than this many pings do not confirm a new one.
+CONFIRM_PINGS = 4
+
+
+class SeabedFit(NamedTuple):
+    """One fit of eq (E1) in the frame of the vehicle at ping time."""
+    x0: float           #: north of the frame origin (m)
+    y0: float           #: east of the frame origin (m)
+    cpsi: float         #: cos of the frame heading
+    spsi: float         #: sin of the frame heading
+    a0: float           #: seabed depth at the origin (m)
+    a1: float           #: depth slope along track (1, + = deeper ahead)
+    a2: float           #: half the along-track curvature (1/m)
+    a3: float           #: depth slope across track (1, + = deeper to starboard)
+    s_min: float        #: along-track span of the points used (m)
+    s_max: float
+    n: int              #: points with weight
+    newest_age: float   #: age of the youngest point used (s)
+
+    def depth(self, X: float, Y: float) -> float:
+        """Fitted seabed depth (m) at world position (X, Y)."""
+        dx, dy = X - self.x0, Y - self.y0
+        s = dx * self.cpsi + dy * self.spsi
+        c = -dx * self.spsi + dy * self.cpsi
+        return self.a0 + s * (self.a1 + self.a2 * s) + self.a3 * c
+
+    def along(self, X: float, Y: float) -> float:
+        return (X - self.x0) * self.cpsi + (Y - self.y0) * self.spsi
+
+
+def hit_points(d, valid, alpha, x, y, z, theta, psi):
+    """World-frame hit points (eq 7 in 3-D) of the valid beams:
+    ``[(i, X, Y, Z, phi), ...]`` with ``phi = alpha_i - theta``."""
+    cp, sp = math.cos(psi), math.sin(psi)
+    out = []
+    for i in range(3):
+        if valid[i]:
+            phi = alpha[i] - theta
+            horiz = d[i] * math.cos(phi)
+            out.append((i, x + horiz * cp, y + horiz * sp, z + d[i] * math.sin(phi), phi))
+    return out
+
+
+class SeabedEstimator:
+    """Memory of accepted hit points and the local seabed fit (module docstring).
+
+    ``params`` is the extractor's parameter set (``fit_*``, ``outlier_*``,
+    ``preview_*`` fields of :class:`components.extractor.ExtractorParams`).
+    """
+
+    def __init__(self, params):
+        self.p = params
+        self._tan_climb = math.tan(params.preview_climb_deg * math.pi / 180.0)
+        n = CAPACITY
+        self._X = np.zeros(n)
+        self._Y = np.zeros(n)
+        self._Z = np.zeros(n)
+        self._T = np.full(n, -np.inf)      # time of the ping (s); -inf = empty / forgotten
+        self._F = np.zeros(n, bool)         # the point is used by the fit (else: envelope only)
+        # work arrays (no allocation per ping)
+        self._s = np.zeros(n)
+        self._c = np.zeros(n)
+        self._w = np.zeros(n)
+        self._r = np.zeros(n)
+        self._tmp = np.zeros(n)
+        self._mask = np.zeros(n, bool)
+        self._mask2 = np.zeros(n, bool)
+        self.reset()
+
+    def reset(self) -> None:
+        self._T.fill(-np.inf)
+        self._i = 0
+        self.fit: Optional[SeabedFit] = None
+        self._rejected = [[], [], []]      # per beam: [(ping, X, Y, Z), ...]
+        self._ping = 0
+        self.rejected_outliers = 0
+        self.restarts = 0
+
+    # -- memory ----------------------------------------------------------------
+    def _store(self, X: float, Y: float, Z: float, t: float, fit: bool = True) -> None:
+        i = self._i
+        self._X[i] = X
+        self._Y[i] = Y
+        self._Z[i] = Z
+        self._T[i] = t
+        self._F[i] = fit
+        self._i = (i + 1) % CAPACITY
+
+    def _forget_near(self, X, Y, Z, b, den, tol):
+        """Drop stored points within ``outlier_window`` of (X, Y) that disagree
+        with a confirmed new point (the seabed changed there)."""
+        fit = self.fit
+        w = self.p.outlier_window
+        dx = self._X - X
+        dy = self._Y - Y
+        ds = dx * fit.cpsi + dy * fit.spsi
+        near = (np.abs(ds) <= w) & (np.abs(-dx * fit.spsi + dy * fit.cpsi) <= w)
+        bad = near & (np.abs(self._Z - Z - b * ds) / den > tol)
+        self._T[bad] = -np.inf
+
+    # -- one ping --------------------------------------------------------------
+    def gate(self, hits, t: float):
+        """Accept or reject each new hit against the last fit (E3); stores the
+        accepted ones and returns their beam indices."""
+        p = self.p
+        base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        self._ping += 1
+        ping = self._ping
+        fit = self.fit
+        accepted = []
+        for i, X, Y, Z, phi in hits:
+            if fit is None or p.outlier_gate <= 0.0:
+                ok, zp, b, den = True, Z, 0.0, 1.0
+            else:
+                zp = fit.depth(X, Y)
+                b = fit.a1      # |a1| <= slope_max: a steeper fit is refused
+                den = math.sin(phi) - b * math.cos(phi)
+                den = den if den > GRAZING else GRAZING
+                s = fit.along(X, Y)
+                extra = s - fit.s_max if s > fit.s_max else (fit.s_min - s if s < fit.s_min else 0.0)
+                ok = abs(Z - zp) / den <= base + p.outlier_slope * extra
+            history = [h for h in self._rejected[i] if ping - h[0] <= CONFIRM_PINGS]
+            if not ok:
+                agree = 0
+                for _, Xc, Yc, Zc in history:
+                    dsc = (X - Xc) * fit.cpsi + (Y - Yc) * fit.spsi
+                    if abs(Z - Zc - b * dsc) / den <= base:
+                        agree += 1
+                need = p.outlier_confirm_closer if Z < zp else p.outlier_confirm
+                ok = agree >= need
+                if ok:
+                    self._forget_near(X, Y, Z, b, den, base)
+            if ok:
+                accepted.append(i)
+                self._rejected[i] = []
+                self._store(X, Y, Z, t)
+            else:
+                self.rejected_outliers += 1
+                history.append((ping, X, Y, Z))
+                self._rejected[i] = history
+                if Z < zp:   # closer than the fit: a possible obstacle, kept for the envelope only
+                    self._store(X, Y, Z, t, fit=False)
+        return accepted
+
+    def update_fit(self, x: float, y: float, psi: float, t: float) -> Optional[SeabedFit]:
+        """Fit eq (E1) around the vehicle at (x, y) heading psi at time t;
+        ``None`` (and ``self.fit`` unchanged) when too few points support it."""
+        p = self.p
+        cp, sp = math.cos(psi), math.sin(psi)
+        s, c, w, r, tmp, m, m2 = self._s, self._c, self._w, self._r, self._tmp, self._mask, self._mask2
+        # along / across track of every stored point
+        np.subtract(self._X, x, out=tmp)
+        np.multiply(tmp, cp, out=s)
+        np.multiply(tmp, -sp, out=c)
+        np.subtract(self._Y, y, out=tmp)
+        s += tmp * sp
+        c += tmp * cp
+        # window: along-track span and age (an empty slot has age +inf)
+        np.subtract(t, self._T, out=r)                           # r = age for now
+        np.greater_equal(s, -p.fit_behind, out=m)
+        np.less_equal(s, p.fit_ahead, out=m2)
+        m &= m2
+        np.less_equal(r, p.fit_memory, out=m2)
+        m &= m2
+        m &= self._F
+        idx = np.flatnonzero(m)
+        if idx.size < MIN_POINTS:
+            return None
+        sj = s[idx] / S_SCALE
+        cj = c[idx]
+        zj = self._Z[idx]
+        age = r[idx]
+        w0 = np.exp(-age / p.fit_age_tau - (cj / p.fit_cross) ** 2)
+        coef = None
+        rw = w0
+        k_h = HUBER_K * p.outlier_sigma
+        for _ in range(2):
+            coef = _wls(sj, cj, zj, rw)
+            res = np.abs(zj - (coef[0] + sj * (coef[1] + coef[2] * sj) + coef[3] * cj))
+            rw = w0 * np.minimum(1.0, k_h / np.maximum(res, 1e-12))
+        coef = _wls(sj, cj, zj, rw)
+        a0, a1, a2, a3 = coef
+        a1, a2 = a1 / S_SCALE, a2 / (S_SCALE * S_SCALE)
+        zmin, zmax = float(zj.min()), float(zj.max())
+        if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
+                or not zmin - PLAUSIBLE_DEPTH <= a0 <= zmax + PLAUSIBLE_DEPTH:
+            # the stored points contradict each other (e.g. a host that fed all-zero
+            # inputs before the first exchange): start again from this ping's hits
+            self._T[self._T < t] = -np.inf
+            self.fit = None
+            self.restarts += 1
+            return None
+        s_used = sj * S_SCALE
+        fit = SeabedFit(x, y, cp, sp, float(a0), float(a1), float(a2), float(a3), float(s_used.min()), float(s_used.max()), int(idx.size),
+                        float(age.min()))
+        self.fit = fit
+        return fit
+
+    def envelope(self, t: float, u: float, a1: float):
+        """Eq (E4) over the stored points ahead, with the along/across-track
+        coordinates of the last :meth:`update_fit` (same ping); ``a1`` is
+        the fitted depth slope at the vehicle (the path the command follows).
+
+        Returns ``(z_env, fprime)``: the envelope depth (m) and ``f'(s)`` at
+        the binding point, so that the envelope's rate is ``v (a1 - f')``
+        for an along-track speed ``v``; ``None`` when no stored point lies
+        ahead within the horizon."""
+        p = self.p
+        s, c, m, m2, tmp = self._s, self._c, self._mask, self._mask2, self._tmp
+        np.greater(s, 0.0, out=m)
+        np.less_equal(s, p.preview_horizon, out=m2)
+        m &= m2
+        np.less_equal(np.abs(c, out=tmp), p.fit_cross, out=m2)
+        m &= m2
+        np.subtract(t, self._T, out=tmp)
+        np.less_equal(tmp, p.fit_memory, out=m2)
+        m &= m2
+        idx = np.flatnonzero(m)
+        if not idx.size:
+            return None
+        sj = s[idx]
+        radius, s_arc, rise_arc, tg = self._climb_geometry(u, a1)
+        on_arc = sj < s_arc
+        rise = np.where(on_arc, radius - np.sqrt(np.maximum(radius * radius - sj * sj, 0.0)),
+                        rise_arc + (sj - s_arc) * tg)
+        # a point the fit accepted lies within its noise of the fit: it binds the
+        # envelope only when it is more than ENVELOPE_NOISE sigma shallower than
+        # the path (a feature the fit cannot follow); an obstacle point binds at once
+        v = self._Z[idx] - a1 * sj + rise + np.where(self._F[idx], ENVELOPE_NOISE * p.outlier_sigma, 0.0)
+        j = int(np.argmin(v))
+        sb = float(sj[j])
+        fprime = sb / math.sqrt(radius * radius - sb * sb) if sb < s_arc else tg
+        return float(v[j]), fprime
+
+    def _climb_geometry(self, u: float, a1: float):
+        """Climb profile f(s) of (E4) relative to the path of depth slope
+        ``a1``: a circular arc of radius ``R = 1 / (preview_curvature_gain u)``
+        up to the climb that is left before the path slope reaches gamma,
+        then a straight line. Returns ``(R, s_arc, f(s_arc), f' beyond)``."""
+        p = self.p
+        us = u if u > 0.1 else 0.1
+        radius = 1.0 / (p.preview_curvature_gain * us)
+        g = p.preview_climb_deg * math.pi / 180.0 - math.atan(-a1)
+        g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
+        return radius, radius * math.sin(g), radius * (1.0 - math.cos(g)), math.tan(g)
+
+
+def _wls(s, c, z, w):
+    """Weighted least squares of ``z = b0 + b1 s + b2 s^2 + b3 c`` with small
+    ridge terms on ``b2``, ``b3`` (normal equations, 4 x 4)."""
+    ws = w * s
+    wss = ws * s
+    wc = w * c
+    sw, s1, s2 = w.sum(), ws.sum(), wss.sum()
+    s3, s4 = (wss * s).sum(), (wss * s * s).sum()
+    c1, cs, css, cc = wc.sum(), (wc * s).sum(), (wc * s * s).sum(), (wc * c).sum()
+    scale = sw if sw > 0 else 1.0
+    M = np.array([[sw, s1, s2, c1],
+                  [s1, s2, s3, cs],
+                  [s2, s3, s4, css],
+                  [c1, cs, css, cc]])
+    M[2, 2] += RIDGE_CURVATURE * scale
+    M[3, 3] += RIDGE_CROSS * scale
+    M[1, 1] += 1e-9 * scale
+    rhs = np.array([(w * z).sum(), (ws * z).sum(), (wss * z).sum(), (wc * z).sum()])
+    return np.linalg.solve(M, rhs)

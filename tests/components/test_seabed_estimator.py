@@ -1,0 +1,212 @@
+"""The extractor's seabed estimator (``method = 1``, components/seabed_estimator.py).
+
+The pings come from the SounderArray's ray cast over seabeds whose depth
+and slope are known in closed form, so the fit, the command and the climb
+envelope are checked against analytic values, on straight and on turning
+tracks.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from components.extractor import ExtractorParams, TerrainExtractor
+from components.seabed import PlaneSeabed, Seabed
+from components.seabed_estimator import CAPACITY
+from components.sounders import SounderArray, SounderParams
+
+H_D = 10.0
+#: the mission's extractor values (ssp/generate.py)
+EST = dict(method=1, outlier_gate=3.0, h_d=H_D, preview=1, preview_climb_deg=30.0, preview_horizon=40.0,
+           preview_curvature_gain=0.015, fit_margin=0.15)
+DT = 0.5
+
+
+class ParabolicSeabed(Seabed):
+    """``depth = d0 + a (x - x0)^2`` (north x): constant curvature along north."""
+
+    def __init__(self, d0=100.0, a=0.004, x0=0.0):
+        self.name = "parabola"
+        self.d0, self.a, self.x0 = d0, a, x0
+        self.max_slope = 1.0          # |x - x0| <= 125 m on the tracks here
+        self.max_curvature = 2 * a
+
+    def depth_and_gradient(self, x, y):
+        return self.d0 + self.a * (x - self.x0) ** 2, 2 * self.a * (x - self.x0), 0.0
+
+
+class StepSeabed(Seabed):
+    """Flat at ``d0``, rising by ``rise`` over a tanh step (half-width ``w``) at north ``x_step``."""
+
+    def __init__(self, d0=100.0, rise=6.0, x_step=0.0, w=1.0):
+        self.name = "step"
+        self.d0, self.rise, self.x_step, self.w = d0, rise, x_step, w
+        self.max_slope = rise / (2 * w)
+        self.max_curvature = rise / w ** 2
+
+    def depth_and_gradient(self, x, y):
+        t = math.tanh((x - self.x_step) / self.w)
+        return self.d0 - 0.5 * self.rise * (1 + t), -0.5 * self.rise * (1 - t * t) / self.w, 0.0
+
+
+def fly(seabed, poses, params=None, sounder=None, drop=()):
+    """Ping at each pose ``(x, y, z, theta, psi)`` every DT; ``drop`` = ping
+    indices without any return. Returns the outputs and the extractor."""
+    ext = TerrainExtractor(ExtractorParams(**(params or EST)))
+    snd = SounderArray(sounder or SounderParams(), seabed)
+    outs = []
+    for k, (x, y, z, th, psi) in enumerate(poses):
+        r = snd.measure(x, y, z, th, psi)
+        v = (False, False, False) if k in drop else (r.valid1, r.valid2, r.valid3)
+        outs.append(ext.update(r.d1, r.d2, r.d3, *v, z, th, 2.0, dt=DT if k else 0.0, x=x, y=y, psi=psi))
+    return outs, ext
+
+
+def straight(n, psi=0.0, z=90.0, u=2.0, x0=-100.0, y0=0.0, theta=0.0):
+    return [(x0 + u * DT * k * math.cos(psi), y0 + u * DT * k * math.sin(psi), z, theta, psi) for k in range(n)]
+
+
+def circle(n, radius=60.0, z=90.0, u=2.0):
+    """Turning track: a circle around the origin, heading tangent (clockwise from north)."""
+    out = []
+    for k in range(n):
+        a = u * DT * k / radius
+        x, y = radius * math.cos(a), radius * math.sin(a)
+        out.append((x, y, z, 0.0, a + math.pi / 2))
+    return out
+
+
+@pytest.mark.parametrize("psi", [0.0, 0.7, -2.0])
+@pytest.mark.parametrize("theta", [0.0, 0.12])
+def test_plane_depth_and_slope_under_the_vehicle(psi, theta):
+    sb = PlaneSeabed(100.0, 0.08, -0.05)
+    outs, _ = fly(sb, straight(40, psi=psi, theta=theta))
+    for (x, y, z, th, ps), o in list(zip(straight(40, psi=psi, theta=theta), outs))[10:]:
+        assert o.bottom_lock
+        assert o.z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
+        assert o.h == pytest.approx(sb.depth(x, y) - z, abs=1e-6)
+        # along-track elevation slope (uphill +) = -d(depth)/ds along the heading
+        k = -(sb.slope_x * math.cos(ps) + sb.slope_y * math.sin(ps))
+        assert o.seabed_slope == pytest.approx(k, abs=1e-6)
+        assert o.z_d == pytest.approx(sb.depth(x, y) - H_D - EST.get("fit_margin", 0.15), abs=1e-6)
+        assert o.z_d_rate == pytest.approx(-2.0 * math.cos(th) * k, abs=1e-6)
+
+
+def test_curvature_along_track():
+    sb = ParabolicSeabed(a=0.004)
+    poses = straight(60, x0=-40.0)
+    outs, _ = fly(sb, poses)
+    for (x, y, z, _, _), o in list(zip(poses, outs))[15:]:
+        # the ridge term holds a2 slightly: curvature within 5 %, depth within 1 cm
+        assert o.seabed_curvature == pytest.approx(-2 * sb.a, rel=0.05)
+        assert o.z_seabed == pytest.approx(sb.depth(x, y), abs=0.01)
+        assert o.seabed_slope == pytest.approx(-2 * sb.a * (x - sb.x0), abs=2e-3)
+
+
+def test_turning_track_on_a_plane():
+    # a circle of 60 m radius: old hits lie off the current heading, the fit
+    # uses the across-track term and the weights, not a 1-D along-track line
+    sb = PlaneSeabed(100.0, 0.1, 0.06)
+    poses = circle(150)
+    outs, _ = fly(sb, poses)
+    err = [abs(o.z_seabed - sb.depth(x, y)) for (x, y, *_), o in zip(poses[20:], outs[20:])]
+    assert max(err) < 0.02
+    slope = [abs(o.seabed_slope + sb.slope_x * math.cos(p) + sb.slope_y * math.sin(p))
+             for (_, _, _, _, p), o in zip(poses[20:], outs[20:])]
+    assert max(slope) < 0.01
+
+
+def test_a_spike_is_rejected_and_does_not_move_the_fit():
+    sb = PlaneSeabed(100.0, 0.05, 0.0)
+    poses = straight(40)
+    clean, _ = fly(sb, poses)
+    spiky, ext = fly(sb, poses, sounder=SounderParams(spike_prob=0.15, spike_range=10.0, seed=4))
+    assert ext._est.rejected_outliers > 0
+    # spikes within the gate (2.5 m) enter the fit with a Huber weight of at most
+    # 0.75 m / residual, among ~30 points: each moves the fit by a few cm
+    err = [abs(o.z_seabed - sb.depth(x, y)) for (x, y, *_), o in zip(poses, spiky)]
+    assert max(err) < 0.25
+    # a spike closer than the fit may lift the command through the climb envelope
+    # (the safe side); none makes it deeper than the clean run's by more than that
+    assert max(b.z_d - a.z_d for a, b in zip(clean, spiky)) < 0.25
+
+
+def test_pings_without_returns_are_bridged_then_lost():
+    sb = PlaneSeabed(100.0, 0.05, 0.0)
+    p = dict(EST, fit_bridge=3.0)
+    poses = straight(40)
+    outs, _ = fly(sb, poses, params=p, drop=set(range(20, 40)))
+    # bridged while the youngest stored point is at most fit_bridge (3 s = 6 pings) old
+    for k in range(20, 26):
+        x, y, z, *_ = poses[k]
+        assert outs[k].bottom_lock and outs[k].z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
+    assert not any(o.bottom_lock for o in outs[27:])
+    # then the lost-lock climb (D10) from the last bridged command
+    assert outs[30].z_d == pytest.approx(outs[29].z_d - ExtractorParams().lost_climb_rate * DT, abs=1e-12)
+
+
+def test_climb_envelope_starts_before_a_step():
+    # level flight at 10 m towards a 6 m step at x = 0: the fit starts rising as the
+    # forward beam's hits climb the face; once the beam sees the top (about 7 m
+    # before the step at this altitude) the climb envelope (E4) binds as well
+    sb = StepSeabed(rise=6.0)
+    poses = straight(60, x0=-40.0)
+    outs, _ = fly(sb, poses)
+    flat_cmd = sb.d0 - H_D - 0.15
+    by_x = {round(x): o for (x, *_), o in zip(poses, outs)}
+    assert all(by_x[x].delta_h == pytest.approx(0.15) for x in range(-20, -7))     # fit only
+    assert all(by_x[x].delta_h > 0.2 for x in range(-6, 2))                          # envelope binds
+    zd = [by_x[x].z_d for x in range(-13, 1)]
+    assert all(b < a for a, b in zip(zd, zd[1:]))                                    # climbing
+    assert by_x[0].z_d < flat_cmd - 3.0               # over the step half the rise is climbed
+    # and over the top it settles at h_d; the quadratic overshoots a step on the
+    # safe side (shallower) by less than half a metre (measured 0.23 m)
+    top_cmd = sb.d0 - sb.rise - H_D - 0.15
+    assert top_cmd - 0.5 < min(o.z_d for o in outs)
+    assert outs[-1].z_d == pytest.approx(top_cmd, abs=0.02)
+
+
+def test_memory_is_bounded_and_the_work_arrays_are_reused():
+    sb = PlaneSeabed(100.0, 0.02, 0.0)
+    outs, ext = fly(sb, straight(2000))
+    est = ext._est
+    assert est._X.shape == (CAPACITY,) and est._s.shape == (CAPACITY,)
+    x, y, z, *_ = straight(2000)[-1]
+    assert outs[-1].z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
+
+
+def test_contradicting_memory_is_cleared():
+    # a host that fed zero depth before its first exchange: hits 90 m too shallow
+    sb = PlaneSeabed(100.0, 0.0, 0.0)
+    poses = straight(30)
+    ext = TerrainExtractor(ExtractorParams(**EST))
+    snd = SounderArray(SounderParams(), sb)
+    for k, (x, y, z, th, psi) in enumerate(poses):
+        r = snd.measure(x, y, z, th, psi)
+        zin = 0.0 if k < 3 else z
+        o = ext.update(r.d1, r.d2, r.d3, r.valid1, r.valid2, r.valid3, zin, th, 2.0,
+                       dt=DT if k else 0.0, x=x, y=y, psi=psi)
+        if k >= 10:   # the 90 m too shallow hits are gone from the fit within a few pings
+            assert o.bottom_lock and o.z_seabed == pytest.approx(100.0, abs=1e-6)
+    assert ext._est.rejected_outliers + ext._est.restarts > 0
+
+
+def test_altimeter_mode_fits_the_one_beam_history():
+    sb = PlaneSeabed(100.0, 0.05, 0.0)
+    poses = straight(40)
+    outs, _ = fly(sb, poses, params=dict(EST, mode=1))
+    assert not outs[0].bottom_lock                       # one point: no fit yet
+    for (x, y, *_), o in list(zip(poses, outs))[10:]:
+        assert o.feature_case == 0
+        assert o.z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)   # the plane extrapolates exactly
+
+
+def test_paper_method_ignores_position_and_heading():
+    p = ExtractorParams()
+    a = TerrainExtractor(p).update(20.0, 10.0, 20.0, True, True, True, 90.0, 0.0, 2.0, x=5.0, y=-3.0, psi=1.0)
+    b = TerrainExtractor(p).update(20.0, 10.0, 20.0, True, True, True, 90.0, 0.0, 2.0)
+    assert a == b
+    assert a.z_seabed == pytest.approx(100.0) and a.seabed_curvature == 0.0
+    assert np.isclose(a.seabed_slope, a.delta_h / (2.0 * p.T))
