@@ -9,7 +9,11 @@ generation date, content-derived GUID) and carries a complete
 Layout of ``<ModelIdentifier>.fmu``::
 
     modelDescription.xml
-    binaries/linux64/<ModelIdentifier>.so     pythonfmu's C++ FMI runtime
+    binaries/linux64/<ModelIdentifier>.so     the launcher (tfcosim.launcher), or
+                                              pythonfmu's C++ FMI runtime without a C compiler
+    binaries/linux64/<ModelIdentifier>.pythonfmu.so   pythonfmu's runtime behind the launcher
+    binaries/linux64/<ModelIdentifier>.python.cfg     the interpreter the launcher starts
+                                              (not part of the GUID: machine paths)
     binaries/win64/<ModelIdentifier>.dll      (when the installed pythonfmu ships it)
     resources/slavemodule.txt                 name of the wrapper module
     resources/<wrapper module>.py             e.g. tfcosim_auv_dynamics.py
@@ -31,7 +35,7 @@ import zipfile
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Union
 
-from tfcosim import modeldesc
+from tfcosim import launcher, modeldesc
 from tfcosim.results import atomic_write
 
 __all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "build_fmu", "build_fmus",
@@ -143,7 +147,7 @@ def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
                 info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.create_system = 3   # unix, so the permissions below are meaningful
-                mode = 0o755 if name.startswith("binaries/") else 0o644
+                mode = 0o755 if name.startswith("binaries/") and not name.endswith(".cfg") else 0o644
                 info.external_attr = (0o100000 | mode) << 16
                 zf.writestr(info, members[name])
 
@@ -161,8 +165,9 @@ def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",
     terrain_files = tuple(terrain_files)
     if terrain_files and model_identifier != "SounderArray":
         raise BuildError("terrain files can only be shipped with SounderArray")
-    files = fmu_files(model_identifier, terrain_files)
-    guid = modeldesc.fmu_guid(cls, files)
+    files, _ = launcher.apply(model_identifier, fmu_files(model_identifier, terrain_files))
+    guid = modeldesc.fmu_guid(cls, {k: v for k, v in files.items()
+                                    if not k.endswith(launcher.GUID_EXCLUDED)})
     try:
         xml = modeldesc.model_description_xml(cls, guid)
     except ValueError as exc:
