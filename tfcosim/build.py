@@ -38,7 +38,8 @@ from typing import Dict, Iterable, List, Mapping, Union
 from tfcosim import launcher, modeldesc
 from tfcosim.results import atomic_write
 
-__all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "build_fmu", "build_fmus",
+__all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "archive_files", "guid_members",
+           "build_fmu", "build_fmus",
            "build_all", "validate_fmus"]
 
 PathLike = Union[str, os.PathLike]
@@ -138,6 +139,18 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
     return files
 
 
+def archive_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
+    """:func:`fmu_files` with the launcher of :mod:`tfcosim.launcher` in front
+    of pythonfmu's linux64 runtime (unchanged when no C compiler is found)."""
+    return launcher.apply(model_identifier, fmu_files(model_identifier, terrain_files))[0]
+
+
+def guid_members(files: Mapping[str, bytes]) -> Dict[str, bytes]:
+    """The archive members the GUID is computed from: all but the launcher's
+    interpreter configuration, which holds machine paths."""
+    return {k: v for k, v in files.items() if not k.endswith(launcher.GUID_EXCLUDED)}
+
+
 def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
     """Deterministic zip (sorted entries, fixed dates and modes), written
     atomically with :func:`tfcosim.results.atomic_write`."""
@@ -165,9 +178,8 @@ def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",
     terrain_files = tuple(terrain_files)
     if terrain_files and model_identifier != "SounderArray":
         raise BuildError("terrain files can only be shipped with SounderArray")
-    files, _ = launcher.apply(model_identifier, fmu_files(model_identifier, terrain_files))
-    guid = modeldesc.fmu_guid(cls, {k: v for k, v in files.items()
-                                    if not k.endswith(launcher.GUID_EXCLUDED)})
+    files = archive_files(model_identifier, terrain_files)
+    guid = modeldesc.fmu_guid(cls, guid_members(files))
     try:
         xml = modeldesc.model_description_xml(cls, guid)
     except ValueError as exc:

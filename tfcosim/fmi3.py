@@ -15,7 +15,8 @@ sources and a small adapter module: a ``pythonfmu3.Fmi3Slave`` subclass,
 found by pythonfmu3's runtime, that creates the FMI 2 wrapper instance and
 forwards every call to it (``get_float64`` -> ``get_real``, ``do_step``,
 FMU state, log queue). The binary is pythonfmu3's runtime
-(``binaries/x86_64-linux/<ModelIdentifier>.so``).
+(``binaries/x86_64-linux/<ModelIdentifier>.so``), behind the same C launcher
+as the FMI 2 builds when a C compiler is found (:mod:`tfcosim.launcher`).
 
 What pythonfmu3 (0.3.x) cannot do that we need, and what we do instead:
 
@@ -264,9 +265,12 @@ def build_fmu3(model_identifier: str, out_dir: PathLike = "build/fmus3",
         raise RuntimeError(reason)
     from tfcosim.build import _atomic_write_zip, wrapper_class
 
+    from tfcosim import launcher
+    from tfcosim.build import guid_members
+
     cls = wrapper_class(model_identifier)
-    files = fmu3_files(model_identifier, terrain_files)
-    files["modelDescription.xml"] = model_description_xml_fmi3(cls, _token(cls, files))
+    files = launcher.apply(model_identifier, fmu3_files(model_identifier, terrain_files), 3)[0]
+    files["modelDescription.xml"] = model_description_xml_fmi3(cls, _token(cls, guid_members(files)))
     out = Path(out_dir) / f"{model_identifier}.fmu"
     _atomic_write_zip(out, files)
     return out

@@ -3,12 +3,17 @@
 pythonfmu's FMI library calls the Python C API without linking libpython,
 so a host that does not run Python cannot load it, and its teardown writes
 into freed memory at process exit (``tfcosim/data/fmu_launcher.c`` explains
-both). :func:`apply` turns the linux64 part of an FMU's file table into::
+both). :func:`apply` turns the Linux part of an FMU's file table into::
 
     binaries/linux64/<id>.so             the launcher, compiled here
     binaries/linux64/<id>.pythonfmu.so   pythonfmu's library, unchanged
     binaries/linux64/<id>.python.cfg     the interpreter to start in a host
                                          without Python (machine paths)
+
+FMI 3 builds (:mod:`tfcosim.fmi3`, pythonfmu3, whose runtime has the same
+two problems) get the same treatment in ``binaries/x86_64-linux/``, with the
+launcher compiled with ``-DTFCOSIM_FMI3`` (it then forwards the fmi3*
+functions).
 
 The launcher is compiled with the system C compiler (``$CC``, else ``cc``)
 against the FMI 2 headers that fmpy ships; it needs no Python headers. The
@@ -92,15 +97,20 @@ def unavailable() -> Optional[str]:
     return None
 
 
+#: FMI version -> (platform folder of the Linux binary, extra compiler flags)
+_VARIANTS = {2: ("linux64", ()), 3: ("x86_64-linux", ("-DTFCOSIM_FMI3",))}
+
+
 @functools.lru_cache(maxsize=None)
-def compile_launcher() -> bytes:
-    """The launcher library (compiled once per process)."""
+def compile_launcher(fmi_version: int = 2) -> bytes:
+    """The launcher library for FMI 2 or 3 (compiled once per process)."""
     cc = _compiler()
     if cc is None:
         raise RuntimeError(unavailable())
     with tempfile.TemporaryDirectory(prefix="tfcosim-launcher-") as tmp:
         shutil.copyfile(SOURCE, os.path.join(tmp, "fmu_launcher.c"))
-        cmd = [*cc, *_CFLAGS, "-I", str(_fmi2_headers()), "-o", "launcher.so", "fmu_launcher.c",
+        cmd = [*cc, *_CFLAGS, *_VARIANTS[fmi_version][1], "-I", str(_fmi2_headers()),
+               "-o", "launcher.so", "fmu_launcher.c",
                "-ldl", "-lpthread"]
         r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True)
         if r.returncode != 0:
@@ -111,7 +121,7 @@ def compile_launcher() -> bytes:
 
 def python_config() -> bytes:
     """Contents of ``<id>.python.cfg``: the interpreter that builds the FMU."""
-    return (f"# Python started by binaries/linux64/<id>.so in a host without Python;\n"
+    return (f"# Python started by the FMU's <id>.so in a host without Python;\n"
             f"# {ENV_PYTHON}=/path/to/bin/python overrides it.\n"
             f"executable={sys.executable}\n"
             f"libpython={_libpython()}\n").encode()
@@ -126,25 +136,27 @@ def _warn_once(reason: str) -> None:
               "'Use the FMUs in another tool'", file=sys.stderr)
 
 
-def apply(model_identifier: str, files: Dict[str, bytes]) -> Tuple[Dict[str, bytes], bool]:
-    """``files`` with the launcher in front of pythonfmu's linux64 library;
-    returns ``(files, used)``. Without the means to build it (see
-    :func:`unavailable`) the table is returned unchanged and ``used`` is
-    False."""
-    so = f"binaries/linux64/{model_identifier}.so"
+def apply(model_identifier: str, files: Dict[str, bytes],
+          fmi_version: int = 2) -> Tuple[Dict[str, bytes], bool]:
+    """``files`` with the launcher in front of pythonfmu's (``fmi_version``
+    3: pythonfmu3's) Linux library; returns ``(files, used)``. Without the
+    means to build it (see :func:`unavailable`) the table is returned
+    unchanged and ``used`` is False."""
+    platform = _VARIANTS[fmi_version][0]
+    so = f"binaries/{platform}/{model_identifier}.so"
     if so not in files:
         return files, False
     reason = unavailable()
     if reason is None:
         try:
-            launcher = compile_launcher()
+            launcher = compile_launcher(fmi_version)
         except (RuntimeError, OSError) as exc:
             reason = str(exc)
     if reason is not None:
         _warn_once(reason)
         return files, False
     out = dict(files)
-    out[f"binaries/linux64/{model_identifier}.pythonfmu.so"] = out.pop(so)
+    out[f"binaries/{platform}/{model_identifier}.pythonfmu.so"] = out.pop(so)
     out[so] = launcher
-    out[f"binaries/linux64/{model_identifier}{GUID_EXCLUDED}"] = python_config()
+    out[f"binaries/{platform}/{model_identifier}{GUID_EXCLUDED}"] = python_config()
     return out, True

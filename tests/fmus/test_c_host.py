@@ -61,7 +61,8 @@ def spec(unzipdir, md, name):
         v = by_name[var]
         ins.append(f"b{v.valueReference}={int(value)}" if v.type == "Boolean"
                    else f"{v.valueReference}={value!r}")
-    outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    outs = [v.valueReference for v in md.modelVariables
+            if v.causality == "output" and v.type in ("Real", "Float64")]
     text = ";".join([str(unzipdir), md.coSimulation.modelIdentifier, md.guid, ",".join(ins),
                      ",".join(map(str, outs))])
     return text, outs
@@ -265,3 +266,46 @@ def test_without_a_c_compiler_the_build_says_what_that_means(monkeypatch, tmp_pa
             linux = sorted(n for n in z.namelist() if n.startswith("binaries/linux64/"))
             assert linux == [f"binaries/linux64/{p.stem}.so"]
             assert z.read(linux[0]) == runtime
+
+
+def test_the_launcher_compiles_to_the_same_bytes_every_time():
+    first = launcher.compile_launcher()
+    launcher.compile_launcher.cache_clear()
+    assert launcher.compile_launcher() == first
+
+
+# -- FMI 3 builds (pythonfmu3 runtime behind the same launcher) --------------------------------
+
+@pytest.fixture(scope="session")
+def unzipped3(tmp_path_factory):
+    from fmpy import extract, read_model_description
+    from tfcosim import fmi3
+    if fmi3.available():
+        pytest.skip(fmi3.available())
+    paths = fmi3.build_fmus3(tmp_path_factory.mktemp("fmus3"))
+    root = tmp_path_factory.mktemp("unzipped3")
+    return {n: (d := extract(str(p), unzipdir=str(root / n)), read_model_description(d))
+            for n, p in paths.items()}
+
+
+@pytest.fixture(scope="session")
+def c_host3(tmp_path_factory):
+    from tfcosim.launcher import _fmi2_headers
+    exe = tmp_path_factory.mktemp("c_host3") / "fmi3_host"
+    subprocess.run(["cc", "-O1", "-Wall", "-I", str(_fmi2_headers()), "-o", str(exe),
+                    str(HOST_SOURCE.with_name("fmi3_host.c")), "-ldl"], check=True)
+    return exe
+
+
+@pytest.mark.parametrize("name", list(INPUTS))
+def test_each_fmi3_fmu_runs_in_a_clean_c_host_like_the_fmi2_one_in_fmpy(c_host3, unzipped3, unzipped,
+                                                                       reference, name):
+    d, md = unzipped3[name]
+    assert Path(d, "binaries", "x86_64-linux", f"{name}.so").read_bytes() == launcher.compile_launcher(3)
+    # value references are the table positions in both builds
+    text = spec(d, md, name)[0]
+    runs = 3 if name == "SounderArray" else 1
+    for _ in range(runs):
+        r = run_host(c_host3, text)
+        assert (r.returncode, r.stderr) == (0, ""), r.stdout[-2000:]
+        assert_same(outputs(r.stdout, 0), reference(name))

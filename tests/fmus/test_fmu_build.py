@@ -8,7 +8,8 @@ from fmpy import extract, read_model_description
 
 from components.seabed import load_seabed
 from fmu_harness import Fmu
-from tfcosim.build import FMU_MODULES, BuildError, build_fmu, build_fmus, fmu_files, wrapper_class
+from tfcosim.build import (FMU_MODULES, BuildError, archive_files, build_fmu, build_fmus, guid_members,
+                           wrapper_class)
 from tfcosim.modeldesc import fmu_guid, update_fmus_doc, variables_markdown
 
 REPO = Path(__file__).resolve().parents[2]
@@ -45,7 +46,7 @@ def test_guid_is_derived_from_the_content(fmu_paths):
     guids = {}
     for name, path in fmu_paths.items():
         md = read_model_description(str(path))
-        files = fmu_files(name)
+        files = guid_members(archive_files(name))
         assert md.guid == fmu_guid(wrapper_class(name), files)
         changed = dict(files)
         changed["resources/components/vehicle.py"] = files["resources/components/vehicle.py"] + b"\n"
