@@ -29,7 +29,10 @@
  *    alive, and the later destructors find nothing left to do. The handler
  *    is registered in every process (Python hosts have the same bug).
  *
- * Every other fmi2* function is forwarded unchanged. Python is never
+ * Every other fmi2* function is forwarded unchanged. Compiled with
+ * -DTFCOSIM_FMI3 the same source is the launcher of the FMI 3 builds
+ * (pythonfmu3's runtime, same two problems) and forwards the fmi3* functions.
+ * Python is never
  * finalised by the launcher (the process is ending, and finalising an
  * interpreter that C extension modules use is not safe from an exit handler).
  *
