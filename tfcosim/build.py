@@ -9,7 +9,11 @@ generation date, content-derived GUID) and carries a complete
 Layout of ``<ModelIdentifier>.fmu``::
 
     modelDescription.xml
-    binaries/linux64/<ModelIdentifier>.so     pythonfmu's C++ FMI runtime
+    binaries/linux64/<ModelIdentifier>.so     the launcher (tfcosim.launcher), or
+                                              pythonfmu's C++ FMI runtime without a C compiler
+    binaries/linux64/<ModelIdentifier>.pythonfmu.so   pythonfmu's runtime behind the launcher
+    binaries/linux64/<ModelIdentifier>.python.cfg     the interpreter the launcher starts
+                                              (not part of the GUID: machine paths)
     binaries/win64/<ModelIdentifier>.dll      (when the installed pythonfmu ships it)
     resources/slavemodule.txt                 name of the wrapper module
     resources/<wrapper module>.py             e.g. tfcosim_auv_dynamics.py
@@ -31,10 +35,11 @@ import zipfile
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Union
 
-from tfcosim import modeldesc
+from tfcosim import launcher, modeldesc
 from tfcosim.results import atomic_write
 
-__all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "build_fmu", "build_fmus",
+__all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "archive_files", "guid_members",
+           "build_fmu", "build_fmus",
            "build_all", "validate_fmus"]
 
 PathLike = Union[str, os.PathLike]
@@ -134,6 +139,18 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
     return files
 
 
+def archive_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
+    """:func:`fmu_files` with the launcher of :mod:`tfcosim.launcher` in front
+    of pythonfmu's linux64 runtime (unchanged when no C compiler is found)."""
+    return launcher.apply(model_identifier, fmu_files(model_identifier, terrain_files))[0]
+
+
+def guid_members(files: Mapping[str, bytes]) -> Dict[str, bytes]:
+    """The archive members the GUID is computed from: all but the launcher's
+    interpreter configuration, which holds machine paths."""
+    return {k: v for k, v in files.items() if not k.endswith(launcher.GUID_EXCLUDED)}
+
+
 def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
     """Deterministic zip (sorted entries, fixed dates and modes), written
     atomically with :func:`tfcosim.results.atomic_write`."""
@@ -143,7 +160,7 @@ def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
                 info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.create_system = 3   # unix, so the permissions below are meaningful
-                mode = 0o755 if name.startswith("binaries/") else 0o644
+                mode = 0o755 if name.startswith("binaries/") and not name.endswith(".cfg") else 0o644
                 info.external_attr = (0o100000 | mode) << 16
                 zf.writestr(info, members[name])
 
@@ -161,8 +178,8 @@ def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",
     terrain_files = tuple(terrain_files)
     if terrain_files and model_identifier != "SounderArray":
         raise BuildError("terrain files can only be shipped with SounderArray")
-    files = fmu_files(model_identifier, terrain_files)
-    guid = modeldesc.fmu_guid(cls, files)
+    files = archive_files(model_identifier, terrain_files)
+    guid = modeldesc.fmu_guid(cls, guid_members(files))
     try:
         xml = modeldesc.model_description_xml(cls, guid)
     except ValueError as exc:
