@@ -192,6 +192,8 @@ class StudyContext:
     workers: int = 2
     retry_failed: bool = False
     baseline: bool = True
+    #: parameter sets applied to every case before its own (``--parameter-set``)
+    parameter_sets: Sequence[str] = ()
 
     def say(self, msg: str) -> None:
         if not self.quiet:
@@ -217,7 +219,8 @@ class CaseResult:
 def run_case(case: Case, ctx: StudyContext) -> CaseResult:
     """Run one case into ``ctx.out/<case.name>/`` and compute its metrics."""
     from .run import RunConfig, run_mission
-    cfg = RunConfig(ssp=ctx.ssp, scenario=case.scenario, parameter_sets=list(case.parameter_sets),
+    cfg = RunConfig(ssp=ctx.ssp, scenario=case.scenario,
+                    parameter_sets=list(ctx.parameter_sets) + list(case.parameter_sets),
                     speed=case.speed, control_rate=case.control_rate, engine=ctx.engine,
                     stop_time=case.stop_time, sets=dict(case.sets), progress=False, plots=False)
     res = run_mission(cfg, ctx.out / case.name)
@@ -706,6 +709,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--engine", default="fmpy", help="fmpy (default: the FMUs), reference, libcosim, ecos")
     parser.add_argument("--ssp", help="SSP file (default: build/terrain_following.ssp, built if missing)")
     parser.add_argument("--quiet", action="store_true", help="no per-run lines, tables or progress bar")
+    parser.add_argument("--parameter-set", action="append", default=[], metavar="NAME",
+                        help="parameter set applied to every case before its own, e.g. 'paper' (the paper's "
+                             "method and gains) or 'slope_preview' (the first round's mission); repeatable; "
+                             "not for montecarlo")
     mc = parser.add_argument_group("montecarlo")
     mc.add_argument("--runs", type=int, help="number of random missions (default 200; --fast: 4)")
     mc.add_argument("--seed", type=int, default=0, help="master seed of the plan (default 0)")
@@ -736,6 +743,8 @@ def _argv_from_args(args) -> List[str]:
             out.append("--" + flag.replace("_", "-"))
     if args.engine != "fmpy":
         out += ["--engine", args.engine]
+    for name in getattr(args, "parameter_set", None) or ():
+        out += ["--parameter-set", name]
     if args.ssp:
         out += ["--ssp", str(args.ssp)]
     if args.name == "montecarlo":
@@ -757,9 +766,13 @@ def main(args) -> int:
     ctx = StudyContext(out=Path(args.out) if args.out else _default_out(args.name), fast=args.fast,
                        engine=args.engine, ssp=ssp, quiet=args.quiet, argv=list(argv),
                        runs=args.runs, seed=args.seed, scheduler=args.scheduler, workers=args.workers,
-                       retry_failed=args.retry_failed, baseline=not args.no_baseline)
+                       retry_failed=args.retry_failed, baseline=not args.no_baseline,
+                       parameter_sets=tuple(getattr(args, "parameter_set", None) or ()))
     if args.name != "montecarlo" and (args.runs is not None or args.scheduler):
         raise StudyError("--runs and --scheduler apply to the montecarlo study only")
+    if args.name == "montecarlo" and ctx.parameter_sets:
+        raise StudyError("--parameter-set does not apply to the montecarlo study (it flies the mission's "
+                         "default method for both systems)")
     t0 = _time.perf_counter()
     result = run_study(args.name, ctx)
     wall = _time.perf_counter() - t0

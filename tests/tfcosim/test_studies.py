@@ -117,6 +117,24 @@ def test_table3(ssp_path, tmp_path):
     assert rows[0]["speed_mps"] == 2.0
 
 
+def test_parameter_set_applies_to_every_case(ssp_path, tmp_path):
+    # `tfcosim study baseline --parameter-set paper`: both systems with the paper's processing
+    out = tmp_path / "baseline_paper"
+    assert _study(ssp_path, out, "baseline", "--parameter-set", "paper") == 0
+    rows, _ = _check_study(out, 4)
+    assert "--parameter-set paper" in json.loads((out / "study.json").read_text())["command"]
+    for r in rows:
+        summ = json.loads((out / r["case"] / "summary.json").read_text())
+        assert summ["parameter_sets"][0] == "paper" or summ["parameter_sets"][:2] == ["profile2d", "paper"]
+        d = read_csv(out / r["case"] / "results.csv")
+        # the paper's method: no seabed fit (zero curvature), the altimeter's delta_h = 0
+        assert np.all(d["extractor.seabed_curvature"] == 0.0)
+        if r["system"] == "altimeter":
+            assert np.all(d["extractor.delta_h"] == 0.0)
+    assert cli.main(["study", "montecarlo", "--fast", "--parameter-set", "paper", "--out",
+                     str(tmp_path / "mc")]) == 2
+
+
 def test_baseline(ssp_path, tmp_path):
     out = tmp_path / "baseline"
     assert _study(ssp_path, out, "baseline") == 0
