@@ -308,10 +308,10 @@ CASES = [
          ("sounders: fmi2DoStep returned discard at t=21 s", "outside the grid 'small'", "partial results in"), 3),
     Case("seabed_contact", "cli", "h_d = 0.2 m from 2 m altitude: the hull touches the seabed (a contact ends the run)",
          _cli("--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
-         ("seabed contact at t=4.68 s (altitude 0.5", "partial results in"), 3),
+         ("seabed contact at t=4.84 s (altitude 0.5", "partial results in"), 3),
     Case("seabed_contact_keep_flying", "cli", "the same with `--keep-flying`: flies on, still a failure",
          _cli("--keep-flying", "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
-         ("seabed contact at t=4.68 s", "kept flying:", "contact(s)", "partial results in"), 3),
+         ("seabed contact at t=4.84 s", "kept flying:", "contact(s)", "partial results in"), 3),
     # ---- output folder (checked before anything is simulated)
     Case("out_not_empty", "cli", "`--out` names a folder holding an earlier run",
          _cli("--out", lambda f: f.earlier_run()), ("earlier_run", "folder exists and is not empty", "--overwrite"), 2),

@@ -66,14 +66,14 @@ def _build_sources() -> List[Path]:
     src = Path(sspmod.SOURCE_DIR)
     files += sorted(p for p in src.rglob("*") if p.is_file() and p.suffix in (".ssd", ".ssv", ".py")
                     and "__pycache__" not in p.parts)
-    files += [here / n for n in ("build.py", "modeldesc.py", "ssp.py")]
+    files += [here / n for n in ("build.py", "modeldesc.py", "ssp.py", "launcher.py") if (here / n).is_file()]
     files += sorted(p for p in here.rglob("*") if p.suffix in (".c", ".h") and p.is_file())
     return files
 
 
 def build_key() -> str:
     """Hash of the build inputs: the sources of :func:`_build_sources` (names
-    and contents), the pythonfmu version and the Python version. A changed
+    and contents), the pythonfmu version, the Python version and interpreter. A changed
     source gives a new key, hence a fresh build."""
     import hashlib
     import platform
@@ -83,7 +83,8 @@ def build_key() -> str:
         h.update(f"pythonfmu {version('pythonfmu')}\n".encode())
     except Exception:  # noqa: BLE001
         pass
-    h.update(f"python {platform.python_version()}\n".encode())
+    # the interpreter too: an FMU built here names it for non-Python hosts
+    h.update(f"python {platform.python_version()} {sys.executable}\n".encode())
     for p in _build_sources():
         h.update(p.name.encode() + b"\0")
         try:

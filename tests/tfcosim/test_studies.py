@@ -37,7 +37,7 @@ def _independent(csv_path, h_d=10.0):
     d = read_csv(csv_path)
     t, alt, ds = d["time"], d["altitude_true"], d["controller.delta_s"]
     e = alt - h_d
-    k = next(i for i in range(len(e)) if abs(e[i]) < 1.0)
+    k = next(i for i in range(len(e)) if abs(e[i]) < 0.25)
     tail, dtail = e[k:], ds[k:]
     flips = sum(1 for a, b in zip(dtail[:-1], dtail[1:]) if a * b < 0)
     return d, {
@@ -117,6 +117,24 @@ def test_table3(ssp_path, tmp_path):
     assert rows[0]["speed_mps"] == 2.0
 
 
+def test_parameter_set_applies_to_every_case(ssp_path, tmp_path):
+    # `tfcosim study baseline --parameter-set paper`: both systems with the paper's processing
+    out = tmp_path / "baseline_paper"
+    assert _study(ssp_path, out, "baseline", "--parameter-set", "paper") == 0
+    rows, _ = _check_study(out, 4)
+    assert "--parameter-set paper" in json.loads((out / "study.json").read_text())["command"]
+    for r in rows:
+        summ = json.loads((out / r["case"] / "summary.json").read_text())
+        assert summ["parameter_sets"][0] == "paper" or summ["parameter_sets"][:2] == ["profile2d", "paper"]
+        d = read_csv(out / r["case"] / "results.csv")
+        # the paper's method: no seabed fit (zero curvature), the altimeter's delta_h = 0
+        assert np.all(d["extractor.seabed_curvature"] == 0.0)
+        if r["system"] == "altimeter":
+            assert np.all(d["extractor.delta_h"] == 0.0)
+    assert cli.main(["study", "montecarlo", "--fast", "--parameter-set", "paper", "--out",
+                     str(tmp_path / "mc")]) == 2
+
+
 def test_baseline(ssp_path, tmp_path):
     out = tmp_path / "baseline"
     assert _study(ssp_path, out, "baseline") == 0
@@ -127,10 +145,12 @@ def test_baseline(ssp_path, tmp_path):
         summ = json.loads((out / r["case"] / "summary.json").read_text())
         assert ("baseline_altimeter" in summ["parameter_sets"]) == (r["system"] == "altimeter")
         d = read_csv(out / r["case"] / "results.csv")
-        assert r["lock_loss_events"] == int(np.count_nonzero(np.diff((d["extractor.bottom_lock"] < 0.5)
-                                                                     .astype(int)) == 1))
-        if r["system"] == "altimeter":           # mode 1: no slope, delta_h = 0 at every ping
-            assert np.all(d["extractor.delta_h"] == 0.0)
+        lost = (d["extractor.bottom_lock"] < 0.5).astype(int)
+        # events: a loss at the first sample counts, then every rising edge
+        assert r["lock_loss_events"] == int(lost[0]) + int(np.count_nonzero(np.diff(lost) == 1))
+        if r["system"] == "altimeter":           # mode 1: one beam, so never three hit points
+            assert np.all(d["extractor.feature_case"] == 0)
+            assert np.all(d["extractor.k_ab"] == 0.0) and np.all(d["extractor.k_ac"] == 0.0)
         if r["terrain"] == "profile2d":          # the fast run crosses every steep part
             x = d["vehicle.x"]
             for w, (a, b) in PROFILE2D_WINDOWS.items():
