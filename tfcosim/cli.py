@@ -30,9 +30,13 @@ def _cmd_build(args) -> int:
 
 def _cmd_validate(args) -> int:
     from .build import validate_fmus
-    fmus = [Path(p) for p in args.fmus] or sorted((Path(args.out) / "fmus").glob("*.fmu"))
+    fmus = [Path(p) for p in args.fmus] or sorted((Path(args.out or "build") / "fmus").glob("*.fmu"))
+    if not fmus and args.out is None:   # no ./build: the build `tfcosim run` uses (per-user cache)
+        from .run import default_ssp_path, ensure_built
+        ssp = ensure_built(default_ssp_path(), quiet=False)
+        fmus = sorted((ssp.parent / "fmus").glob("*.fmu"))
     if not fmus:
-        raise FileNotFoundError(f"no FMUs in {Path(args.out) / 'fmus'}; run `tfcosim build` first")
+        raise FileNotFoundError(f"no FMUs in {Path(args.out or 'build') / 'fmus'}; run `tfcosim build` first")
     problems = validate_fmus(fmus)
     n = 0
     for name, errs in problems.items():
@@ -119,8 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(execute=_cmd_build)
 
     v = sub.add_parser("validate", help="run fmpy's validation on the built FMUs")
-    v.add_argument("fmus", nargs="*", help="FMU files (default: build/fmus/*.fmu)")
-    v.add_argument("--out", default="build")
+    v.add_argument("fmus", nargs="*", help="FMU files (default: build/fmus/*.fmu, else the FMUs "
+                                           "`tfcosim run` uses, from the per-user cache)")
+    v.add_argument("--out", help="build folder whose fmus/ to validate (default: build)")
     v.set_defaults(execute=_cmd_validate)
 
     r = sub.add_parser("run", help="run a mission (default: the paper's Table 3 mission)")

@@ -258,6 +258,12 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
                        timeout=300)
     assert r.returncode == 0, r.stderr
     assert list(cwd.iterdir()) == []                       # no ./build beside the user's files
+    r = subprocess.run([sys.executable, "-m", "tfcosim", "validate"], capture_output=True, text=True, cwd=cwd,
+                       env=env, timeout=300)               # validates the FMUs that run used
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["AuvDynamics:", "OK", "BacksteppingController:", "OK", "SounderArray:", "OK",
+                                "TerrainExtractor:", "OK"]
+    assert "building" not in r.stderr                      # same key: no rebuild
     monkeypatch.setenv("TFCOSIM_CACHE", str(cache))
     ssp = runmod.default_ssp_path()
     assert ssp.parent.name == f"build-{runmod.build_key()}" and ssp.is_file()
