@@ -96,6 +96,19 @@ def test_signal_while_plotting_is_recorded_and_keeps_the_results(ssp_path, tmp_p
     assert list(tmpdir.iterdir()) == []
 
 
+def test_signal_while_plotting_a_collided_run_keeps_collided(ssp_path, tmp_path):
+    out, tmpdir = tmp_path / "run", tmp_path / "tmp"
+    tmpdir.mkdir()
+    r = _signal_run(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "30", "--quiet",
+                     "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2"], tmpdir, "SIGINT", -1)
+    assert r.returncode == 130, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "collided" and summary["collided"] and summary["plots"] == "interrupted"
+    assert summary["interrupted_after_run"] and summary["signal"] == signal.SIGINT
+    assert summary["reason"].startswith("seabed contact at t=")
+    assert summary["reason"].endswith("; interrupted by the user while plotting (results complete)")
+
+
 def test_same_ssp_parameters_and_seed_give_byte_identical_results(ssp_path, tmp_path):
     runs = []
     for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):

@@ -71,7 +71,7 @@ def _cmd_run(args) -> int:
               f" | max|err| {f(s['max_abs_altitude_error_m'])} m, rms {f(s['rms_altitude_error_m'])} m,"
               f" min clearance {f(s['min_clearance_m'])} m, collided {s['collided']},"
               f" goal {s['reached_goal']}, {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.2f} s")
-    if res.outcome.status == "interrupted":
+    if res.outcome.status == "interrupted" or s.get("interrupted_after_run"):
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
         return signal_exit_code(res.outcome.signum)
     if res.outcome.status != "ok":

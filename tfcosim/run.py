@@ -667,10 +667,30 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             lim = float(params.get(("vehicle", "delta_s_max"), VehicleParams.delta_s_max))
             summ["stern_plane_saturation_fraction"] = saturation_fraction(ds, lim) if ds is not None else None
         summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
-        with _signals(hold=True):   # a signal now waits until both files are complete
-            stream_sink.stream.commit()
-            stream_sink = None
-            write_json(out_dir / "summary.json", summ)
+        def interrupted(e, where):
+            """A signal after the simulation: the results are complete; record it.
+            The run's own status stays when it is not ok (collided, failed)."""
+            signum = getattr(e, "signum", None) or 2
+            summ["plots"] = "interrupted" if summ["plots"] == "pending" else summ["plots"]
+            summ["signal"] = outcome.signum = signum
+            note = _interrupt_reason(signum, f"{where} (results complete)")
+            if outcome.status == "ok":
+                summ["status"] = outcome.status = "interrupted"
+                outcome.reason = summ["reason"] = note
+            else:
+                outcome.reason = summ["reason"] = f"{outcome.reason}; {note}"
+            summ["interrupted_after_run"] = True
+
+        try:
+            with _signals(hold=True):   # a signal now waits until both files are complete
+                stream_sink.stream.commit()
+                stream_sink = None
+                write_json(out_dir / "summary.json", summ)
+        except KeyboardInterrupt as e:   # held during the writes, raised after them
+            interrupted(e, "while the results were written")
+            with _signals(hold=True):
+                write_json(out_dir / "summary.json", summ)
+            return RunResult(out_dir, summ, outcome)
         if summ["plots"] == "pending":
             from .plots import plot_run
             try:
@@ -680,11 +700,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                     summ["plot_time_s"] = _time.perf_counter() - t0
                 summ["plots"] = "written"
             except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM, SIGHUP while plotting: results are complete
-                signum = getattr(e, "signum", None)
-                summ["plots"] = "interrupted"
-                summ["status"] = outcome.status = "interrupted"
-                summ["signal"] = outcome.signum = signum or 2
-                outcome.reason = summ["reason"] = _interrupt_reason(signum, "while plotting (results complete)")
+                interrupted(e, "while plotting")
             except Exception as e:  # noqa: BLE001 - a plot must never lose a result
                 summ["plots"] = "failed"
                 summ["plot_error"] = str(e)
