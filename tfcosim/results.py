@@ -89,6 +89,10 @@ class CsvStream:
             np.savetxt(self._f, np.column_stack([np.asarray(time, float), block]), delimiter=",", fmt="%.17g")
             self.rows += len(time)
 
+    @property
+    def closed(self) -> bool:
+        return self._f.closed
+
     def commit(self) -> Path:
         self._f.close()
         os.chmod(self._tmp, FILE_MODE)

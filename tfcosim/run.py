@@ -708,7 +708,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 write_json(out_dir / "summary.json", summ)
         return RunResult(out_dir, summ, outcome)
     finally:
-        if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream._f.closed:
+        if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream.closed:
             stream_sink.stream.discard()
         shutil.rmtree(tmp, ignore_errors=True)
 
