@@ -29,7 +29,7 @@ fitted by weighted least squares to the stored points with
     w_j = exp(-age_j / fit_age_tau) exp(-(c_j / fit_cross)^2) r_j     (E2)
 
 with ``r_j`` the robust (Huber) weight of point j's residual from the
-previous iteration (two iterations; scale ``outlier_sigma``). Small ridge terms
+unweighted fit (one reweighting; scale ``outlier_sigma``). Small ridge terms
 hold ``a2`` and ``a3`` at 0 when the points do not determine them (a straight
 track has no cross-track spread). A point old or far across carries little
 weight, so on a turning track the points near the path dominate.
@@ -162,19 +162,19 @@ class SeabedEstimator:
         self.p = params
         self._tan_climb = math.tan(params.preview_climb_deg * math.pi / 180.0)
         n = CAPACITY
-        self._X = np.zeros(n)
-        self._Y = np.zeros(n)
-        self._Z = np.zeros(n)
-        self._T = np.full(n, -np.inf)      # time of the ping (s); -inf = empty / forgotten
-        self._F = np.zeros(n, bool)         # the point is used by the fit (else: envelope only)
-        # work arrays (no allocation per ping)
-        self._s = np.zeros(n)
-        self._c = np.zeros(n)
-        self._w = np.zeros(n)
-        self._r = np.zeros(n)
-        self._tmp = np.zeros(n)
+        self._XY = np.zeros((2, n))         # stored hit positions: north, east (m)
+        # per stored point: s, c (along / across the current heading, m; rewritten
+        # every ping), seabed depth Z (m), ping time T (s; -inf = empty or
+        # forgotten) and F (1.0: the fit uses the point, 0.0: the envelope only)
+        self._W = np.zeros((5, n))
+        self._W[3] = -np.inf
+        self._Z, self._T, self._F = self._W[2], self._W[3], self._W[4]
+        # work arrays (no allocation for the whole buffer per ping)
+        self._d = np.zeros((2, n))
         self._mask = np.zeros(n, bool)
         self._mask2 = np.zeros(n, bool)
+        self._B = np.ones((4, n))           # design matrix columns [1, s/S_SCALE, (s/S_SCALE)^2, c]
+        self._ridge = np.diag([0.0, 1e-9, RIDGE_CURVATURE, RIDGE_CROSS])
         self.reset()
 
     def reset(self) -> None:
@@ -189,11 +189,11 @@ class SeabedEstimator:
     # -- memory ----------------------------------------------------------------
     def _store(self, X: float, Y: float, Z: float, t: float, fit: bool = True) -> None:
         i = self._i
-        self._X[i] = X
-        self._Y[i] = Y
+        self._XY[0, i] = X
+        self._XY[1, i] = Y
         self._Z[i] = Z
         self._T[i] = t
-        self._F[i] = fit
+        self._F[i] = 1.0 if fit else 0.0
         self._i = (i + 1) % CAPACITY
 
     def _forget_near(self, X, Y, Z, b, den, tol):
@@ -201,10 +201,9 @@ class SeabedEstimator:
         with a confirmed new point (the seabed changed there)."""
         fit = self.fit
         w = self.p.outlier_window
-        dx = self._X - X
-        dy = self._Y - Y
+        dx, dy = self._XY[0] - X, self._XY[1] - Y
         ds = dx * fit.cpsi + dy * fit.spsi
-        near = (np.abs(ds) <= w) & (np.abs(-dx * fit.spsi + dy * fit.cpsi) <= w)
+        near = (np.abs(ds) <= w) & (np.abs(dy * fit.cpsi - dx * fit.spsi) <= w)
         bad = near & (np.abs(self._Z - Z - b * ds) / den > tol)
         self._T[bad] = -np.inf
 
@@ -257,40 +256,43 @@ class SeabedEstimator:
         ``None`` (and ``self.fit`` unchanged) when too few points support it."""
         p = self.p
         cp, sp = math.cos(psi), math.sin(psi)
-        s, c, w, r, tmp, m, m2 = self._s, self._c, self._w, self._r, self._tmp, self._mask, self._mask2
-        # along / across track of every stored point
-        np.subtract(self._X, x, out=tmp)
-        np.multiply(tmp, cp, out=s)
-        np.multiply(tmp, -sp, out=c)
-        np.subtract(self._Y, y, out=tmp)
-        s += tmp * sp
-        c += tmp * cp
-        # window: along-track span and age (an empty slot has age +inf)
-        np.subtract(t, self._T, out=r)                           # r = age for now
+        W, d, m, m2 = self._W, self._d, self._mask, self._mask2
+        # along / across track of every stored point: rotate (X - x, Y - y) by -psi
+        np.subtract(self._XY, ((x,), (y,)), out=d)
+        np.matmul(((cp, sp), (-sp, cp)), d, out=W[0:2])
+        s = W[0]
+        # window: along-track span, age (an empty slot has T = -inf), fit points only
         np.greater_equal(s, -p.fit_behind, out=m)
         np.less_equal(s, p.fit_ahead, out=m2)
         m &= m2
-        np.less_equal(r, p.fit_memory, out=m2)
+        np.greater_equal(self._T, t - p.fit_memory, out=m2)
         m &= m2
-        m &= self._F
-        idx = np.flatnonzero(m)
-        if idx.size < MIN_POINTS:
+        np.greater(self._F, 0.5, out=m2)
+        m &= m2
+        idx = m.nonzero()[0]
+        n = idx.size
+        if n < MIN_POINTS:
             return None
-        sj = s[idx] / S_SCALE
-        cj = c[idx]
-        zj = self._Z[idx]
-        age = r[idx]
-        w0 = np.exp(-age / p.fit_age_tau - (cj / p.fit_cross) ** 2)
-        coef = None
-        rw = w0
-        k_h = HUBER_K * p.outlier_sigma
-        for _ in range(2):
-            coef = _wls(sj, cj, zj, rw)
-            res = np.abs(zj - (coef[0] + sj * (coef[1] + coef[2] * sj) + coef[3] * cj))
-            rw = w0 * np.minimum(1.0, k_h / np.maximum(res, 1e-12))
-        coef = _wls(sj, cj, zj, rw)
-        a0, a1, a2, a3 = coef
-        a1, a2 = a1 / S_SCALE, a2 / (S_SCALE * S_SCALE)
+        sj, cj, zj, tj, _ = W[:, idx]
+        B = self._B[:, :n]
+        np.multiply(sj, 1.0 / S_SCALE, out=B[1])
+        np.multiply(B[1], B[1], out=B[2])
+        B[3] = cj
+        # (E2) weights: age and distance across the track
+        e = (tj - t) * (1.0 / p.fit_age_tau)
+        e -= cj * cj * (1.0 / (p.fit_cross * p.fit_cross))
+        w0 = np.exp(e, out=e)
+        try:
+            coef = self._wls(B, zj, w0)
+            # one Huber reweighting (scale outlier_sigma) of the residuals
+            res = np.abs(zj - np.dot(coef, B))
+            np.maximum(res, 1e-12, out=res)
+            coef = self._wls(B, zj, w0 * np.minimum(1.0, (HUBER_K * p.outlier_sigma) / res))
+        except np.linalg.LinAlgError:     # the points do not determine the fit (all weights ~0)
+            return None
+        a0 = float(coef[0])
+        a1 = float(coef[1]) / S_SCALE
+        a2 = float(coef[2]) / (S_SCALE * S_SCALE)
         zmin, zmax = float(zj.min()), float(zj.max())
         if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
                 or not zmin - PLAUSIBLE_DEPTH <= a0 <= zmax + PLAUSIBLE_DEPTH:
@@ -300,11 +302,19 @@ class SeabedEstimator:
             self.fit = None
             self.restarts += 1
             return None
-        s_used = sj * S_SCALE
-        fit = SeabedFit(x, y, cp, sp, float(a0), float(a1), float(a2), float(a3), float(s_used.min()), float(s_used.max()), int(idx.size),
-                        float(age.min()))
+        fit = SeabedFit(x, y, cp, sp, a0, a1, a2, float(coef[3]), float(sj.min()), float(sj.max()),
+                        n, t - float(tj.max()))
         self.fit = fit
         return fit
+
+    def _wls(self, B, z, w):
+        """Weighted least squares of ``z = b B`` (columns ``[1, s, s^2, c]``)
+        with small ridge terms holding ``b2``, ``b3`` at 0 (normal equations)."""
+        Bw = B * w
+        M = Bw @ B.T
+        sw = M[0, 0]
+        M += self._ridge * (sw if sw > 0.0 else 1.0)
+        return _solve4(M.tolist(), (Bw @ z).tolist())
 
     def envelope(self, t: float, u: float, a1: float):
         """Eq (E4) over the stored points ahead, with the along/across-track
@@ -316,28 +326,34 @@ class SeabedEstimator:
         for an along-track speed ``v``; ``None`` when no stored point lies
         ahead within the horizon."""
         p = self.p
-        s, c, m, m2, tmp = self._s, self._c, self._mask, self._mask2, self._tmp
-        np.greater(s, 0.0, out=m)
-        np.less_equal(s, p.preview_horizon, out=m2)
+        W, m, m2 = self._W, self._mask, self._mask2
+        np.greater(W[0], 0.0, out=m)
+        np.less_equal(W[0], p.preview_horizon, out=m2)
         m &= m2
-        np.less_equal(np.abs(c, out=tmp), p.fit_cross, out=m2)
+        np.greater_equal(self._T, t - p.fit_memory, out=m2)
         m &= m2
-        np.subtract(t, self._T, out=tmp)
-        np.less_equal(tmp, p.fit_memory, out=m2)
-        m &= m2
-        idx = np.flatnonzero(m)
+        idx = m.nonzero()[0]
         if not idx.size:
             return None
-        sj = s[idx]
+        sj, cj, zj, _, fj = W[:, idx]
         radius, s_arc, rise_arc, tg = self._climb_geometry(u, a1)
-        on_arc = sj < s_arc
-        rise = np.where(on_arc, radius - np.sqrt(np.maximum(radius * radius - sj * sj, 0.0)),
-                        rise_arc + (sj - s_arc) * tg)
+        # f(s) on the arc and on the line; (E4) with the path's slope a1 removed
+        rise = np.minimum(sj, s_arc)
+        rise *= rise
+        np.subtract(radius * radius, rise, out=rise)
+        np.sqrt(rise, out=rise)
+        np.subtract(radius, rise, out=rise)
+        rise += np.maximum(sj - s_arc, 0.0) * tg
+        v = zj - a1 * sj
+        v += rise
         # a point the fit accepted lies within its noise of the fit: it binds the
         # envelope only when it is more than ENVELOPE_NOISE sigma shallower than
-        # the path (a feature the fit cannot follow); an obstacle point binds at once
-        v = self._Z[idx] - a1 * sj + rise + np.where(self._F[idx], ENVELOPE_NOISE * p.outlier_sigma, 0.0)
-        j = int(np.argmin(v))
+        # the path (a feature the fit cannot follow); an obstacle point binds at
+        # once; points further across the track than fit_cross do not count
+        v += fj * (ENVELOPE_NOISE * p.outlier_sigma) + (np.abs(cj) > p.fit_cross) * 1e9
+        j = int(v.argmin())
+        if v[j] >= 1e8:
+            return None
         sb = float(sj[j])
         fprime = sb / math.sqrt(radius * radius - sb * sb) if sb < s_arc else tg
         return float(v[j]), fprime
@@ -355,22 +371,29 @@ class SeabedEstimator:
         return radius, radius * math.sin(g), radius * (1.0 - math.cos(g)), math.tan(g)
 
 
-def _wls(s, c, z, w):
-    """Weighted least squares of ``z = b0 + b1 s + b2 s^2 + b3 c`` with small
-    ridge terms on ``b2``, ``b3`` (normal equations, 4 x 4)."""
-    ws = w * s
-    wss = ws * s
-    wc = w * c
-    sw, s1, s2 = w.sum(), ws.sum(), wss.sum()
-    s3, s4 = (wss * s).sum(), (wss * s * s).sum()
-    c1, cs, css, cc = wc.sum(), (wc * s).sum(), (wc * s * s).sum(), (wc * c).sum()
-    scale = sw if sw > 0 else 1.0
-    M = np.array([[sw, s1, s2, c1],
-                  [s1, s2, s3, cs],
-                  [s2, s3, s4, css],
-                  [c1, cs, css, cc]])
-    M[2, 2] += RIDGE_CURVATURE * scale
-    M[3, 3] += RIDGE_CROSS * scale
-    M[1, 1] += 1e-9 * scale
-    rhs = np.array([(w * z).sum(), (ws * z).sum(), (wss * z).sum(), (wc * z).sum()])
-    return np.linalg.solve(M, rhs)
+def _solve4(M, b):
+    """``x`` with ``M x = b`` for a symmetric positive definite 4 x 4 ``M``
+    (nested lists): Gaussian elimination, which needs no pivoting on such a
+    matrix, written out; four times cheaper than ``numpy.linalg.solve`` on a
+    system this small. Raises ``LinAlgError`` on a non-positive pivot."""
+    (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23), (a30, a31, a32, a33) = M
+    b0, b1, b2, b3 = b
+    if a00 <= 0.0:
+        raise np.linalg.LinAlgError("normal equations are not positive definite")
+    f = a10 / a00; a11 -= f * a01; a12 -= f * a02; a13 -= f * a03; b1 -= f * b0  # noqa: E702
+    f = a20 / a00; a21 -= f * a01; a22 -= f * a02; a23 -= f * a03; b2 -= f * b0  # noqa: E702
+    f = a30 / a00; a31 -= f * a01; a32 -= f * a02; a33 -= f * a03; b3 -= f * b0  # noqa: E702
+    if a11 <= 0.0:
+        raise np.linalg.LinAlgError("normal equations are not positive definite")
+    f = a21 / a11; a22 -= f * a12; a23 -= f * a13; b2 -= f * b1  # noqa: E702
+    f = a31 / a11; a32 -= f * a12; a33 -= f * a13; b3 -= f * b1  # noqa: E702
+    if a22 <= 0.0:
+        raise np.linalg.LinAlgError("normal equations are not positive definite")
+    f = a32 / a22; a33 -= f * a23; b3 -= f * b2  # noqa: E702
+    if a33 <= 0.0:
+        raise np.linalg.LinAlgError("normal equations are not positive definite")
+    x3 = b3 / a33
+    x2 = (b2 - a23 * x3) / a22
+    x1 = (b1 - a12 * x2 - a13 * x3) / a11
+    x0 = (b0 - a01 * x1 - a02 * x2 - a03 * x3) / a00
+    return x0, x1, x2, x3

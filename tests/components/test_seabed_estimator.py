@@ -172,7 +172,7 @@ def test_memory_is_bounded_and_the_work_arrays_are_reused():
     sb = PlaneSeabed(100.0, 0.02, 0.0)
     outs, ext = fly(sb, straight(2000))
     est = ext._est
-    assert est._X.shape == (CAPACITY,) and est._s.shape == (CAPACITY,)
+    assert est._W.shape == (5, CAPACITY) and est._B.shape == (4, CAPACITY)
     x, y, z, *_ = straight(2000)[-1]
     assert outs[-1].z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
 
@@ -210,3 +210,15 @@ def test_paper_method_ignores_position_and_heading():
     assert a == b
     assert a.z_seabed == pytest.approx(100.0) and a.seabed_curvature == 0.0
     assert np.isclose(a.seabed_slope, a.delta_h / (2.0 * p.T))
+
+
+def test_the_small_solver_equals_numpy_and_refuses_a_singular_system():
+    from components.seabed_estimator import _solve4
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a = rng.normal(size=(12, 4))
+        m = a.T @ a + 1e-3 * np.eye(4)
+        b = rng.normal(size=4)
+        assert np.allclose(_solve4(m.tolist(), b.tolist()), np.linalg.solve(m, b), rtol=1e-9, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        _solve4(np.zeros((4, 4)).tolist(), [1.0, 0.0, 0.0, 0.0])
