@@ -29,8 +29,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from components._params import ParameterError, check_finite, check_range, param
-from components.seabed import Seabed
+from ._params import ParameterError, check_finite, check_range, param
+from .seabed import Seabed
 
 __all__ = ["SounderParams", "SounderReading", "SounderArray", "beam_direction",
            "VERTICAL_SNAP"]

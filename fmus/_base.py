@@ -52,7 +52,15 @@ from typing import Any, Callable, Dict, Iterable, List, Mapping, NamedTuple, Opt
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from components._params import ParameterError, fields_with_meta
+if __package__:   # source tree: fmus._base
+    from components._params import ParameterError, fields_with_meta
+else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physics package
+    from tfcosim_components._params import ParameterError, fields_with_meta
+
+#: name of the physics package inside the FMUs' resources/ (``components`` in the
+#: source tree); a name of its own so that it never shadows, or is shadowed by, a
+#: ``components`` package of the host or of another FMU in the same interpreter
+BUNDLED_PACKAGE = "tfcosim_components"
 
 __all__ = ["Var", "REAL", "INTEGER", "BOOLEAN", "STRING", "INPUT", "OUTPUT", "PARAMETER",
            "input_var", "output_var", "parameter_var", "parameters_from", "outputs_from",
@@ -211,21 +219,21 @@ def dataclass_from(cls: type, values: Mapping[str, Any]):
 
 
 def prefer_bundled_components(resources_dir: str) -> None:
-    """Put ``<resources_dir>/components`` first on the search path of the
-    already imported ``components`` package.
+    """Put ``<resources_dir>/tfcosim_components`` first on the search path of
+    the already imported bundled physics package (:data:`BUNDLED_PACKAGE`).
 
-    All FMUs of a host process share one interpreter, so ``components`` is
+    All FMUs of a host process share one interpreter, so the package is
     imported once, from the first FMU's ``resources/``. Hosts such as
     ``fmpy.simulate_fmu`` delete that folder after the run; the next FMU
     would then fail to import a submodule it needs. Modules already imported
     stay in memory; anything imported later comes from this FMU's copy.
     """
-    pkg = sys.modules.get("components")
-    bundled = os.path.join(resources_dir, "components")
+    pkg = sys.modules.get(BUNDLED_PACKAGE)
+    bundled = os.path.join(resources_dir, BUNDLED_PACKAGE)
     if pkg is not None and os.path.isdir(bundled):
         paths = getattr(pkg, "__path__", None)
         if paths is not None and not isinstance(paths, list):
-            return   # a namespace package (``components`` without __init__ on the host path): leave it
+            return   # a namespace package: leave it
         if paths is not None and (not paths or paths[0] != bundled):
             try:
                 paths.remove(bundled)

@@ -18,7 +18,10 @@ else:             # inside the FMU: resources/ is on sys.path
                                   input_var, outputs_from, parameters_from, variable_table)
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
-from components import vehicle
+if __package__:
+    from components import vehicle
+else:             # bundled under a name no other FMU uses (tfcosim.build)
+    from tfcosim_components import vehicle
 
 _NONE = ()   # no direct feedthrough
 

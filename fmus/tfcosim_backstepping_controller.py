@@ -33,7 +33,10 @@ else:             # inside the FMU: resources/ is on sys.path
                                   input_var, outputs_from, parameters_from, variable_table)
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
-from components import controller, vehicle
+if __package__:
+    from components import controller, vehicle
+else:             # bundled under a name no other FMU uses (tfcosim.build)
+    from tfcosim_components import controller, vehicle
 
 _DEPTH = ("z_d", "z", "theta", "q", "u", "w", "z_d_rate")
 

@@ -24,8 +24,12 @@ else:             # inside the FMU: resources/ is on sys.path
                                   parameters_from, variable_table)
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
-from components import seabed, sounders
-from components._params import ParameterError
+if __package__:
+    from components import seabed, sounders
+    from components._params import ParameterError
+else:             # bundled under a name no other FMU uses (tfcosim.build)
+    from tfcosim_components import seabed, sounders
+    from tfcosim_components._params import ParameterError
 
 _POSE = ("x", "y", "z", "theta", "psi")
 

@@ -27,7 +27,10 @@ else:             # inside the FMU: resources/ is on sys.path
                                   variable_table)
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
-from components import extractor
+if __package__:
+    from components import extractor
+else:             # bundled under a name no other FMU uses (tfcosim.build)
+    from tfcosim_components import extractor
 
 _BEAMS = ("d1", "d2", "d3", "valid1", "valid2", "valid3")
 _H = _BEAMS + ("theta",)

@@ -14,7 +14,7 @@ Layout of ``<ModelIdentifier>.fmu``::
     resources/slavemodule.txt                 name of the wrapper module
     resources/<wrapper module>.py             e.g. tfcosim_auv_dynamics.py
     resources/tfcosim_fmu_base.py             fmus/_base.py
-    resources/components/...                  the physics package
+    resources/tfcosim_components/...          the physics package (``components``)
     resources/pythonfmu/*.py                  pythonfmu's Python sources
     resources/<terrain files>                 SounderArray only, if given
 
@@ -112,7 +112,9 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
         f"resources/{BASE_MODULE}.py": (fmus_dir / "_base.py").read_bytes(),
         "resources/slavemodule.txt": module.encode(),
     }
-    files.update(_tree_files(Path(components.__file__).resolve().parent, "resources/components"))
+    # bundled under a name of its own (fmus/_base.py BUNDLED_PACKAGE): a host or another
+    # FMU may have a different package called ``components`` in the same interpreter
+    files.update(_tree_files(Path(components.__file__).resolve().parent, "resources/tfcosim_components"))
     pyfmu_dir = _installed_pythonfmu_dir(pythonfmu)
     for p in sorted(pyfmu_dir.glob("*.py")):
         files[f"resources/pythonfmu/{p.name}"] = p.read_bytes()

@@ -36,7 +36,8 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["MasterError", "FmuCallError", "RunOutcome", "Master", "COUPLINGS", "live_instances"]
+__all__ = ["MasterError", "FmuCallError", "TerminateRequest", "RunOutcome", "InputTable", "Master",
+           "COUPLINGS", "live_instances"]
 
 COUPLINGS = ("gauss-seidel", "jacobi")
 _OK_OR_WARNING = 1
@@ -44,6 +45,7 @@ _OK_OR_WARNING = 1
 CHUNK = 250
 
 _live = set()
+_live_guids: Dict[int, str] = {}
 #: True once any pythonfmu-style FMU was instantiated in this process (see cli.entry)
 _loaded_fmus = False
 #: pythonfmu's own log line after a Python exception (the FMU's message precedes it)
@@ -110,18 +112,22 @@ def _check_pythonfmu(comp: str, path: Path, md) -> None:
                           f"but resources/{module}.py is missing")
 
 
-def _preimport_shared_modules() -> None:
-    """Import the host's pythonfmu and components before any pythonfmu FMU
-    runs: all FMUs share this interpreter, and a module first imported by an
-    FMU is registered from that FMU's temporary resources folder, which is
-    deleted when the FMU is freed (later imports or builds would then fail).
-    FMUs of this project bundle the same code, so sharing it is exact."""
-    for name in ("pythonfmu", "components.vehicle", "components.seabed", "components.sounders",
-                 "components.extractor", "components.controller"):
-        try:
-            __import__(name)
-        except Exception:  # noqa: BLE001 - a host without them uses each FMU's bundled copy
-            pass
+def _forget_modules_from(dirs) -> None:
+    """Unregister Python modules imported from FMU extraction folders that were
+    just deleted. Python FMUs (pythonfmu) import their bundled packages into
+    this process's interpreter; once the folder is gone, a later ``import``
+    of the same name (by the host or by the next FMU) would otherwise get the
+    stale module and fail on any submodule not yet loaded. Objects still
+    referring to those modules keep them alive."""
+    import os
+    import sys
+    roots = [os.path.realpath(str(d)).rstrip(os.sep) + os.sep for d in dirs]
+    if not roots:
+        return
+    for name, mod in list(sys.modules.items()):
+        f = getattr(mod, "__file__", None) or ""
+        if f and any(os.path.realpath(f).startswith(r) or f.startswith(r) for r in roots):
+            sys.modules.pop(name, None)
 
 
 def _mark_loaded() -> None:
@@ -155,18 +161,54 @@ class FmuCallError(RuntimeError):
         self.component, self.function, self.status, self.t = component, function, status, t
 
 
+class TerminateRequest(Exception):
+    """An FMU asked to end the simulation: ``fmi2DoStep`` returned discard and
+    ``fmi2GetBooleanStatus(fmi2Terminated)`` is true, with no error message."""
+
+    def __init__(self, component: str, t: float, last_successful: Optional[float]):
+        at = f"t={t:g} s"
+        if last_successful is not None and math.isfinite(last_successful) and last_successful != t:
+            at += f" (its last successful time {last_successful:g} s)"
+        super().__init__(f"{component} requested termination at {at}")
+        self.component, self.t, self.last_successful = component, t, last_successful
+
+
+@dataclass
+class InputTable:
+    """Time-varying inputs: ``time`` (non-decreasing; a repeated time is a
+    step, the later row holding the value after it) and ``columns``
+    ``(component, variable) -> values`` (numbers, or text for Strings and
+    Enumeration item names). Continuous Real inputs are interpolated linearly,
+    every other input is piecewise constant, both as ``fmpy.simulate_fmu``
+    applies its input table: the value at a step's start time is held over
+    the step, before the first row the first value, after the last row the
+    last value."""
+
+    time: np.ndarray
+    columns: Dict[Tuple[str, str], Sequence]
+    source: str = "input table"
+
+
 @dataclass
 class RunOutcome:
     time: np.ndarray                      #: (n_rows,) s
     data: Dict[str, np.ndarray]           #: "Component.variable" -> (n_rows,)
-    status: str = "ok"                    #: ok | failed | interrupted | stopped
+    status: str = "ok"                    #: ok | terminated | failed | interrupted | stopped
     reason: str = ""
     t_end: float = 0.0
     wall_time_s: float = 0.0
     columns: List[str] = field(default_factory=list)
 
 
+#: numeric value arrays of the hot loop (Enumeration values travel as Integer)
 _FMI_TYPES = ("Real", "Boolean", "Integer")
+#: the FMI 2.0 scalar types the master exchanges and records
+EXCHANGED_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+_STORE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+          "String": "String"}
+#: fmi2StatusKind values
+_FMI2_LAST_SUCCESSFUL_TIME, _FMI2_TERMINATED = 2, 3
+_FMI2_DISCARD, _FMI2_ERROR = 2, 3
 
 
 class _Comp:
@@ -176,32 +218,132 @@ class _Comp:
         self.name = name
 
 
-def _as_type(value, type_: str, where: str):
+def _enum_items(var) -> Dict[str, int]:
+    dt = getattr(var, "declaredType", None)
+    out = {}
+    for it in getattr(dt, "items", None) or []:
+        try:
+            out[it.name] = int(it.value)
+        except (TypeError, ValueError):
+            pass
+    return out
+
+
+def _as_type(value, type_: str, where: str, var=None):
+    """``value`` (a number, bool or text) as a value of FMI type ``type_``;
+    MasterError naming ``where`` and the value otherwise. An Enumeration takes
+    its integer value or an item name of ``var``'s declared type."""
     try:
         if type_ == "Real":
-            v = float(value)
-        elif type_ == "Integer":
-            if isinstance(value, str):
-                v = int(float(value)) if float(value).is_integer() else None
-            else:
-                v = int(value) if float(value).is_integer() else None
-            if v is None:
+            if isinstance(value, bool) or (isinstance(value, str) and not value.strip()):
                 raise ValueError
+            v = float(value)
+        elif type_ in ("Integer", "Enumeration"):
+            if type_ == "Enumeration" and isinstance(value, str) and value.strip() in _enum_items(var):
+                return _enum_items(var)[value.strip()]
+            if isinstance(value, bool):
+                raise ValueError
+            f = float(value)
+            if not f.is_integer() or abs(f) > 2**31 - 1:
+                raise ValueError
+            v = int(f)
+            items = _enum_items(var) if type_ == "Enumeration" else {}
+            if items and v not in items.values():
+                raise MasterError(f"{where}={value!r} is not an item of enumeration "
+                                  f"{var.declaredType.name} ({', '.join(items)})")
         elif type_ == "Boolean":
             if isinstance(value, str):
                 low = value.strip().lower()
                 if low not in ("true", "false", "1", "0"):
                     raise ValueError
                 v = low in ("true", "1")
-            else:
+            elif isinstance(value, (bool, int, np.bool_, np.integer)) and value in (0, 1):
                 v = bool(value)
+            elif isinstance(value, float) and value in (0.0, 1.0):
+                v = bool(value)
+            else:
+                raise ValueError
         elif type_ == "String":
-            v = str(value)
+            if not isinstance(value, str):
+                raise ValueError
+            v = value
         else:
             raise MasterError(f"{where}: unsupported type {type_}")
     except (TypeError, ValueError):
         raise MasterError(f"{where}={value!r} is not a valid {type_}") from None
     return v
+
+
+class _Slot:
+    """Source of an input-table column (stands in for an output variable)."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+
+def _string_getter(raw, Ys, off: int, n: int):
+    """fmi2GetString into ``Ys[off:off+n]`` (bytes copied out of the FMU's memory)."""
+    arr = (ctypes.c_char_p * n)()
+
+    def get(handle, vr, m, _ptr):
+        st = raw(handle, vr, m, arr)
+        if st <= _OK_OR_WARNING:
+            Ys[off:off + n] = [b if b is not None else b"" for b in arr]
+        return st
+    return get
+
+
+def _string_setter(raw, buf):
+    """fmi2SetString from the gathered bytes in ``buf``."""
+    arr = (ctypes.c_char_p * len(buf))()
+
+    def put(handle, vr, m, _ptr):
+        arr[:] = list(buf)
+        return raw(handle, vr, m, arr)
+    return put
+
+
+def _interpolate(t: np.ndarray, values: np.ndarray, times: np.ndarray, continuous: bool,
+                 after_event: bool) -> np.ndarray:
+    """Input-table values at ``times`` with fmpy's rules (fmpy.simulation.Input):
+    continuous Reals linear between rows, at a repeated time (a step) the
+    value after it when ``after_event``, before it otherwise; other inputs
+    piecewise constant (the last row at or before the time when
+    ``after_event``, the last one before it otherwise); the first value
+    before the table, the last after it."""
+    out = np.empty(len(times), dtype=values.dtype)
+    n = len(t)
+    for k, time in enumerate(times):
+        time = float(time)
+        if n < 2:
+            out[k] = values[0]
+            continue
+        i0 = int(np.searchsorted(t, time))
+        if i0 == 0:
+            out[k] = values[0]
+            continue
+        if i0 == n:
+            out[k] = values[-1]
+            continue
+        if not continuous:
+            i = i0 - 1
+            if after_event:
+                while i + 1 < n and (t[i + 1] < time or math.isclose(time, t[i + 1])):
+                    i += 1
+            out[k] = values[i]
+            continue
+        if math.isclose(time, t[i0]) and i0 < n - 1 and math.isclose(t[i0], t[i0 + 1]):
+            if after_event:
+                while i0 < n - 1 and math.isclose(t[i0], t[i0 + 1]):
+                    i0 += 1
+            out[k] = values[i0]
+            continue
+        i0 -= 1
+        t0, t1 = t[i0], t[i0 + 1]
+        w0 = (t1 - time) / (t1 - t0)
+        w1 = 1 - w0
+        out[k] = w0 * values[i0] + w1 * values[i0 + 1]
+    return out
 
 
 class Master:
@@ -219,11 +361,23 @@ class Master:
         Component name -> step (s), overriding the description.
     parameters : mapping, optional
         ``(component, variable) -> value`` applied after the description's.
+    order : sequence of str, optional
+        Execution order (every component once), replacing the data-flow
+        order derived from the declared dependencies.
+    inputs : InputTable, optional
+        Time-varying values for unconnected inputs.
+
+    The base step is, in this order: ``base_step``; the description's
+    (``osp:FixedStepAlgorithm``); the smallest component step
+    (``osp:StepSizeHint`` or ``step_sizes``); the FMUs' common
+    ``DefaultExperiment`` step size. Without any, or when the FMUs' default
+    steps differ, :class:`MasterError` asks for one.
     """
 
     def __init__(self, desc, coupling: str = "gauss-seidel", base_step: Optional[float] = None,
                  step_sizes: Optional[Mapping[str, float]] = None,
-                 parameters: Optional[Mapping[Tuple[str, str], object]] = None):
+                 parameters: Optional[Mapping[Tuple[str, str], object]] = None,
+                 order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None):
         from fmpy import read_model_description
 
         if coupling not in COUPLINGS:
@@ -231,6 +385,8 @@ class Master:
         self.desc = desc
         self.coupling = coupling
         self.log: List[str] = []
+        #: set-up findings that do not stop the run (e.g. suspicious declared dependencies)
+        self.warnings: List[str] = []
         self._log_records: List[Tuple[str, int, str]] = []   # (instance, status, text)
         comps = {}
         for cd in desc.components:
@@ -246,15 +402,24 @@ class Master:
                 raise MasterError(f"{cd.name}: cannot read FMU {c.fmu_path.name}: {e}") from None
             if c.md.coSimulation is None:
                 raise MasterError(f"{cd.name}: {c.fmu_path.name} does not support co-simulation")
+            if str(c.md.fmiVersion) != "2.0":
+                raise MasterError(f"{cd.name}: {c.fmu_path.name} is an FMI {c.md.fmiVersion} FMU "
+                                  "(only FMI 2.0 co-simulation FMUs are supported)")
             _check_pythonfmu(cd.name, c.fmu_path, c.md)
             c.vars = {v.name: v for v in c.md.modelVariables}
+            for v in c.md.modelVariables:
+                if v.causality in ("input", "output") and v.type not in EXCHANGED_TYPES:
+                    raise MasterError(f"{cd.name}.{v.name}: {v.type} {v.causality}s are not supported "
+                                      f"(only {', '.join(EXCHANGED_TYPES)})")
             c.step_decl = cd.step_size
             comps[cd.name] = c
         self.comps: Dict[str, _Comp] = comps
         self._resolve_steps(base_step, step_sizes or {})
+        self._check_capabilities()
         self._resolve_connections()
         self._resolve_parameters(parameters or {})
-        self._order = self._dataflow_order()
+        self._resolve_inputs(inputs)
+        self._order = self._dataflow_order(order)
 
     # ------------------------------------------------------------------ set-up
     def _resolve_steps(self, base_step, overrides):
@@ -267,13 +432,19 @@ class Master:
             if h is not None and not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
                 raise MasterError(f"{name}: step size {h!r} must be a positive finite number")
             steps[name] = h
-        base = base_step if base_step is not None else getattr(self.desc, "base_step", None)
+        base, source = base_step, "given"
+        if base is None and getattr(self.desc, "base_step", None) is not None:
+            base, source = self.desc.base_step, "system description (osp:FixedStepAlgorithm baseStepSize)"
         if base is None:
             known = [h for h in steps.values() if h is not None]
-            base = min(known) if known else 0.02
+            if known:
+                base, source = min(known), "smallest component step size"
+            else:
+                base, source = self._default_step(), "FMUs' DefaultExperiment stepSize"
         if not (isinstance(base, (int, float)) and math.isfinite(base) and base > 0):
             raise MasterError(f"base step {base!r} must be a positive finite number")
         self.base_step = float(base)
+        self.base_step_source = source
         for name, c in self.comps.items():
             h = steps[name] if steps[name] is not None else self.base_step
             ratio = Fraction(h / self.base_step).limit_denominator(1000)
@@ -282,6 +453,56 @@ class Master:
                                   f"{self.base_step:g} s (ratio {h / self.base_step:.6g})")
             c.ratio = int(ratio)
             c.step = c.ratio * self.base_step
+
+    @staticmethod
+    def _fmu_default_step(c) -> Optional[float]:
+        de = getattr(c.md, "defaultExperiment", None)
+        h = getattr(de, "stepSize", None) if de is not None else None
+        try:
+            h = float(h) if h is not None else None
+        except (TypeError, ValueError):
+            return None
+        return h if h is not None and math.isfinite(h) and h > 0 else None
+
+    def _default_step(self) -> float:
+        """The FMUs' common DefaultExperiment step size, or MasterError."""
+        defaults = {name: self._fmu_default_step(c) for name, c in self.comps.items()}
+        missing = [n for n, h in defaults.items() if h is None]
+        given = {n: h for n, h in defaults.items() if h is not None}
+        if not missing and given:
+            first = next(iter(given.values()))
+            if all(abs(h - first) <= 1e-12 * first for h in given.values()):
+                return first
+            listed = ", ".join(f"{n} {h:g} s" for n, h in given.items())
+            raise MasterError(f"no base step: the system gives none and the FMUs' default step sizes "
+                              f"differ ({listed}); give one (tfcosim simulate --step H)")
+        raise MasterError("no base step: the system gives none (osp:FixedStepAlgorithm baseStepSize) and "
+                          f"{'the FMUs state' if not given else ', '.join(missing) + ' state'} no default "
+                          "step size; give one (tfcosim simulate --step H)")
+
+    def _check_capabilities(self):
+        """Refuse a schedule an FMU's co-simulation capability flags exclude."""
+        self.capabilities = {}
+        by_guid: Dict[str, List[str]] = {}
+        for name, c in self.comps.items():
+            cs = c.md.coSimulation
+            flags = {"canHandleVariableCommunicationStepSize": bool(cs.canHandleVariableCommunicationStepSize),
+                     "canBeInstantiatedOnlyOncePerProcess": bool(cs.canBeInstantiatedOnlyOncePerProcess),
+                     "canGetAndSetFMUstate": bool(cs.canGetAndSetFMUstate)}
+            self.capabilities[name] = flags
+            default = self._fmu_default_step(c)
+            if not flags["canHandleVariableCommunicationStepSize"] and default is not None \
+                    and abs(c.step - default) > 1e-9 * default:
+                raise MasterError(f"{name}: {c.fmu_path.name} cannot handle a variable communication step "
+                                  f"size (canHandleVariableCommunicationStepSize=false) and runs at its "
+                                  f"default step {default:g} s only; this schedule steps it every {c.step:g} s")
+            if flags["canBeInstantiatedOnlyOncePerProcess"]:
+                by_guid.setdefault(c.md.guid, []).append(name)
+        for guid, names in by_guid.items():
+            if len(names) > 1:
+                fmu = self.comps[names[0]].fmu_path.name
+                raise MasterError(f"{', '.join(names)} are instances of {fmu}, which can be instantiated "
+                                  f"only once per process (canBeInstantiatedOnlyOncePerProcess=true)")
 
     def _var(self, comp: str, name: str, what: str):
         c = self.comps.get(comp)
@@ -315,8 +536,13 @@ class Master:
                 raise MasterError(f"{where}: {cn.end_element}.{dv.name} is not an input ({dv.causality})")
             if sv.type != dv.type:
                 raise MasterError(f"{where}: type mismatch {sv.type} -> {dv.type}")
-            if sv.type not in _FMI_TYPES:
+            if sv.type not in EXCHANGED_TYPES:
                 raise MasterError(f"{where}: {sv.type} connections are not supported")
+            if sv.type == "Enumeration":
+                si, di = _enum_items(sv), _enum_items(dv)
+                if si and di and si != di:
+                    raise MasterError(f"{where}: enumeration {sv.declaredType.name} does not match "
+                                      f"{dv.declaredType.name} (different items)")
             su, du = self._unit(sv), self._unit(dv)
             if su and du and su != du:
                 raise MasterError(f"{where}: unit mismatch {su!r} -> {du!r}")
@@ -333,35 +559,109 @@ class Master:
             if v.causality not in ("parameter", "input") or v.variability == "constant":
                 raise MasterError(f"parameter {comp}.{name}: variable has causality {v.causality!r} "
                                   f"and cannot be set")
-            values[(comp, name)] = (v, _as_type(value, v.type, f"{comp}.{name}"))
+            values[(comp, name)] = (v, _as_type(value, v.type, f"{comp}.{name}", v))
         self.param_values = values
 
-    def _dataflow_order(self) -> List[str]:
+    def _resolve_inputs(self, table: Optional[InputTable]):
+        """Check an input table against the FMUs: known, unconnected inputs,
+        values of the input's type; store it as typed columns."""
+        self.input_table = None
+        if table is None or not table.columns:
+            return
+        t = np.asarray(table.time, float)
+        if t.ndim != 1 or not len(t) or not np.isfinite(t).all():
+            raise MasterError(f"{table.source}: time must be a non-empty column of finite numbers")
+        bad = np.flatnonzero(np.diff(t) < 0)
+        if len(bad):
+            raise MasterError(f"{table.source}: time decreases from {t[bad[0]]:g} to {t[bad[0] + 1]:g} s "
+                              f"(row {bad[0] + 2})")
+        driven = {(d, dv.name): f"{s}.{sv.name}" for s, sv, d, dv in self.links}
+        cols = {}
+        for (comp, name), values in table.columns.items():
+            where = f"{table.source}: column {comp}.{name}"
+            v = self._var(comp, name, where)
+            if v.causality != "input":
+                raise MasterError(f"{where}: variable has causality {v.causality!r}, not input")
+            if (comp, name) in driven:
+                raise MasterError(f"{where}: input is already connected from {driven[(comp, name)]}")
+            if len(values) != len(t):
+                raise MasterError(f"{where}: {len(values)} values for {len(t)} times")
+            typed = []
+            for k, x in enumerate(values):
+                try:
+                    typed.append(_as_type(x, v.type, f"{where} row {k + 2}: value", v))
+                except MasterError as e:
+                    raise MasterError(str(e)) from None
+            if v.type == "Real":
+                arr = np.asarray(typed, float)
+                if not np.isfinite(arr).all():
+                    raise MasterError(f"{where}: non-finite value in row {int(np.flatnonzero(~np.isfinite(arr))[0]) + 2}")
+            elif v.type == "String":
+                arr = np.array([x.encode("utf-8") for x in typed], dtype=object)
+            else:
+                arr = np.asarray(typed, np.int32)
+            cols[(comp, name)] = (v, arr, v.type == "Real" and v.variability not in ("discrete", "tunable"))
+        self.input_table = (t, cols)
+
+    def _dataflow_order(self, user_order: Optional[Sequence[str]] = None) -> List[str]:
         """Topological order over connections into inputs with direct feedthrough.
 
         An input that no output of its component depends on (ModelStructure
         dependencies) does not constrain the order: this breaks the loop at the
-        vehicle, whose outputs are states.
+        vehicle, whose outputs are states. Declared dependencies that look
+        inconsistent (an output depending on a parameter or another
+        parameter or another non-input, which FMI 2.0 co-simulation
+        dependencies do not list) are reported in :attr:`warnings`. ``user_order`` replaces the derived order (a warning
+        names each connection it makes lag).
         """
         names = list(self.comps)
         feeds = {}
+        connected_in = {d: set() for d in names}
+        connected_out = {s: set() for s in names}
+        for s, sv, d, dv in self.links:
+            connected_in[d].add(dv.name)
+            connected_out[s].add(sv.name)
         for name, c in self.comps.items():
-            idx_to_var = {i + 1: v for i, v in enumerate(c.md.modelVariables)}
             direct = set()
             for out in c.md.outputs:
                 deps = out.dependencies
                 if deps is None:  # unknown: depends on everything
                     direct |= {v.name for v in c.md.modelVariables if v.causality == "input"}
-                else:
-                    direct |= {d.name for d in deps if d.causality == "input"}
+                    continue
+                direct |= {d.name for d in deps if d.causality == "input"}
+                odd = [d.name for d in deps if d.causality not in ("input", "independent")
+                       and d.variability != "continuous"]
+                if odd and out.variable.name in connected_out[name]:
+                    self.warnings.append(
+                        f"{name}.{out.variable.name} declares dependencies on {', '.join(odd)} (not inputs; "
+                        f"FMI 2.0 dependencies list inputs): the data-flow order may be wrong "
+                        f"(state one with tfcosim simulate --order)")
             feeds[name] = direct
-            del idx_to_var
         edges = {n: set() for n in names}
         indeg = {n: 0 for n in names}
         for s, sv, d, dv in self.links:
             if s != d and dv.name in feeds[d] and d not in edges[s]:
                 edges[s].add(d)
                 indeg[d] += 1
+        if user_order is not None:
+            user_order = list(user_order)
+            unknown = [n for n in user_order if n not in self.comps]
+            if unknown:
+                raise MasterError(f"order: unknown component {unknown[0]!r} (components: {', '.join(names)})")
+            if sorted(user_order) != sorted(names):
+                missing = [n for n in names if n not in user_order]
+                twice = sorted({n for n in user_order if user_order.count(n) > 1})
+                raise MasterError(f"order: must name every component once ("
+                                  + (f"missing {', '.join(missing)}" if missing else f"repeated {', '.join(twice)}")
+                                  + ")")
+            pos = {n: i for i, n in enumerate(user_order)}
+            for s in names:
+                for d in sorted(edges[s]):
+                    if pos[d] < pos[s]:
+                        self.warnings.append(f"order: {d} runs before {s} although it has a direct "
+                                             f"feedthrough from it (one step of delay in gauss-seidel)")
+            self.order_source = "given"
+            return user_order
         order, ready = [], [n for n in names if indeg[n] == 0]
         while ready:
             n = ready.pop(0)
@@ -373,12 +673,27 @@ class Master:
                         ready.append(m)
         if len(order) != len(names):
             loop = [n for n in names if n not in order]
-            raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)}")
+            raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
+                              "(state an order to break it)")
+        self.order_source = "data flow (declared dependencies)"
         return order
 
     @property
     def order(self) -> List[str]:
         return list(self._order)
+
+    def schedule(self) -> Dict[str, object]:
+        """The plan as plain data (for summaries): base step and where it came
+        from, coupling, execution order, each component's step, ratio, FMU and
+        capability flags, and the set-up warnings."""
+        return {
+            "base_step_s": self.base_step, "base_step_source": self.base_step_source,
+            "coupling": self.coupling, "order": list(self._order), "order_source": self.order_source,
+            "components": {name: {"fmu": self.comps[name].fmu_path.name, "step_s": self.comps[name].step,
+                                  "ratio": self.comps[name].ratio, **self.capabilities[name]}
+                           for name in self._order},
+            "warnings": list(self.warnings),
+        }
 
     # -------------------------------------------------------------- FMU life
     def _instantiate(self):
@@ -411,11 +726,13 @@ class Master:
         if getattr(self, "_reset_ready", False):
             self._reset_ready = False
             return                      # instances kept alive and reset by the previous run
-        _preimport_shared_modules()
         self._callbacks = cb
         self._unzipped = []
         for name in self._order:
             c = self.comps[name]
+            if self.capabilities[name]["canBeInstantiatedOnlyOncePerProcess"] and c.md.guid in _live_guids.values():
+                raise MasterError(f"{name}: {c.fmu_path.name} can be instantiated only once per process "
+                                  "(canBeInstantiatedOnlyOncePerProcess=true) and another instance is alive")
             unzip = extract(str(c.fmu_path))
             self._unzipped.append(unzip)
             try:
@@ -429,6 +746,7 @@ class Master:
                                   + (f": {log}" if log else "")) from None
             c.alive = True
             _live.add(id(c))
+            _live_guids[id(c)] = c.md.guid
             _mark_loaded()
 
     def _free(self):
@@ -444,9 +762,11 @@ class Master:
                     pass
                 c.alive = False
                 _live.discard(id(c))
+                _live_guids.pop(id(c), None)
         import shutil
         for d in getattr(self, "_unzipped", []):
             shutil.rmtree(d, ignore_errors=True)
+        _forget_modules_from(getattr(self, "_unzipped", []))
         self._unzipped = []
 
     def _reset_all(self) -> None:
@@ -490,61 +810,120 @@ class Master:
 
     def _check(self, c, fn: str, status: int, t: float):
         if status > _OK_OR_WARNING:
+            if fn == "fmi2DoStep" and status == _FMI2_DISCARD:
+                self._raise_if_terminate_request(c, t)
             raise FmuCallError(c.name, fn, status, t, self._last_log(c.name))
+
+    def _raise_if_terminate_request(self, c, t: float) -> None:
+        """A discarded step is a terminate request when the FMU says so
+        (fmi2GetBooleanStatus(fmi2Terminated) true) and its last message does
+        not have error status: the pythonfmu 0.7 runtime reports
+        fmi2Terminated after every discard, also after a failed step that it
+        explains with an error message (our FMUs do)."""
+        flag = ctypes.c_int(0)
+        try:
+            st = c.fmu.dll.fmi2GetBooleanStatus(c.handle, _FMI2_TERMINATED, ctypes.byref(flag))
+        except Exception:  # noqa: BLE001 - a binary without the function
+            return
+        if st > _OK_OR_WARNING or not flag.value:
+            return
+        mine = [status for inst, status, _text in self._log_records if inst == c.name]
+        if mine and mine[-1] >= _FMI2_ERROR:
+            return
+        last = ctypes.c_double(float("nan"))
+        try:
+            if c.fmu.dll.fmi2GetRealStatus(c.handle, _FMI2_LAST_SUCCESSFUL_TIME, ctypes.byref(last)) > _OK_OR_WARNING:
+                last.value = float("nan")
+        except Exception:  # noqa: BLE001
+            pass
+        raise TerminateRequest(c.name, t, last.value)
 
     # ----------------------------------------------------------- data layout
     def _layout(self):
-        """Flat output arrays, per-component vr arrays and input gathers."""
-        pos = {t: 0 for t in _FMI_TYPES}
+        """Flat value arrays, per-component vr arrays and input gathers.
+
+        ``Y[type]`` holds every output of that storage type (components in
+        data-flow order, outputs in modelDescription order), then one slot per
+        input-table column of that type. Real, Boolean and Integer (with
+        Enumeration) are numpy arrays the FMUs write into directly; Strings
+        are an object array of bytes, read and written through small
+        closures (only systems with String ports pay for them)."""
+        stores = _FMI_TYPES + ("String",)
+        pos = {t: 0 for t in stores}
         out_index = {}
         for name in self._order:
             c = self.comps[name]
             c.out = {}
-            for t in _FMI_TYPES:
-                vs = [v for v in c.md.modelVariables if v.causality == "output" and v.type == t]
+            for t in stores:
+                vs = [v for v in c.md.modelVariables if v.causality == "output" and _STORE[v.type] == t]
                 c.out[t] = (pos[t], vs)
                 for i, v in enumerate(vs):
                     out_index[(name, v.name)] = (t, pos[t] + i)
                 pos[t] += len(vs)
+        self._n_out = dict(pos)
+        self._out_index = out_index
+        # input-table slots: one per column, after the outputs
+        self._table_slots = {}
+        links = list(self.links)
+        if self.input_table is not None:
+            for (comp, name), (v, arr, cont) in self.input_table[1].items():
+                t = _STORE[v.type]
+                out_index[("<input>", f"{comp}.{name}")] = (t, pos[t])
+                self._table_slots[(comp, name)] = (t, pos[t])
+                pos[t] += 1
+                links.append(("<input>", _Slot(f"{comp}.{name}"), comp, v))
         self.Y = {"Real": np.zeros(pos["Real"]), "Boolean": np.zeros(pos["Boolean"], np.int32),
-                  "Integer": np.zeros(pos["Integer"], np.int32)}
+                  "Integer": np.zeros(pos["Integer"], np.int32),
+                  "String": np.array([b""] * pos["String"], dtype=object)}
         ctype = {"Real": ctypes.c_double, "Boolean": ctypes.c_int, "Integer": ctypes.c_int}
+        self._all_links = links
         for name in self._order:
             c = self.comps[name]
-            raw = c.fmu._functions if hasattr(c.fmu, "_functions") else None
-            get = {"Real": c.fmu.dll.fmi2GetReal, "Boolean": c.fmu.dll.fmi2GetBoolean,
-                   "Integer": c.fmu.dll.fmi2GetInteger}
-            put = {"Real": c.fmu.dll.fmi2SetReal, "Boolean": c.fmu.dll.fmi2SetBoolean,
-                   "Integer": c.fmu.dll.fmi2SetInteger}
-            del raw
+            dll = c.fmu.dll
             c.getters = []
-            for t in _FMI_TYPES:
+            for t in stores:
                 off, vs = c.out[t]
-                if vs:
-                    vr = (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs])
-                    ptr = ctypes.cast(self.Y[t].ctypes.data + off * self.Y[t].itemsize,
-                                      ctypes.POINTER(ctype[t]))
-                    c.getters.append((get[t], f"fmi2Get{t}", vr, len(vs), ptr))
+                if not vs:
+                    continue
+                vr = (ctypes.c_uint * len(vs))(*[v.valueReference for v in vs])
+                if t == "String":
+                    c.getters.append((_string_getter(dll.fmi2GetString, self.Y["String"], off, len(vs)),
+                                      "fmi2GetString", vr, len(vs), None))
+                    continue
+                ptr = ctypes.cast(self.Y[t].ctypes.data + off * self.Y[t].itemsize, ctypes.POINTER(ctype[t]))
+                c.getters.append((getattr(dll, f"fmi2Get{t}"), f"fmi2Get{t}", vr, len(vs), ptr))
             c.setters = []
-            for t in _FMI_TYPES:
-                links = [(s, sv, dv) for s, sv, d, dv in self.links if d == name and dv.type == t]
-                if links:
-                    idx = np.array([out_index[(s, sv.name)][1] for s, sv, dv in links], np.intp)
-                    buf = np.zeros(len(links), self.Y[t].dtype)
-                    vr = (ctypes.c_uint * len(links))(*[dv.valueReference for s, sv, dv in links])
-                    ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ctype[t]))
-                    c.setters.append((put[t], f"fmi2Set{t}", vr, len(links), ptr, self.Y[t], idx, buf))
+            for t in stores:
+                lk = [(s, sv, dv) for s, sv, d, dv in links if d == name and _STORE[dv.type] == t]
+                if not lk:
+                    continue
+                idx = np.array([out_index[(s, sv.name)][1] for s, sv, dv in lk], np.intp)
+                vr = (ctypes.c_uint * len(lk))(*[dv.valueReference for s, sv, dv in lk])
+                if t == "String":
+                    buf = np.array([b""] * len(lk), dtype=object)
+                    c.setters.append((_string_setter(dll.fmi2SetString, buf), "fmi2SetString", vr, len(lk),
+                                      None, self.Y[t], idx, buf))
+                    continue
+                buf = np.zeros(len(lk), self.Y[t].dtype)
+                ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ctype[t]))
+                c.setters.append((getattr(dll, f"fmi2Set{t}"), f"fmi2Set{t}", vr, len(lk), ptr,
+                                  self.Y[t], idx, buf))
             c.sources = {s for s, sv, d, dv in self.links if d == name}
-            c.doStep = c.fmu.dll.fmi2DoStep
+            c.doStep = dll.fmi2DoStep
             c.handle = c.fmu.component
         self._rec_columns = []
         for t in _FMI_TYPES:
             for name in self._order:
                 self._rec_columns += [f"{name}.{v.name}" for v in self.comps[name].out[t][1]]
+        self._str_columns = [f"{name}.{v.name}" for name in self._order
+                             for v in self.comps[name].out["String"][1]]
         # canonical column order: components in data-flow order, outputs in modelDescription order
         self.columns = [f"{name}.{v.name}" for name in self._order
                         for v in self.comps[name].md.modelVariables
-                        if v.causality == "output" and v.type in _FMI_TYPES]
+                        if v.causality == "output" and v.type in EXCHANGED_TYPES]
+        self.column_types = {f"{name}.{v.name}": v.type for name in self._order
+                             for v in self.comps[name].md.modelVariables
+                             if v.causality == "output" and v.type in EXCHANGED_TYPES}
 
     def _pull(self, c, t):
         for fn, label, vr, n, ptr in c.getters:
@@ -565,15 +944,64 @@ class Master:
             try:
                 if v.type == "Real":
                     fmu.setReal([v.valueReference], [value])
-                elif v.type == "Integer":
+                elif v.type in ("Integer", "Enumeration"):
                     fmu.setInteger([v.valueReference], [value])
                 elif v.type == "Boolean":
                     fmu.setBoolean([v.valueReference], [value])
                 else:
                     fmu.setString([v.valueReference], [value])
             except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
-                raise FmuCallError(comp, f"fmi2Set{v.type}({name}={value!r})", getattr(e, "status", 3), 0.0,
-                                   self._last_log(comp)) from None
+                raise FmuCallError(comp, f"fmi2Set{_STORE[v.type]}({name}={value!r})", getattr(e, "status", 3),
+                                   0.0, self._last_log(comp)) from None
+
+    def _table_feed_gs(self, n_ticks: int, start_time: float, dt: float):
+        """Gauss-seidel: the table values written before tick ``n`` -- for a
+        column feeding a component of ratio ``r``, the value at the start of
+        the step that component takes in tick ``n`` (``t_(n+1-r)``; held
+        between its steps)."""
+        t_tab, cols = self.input_table
+        n = np.arange(n_ticks)
+        by_ratio = {}
+        for key in cols:
+            by_ratio.setdefault(self.comps[key[0]].ratio, []).append(key)
+        per = {}
+        for r, keys in by_ratio.items():
+            starts = np.maximum((n + 1) // r * r - r, 0)      # step start of the last due tick <= n
+            uniq, inv = np.unique(starts, return_inverse=True)
+            times = start_time + uniq * dt
+            for key in keys:
+                v, arr, cont = cols[key]
+                st, slot = self._table_slots[key]
+                per.setdefault(st, []).append((slot, _interpolate(t_tab, arr, times, cont, True)[inv]))
+        out = []
+        for st, items in per.items():
+            items.sort(key=lambda x: x[0])
+            a = items[0][0]
+            mat = np.empty((n_ticks, len(items)), dtype=self.Y[st].dtype)
+            for j, (slot, vals) in enumerate(items):
+                mat[:, j] = vals
+            out.append((self.Y[st], a, a + len(items), mat))
+        return out
+
+    def _table_values(self, times: np.ndarray, after_event: bool):
+        """Per storage type: (first slot, (len(times), k) array) of the input
+        table at ``times`` for each column (k columns of that type)."""
+        t_tab, cols = self.input_table
+        per = {}
+        for key, (v, arr, cont) in cols.items():
+            st, slot = self._table_slots[key]
+            vals = _interpolate(t_tab, arr, times, continuous=cont, after_event=after_event)
+            per.setdefault(st, []).append((slot, vals))
+        out = []
+        for st, items in per.items():
+            items.sort(key=lambda x: x[0])
+            a = items[0][0]
+            mat = np.empty((len(times), len(items)), dtype=self.Y[st].dtype)
+            for j, (slot, vals) in enumerate(items):
+                assert slot == a + j
+                mat[:, j] = vals
+            out.append((self.Y[st], a, a + len(items), mat))
+        return out
 
     def _initialize(self, start_time: float, stop_time: float):
         for name in self._order:
@@ -588,6 +1016,9 @@ class Master:
                 raise FmuCallError(name, "fmi2EnterInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None
         self._layout()
+        if self.input_table is not None:     # inputs at the start time, as before an event
+            for Yt, a, b, V in self._table_values(np.array([start_time]), after_event=False):
+                Yt[a:b] = V[0]
         done = set()
         for name in self._order:
             c = self.comps[name]
@@ -624,16 +1055,34 @@ class Master:
             raise MasterError(f"stop time {stop_time:g} s is not a whole number of base steps ({dt:g} s)")
         wall0 = _time.perf_counter()
         status, reason, last_row = "ok", "", 0
-        rec = None
+        rec = rec_s = None
+        k0 = 0
         guard = self._sigint = _SigintGuard()   # Ctrl-C -> stop at the next chunk (see _SigintGuard)
         try:
             self._instantiate()
             self._initialize(start_time, stop_time)
-            nr, nb = len(self.Y["Real"]), len(self.Y["Boolean"])
-            rec = np.empty((n_ticks + 1, len(self._rec_columns)))
-            Yr, Yb, Yi = self.Y["Real"], self.Y["Boolean"], self.Y["Integer"]
-            rec[0, :nr], rec[0, nr:nr + nb], rec[0, nr + nb:] = Yr, Yb, Yi
+            gs = self.coupling == "gauss-seidel"
             comps = [self.comps[n] for n in self._order]
+            feed = ()
+            if self.input_table is not None:
+                k = np.arange(n_ticks)
+                if gs:   # tick n: a due component reads the table at its step's start time
+                    feed = self._table_feed_gs(n_ticks, start_time, dt)
+                else:    # end of tick n: the values a transfer hands on for steps from t_(n+1)
+                    feed = self._table_values(start_time + (k + 1) * dt, after_event=True)
+                for Yt, a, b, V in self._table_values(np.array([start_time]), after_event=True):
+                    Yt[a:b] = V[0]
+            no = self._n_out
+            nr, nb = no["Real"], no["Boolean"]
+            rec = np.empty((n_ticks + 1, len(self._rec_columns)))
+            Yr, Yb, Yi = self.Y["Real"][:nr], self.Y["Boolean"][:nb], self.Y["Integer"][:no["Integer"]]
+            rec[0, :nr], rec[0, nr:nr + nb], rec[0, nr + nb:] = Yr, Yb, Yi
+            ns = no["String"]
+            Ys = self.Y["String"][:ns]
+            rec_s = np.empty((n_ticks + 1, ns), dtype=object) if ns else None
+            if ns:
+                rec_s[0] = Ys
+            self._rec_s = rec_s
             plan = [(c, c.ratio, c.step, c.doStep, c.handle) for c in comps]
             bar = None
             if progress:
@@ -643,7 +1092,6 @@ class Master:
                                desc="co-simulation", mininterval=0.5)
                 except ImportError:  # pragma: no cover
                     bar = None
-            gs = self.coupling == "gauss-seidel"
             cycle, period = self._gs_cycle(comps)
             if not gs:
                 jac_ns0, jac_dns, jac_sets, jac_moves = self._jacobi_plan(comps, start_time, dt)
@@ -653,6 +1101,8 @@ class Master:
                 for n in range(n_ticks):
                     if gs:
                         n1 = n + 1
+                        for Yt, a, b, V in feed:
+                            Yt[a:b] = V[n]
                         # components due in this tick, in data-flow order, with
                         # their set/step/get calls resolved once (see _gs_cycle)
                         for c, r, h, step, hnd, setters, getters in cycle[n1 % period]:
@@ -694,6 +1144,8 @@ class Master:
                         for c, r, h, step, hnd in plan:
                             if n1 % r == 0:
                                 pull(c, start_time + n1 * dt)
+                        for Yt, a, b, V in feed:
+                            Yt[a:b] = V[n]
                         for L, buf, sel, Yt, src in jac_moves:
                             if n1 % L == 0:
                                 buf[sel] = Yt[src]
@@ -701,6 +1153,8 @@ class Master:
                     row[:nr] = Yr
                     row[nr:nr + nb] = Yb
                     row[nr + nb:] = Yi
+                    if ns:
+                        rec_s[n + 1] = Ys
                     last_row = n + 1
                     if last_row - k0 >= CHUNK or last_row == n_ticks:
                         stop = self._scan(rec, k0, last_row, start_time, monitor)
@@ -713,6 +1167,13 @@ class Master:
             finally:
                 if bar is not None:
                     bar.close()
+        except TerminateRequest as e:
+            # rows up to the requesting component's step start are consistent
+            last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
+            status, reason = "terminated", str(e)
+            stop = self._scan(rec, min(k0, last_row), last_row, start_time, monitor) if rec is not None else None
+            if stop is not None:
+                last_row, status, reason = stop
         except KeyboardInterrupt:
             status, reason = "interrupted", f"interrupted by the user at t={start_time + last_row * dt:g} s"
         except FmuCallError as e:
@@ -721,7 +1182,7 @@ class Master:
                 status, reason = "interrupted", f"interrupted by the user at t={start_time + last_row * dt:g} s"
         finally:
             guard.restore()
-            if keep_instances and status in ("ok", "stopped") and rec is not None:
+            if keep_instances and status in ("ok", "stopped", "terminated") and rec is not None:
                 for c in self.comps.values():
                     try:
                         c.fmu.terminate()
@@ -740,7 +1201,14 @@ class Master:
         else:
             time = start_time + np.arange(last_row + 1) * dt
             pos = {col: i for i, col in enumerate(self._rec_columns)}
-            data = {col: rec[:last_row + 1, pos[col]] for col in self.columns}
+            spos = {col: i for i, col in enumerate(self._str_columns)}
+            data = {}
+            for col in self.columns:
+                if col in spos:
+                    data[col] = np.array([b.decode("utf-8", "replace") for b in rec_s[:last_row + 1, spos[col]]],
+                                         dtype=object)
+                else:
+                    data[col] = rec[:last_row + 1, pos[col]]
         return RunOutcome(time=time, data=data, status=status, reason=reason,
                           t_end=float(time[-1]) if len(time) else start_time, wall_time_s=wall,
                           columns=list(self.columns))
@@ -752,23 +1220,26 @@ class Master:
         jac_sets, jac_moves = {}, []
         ct_of = {"Real": ctypes.c_double, "Boolean": ctypes.c_int,
                  "Integer": ctypes.c_int}
+        ratio = {name: cc.ratio for name, cc in self.comps.items()}
+        ratio["<input>"] = 1          # an input table is sampled at every base step
         for c in comps:
             jac_sets[c.name] = []
-            for ty in _FMI_TYPES:
-                lk = [(s, sv, dv) for s, sv, d, dv in self.links
-                      if d == c.name and dv.type == ty]
+            for ty in _FMI_TYPES + ("String",):
+                lk = [(s, sv, dv) for s, sv, d, dv in self._all_links
+                      if d == c.name and _STORE[dv.type] == ty]
                 if not lk:
                     continue
                 Yt = self.Y[ty]
-                src = np.array([self.comps[s].out[ty][0]
-                                + [v.name for v in self.comps[s].out[ty][1]].index(sv.name)
-                                for s, sv, dv in lk], np.intp)
+                src = np.array([self._out_index[(s, sv.name)][1] for s, sv, dv in lk], np.intp)
                 buf = Yt[src].copy()
                 vr = (ctypes.c_uint * len(lk))(*[dv.valueReference for s, sv, dv in lk])
-                ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ct_of[ty]))
-                fn = getattr(c.fmu.dll, f"fmi2Set{ty}")
+                if ty == "String":
+                    fn, ptr = _string_setter(c.fmu.dll.fmi2SetString, buf), None
+                else:
+                    fn = getattr(c.fmu.dll, f"fmi2Set{ty}")
+                    ptr = ctypes.cast(buf.ctypes.data, ctypes.POINTER(ct_of[ty]))
                 jac_sets[c.name].append((fn, f"fmi2Set{ty}", vr, len(lk), ptr, buf))
-                lcms = np.array([math.lcm(self.comps[s].ratio, c.ratio) for s, sv, dv in lk])
+                lcms = np.array([math.lcm(ratio[s], c.ratio) for s, sv, dv in lk])
                 for L in sorted(set(lcms.tolist())):
                     sel = np.flatnonzero(lcms == L)
                     jac_moves.append((L, buf, sel, Yt, src[sel]))

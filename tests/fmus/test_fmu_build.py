@@ -33,7 +33,7 @@ def test_archive_layout_is_deterministic_and_complete(fmu_paths, name):
     module = FMU_MODULES[name]
     for required in ("modelDescription.xml", f"binaries/linux64/{name}.so", "resources/slavemodule.txt",
                      f"resources/{module}.py", "resources/tfcosim_fmu_base.py",
-                     "resources/components/__init__.py", "resources/components/vehicle.py",
+                     "resources/tfcosim_components/__init__.py", "resources/tfcosim_components/vehicle.py",
                      "resources/pythonfmu/fmi2slave.py"):
         assert required in names
     assert zf.read("resources/slavemodule.txt").decode() == module
@@ -48,7 +48,7 @@ def test_guid_is_derived_from_the_content(fmu_paths):
         files = fmu_files(name)
         assert md.guid == fmu_guid(wrapper_class(name), files)
         changed = dict(files)
-        changed["resources/components/vehicle.py"] = files["resources/components/vehicle.py"] + b"\n"
+        changed["resources/tfcosim_components/vehicle.py"] = files["resources/tfcosim_components/vehicle.py"] + b"\n"
         assert fmu_guid(wrapper_class(name), changed) != md.guid
         guids[name] = md.guid
     assert len(set(guids.values())) == len(guids)

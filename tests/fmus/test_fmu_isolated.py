@@ -75,8 +75,9 @@ _SCRIPT = textwrap.dedent("""
             h = 0.5 if slow else dt
             fmus[name][0].doStep((k + 1) * dt - h, h)
             transfer(name)
-    import components, pythonfmu, tfcosim_fmu_base
-    print(json.dumps({"leaked": leaked, "components": components.__file__,
+    import tfcosim_components, pythonfmu, tfcosim_fmu_base
+    print(json.dumps({"leaked": leaked, "components": tfcosim_components.__file__,
+                      "host_components": "components" in sys.modules,
                       "base": tfcosim_fmu_base.__file__, "pythonfmu": pythonfmu.__file__,
                       "z_d0": z_d0, "z": get("AuvDynamics", "z"), "x": get("AuvDynamics", "x"),
                       "h": get("TerrainExtractor", "h")}))
@@ -104,6 +105,7 @@ def test_fmus_run_from_outside_the_repository_in_a_clean_interpreter(fmu_paths, 
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out["leaked"] == []                       # the project was not importable
+    assert out["host_components"] is False           # the FMUs never import a package named components
     for key in ("components", "base", "pythonfmu"):
         path = Path(out[key]).resolve()
         assert tmp_path.resolve() in path.parents, (key, path)

@@ -1,6 +1,7 @@
 """Mock FMU for failure tests: fails (do_step returns False) or outputs NaN
 from a configurable time on."""
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
 
 
 class MockFaulty(Fmi2Slave):
@@ -17,7 +18,7 @@ class MockFaulty(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if current_time + step_size > self.fail_at + 1e-12:
-            self.log("MockFaulty: deliberate failure")
+            self.log("MockFaulty: deliberate failure", Fmi2Status.error)
             return False
         self.y = float("nan") if current_time + step_size > self.nan_at + 1e-12 else current_time
         return True
