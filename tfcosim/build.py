@@ -99,6 +99,12 @@ def _installed_pythonfmu_dir(module) -> Path:
     return Path(module.__file__).resolve().parent
 
 
+def _components_dir(module) -> Path:
+    """The project's physics package folder (``components/`` beside ``tfcosim/``)."""
+    d = Path(__file__).resolve().parent.parent / "components"
+    return d if (d / "_params.py").is_file() else Path(module.__file__).resolve().parent
+
+
 def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
     """Every archive member except ``modelDescription.xml`` (arcname -> bytes)."""
     import components
@@ -114,7 +120,9 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
     }
     # bundled under a name of its own (fmus/_base.py BUNDLED_PACKAGE): a host or another
     # FMU may have a different package called ``components`` in the same interpreter
-    files.update(_tree_files(Path(components.__file__).resolve().parent, "resources/tfcosim_components"))
+    # (located beside this package, not through the module cache, which a Python FMU run in
+    # this process may have filled with a package of the same name)
+    files.update(_tree_files(_components_dir(components), "resources/tfcosim_components"))
     pyfmu_dir = _installed_pythonfmu_dir(pythonfmu)
     for p in sorted(pyfmu_dir.glob("*.py")):
         files[f"resources/pythonfmu/{p.name}"] = p.read_bytes()

@@ -130,6 +130,35 @@ def _forget_modules_from(dirs) -> None:
             sys.modules.pop(name, None)
 
 
+def _shadowed_packages(comp: str, path: Path) -> List[str]:
+    """Warnings for Python packages an FMU bundles in ``resources/`` under a
+    name this process has already imported from elsewhere (the host's own
+    packages, not another FMU's): the FMU would get the host's module. The
+    pythonfmu runtime package itself is the same API everywhere and is
+    skipped."""
+    import sys
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return []
+    tops = set()
+    for n in names:
+        parts = n.split("/")
+        if len(parts) >= 3 and parts[0] == "resources" and parts[2] == "__init__.py":
+            tops.add(parts[1])
+    out = []
+    for top in sorted(tops - {"pythonfmu"}):
+        mod = sys.modules.get(top)
+        where = getattr(mod, "__file__", None) if mod is not None else None
+        if where and "/resources/" not in where.replace("\\", "/"):
+            out.append(f"{comp}: {path.name} bundles a Python package {top!r}, but this process has already "
+                       f"imported a package of that name from {Path(where).parent}; the FMU will use that one "
+                       "(run it in a process that does not import it, e.g. tfcosim simulate)")
+    return out
+
+
 def _mark_loaded() -> None:
     global _loaded_fmus
     _loaded_fmus = True
@@ -406,6 +435,7 @@ class Master:
                 raise MasterError(f"{cd.name}: {c.fmu_path.name} is an FMI {c.md.fmiVersion} FMU "
                                   "(only FMI 2.0 co-simulation FMUs are supported)")
             _check_pythonfmu(cd.name, c.fmu_path, c.md)
+            self.warnings += _shadowed_packages(cd.name, c.fmu_path)
             c.vars = {v.name: v for v in c.md.modelVariables}
             for v in c.md.modelVariables:
                 if v.causality in ("input", "output") and v.type not in EXCHANGED_TYPES:
@@ -631,7 +661,7 @@ class Master:
                 direct |= {d.name for d in deps if d.causality == "input"}
                 odd = [d.name for d in deps if d.causality not in ("input", "independent")
                        and d.variability != "continuous"]
-                if odd and out.variable.name in connected_out[name]:
+                if odd and connected_in[name]:
                     self.warnings.append(
                         f"{name}.{out.variable.name} declares dependencies on {', '.join(odd)} (not inputs; "
                         f"FMI 2.0 dependencies list inputs): the data-flow order may be wrong "
