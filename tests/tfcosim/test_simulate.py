@@ -613,3 +613,39 @@ def test_bad_input_step_not_a_multiple_of_the_base(typed_ssp, capsys, tmp_path):
     assert _bad(capsys, tmp_path, typed_ssp, "--step", 0.15) == (
         "typed: step size 0.2 s is not an integer multiple of the base step 0.15 s (ratio 1.33333)")
     assert "is not a whole number of base steps" in _bad(capsys, tmp_path, typed_ssp, "--stop-time", 1.05)
+
+
+# ---------------------------------------------------------------- input tables
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+def test_slow_component_reads_the_table_at_its_step_start(test_fmus, tmp_path, capsys, coupling):
+    """stopper (0.5 s steps on a 0.1 s base) integrates 1 + u with u held over
+    each step at its start value: u = t gives y(0.5) = 0.5 (1 + 0) and
+    y(1.0) = y(0.5) + 0.5 (1 + 0.5)."""
+    ssp = make_ssp(tmp_path / "slow.ssp", [("stopper", test_fmus["SimStopper"], 0.5, [])],
+                   base_step=0.1, stop=1.0)
+    csv = tmp_path / "u.csv"
+    csv.write_text("time,stopper.u\n0,0\n10,10\n")
+    out = tmp_path / "run"
+    code, _, err = _simulate(capsys, ssp, "--input", csv, "--out", out, "--coupling", coupling,
+                             "--set", "stopper.stop_at=5", "--quiet")
+    assert code == 0, err
+    y = _floats(read_results_csv(out / "results.csv")["stopper.y"])
+    np.testing.assert_allclose(y[[0, 4, 5, 9, 10]], [0.0, 0.0, 0.5, 0.5, 1.25], rtol=0, atol=1e-12)
+
+
+def test_interpolation_equals_fmpys_input_rules():
+    """The master's table lookup against fmpy.simulation.Input.interpolate,
+    value for value: linear and piecewise constant, at, between, before and
+    after rows and at double rows, before and after the event."""
+    from fmpy.simulation import Input
+    from tfcosim.master import _interpolate
+    rng = np.random.default_rng(3)
+    t = np.array([0.0, 0.2, 0.2, 0.5, 0.9, 0.9, 1.3])
+    v = rng.normal(size=len(t))
+    times = np.concatenate([np.linspace(-0.1, 1.5, 33), t])
+    for continuous in (True, False):
+        for after in (True, False):
+            got = _interpolate(t, v, times, continuous=continuous, after_event=after)
+            ref = [float(Input.interpolate(x, t, v[None, :], discrete=not continuous, after_event=after)[0][0])
+                   for x in times]
+            np.testing.assert_array_equal(got, ref, err_msg=f"continuous={continuous} after={after}")
