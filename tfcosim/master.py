@@ -116,17 +116,30 @@ def _forget_modules_from(dirs) -> None:
     """Unregister Python modules imported from FMU extraction folders that were
     just deleted. Python FMUs (pythonfmu) import their bundled packages into
     this process's interpreter; once the folder is gone, a later ``import``
-    of the same name (by the host or by the next FMU) would otherwise get the
-    stale module and fail on any submodule not yet loaded. Objects still
-    referring to those modules keep them alive."""
+    of the same name (by the host, e.g. ``pythonfmu``'s builder, or by the
+    next FMU, e.g. another FMU's own ``components``) would otherwise get the
+    stale module. Objects still referring to those modules keep them alive.
+
+    Our own FMUs' modules (``tfcosim_*``: wrappers, ``tfcosim_fmu_base``,
+    ``tfcosim_components``) stay registered: they are meant to be shared by
+    every instance of the same build, keep working from memory (the wrappers
+    re-point the package path at each new FMU's folder), and importing them
+    afresh for every run would cost a recompilation each time."""
     import os
     import sys
-    roots = [os.path.realpath(str(d)).rstrip(os.sep) + os.sep for d in dirs]
+    roots = set()
+    for d in dirs:
+        d = str(d).rstrip("/\\")
+        roots.add(d + os.sep)
+        roots.add(os.path.realpath(d) + os.sep)
+    roots = tuple(roots)
     if not roots:
         return
     for name, mod in list(sys.modules.items()):
-        f = getattr(mod, "__file__", None) or ""
-        if f and any(os.path.realpath(f).startswith(r) or f.startswith(r) for r in roots):
+        if name.startswith("tfcosim_"):
+            continue
+        f = getattr(mod, "__file__", None)
+        if f and f.startswith(roots):
             sys.modules.pop(name, None)
 
 
