@@ -1,8 +1,11 @@
-"""The multirate FMI 2.0 co-simulation master (SPEC §3).
+"""The multirate FMI 2.0 co-simulation master.
 
-Reads a system as plain data (:class:`tfcosim.ssp.SystemDescription`),
-instantiates every FMU with fmpy, applies parameters, initialises in
-data-flow order and steps on an integer tick grid:
+A general host for FMI 2.0 co-simulation FMUs (``tfcosim simulate`` runs any
+SSP 1.0 system with it; ``tfcosim run`` the mission). Reads a system as
+plain data (:class:`tfcosim.ssp.SystemDescription`), checks it against the
+FMUs (types, units, capability flags, steps), instantiates every FMU with
+fmpy, applies parameters, initialises in data-flow order and steps on an
+integer tick grid:
 
 * every component has a step ``r * base_step`` with integer ``r``;
 * ``gauss-seidel`` (default): in tick ``n`` (covering ``[t_n, t_{n+1}]``) a
@@ -19,7 +22,12 @@ The hot loop makes raw ctypes calls with value-reference arrays and buffers
 resolved once; values travel through three flat numpy arrays (Real, Boolean,
 Integer outputs of all components) that the FMUs write into directly, and
 inputs are gathered from them with ``numpy.take`` into preallocated buffers.
-Nothing is looked up by name and nothing is allocated per step.
+Nothing is looked up by name and nothing is allocated per step. Real,
+Integer (with Enumeration), Boolean and String values are exchanged and
+recorded; Strings go through small closures around ``fmi2Get/SetString``,
+input tables (:class:`InputTable`) through value slots written once per
+tick. A discarded step whose FMU reports ``fmi2Terminated`` (and no error
+message) ends the run with status ``terminated`` (docs/architecture.md).
 """
 from __future__ import annotations
 

@@ -130,3 +130,53 @@ def test_nan_output_stops_the_run(mock_fmus):
     assert "non-finite value in faulty.y at t=2.02" in out.reason
     assert np.isfinite(out.data["faulty.y"]).all()
     assert out.time[-1] == pytest.approx(2.0)
+
+
+def _bare(fmus, probe_step=None, base=None):
+    """clock -> probe without any base step in the description."""
+    d = fmus["mock_clock"].parent
+    comps = [ComponentDesc("clock", fmus["mock_clock"].name, "application/x-fmu-sharedlibrary", None, []),
+             ComponentDesc("probe", fmus["mock_probe"].name, "application/x-fmu-sharedlibrary", probe_step, [])]
+    return SystemDescription(name="bare", components=comps,
+                             connections=[ConnectionDesc("clock", "t_out", "probe", "u")], parameters={},
+                             base_step=base, start_time=0.0, stop_time=None, extract_dir=d)
+
+
+def test_base_step_sources_in_order(mock_fmus):
+    # the mocks state no DefaultExperiment: without any step the master asks for one
+    with pytest.raises(MasterError, match=r"no base step: .* give one \(tfcosim simulate --step H\)"):
+        Master(_bare(mock_fmus))
+    m = Master(_bare(mock_fmus, probe_step=0.1))                 # the only component step
+    assert (m.base_step, m.base_step_source) == (0.1, "smallest component step size")
+    assert m.comps["clock"].ratio == 1 and m.comps["probe"].ratio == 1
+    m = Master(_bare(mock_fmus, probe_step=0.1, base=0.05))      # the description's base step
+    assert m.base_step == 0.05 and m.comps["probe"].ratio == 2
+    m = Master(_bare(mock_fmus, probe_step=0.1, base=0.05), base_step=0.025)   # given
+    assert (m.base_step, m.base_step_source, m.comps["probe"].ratio) == (0.025, "given", 4)
+
+
+def test_input_table_is_refused_for_a_connected_input(mock_fmus):
+    from tfcosim.master import InputTable
+    table = InputTable(time=np.array([0.0, 1.0]), columns={("probe", "u"): [0.0, 1.0]}, source="t.csv")
+    with pytest.raises(MasterError, match=r"t\.csv: column probe\.u: input is already connected from clock\.t_out"):
+        Master(_system(mock_fmus, 0.5), inputs=table)
+
+
+def test_input_table_drives_an_unconnected_input(mock_fmus):
+    """The probe records its input at each step start: a ramp u = 2 t."""
+    from tfcosim.master import InputTable
+    desc = _system(mock_fmus, 0.06)
+    desc.connections.clear()
+    table = InputTable(time=np.array([0.0, 10.0]), columns={("probe", "u"): [0.0, 20.0]})
+    out = Master(desc, inputs=table).run(0.6)
+    assert out.status == "ok", out.reason
+    k = np.arange(len(out.time))
+    ended = (k % 3 == 0) & (k > 0)
+    np.testing.assert_allclose(out.data["probe.seen"][ended], 2 * (out.time[ended] - 0.06), atol=1e-12)
+
+
+def test_type_mismatch_in_a_connection_is_refused(mock_fmus):
+    desc = _system(mock_fmus, 0.5)
+    desc.connections[:] = [ConnectionDesc("probe", "n_steps", "probe", "u")]
+    with pytest.raises(MasterError, match="type mismatch Integer -> Real"):
+        Master(desc)

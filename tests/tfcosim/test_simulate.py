@@ -649,3 +649,21 @@ def test_interpolation_equals_fmpys_input_rules():
             ref = [float(Input.interpolate(x, t, v[None, :], discrete=not continuous, after_event=after)[0][0])
                    for x in times]
             np.testing.assert_array_equal(got, ref, err_msg=f"continuous={continuous} after={after}")
+
+
+def test_our_mission_ssp_through_simulate_equals_the_master(ssp_path, tmp_path, capsys):
+    """`tfcosim simulate` on the mission's SSP: the same Master, the same
+    numbers as the mission command's engine (exact: 17-digit CSV)."""
+    from tfcosim.master import Master
+    from tfcosim.ssp import read_ssp
+    out = tmp_path / "run"
+    code, _, err = _simulate(capsys, ssp_path, "--stop-time", 2.0, "--out", out, "--quiet")
+    assert code == 0, err
+    res = read_results_csv(out / "results.csv")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["schedule"]["order"] == ["vehicle", "sounders", "extractor", "controller"]
+    assert summary["schedule"]["components"]["sounders"]["ratio"] == 25 and summary["warnings"] == []
+    ref = Master(read_ssp(ssp_path, extract_dir=tmp_path / "x")).run(2.0)
+    assert list(res)[1:] == ref.columns
+    for col in ref.columns:
+        np.testing.assert_array_equal(_floats(res[col]), ref.data[col], err_msg=col)
