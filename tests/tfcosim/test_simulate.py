@@ -667,3 +667,70 @@ def test_our_mission_ssp_through_simulate_equals_the_master(ssp_path, tmp_path, 
     assert list(res)[1:] == ref.columns
     for col in ref.columns:
         np.testing.assert_array_equal(_floats(res[col]), ref.data[col], err_msg=col)
+
+
+# ---------------------------------------------------------------- a C FMU (not pythonfmu)
+CSTAIR_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="CStair" guid="{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
+  generationTool="tfcosim tests" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="CStair" canHandleVariableCommunicationStepSize="true"/>
+  <DefaultExperiment startTime="0" stopTime="2" stepSize="0.1"/>
+  <ModelVariables>
+    <ScalarVariable name="y" valueReference="0" causality="output" variability="discrete" initial="exact"><Real start="0"/></ScalarVariable>
+    <ScalarVariable name="stop_at" valueReference="1" causality="parameter" variability="fixed"><Real start="9"/></ScalarVariable>
+    <ScalarVariable name="counter" valueReference="2" causality="output" variability="discrete" initial="exact"><Integer start="0"/></ScalarVariable>
+    <ScalarVariable name="mode" valueReference="3" causality="parameter" variability="fixed"><Integer start="0"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="1" dependencies=""/><Unknown index="3" dependencies=""/></Outputs></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+@pytest.fixture(scope="session")
+def cstair_fmu(tmp_path_factory):
+    """tests/tfcosim/cfmu/cstair.c compiled with the FMI 2 headers fmpy ships:
+    a terminate request with genuine semantics (fmi2Terminated only when it
+    asks to stop), unlike pythonfmu's runtime."""
+    import shutil
+    import fmpy
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    d = tmp_path_factory.mktemp("cstair")
+    so = d / "CStair.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run([cc, "-shared", "-fPIC", "-O1", f"-I{headers}", str(Path(__file__).parent / "cfmu" / "cstair.c"),
+                    "-o", str(so)], check=True, capture_output=True, timeout=120)
+    fmu = d / "CStair.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.writestr("modelDescription.xml", CSTAIR_MD)
+        z.write(so, "binaries/linux64/CStair.so")
+    return fmu
+
+
+def test_c_fmu_terminate_request_like_fmpy(cstair_fmu, tmp_path, capsys):
+    from fmpy import simulate_fmu
+    ssp = make_ssp(tmp_path / "c.ssp", [("stair", cstair_fmu, None, [])], stop=2.0)
+    out = tmp_path / "run"
+    code, _, err = _simulate(capsys, ssp, "--out", out, "--set", "stair.stop_at=0.95", "--quiet")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "terminated" and summary["t_end"] == pytest.approx(0.9)
+    assert summary["schedule"]["components"]["stair"]["canGetAndSetFMUstate"] is False
+    res = read_results_csv(out / "results.csv")
+    ref = simulate_fmu(str(cstair_fmu), stop_time=2.0, output_interval=0.1, start_values={"stop_at": 0.95})
+    t_ref, keep = np.unique(ref["time"], return_index=True)
+    np.testing.assert_allclose(_floats(res["time"]), t_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_floats(res["stair.y"]), ref["y"][keep], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal([int(v) for v in res["stair.counter"]], ref["counter"][keep])
+
+
+def test_c_fmu_plain_discard_is_a_failure_with_its_message(cstair_fmu, tmp_path, capsys):
+    ssp = make_ssp(tmp_path / "c.ssp", [("stair", cstair_fmu, None, [])], stop=2.0)
+    out = tmp_path / "run"
+    code, _, err = _simulate(capsys, ssp, "--out", out, "--set", "stair.stop_at=0.95", "--set", "stair.mode=1",
+                             "--quiet")
+    assert code == 3
+    assert err.strip() == (f"tfcosim simulate: stair: fmi2DoStep returned discard at t=0.9 s: CStair: cannot step "
+                           f"past stop_at; partial results in {out}")
+    assert json.loads((out / "summary.json").read_text())["status"] == "failed"
