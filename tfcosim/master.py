@@ -1152,8 +1152,9 @@ class Master:
                 for n in range(n_ticks):
                     if gs:
                         n1 = n + 1
-                        for Yt, a, b, V in feed:
-                            Yt[a:b] = V[n]
+                        if feed:
+                            for Yt, a, b, V in feed:
+                                Yt[a:b] = V[n]
                         # components due in this tick, in data-flow order, with
                         # their set/step/get calls resolved once (see _gs_cycle)
                         for c, r, h, step, hnd, setters, getters in cycle[n1 % period]:
@@ -1195,8 +1196,9 @@ class Master:
                         for c, r, h, step, hnd in plan:
                             if n1 % r == 0:
                                 pull(c, start_time + n1 * dt)
-                        for Yt, a, b, V in feed:
-                            Yt[a:b] = V[n]
+                        if feed:
+                            for Yt, a, b, V in feed:
+                                Yt[a:b] = V[n]
                         for L, buf, sel, Yt, src in jac_moves:
                             if n1 % L == 0:
                                 buf[sel] = Yt[src]

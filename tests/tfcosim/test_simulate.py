@@ -734,3 +734,12 @@ def test_c_fmu_plain_discard_is_a_failure_with_its_message(cstair_fmu, tmp_path,
     assert err.strip() == (f"tfcosim simulate: stair: fmi2DoStep returned discard at t=0.9 s: CStair: cannot step "
                            f"past stop_at; partial results in {out}")
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
+
+
+def test_set_values_keep_text_for_every_type():
+    from tfcosim.simulate import SimulateError, parse_sets
+    assert parse_sets(["a.k=2.5", 'b.s=" padded, with = "', "c.d.e=x=y", " m.mode = high "]) == {
+        ("a", "k"): "2.5", ("b", "s"): " padded, with = ", ("c", "d.e"): "x=y", ("m", "mode"): "high"}
+    for bad in ("a=1", ".k=1", "a.=1", "a.k"):
+        with pytest.raises(SimulateError, match="expected Component.variable=value"):
+            parse_sets([bad])
