@@ -120,7 +120,7 @@ def read_input_csv(path: Path, components: Sequence[str]) -> InputTable:
         if len(times) >= 2 and t == times[-1] == times[-2]:
             raise SimulateError(f"{label}: row {i}: time {r[0].strip()} appears more than twice")
         times.append(t)
-    columns = {key: [r[j + 1].strip() for r in rows[1:]] for j, key in enumerate(keys)}
+    columns = {key: [r[j + 1] for r in rows[1:]] for j, key in enumerate(keys)}   # Strings keep their spaces
     return InputTable(time=np.array(times), columns=columns, source=label)
 
 

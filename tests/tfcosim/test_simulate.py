@@ -743,3 +743,17 @@ def test_set_values_keep_text_for_every_type():
     for bad in ("a=1", ".k=1", "a.=1", "a.k"):
         with pytest.raises(SimulateError, match="expected Component.variable=value"):
             parse_sets([bad])
+
+
+def test_string_input_table_with_quoted_text(test_fmus, tmp_path, capsys):
+    """A String column, piecewise constant, CSV-quoted text with a comma and quotes."""
+    ssp = make_ssp(tmp_path / "typed.ssp", [("typed", test_fmus["SimTyped"], None, TYPED_PORTS)],
+                   base_step=0.1, stop=0.4)
+    csv = tmp_path / "s.csv"
+    csv.write_text('time,typed.s_in\n0,"a, ""b"""\n0.2,"c"\n0.2,plain\n')
+    out = tmp_path / "run"
+    code, _, err = _simulate(capsys, ssp, "--input", csv, "--out", out, "--quiet")
+    assert code == 0, err
+    s = read_results_csv(out / "results.csv")["typed.s_out"]
+    # steps from 0 and 0.1 see the first row; from 0.2 on the value after the step
+    assert s[1:] == ['n1:"a, "b"",', 'n2:"a, "b"",', 'n3:"plain",', 'n4:"plain",']
