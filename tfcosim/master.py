@@ -1049,7 +1049,6 @@ class Master:
             a = items[0][0]
             mat = np.empty((len(times), len(items)), dtype=self.Y[st].dtype)
             for j, (slot, vals) in enumerate(items):
-                assert slot == a + j
                 mat[:, j] = vals
             out.append((self.Y[st], a, a + len(items), mat))
         return out
