@@ -18,7 +18,7 @@ Layout of ``<ModelIdentifier>.fmu``::
     resources/slavemodule.txt                 name of the wrapper module
     resources/<wrapper module>.py             e.g. tfcosim_auv_dynamics.py
     resources/tfcosim_fmu_base.py             fmus/_base.py
-    resources/components/...                  the physics package
+    resources/tfcosim_components/...          the physics package (``components``)
     resources/pythonfmu/*.py                  pythonfmu's Python sources
     resources/<terrain files>                 SounderArray only, if given
 
@@ -104,6 +104,12 @@ def _installed_pythonfmu_dir(module) -> Path:
     return Path(module.__file__).resolve().parent
 
 
+def _components_dir(module) -> Path:
+    """The project's physics package folder (``components/`` beside ``tfcosim/``)."""
+    d = Path(__file__).resolve().parent.parent / "components"
+    return d if (d / "_params.py").is_file() else Path(module.__file__).resolve().parent
+
+
 def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
     """Every archive member except ``modelDescription.xml`` (arcname -> bytes)."""
     import components
@@ -117,7 +123,11 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
         f"resources/{BASE_MODULE}.py": (fmus_dir / "_base.py").read_bytes(),
         "resources/slavemodule.txt": module.encode(),
     }
-    files.update(_tree_files(Path(components.__file__).resolve().parent, "resources/components"))
+    # bundled under a name of its own (fmus/_base.py BUNDLED_PACKAGE): a host or another
+    # FMU may have a different package called ``components`` in the same interpreter
+    # (located beside this package, not through the module cache, which a Python FMU run in
+    # this process may have filled with a package of the same name)
+    files.update(_tree_files(_components_dir(components), "resources/tfcosim_components"))
     pyfmu_dir = _installed_pythonfmu_dir(pythonfmu)
     for p in sorted(pyfmu_dir.glob("*.py")):
         files[f"resources/pythonfmu/{p.name}"] = p.read_bytes()
