@@ -168,7 +168,6 @@ class SeabedEstimator:
         # forgotten) and F (1.0: the fit uses the point, 0.0: the envelope only)
         self._W = np.zeros((5, n))
         self._W[3] = -np.inf
-        self._Z, self._T, self._F = self._W[2], self._W[3], self._W[4]
         # work arrays (no allocation for the whole buffer per ping)
         self._d = np.zeros((2, n))
         self._mask = np.zeros(n, bool)
@@ -176,6 +175,20 @@ class SeabedEstimator:
         self._B = np.ones((4, n))           # design matrix columns [1, s/S_SCALE, (s/S_SCALE)^2, c]
         self._ridge = np.diag([0.0, 1e-9, RIDGE_CURVATURE, RIDGE_CROSS])
         self.reset()
+
+    # rows of the point table (views made on access: a copied or pickled
+    # estimator, e.g. an FMU state, must not keep views into the old table)
+    @property
+    def _Z(self):
+        return self._W[2]
+
+    @property
+    def _T(self):
+        return self._W[3]
+
+    @property
+    def _F(self):
+        return self._W[4]
 
     def reset(self) -> None:
         self._T.fill(-np.inf)

@@ -222,3 +222,26 @@ def test_the_small_solver_equals_numpy_and_refuses_a_singular_system():
         assert np.allclose(_solve4(m.tolist(), b.tolist()), np.linalg.solve(m, b), rtol=1e-9, atol=1e-12)
     with pytest.raises(np.linalg.LinAlgError):
         _solve4(np.zeros((4, 4)).tolist(), [1.0, 0.0, 0.0, 0.0])
+
+
+def test_a_copied_extractor_continues_exactly_like_the_original():
+    # FMU states are deep copies of the component: the copy must own its point table
+    import copy
+    sb = PlaneSeabed(100.0, 0.05, -0.02)
+    poses = straight(60)
+    snd = SounderArray(SounderParams(noise_std=0.2, seed=2), sb)
+    ext = TerrainExtractor(ExtractorParams(**EST))
+    readings = [snd.measure(*pose) for pose in poses]
+
+    def ping(e, k):
+        x, y, z, th, psi = poses[k]
+        r = readings[k]
+        return e.update(r.d1, r.d2, r.d3, r.valid1, r.valid2, r.valid3, z, th, 2.0,
+                        dt=DT if k else 0.0, x=x, y=y, psi=psi)
+
+    for k in range(30):
+        ping(ext, k)
+    twin = copy.deepcopy(ext)
+    a = [ping(ext, k) for k in range(30, 60)]
+    b = [ping(twin, k) for k in range(30, 60)]
+    assert a == b
