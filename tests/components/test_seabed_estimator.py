@@ -172,7 +172,7 @@ def test_memory_is_bounded_and_the_work_arrays_are_reused():
     sb = PlaneSeabed(100.0, 0.02, 0.0)
     outs, ext = fly(sb, straight(2000))
     est = ext._est
-    assert est._X.shape == (CAPACITY,) and est._s.shape == (CAPACITY,)
+    assert est._W.shape == (5, CAPACITY) and est._B.shape == (4, CAPACITY)
     x, y, z, *_ = straight(2000)[-1]
     assert outs[-1].z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
 
@@ -210,3 +210,38 @@ def test_paper_method_ignores_position_and_heading():
     assert a == b
     assert a.z_seabed == pytest.approx(100.0) and a.seabed_curvature == 0.0
     assert np.isclose(a.seabed_slope, a.delta_h / (2.0 * p.T))
+
+
+def test_the_small_solver_equals_numpy_and_refuses_a_singular_system():
+    from components.seabed_estimator import _solve4
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a = rng.normal(size=(12, 4))
+        m = a.T @ a + 1e-3 * np.eye(4)
+        b = rng.normal(size=4)
+        assert np.allclose(_solve4(m.tolist(), b.tolist()), np.linalg.solve(m, b), rtol=1e-9, atol=1e-12)
+    with pytest.raises(np.linalg.LinAlgError):
+        _solve4(np.zeros((4, 4)).tolist(), [1.0, 0.0, 0.0, 0.0])
+
+
+def test_a_copied_extractor_continues_exactly_like_the_original():
+    # FMU states are deep copies of the component: the copy must own its point table
+    import copy
+    sb = PlaneSeabed(100.0, 0.05, -0.02)
+    poses = straight(60)
+    snd = SounderArray(SounderParams(noise_std=0.2, seed=2), sb)
+    ext = TerrainExtractor(ExtractorParams(**EST))
+    readings = [snd.measure(*pose) for pose in poses]
+
+    def ping(e, k):
+        x, y, z, th, psi = poses[k]
+        r = readings[k]
+        return e.update(r.d1, r.d2, r.d3, r.valid1, r.valid2, r.valid3, z, th, 2.0,
+                        dt=DT if k else 0.0, x=x, y=y, psi=psi)
+
+    for k in range(30):
+        ping(ext, k)
+    twin = copy.deepcopy(ext)
+    a = [ping(ext, k) for k in range(30, 60)]
+    b = [ping(twin, k) for k in range(30, 60)]
+    assert a == b
