@@ -385,13 +385,17 @@ def plot_track_panels(path: Path, results: Sequence[CaseResult], title: str, xke
     fig, axs = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True,
                             gridspec_kw={"height_ratios": [2.2, 1, 1, 1]})
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    tracks = [r.data["vehicle.x"] if xkey == "x" else _along(r.data) for r in results]
+    # the seabed under the run that covers the longest stretch (the cases share
+    # one line over one terrain; a short or failed run must not crop it)
+    widest = max(range(len(results)), key=lambda i: float(np.ptp(tracks[i])) if len(tracks[i]) else -1.0)
     for i, r in enumerate(results):
         d = r.data
-        s = d["vehicle.x"] if xkey == "x" else _along(d)
+        s = tracks[i]
         z, alt = d["vehicle.z"], d["altitude_true"]
         c = colors[i % len(colors)]
         lab = r.case.name
-        if i == 0:
+        if i == widest:
             sea = -(z + alt)
             axs[0].fill_between(s, sea, sea.min() - 8, color="sienna", alpha=0.45, label="seabed")
             axs[0].plot(s, sea + h_d, color="k", ls="--", lw=0.7, label=f"seabed + h_d ({h_d:g} m)")

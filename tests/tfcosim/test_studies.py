@@ -306,3 +306,27 @@ def test_full_montecarlo(ssp_path, tmp_path):
     summ = json.loads((out / "summary.json").read_text())
     assert summ["failed_runs"] == 0
     assert summ["systems"]["three-sounder"]["runs"] == 200
+
+
+def test_track_panels_draw_the_seabed_under_the_longest_run(tmp_path, monkeypatch):
+    # a short first case (a run that ended early) must not crop the seabed of the figure
+    import matplotlib.axes
+    from tfcosim.studies import Case, CaseResult, plot_track_panels
+    spans = []
+    orig = matplotlib.axes.Axes.fill_between
+
+    def spy(self, x, *a, **kw):
+        spans.append((float(np.min(x)), float(np.max(x))))
+        return orig(self, x, *a, **kw)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "fill_between", spy)
+
+    def result(name, x_end):
+        x = np.linspace(0.0, x_end, 50)
+        data = {"vehicle.x": x, "vehicle.y": np.zeros_like(x), "vehicle.z": np.full_like(x, 90.0),
+                "altitude_true": np.full_like(x, 10.0), "vehicle.theta": np.zeros_like(x),
+                "controller.delta_s": np.zeros_like(x), "extractor.z_d": np.full_like(x, 90.0)}
+        return CaseResult(Case(name, {}), {"max_abs_err_m": 0.5}, x / 2.0, data, {})
+
+    plot_track_panels(tmp_path / "p.png", [result("short", 100.0), result("long", 1200.0)], "t")
+    assert spans == [(0.0, 1200.0)]
