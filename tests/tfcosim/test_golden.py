@@ -24,6 +24,7 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
+from tests.conftest import pack_sources  # noqa: E402
 from tfcosim import ssp  # noqa: E402
 from tfcosim.reference import params_from_description, run_reference  # noqa: E402
 
@@ -35,20 +36,9 @@ COLUMNS = ("vehicle.z", "vehicle.theta", "controller.delta_s", "altitude_true")
 TOLERANCE = 1e-6
 
 
-def _archive(tmp: Path) -> Path:
-    fmus = {}
-    for comp, model in (("vehicle", "AuvDynamics"), ("sounders", "SounderArray"),
-                        ("extractor", "TerrainExtractor"), ("controller", "BacksteppingController")):
-        p = tmp / f"{model}.fmu"
-        p.write_bytes(b"dummy FMU " + model.encode())   # the reader only checks presence
-        fmus[comp] = p
-    ssv = sorted((REPO / "ssp" / "parameters").glob("*.ssv"))
-    return ssp.pack_ssp(REPO / "ssp" / "terrain_following.ssd", fmus, ssv, tmp / "tf.ssp")
-
-
 def trajectory(name: str, tmp: Path) -> np.ndarray:
     """``(rows, 1 + len(COLUMNS))``: time and COLUMNS at 1 Hz."""
-    desc = ssp.read_ssp(_archive(tmp), parameter_set=SETS[name], extract_dir=tmp / f"x_{name}")
+    desc = ssp.read_ssp(pack_sources(tmp), parameter_set=SETS[name], extract_dir=tmp / f"x_{name}")
     t, data, _ = run_reference(params_from_description(desc), STOP_TIME)
     return np.column_stack([t[::EVERY]] + [data[c][::EVERY] for c in COLUMNS])
 
