@@ -11,12 +11,26 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE"]
+__all__ = ["write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE", "new_run_dir"]
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 #: permissions of every result file: an ordinary file (0644 with the usual umask 022)
 FILE_MODE = 0o666 & ~_UMASK
+
+
+def new_run_dir(name: str = "") -> Path:
+    """A folder name under ``./runs`` that does not exist yet:
+    ``runs/[<name>-]<YYYYmmdd-HHMMSS>[-<i>]`` (the default ``--out`` of
+    ``tfcosim run``, ``simulate`` and ``study``)."""
+    from datetime import datetime
+    stem = (f"{name}-" if name else "") + datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path.cwd() / "runs" / stem
+    p, i = base, 1
+    while p.exists():
+        i += 1
+        p = base.with_name(f"{stem}-{i}")
+    return p
 
 
 def atomic_write(path: Path, writer, mode: str = "w") -> None:

@@ -13,7 +13,6 @@ import sys
 import tempfile
 import time as _time
 from dataclasses import dataclass, field
-from datetime import datetime
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
@@ -22,7 +21,7 @@ import numpy as np
 from components.vehicle import VehicleParams
 
 from .master import COUPLINGS, Master, RunOutcome
-from .results import write_csv, write_json
+from .results import new_run_dir, write_csv, write_json
 
 __all__ = ["RunConfig", "RunResult", "run_mission", "parse_set", "ENGINES", "SCENARIOS",
            "default_ssp_path", "ensure_built", "RunError", "SetupError"]
@@ -55,12 +54,13 @@ class SetupError(RunError):
 
 def _build_sources() -> List[Path]:
     """Every file that goes into the FMUs and the SSP (see :func:`build_key`)."""
-    import components
-    import fmus
     from . import ssp as sspmod
     here = Path(__file__).resolve().parent
     files = []
-    for pkg in (Path(components.__file__).resolve().parent, Path(fmus.__file__).resolve().parent):
+    # the sibling packages of this one (a checkout and an installed tree alike), not
+    # whatever ``import components`` finds now: a third-party FMU run in this process
+    # may have put its own bundled ``components`` package in the module cache
+    for pkg in (here.parent / "components", here.parent / "fmus"):
         files += sorted(p for p in pkg.rglob("*") if p.is_file() and p.suffix in (".py", ".asc", ".nc", ".bag")
                         and "__pycache__" not in p.parts)
     src = Path(sspmod.SOURCE_DIR)
@@ -203,16 +203,6 @@ def _rate_to_step(rate, option):
         raise RunError(f"{option} {rate:g} Hz: its step {step:g} s is not an integer multiple of "
                        f"the {BASE_STEP:g} s base step (50 Hz / integer)")
     return round(ratio) * BASE_STEP
-
-
-def _new_out_dir() -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = Path.cwd() / "runs" / stamp
-    p, i = base, 1
-    while p.exists():
-        i += 1
-        p = base.with_name(f"{stamp}-{i}")
-    return p
 
 
 def _overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
@@ -487,7 +477,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         raise RunError(f"--coupling {cfg.coupling!r}: choose one of {', '.join(COUPLINGS)}")
     if cfg.scenario not in SCENARIOS:
         raise RunError(f"--scenario {cfg.scenario!r}: choose one of {', '.join(SCENARIOS)}")
-    out_dir = Path(out_dir) if out_dir else _new_out_dir()
+    out_dir = Path(out_dir) if out_dir else new_run_dir()
     _check_out(out_dir, cfg.overwrite)
     if cfg.start is not None:
         parse_xy(cfg.start, "--start")

@@ -20,14 +20,13 @@ import shutil
 import tempfile
 import time as _time
 from dataclasses import dataclass
-from datetime import datetime
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .master import COUPLINGS, InputTable, Master, MasterError, RunOutcome
-from .results import atomic_write, write_json
+from .results import atomic_write, new_run_dir, write_json
 
 __all__ = ["SimulateError", "SimulateResult", "simulate", "parse_sets", "read_input_csv",
            "write_results_csv", "read_results_csv"]
@@ -157,14 +156,8 @@ def read_results_csv(path: Path) -> Dict[str, List[str]]:
 
 
 def _new_out_dir(name: str) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name) or "system"
-    base = Path.cwd() / "runs" / f"simulate-{safe}-{stamp}"
-    p, i = base, 1
-    while p.exists():
-        i += 1
-        p = base.with_name(f"{base.name}-{i}")
-    return p
+    return new_run_dir(f"simulate-{safe}")
 
 
 def _release_host_components(desc) -> List[str]:

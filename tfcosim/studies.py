@@ -52,7 +52,7 @@ import numpy as np
 from components.vehicle import VehicleParams
 
 from .evaluate import HULL_RADIUS_M, SETTLE_BAND_M, onsets, saturation_fraction
-from .results import atomic_write, write_json
+from .results import atomic_write, new_run_dir, write_json
 
 __all__ = ["STUDIES", "StudyError", "StudyContext", "Case", "compute_metrics", "run_cases",
            "write_table", "read_table", "add_arguments", "main", "run_study",
@@ -729,13 +729,7 @@ def add_arguments(parser) -> None:
 
 
 def _default_out(name: str) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = Path.cwd() / "runs" / f"study-{name}-{stamp}"
-    p, i = base, 1
-    while p.exists():
-        i += 1
-        p = base.with_name(f"{base.name}-{i}")
-    return p
+    return new_run_dir(f"study-{name}")
 
 
 def _argv_from_args(args) -> List[str]:

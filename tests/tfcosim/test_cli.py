@@ -278,3 +278,15 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     monkeypatch.undo()
     names = {p.name for p in runmod._build_sources()}
     assert {"seabed.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
+
+
+def test_default_output_folders_are_new_and_named_by_command(tmp_path, monkeypatch):
+    # one rule for `tfcosim run`, `simulate` and `study`: runs/[<name>-]<stamp>[-i], never an existing folder
+    from tfcosim.results import new_run_dir
+    monkeypatch.chdir(tmp_path)
+    a = new_run_dir("study-speeds")
+    assert a.parent == tmp_path / "runs" and a.name.startswith("study-speeds-") and not a.exists()
+    a.mkdir(parents=True)
+    b = new_run_dir("study-speeds")
+    assert b != a and b.name.startswith(a.name) and not b.exists()
+    assert new_run_dir().name[:8].isdigit()
