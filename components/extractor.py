@@ -62,6 +62,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ._params import ParameterError, check_finite, check_positive, check_range, param
+from .robust import CONFIRM_PINGS, GRAZING, theil_sen_line
 from .seabed_estimator import SeabedEstimator, hit_points
 
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -323,7 +324,7 @@ class TerrainExtractor:
                 pts.append((bs[j] - s_abs, bz[j]))
         if len(pts) > _FIT_POINTS:   # the points nearest along track
             pts = sorted(pts, key=lambda q: abs(q[0]))[:_FIT_POINTS]
-        fit = _robust_line(pts, p.slope_max)
+        fit = theil_sen_line(pts, p.slope_max)
         if fit is None:
             return None
         z0, b = fit
@@ -359,9 +360,9 @@ class TerrainExtractor:
             # range change per metre of depth residual along this beam (ray vs line);
             # floored so that a grazing beam is judged by at most 4x its depth residual
             den = math.sin(phi[i]) - b * math.cos(phi[i])
-            den = den if den > _GRAZING else _GRAZING
+            den = den if den > GRAZING else GRAZING
             ok = pred is None or abs(zi - pred[0]) / den <= base + p.outlier_slope * pred[2]
-            history = [h for h in (self._rejected[i] or ()) if ping - h[0] <= _CONFIRM_PINGS]
+            history = [h for h in (self._rejected[i] or ()) if ping - h[0] <= CONFIRM_PINGS]
             if not ok:
                 # a real change of the seabed repeats, a multipath spike does not: count
                 # the rejected returns of this beam in the last pings that agree with this one
@@ -475,7 +476,7 @@ class TerrainExtractor:
             if mem is not None and mem[2] <= _MEMORY_EXTRAPOLATION:
                 phi2 = a[1] - theta
                 den = math.sin(phi2) - mem[1] * math.cos(phi2)
-                if den > _GRAZING and mem[0] > z:
+                if den > GRAZING and mem[0] > z:
                     h = (mem[0] - z) / den * math.sin(phi2)
 
         k_ab, k_bc, k_ac, k, case = self._slopes(idx, s_hit, z_hit)
@@ -580,32 +581,8 @@ class TerrainExtractor:
 #: Hit points kept for the preview envelope (3 per ping: 64 pings, 32 s at 2 Hz).
 _PREVIEW_CAPACITY = 192
 
-def _median(v):
-    v = sorted(v)
-    n = len(v)
-    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
-
-
-def _robust_line(pts, slope_max):
-    """Theil-Sen line ``z = z0 + b x`` through ``[(x, z), ...]``: ``b`` the
-    median of the pairwise slopes (pairs at least 0.2 m apart; clipped to
-    ``+-slope_max``; 0 without such pairs), ``z0`` the median of ``z - b x``.
-    About a quarter of the points can be outliers without tilting it.
-    ``None`` with fewer than ``_MIN_POINTS`` points."""
-    n = len(pts)
-    if n < _MIN_POINTS:
-        return None
-    slopes = [(pts[j][1] - pts[i][1]) / (pts[j][0] - pts[i][0])
-              for i in range(n) for j in range(i + 1, n) if abs(pts[j][0] - pts[i][0]) > 0.2]
-    b = _median(slopes) if slopes else 0.0
-    b = slope_max if b > slope_max else (-slope_max if b < -slope_max else b)
-    return _median([zj - b * x for x, zj in pts]), b
-
-
-#: Points (nearest along track) the gate's line is fitted to, and the fewest
-#: that make a prediction (with fewer the gate accepts: no basis to judge).
+#: Points (nearest along track) the gate's line is fitted to.
 _FIT_POINTS = 15
-_MIN_POINTS = 5
 
 
 #: Stuck check: a change of depth (m) or pitch (rad) between pings after which
@@ -613,15 +590,8 @@ _MIN_POINTS = 5
 _STUCK_POSE_Z = 1e-4
 _STUCK_POSE_THETA = 1e-6
 
-#: Rejected returns older than this many pings do not confirm a new one.
-_CONFIRM_PINGS = 4
-
 #: With the gate on, a beam further than this from vertical (rad) does not give
 #: the altitude while the stored hit points cover the seabed under the vehicle.
 _SLANTED = math.radians(30.0)
 #: ... within this extrapolation distance (m).
 _MEMORY_EXTRAPOLATION = 2.0
-
-#: Floor of the range sensitivity sin(phi) - b cos(phi) of the outlier gate:
-#: a beam grazing the seabed is judged by at most 4x its depth residual.
-_GRAZING = 0.25

@@ -83,6 +83,8 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
+from .robust import CONFIRM_PINGS, GRAZING
+
 __all__ = ["SeabedFit", "SeabedEstimator", "CAPACITY", "hit_points"]
 
 #: Stored hit points: 3 beams x 120 pings (60 s at 2 Hz). The fit window and
@@ -97,8 +99,6 @@ RIDGE_CURVATURE = 1e-2
 RIDGE_CROSS = 1e-2
 #: Length scale (m) of the along-track coordinate inside the fit (conditioning).
 S_SCALE = 10.0
-#: Floor of the range sensitivity of the gate (grazing beams), as in the paper-mode gate.
-GRAZING = 0.25
 #: A fit steeper than the extractor's slope_max, more curved than this (1/m) or
 #: with a depth under the vehicle more than PLAUSIBLE_DEPTH (m) outside the
 #: depths of its points is implausible: the memory is cleared.
@@ -108,8 +108,6 @@ PLAUSIBLE_DEPTH = 2.0
 ENVELOPE_NOISE = 2.0
 #: Smallest climb angle (rad) the envelope allows beyond the current path slope.
 MIN_CLIMB_LEFT = math.radians(5.0)
-#: Rejected returns older than this many pings do not confirm a new one.
-CONFIRM_PINGS = 4
 
 
 class SeabedFit(NamedTuple):

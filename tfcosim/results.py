@@ -11,7 +11,7 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE", "new_run_dir"]
+__all__ = ["write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE", "new_run_dir", "make_out_dir"]
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -31,6 +31,20 @@ def new_run_dir(name: str = "") -> Path:
         i += 1
         p = base.with_name(f"{stem}-{i}")
     return p
+
+
+def make_out_dir(path: Path, error=ValueError):
+    """Create the output folder ``path`` (and parents). Returns it if this
+    call created it (so a failed run can remove it again), else ``None``;
+    raises ``error`` with a one-line ``--out`` message when it cannot."""
+    existed = path.exists()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise error(f"--out {path}: cannot create the folder ({e.strerror or e})") from None
+    if not path.is_dir():
+        raise error(f"--out {path}: not a folder")
+    return None if existed else path
 
 
 def atomic_write(path: Path, writer, mode: str = "w") -> None:

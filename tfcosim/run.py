@@ -21,7 +21,7 @@ import numpy as np
 from components.vehicle import VehicleParams
 
 from .master import COUPLINGS, Master, RunOutcome
-from .results import new_run_dir, write_csv, write_json
+from .results import make_out_dir, new_run_dir, write_csv, write_json
 
 __all__ = ["RunConfig", "RunResult", "run_mission", "parse_set", "ENGINES", "SCENARIOS",
            "default_ssp_path", "ensure_built", "RunError", "SetupError"]
@@ -558,7 +558,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 return g_row, f"goal reached at t={time[g_row]:g} s", "ok"
             return None
 
-        created = _mkdir(out_dir)
+        created = make_out_dir(out_dir, RunError)
         if cfg.overwrite:
             _clear_old_results(out_dir)
         keep = None if cfg.keep_columns is None else list(cfg.keep_columns) + list(_EVAL_COLUMNS)
@@ -766,16 +766,6 @@ def _altitude(seabed, x, y, z) -> np.ndarray:
         return out
 
 
-def _mkdir(path: Path) -> Optional[Path]:
-    """Create ``path`` (and parents); return it if this call created it."""
-    existed = path.exists()
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RunError(f"--out {path}: cannot create the folder ({e.strerror or e})") from None
-    if not path.is_dir():
-        raise RunError(f"--out {path}: not a folder")
-    return None if existed else path
 
 
 def _remove_if_empty(path: Optional[Path]) -> None:

@@ -26,7 +26,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .master import COUPLINGS, InputTable, Master, MasterError, RunOutcome
-from .results import atomic_write, new_run_dir, write_json
+from .results import atomic_write, make_out_dir, new_run_dir, write_json
 
 __all__ = ["SimulateError", "SimulateResult", "simulate", "parse_sets", "read_input_csv",
            "write_results_csv", "read_results_csv"]
@@ -251,14 +251,7 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
                                 f"({master.base_step:g} s)")
         out_dir = Path(out_dir) if out_dir else _new_out_dir(desc.name or ssp.stem)
-        existed = out_dir.exists()
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise SimulateError(f"--out {out_dir}: cannot create the folder ({e.strerror or e})") from None
-        if not out_dir.is_dir():
-            raise SimulateError(f"--out {out_dir}: not a folder")
-        created = None if existed else out_dir
+        created = make_out_dir(out_dir, SimulateError)
         wall0 = _time.perf_counter()
         outcome = master.run(t1, start_time=t0, progress=progress)
         wall = _time.perf_counter() - wall0
