@@ -31,16 +31,15 @@ from __future__ import annotations
 
 import importlib
 import os
-import zipfile
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Union
 
 from tfcosim import launcher, modeldesc
-from tfcosim.results import atomic_write
+from tfcosim.archive import write_zip
 
-__all__ = ["FMU_MODULES", "BuildError", "wrapper_class", "fmu_files", "archive_files", "guid_members",
-           "build_fmu", "build_fmus",
-           "build_all", "validate_fmus"]
+__all__ = ["FMU_MODULES", "BASE_MODULE", "BuildError", "wrapper_class", "fmu_files", "archive_files",
+           "guid_members", "entry_mode", "write_fmu", "build_fmu", "build_fmus", "build_all",
+           "validate_fmus"]
 
 PathLike = Union[str, os.PathLike]
 
@@ -56,7 +55,6 @@ FMU_MODULES: Dict[str, str] = {
 #: module name of ``fmus/_base.py`` inside the FMU
 BASE_MODULE = "tfcosim_fmu_base"
 
-_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 _SKIP_DIRS = {"__pycache__"}
 _SKIP_SUFFIXES = (".pyc", ".pyo", "~")
 _PLATFORMS = (("linux64", ".so"), ("win64", ".dll"), ("darwin64", ".dylib"))
@@ -161,20 +159,16 @@ def guid_members(files: Mapping[str, bytes]) -> Dict[str, bytes]:
     return {k: v for k, v in files.items() if not k.endswith(launcher.GUID_EXCLUDED)}
 
 
-def _atomic_write_zip(path: Path, members: Mapping[str, bytes]) -> None:
-    """Deterministic zip (sorted entries, fixed dates and modes), written
-    atomically with :func:`tfcosim.results.atomic_write`."""
-    def write(fh):
-        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
-            for name in sorted(members):
-                info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.create_system = 3   # unix, so the permissions below are meaningful
-                mode = 0o755 if name.startswith("binaries/") and not name.endswith(".cfg") else 0o644
-                info.external_attr = (0o100000 | mode) << 16
-                zf.writestr(info, members[name])
+def entry_mode(name: str) -> int:
+    """Permission bits of an FMU archive member: binaries executable, the
+    interpreter configuration and everything else ordinary files."""
+    return 0o755 if name.startswith("binaries/") and not name.endswith(".cfg") else 0o644
 
-    atomic_write(path, write, mode="wb")
+
+def write_fmu(path: PathLike, members: Mapping[str, bytes]) -> Path:
+    """An FMU archive (FMI 2 or 3): :func:`tfcosim.archive.write_zip` with
+    :func:`entry_mode` and zlib's default compression level."""
+    return write_zip(Path(path), members, mode=entry_mode)
 
 
 def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",
@@ -195,9 +189,7 @@ def build_fmu(model_identifier: str, out_dir: PathLike = "build/fmus",
     except ValueError as exc:
         raise BuildError(f"{model_identifier}: {exc}") from exc
     files["modelDescription.xml"] = xml
-    out = Path(out_dir) / f"{model_identifier}.fmu"
-    _atomic_write_zip(out, files)
-    return out
+    return write_fmu(Path(out_dir) / f"{model_identifier}.fmu", files)
 
 
 def build_fmus(out_dir: PathLike = "build/fmus", terrain_files: Iterable[PathLike] = ()) -> Dict[str, Path]:

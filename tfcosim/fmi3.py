@@ -22,7 +22,8 @@ What pythonfmu3 (0.3.x) cannot do that we need, and what we do instead:
 
 * ``Fmi3SlaveBase.to_xml`` writes ``ModelStructure/Output`` and
   ``InitialUnknown`` without ``dependencies``: every output would depend on
-  every input, the algebraic-loop problem of SPEC §2. It also lists every
+  every input, and the four FMUs would form an algebraic loop through the
+  Boolean signals that no solver handles (seen in OMSimulator). It also lists every
   continuous *input* as an InitialUnknown. We write the XML ourselves.
 * Its ``instantiationToken`` is ``uuid1()`` (new on every build, not
   reproducible); ours is derived from the archive content like the FMI 2
@@ -36,15 +37,15 @@ What pythonfmu3 (0.3.x) cannot do that we need, and what we do instead:
 """
 from __future__ import annotations
 
-import hashlib
-import math
 import os
 import uuid
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Optional, Union
 from xml.etree import ElementTree as ET
 
-from tfcosim.modeldesc import _literal
+from tfcosim import launcher
+from tfcosim.build import FMU_MODULES, fmu_files, guid_members, wrapper_class, write_fmu
+from tfcosim.modeldesc import add_unit_definitions, content_uuid, initial_dependencies, start_literal
 
 __all__ = ["available", "ADAPTER_PREFIX", "model_description_xml_fmi3", "fmu3_files",
            "build_fmu3", "build_fmus3", "validate_fmus3"]
@@ -71,7 +72,6 @@ def available() -> Optional[str]:
 def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] = None) -> bytes:
     """FMI 3.0 ``modelDescription.xml`` of wrapper class ``cls`` from its
     variable table (value reference = table position, as in FMI 2)."""
-    from tfcosim.modeldesc import unit_definition
     import pythonfmu3
 
     table = cls.VARIABLES
@@ -98,14 +98,7 @@ def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] =
         "providesIntermediateUpdate": "false",
         "canReturnEarlyAfterIntermediateUpdate": "false",
     })
-    units = sorted({v.unit for v in table if v.type == "Real"} | {"s"})
-    unit_defs = ET.SubElement(root, "UnitDefinitions")
-    for u in units:
-        exps, factor = unit_definition(u)
-        attrs = {k: str(exps[k]) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad") if k in exps}
-        if factor != 1.0:
-            attrs["factor"] = repr(float(factor))
-        ET.SubElement(ET.SubElement(unit_defs, "Unit", {"name": u}), "BaseUnit", attrs)
+    add_unit_definitions(root, sorted({v.unit for v in table if v.type == "Real"} | {"s"}))
     cats = ET.SubElement(root, "LogCategories")
     for name, desc in cls.log_categories.items():
         ET.SubElement(cats, "Category", {"name": name, "description": desc.replace("fmi2", "fmi3")})
@@ -126,7 +119,7 @@ def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] =
             if v.type == "String":
                 ET.SubElement(el, "Start", {"value": str(v.start)})
             else:
-                el.set("start", _literal(v.type, v.start))
+                el.set("start", start_literal(v.type, v.start))
     # FMI 3.0 (and fmpy's validation) wants exactly one independent variable;
     # it goes after the table so that every table variable keeps its FMI 2
     # value reference
@@ -143,8 +136,7 @@ def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] =
                                      "dependencies": " ".join(str(vr_of[n]) for n in
                                                               sorted(v.depends_on, key=vr_of.get))})
     for v in outputs:
-        known = v.init_depends_on if v.init_depends_on is not None else tuple(v.depends_on) + tuple(parameters)
-        deps = sorted({vr_of[n] for n in known})
+        deps = sorted({vr_of[n] for n in initial_dependencies(v, parameters)})
         ET.SubElement(ms, "InitialUnknown", {"valueReference": str(vr_of[v.name]),
                                              "dependencies": " ".join(map(str, deps))})
     ET.indent(root, "  ")
@@ -228,7 +220,6 @@ class {mi}(Fmi3Slave):
 def fmu3_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> Dict[str, bytes]:
     """Every member of the FMI 3 archive except ``modelDescription.xml``."""
     import pythonfmu3
-    from tfcosim.build import FMU_MODULES, fmu_files
 
     files = {k: v for k, v in fmu_files(model_identifier, terrain_files).items()
              if not k.startswith("binaries/")}
@@ -249,12 +240,8 @@ def fmu3_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) ->
 
 
 def _token(cls, files: Mapping[str, bytes]) -> str:
-    from tfcosim.modeldesc import _table_fingerprint
-    h = hashlib.sha256(b"tfcosim-fmu-token-fmi3-v1\0")
-    h.update(_table_fingerprint(cls))
-    for name in sorted(files):
-        h.update(b"\0" + name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
-    return str(uuid.uuid5(_TOKEN_NAMESPACE, f"{cls.MODEL_IDENTIFIER}:{h.hexdigest()}"))
+    """The instantiation token: derived from the content like the FMI 2 GUID."""
+    return content_uuid(cls, files, b"tfcosim-fmu-token-fmi3-v1\0", _TOKEN_NAMESPACE)
 
 
 def build_fmu3(model_identifier: str, out_dir: PathLike = "build/fmus3",
@@ -263,22 +250,14 @@ def build_fmu3(model_identifier: str, out_dir: PathLike = "build/fmus3",
     reason = available()
     if reason:
         raise RuntimeError(reason)
-    from tfcosim.build import _atomic_write_zip, wrapper_class
-
-    from tfcosim import launcher
-    from tfcosim.build import guid_members
-
     cls = wrapper_class(model_identifier)
     files = launcher.apply(model_identifier, fmu3_files(model_identifier, terrain_files), 3)[0]
     files["modelDescription.xml"] = model_description_xml_fmi3(cls, _token(cls, guid_members(files)))
-    out = Path(out_dir) / f"{model_identifier}.fmu"
-    _atomic_write_zip(out, files)
-    return out
+    return write_fmu(Path(out_dir) / f"{model_identifier}.fmu", files)
 
 
 def build_fmus3(out_dir: PathLike = "build/fmus3") -> Dict[str, Path]:
     """The four FMI 3.0 FMUs; ``{model_identifier: path}``."""
-    from tfcosim.build import FMU_MODULES
     return {mi: build_fmu3(mi, out_dir) for mi in FMU_MODULES}
 
 

@@ -36,18 +36,18 @@ import math
 import re
 import uuid
 import zipfile
-from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Optional, Tuple
 from xml.etree import ElementTree as ET
 
-__all__ = ["GUID_NAMESPACE", "unit_definition", "fmu_guid", "model_description_xml",
-           "check_model_description", "read_model_description_bytes", "variables_markdown",
-           "update_fmus_doc", "main"]
+__all__ = ["GUID_NAMESPACE", "BASE_UNITS", "unit_definition", "add_unit_definitions", "table_fingerprint",
+           "content_uuid", "fmu_guid", "start_literal", "initial_dependencies", "model_description_xml",
+           "check_model_description", "read_model_description_bytes"]
 
 #: Namespace of the name-based (version 5) GUIDs of tfcosim FMUs.
 GUID_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:tfcosim:fmu-guid:v1")
 
-_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+#: the SI base units of a ``BaseUnit`` element, in the order FMI lists them
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 #: symbol -> (base-unit exponents, factor to SI)
 _SYMBOLS: Dict[str, Tuple[Dict[str, int], float]] = {
     "kg": ({"kg": 1}, 1.0), "m": ({"m": 1}, 1.0), "s": ({"s": 1}, 1.0), "A": ({"A": 1}, 1.0),
@@ -91,7 +91,20 @@ def unit_definition(unit: str) -> Tuple[Dict[str, int], float]:
     return {k: e for k, e in exps.items() if e}, factor
 
 
-def _table_fingerprint(cls) -> bytes:
+def add_unit_definitions(root, units: Iterable[str]) -> None:
+    """Append ``UnitDefinitions`` (one ``Unit`` with its ``BaseUnit`` per symbol,
+    in the order given) to a ``fmiModelDescription`` element; FMI 2 and 3 alike."""
+    unit_defs = ET.SubElement(root, "UnitDefinitions")
+    for u in units:
+        exps, factor = unit_definition(u)
+        attrs = {k: str(exps[k]) for k in BASE_UNITS if k in exps}
+        if factor != 1.0:
+            attrs["factor"] = _fmt_float(factor)
+        ET.SubElement(ET.SubElement(unit_defs, "Unit", {"name": u}), "BaseUnit", attrs)
+
+
+def table_fingerprint(cls) -> bytes:
+    """The variable table and the model attributes of wrapper class ``cls``, as bytes."""
     table = [list(v) for v in cls.VARIABLES]
     attrs = [cls.MODEL_IDENTIFIER, cls.DESCRIPTION, repr(cls.DEFAULT_STEP),
              bool(cls.CAN_GET_AND_SET_FMU_STATE), bool(cls.CAN_SERIALIZE_FMU_STATE),
@@ -99,18 +112,27 @@ def _table_fingerprint(cls) -> bytes:
     return json.dumps([attrs, table], sort_keys=True, default=repr).encode()
 
 
+def content_uuid(cls, files: Mapping[str, bytes], salt: bytes, namespace: uuid.UUID) -> str:
+    """``uuid5(namespace, "<ModelIdentifier>:<sha256>")``, the SHA-256 over
+    ``salt``, :func:`table_fingerprint` and every archive member (names and
+    contents, sorted): the FMI 2 GUID and the FMI 3 instantiation token."""
+    h = hashlib.sha256(salt)
+    h.update(table_fingerprint(cls))
+    for name in sorted(files):
+        h.update(b"\0" + name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    return str(uuid.uuid5(namespace, f"{cls.MODEL_IDENTIFIER}:{h.hexdigest()}"))
+
+
 def fmu_guid(cls, files: Mapping[str, bytes]) -> str:
     """GUID of the FMU of wrapper class ``cls`` with archive ``files``
     (arcname -> bytes, without ``modelDescription.xml``); see the module
     docstring."""
-    h = hashlib.sha256(b"tfcosim-fmu-guid-v1\0")
-    h.update(_table_fingerprint(cls))
-    for name in sorted(files):
-        h.update(b"\0" + name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
-    return str(uuid.uuid5(GUID_NAMESPACE, f"{cls.MODEL_IDENTIFIER}:{h.hexdigest()}"))
+    return content_uuid(cls, files, b"tfcosim-fmu-guid-v1\0", GUID_NAMESPACE)
 
 
-def _literal(type_: str, value) -> str:
+def start_literal(type_: str, value) -> str:
+    """A start value as FMI writes it (``repr`` of a Real, so it round-trips;
+    ``true``/``false``); ValueError for a non-finite Real."""
     if type_ == "Real":
         v = float(value)
         if not math.isfinite(v):
@@ -125,6 +147,15 @@ def _literal(type_: str, value) -> str:
 
 def _fmt_float(x: float) -> str:
     return repr(float(x))
+
+
+def initial_dependencies(var, parameters: Iterable[str]) -> Tuple[str, ...]:
+    """The knowns of Initialization Mode an output depends on: its
+    ``init_depends_on`` if the table narrows it, else its direct inputs and
+    every parameter."""
+    if var.init_depends_on is not None:
+        return tuple(var.init_depends_on)
+    return tuple(var.depends_on) + tuple(parameters)
 
 
 def model_description_xml(cls, guid: str, generation_tool: Optional[str] = None) -> bytes:
@@ -158,14 +189,7 @@ def model_description_xml(cls, guid: str, generation_tool: Optional[str] = None)
         "canSerializeFMUstate": serialize,
         "providesDirectionalDerivative": "false",
     })
-    units = sorted({v.unit for v in table if v.type == "Real"})
-    unit_defs = ET.SubElement(root, "UnitDefinitions")
-    for u in units:
-        exps, factor = unit_definition(u)
-        attrs = {k: str(exps[k]) for k in _BASE_UNITS if k in exps}
-        if factor != 1.0:
-            attrs["factor"] = _fmt_float(factor)
-        ET.SubElement(ET.SubElement(unit_defs, "Unit", {"name": u}), "BaseUnit", attrs)
+    add_unit_definitions(root, sorted({v.unit for v in table if v.type == "Real"}))
     cats = ET.SubElement(root, "LogCategories")
     for name, desc in cls.log_categories.items():
         ET.SubElement(cats, "Category", {"name": name, "description": desc})
@@ -180,7 +204,7 @@ def model_description_xml(cls, guid: str, generation_tool: Optional[str] = None)
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
         tattrs = {}
         if v.start is not None:
-            tattrs["start"] = _literal(v.type, v.start)
+            tattrs["start"] = start_literal(v.type, v.start)
         if v.type == "Real":
             tattrs["unit"] = v.unit
         ET.SubElement(sv, v.type, tattrs)
@@ -195,8 +219,7 @@ def model_description_xml(cls, guid: str, generation_tool: Optional[str] = None)
                                               "dependencies": " ".join(map(str, deps))})
         init_el = ET.SubElement(ms, "InitialUnknowns")
         for v in outputs:
-            known = v.init_depends_on if v.init_depends_on is not None else tuple(v.depends_on) + tuple(parameters)
-            deps = sorted({index[n] for n in known})
+            deps = sorted({index[n] for n in initial_dependencies(v, parameters)})
             ET.SubElement(init_el, "Unknown", {"index": str(index[v.name]),
                                                "dependencies": " ".join(map(str, deps))})
     ET.indent(root, "  ")
@@ -204,12 +227,13 @@ def model_description_xml(cls, guid: str, generation_tool: Optional[str] = None)
 
 
 def read_model_description_bytes(fmu_path) -> bytes:
+    """The ``modelDescription.xml`` of an FMU archive."""
     with zipfile.ZipFile(fmu_path) as zf:
         return zf.read("modelDescription.xml")
 
 
 def check_model_description(xml: bytes) -> List[str]:
-    """Checks beyond ``fmpy validate`` that strict importers rely on (SPEC §2):
+    """Checks beyond ``fmpy validate`` that strict importers (libcosim, Ecos) rely on:
     every variable has a description, every Real a unit, every output a
     ``dependencies`` attribute in Outputs and InitialUnknowns, outputs are
     ``initial="calculated"``, non-Real outputs are ``discrete``."""
@@ -235,69 +259,3 @@ def check_model_description(xml: bytes) -> List[str]:
                 problems.append(f'ModelStructure/{section}: output "{name}" has no dependencies '
                                 "attribute (importers then assume it depends on every input)")
     return problems
-
-
-# ----------------------------------------------------------------------------- docs
-def _md_escape(text: str) -> str:
-    return text.replace("|", "\\|")
-
-
-def variables_markdown(fmu_path) -> str:
-    """Markdown table of the variables of an FMU, read from its
-    ``modelDescription.xml`` (what an importer sees)."""
-    root = ET.fromstring(read_model_description_bytes(fmu_path))
-    svs = root.findall("./ModelVariables/ScalarVariable")
-    deps: Dict[int, str] = {}
-    for u in root.findall("./ModelStructure/Outputs/Unknown"):
-        idx = [int(i) for i in (u.get("dependencies") or "").split()]
-        deps[int(u.get("index"))] = ", ".join(svs[i - 1].get("name") for i in idx) or "none"
-    lines = [f"`{root.get('modelName')}`: {_md_escape(root.get('description', ''))}",
-             "",
-             "| vr | name | causality | type | variability | start | unit | direct dependencies | description |",
-             "|---:|---|---|---|---|---|---|---|---|"]
-    for i, sv in enumerate(svs, start=1):
-        typ = sv[0]
-        start = typ.get("start")
-        if start is None:
-            start = "(calculated)"
-        elif typ.tag == "String":
-            start = f'"{start}"'
-        lines.append("| {vr} | `{name}` | {c} | {t} | {var} | {s} | {u} | {d} | {desc} |".format(
-            vr=sv.get("valueReference"), name=sv.get("name"), c=sv.get("causality"), t=typ.tag,
-            var=sv.get("variability"), s=start, u=typ.get("unit", ""), d=deps.get(i, ""),
-            desc=_md_escape(sv.get("description", ""))))
-    return "\n".join(lines) + "\n"
-
-
-def _markers(model_identifier: str) -> Tuple[str, str]:
-    return (f"<!-- BEGIN GENERATED {model_identifier} (python -m tfcosim.modeldesc) -->",
-            f"<!-- END GENERATED {model_identifier} -->")
-
-
-def update_fmus_doc(text: str, fmu_paths: Mapping[str, Path]) -> str:
-    """Replace the generated variable table of every FMU in ``text`` (the
-    content of ``docs/fmus.md``) between its BEGIN/END markers."""
-    for mi, path in fmu_paths.items():
-        begin, end = _markers(mi)
-        i, j = text.find(begin), text.find(end)
-        if i < 0 or j < i:
-            raise ValueError(f"markers for {mi} missing in the document: {begin!r} ... {end!r}")
-        text = text[:i + len(begin)] + "\n" + variables_markdown(path) + text[j:]
-    return text
-
-
-def main(argv: Optional[Iterable[str]] = None) -> int:
-    """Rebuild the FMUs into a temporary folder and rewrite ``docs/fmus.md``."""
-    import tempfile
-
-    from tfcosim.build import build_fmus
-
-    doc = Path(__file__).resolve().parents[1] / "docs" / "fmus.md"
-    with tempfile.TemporaryDirectory(prefix="tfcosim_doc_") as tmp:
-        paths = build_fmus(tmp)
-        doc.write_text(update_fmus_doc(doc.read_text(), paths))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

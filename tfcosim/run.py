@@ -66,7 +66,8 @@ def _build_sources() -> List[Path]:
     src = Path(sspmod.SOURCE_DIR)
     files += sorted(p for p in src.rglob("*") if p.is_file() and p.suffix in (".ssd", ".ssv", ".py")
                     and "__pycache__" not in p.parts)
-    files += [here / n for n in ("build.py", "modeldesc.py", "ssp.py", "launcher.py") if (here / n).is_file()]
+    files += [here / n for n in ("build.py", "modeldesc.py", "archive.py", "launcher.py") if (here / n).is_file()]
+    files += sorted((here / "ssp").glob("*.py"))
     files += sorted(p for p in here.rglob("*") if p.suffix in (".c", ".h") and p.is_file())
     return files
 

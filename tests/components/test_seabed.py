@@ -530,3 +530,20 @@ def test_load_seabed_search_dirs_and_suffixes(tmp_path, monkeypatch):
         load_seabed("t.xyz")
     with pytest.raises(SeabedError, match="#depth"):
         load_seabed(str(sub / "t.asc") + "#metres")
+
+
+def test_package_exports_are_the_submodules_objects():
+    """``components.seabed`` is a package of one module per concern; every
+    public name it exports is importable from it and is the object its
+    submodule defines (no stale copies)."""
+    import importlib
+
+    import components.seabed as pkg
+    owners = {"Seabed": "base", "SeabedError": "base", "GaussianSeabed": "analytic", "TABLE3": "analytic",
+              "Profile2D": "profile", "GridSeabed": "grid", "save_esri_ascii": "writer",
+              "random_gaussian_seabed": "random_terrain", "load_seabed": "registry",
+              "local_metric_axes": "geo"}
+    for name in pkg.__all__:
+        assert hasattr(pkg, name), name
+    for name, module in owners.items():
+        assert getattr(pkg, name) is getattr(importlib.import_module(f"components.seabed.{module}"), name)

@@ -401,6 +401,26 @@ def test_parameter_validation_names_the_parameter(name, value):
     assert name in str(exc.value)
 
 
-def test_boundary_values_are_accepted():
-    SounderParams(alpha1_deg=0.001, alpha3_deg=179.999, range_min=0.0,
-                  dropout_prob=1.0, spike_prob=1.0, seed=2 ** 31 - 1, stuck_beam=3)
+@pytest.mark.parametrize("name, boundary, beyond", [
+    ("alpha1_deg", 0.001, 0.0), ("alpha3_deg", 179.999, 180.0), ("range_min", 0.0, -1e-12),
+    ("dropout_prob", 1.0, 1.0 + 1e-12), ("dropout_prob", 0.0, -1e-12), ("spike_prob", 1.0, 1.0 + 1e-12),
+    ("seed", 2 ** 31 - 1, 2 ** 31), ("seed", 0, -1), ("stuck_beam", 3, 4), ("stuck_beam", 0, -1),
+])
+def test_boundary_values_are_accepted(name, boundary, beyond):
+    """The last value inside each range is accepted and kept as given; the
+    next one outside is refused, naming the parameter (so the boundary is
+    exactly where the table says, not one step inside or outside)."""
+    p = SounderParams(**{name: boundary})
+    assert getattr(p, name) == boundary
+    assert type(getattr(p, name)) is type(boundary)
+    with pytest.raises(ParameterError) as exc:
+        SounderParams(**{name: beyond})
+    assert exc.value.name == name
+
+
+def test_all_boundary_values_together_are_accepted():
+    p = SounderParams(alpha1_deg=0.001, alpha3_deg=179.999, range_min=0.0,
+                      dropout_prob=1.0, spike_prob=1.0, seed=2 ** 31 - 1, stuck_beam=3)
+    assert (p.alpha1_deg, p.alpha3_deg, p.range_min, p.dropout_prob, p.spike_prob, p.seed, p.stuck_beam) \
+        == (0.001, 179.999, 0.0, 1.0, 1.0, 2 ** 31 - 1, 3)
+    assert p.alphas_rad == pytest.approx((math.radians(0.001), math.radians(90.0), math.radians(179.999)))

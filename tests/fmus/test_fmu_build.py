@@ -10,7 +10,8 @@ from components.seabed import load_seabed
 from fmu_harness import Fmu
 from tfcosim.build import (FMU_MODULES, BuildError, archive_files, build_fmu, build_fmus, guid_members,
                            wrapper_class)
-from tfcosim.modeldesc import fmu_guid, update_fmus_doc, variables_markdown
+from tfcosim.fmudoc import update_fmus_doc, variables_markdown
+from tfcosim.modeldesc import fmu_guid
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -89,7 +90,7 @@ def test_terrain_file_shipped_in_resources_is_found(tmp_path):
 
 def test_docs_variable_tables_are_generated_from_the_model_descriptions(fmu_paths):
     """docs/fmus.md holds the generated tables; regenerate with
-    ``python -m tfcosim.modeldesc``."""
+    ``python -m tfcosim.fmudoc``."""
     doc = (REPO / "docs" / "fmus.md").read_text()
     assert update_fmus_doc(doc, fmu_paths) == doc
     table = variables_markdown(fmu_paths["AuvDynamics"])

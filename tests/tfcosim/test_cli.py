@@ -277,7 +277,7 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     assert runmod.build_key() != k1
     monkeypatch.undo()
     names = {p.name for p in runmod._build_sources()}
-    assert {"seabed.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
+    assert {"registry.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
 
 
 def test_default_output_folders_are_new_and_named_by_command(tmp_path, monkeypatch):

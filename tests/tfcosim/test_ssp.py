@@ -1,4 +1,4 @@
-"""Tests of the SSP layer (tfcosim/ssp.py, ssp/generate.py, the committed sources).
+"""Tests of the SSP layer (the tfcosim/ssp/ package, ssp/generate.py, the committed sources).
 
 FMUs are built elsewhere; archives here carry small dummy files in their
 place, which is all the SSP layer looks at.
@@ -834,3 +834,19 @@ def test_docs_connection_table_matches_ssd(archive, tmp_path):
             rows.add((se, sc, ee, ec))
     assert rows == {(c.start_element, c.start_connector, c.end_element, c.end_connector)
                     for c in desc.connections}
+
+
+def test_package_names_resolve_and_the_data_model_needs_no_xml_library():
+    """Every name ``tfcosim.ssp`` exports resolves (most load their submodule
+    on first use), and importing the data model alone leaves lxml unimported:
+    code that only builds or reads a SystemDescription pays no XML import."""
+    for name in ssp.__all__:
+        assert getattr(ssp, name) is not None, name
+    assert ssp.read_ssp.__module__ == "tfcosim.ssp.read"
+    assert ssp.SCHEMA_DIR.is_dir()
+    code = ("import sys; from tfcosim.ssp import SystemDescription, SspError, ComponentDesc; "
+            "print(sorted(m for m in sys.modules if m == 'lxml' or m.startswith('lxml.')))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True)
+    assert r.stdout.strip() == "[]"
+    with pytest.raises(AttributeError):
+        ssp.no_such_name
