@@ -36,6 +36,8 @@ def test_archive_layout_is_deterministic_and_complete(fmu_paths, name):
     for required in ("modelDescription.xml", f"binaries/linux64/{name}.so", "resources/slavemodule.txt",
                      f"resources/{module}.py", "resources/tfcosim_fmu_base.py",
                      "resources/tfcosim_components/__init__.py", "resources/tfcosim_components/vehicle.py",
+                     "resources/tfcosim_components/seabed/__init__.py",      # sub-packages are bundled
+                     "resources/tfcosim_components/seabed/grid.py",
                      "resources/pythonfmu/fmi2slave.py"):
         assert required in names
     assert zf.read("resources/slavemodule.txt").decode() == module
