@@ -1,4 +1,7 @@
-"""The cost of orchestration itself, with two trivial FMUs.
+"""Micro-benchmarks: the cost of orchestration itself, with two trivial
+FMUs, and the cost of each physics component per call.
+
+Orchestration (:func:`run_micro`):
 
 ``mock_clock`` (outputs its time) feeds ``mock_probe`` (records its input),
 both pythonfmu FMUs from ``tests/tfcosim/mocks``, both at 50 Hz. The
@@ -7,6 +10,12 @@ so loading and initialisation cancel out. Raw fmpy call costs on the same
 FMU (fmpy's Python API and the bare ctypes call the master makes) and a
 ctypes call into libc show where a tick goes: ctypes itself, the pythonfmu
 C++ -> Python transition, or the master's own Python.
+
+Components (:func:`run_components`): the inputs every component received in
+one in-process run of the mission are recorded, then replayed call by call
+into a fresh instance of that component alone, so each figure is the cost
+of that component's own code (its Python call included) with the inputs of
+the real mission; the replayed outputs must equal the recorded ones.
 """
 from __future__ import annotations
 
@@ -17,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Dict, Optional
 
-__all__ = ["MOCKS", "build_mocks", "run_micro"]
+__all__ = ["MOCKS", "build_mocks", "run_micro", "run_components", "COMPONENT_CALLS"]
 
 MOCKS = Path(__file__).resolve().parent.parent / "tests" / "tfcosim" / "mocks"
 BASE = 0.02
@@ -259,3 +268,102 @@ def run_micro(fmus: Optional[Dict[str, Path]] = None, tiny: bool = False,
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return res
+
+
+# ------------------------------------------------------------ components
+#: Rows of :func:`run_components`: key -> (component, extractor overrides, label)
+COMPONENT_CALLS = {
+    "vehicle.step": ("vehicle", None, "AuvDynamics.step (RK4, one 0.02 s step)"),
+    "controller.update": ("controller", None, "BacksteppingController.update"),
+    "sounders.measure": ("sounders", None, "SounderArray.measure (3 ray casts)"),
+    "extractor.update": ("extractor", None, "TerrainExtractor.update, the mission's parameters"),
+    "extractor.update[method=0]": ("extractor", {"method": 0},
+                                   "TerrainExtractor.update, the paper's method with the mission's gate"),
+}
+
+
+def _record(params, stop: float):
+    """Every component's call arguments, in call order, from one reference
+    run (the schedule of ``tfcosim.reference``): component -> (list of
+    positional tuples, list of keyword dicts, list of outputs)."""
+    from tfcosim.reference import COMPONENTS, DEFAULT_RATIOS, build_system
+    base = 0.02
+    n_steps = int(round(stop / base))
+    rv, rs, re_, rc = (DEFAULT_RATIOS[c] for c in COMPONENTS)
+    veh, snd, ext, ctl, _ = build_system(params)
+    rec = {c: ([], [], []) for c in COMPONENTS}
+
+    def call(comp, fn, args, kw):
+        out = fn(*args, **kw)
+        a, k, o = rec[comp]
+        a.append(args)
+        k.append(kw)
+        o.append(tuple(out))
+        return out
+
+    yv = veh.outputs()
+    ys = call("sounders", snd.measure, (yv.x, yv.y, yv.z, yv.theta, yv.psi), {})
+    ye = call("extractor", ext.update, (ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z, yv.theta,
+                                        yv.u), {"dt": 0.0, "x": yv.x, "y": yv.y, "psi": yv.psi})
+    yc = call("controller", ctl.update, (ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r),
+              {"z_d_rate": ye.z_d_rate})
+    for n in range(n_steps):
+        k = n + 1
+        if k % rv == 0:
+            yv = call("vehicle", veh.step, (rv * base, yc.delta_s, yc.delta_r, yc.tau_u), {})
+        if k % rs == 0:
+            ys = call("sounders", snd.measure, (yv.x, yv.y, yv.z, yv.theta, yv.psi), {})
+        if k % re_ == 0:
+            ye = call("extractor", ext.update, (ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z,
+                                                yv.theta, yv.u),
+                      {"dt": re_ * base, "x": yv.x, "y": yv.y, "psi": yv.psi})
+        if k % rc == 0:
+            yc = call("controller", ctl.update, (ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi,
+                                                 yv.r), {"z_d_rate": ye.z_d_rate, "dt": rc * base})
+    return rec
+
+
+def _replay_us(make, method: str, args, kws, outs, repeats: int) -> Dict[str, float]:
+    """Best µs per call of ``getattr(make(), method)`` over the recorded
+    calls; raises if a replayed output differs from the recorded one."""
+    best = float("inf")
+    for _ in range(repeats):
+        fn = getattr(make(), method)
+        got = []
+        keep = got.append
+        t0 = time.perf_counter()
+        for a, k in zip(args, kws):
+            keep(fn(*a, **k))
+        best = min(best, time.perf_counter() - t0)
+        if [tuple(g) for g in got] != outs:
+            raise RuntimeError(f"replayed {method} differs from the recorded run")
+    return {"us_per_call": best / len(args) * 1e6, "calls": len(args)}
+
+
+def run_components(params=None, stop: float = 566.0, repeats: int = 5, tiny: bool = False) -> Dict:
+    """µs per call of each physics component on the mission's inputs.
+
+    ``params``: per-component parameter mappings as
+    :func:`tfcosim.reference.build_system` takes them (the SSP's, from
+    :func:`tfcosim.reference.params_from_description`); ``None`` = the
+    components' defaults. ``tiny``: 20 s simulated, one repeat."""
+    from tfcosim.reference import build_system
+    if tiny:
+        stop, repeats = 20.0, 1
+    params = {c: dict(v) for c, v in (params or {}).items()}
+    rows: Dict[str, Dict] = {}
+    for key, (comp, ext_over, label) in COMPONENT_CALLS.items():
+        p = {c: dict(v) for c, v in params.items()}
+        if ext_over:
+            p.setdefault("extractor", {}).update(ext_over)
+        rec = _record(p, stop)
+        method = key.split(".")[1].split("[")[0]
+        args, kws, outs = rec[comp]
+
+        def make(p=p, comp=comp):
+            return getattr(build_system(p), comp)
+        row = {"label": label}
+        row.update(_replay_us(make, method, args, kws, outs, repeats))
+        row["us_per_simulated_s"] = row["us_per_call"] * row["calls"] / stop
+        rows[key] = row
+    return {"stop_time_s": stop, "repeats": repeats, "rows": rows}

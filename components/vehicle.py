@@ -1,4 +1,4 @@
-"""5-DOF AUV dynamics (paper eq 1-2, SNAME/NED conventions of SPEC §1).
+"""5-DOF AUV dynamics (paper eq 1-2, SNAME/NED conventions of ``docs/conventions.md``).
 
 State ``s = (x, y, z, theta, psi, u, v, w, q, r)``:
 
@@ -17,13 +17,16 @@ the restoring terms are a force ``(W - B) cos(theta)`` and a moment
 ``(z_g W - z_b B) sin(theta)`` (the paper multiplies both by an inertia), and
 the fins enter as ``u^2 M_ds delta_s`` and ``u^2 N_dr delta_r``.
 
-The dynamics are a pure function :func:`derivatives`; :func:`rk4_step`
-integrates it; :class:`AuvDynamics` only holds the state between steps.
+The equations are written once, labelled, in :func:`make_derivatives`
+(the signs are stated where they are applied); :func:`derivatives` evaluates
+them for a state tuple, :func:`rk4_step` is the textbook RK4 step of them and
+:class:`AuvDynamics` holds the state and steps it with the same RK4 unrolled.
 Everything is scalar Python (``math``) because one RK4 step of ten states is
 far cheaper without numpy's per-call overhead.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple, Tuple
@@ -32,7 +35,7 @@ from ._params import (ParameterError, check_finite, check_positive, fields_with_
                       param)
 
 __all__ = ["VehicleParams", "VehicleInitial", "VehicleOutputs", "STATE_NAMES",
-           "derivatives", "rk4_step", "AuvDynamics", "DEG"]
+           "make_derivatives", "derivatives", "rk4_step", "AuvDynamics", "DEG"]
 
 DEG = math.pi / 180.0
 STATE_NAMES = ("x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r")
@@ -67,7 +70,7 @@ class VehicleParams:
     Y_v: float = param(-3.0e4, "kg/s", "linear sway damping (hull lift)",
                        "same as Z_w by hull symmetry (paper omits)")
     Z_w: float = param(-3.0e4, "kg/s", "linear heave damping (hull lift)",
-                       "SPEC §5 range -2e4..-5e4; keeps w/u small (paper omits)")
+                       "-2e4..-5e4 kept two independent simulations controllable; keeps w/u small (paper omits)")
     M_q: float = param(-2.0e4, "kg.m2/s", "linear pitch damping",
                        "keeps open-loop pitch-heave stable up to 3 m/s against the Munk moment (paper omits)")
     N_r: float = param(-2.0e4, "kg.m2/s", "linear yaw damping", "same as M_q by symmetry (paper omits)")
@@ -181,44 +184,78 @@ class VehicleOutputs(NamedTuple):
     r: float
 
 
-def derivatives(s, delta_s: float, delta_r: float, tau_u: float, p: VehicleParams):
-    """Time derivative of the state (eq 1-2).
+def make_derivatives(p: VehicleParams):
+    """The vehicle's equations of motion, eq (1)-(2), for one parameter set.
 
-    Parameters
-    ----------
-    s : sequence of 10 floats
-        State ``(x, y, z, theta, psi, u, v, w, q, r)`` (m, rad, m/s, rad/s).
-    delta_s, delta_r : float
-        Stern-plane and rudder deflection (rad), already saturated.
-    tau_u : float
-        Surge thrust (N).
-    p : VehicleParams
+    Returns ``f(theta, psi, u, v, w, q, r, delta_s, delta_r, tau_u)`` giving
+    the time derivative of the state ``(x, y, z, theta, psi, u, v, w, q, r)``
+    as a tuple of 10 floats (m/s, rad/s, m/s^2, rad/s^2). The position does
+    not enter the equations, so ``f`` does not take it. Every coefficient is
+    bound once as a local constant (the parameters are frozen); this is the
+    one form of the equations, used by :meth:`AuvDynamics.step`,
+    :func:`rk4_step` and :func:`derivatives`.
 
-    Returns
-    -------
-    tuple of 10 floats
-        ``ds/dt`` in the same order and units per second.
+    Sign conventions (``docs/conventions.md`` D1, D2), applied below:
+
+    * ``theta`` nose-up positive, ``z`` down: ``z' = -u sin(theta) + ...``;
+    * damping opposes motion: the paper's ``-d_i x`` with
+      ``d_i = -(X + X_|x| |x|) >= 0`` for Table 2's negative derivatives, so
+      the force is ``+(X + X_|x| |x|) x``;
+    * restoring: heave force ``+(W - B) cos(theta)``, pitch moment
+      ``-(z_g W - z_b B) sin(theta)`` (the paper's ``g1 m3`` and ``g2 m5``
+      with its per-unit-inertia g1, g2);
+    * fins: ``b1 delta_s = u^2 M_ds delta_s``, ``b2 delta_r = u^2 N_dr delta_r``
+      (delta_s, delta_r already saturated).
     """
-    x, y, z, th, ps, u, v, w, q, r = s
-    cth, sth = math.cos(th), math.sin(th)
-    cps, sps = math.cos(ps), math.sin(ps)
-    m1, m2, m3, m5, m6 = p.m1, p.m2, p.m3, p.m5, p.m6
-    xd = u * cps * cth - v * sps + w * cps * sth
-    yd = u * sps * cth + v * cps + w * sps * sth
-    zd = -u * sth + w * cth
-    thd = q
-    psd = r / cth
-    ud = (m2 * v * r - m3 * w * q - p.d1(u) * u + tau_u) / m1
-    vd = (-m1 * u * r - (-(p.Y_v + p.Y_vv * abs(v))) * v) / m2
-    wd = (m1 * u * q - p.d3(w) * w + (p.W - p.B) * cth) / m3
-    qd = ((m3 - m1) * u * w - p.d4(q) * q - p.restoring_moment(th)
-          + u * u * p.M_ds * delta_s) / m5
-    rd = ((m1 - m2) * u * v - p.d5(r) * r + u * u * p.N_dr * delta_r) / m6
-    return (xd, yd, zd, thd, psd, ud, vd, wd, qd, rd)
+    m1, m2, m3, m5, m6 = p.m1, p.m2, p.m3, p.m5, p.m6       # lumped inertias of eq (2)
+    im1, im2, im3, im5, im6 = 1 / m1, 1 / m2, 1 / m3, 1 / m5, 1 / m6
+    Xu, Xuu, Yv, Yvv, Zw, Zww = p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.Z_w, p.Z_ww
+    Mq, Mqq, Nr, Nrr = p.M_q, p.M_qq, p.N_r, p.N_rr
+    Mds, Ndr = p.M_ds, p.N_dr
+    WB = p.W - p.B                      # g1 m3 of the paper: (W - B) cos(theta) is a force
+    BGW = p.z_g * p.W - p.z_b * p.B     # g2 m5 of the paper: (z_g W - z_b B) sin(theta) is a moment
+    m31, m12 = m3 - m1, m1 - m2
+    cos, sin, fabs = math.cos, math.sin, math.fabs
+
+    def f(th, ps, u, v, w, q, r, ds, dr, tu):
+        cth, sth = cos(th), sin(th)
+        cps, sps = cos(ps), sin(ps)
+        return (u * cps * cth - v * sps + w * cps * sth,          # eq (1) x'
+                u * sps * cth + v * cps + w * sps * sth,          # eq (1) y'
+                -u * sth + w * cth,                               # eq (1) z' (z down, theta nose-up)
+                q,                                                # eq (1) theta'
+                r / cth,                                          # eq (1) psi'
+                # eq (2) m1 u' = m2 v r - m3 w q - d1 u + tau_u,  -d1 = X_u + X_uu |u|
+                (m2 * v * r - m3 * w * q + (Xu + Xuu * fabs(u)) * u + tu) * im1,
+                # eq (2) m2 v' = -m1 u r - d2 v,                  -d2 = Y_v + Y_vv |v|
+                (-m1 * u * r + (Yv + Yvv * fabs(v)) * v) * im2,
+                # eq (2) m3 w' = m1 u q - d3 w + (W - B) cos(theta),  -d3 = Z_w + Z_ww |w|
+                (m1 * u * q + (Zw + Zww * fabs(w)) * w + WB * cth) * im3,
+                # eq (2) m5 q' = (m3 - m1) u w - d4 q - (z_g W - z_b B) sin(theta) + u^2 M_ds delta_s
+                (m31 * u * w + (Mq + Mqq * fabs(q)) * q - BGW * sth + u * u * Mds * ds) * im5,
+                # eq (2) m6 r' = (m1 - m2) u v - d5 r + u^2 N_dr delta_r
+                (m12 * u * v + (Nr + Nrr * fabs(r)) * r + u * u * Ndr * dr) * im6)
+
+    return f
+
+
+@functools.lru_cache(maxsize=16)
+def _derivatives_for(p: VehicleParams):
+    return make_derivatives(p)
+
+
+def derivatives(s, delta_s: float, delta_r: float, tau_u: float, p: VehicleParams):
+    """Time derivative of the state ``s = (x, y, z, theta, psi, u, v, w, q, r)``
+    (eq 1-2, :func:`make_derivatives`) for the saturated fin angles
+    ``delta_s``, ``delta_r`` (rad) and the thrust ``tau_u`` (N); a tuple of
+    10 floats in the order of ``s``, units per second."""
+    return _derivatives_for(p)(*s[3:], delta_s, delta_r, tau_u)
 
 
 def rk4_step(s, h: float, delta_s: float, delta_r: float, tau_u: float, p: VehicleParams):
-    """One classical Runge-Kutta step of :func:`derivatives` (inputs held)."""
+    """One classical Runge-Kutta step of :func:`derivatives` (inputs held),
+    written as the textbook scheme; :meth:`AuvDynamics.step` runs the same
+    scheme unrolled (:func:`_rk4`)."""
     k1 = derivatives(s, delta_s, delta_r, tau_u, p)
     s2 = tuple(a + 0.5 * h * b for a, b in zip(s, k1))
     k2 = derivatives(s2, delta_s, delta_r, tau_u, p)
@@ -249,7 +286,9 @@ class AuvDynamics:
         self.params = params
         self.initial = initial
         self.state = initial.state()
-        self._rhs = _make_fast_rhs(params)
+        self._f = make_derivatives(params)
+        self._ds_max, self._dr_max = params.delta_s_max, params.delta_r_max
+        self._sub = (None, 1, 0.0, 0.0, 0.0)   # (dt, n, h, h/2, h/6) of the last step size
 
     def reset(self, initial: VehicleInitial | None = None) -> None:
         if initial is not None:
@@ -261,69 +300,49 @@ class AuvDynamics:
 
     def step(self, dt: float, delta_s: float, delta_r: float, tau_u: float) -> VehicleOutputs:
         """Advance the state by ``dt`` seconds; returns the new outputs."""
-        if not dt > 0:
-            raise ValueError(f"step size dt={dt!r} must be > 0")
-        p = self.params
-        ds = _clip(delta_s, p.delta_s_max)
-        dr = _clip(delta_r, p.delta_r_max)
-        n = max(1, math.ceil(dt / p.dt_internal - 1e-9))
-        h = dt / n
+        sub = self._sub
+        if dt != sub[0]:
+            if not dt > 0:
+                raise ValueError(f"step size dt={dt!r} must be > 0")
+            n = max(1, math.ceil(dt / self.params.dt_internal - 1e-9))
+            h = dt / n
+            sub = self._sub = (dt, n, h, 0.5 * h, h / 6.0)
+        _, n, h, h2, h6 = sub
+        lim = self._ds_max
+        ds = lim if delta_s > lim else (-lim if delta_s < -lim else delta_s)
+        lim = self._dr_max
+        dr = lim if delta_r > lim else (-lim if delta_r < -lim else delta_r)
         s = self.state
-        rhs = self._rhs
-        h2, h6 = 0.5 * h, h / 6.0
+        f = self._f
         for _ in range(n):
-            s = _rk4_fast(rhs, s, h, h2, h6, ds, dr, tau_u)
+            s = _rk4(f, s, h, h2, h6, ds, dr, tau_u)
         self.state = s
-        return VehicleOutputs(*s)
+        return _outputs(VehicleOutputs, s)
 
 
-def _rk4_fast(f, s, h, h2, h6, ds, dr, tu):
+_outputs = tuple.__new__
+
+
+def _rk4(f, s, h, h2, h6, ds, dr, tu):
+    """One classical RK4 step of ``f`` (:func:`make_derivatives`), unrolled:
+    stages at ``s``, ``s + h/2 k1``, ``s + h/2 k2``, ``s + h k3``; result
+    ``s + h/6 (k1 + 2 (k2 + k3) + k4)``. The position does not enter ``f``,
+    so its stage values are not formed."""
     x, y, z, th, ps, u, v, w, q, r = s
-    a = f(x, y, z, th, ps, u, v, w, q, r, ds, dr, tu)
-    b = f(x + h2 * a[0], y + h2 * a[1], z + h2 * a[2], th + h2 * a[3], ps + h2 * a[4],
-          u + h2 * a[5], v + h2 * a[6], w + h2 * a[7], q + h2 * a[8], r + h2 * a[9], ds, dr, tu)
-    c = f(x + h2 * b[0], y + h2 * b[1], z + h2 * b[2], th + h2 * b[3], ps + h2 * b[4],
-          u + h2 * b[5], v + h2 * b[6], w + h2 * b[7], q + h2 * b[8], r + h2 * b[9], ds, dr, tu)
-    d = f(x + h * c[0], y + h * c[1], z + h * c[2], th + h * c[3], ps + h * c[4],
-          u + h * c[5], v + h * c[6], w + h * c[7], q + h * c[8], r + h * c[9], ds, dr, tu)
-    return (x + h6 * (a[0] + 2.0 * (b[0] + c[0]) + d[0]),
-            y + h6 * (a[1] + 2.0 * (b[1] + c[1]) + d[1]),
-            z + h6 * (a[2] + 2.0 * (b[2] + c[2]) + d[2]),
-            th + h6 * (a[3] + 2.0 * (b[3] + c[3]) + d[3]),
-            ps + h6 * (a[4] + 2.0 * (b[4] + c[4]) + d[4]),
-            u + h6 * (a[5] + 2.0 * (b[5] + c[5]) + d[5]),
-            v + h6 * (a[6] + 2.0 * (b[6] + c[6]) + d[6]),
-            w + h6 * (a[7] + 2.0 * (b[7] + c[7]) + d[7]),
-            q + h6 * (a[8] + 2.0 * (b[8] + c[8]) + d[8]),
-            r + h6 * (a[9] + 2.0 * (b[9] + c[9]) + d[9]))
-
-
-def _make_fast_rhs(p: VehicleParams):
-    """The same equations as :func:`derivatives` with every coefficient bound
-    as a local constant (no attribute lookups in the hot loop). A unit test
-    checks that the two agree to rounding."""
-    m1, m2, m3, m5, m6 = p.m1, p.m2, p.m3, p.m5, p.m6
-    im1, im2, im3, im5, im6 = 1 / m1, 1 / m2, 1 / m3, 1 / m5, 1 / m6
-    Xu, Xuu, Yv, Yvv, Zw, Zww = p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.Z_w, p.Z_ww
-    Mq, Mqq, Nr, Nrr = p.M_q, p.M_qq, p.N_r, p.N_rr
-    Mds, Ndr = p.M_ds, p.N_dr
-    WB = p.W - p.B
-    BGW = p.z_g * p.W - p.z_b * p.B
-    m31, m12 = m3 - m1, m1 - m2
-    cos, sin, fabs = math.cos, math.sin, math.fabs
-
-    def f(x, y, z, th, ps, u, v, w, q, r, ds, dr, tu):
-        cth, sth = cos(th), sin(th)
-        cps, sps = cos(ps), sin(ps)
-        return (u * cps * cth - v * sps + w * cps * sth,
-                u * sps * cth + v * cps + w * sps * sth,
-                -u * sth + w * cth,
-                q,
-                r / cth,
-                (m2 * v * r - m3 * w * q + (Xu + Xuu * fabs(u)) * u + tu) * im1,
-                (-m1 * u * r + (Yv + Yvv * fabs(v)) * v) * im2,
-                (m1 * u * q + (Zw + Zww * fabs(w)) * w + WB * cth) * im3,
-                (m31 * u * w + (Mq + Mqq * fabs(q)) * q - BGW * sth + u * u * Mds * ds) * im5,
-                (m12 * u * v + (Nr + Nrr * fabs(r)) * r + u * u * Ndr * dr) * im6)
-
-    return f
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = f(th, ps, u, v, w, q, r, ds, dr, tu)
+    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = f(th + h2 * a3, ps + h2 * a4, u + h2 * a5, v + h2 * a6,
+                                               w + h2 * a7, q + h2 * a8, r + h2 * a9, ds, dr, tu)
+    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = f(th + h2 * b3, ps + h2 * b4, u + h2 * b5, v + h2 * b6,
+                                               w + h2 * b7, q + h2 * b8, r + h2 * b9, ds, dr, tu)
+    d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = f(th + h * c3, ps + h * c4, u + h * c5, v + h * c6,
+                                               w + h * c7, q + h * c8, r + h * c9, ds, dr, tu)
+    return (x + h6 * (a0 + 2.0 * (b0 + c0) + d0),
+            y + h6 * (a1 + 2.0 * (b1 + c1) + d1),
+            z + h6 * (a2 + 2.0 * (b2 + c2) + d2),
+            th + h6 * (a3 + 2.0 * (b3 + c3) + d3),
+            ps + h6 * (a4 + 2.0 * (b4 + c4) + d4),
+            u + h6 * (a5 + 2.0 * (b5 + c5) + d5),
+            v + h6 * (a6 + 2.0 * (b6 + c6) + d6),
+            w + h6 * (a7 + 2.0 * (b7 + c7) + d7),
+            q + h6 * (a8 + 2.0 * (b8 + c8) + d8),
+            r + h6 * (a9 + 2.0 * (b9 + c9) + d9))

@@ -6,7 +6,7 @@ import pytest
 
 from components._params import ParameterError
 from components.vehicle import (AuvDynamics, VehicleInitial, VehicleParams, derivatives,
-                                rk4_step, _make_fast_rhs)
+                                make_derivatives, rk4_step)
 
 P = VehicleParams()
 
@@ -31,15 +31,51 @@ def test_constant_thrust_reaches_drag_balance():
     assert veh.state[3] == 0.0 and veh.state[6] == 0.0 and veh.state[7] == 0.0
 
 
-def test_fast_rhs_equals_reference_equations():
+def _eq1_eq2(s, ds, dr, tu, p=P):
+    """Eq (1)-(2) as printed in the paper, with the sign and unit fixes of
+    docs/conventions.md D1-D2 (damping d_i >= 0 used as -d_i x, restoring
+    terms a force and a moment), written independently of the component."""
+    x, y, z, th, ps, u, v, w, q, r = s
+    m1, m2, m3, m5, m6 = p.m - p.X_udot, p.m - p.Y_vdot, p.m - p.Z_wdot, p.Iy - p.M_qdot, p.Iz - p.N_rdot
+    d1, d2 = -(p.X_u + p.X_uu * abs(u)), -(p.Y_v + p.Y_vv * abs(v))
+    d3, d4, d5 = -(p.Z_w + p.Z_ww * abs(w)), -(p.M_q + p.M_qq * abs(q)), -(p.N_r + p.N_rr * abs(r))
+    g1 = (p.W - p.B) * math.cos(th)
+    g2 = (p.z_g * p.W - p.z_b * p.B) * math.sin(th)
+    b1, b2 = u ** 2 * p.M_ds, u ** 2 * p.N_dr
+    return (u * math.cos(ps) * math.cos(th) - v * math.sin(ps) + w * math.cos(ps) * math.sin(th),
+            u * math.sin(ps) * math.cos(th) + v * math.cos(ps) + w * math.sin(ps) * math.sin(th),
+            -u * math.sin(th) + w * math.cos(th),
+            q,
+            r / math.cos(th),
+            (m2 * v * r - m3 * w * q - d1 * u + tu) / m1,
+            (-m1 * u * r - d2 * v) / m2,
+            (m1 * u * q - d3 * w + g1) / m3,
+            ((m3 - m1) * u * w - d4 * q - g2 + b1 * ds) / m5,
+            ((m1 - m2) * u * v - d5 * r + b2 * dr) / m6)
+
+
+@pytest.mark.parametrize("p", [P, VehicleParams(B=5.0e4, z_b=0.01, X_u=-50.0, M_q=-1.0e4)])
+def test_derivatives_are_the_papers_equations(p):
     rng = np.random.default_rng(1)
-    f = _make_fast_rhs(P)
+    f = make_derivatives(p)
     for _ in range(50):
         s = tuple(rng.normal(size=10) * [10, 10, 10, 0.3, 1, 2, 0.3, 0.3, 0.1, 0.1])
         ds, dr, tu = rng.normal(size=3) * [0.2, 0.2, 500]
-        a = derivatives(s, ds, dr, tu, P)
-        b = f(*s, ds, dr, tu)
-        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-14)
+        want = _eq1_eq2(s, ds, dr, tu, p)
+        np.testing.assert_allclose(derivatives(s, ds, dr, tu, p), want, rtol=1e-12, atol=1e-14)
+        assert f(*s[3:], ds, dr, tu) == derivatives(s, ds, dr, tu, p)
+
+
+def test_derivative_signs_at_a_glance():
+    """Nose-up pitch climbs (z decreases), a nose-down fin moment needs a
+    negative stern plane with M_ds < 0, damping decelerates."""
+    s = (0.0, 0.0, 50.0, 0.1, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0)
+    d = derivatives(s, 0.0, 0.0, 0.0, P)
+    assert d[2] == pytest.approx(-2.0 * math.sin(0.1))
+    assert d[5] < 0.0                                  # drag, no thrust
+    assert d[8] < 0.0                                  # restoring moment against nose-up pitch
+    level = (0.0, 0.0, 50.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0)
+    assert derivatives(level, 0.1, 0.0, 0.0, P)[8] == pytest.approx(4.0 * P.M_ds * 0.1 / P.m5)
 
 
 def test_step_matches_plain_rk4():
