@@ -62,10 +62,12 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ._params import ParameterError, check_finite, check_positive, check_range, param
-from .robust import CONFIRM_PINGS, GRAZING, theil_sen_line
+from .robust import GRAZING
 from .seabed_estimator import SeabedEstimator, hit_points
+from .track_gate import OutlierGate, StuckBeamCheck, TrackMemory
 
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
+           "track_hits", "altitude", "slopes", "depth_command",
            "MODE_THREE_SOUNDERS", "MODE_ALTIMETER", "METHOD_PAPER", "METHOD_ESTIMATOR"]
 
 DEG = math.pi / 180.0
@@ -252,10 +254,76 @@ def select_slope(k_ab: float, k_bc: float, k_ac: float):
     return k_ab, 6              # k_ab == k_bc <= 0, not covered by eq (9)
 
 
+# ------------------------------------------------------------------ eq 6-9
+def track_hits(d, idx, alpha, z: float, theta: float):
+    """Eq (7): hit points of the beams ``idx`` in the track's vertical plane,
+    ``s_i = d_i cos(alpha_i - theta)`` forward of the vehicle and
+    ``z_i = z + d_i sin(alpha_i - theta)`` (m, down). The pitch enters with
+    the sign of the kinematics, theta nose-up positive (D3: the paper prints
+    ``alpha + theta``). Returns ``(s, z)``, lists of 3 (0 for other beams)."""
+    s_hit = [0.0, 0.0, 0.0]
+    z_hit = [0.0, 0.0, 0.0]
+    for i in idx:
+        s_hit[i] = d[i] * math.cos(alpha[i] - theta)
+        z_hit[i] = z + d[i] * math.sin(alpha[i] - theta)
+    return s_hit, z_hit
+
+
+def altitude(d, idx, alpha, theta: float):
+    """Eq (6): altitude ``h = d_i sin(alpha_i - theta)`` (m) from the beam of
+    ``idx`` nearest vertical (smallest ``|alpha_i - theta - 90 deg|``).
+    Returns ``(h, i)``."""
+    ib = min(idx, key=lambda i: abs(alpha[i] - theta - 0.5 * math.pi))
+    return d[ib] * math.sin(alpha[ib] - theta), ib
+
+
+def slopes(idx, s_hit, z_hit, slope_max: float):
+    """Eq (8) and the selection of eq (9) on the hit points of the beams
+    ``idx`` (A forward, B middle, C back): ``(k_ab, k_bc, k_ac, k, case)``.
+
+    Eq (8) re-signed (D4): slopes of seabed *elevation*, uphill positive,
+    ``k_AB = (z_B - z_A) / (s_A - s_B)`` etc. (z is down), each clipped to
+    ``+-slope_max``. With two beams the one slope is ``k`` (case 0), with one
+    ``k = 0``."""
+    def slope(i, j):  # hit i ahead of hit j
+        ds = s_hit[i] - s_hit[j]
+        if abs(ds) < 1e-9:
+            return 0.0
+        return _clip((z_hit[j] - z_hit[i]) / ds, slope_max)
+
+    k_ab = k_bc = k_ac = 0.0
+    case = 0
+    if len(idx) == 3:
+        k_ab, k_bc, k_ac = slope(0, 1), slope(1, 2), slope(0, 2)
+        k, case = select_slope(k_ab, k_bc, k_ac)
+    elif len(idx) == 2:
+        i, j = idx
+        k = slope(i, j)
+        if (i, j) == (0, 1):
+            k_ab = k
+        elif (i, j) == (1, 2):
+            k_bc = k
+        else:
+            k_ac = k
+    else:
+        k = 0.0
+    return k_ab, k_bc, k_ac, k, case
+
+
+def depth_command(h: float, k: float, u: float, z: float, h_d: float, T: float):
+    """Eq (9) and the command: ``delta_h = u T k``, ``h_e = h_d + delta_h - h``,
+    ``z_d = z - h_e`` (m) and its rate ``z_d_rate = -u k`` (m/s: uphill,
+    k > 0, is shallower). Returns ``(delta_h, h_e, z_d, z_d_rate)``."""
+    delta_h = u * T * k
+    h_e = h_d + delta_h - h
+    return delta_h, h_e, z - h_e, -u * k
+
+
 def _clip(v: float, lim: float) -> float:
     return lim if v > lim else (-lim if v < -lim else v)
 
 
+# ------------------------------------------------------------- the component
 class TerrainExtractor:
     """Turns one ping of the three sounders into a depth command."""
 
@@ -265,6 +333,9 @@ class TerrainExtractor:
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
         self._est = SeabedEstimator(p)
+        self._memory = TrackMemory()                 # hit points along track (gate, preview)
+        self._gate = OutlierGate(p, self._memory)
+        self._stuck = StuckBeamCheck(p.stuck_pings)
         self.reset()
 
     def reset(self) -> None:
@@ -273,152 +344,25 @@ class TerrainExtractor:
         self._t = 0.0                       # time since the first ping (s)
         self._est.reset()
         self._first = True
-        self._buf_s = [0.0] * _PREVIEW_CAPACITY   # ring buffer of hit points: along-track (m)
-        self._buf_z = [0.0] * _PREVIEW_CAPACITY   # and seabed depth (m)
-        self._buf_n = 0
-        self._buf_i = 0
-        self._rejected = [None, None, None]   # per beam: [(ping, S, z), ...] rejected recently
-        self._ping = 0
-        self._last_d = [None, None, None]     # per beam: previous valid range (stuck check)
-        self._same = [0, 0, 0]                # per beam: pings with an exactly repeated range
-        self._acc_prev = set()                # beams accepted on the previous ping
-        self._pose_prev = (None, None)        # (z, theta) at the previous ping
-        #: diagnostics (not FMU outputs): beams rejected so far by the gate / as stuck
-        self.rejected_outliers = 0
-        self.rejected_stuck = 0
+        self._memory.reset()
+        self._gate.reset()
+        self._stuck.reset()
 
-    def _store(self, s_abs: float, z_seabed: float) -> None:
-        i = self._buf_i
-        self._buf_s[i] = s_abs
-        self._buf_z[i] = z_seabed
-        self._buf_i = (i + 1) % _PREVIEW_CAPACITY
-        if self._buf_n < _PREVIEW_CAPACITY:
-            self._buf_n += 1
+    @property
+    def rejected_outliers(self) -> int:
+        """Diagnostics (not an FMU output): returns rejected by the paper method's gate so far."""
+        return self._gate.rejected
 
-    def predict(self, s_abs: float):
-        """Seabed line near along-track position ``s_abs`` (m) fitted to the
-        stored accepted hit points within ``outlier_window`` of the stored
-        point nearest to ``s_abs`` (none within the window: ``None``).
-
-        A Theil-Sen line (median of pairwise slopes, clipped to ``slope_max``)
-        through the (at most 15) points nearest along track, so that a few bad
-        points cannot tilt the prediction.
-
-        Returns ``(z0, b, extra)``: the fitted depth at ``s_abs`` (m), the
-        depth slope ``dz/dS`` (positive = deeper ahead) and the distance (m)
-        from ``s_abs`` to the span of the points used (0 inside it); ``None``
-        with fewer than five points (no basis for a judgement)."""
-        p = self.params
-        w = p.outlier_window
-        bs, bz, n = self._buf_s, self._buf_z, self._buf_n
-        if n == 0:
-            return None
-        # the window is centred on the stored point nearest to s_abs, so that a
-        # point beyond the seabed seen so far is judged by extrapolating it
-        centre = min((bs[j] for j in range(n)), key=lambda sj: abs(sj - s_abs))
-        if abs(centre - s_abs) > w:
-            return None
-        pts = []
-        for j in range(n):
-            if abs(bs[j] - centre) <= w:
-                pts.append((bs[j] - s_abs, bz[j]))
-        if len(pts) > _FIT_POINTS:   # the points nearest along track
-            pts = sorted(pts, key=lambda q: abs(q[0]))[:_FIT_POINTS]
-        fit = theil_sen_line(pts, p.slope_max)
-        if fit is None:
-            return None
-        z0, b = fit
-        lo = min(x for x, _ in pts)
-        hi = max(x for x, _ in pts)
-        extra = lo if lo > 0.0 else (-hi if hi < 0.0 else 0.0)
-        return z0, b, extra
-
-    def _forget_near(self, s_abs, z_new, b, den, tol):
-        """Drop the stored points within ``outlier_window`` of ``s_abs`` that
-        disagree with a confirmed new point (the seabed changed there)."""
-        w = self.params.outlier_window
-        bs, bz = self._buf_s, self._buf_z
-        for j in range(self._buf_n):
-            x = bs[j] - s_abs
-            if -w <= x <= w and abs(bz[j] - z_new - b * x) / den > tol:
-                bs[j] = math.inf   # never selected again (ring buffer slot reused later)
-
-    def _gate(self, d, valid, s_hit, z_hit, phi, z, theta):
-        """Outlier and stuck-beam rejection (module docstring); returns the
-        accepted beam indices among ``valid``. ``phi[i] = alpha_i - theta``."""
-        p = self.params
-        base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
-        accepted = []
-        self._ping += 1
-        ping = self._ping
-        for i in range(3):
-            if not valid[i]:
-                continue
-            s_abs, zi = self._s + s_hit[i], z_hit[i]
-            pred = self.predict(s_abs)
-            b = 0.0 if pred is None else pred[1]
-            # range change per metre of depth residual along this beam (ray vs line);
-            # floored so that a grazing beam is judged by at most 4x its depth residual
-            den = math.sin(phi[i]) - b * math.cos(phi[i])
-            den = den if den > GRAZING else GRAZING
-            ok = pred is None or abs(zi - pred[0]) / den <= base + p.outlier_slope * pred[2]
-            history = [h for h in (self._rejected[i] or ()) if ping - h[0] <= CONFIRM_PINGS]
-            if not ok:
-                # a real change of the seabed repeats, a multipath spike does not: count
-                # the rejected returns of this beam in the last pings that agree with this one
-                agree = sum(1 for _, sc, zc in history if abs(zi - zc - b * (s_abs - sc)) / den <= base)
-                ok = agree >= (p.outlier_confirm_closer if zi < pred[0] else p.outlier_confirm)
-                if ok:   # confirmed: the stored points near here that contradict it are stale
-                    self._forget_near(s_abs, zi, b, den, base)
-            if ok:
-                accepted.append(i)
-                self._rejected[i] = None
-            else:
-                self.rejected_outliers += 1
-                self._rejected[i] = history + [(ping, s_abs, zi)]
-        return self._stuck_filter(d, valid, accepted, z, theta)
-
-    def _stuck_filter(self, d, valid, accepted, z, theta):
-        """Removes stuck beams from ``accepted`` (module docstring); ``valid``
-        per beam, ``accepted`` the beam indices that passed so far."""
-        p = self.params
-        # stuck check: a range that repeats bit for bit while the vehicle's depth or
-        # pitch changed, or while another beam accepted on both pings changed its range,
-        # for stuck_pings - 1 pings in a row
-        prev_acc, (pz, pth) = self._acc_prev, self._pose_prev
-        moved = pz is not None and (abs(z - pz) > _STUCK_POSE_Z or abs(theta - pth) > _STUCK_POSE_THETA)
-        changed = [i in accepted and i in prev_acc and d[i] != self._last_d[i] for i in range(3)]
-        for i in range(3):
-            if not valid[i]:
-                continue
-            if self._last_d[i] is not None and d[i] == self._last_d[i] \
-                    and (moved or any(changed[j] for j in range(3) if j != i)):
-                self._same[i] += 1
-            else:
-                self._same[i] = 0
-            self._last_d[i] = d[i]
-        self._acc_prev, self._pose_prev = set(accepted), (z, theta)
-        if p.stuck_pings >= 2:
-            for i in [i for i in accepted if self._same[i] >= p.stuck_pings - 1]:
-                accepted.remove(i)
-                self.rejected_stuck += 1
-        return accepted
+    @property
+    def rejected_stuck(self) -> int:
+        """Diagnostics (not an FMU output): returns rejected as stuck so far."""
+        return self._stuck.rejected
 
     def envelope(self):
         """Safety envelope over the stored points ahead (D14): ``z_env`` (m),
         or ``None`` when no stored point lies within the horizon."""
         p = self.params
-        s0 = self._s
-        horizon = p.preview_horizon
-        tg = self._tan_climb
-        best = None
-        bs, bz = self._buf_s, self._buf_z
-        for j in range(self._buf_n):
-            rel = bs[j] - s0
-            if 0.0 <= rel <= horizon:
-                v = bz[j] + tg * rel
-                if best is None or v < best:
-                    best = v
+        best = self._memory.envelope(self._s, p.preview_horizon, self._tan_climb)
         return None if best is None else best - p.h_d + p.preview_margin
 
     def update(self, d1: float, d2: float, d3: float, valid1: bool, valid2: bool,
@@ -432,17 +376,18 @@ class TerrainExtractor:
         the hits in the world frame for the estimator (``method = 1``); the
         paper's method does not use them.
         """
+        # one finiteness test of the sum; the inputs one by one only when it fails
+        if not math.isfinite(d1 + d2 + d3 + z + theta + u + dt + x + y + psi):
+            for name, val in (("d1", d1), ("d2", d2), ("d3", d3), ("z", z), ("theta", theta), ("u", u),
+                              ("dt", dt), ("x", x), ("y", y), ("psi", psi)):
+                if not math.isfinite(val):
+                    raise ValueError(f"input {name}={val!r} is not finite")
         p = self.params
-        for name, val in (("d1", d1), ("d2", d2), ("d3", d3), ("z", z), ("theta", theta), ("u", u),
-                          ("dt", dt), ("x", x), ("y", y), ("psi", psi)):
-            if not math.isfinite(val):
-                raise ValueError(f"input {name}={val!r} is not finite")
         if self._first:
             self._first = False
         else:
             self._s += u * math.cos(theta) * dt
             self._t += dt
-        a = self._alpha
         d = (d1, d2, d3)
         valid = [bool(valid1), bool(valid2), bool(valid3)]
         if p.mode == MODE_ALTIMETER:
@@ -450,46 +395,33 @@ class TerrainExtractor:
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
         if p.method == METHOD_ESTIMATOR:
             return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
+        return self._update_paper(d, idx, z, theta, u, dt)
 
-        # hit points in the track's vertical plane (eq 7), s forward of the vehicle
-        s_hit = [0.0, 0.0, 0.0]
-        z_hit = [0.0, 0.0, 0.0]
-        for i in idx:
-            s_hit[i] = d[i] * math.cos(a[i] - theta)
-            z_hit[i] = z + d[i] * math.sin(a[i] - theta)
+    def _update_paper(self, d, idx, z, theta, u, dt):
+        """``method = 0``: eq 6-9 on this ping's accepted beams, then the
+        optional preview limit."""
+        p, a = self.params, self._alpha
+        s_hit, z_hit = track_hits(d, idx, a, z, theta)                  # eq (7)
         gate = p.outlier_gate > 0.0
         if gate:
-            idx = self._gate(d, [i in idx for i in range(3)], s_hit, z_hit, [ai - theta for ai in a], z, theta)
+            valid = [i in idx for i in range(3)]
+            idx = self._gate.judge(valid, [self._s + si for si in s_hit], z_hit, [ai - theta for ai in a])
+            idx = self._stuck.filter(d, valid, idx, z, theta)
             for i in idx:   # accepted points are the gate's reference (and the preview's)
-                self._store(self._s + s_hit[i], z_hit[i])
-
+                self._memory.store(self._s + s_hit[i], z_hit[i])
         if not idx:
             return self._lost(z, u, dt)
-        # altitude from the beam nearest vertical (eq 6)
-        ib = min(idx, key=lambda i: abs(a[i] - theta - 0.5 * math.pi))
-        h = d[ib] * math.sin(a[ib] - theta)
+        h, ib = altitude(d, idx, a, theta)                              # eq (6)
         if gate and abs(a[ib] - theta - 0.5 * math.pi) > _SLANTED:
-            # only slanted beams left: what the middle beam would have measured,
-            # from the line through the accepted hit points around the vehicle
-            # (earlier forward-beam hits), if they cover it
-            mem = self.predict(self._s)
-            if mem is not None and mem[2] <= _MEMORY_EXTRAPOLATION:
-                phi2 = a[1] - theta
-                den = math.sin(phi2) - mem[1] * math.cos(phi2)
-                if den > GRAZING and mem[0] > z:
-                    h = (mem[0] - z) / den * math.sin(phi2)
-
-        k_ab, k_bc, k_ac, k, case = self._slopes(idx, s_hit, z_hit)
+            h = self._altitude_from_memory(z, theta, h)
+        k_ab, k_bc, k_ac, k, case = slopes(idx, s_hit, z_hit, p.slope_max)   # eq (8)-(9)
         if p.mode == MODE_ALTIMETER:
             k = 0.0
-        delta_h = u * p.T * k                  # eq (9)
-        h_e = p.h_d + delta_h - h
-        z_d = z - h_e
-        z_d_rate = -u * k
+        delta_h, h_e, z_d, z_d_rate = depth_command(h, k, u, z, p.h_d, p.T)  # eq (9)
         if p.preview:
             if not gate:
                 for i in idx:
-                    self._store(self._s + s_hit[i], z_hit[i])
+                    self._memory.store(self._s + s_hit[i], z_hit[i])
             z_env = self.envelope()
             if z_env is not None and z_env < z_d:
                 z_d = z_env
@@ -499,33 +431,18 @@ class TerrainExtractor:
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z + h, k, 0.0)
 
-    def _slopes(self, idx, s_hit, z_hit):
-        """Eq (8)-(9) on the valid hit points: ``(k_ab, k_bc, k_ac, k, case)``."""
-        lim = self.params.slope_max
-
-        def slope(i, j):  # elevation slope between hit i (ahead) and j (behind), eq (8)
-            ds = s_hit[i] - s_hit[j]
-            if abs(ds) < 1e-9:
-                return 0.0
-            return _clip((z_hit[j] - z_hit[i]) / ds, lim)
-
-        k_ab = k_bc = k_ac = 0.0
-        case = 0
-        if len(idx) == 3:
-            k_ab, k_bc, k_ac = slope(0, 1), slope(1, 2), slope(0, 2)
-            k, case = select_slope(k_ab, k_bc, k_ac)
-        elif len(idx) == 2:
-            i, j = idx
-            k = slope(i, j)
-            if (i, j) == (0, 1):
-                k_ab = k
-            elif (i, j) == (1, 2):
-                k_bc = k
-            else:
-                k_ac = k
-        else:
-            k = 0.0
-        return k_ab, k_bc, k_ac, k, case
+    def _altitude_from_memory(self, z, theta, h):
+        """Only slanted beams left (gate on): what the middle beam would have
+        measured, from the line through the accepted hit points around the
+        vehicle (earlier forward-beam hits), if they cover it; else ``h``."""
+        p, a = self.params, self._alpha
+        mem = self._memory.line(self._s, p.outlier_window, p.slope_max)
+        if mem is not None and mem[2] <= _MEMORY_EXTRAPOLATION:
+            phi2 = a[1] - theta
+            den = math.sin(phi2) - mem[1] * math.cos(phi2)
+            if den > GRAZING and mem[0] > z:
+                return (mem[0] - z) / den * math.sin(phi2)
+        return h
 
     def _update_estimator(self, d, idx, z, theta, u, x, y, psi, dt):
         """``method = 1``: command from the seabed fit of
@@ -534,19 +451,14 @@ class TerrainExtractor:
         t = self._t
         valid = [i in idx for i in range(3)]
         if p.outlier_gate > 0.0:
-            idx = self._stuck_filter(d, valid, list(idx), z, theta)
+            idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
         idx = est.gate(hits, t)
         # the paper's slopes of this ping, for the record (not used for the command)
-        s_hit = [0.0, 0.0, 0.0]
-        z_hit = [0.0, 0.0, 0.0]
-        for i in idx:
-            s_hit[i] = d[i] * math.cos(a[i] - theta)
-            z_hit[i] = z + d[i] * math.sin(a[i] - theta)
-        k_ab, k_bc, k_ac, _, case = self._slopes(idx, s_hit, z_hit)
+        s_hit, z_hit = track_hits(d, idx, a, z, theta)
+        k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
         fit = est.update_fit(x, y, psi, t)
         if fit is None or fit.newest_age > p.fit_bridge or fit.s_max < -p.fit_extrapolate:
-            self._est_fit_ok = False
             return self._lost(z, u, dt)
         z_sb = fit.a0                              # seabed depth under the vehicle (E1)
         h = z_sb - z                               # vertical altitude
@@ -577,18 +489,6 @@ class TerrainExtractor:
         return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,
                                0.0, 0.0, 0.0)
 
-
-#: Hit points kept for the preview envelope (3 per ping: 64 pings, 32 s at 2 Hz).
-_PREVIEW_CAPACITY = 192
-
-#: Points (nearest along track) the gate's line is fitted to.
-_FIT_POINTS = 15
-
-
-#: Stuck check: a change of depth (m) or pitch (rad) between pings after which
-#: a real range cannot repeat bit for bit.
-_STUCK_POSE_Z = 1e-4
-_STUCK_POSE_THETA = 1e-6
 
 #: With the gate on, a beam further than this from vertical (rad) does not give
 #: the altitude while the stored hit points cover the seabed under the vehicle.

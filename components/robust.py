@@ -4,6 +4,10 @@ estimator's fit, ``components.seabed_estimator``).
 """
 from __future__ import annotations
 
+import functools
+
+import numpy as np
+
 __all__ = ["median", "theil_sen_line", "GRAZING", "CONFIRM_PINGS", "MIN_LINE_POINTS"]
 
 #: Floor of the range sensitivity sin(phi) - b cos(phi) of an outlier gate: a
@@ -17,22 +21,40 @@ MIN_LINE_POINTS = 5
 
 
 def median(v):
+    """Median of a sequence (the mean of the two middle values for an even count)."""
     v = sorted(v)
     n = len(v)
     return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
-def theil_sen_line(pts, slope_max):
-    """Theil-Sen line ``z = z0 + b x`` through ``[(x, z), ...]``: ``b`` the
-    median of the pairwise slopes (pairs at least 0.2 m apart; clipped to
-    ``+-slope_max``; 0 without such pairs), ``z0`` the median of ``z - b x``.
-    About a quarter of the points can be outliers without tilting it.
-    ``None`` with fewer than :data:`MIN_LINE_POINTS` points."""
-    n = len(pts)
+def _sorted_median(v: np.ndarray) -> float:
+    """:func:`median` of a 1-D array (a stable sort, as ``sorted`` is)."""
+    v = np.sort(v, kind="stable")
+    n = v.size
+    return float(v[n // 2]) if n % 2 else 0.5 * (float(v[n // 2 - 1]) + float(v[n // 2]))
+
+
+@functools.lru_cache(maxsize=64)
+def _pairs(n: int):
+    """Index arrays ``(i, j)`` of the pairs ``i < j`` of ``n`` points."""
+    return np.triu_indices(n, 1)
+
+
+def theil_sen_line(x, z, slope_max):
+    """Theil-Sen line ``z = z0 + b x`` through the points ``(x[k], z[k])``:
+    ``b`` the median of the pairwise slopes (pairs at least 0.2 m apart;
+    clipped to ``+-slope_max``; 0 without such pairs), ``z0`` the median of
+    ``z - b x``. About a quarter of the points can be outliers without
+    tilting it. ``None`` with fewer than :data:`MIN_LINE_POINTS` points.
+    The result does not depend on the order of the points."""
+    n = len(x)
     if n < MIN_LINE_POINTS:
         return None
-    slopes = [(pts[j][1] - pts[i][1]) / (pts[j][0] - pts[i][0])
-              for i in range(n) for j in range(i + 1, n) if abs(pts[j][0] - pts[i][0]) > 0.2]
-    b = median(slopes) if slopes else 0.0
+    x = np.asarray(x, dtype=float)
+    z = np.asarray(z, dtype=float)
+    i, j = _pairs(n)
+    dx = x[j] - x[i]
+    far = np.abs(dx) > 0.2
+    b = _sorted_median((z[j] - z[i])[far] / dx[far]) if far.any() else 0.0
     b = slope_max if b > slope_max else (-slope_max if b < -slope_max else b)
-    return median([zj - b * x for x, zj in pts]), b
+    return _sorted_median(z - b * x), b
