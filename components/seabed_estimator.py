@@ -172,6 +172,8 @@ class SeabedEstimator:
         self._mask2 = np.zeros(n, bool)
         self._B = np.ones((4, n))           # design matrix columns [1, s/S_SCALE, (s/S_SCALE)^2, c]
         self._ridge = np.diag([0.0, 1e-9, RIDGE_CURVATURE, RIDGE_CROSS])
+        self._xy = np.zeros((2, 1))         # the vehicle's (x, y) and the rotation by -psi of
+        self._rot = np.zeros((2, 2))        # one fit, filled in place (no conversion per ping)
         self.reset()
 
     # rows of the point table (views made on access: a copied or pickled
@@ -200,11 +202,12 @@ class SeabedEstimator:
     # -- memory ----------------------------------------------------------------
     def _store(self, X: float, Y: float, Z: float, t: float, fit: bool = True) -> None:
         i = self._i
-        self._XY[0, i] = X
-        self._XY[1, i] = Y
-        self._Z[i] = Z
-        self._T[i] = t
-        self._F[i] = 1.0 if fit else 0.0
+        XY, W = self._XY, self._W
+        XY[0, i] = X
+        XY[1, i] = Y
+        W[2, i] = Z                         # rows of W: s, c, Z, T, F
+        W[3, i] = t
+        W[4, i] = 1.0 if fit else 0.0
         self._i = (i + 1) % CAPACITY
 
     def _forget_near(self, X, Y, Z, b, den, tol):
@@ -269,8 +272,11 @@ class SeabedEstimator:
         cp, sp = math.cos(psi), math.sin(psi)
         W, d, m, m2 = self._W, self._d, self._mask, self._mask2
         # along / across track of every stored point: rotate (X - x, Y - y) by -psi
-        np.subtract(self._XY, ((x,), (y,)), out=d)
-        np.matmul(((cp, sp), (-sp, cp)), d, out=W[0:2])
+        xy, rot = self._xy, self._rot
+        xy[0, 0], xy[1, 0] = x, y
+        rot[0, 0], rot[0, 1], rot[1, 0], rot[1, 1] = cp, sp, -sp, cp
+        np.subtract(self._XY, xy, out=d)
+        np.matmul(rot, d, out=W[0:2])
         s = W[0]
         # window: along-track span, age (an empty slot has T = -inf), fit points only
         np.greater_equal(s, -p.fit_behind, out=m)

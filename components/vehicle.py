@@ -215,26 +215,28 @@ def make_derivatives(p: VehicleParams):
     WB = p.W - p.B                      # g1 m3 of the paper: (W - B) cos(theta) is a force
     BGW = p.z_g * p.W - p.z_b * p.B     # g2 m5 of the paper: (z_g W - z_b B) sin(theta) is a moment
     m31, m12 = m3 - m1, m1 - m2
-    cos, sin, fabs = math.cos, math.sin, math.fabs
+    cos, sin = math.cos, math.sin
 
+    # |x| is written as (x if x > 0.0 else -x): the same value as math.fabs, without a call
     def f(th, ps, u, v, w, q, r, ds, dr, tu):
         cth, sth = cos(th), sin(th)
         cps, sps = cos(ps), sin(ps)
+        uu = u * u
         return (u * cps * cth - v * sps + w * cps * sth,          # eq (1) x'
                 u * sps * cth + v * cps + w * sps * sth,          # eq (1) y'
                 -u * sth + w * cth,                               # eq (1) z' (z down, theta nose-up)
                 q,                                                # eq (1) theta'
                 r / cth,                                          # eq (1) psi'
                 # eq (2) m1 u' = m2 v r - m3 w q - d1 u + tau_u,  -d1 = X_u + X_uu |u|
-                (m2 * v * r - m3 * w * q + (Xu + Xuu * fabs(u)) * u + tu) * im1,
+                (m2 * v * r - m3 * w * q + (Xu + Xuu * (u if u > 0.0 else -u)) * u + tu) * im1,
                 # eq (2) m2 v' = -m1 u r - d2 v,                  -d2 = Y_v + Y_vv |v|
-                (-m1 * u * r + (Yv + Yvv * fabs(v)) * v) * im2,
+                (-m1 * u * r + (Yv + Yvv * (v if v > 0.0 else -v)) * v) * im2,
                 # eq (2) m3 w' = m1 u q - d3 w + (W - B) cos(theta),  -d3 = Z_w + Z_ww |w|
-                (m1 * u * q + (Zw + Zww * fabs(w)) * w + WB * cth) * im3,
+                (m1 * u * q + (Zw + Zww * (w if w > 0.0 else -w)) * w + WB * cth) * im3,
                 # eq (2) m5 q' = (m3 - m1) u w - d4 q - (z_g W - z_b B) sin(theta) + u^2 M_ds delta_s
-                (m31 * u * w + (Mq + Mqq * fabs(q)) * q - BGW * sth + u * u * Mds * ds) * im5,
+                (m31 * u * w + (Mq + Mqq * (q if q > 0.0 else -q)) * q - BGW * sth + uu * Mds * ds) * im5,
                 # eq (2) m6 r' = (m1 - m2) u v - d5 r + u^2 N_dr delta_r
-                (m12 * u * v + (Nr + Nrr * fabs(r)) * r + u * u * Ndr * dr) * im6)
+                (m12 * u * v + (Nr + Nrr * (r if r > 0.0 else -r)) * r + uu * Ndr * dr) * im6)
 
     return f
 
