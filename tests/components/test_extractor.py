@@ -80,10 +80,13 @@ def test_eq9_boundaries(k_ab, k_bc, case):
 def test_uphill_ahead_commands_shallower():
     (dA, dB, dC), _ = ranges_for_slopes(0.3, 0.1)
     out = TerrainExtractor(P).update(dA, dB, dC, True, True, True, 50.0, 0.0, 2.0)
-    assert out.delta_h > 0
-    seabed_below = 50.0 + out.h
-    assert out.z_d < seabed_below - P.h_d  # shallower than plain altitude keeping
-    assert out.z_d_rate < 0                # command is rising
+    # case 1 (k_AB > k_BC >= 0): k = k_AB; eq (9) delta_h = u T k = 2 * 0.5 * 0.3
+    assert out.feature_case == 1 and out.seabed_slope == pytest.approx(0.3, abs=1e-12)
+    assert out.delta_h == pytest.approx(0.3, abs=1e-12)
+    assert out.h == pytest.approx(10.0, abs=1e-12) and out.z_seabed == pytest.approx(60.0, abs=1e-12)
+    # z_d = z - (h_d + delta_h - h) = 50 - 0.3: 0.3 m shallower than plain altitude keeping
+    assert out.z_d == pytest.approx(49.7, abs=1e-12)
+    assert out.z_d_rate == pytest.approx(-0.6, abs=1e-12)   # -u k: the command rises at 0.6 m/s
 
 
 def test_altitude_uses_beam_nearest_vertical():

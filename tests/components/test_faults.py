@@ -194,11 +194,22 @@ def test_real_step_ahead_reaches_the_command_one_ping_late():
     assert ext.rejected_outliers >= 1
 
 
-def test_no_accepted_return_holds_and_climbs_with_bottom_lock_false():
-    ext = TerrainExtractor(ExtractorParams(**GATE))
-    _feed(ext, flat_ranges(), n=12)
-    out = _feed(ext, (None, None, None), start=12)
-    assert not out.bottom_lock and out.z_d < Z
+@pytest.mark.parametrize("method", [0, 1])
+def test_no_accepted_return_holds_and_climbs_with_bottom_lock_false(method):
+    p = ExtractorParams(**GATE, method=method, fit_bridge=1.0)
+    ext = TerrainExtractor(p)
+    held = _feed(ext, flat_ranges(), n=12).z_d
+    # at 10 m over flat ground the command is the current depth (the estimator keeps fit_margin more)
+    assert held == pytest.approx(Z - (p.fit_margin if method else 0.0), abs=1e-9)
+    # the estimator bridges the gap from its fit while the youngest point is <= fit_bridge old
+    bridged = [_feed(ext, (None, None, None), start=12 + k) for k in range(2 if method else 0)]
+    assert all(o.bottom_lock and o.z_d == pytest.approx(held, abs=1e-9) for o in bridged)
+    for k in range(1, 4):
+        out = _feed(ext, (None, None, None), start=20 + k)
+        # D10: held, moved up by lost_climb_rate times the ping period at every ping
+        assert not out.bottom_lock and out.h == 0.0
+        assert out.z_d == pytest.approx(min(held, Z) - p.lost_climb_rate * DT * k, abs=1e-12)
+        assert out.z_d_rate == -p.lost_climb_rate
 
 
 @pytest.mark.parametrize("kw,name", [
@@ -227,3 +238,47 @@ def _step(x_step, rise):
     y = np.linspace(-50.0, 50.0, 3)
     prof = DEPTH - rise * (x >= x_step)
     return GridSeabed(x, y, np.repeat(prof[:, None], 3, axis=1), name="step")
+
+
+# ----------------------------------------------------------------- the gate's memory
+def _line_by_definition(S, Z, s_abs, window, slope_max):
+    """TrackMemory.line written as a scan over the slots (the first round's code)."""
+    from components.robust import theil_sen_line
+    if not S:
+        return None
+    centre = min(S, key=lambda sj: abs(sj - s_abs))
+    if abs(centre - s_abs) > window:
+        return None
+    pts = [(sj - s_abs, zj) for sj, zj in zip(S, Z) if abs(sj - centre) <= window]
+    if len(pts) > 15:
+        pts = sorted(pts, key=lambda q: abs(q[0]))[:15]
+    fit = theil_sen_line([x for x, _ in pts], [z for _, z in pts], slope_max)
+    if fit is None:
+        return None
+    lo, hi = min(x for x, _ in pts), max(x for x, _ in pts)
+    return fit[0], fit[1], lo if lo > 0.0 else (-hi if hi < 0.0 else 0.0)
+
+
+def test_track_memory_line_and_envelope_are_the_scalar_rule():
+    from components.track_gate import CAPACITY, TrackMemory
+    rng = np.random.default_rng(11)
+    mem = TrackMemory()
+    S, Z = [], []
+    for k in range(CAPACITY + 40):                    # wraps around the ring
+        s = round(rng.uniform(0.0, 0.5 * k + 5.0), 1)  # rounded: ties and repeats happen
+        z = 90.0 - 0.1 * s + rng.normal(0.0, 0.5)
+        mem.store(s, z)
+        if len(S) < CAPACITY:
+            S.append(s), Z.append(z)
+        else:
+            S[k % CAPACITY], Z[k % CAPACITY] = s, z
+        if k % 7 == 0:
+            q = round(rng.uniform(-5.0, 0.5 * k + 10.0), 1)
+            assert mem.line(q, 10.0, 1.0) == _line_by_definition(S, Z, q, 10.0, 1.0)
+            env = [zj + 0.3 * (sj - q) for sj, zj in zip(S, Z) if 0.0 <= sj - q <= 40.0]
+            assert mem.envelope(q, 40.0, 0.3) == (min(env) if env else None)
+        if k % 50 == 49:                               # a confirmed change forgets contradicting points
+            q, zq = S[-1], Z[-1] - 3.0
+            mem.forget_near(q, zq, 0.0, 1.0, 1.0, 10.0)
+            S = [math.inf if -10.0 <= sj - q <= 10.0 and abs(zj - zq) > 1.0 else sj for sj, zj in zip(S, Z)]
+    assert np.array_equal(mem.S, np.array(S)) and math.inf in S

@@ -22,3 +22,29 @@ def test_theil_sen_line_clips_the_slope_and_needs_enough_points():
     z = [3.0 * k for k in x]
     assert theil_sen_line(x, z, slope_max=1.0)[1] == 1.0
     assert theil_sen_line(x[:MIN_LINE_POINTS - 1], z[:MIN_LINE_POINTS - 1], slope_max=1.0) is None
+
+
+def _theil_sen_by_definition(pts, slope_max):
+    """The rule written out on (x, z) pairs with Python lists."""
+    n = len(pts)
+    slopes = [(pts[j][1] - pts[i][1]) / (pts[j][0] - pts[i][0])
+              for i in range(n) for j in range(i + 1, n) if abs(pts[j][0] - pts[i][0]) > 0.2]
+    b = median(slopes) if slopes else 0.0
+    b = max(-slope_max, min(slope_max, b))
+    return median([z - b * x for x, z in pts]), b
+
+
+def test_theil_sen_line_is_the_rule_exactly_and_ignores_the_order():
+    import numpy as np
+    rng = np.random.default_rng(3)
+    for n in (5, 6, 11, 15):
+        x = rng.uniform(-12.0, 12.0, n)
+        x[1] = x[0] + 0.1                                     # a pair closer than 0.2 m
+        z = 80.0 + 0.2 * x + rng.normal(0.0, 0.3, n)
+        pts = list(zip(x.tolist(), z.tolist()))
+        want = _theil_sen_by_definition(pts, 1.0)
+        assert theil_sen_line(x.tolist(), z.tolist(), 1.0) == want          # to the last bit
+        k = rng.permutation(n)
+        assert theil_sen_line(x[k].tolist(), z[k].tolist(), 1.0) == want
+    # no pair 0.2 m apart: slope 0, intercept the median depth
+    assert theil_sen_line([0.0, 0.05, 0.1, 0.15, 0.19], [1.0, 5.0, 2.0, 4.0, 3.0], 1.0) == (3.0, 0.0)
