@@ -1,4 +1,4 @@
-"""Backstepping depth controller (paper eq 10-21, SPEC §1 form of eq 21)
+"""Backstepping depth controller (paper eq 10-21; eq 21 in the corrected form of ``docs/conventions.md`` D6)
 with pitch-command saturation, plus simple heading and speed loops.
 
 Depth loop (vertical plane, eq 5 kinematics ``z' = -u sin(theta)``):
@@ -14,7 +14,7 @@ Depth loop (vertical plane, eq 5 kinematics ``z' = -u sin(theta)``):
 * ``theta_e = theta - alpha_1``, ``q_e = q + c2 theta_e``,
   ``p1 = 1 / c1^2``;
 * ``theta_e' = q - alpha_1'`` with ``alpha_1' = -c1 (z_d_rate + u sin theta)``
-  while alpha_1 is not saturated and 0 while it is (SPEC §5: keeping the
+  while alpha_1 is not saturated and 0 while it is (D7: keeping the
   derivative of a saturated command biases the vehicle on long slopes);
 * eq (21): ``delta_s = (m5 q'_des - (m3 - m1) u w + d4 q + g2) / b1`` with
   ``q'_des = -c3 q_e - c2 theta_e' - (p1/p2) theta_e`` and ``b1 = u^2 M_ds``.
@@ -69,12 +69,12 @@ class ControllerParams:
     c3: float = param(2.5, "1/s", "pitch-rate-error gain", "paper §4")
     p2: float = param(3.0, "1", "Lyapunov weight of the pitch-rate error", "paper §4")
     theta_max: float = param(25.0 * DEG, "rad", "limit of the virtual pitch command alpha_1",
-                             "SPEC §5: needed for stability; above the 19 deg Table 3 slope")
+                             "project choice (docs/conventions.md D7): without a limit the loop diverges; above the 19 deg Table 3 slope")
     feedforward: int = param(1, "1", "1 = use z_d_rate as pitch feed-forward, 0 = paper's law (z_d' = 0)",
                              "docs/conventions.md")
     zd_extrapolate: int = param(0, "1",
                                 "1 = extrapolate the held 2 Hz command, z_d + z_d_rate (t - t_ping); "
-                                "0 = use z_d as held (paper)", "SPEC §5; docs/conventions.md D15")
+                                "0 = use z_d as held (paper)", "project option against the 2 Hz command steps, docs/conventions.md D15")
     extrapolate_max: float = param(1.0, "s", "longest time a held command is extrapolated",
                                    "two ping periods; bounds the ramp if pings stop changing")
     tau_zd: float = param(0.0, "s",

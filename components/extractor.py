@@ -1,4 +1,4 @@
-"""Slope-based terrain-feature extraction (paper eq 6-9, SPEC §1 signs).
+"""Slope-based terrain-feature extraction (paper eq 6-9, signs of ``docs/conventions.md`` D3-D4).
 
 Inputs are the three slant ranges ``d_i`` (m) with validity flags, the
 vehicle depth ``z`` (m, down), pitch ``theta`` (rad, nose-up) and surge
@@ -7,7 +7,7 @@ coordinate ``s`` forward of the vehicle:
 
 * beam i points at ``alpha_i`` from body +x towards body +z; its hit point is
   ``s_i = d_i cos(alpha_i - theta)``, ``z_i = z + d_i sin(alpha_i - theta)``
-  (eq 7 with the pitch sign of the kinematics, SPEC §1);
+  (eq 7 with the pitch sign of the kinematics, D3);
 * altitude ``h = d sin(alpha - theta)`` from the valid beam with the
   smallest ``|alpha - theta - 90 deg|`` (eq 6);
 * slopes of seabed *elevation*, uphill positive, A forward, B middle, C back
@@ -79,9 +79,9 @@ METHOD_ESTIMATOR = 1
 
 @dataclass(frozen=True)
 class ExtractorParams:
-    alpha1_deg: float = param(30.0, "deg", "installation angle of the forward beam", "SPEC §2 default")
-    alpha2_deg: float = param(90.0, "deg", "installation angle of the middle beam", "SPEC §2 default")
-    alpha3_deg: float = param(150.0, "deg", "installation angle of the backward beam", "SPEC §2 default")
+    alpha1_deg: float = param(30.0, "deg", "installation angle of the forward beam", "paper §4.2 (same as the sounders)")
+    alpha2_deg: float = param(90.0, "deg", "installation angle of the middle beam", "paper §2: straight down (same as the sounders)")
+    alpha3_deg: float = param(150.0, "deg", "installation angle of the backward beam", "paper §4.2 (same as the sounders)")
     h_d: float = param(10.0, "m", "desired altitude above the seabed", "paper §4.3")
     T: float = param(0.5, "s", "look-ahead time in delta_h = u T k", "paper: the sampling period")
     mode: int = param(MODE_THREE_SOUNDERS, "1",
@@ -95,7 +95,7 @@ class ExtractorParams:
     preview: int = param(0, "1",
                          "1 = limit z_d by the safety envelope over the stored seabed hit points ahead, "
                          "0 = paper's extractor (eq 6-9 only)",
-                         "SPEC §5 (use the forward beam's preview); docs/conventions.md D14")
+                         "project option: use the forward beam's preview of the seabed, docs/conventions.md D14")
     preview_climb_deg: float = param(15.0, "deg",
                                      "climb slope gamma of the preview envelope: the allowed depth below "
                                      "z_seabed - h_d grows by tan(gamma) per metre ahead",

@@ -1,6 +1,6 @@
-"""Three single-beam echo sounders looking at a seabed model (SPEC §1, §2).
+"""Three single-beam echo sounders looking at a seabed model (frames and signs of ``docs/conventions.md``).
 
-Beam geometry (SPEC §1): a transducer installed at angle α, measured in the
+Beam geometry: a transducer installed at angle α, measured in the
 body x–z plane from body +x towards body +z (90° points straight down), has,
 for pitch θ (nose up positive) and heading ψ, the earth-frame unit direction
 
@@ -46,22 +46,22 @@ class SounderParams:
     """Parameters of the three-sounder array (FMU ``SounderArray``)."""
 
     alpha1_deg: float = param(30.0, "deg", "installation angle of the forward beam "
-                              "(from body +x towards body +z)", "paper §4.2, SPEC §2")
+                              "(from body +x towards body +z)", "paper §4.2")
     alpha2_deg: float = param(90.0, "deg", "installation angle of the middle beam "
-                              "(90 = straight down)", "paper §2, SPEC §2")
+                              "(90 = straight down)", "paper §2")
     alpha3_deg: float = param(150.0, "deg", "installation angle of the backward beam",
-                              "paper §4.2, SPEC §2")
+                              "paper §4.2")
     range_min: float = param(0.5, "m", "shortest slant range reported (blanking "
                              "distance); shorter hits are invalid",
-                             "SPEC §2; typical single-beam altimeter blanking")
+                             "typical single-beam altimeter blanking distance")
     range_max: float = param(100.0, "m", "longest slant range reported; no hit "
-                             "within it is invalid", "SPEC §2")
+                             "within it is invalid", "typical single-beam altimeter range")
     noise_std: float = param(0.0, "m", "standard deviation of Gaussian range noise "
-                             "added to valid readings", "SPEC §2 (0 = ideal)")
+                             "added to valid readings", "project default: ideal sensor (0)")
     dropout_prob: float = param(0.0, "1", "probability per ping that a beam returns "
-                                "nothing", "SPEC §2 (0 = ideal)")
+                                "nothing", "project default: ideal sensor (0)")
     seed: int = param(0, "", "seed of the PCG64 generator for noise and faults",
-                      "SPEC §2")
+                      "project default (any seed gives a reproducible run)")
     spike_prob: float = param(0.0, "1", "probability per ping and beam of a "
                               "multipath outlier", "fault model (0 = off)")
     spike_range: float = param(10.0, "m", "largest shift of a multipath outlier "
@@ -124,7 +124,7 @@ class SounderReading(NamedTuple):
 
 
 def beam_direction(alpha: float, theta: float, psi: float) -> tuple[float, float, float]:
-    """Earth-frame unit vector of a beam (SPEC §1).
+    """Earth-frame unit vector of a beam (NED, theta nose-up positive).
 
     Parameters
     ----------

@@ -30,8 +30,8 @@ Why the added vehicle coefficients are what they are:
 - **Linear heave (and sway) damping.** The heave coupling `m1 u q` with only
   quadratic damping lets `w` grow to a large fraction of `u`, and the Munk
   moment `(m3 − m1) u w` then dominates the pitch equation, which the
-  controller design neglects (SPEC §5). `Z_w = −3e4` N·s/m, inside the range
-  SPEC §5 reports as controllable, represents the hull lift: the steady
+  controller design neglects. `Z_w = −3e4` N·s/m, inside the range −2e4 … −5e4
+  that kept two independent simulations controllable, represents the hull lift: the steady
   `w = m1 u q / (−Z_w)` is 0.36 q (m/s per rad/s) at 2 m/s.
   `tests/components/test_vehicle.py::test_heave_stays_small_in_a_pitch_manoeuvre`
   shows `|w|/u < 0.1` under full stern-plane reversals at 3 m/s.
