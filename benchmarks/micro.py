@@ -346,10 +346,10 @@ def run_components(params=None, stop: float = 566.0, repeats: int = 5, tiny: boo
     ``params``: per-component parameter mappings as
     :func:`tfcosim.reference.build_system` takes them (the SSP's, from
     :func:`tfcosim.reference.params_from_description`); ``None`` = the
-    components' defaults. ``tiny``: 20 s simulated, one repeat."""
+    components' defaults. ``tiny``: at most 20 s simulated, one repeat."""
     from tfcosim.reference import build_system
     if tiny:
-        stop, repeats = 20.0, 1
+        stop, repeats = min(stop, 20.0), 1
     params = {c: dict(v) for c, v in (params or {}).items()}
     rows: Dict[str, Dict] = {}
     for key, (comp, ext_over, label) in COMPONENT_CALLS.items():

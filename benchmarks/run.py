@@ -56,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ssp", help="SSP file (default build/terrain_following.ssp, built if missing)")
     p.add_argument("--stop-time", type=float, help=f"simulated time (default {TABLE3_STOP:g} s; --tiny {TINY_STOP:g} s)")
     p.add_argument("--engines", help="comma-separated subset of the mission rows (default all)")
-    p.add_argument("--skip", default="", help="comma-separated sections to leave out: micro,batch,profile")
+    p.add_argument("--skip", default="", help="comma-separated sections to leave out: micro,components,batch,profile")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -137,9 +137,9 @@ def run_benchmark(args) -> Dict:
         raise ValueError(f"--stop-time {stop!r}: must be a positive whole number of {BASE:g} s steps")
     keys = [k.strip() for k in args.engines.split(",") if k.strip()] if getattr(args, "engines", None) else None
     skip = {s.strip() for s in (getattr(args, "skip", "") or "").split(",") if s.strip()}
-    bad_skip = skip - {"micro", "batch", "profile"}
+    bad_skip = skip - {"micro", "components", "batch", "profile"}
     if bad_skip:
-        raise ValueError(f"--skip {','.join(sorted(bad_skip))}: choose from micro, batch, profile")
+        raise ValueError(f"--skip {','.join(sorted(bad_skip))}: choose from micro, components, batch, profile")
     engines = make_engines(keys)
     ssp_path = ensure_built(Path(args.ssp) if args.ssp else default_ssp_path()).resolve()
     res: Dict = {"schema": 1, "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]) if sys.argv else "",
@@ -282,6 +282,13 @@ def run_benchmark(args) -> Dict:
                 res["micro"] = {"unavailable": mocks} if isinstance(mocks, str) else run_micro(mocks, tiny=tiny)
             except Exception as x:  # noqa: BLE001
                 res["micro"] = {"unavailable": _err(x)}
+        if "components" not in skip:
+            _log(args, "bench: physics components, µs per call on the mission's inputs")
+            from .micro import run_components
+            try:
+                res["components"] = run_components(ctx.params, stop=stop, tiny=tiny)
+            except Exception as x:  # noqa: BLE001
+                res["components"] = {"unavailable": _err(x)}
         if "batch" not in skip:
             _log(args, "bench: batch-mode set-up costs")
             from .batch import run_batch
@@ -424,6 +431,17 @@ def format_report(res: Dict) -> str:
                 L.append(f"  fmpy-master tick: {sp['fmi_calls_as_raw_ctypes']:.1f} µs in 7 FMI calls "
                          f"(ctypes {sp['of_which_ctypes_ffi']:.1f}, pythonfmu + FMU body "
                          f"{sp['of_which_pythonfmu_and_fmu_body']:.1f}), master Python {sp['master_python']:.1f} µs")
+    cp = res.get("components")
+    if cp:
+        L.append("")
+        if "unavailable" in cp:
+            L.append(f"components: unavailable: {cp['unavailable']}")
+        else:
+            L.append(f"physics components, µs per call replaying the inputs of {cp['stop_time_s']:g} s of the mission "
+                     f"(best of {cp['repeats']}):")
+            for k, v in cp["rows"].items():
+                L.append(f"  {k:<28} {v['us_per_call']:8.1f} µs x {v['calls']:6d} calls = "
+                         f"{v['us_per_call'] * v['calls'] * 1e-6:.3f} s  {v['label']}")
     b = res.get("batch")
     if b:
         L.append("")

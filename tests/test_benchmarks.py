@@ -47,3 +47,15 @@ def test_a_run_that_does_not_move_the_vehicle_is_caught():
     assert ok                                       # jacobi / libcosim's final state passes
     ok, why, _ = _verify(Trial(dict(ref), 100.0), ref, tol, 566.0)
     assert not ok and "reached t = 100" in why
+
+
+def test_component_micro_benchmark_replays_the_schedule():
+    """Every component row replays exactly the calls of the reference schedule
+    (50 Hz vehicle and controller, 2 Hz sounders and extractor, plus the
+    initial exchange) and reproduces the recorded outputs (checked inside)."""
+    from benchmarks.micro import COMPONENT_CALLS, run_components
+    res = run_components(None, stop=4.0, tiny=True)
+    assert set(res["rows"]) == set(COMPONENT_CALLS)
+    calls = {k: r["calls"] for k, r in res["rows"].items()}
+    assert calls["vehicle.step"] == 200 and calls["controller.update"] == 201
+    assert calls["sounders.measure"] == calls["extractor.update"] == calls["extractor.update[method=0]"] == 9
