@@ -54,6 +54,13 @@ only beams more than 30 deg from vertical are left, the altitude is what the
 middle beam would measure against the stored seabed around the vehicle.
 
 Degraded modes are documented in ``docs/conventions.md`` (D10).
+
+Where the code is: eq (7) :func:`track_hits`, eq (6) :func:`altitude`,
+eq (8) and the selection of eq (9) :func:`slopes` / :func:`select_slope`,
+the command of eq (9) :func:`depth_command`; the hit memory, the outlier
+gate, the stuck-beam check and the preview's envelope in
+:mod:`components.track_gate`; ``method = 1`` in
+:mod:`components.seabed_estimator`.
 """
 from __future__ import annotations
 
