@@ -28,8 +28,9 @@ def median(v):
 
 
 def _sorted_median(v: np.ndarray) -> float:
-    """:func:`median` of a 1-D array (a stable sort, as ``sorted`` is)."""
-    v = np.sort(v, kind="stable")
+    """:func:`median` of a 1-D array of at least one value (a stable sort, as
+    ``sorted`` is); sorts ``v`` in place (callers pass a temporary)."""
+    v.sort(kind="stable")
     n = v.size
     return float(v[n // 2]) if n % 2 else 0.5 * (float(v[n // 2 - 1]) + float(v[n // 2]))
 
@@ -41,7 +42,8 @@ def _pairs(n: int):
 
 
 def theil_sen_line(x, z, slope_max):
-    """Theil-Sen line ``z = z0 + b x`` through the points ``(x[k], z[k])``:
+    """Theil-Sen line ``z = z0 + b x`` through the points ``(x[k], z[k])``
+    (sequences or float arrays):
     ``b`` the median of the pairwise slopes (pairs at least 0.2 m apart;
     clipped to ``+-slope_max``; 0 without such pairs), ``z0`` the median of
     ``z - b x``. About a quarter of the points can be outliers without
@@ -55,6 +57,7 @@ def theil_sen_line(x, z, slope_max):
     i, j = _pairs(n)
     dx = x[j] - x[i]
     far = np.abs(dx) > 0.2
-    b = _sorted_median((z[j] - z[i])[far] / dx[far]) if far.any() else 0.0
+    slopes = (z[j] - z[i])[far] / dx[far]
+    b = _sorted_median(slopes) if slopes.size else 0.0
     b = slope_max if b > slope_max else (-slope_max if b < -slope_max else b)
     return _sorted_median(z - b * x), b

@@ -87,9 +87,9 @@ class TrackMemory:
         sel = (np.abs(S - centre) <= window).nonzero()[0]
         x = S[sel] - s_abs
         if sel.size > FIT_POINTS:   # the points nearest along track (the first slots on a tie)
-            keep = np.argsort(np.abs(x), kind="stable")[:FIT_POINTS]
+            keep = np.abs(x).argsort(kind="stable")[:FIT_POINTS]
             sel, x = sel[keep], x[keep]
-        fit = theil_sen_line(x.tolist(), self.Z[sel].tolist(), slope_max)
+        fit = theil_sen_line(x, self.Z[sel], slope_max)
         if fit is None:
             return None
         lo, hi = float(x.min()), float(x.max())
