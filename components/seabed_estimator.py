@@ -282,9 +282,9 @@ class SeabedEstimator:
         np.greater_equal(s, -p.fit_behind, out=m)
         np.less_equal(s, p.fit_ahead, out=m2)
         m &= m2
-        np.greater_equal(self._T, t - p.fit_memory, out=m2)
+        np.greater_equal(W[3], t - p.fit_memory, out=m2)
         m &= m2
-        np.greater(self._F, 0.5, out=m2)
+        np.greater(W[4], 0.5, out=m2)
         m &= m2
         idx = m.nonzero()[0]
         n = idx.size
@@ -347,7 +347,7 @@ class SeabedEstimator:
         np.greater(W[0], 0.0, out=m)
         np.less_equal(W[0], p.preview_horizon, out=m2)
         m &= m2
-        np.greater_equal(self._T, t - p.fit_memory, out=m2)
+        np.greater_equal(W[3], t - p.fit_memory, out=m2)
         m &= m2
         idx = m.nonzero()[0]
         if not idx.size:
