@@ -37,12 +37,14 @@ import re
 import signal
 import threading
 import time as _time
-from dataclasses import dataclass, field
-from fractions import Fraction
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
+
+from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
+from .schedule import Schedule
 
 __all__ = ["MasterError", "FmuCallError", "TerminateRequest", "RunOutcome", "InputTable", "Master",
            "COUPLINGS", "live_instances"]
@@ -206,34 +208,6 @@ def live_instances() -> int:
     return len(_live)
 
 
-class MasterError(ValueError):
-    """Bad system, schedule or parameter: raised before anything runs."""
-
-
-class FmuCallError(RuntimeError):
-    """An FMI call returned error, discard or fatal."""
-
-    def __init__(self, component: str, function: str, status: int, t: float, log: str = ""):
-        label = {2: "discard", 3: "error", 4: "fatal"}.get(status, str(status))
-        msg = f"{component}: {function} returned {label} at t={t:g} s"
-        if log:
-            msg += f": {log}"
-        super().__init__(msg)
-        self.component, self.function, self.status, self.t = component, function, status, t
-
-
-class TerminateRequest(Exception):
-    """An FMU asked to end the simulation: ``fmi2DoStep`` returned discard and
-    ``fmi2GetBooleanStatus(fmi2Terminated)`` is true, with no error message."""
-
-    def __init__(self, component: str, t: float, last_successful: Optional[float]):
-        at = f"t={t:g} s"
-        if last_successful is not None and math.isfinite(last_successful) and last_successful != t:
-            at += f" (its last successful time {last_successful:g} s)"
-        super().__init__(f"{component} requested termination at {at}")
-        self.component, self.t, self.last_successful = component, t, last_successful
-
-
 @dataclass
 class InputTable:
     """Time-varying inputs: ``time`` (non-decreasing; a repeated time is a
@@ -248,18 +222,6 @@ class InputTable:
     time: np.ndarray
     columns: Dict[Tuple[str, str], Sequence]
     source: str = "input table"
-
-
-@dataclass
-class RunOutcome:
-    time: np.ndarray                      #: (n_rows,) s
-    data: Dict[str, np.ndarray]           #: "Component.variable" -> (n_rows,)
-    status: str = "ok"                    #: ok | terminated | failed | interrupted | stopped
-    reason: str = ""
-    t_end: float = 0.0
-    wall_time_s: float = 0.0
-    columns: List[str] = field(default_factory=list)
-    signum: Optional[int] = None          #: the signal that interrupted the run (status "interrupted")
 
 
 #: numeric value arrays of the hot loop (Enumeration values travel as Integer)
@@ -486,36 +448,14 @@ class Master:
 
     # ------------------------------------------------------------------ set-up
     def _resolve_steps(self, base_step, overrides):
-        for name in overrides:
-            if name not in self.comps:
-                raise MasterError(f"step size given for unknown component {name!r}")
-        steps = {}
+        sched = Schedule.build({name: c.step_decl for name, c in self.comps.items()}, base_step,
+                               getattr(self.desc, "base_step", None), overrides, self._default_step)
+        self.schedule_plan = sched
+        self.base_step = sched.base_step
+        self.base_step_source = sched.base_step_source
         for name, c in self.comps.items():
-            h = overrides.get(name, c.step_decl)
-            if h is not None and not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
-                raise MasterError(f"{name}: step size {h!r} must be a positive finite number")
-            steps[name] = h
-        base, source = base_step, "given"
-        if base is None and getattr(self.desc, "base_step", None) is not None:
-            base, source = self.desc.base_step, "system description (osp:FixedStepAlgorithm baseStepSize)"
-        if base is None:
-            known = [h for h in steps.values() if h is not None]
-            if known:
-                base, source = min(known), "smallest component step size"
-            else:
-                base, source = self._default_step(), "FMUs' DefaultExperiment stepSize"
-        if not (isinstance(base, (int, float)) and math.isfinite(base) and base > 0):
-            raise MasterError(f"base step {base!r} must be a positive finite number")
-        self.base_step = float(base)
-        self.base_step_source = source
-        for name, c in self.comps.items():
-            h = steps[name] if steps[name] is not None else self.base_step
-            ratio = Fraction(h / self.base_step).limit_denominator(1000)
-            if ratio.denominator != 1 or abs(float(ratio) * self.base_step - h) > 1e-9 * h or ratio < 1:
-                raise MasterError(f"{name}: step size {h:g} s is not an integer multiple of the base step "
-                                  f"{self.base_step:g} s (ratio {h / self.base_step:.6g})")
-            c.ratio = int(ratio)
-            c.step = c.ratio * self.base_step
+            c.ratio = sched.ratios[name]
+            c.step = sched.step(name)
 
     @staticmethod
     def _fmu_default_step(c) -> Optional[float]:
