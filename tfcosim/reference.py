@@ -1,5 +1,6 @@
 """In-process reference loop: the four components called directly on the
-gauss-seidel multirate schedule of ``docs/architecture.md``.
+gauss-seidel multirate schedule of ``docs/architecture.md`` (the same
+:class:`~tfcosim.schedule.Schedule` and algorithm shape as the FMU master).
 
 This is the yardstick for the FMU master (same numbers to 1e-9) and the
 fast path for parameter studies. Parameters are given per component with
@@ -9,7 +10,6 @@ whatever engine runs it.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Dict, Mapping, NamedTuple
 
 import numpy as np
@@ -20,11 +20,12 @@ from components.seabed import load_seabed
 from components.sounders import SounderArray, SounderParams, SounderReading
 from components.vehicle import AuvDynamics, VehicleInitial, VehicleOutputs, VehicleParams
 
-__all__ = ["COMPONENTS", "OUTPUTS", "BASE_STEP", "DEFAULT_RATIOS", "System", "build_system",
-           "run_reference", "columns"]
+from .schedule import BASE_STEP, Schedule, ScheduleError
 
-BASE_STEP = 0.02
-#: Steps as multiples of the base step (SPEC §3 default: 50 Hz / 2 Hz).
+__all__ = ["COMPONENTS", "OUTPUTS", "BASE_STEP", "DEFAULT_RATIOS", "System", "build_system",
+           "reference_schedule", "InProcessGaussSeidel", "run_reference", "columns"]
+
+#: Steps as multiples of the base step (50 Hz / 2 Hz, the paper's rates).
 DEFAULT_RATIOS = {"vehicle": 1, "sounders": 25, "extractor": 25, "controller": 1}
 COMPONENTS = ("vehicle", "sounders", "extractor", "controller")
 OUTPUTS = {
@@ -80,9 +81,73 @@ def build_system(params: Mapping[str, Mapping[str, object]] | None = None) -> Sy
     return System(veh, snd, ext, ctl, seabed)
 
 
+class _Loop:
+    """The four components behind one interface: ``<component>(h)`` steps
+    that component over ``h`` seconds on the latest outputs of the others
+    (what the FMU master's connections carry) and keeps its outputs."""
+
+    def __init__(self, sysm: System):
+        self.sysm = sysm
+        veh, snd, ext, ctl = sysm.vehicle, sysm.sounders, sysm.extractor, sysm.controller
+        self.yv = yv = veh.outputs()
+        self.ys = ys = snd.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
+        self.ye = ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z, yv.theta, yv.u,
+                                  dt=0.0, x=yv.x, y=yv.y, psi=yv.psi)
+        self.yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
+                             z_d_rate=ye.z_d_rate)
+
+    def vehicle(self, h: float) -> None:
+        yc = self.yc
+        self.yv = self.sysm.vehicle.step(h, yc.delta_s, yc.delta_r, yc.tau_u)
+
+    def sounders(self, h: float) -> None:
+        yv = self.yv
+        self.ys = self.sysm.sounders.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
+
+    def extractor(self, h: float) -> None:
+        ys, yv = self.ys, self.yv
+        self.ye = self.sysm.extractor.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3,
+                                             yv.z, yv.theta, yv.u, dt=h, x=yv.x, y=yv.y, psi=yv.psi)
+
+    def controller(self, h: float) -> None:
+        ye, yv = self.ye, self.yv
+        self.yc = self.sysm.controller.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi,
+                                              yv.r, z_d_rate=ye.z_d_rate, dt=h)
+
+
+class InProcessGaussSeidel:
+    """The gauss-seidel algorithm of :mod:`tfcosim.algorithms` over the
+    in-process components: in tick ``n`` the components due
+    (``(n + 1) % r == 0``, precomputed per phase by the schedule) step over
+    ``r * base_step`` in the schedule's order."""
+
+    def __init__(self, loop: _Loop, schedule: Schedule):
+        self.cycle = tuple(tuple((getattr(loop, name), schedule.step(name)) for name in due)
+                           for due in schedule.gs_cycle())
+        self.period = schedule.period
+
+    def step(self, n: int) -> None:
+        for component, h in self.cycle[(n + 1) % self.period]:
+            component(h)
+
+
+def reference_schedule(ratios: Mapping[str, int] | None = None, base_step: float = BASE_STEP) -> Schedule:
+    """The four components' schedule (in :data:`COMPONENTS` order): the
+    default ratios (50 Hz / 2 Hz) updated with ``ratios``, validated as the
+    FMU master validates steps."""
+    r = dict(DEFAULT_RATIOS)
+    r.update(ratios or {})
+    unknown = set(r) - set(COMPONENTS)
+    if unknown:
+        raise ScheduleError(f"step size given for unknown component {sorted(unknown)[0]!r}")
+    return Schedule.build({c: r[c] * base_step for c in COMPONENTS}, base_step=base_step)
+
+
 def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop_time: float = 566.0,
-                  ratios: Mapping[str, int] | None = None, base_step: float = BASE_STEP):
-    """Run the closed loop in-process.
+                  ratios: Mapping[str, int] | None = None, base_step: float = BASE_STEP,
+                  schedule: Schedule | None = None):
+    """Run the closed loop in-process on ``schedule`` (default: the
+    :func:`reference_schedule` of ``ratios`` and ``base_step``).
 
     Returns
     -------
@@ -91,50 +156,26 @@ def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop
         ``altitude_true`` (m) at every base step.
     system : System, the components after the run.
     """
-    r = dict(DEFAULT_RATIOS)
-    r.update(ratios or {})
-    rv, rs, re_, rc = (int(r[c]) for c in COMPONENTS)
-    n_steps = int(round(stop_time / base_step))
+    schedule = (schedule or reference_schedule(ratios, base_step)).reordered(COMPONENTS)
+    n_steps = schedule.ticks(stop_time)
     sysm = build_system(params)
-    veh, snd, ext, ctl, seabed = sysm
+    loop = _Loop(sysm)
+    step = InProcessGaussSeidel(loop, schedule).step
     cols = columns()
     out = np.empty((n_steps + 1, len(cols)))
     nv, ns, ne = len(OUTPUTS["vehicle"]), len(OUTPUTS["sounders"]), len(OUTPUTS["extractor"])
-
-    yv = veh.outputs()
-    ys = snd.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
-    ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z, yv.theta, yv.u,
-                    dt=0.0, x=yv.x, y=yv.y, psi=yv.psi)
-    yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
-                    z_d_rate=ye.z_d_rate)
-    row_s, row_e, row_c = ys, ye, yc
-    out[0, :nv] = yv
-    out[0, nv:nv + ns] = ys
-    out[0, nv + ns:nv + ns + ne] = ye
-    out[0, nv + ns + ne:] = yc
-    for n in range(n_steps):
-        k = n + 1
-        if k % rv == 0:
-            yv = veh.step(rv * base_step, yc.delta_s, yc.delta_r, yc.tau_u)
-        if k % rs == 0:
-            ys = snd.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
-            row_s = ys
-        if k % re_ == 0:
-            ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3,
-                            yv.z, yv.theta, yv.u, dt=re_ * base_step, x=yv.x, y=yv.y, psi=yv.psi)
-            row_e = ye
-        if k % rc == 0:
-            yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
-                            z_d_rate=ye.z_d_rate, dt=rc * base_step)
-            row_c = yc
+    sv, ss, se, sc = slice(0, nv), slice(nv, nv + ns), slice(nv + ns, nv + ns + ne), slice(nv + ns + ne, None)
+    for k in range(n_steps + 1):
+        if k:
+            step(k - 1)
         row = out[k]
-        row[:nv] = yv
-        row[nv:nv + ns] = row_s
-        row[nv + ns:nv + ns + ne] = row_e
-        row[nv + ns + ne:] = row_c
-    time = np.arange(n_steps + 1) * base_step
+        row[sv] = loop.yv
+        row[ss] = loop.ys
+        row[se] = loop.ye
+        row[sc] = loop.yc
+    time = schedule.time(np.arange(n_steps + 1))
     data = {c: out[:, i] for i, c in enumerate(cols)}
-    data["altitude_true"] = seabed.depth_array(data["vehicle.x"], data["vehicle.y"]) - data["vehicle.z"]
+    data["altitude_true"] = sysm.seabed.depth_array(data["vehicle.x"], data["vehicle.y"]) - data["vehicle.z"]
     return time, data, sysm
 
 
@@ -169,12 +210,11 @@ def run_reference_outcome(desc, overrides, steps, stop_time, coupling="gauss-sei
     from .master import RunOutcome
     if coupling != "gauss-seidel":
         raise ValueError("the reference engine implements the gauss-seidel schedule only")
-    ratios = {}
-    for c in desc.components:
-        h = steps.get(c.name) or c.step_size or BASE_STEP
-        ratios[c.name] = int(round(h / BASE_STEP))
+    # the FMU master's validation and base step (the FMUs' default step is the 50 Hz base step)
+    schedule = Schedule.build({c.name: c.step_size for c in desc.components}, None,
+                              getattr(desc, "base_step", None), dict(steps or {}), lambda: BASE_STEP)
     t0 = _t.perf_counter()
-    time, data, _ = run_reference(params_from_description(desc, overrides), stop_time, ratios)
+    time, data, _ = run_reference(params_from_description(desc, overrides), stop_time, schedule=schedule)
     data.pop("altitude_true", None)
     return RunOutcome(time=time, data=data, status="ok", t_end=float(time[-1]),
                       wall_time_s=_t.perf_counter() - t0, columns=columns())

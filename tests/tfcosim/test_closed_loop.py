@@ -1,11 +1,21 @@
-"""Closed loop with the mission parameter sets (reference loop, SPEC §3 schedule).
+"""Closed loop with the mission parameter sets (reference loop, default
+50 Hz / 2 Hz schedule).
 
 Reads the committed SSP sources (``ssp/``, packed with dummy FMU files, which
 the reader only checks for presence) and runs the in-process reference loop.
-Asserts physical safety only: no seabed contact (true altitude above the hull
-radius) and the goal is approached. The accuracy numbers are printed (``-s``)
-and reported in docs/results.md, "Closed loop (reference loop)"; the issue's
-targets are not asserted.
+Asserts, for each run:
+
+* safety: no seabed contact (true altitude above the hull radius);
+* accuracy after settling against the paper's claims: the largest altitude
+  error on the Table 3 terrain below the paper's 1.11 m (its Figure 12),
+  on the 2-D profile below its "maximum error of less than 2.5 m" at 1-3 m/s;
+* settling in a window: not faster than the pitch limit allows (the vehicle
+  starts ``e0`` above the band and sinks at most ``u sin(theta_max)``), and
+  within twice that time (the descent is pitch-limited, the approach quick);
+* the goal: reached on the profile, approached to within 5 % of the start
+  distance on Table 3 (whose fixed 566 s ends just before it).
+
+The numbers are printed (``-s``) and reported in docs/results.md.
 """
 from __future__ import annotations
 
@@ -17,7 +27,7 @@ import pytest
 
 from tfcosim import ssp
 from components.vehicle import VehicleParams
-from tfcosim.evaluate import HULL_RADIUS_M, saturation_fraction, summarize
+from tfcosim.evaluate import GOAL_TOLERANCE_M, HULL_RADIUS_M, SETTLE_BAND_M, saturation_fraction, summarize
 from tfcosim.reference import params_from_description, run_reference
 
 REPO = Path(__file__).resolve().parents[2]
@@ -52,22 +62,39 @@ def _run(archive, sets, stop_time):
     print(f"\n{sets}: max {s['max_abs_altitude_error_m']:.2f} m (above {s['max_error_above_m']:.2f}, "
           f"below {s['max_error_below_m']:.2f}), rms {s['rms_altitude_error_m']:.2f} m, "
           f"min clearance {s['min_clearance_m']:.2f} m, delta_s saturated {sat:.1%}")
-    return s, data
+    return s, data, params
 
 
-def test_table3_mission_2ms_no_contact(archive):
-    s, _ = _run(archive, None, 566.0)
-    assert s["min_clearance_m"] > HULL_RADIUS_M
-    assert not s["collided"]
-    assert s["settle_time_s"] is not None
-    assert s["final_goal_distance_m"] < 30.0
+def _settling_window(data, params):
+    """(earliest, latest) settling time (s): the start error above the band
+    over the fastest sink rate the pitch limit allows, and twice that."""
+    e0 = abs(float(data["altitude_true"][0]) - params["extractor"]["h_d"]) - SETTLE_BAND_M
+    fastest = params["controller"]["u_ref"] * math.sin(params["controller"]["theta_max"])
+    return e0 / fastest, 2.0 * e0 / fastest
+
+
+def _goal_distance(data, params, i):
+    return math.hypot(float(data["vehicle.x"][i]) - params["controller"]["x_goal"],
+                      float(data["vehicle.y"][i]) - params["controller"]["y_goal"])
+
+
+def test_table3_mission_2ms(archive):
+    s, data, params = _run(archive, None, 566.0)
+    assert s["min_clearance_m"] > HULL_RADIUS_M and not s["collided"]
+    assert s["max_abs_altitude_error_m"] < 1.11                 # the paper's largest error on this terrain
+    lo, hi = _settling_window(data, params)
+    assert lo <= s["settle_time_s"] <= hi
+    assert s["final_goal_distance_m"] < 0.05 * _goal_distance(data, params, 0)
 
 
 @pytest.mark.parametrize("speed", [1, 2, 3])
-def test_profile2d_no_contact(archive, speed):
+def test_profile2d(archive, speed):
     stop = math.ceil(1.02 * 1200 / speed / 0.02) * 0.02
-    s, data = _run(archive, ["profile2d", f"speed{speed}"], stop)
-    assert s["min_clearance_m"] > HULL_RADIUS_M
-    assert not s["collided"]
-    assert s["settle_time_s"] is not None
+    s, data, params = _run(archive, ["profile2d", f"speed{speed}"], stop)
+    assert params["controller"]["u_ref"] == speed
+    assert s["min_clearance_m"] > HULL_RADIUS_M and not s["collided"]
+    assert s["max_abs_altitude_error_m"] < 2.5                  # the paper: "less than 2.5 m" at 1-3 m/s
+    lo, hi = _settling_window(data, params)
+    assert lo <= s["settle_time_s"] <= hi
     assert float(np.max(data["vehicle.x"])) > 1100.0          # crossed every feature
+    assert s["reached_goal"] and s["final_goal_distance_m"] < GOAL_TOLERANCE_M
