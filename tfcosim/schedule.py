@@ -30,8 +30,9 @@ __all__ = ["BASE_STEP", "Schedule", "ScheduleError", "step_for_rate"]
 BASE_STEP = 0.02
 
 
-class ScheduleError(MasterError):
-    """A step, rate, base step or stop time the schedule cannot run."""
+#: a step, rate, base step or stop time the schedule cannot run (the master's
+#: set-up error: callers and messages are the same whichever validates)
+ScheduleError = MasterError
 
 
 def step_for_rate(rate, option: str, base_step: float = BASE_STEP) -> Optional[float]:
