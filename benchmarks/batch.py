@@ -19,6 +19,8 @@ from typing import Dict
 
 import numpy as np
 
+from tfcosim.schedule import BASE_STEP
+
 __all__ = ["run_batch"]
 
 
@@ -41,7 +43,7 @@ def _ok(out):
     return out
 
 
-def run_batch(desc, base: float = 0.02, tiny: bool = False) -> Dict:
+def run_batch(desc, base: float = BASE_STEP, tiny: bool = False) -> Dict:
     from tfcosim.master import Master
     reps = 2 if tiny else 10
     mission = 1.0 if tiny else 40.0          # s, one short mission of the batch

@@ -6,8 +6,10 @@ same thread), so every function can be put in one of four bins by its file:
 ``physics``   ``components/`` (the equations, as shipped inside the FMUs)
 ``fmu``       the FMU wrappers and pythonfmu's Python side (``tfcosim_*``
               in the FMU resources, ``pythonfmu/``)
-``master``    ``tfcosim/master.py``; its own time includes the ctypes calls
-              and pythonfmu's C++ runtime, which cProfile cannot see
+``master``    the co-simulation core (``tfcosim/master.py`` and the modules
+              of its tick loop: ``algorithms``, ``exchange``, ``observers``,
+              ``schedule``, ``values``); its own time includes the ctypes
+              calls and pythonfmu's C++ runtime, which cProfile cannot see
 ``other``     everything else (fmpy set-up, numpy's Python layer, ...)
 
 Built-in functions (``math.sin``, ``ndarray.take``) are charged to the bin
@@ -25,6 +27,9 @@ from typing import Dict, List
 __all__ = ["profile_master", "categorize"]
 
 _REPO = Path(__file__).resolve().parent.parent
+#: the master's modules (the tick loop and its set-up)
+_CORE = tuple(f"tfcosim/{m}.py" for m in ("master", "algorithms", "exchange", "observers", "schedule", "values",
+                                          "wiring", "fmuload", "errors"))
 
 
 def categorize(filename: str) -> str:
@@ -35,7 +40,7 @@ def categorize(filename: str) -> str:
         return "physics"
     if "/pythonfmu/" in f or "/resources/tfcosim_" in f or "/fmus/" in f:
         return "fmu"
-    if f.endswith("tfcosim/master.py"):
+    if f.endswith(_CORE):
         return "master"
     return "other"
 

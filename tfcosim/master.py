@@ -384,12 +384,13 @@ class Master:
             algorithm = ALGORITHMS[self.coupling]([plans[c] for c in self._order], self.plan, self.exchange,
                                                   start_time, n_ticks)
             rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
-            step, row = algorithm.step, rec.row
+            step, stage = algorithm.step, rec.stage
             while k0 < n_ticks:
                 k1 = min(k0 + CHUNK, n_ticks)
                 for n in range(k0, k1):
                     step(n)
-                    row(n - k0)
+                    for rows, Y in stage:      # the recorder's row (Recorder.row, inlined)
+                        rows[n - k0] = Y
                 n = k1
                 rec.flush(k1 - k0)
                 last_row = k1

@@ -97,12 +97,11 @@ class Recorder:
         self.rec_s = np.empty((n_alloc, ns), dtype=object) if ns else None
         Yr, Yi = exchange.Y["Real"][:nr], exchange.Y["Int"][:ni]
         Ys = exchange.Y["String"][:ns]
-        # staging: (staged rows, the value array they copy) for each non-empty array
-        self._stage = tuple((np.empty((CHUNK, len(Y)), Y.dtype), Y) for Y in (Yr, Yi, Ys) if len(Y))
+        #: staging: (staged rows, the value array they copy) for each non-empty value array
+        self.stage = tuple((np.empty((CHUNK, len(Y)), Y.dtype), Y) for Y in (Yr, Yi, Ys) if len(Y))
         self._dest = tuple(sl for sl, Y in zip((slice(0, nr), slice(nr, nr + ni), None), (Yr, Yi, Ys)) if len(Y))
         self.off = 0          #: absolute row of rec[0]
         self.staged_from = 1  #: absolute row of the first staged row
-        self.n_staged = 0
         self.delivered = -1   #: last row handed to the sink
         # row 0: the initial values
         self.rec[0, :nr], self.rec[0, nr:] = Yr, Yi
@@ -111,7 +110,7 @@ class Recorder:
 
     def row(self, j: int) -> None:
         """Stage the current values as row ``staged_from + j``."""
-        for buf, Y in self._stage:
+        for buf, Y in self.stage:
             buf[j] = Y
 
     def flush(self, n_rows: int) -> None:
@@ -119,7 +118,7 @@ class Recorder:
         if n_rows <= 0:
             return
         a = self.staged_from - self.off
-        for (buf, Y), dest in zip(self._stage, self._dest):
+        for (buf, Y), dest in zip(self.stage, self._dest):
             if dest is None:
                 self.rec_s[a:a + n_rows] = buf[:n_rows]
             else:

@@ -225,7 +225,7 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
         if sorted(user_order) != sorted(names):
             missing = [n for n in names if n not in user_order]
             twice = sorted({n for n in user_order if user_order.count(n) > 1})
-            raise MasterError(f"order: must name every component once ("
+            raise MasterError("order: must name every component once ("
                               + (f"missing {', '.join(missing)}" if missing else f"repeated {', '.join(twice)}")
                               + ")")
         pos = {n: i for i, n in enumerate(user_order)}
