@@ -153,7 +153,8 @@ class Exchange:
         n = ctypes.c_size_t(len(lk))
         if t == "String":
             return functools.partial(string_setter(dll.fmi2SetString, buf), handle, vr, n, None)
-        call = raw_call(getattr(dll, f"fmi2Set{t}"), handle, vr, n, ctypes.cast(buf.ctypes.data, ctypes.POINTER(_CTYPE[t])))
+        call = raw_call(getattr(dll, f"fmi2Set{t}"), handle, vr, n,
+                        ctypes.cast(buf.ctypes.data, ctypes.POINTER(_CTYPE[t])))
         call.buf = buf                        # keep the buffer alive with its call
         return call
 

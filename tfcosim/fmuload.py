@@ -4,6 +4,7 @@ bundled packages the host shadows, the registry of live instances, and
 unregistering modules imported from deleted extraction folders."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
@@ -68,7 +69,6 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
 
 def fmu_default_step(c: Component) -> Optional[float]:
     """The FMU's DefaultExperiment stepSize (s), if it states a usable one."""
-    import math
     de = getattr(c.md, "defaultExperiment", None)
     h = getattr(de, "stepSize", None) if de is not None else None
     try:

@@ -20,6 +20,7 @@ from components.seabed import load_seabed
 from components.sounders import SounderArray, SounderParams, SounderReading
 from components.vehicle import AuvDynamics, VehicleInitial, VehicleOutputs, VehicleParams
 
+from .errors import RunOutcome
 from .schedule import BASE_STEP, Schedule, ScheduleError
 
 __all__ = ["COMPONENTS", "OUTPUTS", "BASE_STEP", "DEFAULT_RATIOS", "System", "build_system",
@@ -204,10 +205,9 @@ def params_from_description(desc, overrides=None) -> Dict[str, Dict[str, object]
 
 
 def run_reference_outcome(desc, overrides, steps, stop_time, coupling="gauss-seidel"):
-    """The reference loop as a :class:`tfcosim.master.RunOutcome` (same
+    """The reference loop as a :class:`tfcosim.errors.RunOutcome` (same
     columns as the FMU master) for ``tfcosim run --engine reference``."""
     import time as _t
-    from .master import RunOutcome
     if coupling != "gauss-seidel":
         raise ValueError("the reference engine implements the gauss-seidel schedule only")
     # the FMU master's validation and base step (the FMUs' default step is the 50 Hz base step)
