@@ -11,16 +11,17 @@ Rows and what they run (a row that cannot run our multirate schedule runs
 its best honest configuration and says so in ``schedule``):
 
 ``reference``           in-process loop on ``components/`` (no FMI)
-``fmpy-master``         :class:`tfcosim.master.Master`, gauss-seidel, 50 Hz / 2 Hz
+``fmpy-master``         tfcosim.engines' fmpy engine (:class:`tfcosim.master.Master`),
+                        gauss-seidel, 50 Hz / 2 Hz
 ``fmpy-master-jacobi``  same, jacobi: the schedule libcosim and Ecos run
 ``reference-single``    the reference loop with every component at 50 Hz
                         (the physics cost of the single-rate rows below)
 ``fmpy-master-single``  the master with every FMU at 50 Hz: the schedule
                         CoFmuPy and ``simulate_ssp`` run
-``libcosim``            tfcosim.engines.run_libcosim (libcosim on the SSP, StepSizeHints
+``libcosim``            tfcosim.engines' libcosim engine (libcosim on the SSP, StepSizeHints
                         50 Hz / 2 Hz, every output read back each step)
 ``libcosim-bare``       libcosimpy simulate_until, no recording (libcosim's best case)
-``ecos``                tfcosim.engines.run_ecos (Ecos on the SSP, StepSizeHints)
+``ecos``                tfcosim.engines' Ecos engine (Ecos on the SSP, StepSizeHints)
 ``ecos-bare``           ecospy step(n), no recording (Ecos's best case)
 ``cofmupy``             CoFmuPy 1.0 Coordinator from a JSON config built
                         from the SSP (one step size for all FMUs)
@@ -131,12 +132,12 @@ class MasterEngine(Engine):
         self.coupling, self.single_rate = coupling, single_rate
 
     def prepare(self, ctx):
-        from tfcosim.master import Master
-        self._Master = Master
+        from tfcosim.engines import get_engine
+        self._engine = get_engine("fmpy")
         self._steps = {c.name: ctx.base for c in ctx.desc.components} if self.single_rate else None
 
     def run(self, ctx):
-        out = self._Master(ctx.desc, coupling=self.coupling, step_sizes=self._steps).run(ctx.stop)
+        out = self._engine.run(ctx.desc, None, self._steps, ctx.stop, coupling=self.coupling)
         if out.status != "ok":
             raise RunFailed(f"status {out.status}: {out.reason}")
         return Trial({k: float(out.data[k][-1]) for k in FINAL_VARIABLES}, float(out.t_end),
@@ -150,12 +151,14 @@ def _changes(values) -> List[int]:
 
 
 def _via_engines(name):
-    """tfcosim.engines.run_<name> if that module is there and imports, else (None, reason)."""
+    """The engine ``name`` of :mod:`tfcosim.engines` (its ``run``) if it can run here, else (None, reason)."""
     try:
-        import tfcosim.engines as eng
-        return getattr(eng, f"run_{name}"), ""
-    except Exception as e:  # noqa: BLE001 - the module is written concurrently; any failure -> direct path
+        from tfcosim.engines import get_engine
+        eng = get_engine(name)
+    except Exception as e:  # noqa: BLE001 - any failure -> the engine's library driven directly
         return None, _err(e)
+    why = eng.unavailable()
+    return (None, why) if why else (eng.run, "")
 
 
 def _outcome_trial(out, phases_from_info=()) -> Trial:

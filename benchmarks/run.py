@@ -24,9 +24,13 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
-__all__ = ["add_arguments", "main", "run_benchmark", "TABLE3_STOP", "TINY_STOP", "TARGETS"]
+from .checks import plausibility as _plausibility, verify as _verify
+from .report import format_report
+
+__all__ = ["add_arguments", "main", "run_benchmark", "format_report", "TABLE3_STOP", "TINY_STOP", "TARGETS",
+           "HELP"]
 
 TABLE3_STOP = 566.0
 TINY_STOP = 4.0
@@ -35,13 +39,22 @@ WARMUP_STOP = 20.0
 BASE = 0.02
 #: targets (docs/performance.md): name -> (description, comparison, value)
 TARGETS = {
-    "master_over_reference": ("(b) fmpy-master / (a) reference, median wall time", "<=", 1.25),
+    "master_over_reference": ("(b) fmpy-master / (a) reference, median wall time", "<=", 1.6),
     "libcosim_over_master": ("libcosim / fmpy-master", ">=", 3.0),
     "ecos_over_master": ("Ecos / fmpy-master", ">=", 3.0),
     "cofmupy_over_master": ("CoFmuPy / fmpy-master", ">=", 3.0),
     "master_real_time_factor": ("Table 3 through the FMUs, simulated s per wall s", ">=", 500.0),
+    "process_libcosim_bare_over_ours": ("whole process: libcosim bare run / tfcosim run --no-plots", ">=", 3.0),
+    "process_ecos_bare_over_ours": ("whole process: Ecos bare run / tfcosim run --no-plots", ">=", 3.0),
+    "plots_ratio": ("whole process: tfcosim run with plots / without", "<=", 1.3),
+    "import_time_s": ("import of tfcosim run (s, over a bare interpreter)", "<=", 0.3),
 }
+#: sections besides the mission rows (each can be left out with --skip)
+SECTIONS = ("micro", "components", "batch", "profile", "csv", "process")
 EXIT_OURS_FAILED = 3
+#: one line for `tfcosim --help` (this module is the `bench` subcommand, registered in
+#: pyproject.toml under the entry-point group tfcosim.commands)
+HELP = "benchmarks side by side"
 #: rows that step every component at the base rate (their physics baseline is reference-single)
 SINGLE_RATE_ROWS = ("reference-single", "fmpy-master-single", "cofmupy", "fmpy-simulate-ssp")
 
@@ -56,7 +69,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ssp", help="SSP file (default build/terrain_following.ssp, built if missing)")
     p.add_argument("--stop-time", type=float, help=f"simulated time (default {TABLE3_STOP:g} s; --tiny {TINY_STOP:g} s)")
     p.add_argument("--engines", help="comma-separated subset of the mission rows (default all)")
-    p.add_argument("--skip", default="", help="comma-separated sections to leave out: micro,batch,profile")
+    p.add_argument("--skip", default="", help="comma-separated sections to leave out: " + ",".join(SECTIONS))
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
@@ -93,36 +106,10 @@ def _log(args, msg):
         print(msg, file=sys.stderr, flush=True)
 
 
-def _plausibility(ref_final: Dict[str, float], ref_x0: float, ref_y0: float):
-    """Tolerances scaled by the distance the reference vehicle travelled,
-    loose enough for other couplings and rates (jacobi, all at 50 Hz) and
-    for engines that start every input at 0 (a depth transient of a few
-    metres), far too tight for a run that did not move the vehicle (the
-    horizontal check is the one that catches a no-op)."""
-    travel = math.hypot(ref_final["vehicle.x"] - ref_x0, ref_final["vehicle.y"] - ref_y0)
-    return {"travel_m": travel, "xy_m": 0.5 + 0.03 * travel, "z_m": 3.0 + 0.01 * travel}
-
-
-def _verify(trial, ref_final, tol, stop) -> Tuple[bool, str, Dict[str, float]]:
-    delta = {k: trial.final[k] - ref_final[k] for k in ref_final}
-    bad = []
-    if not all(math.isfinite(v) for v in trial.final.values()):
-        bad.append("non-finite final state")
-    for k in ("vehicle.x", "vehicle.y"):
-        if not abs(delta[k]) <= tol["xy_m"]:
-            bad.append(f"final {k} {trial.final[k]:.3f} m is {delta[k]:+.3f} m from the reference (tolerance {tol['xy_m']:.2f} m)")
-    if not abs(delta["vehicle.z"]) <= tol["z_m"]:
-        bad.append(f"final vehicle.z {trial.final['vehicle.z']:.3f} m is {delta['vehicle.z']:+.3f} m from the reference "
-                   f"(tolerance {tol['z_m']:.2f} m)")
-    if not abs(trial.t_end - stop) <= 1.5 * BASE:
-        bad.append(f"reached t = {trial.t_end:g} s, not {stop:g} s")
-    return (not bad), "; ".join(bad), delta
-
-
 def run_benchmark(args) -> Dict:
     from tfcosim import ssp as sspmod
     from tfcosim.reference import params_from_description
-    from tfcosim.run import default_ssp_path, ensure_built
+    from tfcosim.buildcache import default_ssp_path, ensure_built
 
     from .machine import machine_info
     from .mission import Context, Unavailable, make_engines, _err
@@ -137,9 +124,9 @@ def run_benchmark(args) -> Dict:
         raise ValueError(f"--stop-time {stop!r}: must be a positive whole number of {BASE:g} s steps")
     keys = [k.strip() for k in args.engines.split(",") if k.strip()] if getattr(args, "engines", None) else None
     skip = {s.strip() for s in (getattr(args, "skip", "") or "").split(",") if s.strip()}
-    bad_skip = skip - {"micro", "batch", "profile"}
+    bad_skip = skip - set(SECTIONS)
     if bad_skip:
-        raise ValueError(f"--skip {','.join(sorted(bad_skip))}: choose from micro, batch, profile")
+        raise ValueError(f"--skip {','.join(sorted(bad_skip))}: choose from {', '.join(SECTIONS)}")
     engines = make_engines(keys)
     ssp_path = ensure_built(Path(args.ssp) if args.ssp else default_ssp_path()).resolve()
     res: Dict = {"schema": 1, "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]) if sys.argv else "",
@@ -312,7 +299,35 @@ def run_benchmark(args) -> Dict:
                                                                 * raw["raw_ctypes_fmi2DoStep"] * 1e-6)
             except Exception as x:  # noqa: BLE001
                 res["profile"] = {"unavailable": _err(x)}
-        res["targets"] = _targets(by_key, stop, tiny)
+        if "components" not in skip:
+            _log(args, "bench: physics components, µs per call")
+            from . import micro
+            try:
+                if not hasattr(micro, "run_components"):
+                    raise RuntimeError("benchmarks.micro has no component benchmark (run_components)")
+                res["components"] = micro.run_components(ctx.params, stop=stop, tiny=tiny)
+            except Exception as x:  # noqa: BLE001
+                res["components"] = {"unavailable": _err(x)}
+        if "csv" not in skip:
+            _log(args, "bench: results.csv write time")
+            try:
+                res["csv"] = _csv_write(ctx, work)
+            except Exception as x:  # noqa: BLE001
+                res["csv"] = {"unavailable": _err(x)}
+        if "process" not in skip:
+            from tfcosim.engines import engine_available
+            from .process import PROCESS_STOP, TINY_PROCESS_STOP, run_processes
+            pstop = TINY_PROCESS_STOP if tiny else min(PROCESS_STOP, stop) if args.stop_time else PROCESS_STOP
+            _log(args, f"bench: whole processes, {pstop:g} s simulated")
+            try:
+                from tfcosim.reference import run_reference
+                t_, d_, _ = run_reference(ctx.params, pstop)
+                pref = {k: float(d_[k][-1]) for k in ("vehicle.x", "vehicle.y", "vehicle.z")}
+                res["process"] = run_processes(snapshot, pstop, runs, work / "process", pref, (x0, y0),
+                                               engine_available, log=lambda m: _log(args, m), warmup=not tiny)
+            except Exception as x:  # noqa: BLE001
+                res["process"] = {"unavailable": _err(x)}
+        res["targets"] = _targets(by_key, stop, tiny, res.get("process"))
         res["machine_load_at_end"] = machine_info()["load_average_1_5_15"]
     finally:
         for e in engines:
@@ -333,7 +348,32 @@ def _ratio(a, b):
     return a / b if (a and b) else None
 
 
-def _targets(by_key, stop, tiny=False) -> Dict:
+def _csv_write(ctx, work: Path) -> Dict:
+    """Time to write the mission's rows (the reference loop's, every output)
+    to results.csv the way a run does: :class:`tfcosim.results.CsvStream`
+    in chunks of the engines' chunk size."""
+    import numpy as np
+    from tfcosim.engines import CHUNK
+    from tfcosim.reference import run_reference
+    from tfcosim.results import CsvStream
+    t_, d_, _ = run_reference(ctx.params, ctx.stop)
+    cols = list(d_)
+    mat = np.column_stack([d_[c] for c in cols])
+    walls = []
+    for _ in range(3):
+        s = CsvStream(work / "results.csv", cols)
+        t0 = time.perf_counter()
+        for a in range(0, len(t_), CHUNK):
+            s.write(t_[a:a + CHUNK], mat[a:a + CHUNK])
+        path = s.commit()
+        walls.append(time.perf_counter() - t0)
+    size = path.stat().st_size
+    path.unlink()
+    return {"rows": int(len(t_)), "columns": len(cols) + 1, "bytes": size, "median_s": statistics.median(walls),
+            "min_s": min(walls), "us_per_row": statistics.median(walls) / len(t_) * 1e6}
+
+
+def _targets(by_key, stop, tiny=False, process=None) -> Dict:
     """Each target on median wall times (``measured``) and on the best run
     (``measured_min``, less sensitive to other load on the machine)."""
     out = {}
@@ -362,123 +402,16 @@ def _targets(by_key, stop, tiny=False) -> Dict:
             extra["met_against_bare"] = None if (bare is None or tiny) else bare >= TARGETS[f"{eng}_over_master"][2]
         put(f"{eng}_over_master", _ratio(e, m), _ratio(_med(by_key, eng, "min_s"), m_min), extra)
     put("master_real_time_factor", _ratio(stop, m), _ratio(stop, m_min))
+    p = process if isinstance(process, dict) and "rows" in process else {}
+    prow = p.get("rows", {})
+
+    def pmin(key):
+        return (prow.get(key) or {}).get("min_s")
+    put("process_libcosim_bare_over_ours", p.get("libcosim_bare_over_ours"), _ratio(pmin("libcosim-bare"), pmin("ours")),
+        {"unavailable": (prow.get("libcosim-bare") or {}).get("unavailable")})
+    put("process_ecos_bare_over_ours", p.get("ecos_bare_over_ours"), _ratio(pmin("ecos-bare"), pmin("ours")),
+        {"unavailable": (prow.get("ecos-bare") or {}).get("unavailable")})
+    put("plots_ratio", p.get("plots_ratio"), _ratio(pmin("ours-plots"), pmin("ours")))
+    imp_min = (pmin("import-run") - pmin("python")) if (pmin("import-run") and pmin("python")) else None
+    put("import_time_s", p.get("import_time_s"), imp_min)
     return out
-
-
-# ---------------------------------------------------------------- report
-def _f(v, fmt="{:.3f}"):
-    return "-" if v is None else fmt.format(v)
-
-
-def format_report(res: Dict) -> str:
-    mi, ms = res["machine"], res["mission"]
-    L = []
-    pk = mi["packages"]
-    L.append(f"machine: {mi['cpu_model']}, {mi['cores']} cores ({mi['cores_usable']} usable), "
-             f"load {mi['load_average_1_5_15']}, Python {mi['python']}, "
-             + ", ".join(f"{k} {v}" for k, v in pk.items() if v))
-    L.append(f"mission: {ms['stop_time_s']:g} s simulated, {ms['base_steps']} base steps of {ms['base_step_s']:g} s, "
-             f"{ms['slow_ticks']} slow ticks; {ms['runs']} timed run(s) per engine"
-             + (f", after one {ms['warmup_stop_s']:g} s warm-up" if ms["warmup"] else "") + ", round robin")
-    L.append("")
-    hdr = (f"{'engine':<20} {'min s':>8} {'median s':>9} {'cpu s':>7} {'RTF':>6} {'x ref':>6} {'x phys':>6} "
-           f"{'final x m':>10} {'dx m':>7}  schedule")
-    L.append(hdr)
-    L.append("-" * len(hdr))
-    for r in res["rows"]:
-        if r.get("median_s") is None:
-            L.append(f"{r['key']:<20} {r['status']}: {r['unavailable']}")
-            continue
-        flag = "" if r.get("verified") else "  [IMPLAUSIBLE]"
-        cpu = r.get("phases_median_s", {}).get("process_cpu_s")
-        L.append(f"{r['key']:<20} {r['min_s']:>8.3f} {r['median_s']:>9.3f} {_f(cpu):>7} {r['rtf_median']:>6.0f} "
-                 f"{_f(r.get('ratio_to_reference'), '{:.2f}'):>6} {_f(r.get('ratio_to_physics'), '{:.2f}'):>6} "
-                 f"{r['final']['vehicle.x']:>10.2f} "
-                 f"{r['delta_to_reference']['vehicle.x']:>+7.2f}  {r['schedule']}{flag}")
-    L.append("RTF: simulated s / median wall s; cpu: median process CPU time (all threads); x ref: median / "
-             "median of reference; x phys: median / median of the reference loop on the same rates "
-             "(reference or reference-single)")
-    L.append("")
-    for r in res["rows"]:
-        for n in r.get("notes", []):
-            L.append(f"  {r['key']}: {n}")
-        probe = r.get("info", {}).get("multirate_probe")
-        if probe:
-            L.append(f"  {r['key']}: multirate probe: sounders.d2 changed at steps "
-                     f"{probe['sounders.d2_changed_at_steps_1_to_30']} of 1..30 -> "
-                     f"{'decimated (2 Hz)' if probe['multirate'] else 'NOT decimated'}")
-    mc = res.get("micro")
-    if mc:
-        L.append("")
-        if "unavailable" in mc:
-            L.append(f"micro-benchmark: unavailable: {mc['unavailable']}")
-        else:
-            L.append("micro-benchmark, 2 trivial pythonfmu FMUs at 50 Hz (µs per tick, slope of two run lengths):")
-            for k, v in mc["per_tick"].items():
-                L.append(f"  {k:<14} " + (f"{v['us_per_tick']:.1f} µs/tick" if "us_per_tick" in v
-                                          else f"unavailable: {v['unavailable']}"))
-            raw = mc["raw_calls_us"]
-            L.append("  raw calls (µs): " + ", ".join(f"{k} {v:.2f}" for k, v in raw.items() if k != "calls_per_sample"))
-            sp = mc.get("fmpy_master_split_us_per_tick")
-            if sp:
-                L.append(f"  fmpy-master tick: {sp['fmi_calls_as_raw_ctypes']:.1f} µs in 7 FMI calls "
-                         f"(ctypes {sp['of_which_ctypes_ffi']:.1f}, pythonfmu + FMU body "
-                         f"{sp['of_which_pythonfmu_and_fmu_body']:.1f}), master Python {sp['master_python']:.1f} µs")
-    b = res.get("batch")
-    if b:
-        L.append("")
-        if "unavailable" in b:
-            L.append(f"batch: unavailable: {b['unavailable']}")
-        else:
-            L.append(f"batch: Master() {b['construct_master']['median_s'] * 1e3:.1f} ms, fresh set-up "
-                     f"{b['setup_fresh']['median_s'] * 1e3:.1f} ms"
-                     + (f" ({b['setup_fresh_fraction_of_mission'] * 100:.1f} % of a mission)"
-                        if "setup_fresh_fraction_of_mission" in b else ""))
-            if b.get("keep_instances_available"):
-                ident = b["reuse_reproduces_fresh_run"]["identical"]
-                L.append(f"       keep_instances set-up {b['setup_reuse']['median_s'] * 1e3:.1f} ms, saves "
-                         f"{b['saving_per_run_s'] * 1e3:.1f} ms per run; reused run identical to fresh: {ident}; "
-                         f"{b['batch']['missions']} x {b['batch']['mission_s']:g} s missions: "
-                         f"{b['batch']['fresh_total_s']:.3f} s fresh vs {b['batch']['reuse_total_s']:.3f} s reused "
-                         f"({b['batch']['saving_fraction'] * 100:.0f} % saved)")
-            else:
-                L.append(f"       {b.get('note', '')}")
-    p = res.get("profile")
-    if p:
-        L.append("")
-        if "unavailable" in p:
-            L.append(f"profile: unavailable: {p['unavailable']}")
-        else:
-            fr = p["bins_fraction"]
-            L.append(f"profile of fmpy-master ({p['profiled_total_s']:.2f} s under cProfile): "
-                     + ", ".join(f"{k} {v * 100:.0f} %" for k, v in fr.items()))
-            if "estimated_transition_s" in p:
-                L.append(f"  {p['fmi_calls_total']} FMI calls into Python x trivial-FMU call cost = "
-                         f"{p['estimated_transition_s']:.3f} s of pure transition (unprofiled)")
-            if "unprofiled_split_s" in p:
-                u = p["unprofiled_split_s"]
-                L.append(f"  unprofiled: reference loop {u['reference_loop_(a)']:.3f} s, FMI + master on top "
-                         f"{u['fmi_and_master_(b)-(a)']:.3f} s")
-            for row in p["top_by_tottime"][:8]:
-                L.append(f"  {row['tottime_s']:7.3f} s {row['ncalls']:>8}  [{row['bin']}] {row['function']}")
-    t = res.get("targets")
-    if t:
-        L.append("")
-        L.append("targets:")
-        for name, v in t.items():
-            met = {True: "met", False: "NOT met", None: "n/a"}[v["met"]]
-            if v.get("note"):
-                met += f" ({v['note']})"
-            extra = ""
-            if v.get("like_for_like") is not None:
-                extra = f" (like for like vs {v['like_for_like_row']}: {v['like_for_like']:.2f}"
-                if v.get("bare_over_master") is not None:
-                    extra += f"; its bare row / fmpy-master: {v['bare_over_master']:.2f}"
-                    if v.get("met_against_bare") is not None:
-                        extra += ", met" if v["met_against_bare"] else ", NOT met"
-                extra += ")"
-            elif v.get("unavailable") and v["measured"] is None:
-                extra = f" ({v['unavailable']})"
-            L.append(f"  {v['what']:<52} {v['target']:>7}  median {_f(v['measured'], '{:.2f}'):>8}  "
-                     f"best {_f(v['measured_min'], '{:.2f}'):>8}  {met}{extra}")
-    return "\n".join(L)

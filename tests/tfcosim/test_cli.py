@@ -249,7 +249,7 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     """`tfcosim run` without --ssp builds once into the per-user cache, whatever the
     working directory, and a changed source gives a new key (a fresh build)."""
     import os
-    from tfcosim import run as runmod
+    from tfcosim import buildcache as runmod
     cache, cwd = tmp_path / "cache", tmp_path / "elsewhere"
     cwd.mkdir()
     env = dict(os.environ, TFCOSIM_CACHE=str(cache))
@@ -271,12 +271,12 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     # the key follows the sources
     src = tmp_path / "seabed.py"
     src.write_text("A = 1\n")
-    monkeypatch.setattr(runmod, "_build_sources", lambda: [src])
+    monkeypatch.setattr(runmod, "build_sources", lambda: [src])
     k1 = runmod.build_key()
     src.write_text("A = 2\n")
     assert runmod.build_key() != k1
     monkeypatch.undo()
-    names = {p.name for p in runmod._build_sources()}
+    names = {p.name for p in runmod.build_sources()}
     assert {"seabed.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
 
 

@@ -1,0 +1,157 @@
+"""Whole-process figures of ``tfcosim bench``, each a separate Python process
+timed from outside, interleaved round robin so load changes hit all alike:
+
+``ours``           ``python -m tfcosim run --stop-time T --no-plots --quiet``
+                   (the whole command: start-up, SSP read, FMU load, the
+                   mission, results.csv, summary.json)
+``ours-plots``     the same with the plots (their cost: ``plots_ratio``)
+``libcosim-bare``  libcosimpy on the same SSP, ``simulate_until(T)``, no
+                   recording (libcosim's best case)
+``ecos-bare``      ecospy on the same SSP, ``step(n)``, final values only
+``import-run``     ``python -c "import tfcosim.commands.run, tfcosim.run"``
+``python``         ``python -c pass`` (the interpreter's own start-up)
+
+Import time = median(import-run) - median(python). Every bare run prints
+its final vehicle state and every ``ours`` run leaves results.csv; both are
+checked against the reference loop at T (:mod:`benchmarks.checks`), so a
+process that did nothing cannot look fast.
+"""
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Dict, List, Optional
+
+from .checks import plausibility, verify
+
+__all__ = ["PROCESS_STOP", "TINY_PROCESS_STOP", "commands", "run_processes", "BARE_LIBCOSIM", "BARE_ECOS"]
+
+#: s simulated by each whole-process run (issue target: ours >= 3x faster than the bare runs)
+PROCESS_STOP = 120.0
+TINY_PROCESS_STOP = 4.0
+
+BARE_LIBCOSIM = """
+import sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.ERROR)
+ex = CosimExecution.from_ssp_file(sys.argv[1])
+obs = CosimObserver.create_last_value()
+ex.add_observer(obs)
+v = ex.slave_index_from_instance_name("vehicle")
+refs = {x.name.decode(): x.reference for x in ex.slave_variables(v)}
+if not ex.simulate_until(int(round(float(sys.argv[2]) * 1e9))):
+    sys.exit("simulate_until failed")
+x, y, z = obs.last_real_values(v, [refs["x"], refs["y"], refs["z"]])
+print(ex.status().current_time / 1e9, x, y, z)
+"""
+
+BARE_ECOS = """
+import sys
+from ecospy import EcosSimulation
+sim = EcosSimulation(ssp_path=sys.argv[1], step_size=0.02)
+if not sim.init(parameter_set="default"):
+    sys.exit("init failed")
+sim.step(int(round(float(sys.argv[2]) / 0.02)))
+print(sim.get_time(), *(sim.get_real("vehicle::" + k) for k in ("x", "y", "z")))
+sim.terminate()
+sim.free()
+"""
+
+
+def commands(ssp_path: Path, stop: float, work: Path) -> Dict[str, List[str]]:
+    """The command of every row (module docstring)."""
+    py = sys.executable
+    run = [py, "-m", "tfcosim", "run", "--ssp", str(ssp_path), "--stop-time", f"{stop:g}", "--quiet", "--overwrite"]
+    return {
+        "ours": run + ["--no-plots", "--out", str(work / "ours")],
+        "ours-plots": run + ["--out", str(work / "ours-plots")],
+        "libcosim-bare": [py, "-c", BARE_LIBCOSIM, str(ssp_path), f"{stop:g}"],
+        "ecos-bare": [py, "-c", BARE_ECOS, str(ssp_path), f"{stop:g}"],
+        "import-run": [py, "-c", "import tfcosim.commands.run, tfcosim.run"],
+        "python": [py, "-c", "pass"],
+    }
+
+
+def _final_of(key: str, proc: subprocess.CompletedProcess, work: Path):
+    """(t_end, {vehicle.x, .y, .z}) the process reports, or None (no trajectory to check)."""
+    if key in ("libcosim-bare", "ecos-bare"):
+        t, x, y, z = (float(v) for v in proc.stdout.split()[-4:])
+        return t, {"vehicle.x": x, "vehicle.y": y, "vehicle.z": z}
+    if key in ("ours", "ours-plots"):
+        from tfcosim.results import read_csv
+        rows = read_csv(work / key / "results.csv")
+        return float(rows["time"][-1]), {k: float(rows[k][-1]) for k in ("vehicle.x", "vehicle.y", "vehicle.z")}
+    return None
+
+
+class _Trial:
+    def __init__(self, t_end, final):
+        self.t_end, self.final = t_end, final
+
+
+def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final: Dict[str, float],
+                  start_xy, available: Callable[[str], Optional[str]], log=lambda msg: None,
+                  timeout: float = 600.0, warmup: bool = True, cmds: Optional[Dict[str, List[str]]] = None) -> Dict:
+    """Every row ``runs`` times, round robin after one untimed warm-up round
+    (which also fills the FMUs' unpack caches and the interpreter's
+    bytecode caches; ``warmup=False``: none). ``available(engine)``: None
+    or why ``libcosim`` / ``ecos`` cannot run (their rows are then left out
+    with the reason). ``cmds``: the rows' commands (default
+    :func:`commands`)."""
+    work.mkdir(parents=True, exist_ok=True)
+    cmds = cmds if cmds is not None else commands(ssp_path, stop, work)
+    rows: Dict[str, Dict] = {k: {"command": " ".join(v[:3]) + (" ..." if len(v) > 3 else ""), "wall_s": []}
+                             for k, v in cmds.items()}
+    for key, engine in (("libcosim-bare", "libcosim"), ("ecos-bare", "ecos")):
+        why = available(engine)
+        if why:
+            rows[key]["unavailable"] = why
+    tol = plausibility(ref_final, *start_xy)
+    live = [k for k in cmds if "unavailable" not in rows[k]]
+    for rnd in range(-1 if warmup else 0, runs):
+        for key in live:
+            if rows[key].get("failed"):
+                continue
+            t0 = time.perf_counter()
+            proc = subprocess.run(cmds[key], capture_output=True, text=True, timeout=timeout)
+            wall = time.perf_counter() - t0
+            if proc.returncode != 0:
+                rows[key]["failed"] = f"exit {proc.returncode}: {(proc.stderr.strip().splitlines() or [''])[-1]}"
+                log(f"bench: process {key}: {rows[key]['failed']}")
+                continue
+            if rnd < 0:
+                rows[key]["warmup_s"] = wall
+                continue
+            rows[key]["wall_s"].append(wall)
+            try:
+                got = _final_of(key, proc, work)
+            except (ValueError, OSError, KeyError, IndexError) as e:
+                got = None
+                rows[key]["verified"], rows[key]["verification"] = False, f"no final state: {e}"
+            if got is not None:
+                ok, why, _ = verify(_Trial(*got), ref_final, tol, stop)
+                rows[key]["verified"] = rows[key].get("verified", True) and ok
+                if not ok:
+                    rows[key]["verification"] = why
+                    log(f"bench: process {key}: IMPLAUSIBLE trajectory: {why}")
+            log(f"bench: process {key}: {wall:.3f} s")
+    for key, r in rows.items():
+        w = r["wall_s"]
+        if w and r.get("verified", True) and not r.get("failed"):
+            r["median_s"], r["min_s"] = statistics.median(w), min(w)
+    med = {k: r.get("median_s") for k, r in rows.items()}
+
+    def ratio(a, b):
+        return med[a] / med[b] if (med.get(a) and med.get(b)) else None
+    out = {"stop_time_s": stop, "runs": runs, "rows": rows,
+           "libcosim_bare_over_ours": ratio("libcosim-bare", "ours"),
+           "ecos_bare_over_ours": ratio("ecos-bare", "ours"),
+           "plots_ratio": ratio("ours-plots", "ours"),
+           "import_time_s": (med["import-run"] - med["python"]) if (med.get("import-run") and med.get("python"))
+           else None}
+    return out

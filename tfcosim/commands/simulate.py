@@ -1,0 +1,50 @@
+"""``tfcosim simulate``: any SSP 1.0 system of FMI 2.0 co-simulation FMUs
+through the multirate master (:mod:`tfcosim.simulate`)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+DESCRIPTION = ("Run an SSP 1.0 system of FMI 2.0 co-simulation FMUs (any, not only "
+               "ours) with the multirate master; writes results.csv and summary.json.")
+
+EXIT_RUN_FAILED = 3
+EXIT_INTERRUPTED = 130
+
+
+def add_arguments(m) -> None:
+    m.add_argument("ssp", help="SSP archive (.ssp), unpacked folder or .ssd file")
+    m.add_argument("--stop-time", type=float, help="stop time (s); default the SSP's DefaultExperiment")
+    m.add_argument("--start-time", type=float, help="start time (s); default the SSP's, else 0")
+    m.add_argument("--step", type=float, help="base step (s); default the SSP's osp:FixedStepAlgorithm, "
+                   "else the components' step sizes, else the FMUs' common default step")
+    m.add_argument("--coupling", default="gauss-seidel", help="gauss-seidel (default) or jacobi")
+    m.add_argument("--set", action="append", metavar="Component.var=value",
+                   help="parameter or input value (any type); repeatable")
+    m.add_argument("--parameter-set", action="append",
+                   help="SSV parameter set from the SSP (name) or a file; repeatable")
+    m.add_argument("--input", metavar="CSV", help="input table: time, then Component.variable columns")
+    m.add_argument("--order", metavar="A,B,...", help="execution order of the components (default: data flow)")
+    m.add_argument("--out", help="output folder (default: a new folder under runs/)")
+    m.add_argument("--quiet", action="store_true", help="no progress bar, warnings or summary line")
+
+
+def main(args) -> int:
+    from ..simulate import parse_sets, simulate
+    order = [n.strip() for n in args.order.split(",")] if args.order else None
+    res = simulate(Path(args.ssp), Path(args.out) if args.out else None, stop_time=args.stop_time,
+                   start_time=args.start_time, step=args.step, coupling=args.coupling,
+                   sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
+                   input_csv=Path(args.input) if args.input else None, order=order,
+                   progress=not args.quiet, release_host_components=True)
+    s, o = res.summary, res.outcome
+    if not args.quiet:
+        for w in s["warnings"]:
+            print(f"tfcosim simulate: warning: {w}", file=sys.stderr)
+        print(f"{res.out_dir}: {s['status']}" + (f" ({o.reason})" if o.status == "terminated" else "")
+              + f" | {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.2f} s,"
+              f" {len(o.columns)} outputs, base step {s['schedule']['base_step_s']:g} s")
+    if o.status in ("ok", "terminated"):
+        return 0
+    print(f"tfcosim simulate: {o.reason}; partial results in {res.out_dir}", file=sys.stderr)
+    return EXIT_INTERRUPTED if o.status == "interrupted" else EXIT_RUN_FAILED

@@ -1,0 +1,118 @@
+"""Resolving a run for an engine that is not our master: the system checked
+by the master's own constructor (names, types, parameters, steps), the
+effective parameter values and step sizes, whether the package's own
+bindings describe the run, a start-up check in our master, the stop time.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+
+from ..master import Master, MasterError, RunOutcome
+from .base import TYPES
+
+__all__ = ["Plan", "make_plan", "effective_description", "same_as_package", "start_check", "validate_stop"]
+
+
+# --------------------------------------------------------------------------
+# Resolving the run: the master's own checks, effective parameters and steps
+# --------------------------------------------------------------------------
+@dataclasses.dataclass
+class Plan:
+    master: Master                          #: validated, never run
+    order: List[str]                        #: data-flow order (the master's)
+    columns: List[str]
+    outputs: Dict[str, Dict[str, List[Tuple[str, int]]]]   #: comp -> type -> [(name, vr)]
+    ratios: Dict[str, int]
+    base_step: float
+    params: Dict[Tuple[str, str], Any]      #: typed effective values (desc + overrides)
+
+
+def make_plan(desc, overrides, steps) -> Plan:
+    m = Master(desc, coupling="jacobi", step_sizes=dict(steps or {}),
+               parameters=dict(overrides or {}))
+    order = m.order
+    outputs, columns = {}, []
+    for name in order:
+        md = m.comps[name].md
+        outputs[name] = {t: [] for t in TYPES}
+        for v in md.modelVariables:
+            if v.causality == "output" and v.type in TYPES:
+                outputs[name][v.type].append((v.name, v.valueReference))
+                columns.append(f"{name}.{v.name}")
+    params = {key: value for key, (v, value) in m.param_values.items()}
+    return Plan(m, order, columns, outputs, {n: c.ratio for n, c in m.comps.items()},
+                 m.base_step, params)
+
+
+def effective_description(desc, overrides=None, steps=None):
+    """A copy of ``desc`` with the run's parameter values (typed by the FMUs'
+    variable types, overrides applied) and effective step sizes."""
+    plan = make_plan(desc, overrides, steps)
+    comps = [dataclasses.replace(c, step_size=plan.ratios[c.name] * plan.base_step)
+             for c in desc.components]
+    return dataclasses.replace(desc, components=comps, parameters=dict(plan.params),
+                               base_step=plan.base_step)
+
+
+def same_as_package(desc, plan: Plan, steps) -> Optional[str]:
+    """None if the package's own bindings and step hints give exactly this
+    run, else the reason why not."""
+    from .. import ssp as sspmod
+    if steps:
+        return "rate override (" + ", ".join(f"{k}={v:g} s" for k, v in sorted(steps.items())) + ")"
+    ssd = getattr(desc, "ssd_path", None) or Path(desc.extract_dir) / sspmod.SSD_NAME
+    if not Path(ssd).is_file():
+        return f"no SSD at {ssd}"
+    problems = [p for p in sspmod.engine_compatibility_issues(ssd)
+                if "ParameterBindings" in p or "prefix" in p or "StepSizeHint" in p]
+    if problems:
+        return problems[0]
+    base = sspmod.read_ssp(Path(ssd).parent)
+    own = {k: v for k, v in base.parameters.items()}
+    typed_own = {}
+    for key, value in own.items():
+        try:
+            v = plan.master.comps[key[0]].vars[key[1]]
+        except KeyError:
+            continue
+        from ..master import _as_type
+        typed_own[key] = _as_type(value, v.type, f"{key[0]}.{key[1]}")
+    if typed_own != plan.params:
+        diff = sorted(set(typed_own.items()) ^ set(plan.params.items()), key=str)
+        (c, n), _ = diff[0]
+        return f"parameter {c}.{n} differs from the package's component-level bindings"
+    for c in desc.components:
+        if c.step_size is None and plan.ratios[c.name] != 1:
+            return f"{c.name} has no step-size hint"
+    return None
+
+
+def start_check(plan: Plan, engine: str) -> Optional[RunOutcome]:
+    """Instantiate, parameterise, initialise and take one base step in our
+    master first. libcosim 0.11 aborts the whole process (std::terminate
+    from its thread pool) when an FMU fails during initialisation, and Ecos
+    0.7.2 ignores the failure and runs on with a dead instance; both would
+    turn a bad parameter into a crash or into wrong numbers. Returns a
+    failed outcome without rows (as our master gives for a rejected setup),
+    or None when the system starts."""
+    pre = plan.master.run(plan.base_step)
+    if pre.status == "ok":
+        return None
+    out = RunOutcome(time=np.zeros(0), data={}, status="failed",
+                     reason=f"{engine} not started: {pre.reason}", columns=list(plan.columns))
+    out.engine_info = {"engine": engine, "preflight": pre.reason}
+    return out
+
+
+def validate_stop(stop, base_step, start=0.0) -> int:
+    if not (isinstance(stop, (int, float)) and math.isfinite(stop) and stop > start):
+        raise MasterError(f"stop time {stop!r} must be a finite number greater than {start!r}")
+    n = int(round((stop - start) / base_step))
+    if abs(n * base_step - (stop - start)) > 1e-9 * max(1.0, stop):
+        raise MasterError(f"stop time {stop:g} s is not a whole number of base steps ({base_step:g} s)")
+    return n
