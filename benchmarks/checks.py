@@ -6,9 +6,11 @@ from __future__ import annotations
 import math
 from typing import Dict, Tuple
 
+from tfcosim.schedule import BASE_STEP
+
 __all__ = ["plausibility", "verify", "BASE"]
 
-BASE = 0.02
+BASE = BASE_STEP
 
 
 def plausibility(ref_final: Dict[str, float], ref_x0: float, ref_y0: float):

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
+from tfcosim.schedule import BASE_STEP
+
 from .checks import plausibility as _plausibility, verify as _verify
 from .report import format_report
 
@@ -36,7 +38,7 @@ TABLE3_STOP = 566.0
 TINY_STOP = 4.0
 #: s simulated in the untimed warm-up run of each engine (loads and initialises everything once)
 WARMUP_STOP = 20.0
-BASE = 0.02
+BASE = BASE_STEP
 #: targets (docs/performance.md): name -> (description, comparison, value)
 TARGETS = {
     "master_over_reference": ("(b) fmpy-master / (a) reference, median wall time", "<=", 1.6),
@@ -112,7 +114,8 @@ def run_benchmark(args) -> Dict:
     from tfcosim.buildcache import default_ssp_path, ensure_built
 
     from .machine import machine_info
-    from .mission import Context, Unavailable, make_engines, _err
+    from .mission import make_engines
+    from .rowbase import Context, Unavailable, err as _err
 
     tiny = bool(args.tiny)
     runs = 1 if tiny else int(args.runs)

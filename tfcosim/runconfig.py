@@ -10,12 +10,11 @@ from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from . import scenarios
-from .master import RunOutcome
+from .errors import RunOutcome
+from .schedule import BASE_STEP, ScheduleError, step_for_rate
 
 __all__ = ["RunError", "SetupError", "RunConfig", "RunResult", "parse_set", "parse_xy", "rate_to_step",
            "overrides", "stop_time", "is_file_spec", "BASE_STEP"]
-
-BASE_STEP = 0.02
 
 
 class RunError(ValueError):
@@ -90,20 +89,12 @@ class RunResult:
 
 
 def rate_to_step(rate, option):
-    if rate is None:
-        return None
+    """The step (s) of a rate option (Hz) on the base step, None for None;
+    :class:`RunError` naming the option and the value otherwise."""
     try:
-        rate = float(rate)
-    except (TypeError, ValueError):
-        raise RunError(f"{option} {rate!r}: not a number") from None
-    if not (math.isfinite(rate) and rate > 0):
-        raise RunError(f"{option} {rate!r}: must be a positive rate in Hz")
-    step = 1.0 / rate
-    ratio = step / BASE_STEP
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise RunError(f"{option} {rate:g} Hz: its step {step:g} s is not an integer multiple of "
-                       f"the {BASE_STEP:g} s base step (50 Hz / integer)")
-    return round(ratio) * BASE_STEP
+        return step_for_rate(rate, option)
+    except ScheduleError as e:
+        raise RunError(str(e)) from None
 
 
 def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:

@@ -290,3 +290,25 @@ def test_default_output_folders_are_new_and_named_by_command(tmp_path, monkeypat
     b = new_run_dir("study-speeds")
     assert b != a and b.name.startswith(a.name) and not b.exists()
     assert new_run_dir().name[:8].isdigit()
+
+
+def test_the_cli_loads_only_the_subcommand_that_runs():
+    """`tfcosim run` imports neither the other subcommands nor the plotting,
+    schema, dask or scipy stacks nor the benchmark suite (a tool on top of
+    tfcosim, registered as the `bench` subcommand through an entry point)."""
+    code = ("import sys\nfrom tfcosim import cli\np = cli.build_parser('run')\n"
+            "p.parse_args(['run', '--engine', 'reference'])\nimport tfcosim.run\n"
+            "print(' '.join(sorted(sys.modules)))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    loaded = set(r.stdout.split())
+    for heavy in ("benchmarks", "matplotlib", "xmlschema", "lxml", "dask", "scipy", "tfcosim.studies",
+                  "tfcosim.commands.simulate", "tfcosim.plots"):
+        assert heavy not in loaded, heavy
+    from importlib.metadata import entry_points
+    assert [ep.value for ep in entry_points(group="tfcosim.commands") if ep.name == "bench"] == \
+        ["benchmarks.run"], "the bench entry point is not installed: pip install -e ."
+    r = tfcosim("--help")
+    assert r.returncode == 0 and "bench" in r.stdout and "benchmarks side by side" in r.stdout
+    r = tfcosim("bench", "--skip", "nope")
+    assert r.returncode == 2 and "tfcosim bench: --skip nope: choose from micro" in r.stderr

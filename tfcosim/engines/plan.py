@@ -6,13 +6,13 @@ bindings describe the run, a start-up check in our master, the stop time.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
 from ..master import Master, MasterError, RunOutcome
+from ..schedule import Schedule
 from .base import TYPES
 
 __all__ = ["Plan", "make_plan", "effective_description", "same_as_package", "start_check", "validate_stop"]
@@ -23,6 +23,8 @@ __all__ = ["Plan", "make_plan", "effective_description", "same_as_package", "sta
 # --------------------------------------------------------------------------
 @dataclasses.dataclass
 class Plan:
+    """A run resolved by our master's constructor (which checks the system),
+    in the terms an external engine needs."""
     master: Master                          #: validated, never run
     order: List[str]                        #: data-flow order (the master's)
     columns: List[str]
@@ -30,9 +32,12 @@ class Plan:
     ratios: Dict[str, int]
     base_step: float
     params: Dict[Tuple[str, str], Any]      #: typed effective values (desc + overrides)
+    schedule: Schedule                      #: the run's schedule, in data-flow order
 
 
 def make_plan(desc, overrides, steps) -> Plan:
+    """Resolve ``desc`` with ``overrides`` (parameters) and ``steps`` (step
+    overrides) by constructing (never running) our master."""
     m = Master(desc, coupling="jacobi", step_sizes=dict(steps or {}),
                parameters=dict(overrides or {}))
     order = m.order
@@ -45,8 +50,8 @@ def make_plan(desc, overrides, steps) -> Plan:
                 outputs[name][v.type].append((v.name, v.valueReference))
                 columns.append(f"{name}.{v.name}")
     params = {key: value for key, (v, value) in m.param_values.items()}
-    return Plan(m, order, columns, outputs, {n: c.ratio for n, c in m.comps.items()},
-                 m.base_step, params)
+    sched = m.schedule_plan.reordered(order)
+    return Plan(m, order, columns, outputs, dict(sched.ratios), sched.base_step, params, sched)
 
 
 def effective_description(desc, overrides=None, steps=None):
@@ -73,15 +78,11 @@ def same_as_package(desc, plan: Plan, steps) -> Optional[str]:
     if problems:
         return problems[0]
     base = sspmod.read_ssp(Path(ssd).parent)
-    own = {k: v for k, v in base.parameters.items()}
-    typed_own = {}
-    for key, value in own.items():
-        try:
-            v = plan.master.comps[key[0]].vars[key[1]]
-        except KeyError:
-            continue
-        from ..master import _as_type
-        typed_own[key] = _as_type(value, v.type, f"{key[0]}.{key[1]}")
+    try:   # the package's own values, typed by the FMUs as the run's are
+        own = Master(base, coupling="jacobi").param_values
+    except MasterError as e:
+        return f"the package's own bindings do not load: {e}"
+    typed_own = {key: value for key, (v, value) in own.items()}
     if typed_own != plan.params:
         diff = sorted(set(typed_own.items()) ^ set(plan.params.items()), key=str)
         (c, n), _ = diff[0]
@@ -110,9 +111,5 @@ def start_check(plan: Plan, engine: str) -> Optional[RunOutcome]:
 
 
 def validate_stop(stop, base_step, start=0.0) -> int:
-    if not (isinstance(stop, (int, float)) and math.isfinite(stop) and stop > start):
-        raise MasterError(f"stop time {stop!r} must be a finite number greater than {start!r}")
-    n = int(round((stop - start) / base_step))
-    if abs(n * base_step - (stop - start)) > 1e-9 * max(1.0, stop):
-        raise MasterError(f"stop time {stop:g} s is not a whole number of base steps ({base_step:g} s)")
-    return n
+    """Base steps from ``start`` to ``stop`` (the schedule's rule and messages)."""
+    return Schedule(base_step, {}).ticks(stop, start)

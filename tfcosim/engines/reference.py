@@ -16,6 +16,7 @@ import time as _time
 import numpy as np
 
 from ..master import RunOutcome
+from ..schedule import BASE_STEP
 from .base import Engine, interrupt_reason, open_sink
 from .recorder import Recorder
 
@@ -31,7 +32,7 @@ class ReferenceEngine(Engine):
 
     def run(self, desc, overrides=None, steps=None, stop=None, *, coupling="gauss-seidel", monitor=None,
             sink=None, progress=False, out_dir=None):
-        from ..reference import BASE_STEP, columns, run_reference_outcome
+        from ..reference import columns, run_reference_outcome
         stop = stop if stop is not None else desc.stop_time
         cols = columns()
         if sink is not None:
