@@ -45,6 +45,8 @@ def parse_set(items: Sequence[str]) -> Dict[Tuple[str, str], str]:
 
 @dataclass
 class RunConfig:
+    """What one mission run is asked to do (the options of ``tfcosim run``);
+    None means the scenario's / the SSP's value."""
     ssp: Optional[Path] = None
     scenario: str = "table3"
     parameter_sets: List[str] = field(default_factory=list)
@@ -72,13 +74,15 @@ class RunConfig:
     overwrite: bool = False
     #: result columns kept in memory for the caller (None: all); results.csv always has all
     keep_columns: Optional[Sequence[str]] = None
-    #: called with the simulated time (s) after every checked chunk of rows (fmpy engine:
+    #: called with the simulated time (s) after every checked chunk of rows (every engine:
     #: every 5 s of simulated time): progress displays, and tests that act at a simulated time
     on_progress: Optional[object] = None
 
 
 @dataclass
 class RunResult:
+    """Where the run's files are, its summary (summary.json) and the outcome
+    (``time``/``data``: the kept columns of every row)."""
     out_dir: Path
     summary: Dict
     outcome: RunOutcome
@@ -98,6 +102,8 @@ def rate_to_step(rate, option):
 
 
 def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
+    """The parameter overrides ``(component, variable) -> value`` the options
+    give (speed, beam angles, terrain, ``--set``; ``--set`` wins)."""
     ov: Dict[Tuple[str, str], object] = {}
     if cfg.speed is not None:
         if not (math.isfinite(cfg.speed) and cfg.speed > 0):
@@ -123,6 +129,8 @@ def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
 
 
 def stop_time(cfg: RunConfig, params: Mapping[Tuple[str, str], object], desc_stop: Optional[float]) -> float:
+    """``--stop-time`` rounded to the base step, else the scenario rule
+    (:func:`tfcosim.scenarios.default_stop_time`), else the SSP's."""
     if cfg.stop_time is not None:
         st = cfg.stop_time
         if not (isinstance(st, (int, float)) and math.isfinite(st) and st > 0):
@@ -157,6 +165,7 @@ def parse_xy(text, option: str) -> Tuple[float, float]:
 
 
 def is_file_spec(terrain: str) -> bool:
+    """True when ``terrain`` names a grid file, not a built-in or random terrain."""
     from components.seabed import BUILTIN_SEABEDS, parse_random_spec
     key = terrain.strip()
     if key.lower() in BUILTIN_SEABEDS:
