@@ -50,7 +50,7 @@ def make_plan(desc, overrides, steps) -> Plan:
                 outputs[name][v.type].append((v.name, v.valueReference))
                 columns.append(f"{name}.{v.name}")
     params = {key: value for key, (v, value) in m.param_values.items()}
-    sched = m.schedule_plan.reordered(order)
+    sched = m.plan      # the schedule, in data-flow order
     return Plan(m, order, columns, outputs, dict(sched.ratios), sched.base_step, params, sched)
 
 
