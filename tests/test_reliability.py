@@ -656,7 +656,8 @@ def test_bad_input(case, request):
         try:
             result = case.setup(ctx)
         except Exception as e:  # noqa: BLE001 - the documented exception is checked below
-            assert type(e).__name__ == case.code, repr(e)
+            # the documented type or a subclass of it (ScheduleError is a MasterError)
+            assert case.code in [c.__name__ for c in type(e).__mro__], repr(e)
             msg = _one_line(str(e))
         else:
             assert result.status == case.code, result.reason
