@@ -249,7 +249,7 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     """`tfcosim run` without --ssp builds once into the per-user cache, whatever the
     working directory, and a changed source gives a new key (a fresh build)."""
     import os
-    from tfcosim import run as runmod
+    from tfcosim import buildcache as runmod
     cache, cwd = tmp_path / "cache", tmp_path / "elsewhere"
     cwd.mkdir()
     env = dict(os.environ, TFCOSIM_CACHE=str(cache))
@@ -271,12 +271,12 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     # the key follows the sources
     src = tmp_path / "seabed.py"
     src.write_text("A = 1\n")
-    monkeypatch.setattr(runmod, "_build_sources", lambda: [src])
+    monkeypatch.setattr(runmod, "build_sources", lambda: [src])
     k1 = runmod.build_key()
     src.write_text("A = 2\n")
     assert runmod.build_key() != k1
     monkeypatch.undo()
-    names = {p.name for p in runmod._build_sources()}
+    names = {p.name for p in runmod.build_sources()}
     assert {"registry.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
 
 
@@ -290,3 +290,25 @@ def test_default_output_folders_are_new_and_named_by_command(tmp_path, monkeypat
     b = new_run_dir("study-speeds")
     assert b != a and b.name.startswith(a.name) and not b.exists()
     assert new_run_dir().name[:8].isdigit()
+
+
+def test_the_cli_loads_only_the_subcommand_that_runs():
+    """`tfcosim run` imports neither the other subcommands nor the plotting,
+    schema, dask or scipy stacks nor the benchmark suite (a tool on top of
+    tfcosim, registered as the `bench` subcommand through an entry point)."""
+    code = ("import sys\nfrom tfcosim import cli\np = cli.build_parser('run')\n"
+            "p.parse_args(['run', '--engine', 'reference'])\nimport tfcosim.run\n"
+            "print(' '.join(sorted(sys.modules)))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    loaded = set(r.stdout.split())
+    for heavy in ("benchmarks", "matplotlib", "xmlschema", "lxml", "dask", "scipy", "tfcosim.studies",
+                  "tfcosim.commands.simulate", "tfcosim.plots"):
+        assert heavy not in loaded, heavy
+    from importlib.metadata import entry_points
+    assert [ep.value for ep in entry_points(group="tfcosim.commands") if ep.name == "bench"] == \
+        ["benchmarks.run"], "the bench entry point is not installed: pip install -e ."
+    r = tfcosim("--help")
+    assert r.returncode == 0 and "bench" in r.stdout and "benchmarks side by side" in r.stdout
+    r = tfcosim("bench", "--skip", "nope")
+    assert r.returncode == 2 and "tfcosim bench: --skip nope: choose from micro" in r.stderr
