@@ -32,21 +32,19 @@ rows are collected into ``OUT/montecarlo.csv`` (one row per run),
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
-import shutil
+import shlex
 import socket
-import tempfile
 import time as _time
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Sequence
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .results import atomic_write, write_json
-from .studies import StudyContext, StudyError, compute_metrics, markdown_table, write_table
+from .studies import StudyError, markdown_table, write_table
 
 __all__ = ["MC_RANGES", "START", "GOAL", "START_ALTITUDE_M", "plan", "run_one", "run_plan",
            "aggregate", "run_montecarlo_study", "SYSTEMS"]
@@ -100,56 +98,108 @@ def plan(n_runs: int, seed: int = 0, fast: bool = False, baseline: bool = True) 
 # ---------------------------------------------------------------------------
 # one run (executes in a dask worker)
 # ---------------------------------------------------------------------------
-def _cached_ssp(sha: str, blob: Optional[bytes], path: Optional[str]) -> Path:
-    if blob is None:
-        return Path(path)
-    p = Path(tempfile.gettempdir()) / "tfcosim-ssp-cache" / f"{sha}.ssp"
-    if not p.exists():
-        atomic_write(p, lambda f: f.write(blob), mode="wb")
-    return p
+#: result columns a run records (the evaluation's inputs)
+RUN_COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "controller.delta_s", "extractor.bottom_lock")
+#: the trace columns of ``trace_dt`` (plus ``time`` and ``altitude_true``)
+TRACE_COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "controller.delta_s", "extractor.bottom_lock")
+#: default stop time = margin x straight-line distance / speed (the run ends at the goal)
+STOP_TIME_MARGIN = 1.10
+
+
+def mission_parameters(spec: Mapping[str, object], seabed) -> Dict[Tuple[str, str], object]:
+    """The parameter values of one run over the system's: the mission
+    geometry (start at ``start_altitude_m`` above the seabed there, heading
+    for the goal), the speed, the sensor draws and the extractor mode."""
+    speed = float(spec["speed_mps"])
+    z0 = float(seabed.depth(*START)) - float(spec["start_altitude_m"])
+    return {("vehicle", "u0"): speed, ("controller", "u_ref"): speed,
+            ("sounders", "terrain"): str(spec["terrain"]),
+            ("sounders", "noise_std"): float(spec["noise_std_m"]),
+            ("sounders", "dropout_prob"): float(spec["dropout_prob"]),
+            ("sounders", "seed"): int(spec["sounder_seed"]),
+            ("extractor", "mode"): int(spec["mode"]),
+            ("vehicle", "x0"): START[0], ("vehicle", "y0"): START[1], ("vehicle", "z0"): z0,
+            ("vehicle", "psi0"): math.atan2(GOAL[1] - START[1], GOAL[0] - START[0]),
+            ("controller", "x_goal"): GOAL[0], ("controller", "y_goal"): GOAL[1]}
+
+
+def stop_time(spec: Mapping[str, object], base_step: float) -> float:
+    """``stop_time_s`` of the spec, else the margin over the straight line at its speed."""
+    st = spec.get("stop_time_s")
+    if st is not None:
+        return round(float(st) / base_step) * base_step
+    dist = math.hypot(GOAL[0] - START[0], GOAL[1] - START[1])
+    return math.ceil(STOP_TIME_MARGIN * dist / float(spec["speed_mps"]) / base_step) * base_step
+
+
+def _goal_monitor(tolerance: float):
+    """Stops a run at the first row within ``tolerance`` of the goal (status ok)."""
+    def monitor(time, data, k0, k1):
+        x, y = data["vehicle.x"][k0:k1 + 1], data["vehicle.y"][k0:k1 + 1]
+        near = np.flatnonzero(np.hypot(x - GOAL[0], y - GOAL[1]) < tolerance)
+        if near.size:
+            row = k0 + int(near[0])
+            return row, f"goal reached at t={time[row]:g} s", "ok"
+        return None
+    return monitor
+
+
+def run_metrics(time: np.ndarray, data: Mapping[str, np.ndarray], seabed, h_d: float,
+                delta_s_max: float) -> Tuple[Dict[str, object], np.ndarray]:
+    """The run's metrics (:func:`tfcosim.evaluate.summarize` and the
+    contact, bottom-lock and stern-plane figures of a run's summary.json)
+    and its true altitude."""
+    from .evaluate import altitude_true, onsets, saturation_fraction, summarize, HULL_RADIUS_M
+    alt = altitude_true(seabed, data["vehicle.x"], data["vehicle.y"], data["vehicle.z"])
+    m = summarize(time, alt, h_d, data["vehicle.x"], data["vehicle.y"], GOAL)
+    contact = alt < HULL_RADIUS_M
+    m["contact_events"] = onsets(contact)
+    m["first_contact_time_s"] = float(time[np.argmax(contact)]) if contact.any() else None
+    m["lost_bottom_lock_events"] = onsets(data["extractor.bottom_lock"] < 0.5)
+    m["stern_plane_saturation_fraction"] = saturation_fraction(data["controller.delta_s"], delta_s_max)
+    return m, alt
 
 
 def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[bytes] = None,
-            ssp_path: Optional[str] = None) -> Dict[str, object]:
-    """Run one Monte Carlo mission; never raises (a failure is a row)."""
+            ssp_path: Optional[str] = None, trace_dt: Optional[float] = None) -> Dict[str, object]:
+    """Run one Monte Carlo mission; never raises (a failure is a row).
+
+    The FMU instances of this process are reused (:func:`tfcosim.batch.session`).
+    With ``trace_dt`` (s) the row carries ``trace``: the :data:`TRACE_COLUMNS`,
+    ``time`` and ``altitude_true`` every ``trace_dt`` seconds (lists).
+    """
     t0 = _time.perf_counter()
     row: Dict[str, object] = dict(spec)
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
-    tmp = None
     try:
         from components.seabed import load_seabed
-        from .run import RunConfig, run_mission
-        ssp = _cached_ssp(ssp_sha, ssp_blob, ssp_path)
+        from components.vehicle import VehicleParams
+        from .batch import decimate, session
+        from .evaluate import GOAL_TOLERANCE_M
+        sess = session(ssp_sha, ssp_blob, ssp_path)
         seabed = load_seabed(str(spec["terrain"]))
-        z0 = seabed.depth(*START) - float(spec["start_altitude_m"])
-        sets = {("sounders", "terrain"): str(spec["terrain"]),
-                ("sounders", "noise_std"): float(spec["noise_std_m"]),
-                ("sounders", "dropout_prob"): float(spec["dropout_prob"]),
-                ("sounders", "seed"): int(spec["sounder_seed"]),
-                ("extractor", "mode"): int(spec["mode"]),
-                ("vehicle", "x0"): START[0], ("vehicle", "y0"): START[1], ("vehicle", "z0"): z0,
-                ("vehicle", "psi0"): math.atan2(GOAL[1] - START[1], GOAL[0] - START[0]),
-                ("controller", "x_goal"): GOAL[0], ("controller", "y_goal"): GOAL[1]}
-        cfg = RunConfig(ssp=ssp, speed=float(spec["speed_mps"]), engine=str(spec.get("engine", "fmpy")),
-                        stop_time=spec.get("stop_time_s"), sets=sets, progress=False, plots=False,
-                        stop_on_contact=False)   # keep flying: contacts are counted (success is False)
-        tmp = Path(tempfile.mkdtemp(prefix=f"tfcosim-mc-{spec['run_id']}-"))
-        res = run_mission(cfg, tmp)
-        data = dict(res.outcome.data)
-        data["time"] = res.outcome.time
-        if res.outcome.data:
-            row.update(compute_metrics(data, float(res.summary["h_d_m"])))
-        ok = res.outcome.status in ("ok", "collided")   # a collided run is a valid sample, not a success
-        row.update({"status": "ok" if ok else "failed",
-                    "reason": res.outcome.reason if not ok else (res.outcome.reason or ""),
-                    "reached_goal": bool(res.summary.get("reached_goal")),
-                    "sim_time_s": res.summary.get("sim_time_s"), "z0_m": z0})
+        params = mission_parameters(spec, seabed)
+        stop = stop_time(spec, sess.base_step)
+        outcome, time, data = sess.run(params, stop, RUN_COLUMNS, _goal_monitor(GOAL_TOLERANCE_M))
+        merged = {**sess.parameters, **params}
+        if outcome.status == "failed" and not len(time):
+            raise RuntimeError(outcome.reason)     # refused at set-up (a parameter, the terrain)
+        if len(time):
+            lim = float(merged.get(("vehicle", "delta_s_max"), VehicleParams.delta_s_max))
+            metrics, alt = run_metrics(time, data, seabed, float(merged.get(("extractor", "h_d"), H_D_M)), lim)
+            row.update(metrics)
+            if trace_dt:
+                k = decimate(len(time), round(float(trace_dt) / sess.base_step))
+                trace = {"time": time[k].tolist(), "altitude_true": alt[k].tolist()}
+                trace.update({c: data[c][k].tolist() for c in TRACE_COLUMNS})
+                row["trace"] = trace
+        # a run that touched the seabed is a valid sample (kept flying), not a success
+        ok = outcome.status == "ok"
+        row.update({"status": "ok" if ok else "failed", "reason": outcome.reason or "",
+                    "z0_m": params[("vehicle", "z0")]})
     except Exception as e:  # noqa: BLE001 - a failed run is a result, not a lost task
         msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
         row.update({"status": "failed", "reason": f"{type(e).__name__}: {msg}"[:500]})
-    finally:
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
     row["wall_time_s"] = round(_time.perf_counter() - t0, 3)
     return row
 
@@ -186,22 +236,50 @@ def _write_row(out: Path, spec: Mapping[str, object], row: Mapping[str, object])
     write_json(_row_path(out, str(spec["run_id"])), {"spec": dict(spec), "row": dict(row)})
 
 
+def _write_trace(out: Path, run_id: str, row: Dict[str, object]) -> None:
+    trace = row.pop("trace", None)
+    if trace is not None:
+        p = out / "traces" / f"{run_id}.npz"
+        atomic_write(p, lambda f: np.savez_compressed(f, **{k: np.asarray(v) for k, v in trace.items()}),
+                     mode="wb")
+
+
+def _expected_length(spec: Mapping[str, object]) -> float:
+    """Simulated seconds a run is expected to take (longest first balances the workers)."""
+    if spec.get("stop_time_s") is not None:
+        return float(spec["stop_time_s"])
+    return math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]) / float(spec["speed_mps"])
+
+
 def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, scheduler: Optional[str] = None,
-             workers: int = 2, retry_failed: bool = False, quiet: bool = False) -> Dict[str, object]:
+             workers: int = 2, retry_failed: bool = False, quiet: bool = False,
+             trace_dt: Optional[float] = None) -> Dict[str, object]:
     """Run every spec that has no row yet in ``out/rows/``.
+
+    ``workers`` 0 runs the plan in this process, one run after the other
+    (no dask); otherwise on the dask scheduler ``scheduler`` or on a
+    LocalCluster of ``workers`` single-threaded processes. With ``trace_dt``
+    each run also writes ``out/traces/<run_id>.npz`` (see :func:`run_one`).
 
     Returns ``{"executed": [run ids], "skipped": [run ids], "rows": {id: row}}``.
     """
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError as e:  # pragma: no cover - optional dependency
-        raise StudyError(f"the montecarlo study needs dask.distributed ({e}); "
-                         "pip install 'tfcosim[studies]'") from None
     out = Path(out)
-    (out / "rows").mkdir(parents=True, exist_ok=True)
     ids = [str(s["run_id"]) for s in specs]
     if len(set(ids)) != len(ids):
         raise StudyError("Monte Carlo plan: duplicate run ids")
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 0:
+        raise StudyError(f"--workers {workers!r}: must be a non-negative integer (0: in this process)")
+    if trace_dt is not None and not (isinstance(trace_dt, (int, float)) and math.isfinite(trace_dt)
+                                     and trace_dt > 0):
+        raise StudyError(f"trace interval {trace_dt!r}: must be a positive number of seconds")
+    Client = None
+    if workers or scheduler:
+        try:
+            from dask.distributed import Client, LocalCluster, as_completed
+        except ImportError as e:  # pragma: no cover - optional dependency
+            raise StudyError(f"the montecarlo study needs dask.distributed ({e}); "
+                             "pip install 'tfcosim[studies]'") from None
+    (out / "rows").mkdir(parents=True, exist_ok=True)
     done = _load_done(out, specs)
     todo = [s for s in specs if str(s["run_id"]) not in done
             or (retry_failed and done[str(s["run_id"])].get("status") != "ok")]
@@ -211,10 +289,37 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
         print(f"montecarlo: {len(skipped)} run(s) already in {out / 'rows'}, skipped", flush=True)
     if not todo:
         return {"executed": [], "skipped": skipped, "rows": rows}
-    if not isinstance(workers, int) or workers < 1:
-        raise StudyError(f"--workers {workers!r}: must be a positive integer")
     blob = Path(ssp).read_bytes()
-    sha = hashlib.sha256(blob).hexdigest()[:20]
+    from .batch import archive_sha
+    sha = archive_sha(blob)
+    executed: List[str] = []
+    try:
+        from tqdm import tqdm
+        bar = tqdm(total=len(todo), unit="run", desc="montecarlo", disable=quiet, smoothing=0.1)
+    except ImportError:  # pragma: no cover
+        bar = None
+    n_failed = 0
+
+    def record(s, row):
+        nonlocal n_failed
+        _write_trace(out, str(s["run_id"]), row)
+        _write_row(out, s, row)            # the row last: a row on disk means the run is complete
+        rows[str(s["run_id"])] = row
+        executed.append(str(s["run_id"]))
+        n_failed += row.get("status") != "ok"
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(failed=n_failed, refresh=False)
+
+    if Client is None:                     # in this process
+        try:
+            for s in todo:
+                record(s, run_one(dict(s), sha, None, str(ssp), trace_dt=trace_dt))
+        finally:
+            if bar is not None:
+                bar.close()
+        return {"executed": executed, "skipped": skipped, "rows": rows}
+
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -222,21 +327,15 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)
-    executed: List[str] = []
     futures = {}
     try:
         blob_f = client.scatter(blob, broadcast=True)
         token = f"{sha[:8]}-{int(_time.time() * 1e3) % 10 ** 9}"
-        for s in todo:
-            f = client.submit(run_one, dict(s), sha, blob_f, key=f"tfcosim-mc-{s['run_id']}-{token}",
-                              pure=False, retries=0)
+        for s in sorted(todo, key=_expected_length, reverse=True):
+            f = client.submit(run_one, dict(s), sha, blob_f, None, trace_dt,
+                              key=f"tfcosim-mc-{s['run_id']}-{token}", pure=False, retries=0,
+                              priority=round(_expected_length(s)))
             futures[f.key] = (f, s)
-        try:
-            from tqdm import tqdm
-            bar = tqdm(total=len(todo), unit="run", desc="montecarlo", disable=quiet, smoothing=0.1)
-        except ImportError:  # pragma: no cover
-            bar = None
-        n_failed = 0
         for f in as_completed([f for f, _ in futures.values()]):
             _, s = futures[f.key]
             try:
@@ -244,20 +343,15 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
             except Exception as e:  # noqa: BLE001 - lost task (killed worker, ...)
                 row = dict(s)
                 row.update({"status": "failed", "reason": f"dask: {type(e).__name__}: {e}"[:500]})
-            _write_row(out, s, row)
-            rows[str(s["run_id"])] = row
-            executed.append(str(s["run_id"]))
-            n_failed += row.get("status") != "ok"
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(failed=n_failed, refresh=False)
-        if bar is not None:
-            bar.close()
+            record(s, row)
+            f.release()
     except BaseException:
         for f, _ in futures.values():
             f.cancel()
         raise
     finally:
+        if bar is not None:
+            bar.close()
         client.close()
         if cluster is not None:
             cluster.close()
@@ -269,10 +363,10 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
 # ---------------------------------------------------------------------------
 TABLE_COLUMNS = ["run_id", "index", "system", "mode", "terrain", "speed_mps", "noise_std_m", "dropout_prob",
                  "sounder_seed", "status", "reason", "success", "reached_goal", "collided", "contact_events",
-                 "min_clearance_m", "max_abs_err_m", "max_above_m", "max_below_m", "rms_err_m", "settle_time_s",
-                 "ds_sat_frac", "ds_flips_per_s", "ds_mean_rate_deg_s", "ds_rms_deg", "lock_loss_events",
-                 "lock_lost_frac", "sim_time_s", "wall_time_s", "z0_m", "start_altitude_m", "stop_time_s",
-                 "plan_seed", "engine", "worker"]
+                 "min_clearance_m", "max_abs_altitude_error_m", "max_error_above_m", "max_error_below_m",
+                 "rms_altitude_error_m", "settle_time_s", "stern_plane_saturation_fraction",
+                 "lost_bottom_lock_events", "first_contact_time_s", "final_goal_distance_m", "sim_time_s",
+                 "wall_time_s", "z0_m", "start_altitude_m", "stop_time_s", "plan_seed", "engine", "worker"]
 
 
 def _success(r: Mapping[str, object]) -> bool:
@@ -286,7 +380,7 @@ def _pct(vals, q):
 
 def system_summary(rows: Sequence[Mapping[str, object]]) -> Dict[str, object]:
     ok = [r for r in rows if r.get("status") == "ok"]
-    err = [r.get("max_abs_err_m") for r in ok]
+    err = [r.get("max_abs_altitude_error_m") for r in ok]
     return {
         "runs": len(rows), "ok": len(ok), "failed": len(rows) - len(ok),
         "success": sum(_success(r) for r in rows),
@@ -294,18 +388,18 @@ def system_summary(rows: Sequence[Mapping[str, object]]) -> Dict[str, object]:
         "reached_goal": sum(bool(r.get("reached_goal")) for r in ok),
         "contact_runs": sum(bool(r.get("collided")) for r in ok),
         "contact_events": sum(int(r.get("contact_events") or 0) for r in ok),
-        "lock_loss_runs": sum(int(r.get("lock_loss_events") or 0) > 0 for r in ok),
-        "lock_loss_events": sum(int(r.get("lock_loss_events") or 0) for r in ok),
+        "lock_loss_runs": sum(int(r.get("lost_bottom_lock_events") or 0) > 0 for r in ok),
+        "lock_loss_events": sum(int(r.get("lost_bottom_lock_events") or 0) for r in ok),
         "max_abs_err_median_m": _pct(err, 50), "max_abs_err_p95_m": _pct(err, 95),
         "max_abs_err_max_m": _pct(err, 100),
-        "rms_err_median_m": _pct([r.get("rms_err_m") for r in ok], 50),
+        "rms_err_median_m": _pct([r.get("rms_altitude_error_m") for r in ok], 50),
         "min_clearance_min_m": _pct([r.get("min_clearance_m") for r in ok], 0),
         "min_clearance_p5_m": _pct([r.get("min_clearance_m") for r in ok], 5),
         "runs_below_half_h_d": sum((r.get("min_clearance_m") or 0.0) < H_D_M / 2 for r in ok),
-        "max_below_median_m": _pct([r.get("max_below_m") for r in ok], 50),
-        "max_below_max_m": _pct([r.get("max_below_m") for r in ok], 100),
-        "max_above_max_m": _pct([r.get("max_above_m") for r in ok], 100),
-        "ds_sat_frac_median": _pct([r.get("ds_sat_frac") for r in ok], 50),
+        "max_below_median_m": _pct([r.get("max_error_below_m") for r in ok], 50),
+        "max_below_max_m": _pct([r.get("max_error_below_m") for r in ok], 100),
+        "max_above_max_m": _pct([r.get("max_error_above_m") for r in ok], 100),
+        "stern_plane_saturation_median": _pct([r.get("stern_plane_saturation_fraction") for r in ok], 50),
     }
 
 
@@ -341,8 +435,8 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
                                                          for i in both),
             "three_sounder_contact_altimeter_none": sum(bool(ts[i].get("collided")) and not alt[i].get("collided")
                                                          for i in both),
-            "three_sounder_lower_max_error": sum((ts[i].get("max_abs_err_m") or math.inf)
-                                                 < (alt[i].get("max_abs_err_m") or math.inf) for i in both),
+            "three_sounder_lower_max_error": sum((ts[i].get("max_abs_altitude_error_m") or math.inf)
+                                                 < (alt[i].get("max_abs_altitude_error_m") or math.inf) for i in both),
             "three_sounder_higher_min_clearance": sum((ts[i].get("min_clearance_m") or -math.inf)
                                                       > (alt[i].get("min_clearance_m") or -math.inf) for i in both),
         }
@@ -361,7 +455,7 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
             ("max_abs_err_max_m", "max err max (m)"), ("rms_err_median_m", "RMS median (m)"),
             ("max_below_max_m", "max below h_d (m)"), ("max_above_max_m", "max above h_d (m)"),
             ("min_clearance_min_m", "min clearance (m)"), ("runs_below_half_h_d", "runs < h_d/2"),
-            ("ds_sat_frac_median", "δs sat median")]
+            ("stern_plane_saturation_median", "δs sat median")]
     srows = [{"system": k, **v} for k, v in summ["systems"].items()]
     md = (f"# Study `montecarlo`\n\nCommand: `{command}`\n\n"
           + markdown_table(srows, [("system", "system")] + cols))
@@ -380,15 +474,16 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
 
 
 def _plots(out: Path, by_sys, dpi: int = 80) -> List[Path]:
-    from .studies import _plt
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     from .evaluate import HULL_RADIUS_M
-    plt = _plt()
     colors = {"three-sounder": "tab:green", "altimeter": "tab:red"}
     paths = []
 
-    keys = (("max_below_m", "largest error below h_d, unsafe side (m)"),
-            ("max_above_m", "largest error above h_d (m)"),
-            ("rms_err_m", "RMS altitude error (m)"))
+    keys = (("max_error_below_m", "largest error below h_d, unsafe side (m)"),
+            ("max_error_above_m", "largest error above h_d (m)"),
+            ("rms_altitude_error_m", "RMS altitude error (m)"))
     fig, axs = plt.subplots(1, 3, figsize=(13, 3.8))
     for ax, (key, label) in zip(axs, keys):
         vals = {name: [r[key] for r in rows if r.get("status") == "ok" and r.get(key) is not None]
@@ -459,9 +554,15 @@ def _plots(out: Path, by_sys, dpi: int = 80) -> List[Path]:
     return paths
 
 
-def run_montecarlo_study(ctx: StudyContext) -> Dict[str, object]:
+def _command(argv: Sequence[str]) -> str:
+    return "tfcosim " + " ".join(shlex.quote(a) for a in argv) if argv else "tfcosim study"
+
+
+def run_montecarlo_study(ctx) -> Dict[str, object]:
+    """The study of the command line; ``ctx``: the study's options (a
+    ``StudyContext``: out, fast, engine, ssp, quiet, argv, runs, seed,
+    scheduler, workers, retry_failed, baseline)."""
     from .run import default_ssp_path, ensure_built
-    from .studies import _command
     if ctx.engine != "fmpy":
         raise StudyError("montecarlo runs the FMUs (engine fmpy) in every task; --engine is not supported")
     n = ctx.runs if ctx.runs is not None else (4 if ctx.fast else 200)
@@ -469,6 +570,7 @@ def run_montecarlo_study(ctx: StudyContext) -> Dict[str, object]:
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
                    retry_failed=ctx.retry_failed, quiet=ctx.quiet)
-    return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=_command(ctx),
+    return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=_command(ctx.argv),
                      extra={"executed": len(res["executed"]), "skipped": len(res["skipped"]),
-                            "scheduler": ctx.scheduler or f"LocalCluster({ctx.workers} processes)"})
+                            "scheduler": ctx.scheduler or (f"LocalCluster({ctx.workers} processes)" if ctx.workers
+                                                          else "in this process")})

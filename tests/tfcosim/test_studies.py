@@ -1,5 +1,5 @@
-"""Studies (``tfcosim study ...``) in fast mode, and the Monte Carlo study on
-a real dask LocalCluster (worker processes, FMU co-simulations).
+"""Studies (``tfcosim study ...``) in fast mode (the Monte Carlo study:
+tests/tfcosim/test_montecarlo.py).
 
 Each deterministic study runs through the command line into a temporary
 folder; the test checks the files, that the table's metrics are finite, and
@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -204,88 +203,6 @@ def test_fmu_builds_random_seabed(ssp_path, tmp_path):
 
 
 # ---------------------------------------------------------------------------
-# Monte Carlo on a LocalCluster
-# ---------------------------------------------------------------------------
-def test_montecarlo_failure_and_resume(ssp_path, tmp_path):
-    from tfcosim.montecarlo import aggregate, plan, run_plan
-    out = tmp_path / "mc"
-    bad_file = tmp_path / "bad.asc"
-    bad_file.write_text("this is not an ESRI ASCII grid\n")
-    specs = plan(3, seed=11, fast=True, baseline=True)            # 3 seeds x 2 systems
-    bad = dict(specs[0], run_id="bad-0000", terrain=str(bad_file))
-    first = specs[:4] + [bad]
-
-    r1 = run_plan(out, first, ssp_path, workers=2, quiet=True)
-    assert sorted(r1["executed"]) == sorted(s["run_id"] for s in first) and r1["skipped"] == []
-    rows = r1["rows"]
-    assert rows["bad-0000"]["status"] == "failed"
-    assert "bad.asc" in rows["bad-0000"]["reason"]
-    for s in specs[:4]:
-        row = rows[s["run_id"]]
-        assert row["status"] == "ok", row
-        assert math.isfinite(row["max_abs_err_m"]) and math.isfinite(row["min_clearance_m"])
-        assert row["terrain"].startswith("random7:")
-    workers = {rows[s["run_id"]]["worker"] for s in specs[:4]}
-    assert all(w.rsplit(":", 1)[1] != str(os.getpid()) for w in workers)     # ran in worker processes
-    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir()}
-    assert len(mtimes) == 5
-
-    # second invocation with the full plan: only the two new runs execute
-    r2 = run_plan(out, specs + [bad], ssp_path, workers=2, quiet=True)
-    assert sorted(r2["executed"]) == sorted(s["run_id"] for s in specs[4:])
-    assert sorted(r2["skipped"]) == sorted(s["run_id"] for s in first)
-    for name, m in mtimes.items():
-        assert (out / "rows" / name).stat().st_mtime_ns == m, name
-
-    # a different plan in the same folder is refused
-    with pytest.raises(ValueError, match="different plan"):
-        run_plan(out, plan(3, seed=12, fast=True), ssp_path, quiet=True)
-
-    # --retry-failed reruns the failed run only
-    r3 = run_plan(out, specs + [bad], ssp_path, workers=1, retry_failed=True, quiet=True)
-    assert r3["executed"] == ["bad-0000"] and r3["rows"]["bad-0000"]["status"] == "failed"
-
-    summ = aggregate(out, specs + [bad], r3["rows"])
-    table = read_table(out / "montecarlo.csv")
-    assert len(table) == 7
-    assert {r["run_id"] for r in table if r["status"] == "failed"} == {"bad-0000"}
-    assert summ["failed_runs"] == 1 and summ["failures"][0]["run_id"] == "bad-0000"
-    ts = [r for r in table if r["system"] == "three-sounder"]
-    s = summ["systems"]["three-sounder"]
-    assert s["runs"] == len(ts) == 4
-    assert s["contact_runs"] == sum(bool(r["collided"]) for r in ts if r["status"] == "ok")
-    ok_err = sorted(r["max_abs_err_m"] for r in ts if r["status"] == "ok")
-    assert s["max_abs_err_max_m"] == pytest.approx(ok_err[-1])
-    for f in ("mc_error_hist.png", "mc_clearance_vs_speed.png", "mc_success_rate.png", "montecarlo.md"):
-        assert (out / f).is_file()
-
-
-def test_montecarlo_cli(ssp_path, tmp_path):
-    out = tmp_path / "mc_cli"
-    rc = _study(ssp_path, out, "montecarlo", "--runs", "2", "--seed", "3", "--workers", "2")
-    assert rc == 0
-    table = read_table(out / "montecarlo.csv")
-    assert [r["run_id"] for r in table] == ["ts-0000", "ts-0001", "alt-0000", "alt-0001"]
-    assert all(r["status"] == "ok" for r in table)
-    # same seeds for both systems
-    for k in (0, 1):
-        a, b = table[k], table[k + 2]
-        for key in ("terrain", "speed_mps", "noise_std_m", "dropout_prob", "sounder_seed"):
-            assert a[key] == b[key]
-        assert (a["mode"], b["mode"]) == (0, 1)
-    summ = json.loads((out / "summary.json").read_text())
-    assert summ["runs_recorded"] == 4 and summ["failed_runs"] == 0
-    assert summ["systems"]["altimeter"]["lock_loss_events"] == sum(
-        r["lock_loss_events"] for r in table if r["system"] == "altimeter")
-    # resumed: nothing left to do
-    assert summ["executed"] == 4 and summ["skipped"] == 0
-    assert _study(ssp_path, out, "montecarlo", "--runs", "2", "--seed", "3") == 0
-    summ2 = json.loads((out / "summary.json").read_text())
-    assert summ2["executed"] == 0 and summ2["skipped"] == 4
-    assert summ2["systems"] == summ["systems"]
-
-
-# ---------------------------------------------------------------------------
 # full studies (the numbers in docs/results.md)
 # ---------------------------------------------------------------------------
 @pytest.mark.slow
@@ -296,16 +213,6 @@ def test_full_study(ssp_path, tmp_path, name):
     rows = read_table(out / "metrics.csv")
     assert rows and all(r["status"] == "ok" for r in rows)
     assert all(math.isfinite(r["max_abs_err_m"]) and math.isfinite(r["min_clearance_m"]) for r in rows)
-
-
-@pytest.mark.slow
-def test_full_montecarlo(ssp_path, tmp_path):
-    out = tmp_path / "mc_full"
-    assert cli.main(["study", "montecarlo", "--quiet", "--runs", "200", "--ssp", str(ssp_path),
-                     "--out", str(out)]) == 0
-    summ = json.loads((out / "summary.json").read_text())
-    assert summ["failed_runs"] == 0
-    assert summ["systems"]["three-sounder"]["runs"] == 200
 
 
 def test_track_panels_draw_the_seabed_under_the_longest_run(tmp_path, monkeypatch):
