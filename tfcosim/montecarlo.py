@@ -18,17 +18,25 @@ run's parameters depend only on (S, k): a larger ``--runs`` extends a plan
 without changing its first runs.
 
 Execution (:func:`run_plan`): one dask task per run (engine ``fmpy``: the
-four FMUs under our master, in the worker process). The SSP archive is
-shipped to the workers as bytes (``client.scatter``), so a remote cluster
-needs the ``tfcosim`` package but no shared file system. A task never
+four FMUs under our master, in the worker process), longest expected
+missions first; ``--workers 0`` runs the plan in this process instead. The
+SSP archive is shipped to the workers as bytes (``client.scatter``), so a
+remote cluster needs the ``tfcosim`` package but no shared file system
+(docs/montecarlo.md). A worker keeps its FMU instances across its runs
+(:mod:`tfcosim.batch`: one master per process, fmi2Reset between runs,
+about 10 ms of set-up per run instead of about 0.2 s) and records only the
+columns the evaluation reads; a run returns its row (the draws and the
+metrics of :func:`run_metrics`, the names of a run's summary.json) and,
+with ``trace_dt``, a decimated trace, never a results file. A task never
 raises: an exception becomes a row with ``status = "failed"`` and the
 reason; a task lost by dask (a killed worker) is recorded the same way on
 the client. Each finished run is written at once to
-``OUT/rows/<run_id>.json``; a second invocation with the same ``--out``
-skips every run that has a row (``--retry-failed`` reruns the failed ones)
-and refuses a folder whose rows come from a different plan. At the end all
-rows are collected into ``OUT/montecarlo.csv`` (one row per run),
-``OUT/summary.json``, ``OUT/montecarlo.md`` and the plots.
+``OUT/rows/<run_id>.json`` (its trace first, to ``OUT/traces/<run_id>.npz``);
+a second invocation with the same ``--out`` skips every run that has a row
+(``--retry-failed`` reruns the failed ones) and refuses a folder whose rows
+come from a different plan. At the end all rows are collected into
+``OUT/montecarlo.csv`` (one row per run), ``OUT/summary.json``,
+``OUT/montecarlo.md`` and the plots (:mod:`tfcosim.mcplots`).
 """
 from __future__ import annotations
 
@@ -168,7 +176,7 @@ def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[by
     With ``trace_dt`` (s) the row carries ``trace``: the :data:`TRACE_COLUMNS`,
     ``time`` and ``altitude_true`` every ``trace_dt`` seconds (lists).
     """
-    t0 = _time.perf_counter()
+    t0, c0 = _time.perf_counter(), _time.process_time()
     row: Dict[str, object] = dict(spec)
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     try:
@@ -201,6 +209,7 @@ def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[by
         msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
         row.update({"status": "failed", "reason": f"{type(e).__name__}: {msg}"[:500]})
     row["wall_time_s"] = round(_time.perf_counter() - t0, 3)
+    row["cpu_time_s"] = round(_time.process_time() - c0, 3)     # the worker's, all its threads
     return row
 
 
@@ -312,10 +321,12 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
             bar.set_postfix(failed=n_failed, refresh=False)
 
     if Client is None:                     # in this process
+        from .batch import close_sessions
         try:
             for s in todo:
                 record(s, run_one(dict(s), sha, None, str(ssp), trace_dt=trace_dt))
         finally:
+            close_sessions()               # the command line leaves with os._exit: no atexit
             if bar is not None:
                 bar.close()
         return {"executed": executed, "skipped": skipped, "rows": rows}
@@ -366,7 +377,8 @@ TABLE_COLUMNS = ["run_id", "index", "system", "mode", "terrain", "speed_mps", "n
                  "min_clearance_m", "max_abs_altitude_error_m", "max_error_above_m", "max_error_below_m",
                  "rms_altitude_error_m", "settle_time_s", "stern_plane_saturation_fraction",
                  "lost_bottom_lock_events", "first_contact_time_s", "final_goal_distance_m", "sim_time_s",
-                 "wall_time_s", "z0_m", "start_altitude_m", "stop_time_s", "plan_seed", "engine", "worker"]
+                 "wall_time_s", "cpu_time_s", "z0_m", "start_altitude_m", "stop_time_s", "plan_seed", "engine",
+                 "worker"]
 
 
 def _success(r: Mapping[str, object]) -> bool:
@@ -444,7 +456,8 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
     summ["failures"] = [{"run_id": r["run_id"], "reason": r.get("reason", "")} for r in failed]
     figs = []
     if any(r.get("status") == "ok" for r in table):
-        figs = _plots(out, by_sys)
+        from .mcplots import plot_montecarlo
+        figs = plot_montecarlo(out, by_sys, MC_RANGES["speed_mps"], H_D_M)
     summ["figures"] = [p.name for p in figs]
     summ.update(extra or {})
     write_json(out / "summary.json", summ)
@@ -471,87 +484,6 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
     if not quiet:
         print(md)
     return summ
-
-
-def _plots(out: Path, by_sys, dpi: int = 80) -> List[Path]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from .evaluate import HULL_RADIUS_M
-    colors = {"three-sounder": "tab:green", "altimeter": "tab:red"}
-    paths = []
-
-    keys = (("max_error_below_m", "largest error below h_d, unsafe side (m)"),
-            ("max_error_above_m", "largest error above h_d (m)"),
-            ("rms_altitude_error_m", "RMS altitude error (m)"))
-    fig, axs = plt.subplots(1, 3, figsize=(13, 3.8))
-    for ax, (key, label) in zip(axs, keys):
-        vals = {name: [r[key] for r in rows if r.get("status") == "ok" and r.get(key) is not None]
-                for name, rows in by_sys.items()}
-        allv = [v for vs in vals.values() for v in vs]
-        if not allv:
-            continue
-        bins = np.linspace(min(0.0, min(allv)), max(allv) + 1e-9, 26)
-        for name, v in vals.items():
-            if v:
-                ax.hist(v, bins=bins, alpha=0.55, color=colors[name], label=f"{name} ({len(v)})")
-        ax.set_xlabel(label + ", after settling")
-    for ax in axs:
-        ax.set_ylabel("runs")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(out / "mc_error_hist.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, rows in by_sys.items():
-        ok = [r for r in rows if r.get("status") == "ok" and r.get("min_clearance_m") is not None]
-        if ok:
-            ax.scatter([r["speed_mps"] for r in ok], [r["min_clearance_m"] for r in ok], s=12,
-                       color=colors[name], alpha=0.7, label=name)
-    ax.axhline(HULL_RADIUS_M, color="k", ls="--", lw=0.8, label=f"contact ({HULL_RADIUS_M} m)")
-    ax.set_xlabel("speed (m/s)")
-    ax.set_ylabel("min true altitude (m)")
-    ax.set_title("clearance vs speed", fontsize=10)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(out / "mc_clearance_vs_speed.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-
-    edges = np.linspace(*MC_RANGES["speed_mps"], 5)
-    fig, axs = plt.subplots(1, 2, figsize=(12, 3.8))
-    width = (edges[1] - edges[0]) * 0.38
-    crit = ((_success, "success rate (goal reached, no contact)"),
-            (lambda r: _success(r) and (r.get("min_clearance_m") or 0.0) >= H_D_M / 2,
-             f"success and min altitude ≥ h_d/2 ({H_D_M / 2:g} m)"))
-    for ax, (fn, label) in zip(axs, crit):
-        for j, (name, rows) in enumerate(by_sys.items()):
-            rate, counts = [], []
-            for a, b in zip(edges[:-1], edges[1:]):
-                rr = [r for r in rows if a <= r["speed_mps"] < b or (b == edges[-1] and r["speed_mps"] == b)]
-                counts.append(len(rr))
-                rate.append(np.mean([fn(r) for r in rr]) if rr else np.nan)
-            xs = (edges[:-1] + edges[1:]) / 2 + (j - 0.5) * width
-            ax.bar(xs, rate, width=width, color=colors[name], alpha=0.8, label=name)
-            for x_, r_, n_ in zip(xs, rate, counts):
-                if n_:
-                    ax.text(x_, (0 if np.isnan(r_) else r_) + 0.01, f"{r_:.2f}\n(n={n_})", ha="center", fontsize=7)
-        ax.set_xticks((edges[:-1] + edges[1:]) / 2)
-        ax.set_xticklabels([f"{a:.1f}–{b:.1f}" for a, b in zip(edges[:-1], edges[1:])])
-        ax.set_xlabel("speed (m/s)")
-        ax.set_title(label, fontsize=9)
-        ax.set_ylim(0, 1.2)
-        ax.grid(alpha=0.3, axis="y")
-        ax.legend(fontsize=8, loc="lower left")
-    fig.tight_layout()
-    paths.append(out / "mc_success_rate.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-    return paths
 
 
 def _command(argv: Sequence[str]) -> str:

@@ -13,7 +13,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +23,7 @@ from tfcosim.montecarlo import GOAL, aggregate, plan, run_one, run_plan
 from tfcosim.studies import read_table
 
 #: keys that depend on where and how fast a run went, not on its numbers
-PLACE = ("worker", "wall_time_s")
+PLACE = ("worker", "wall_time_s", "cpu_time_s")
 
 
 def _numbers(row):
