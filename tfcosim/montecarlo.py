@@ -46,7 +46,8 @@ from typing import Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from .results import atomic_write, write_json
-from .studies import StudyContext, StudyError, compute_metrics, markdown_table, write_table
+from .evaluate import summarize_columns
+from .tables import StudyContext, StudyError, command_line, markdown_table, write_table
 
 __all__ = ["MC_RANGES", "START", "GOAL", "START_ALTITUDE_M", "plan", "run_one", "run_plan",
            "aggregate", "run_montecarlo_study", "SYSTEMS"]
@@ -138,7 +139,7 @@ def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[by
         data = dict(res.outcome.data)
         data["time"] = res.outcome.time
         if res.outcome.data:
-            row.update(compute_metrics(data, float(res.summary["h_d_m"])))
+            row.update(summarize_columns(res.outcome.time, data, float(res.summary["h_d_m"]), GOAL))
         ok = res.outcome.status in ("ok", "collided")   # a collided run is a valid sample, not a success
         row.update({"status": "ok" if ok else "failed",
                     "reason": res.outcome.reason if not ok else (res.outcome.reason or ""),
@@ -269,10 +270,11 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
 # ---------------------------------------------------------------------------
 TABLE_COLUMNS = ["run_id", "index", "system", "mode", "terrain", "speed_mps", "noise_std_m", "dropout_prob",
                  "sounder_seed", "status", "reason", "success", "reached_goal", "collided", "contact_events",
-                 "min_clearance_m", "max_abs_err_m", "max_above_m", "max_below_m", "rms_err_m", "settle_time_s",
-                 "ds_sat_frac", "ds_flips_per_s", "ds_mean_rate_deg_s", "ds_rms_deg", "lock_loss_events",
-                 "lock_lost_frac", "sim_time_s", "wall_time_s", "z0_m", "start_altitude_m", "stop_time_s",
-                 "plan_seed", "engine", "worker"]
+                 "min_clearance_m", "max_abs_altitude_error_m", "max_error_above_m", "max_error_below_m",
+                 "rms_altitude_error_m", "settle_time_s", "stern_plane_saturation_fraction_settled",
+                 "stern_plane_sign_flips_per_s", "stern_plane_mean_rate_deg_s", "stern_plane_rms_deg",
+                 "lost_bottom_lock_events", "lost_bottom_lock_fraction", "sim_time_s", "wall_time_s", "z0_m",
+                 "start_altitude_m", "stop_time_s", "plan_seed", "engine", "worker"]
 
 
 def _success(r: Mapping[str, object]) -> bool:
@@ -286,7 +288,7 @@ def _pct(vals, q):
 
 def system_summary(rows: Sequence[Mapping[str, object]]) -> Dict[str, object]:
     ok = [r for r in rows if r.get("status") == "ok"]
-    err = [r.get("max_abs_err_m") for r in ok]
+    err = [r.get("max_abs_altitude_error_m") for r in ok]
     return {
         "runs": len(rows), "ok": len(ok), "failed": len(rows) - len(ok),
         "success": sum(_success(r) for r in rows),
@@ -294,18 +296,18 @@ def system_summary(rows: Sequence[Mapping[str, object]]) -> Dict[str, object]:
         "reached_goal": sum(bool(r.get("reached_goal")) for r in ok),
         "contact_runs": sum(bool(r.get("collided")) for r in ok),
         "contact_events": sum(int(r.get("contact_events") or 0) for r in ok),
-        "lock_loss_runs": sum(int(r.get("lock_loss_events") or 0) > 0 for r in ok),
-        "lock_loss_events": sum(int(r.get("lock_loss_events") or 0) for r in ok),
+        "lock_loss_runs": sum(int(r.get("lost_bottom_lock_events") or 0) > 0 for r in ok),
+        "lock_loss_events": sum(int(r.get("lost_bottom_lock_events") or 0) for r in ok),
         "max_abs_err_median_m": _pct(err, 50), "max_abs_err_p95_m": _pct(err, 95),
         "max_abs_err_max_m": _pct(err, 100),
-        "rms_err_median_m": _pct([r.get("rms_err_m") for r in ok], 50),
+        "rms_err_median_m": _pct([r.get("rms_altitude_error_m") for r in ok], 50),
         "min_clearance_min_m": _pct([r.get("min_clearance_m") for r in ok], 0),
         "min_clearance_p5_m": _pct([r.get("min_clearance_m") for r in ok], 5),
         "runs_below_half_h_d": sum((r.get("min_clearance_m") or 0.0) < H_D_M / 2 for r in ok),
-        "max_below_median_m": _pct([r.get("max_below_m") for r in ok], 50),
-        "max_below_max_m": _pct([r.get("max_below_m") for r in ok], 100),
-        "max_above_max_m": _pct([r.get("max_above_m") for r in ok], 100),
-        "ds_sat_frac_median": _pct([r.get("ds_sat_frac") for r in ok], 50),
+        "max_below_median_m": _pct([r.get("max_error_below_m") for r in ok], 50),
+        "max_below_max_m": _pct([r.get("max_error_below_m") for r in ok], 100),
+        "max_above_max_m": _pct([r.get("max_error_above_m") for r in ok], 100),
+        "ds_sat_frac_median": _pct([r.get("stern_plane_saturation_fraction_settled") for r in ok], 50),
     }
 
 
@@ -341,8 +343,9 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
                                                          for i in both),
             "three_sounder_contact_altimeter_none": sum(bool(ts[i].get("collided")) and not alt[i].get("collided")
                                                          for i in both),
-            "three_sounder_lower_max_error": sum((ts[i].get("max_abs_err_m") or math.inf)
-                                                 < (alt[i].get("max_abs_err_m") or math.inf) for i in both),
+            "three_sounder_lower_max_error": sum(
+                (ts[i].get("max_abs_altitude_error_m") or math.inf)
+                < (alt[i].get("max_abs_altitude_error_m") or math.inf) for i in both),
             "three_sounder_higher_min_clearance": sum((ts[i].get("min_clearance_m") or -math.inf)
                                                       > (alt[i].get("min_clearance_m") or -math.inf) for i in both),
         }
@@ -380,15 +383,15 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
 
 
 def _plots(out: Path, by_sys, dpi: int = 80) -> List[Path]:
-    from .studies import _plt
+    from .plots import pyplot as _plt
     from .evaluate import HULL_RADIUS_M
     plt = _plt()
     colors = {"three-sounder": "tab:green", "altimeter": "tab:red"}
     paths = []
 
-    keys = (("max_below_m", "largest error below h_d, unsafe side (m)"),
-            ("max_above_m", "largest error above h_d (m)"),
-            ("rms_err_m", "RMS altitude error (m)"))
+    keys = (("max_error_below_m", "largest error below h_d, unsafe side (m)"),
+            ("max_error_above_m", "largest error above h_d (m)"),
+            ("rms_altitude_error_m", "RMS altitude error (m)"))
     fig, axs = plt.subplots(1, 3, figsize=(13, 3.8))
     for ax, (key, label) in zip(axs, keys):
         vals = {name: [r[key] for r in rows if r.get("status") == "ok" and r.get(key) is not None]
@@ -461,7 +464,6 @@ def _plots(out: Path, by_sys, dpi: int = 80) -> List[Path]:
 
 def run_montecarlo_study(ctx: StudyContext) -> Dict[str, object]:
     from .run import default_ssp_path, ensure_built
-    from .studies import _command
     if ctx.engine != "fmpy":
         raise StudyError("montecarlo runs the FMUs (engine fmpy) in every task; --engine is not supported")
     n = ctx.runs if ctx.runs is not None else (4 if ctx.fast else 200)
@@ -469,6 +471,6 @@ def run_montecarlo_study(ctx: StudyContext) -> Dict[str, object]:
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
                    retry_failed=ctx.retry_failed, quiet=ctx.quiet)
-    return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=_command(ctx),
+    return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=command_line(ctx),
                      extra={"executed": len(res["executed"]), "skipped": len(res["skipped"]),
                             "scheduler": ctx.scheduler or f"LocalCluster({ctx.workers} processes)"})

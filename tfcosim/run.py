@@ -469,7 +469,8 @@ class _Sink:
 def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     from . import ssp as sspmod
     from components.seabed import load_seabed
-    from .evaluate import summarize, HULL_RADIUS_M, GOAL_TOLERANCE_M, onsets
+    from .evaluate import summarize_columns, HULL_RADIUS_M, GOAL_TOLERANCE_M
+    from .plots.worker import start_worker
 
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
@@ -490,6 +491,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     psets += list(cfg.parameter_sets)
     tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
     stream_sink = None
+    plotter = start_worker() if cfg.plots else None   # imports matplotlib while the mission runs
     try:
         desc = sspmod.read_ssp(ssp_path, psets or None, extract_dir=tmp)
         overrides = _overrides(cfg)
@@ -599,21 +601,9 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         cols = list(stream_sink.columns)
         time_, data = stream_sink.result()
         outcome.time, outcome.data = time_, data
-        if len(time_):
-            alt = data["altitude_true"]
-            ok = np.isfinite(alt)   # NaN where the vehicle is outside a gridded terrain
-            if ok.any():
-                summ = summarize(time_[ok], alt[ok], h_d, data["vehicle.x"][ok], data["vehicle.y"][ok], goal)
-            else:
-                summ = summarize(np.zeros(1), np.full(1, np.nan), h_d, np.zeros(1), np.zeros(1), goal)
-            if not ok.all():
-                summ["rows_outside_terrain"] = int(np.count_nonzero(~ok))
-            contact = np.where(ok, alt, np.inf) < HULL_RADIUS_M
-            summ["contact_events"] = onsets(contact)
-            summ["first_contact_time_s"] = float(time_[np.argmax(contact)]) if contact.any() else None
-        else:
-            summ = summarize(np.zeros(1), np.full(1, np.nan), h_d, np.zeros(1), np.zeros(1), goal)
-            summ["contact_events"], summ["first_contact_time_s"] = 0, None
+        # the metrics (NaN altitude rows, outside a gridded terrain, are left out and counted)
+        summ = summarize_columns(time_, data, h_d, goal, float(params.get(("vehicle", "delta_s_max"),
+                                                                          VehicleParams.delta_s_max)))
         status, reason = outcome.status, outcome.reason
         if summ.get("collided") and status in ("ok", "stopped"):   # a contact is never a success
             k = int(np.argmax(data["altitude_true"] < HULL_RADIUS_M))
@@ -649,13 +639,6 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         if info:   # external engines: their own transfer rule and rates, not our --coupling
             summ["engine_info"] = info
             summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
-        if len(time_):
-            from .evaluate import saturation_fraction
-            lock = data.get("extractor.bottom_lock")
-            summ["lost_bottom_lock_events"] = onsets(lock < 0.5) if lock is not None else 0
-            ds = data.get("controller.delta_s")
-            lim = float(params.get(("vehicle", "delta_s_max"), VehicleParams.delta_s_max))
-            summ["stern_plane_saturation_fraction"] = saturation_fraction(ds, lim) if ds is not None else None
         summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
         def interrupted(e, where):
             """A signal after the simulation: the results are complete; record it.
@@ -682,11 +665,11 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 write_json(out_dir / "summary.json", summ)
             return RunResult(out_dir, summ, outcome)
         if summ["plots"] == "pending":
-            from .plots import plot_run
+            from .plots import plot_run   # looked up here: tests wrap it
             try:
                 with _signals():
                     t0 = _time.perf_counter()
-                    plot_run(out_dir, time_, data, seabed, h_d, summ)
+                    plot_run(out_dir, time_, data, seabed, h_d, summ, worker=plotter)
                     summ["plot_time_s"] = _time.perf_counter() - t0
                 summ["plots"] = "written"
             except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM, SIGHUP while plotting: results are complete
@@ -698,6 +681,8 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 write_json(out_dir / "summary.json", summ)
         return RunResult(out_dir, summ, outcome)
     finally:
+        if plotter is not None:
+            plotter.close()
         if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream.closed:
             stream_sink.stream.discard()
         shutil.rmtree(tmp, ignore_errors=True)

@@ -25,21 +25,17 @@ montecarlo random seabeds (``random7:<seed>``), speeds, sensor noise and
 
 ``--fast`` shortens every run (and trims the sweeps) for tests.
 
-Metrics (:func:`compute_metrics`, evaluated on the 50 Hz rows of
-``results.csv``): errors are ``altitude_true - h_d`` after settling (the
-first sample with ``|error| < 1 m``, SPEC §4); ``min_clearance_m``,
-contacts (true altitude below the hull radius) and bottom-lock losses over
-the whole run; stern-plane activity after settling: ``ds_sat_frac`` (fraction
-of samples with ``|delta_s|`` at its limit), ``ds_flips_per_s`` (sign
-changes of ``delta_s`` per second), ``ds_mean_rate_deg_s`` (mean
-``|d delta_s / dt|``, i.e. total variation per second), ``ds_rms_deg``;
-pitch ``pitch_rms_deg``, ``pitch_max_deg`` after settling.
+A case's row in the table holds its labels and the run's metrics from
+:func:`tfcosim.evaluate.summarize` under the ``summary.json`` names
+(``max_abs_altitude_error_m``, ``stern_plane_saturation_fraction_settled``,
+..., defined in the README and docs/results.md), over the 50 Hz rows of
+its ``results.csv``; the profile2d cases add the steep parts
+(:data:`PROFILE2D_WINDOWS`, keys ``<part>_<key>``). The figures are drawn
+by :mod:`tfcosim.plots.study`; the table I/O and the study context are in
+:mod:`tfcosim.tables`.
 """
 from __future__ import annotations
 
-import csv
-import math
-import shlex
 import sys
 import time as _time
 from dataclasses import dataclass, field
@@ -49,12 +45,12 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from components.vehicle import VehicleParams
-
-from .evaluate import HULL_RADIUS_M, SETTLE_BAND_M, onsets, saturation_fraction
+from .evaluate import DEFAULT_DELTA_S_MAX, WINDOW_KEYS, summarize_columns
+from .plots.study import plot_rates, plot_rates_delta_s, plot_table3, plot_track_panels
 from .results import atomic_write, new_run_dir, write_json
+from .tables import StudyContext, StudyError, command_line, fmt, markdown_table, read_table, write_table
 
-__all__ = ["STUDIES", "StudyError", "StudyContext", "Case", "compute_metrics", "run_cases",
+__all__ = ["STUDIES", "StudyError", "StudyContext", "Case", "CaseResult", "run_case", "run_cases",
            "write_table", "read_table", "add_arguments", "main", "run_study",
            "PAPER_GAINS", "GAINS_2HZ", "PROFILE2D_WINDOWS", "CONTROL_RATES"]
 
@@ -75,87 +71,6 @@ PROFILE2D_WINDOWS = {"ridge": (500.0, 700.0), "canyon": (700.0, 860.0), "step": 
 #: Simulated time of a run in ``--fast`` mode (s); enough to settle from
 #: 40 m altitude at 1 m/s.
 FAST_STOP_TIME = 120.0
-DEFAULT_DELTA_S_MAX = VehicleParams.delta_s_max   # rad, the vehicle's default fin limit
-
-
-class StudyError(ValueError):
-    """Bad study input (one line)."""
-
-
-# ---------------------------------------------------------------------------
-# metrics
-# ---------------------------------------------------------------------------
-def _f(v) -> Optional[float]:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
-def compute_metrics(data: Mapping[str, np.ndarray], h_d: float = 10.0,
-                    delta_s_max: float = DEFAULT_DELTA_S_MAX,
-                    windows: Optional[Mapping[str, Tuple[float, float]]] = None) -> Dict[str, object]:
-    """Metrics of one run from its result columns (as in ``results.csv``).
-
-    ``data`` needs ``time``, ``altitude_true`` and, when present, uses
-    ``controller.delta_s``, ``extractor.bottom_lock`` and ``vehicle.x``
-    (for ``windows``: name -> (x_min, x_max), metrics over the samples with
-    the vehicle inside, after settling, prefixed ``<name>_``).
-    """
-    t = np.asarray(data["time"], float)
-    alt = np.asarray(data["altitude_true"], float)
-    err = alt - h_d
-    inside = np.flatnonzero(np.abs(err) < SETTLE_BAND_M)
-    k = int(inside[0]) if inside.size else len(t)
-    e = err[k:]
-    out: Dict[str, object] = {
-        "settle_time_s": _f(t[k]) if k < len(t) else None,
-        "max_abs_err_m": _f(np.max(np.abs(e))) if e.size else None,
-        "max_above_m": _f(np.max(e)) if e.size else None,
-        "max_below_m": _f(-np.min(e)) if e.size else None,
-        "rms_err_m": _f(np.sqrt(np.mean(e * e))) if e.size else None,
-        "min_clearance_m": _f(np.min(alt)) if alt.size else None,
-    }
-    contact = alt < HULL_RADIUS_M
-    out["collided"] = bool(contact.any())
-    out["contact_events"] = onsets(contact)
-    ds = data.get("controller.delta_s")
-    if ds is not None and len(ds) > k + 1:
-        d = np.asarray(ds, float)[k:]
-        dur = float(t[-1] - t[k])
-        sgn = np.sign(d)
-        out["ds_sat_frac"] = _f(saturation_fraction(d, delta_s_max))
-        out["ds_flips_per_s"] = _f(np.count_nonzero(sgn[1:] * sgn[:-1] < 0) / dur)
-        out["ds_mean_rate_deg_s"] = _f(np.degrees(np.sum(np.abs(np.diff(d)))) / dur)
-        out["ds_rms_deg"] = _f(np.degrees(np.sqrt(np.mean(d * d))))
-    else:
-        out.update(ds_sat_frac=None, ds_flips_per_s=None, ds_mean_rate_deg_s=None, ds_rms_deg=None)
-    th = data.get("vehicle.theta")
-    if th is not None and len(th) > k:
-        th = np.asarray(th, float)[k:]
-        out["pitch_rms_deg"] = _f(np.degrees(np.sqrt(np.mean(th * th))))
-        out["pitch_max_deg"] = _f(np.degrees(np.max(np.abs(th))))
-    else:
-        out["pitch_rms_deg"] = out["pitch_max_deg"] = None
-    lock = data.get("extractor.bottom_lock")
-    if lock is not None and len(lock):
-        lost = np.asarray(lock, float) < 0.5
-        out["lock_loss_events"] = onsets(lost)
-        out["lock_lost_frac"] = _f(np.mean(lost))
-    else:
-        out["lock_loss_events"], out["lock_lost_frac"] = 0, None
-    if windows:
-        x = np.asarray(data["vehicle.x"], float)
-        after = np.arange(len(t)) >= k
-        for name, (a, b) in windows.items():
-            m = after & (x >= a) & (x <= b)
-            ew, aw = err[m], alt[m]
-            out[f"{name}_max_abs_err_m"] = _f(np.max(np.abs(ew))) if ew.size else None
-            out[f"{name}_max_below_m"] = _f(-np.min(ew)) if ew.size else None
-            out[f"{name}_min_clearance_m"] = _f(np.min(aw)) if aw.size else None
-            if ds is not None and ew.size:
-                out[f"{name}_ds_sat_frac"] = _f(saturation_fraction(np.asarray(ds, float)[m], delta_s_max))
-            else:
-                out[f"{name}_ds_sat_frac"] = None
-    return out
 
 
 # ---------------------------------------------------------------------------
@@ -175,29 +90,6 @@ class Case:
     sets: Dict[Tuple[str, str], object] = field(default_factory=dict)
     stop_time: Optional[float] = None
     windows: Optional[Dict[str, Tuple[float, float]]] = None
-
-
-@dataclass
-class StudyContext:
-    out: Path
-    fast: bool = False
-    engine: str = "fmpy"
-    ssp: Optional[Path] = None
-    quiet: bool = False
-    argv: Sequence[str] = ()
-    # Monte Carlo
-    runs: Optional[int] = None
-    seed: int = 0
-    scheduler: Optional[str] = None
-    workers: int = 2
-    retry_failed: bool = False
-    baseline: bool = True
-    #: parameter sets applied to every case before its own (``--parameter-set``)
-    parameter_sets: Sequence[str] = ()
-
-    def say(self, msg: str) -> None:
-        if not self.quiet:
-            print(msg, flush=True)
 
 
 def _delta_s_max(sets: Mapping[Tuple[str, str], object]) -> float:
@@ -230,7 +122,8 @@ def run_case(case: Case, ctx: StudyContext) -> CaseResult:
     data["time"] = res.outcome.time
     row: Dict[str, object] = {"case": case.name, **case.labels}
     if res.outcome.data:
-        row.update(compute_metrics(data, float(s["h_d_m"]), _delta_s_max(case.sets), case.windows))
+        row.update(summarize_columns(res.outcome.time, data, float(s["h_d_m"]), tuple(s["goal_xy_m"]),
+                                     _delta_s_max(case.sets), case.windows))
     row.update({"status": s["status"], "reason": s.get("reason", ""),
                 "reached_goal": s.get("reached_goal"), "sim_time_s": s.get("sim_time_s"),
                 "wall_time_s": round(float(s.get("wall_time_s") or 0.0), 3)})
@@ -249,183 +142,40 @@ def run_cases(cases: Sequence[Case], ctx: StudyContext) -> List[CaseResult]:
     for i, c in enumerate(cases, 1):
         r = run_case(c, ctx)
         row = r.row
-        ctx.say(f"[{i}/{len(cases)}] {c.name}: {row['status']}, max|err| {_fmt(row.get('max_abs_err_m'))} m, "
-                f"min clearance {_fmt(row.get('min_clearance_m'))} m, "
-                f"δs sat {_fmt(row.get('ds_sat_frac'))}, {row['wall_time_s']:.1f} s")
+        ctx.say(f"[{i}/{len(cases)}] {c.name}: {row['status']}, "
+                f"max|err| {fmt(row.get('max_abs_altitude_error_m'))} m, "
+                f"min clearance {fmt(row.get('min_clearance_m'))} m, "
+                f"δs sat {fmt(row.get('stern_plane_saturation_fraction_settled'))}, {row['wall_time_s']:.1f} s")
         out.append(r)
     return out
 
 
-# ---------------------------------------------------------------------------
-# tables
-# ---------------------------------------------------------------------------
-def _fmt(v, nd: int = 2) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "n/a"
-        return f"{v:.{nd}f}"
-    return str(v)
-
-
-def _columns(rows: Sequence[Mapping[str, object]]) -> List[str]:
-    cols: List[str] = []
-    for r in rows:
-        for k in r:
-            if k not in cols:
-                cols.append(k)
-    return cols
-
-
-def write_table(path: Path, rows: Sequence[Mapping[str, object]], columns: Optional[Sequence[str]] = None) -> None:
-    """CSV with one row per case (``None`` -> empty cell; floats with 17 digits)."""
-    cols = list(columns) if columns else _columns(rows)
-
-    def cell(v):
-        if v is None:
-            return ""
-        if isinstance(v, float):
-            return repr(v)
-        return v
-
-    def w(f):
-        wr = csv.writer(f)
-        wr.writerow(cols)
-        for r in rows:
-            wr.writerow([cell(r.get(c)) for c in cols])
-
-    atomic_write(Path(path), w)
-
-
-def read_table(path: Path) -> List[Dict[str, object]]:
-    """Read a table written by :func:`write_table` (numbers parsed)."""
-    def parse(v: str):
-        if v == "":
-            return None
-        if v in ("True", "False"):
-            return v == "True"
-        try:
-            return int(v)
-        except ValueError:
-            pass
-        try:
-            return float(v)
-        except ValueError:
-            return v
-    with open(path, newline="") as f:
-        return [{k: parse(v) for k, v in r.items()} for r in csv.DictReader(f)]
-
-
-def markdown_table(rows: Sequence[Mapping[str, object]], columns: Sequence[Tuple[str, str]]) -> str:
-    """``columns``: (key, header) pairs."""
-    lines = ["| " + " | ".join(h for _, h in columns) + " |",
-             "|" + "|".join("---" for _ in columns) + "|"]
-    for r in rows:
-        lines.append("| " + " | ".join(_fmt(r.get(k)) for k, _ in columns) + " |")
-    return "\n".join(lines) + "\n"
-
-
-_METRIC_COLS = [("max_abs_err_m", "max (m)"), ("max_above_m", "above (m)"), ("max_below_m", "below (m)"),
-                ("rms_err_m", "RMS (m)"), ("min_clearance_m", "clr (m)"), ("collided", "contact"),
-                ("ds_sat_frac", "δs sat"), ("ds_flips_per_s", "flips/s"),
-                ("ds_mean_rate_deg_s", "mean abs dδs/dt (°/s)"), ("reached_goal", "goal")]
+#: the metric columns (key, header) of a study's Markdown table
+_METRIC_COLS = [("max_abs_altitude_error_m", "max (m)"), ("max_error_above_m", "above (m)"),
+                ("max_error_below_m", "below (m)"), ("rms_altitude_error_m", "RMS (m)"),
+                ("min_clearance_m", "clr (m)"), ("collided", "contact"),
+                ("stern_plane_saturation_fraction_settled", "δs sat"),
+                ("stern_plane_sign_flips_per_s", "flips/s"),
+                ("stern_plane_mean_rate_deg_s", "mean abs dδs/dt (°/s)"), ("reached_goal", "goal")]
 
 
 def _finish(ctx: StudyContext, name: str, results: Sequence[CaseResult], label_cols: Sequence[Tuple[str, str]],
             extra_md: str = "", metric_cols=None, figures: Sequence[Path] = ()) -> List[Dict[str, object]]:
     rows = [r.row for r in results]
     write_table(ctx.out / "metrics.csv", rows)
-    md = f"# Study `{name}`\n\nCommand: `{_command(ctx)}`\n\n"
+    md = f"# Study `{name}`\n\nCommand: `{command_line(ctx)}`\n\n"
     md += markdown_table(rows, list(label_cols) + list(metric_cols or _METRIC_COLS)) + extra_md
     if figures:
         md += "\nFigures: " + ", ".join(f"`{Path(p).name}`" for p in figures) + "\n"
     atomic_write(ctx.out / "metrics.md", lambda f: f.write(md))
     write_json(ctx.out / "study.json", {
-        "study": name, "command": _command(ctx), "fast": ctx.fast, "engine": ctx.engine,
+        "study": name, "command": command_line(ctx), "fast": ctx.fast, "engine": ctx.engine,
         "ssp": str(ctx.ssp) if ctx.ssp else None, "created": datetime.now().isoformat(timespec="seconds"),
         "figures": [Path(p).name for p in figures], "rows": rows})
     if not ctx.quiet:
         print(md)
         print(f"study {name}: table {ctx.out / 'metrics.csv'}")
     return rows
-
-
-def _command(ctx: StudyContext) -> str:
-    return "tfcosim " + " ".join(shlex.quote(a) for a in ctx.argv) if ctx.argv else "tfcosim study"
-
-
-# ---------------------------------------------------------------------------
-# plots
-# ---------------------------------------------------------------------------
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _along(data) -> np.ndarray:
-    x, y = data["vehicle.x"], data["vehicle.y"]
-    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-
-
-def _seabed_of(summary):
-    from components.seabed import load_seabed
-    return load_seabed(str(summary.get("terrain", "table3")))
-
-
-def plot_track_panels(path: Path, results: Sequence[CaseResult], title: str, xkey: str = "x",
-                      h_d: float = 10.0, dpi: int = 80) -> Path:
-    """Seabed, commanded and actual track; altitude error; pitch; delta_s —
-    one column of four panels, one line per case (the paper's Figs 4-10)."""
-    plt = _plt()
-    fig, axs = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True,
-                            gridspec_kw={"height_ratios": [2.2, 1, 1, 1]})
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    tracks = [r.data["vehicle.x"] if xkey == "x" else _along(r.data) for r in results]
-    # the seabed under the run that covers the longest stretch (the cases share
-    # one line over one terrain; a short or failed run must not crop it)
-    widest = max(range(len(results)), key=lambda i: float(np.ptp(tracks[i])) if len(tracks[i]) else -1.0)
-    for i, r in enumerate(results):
-        d = r.data
-        s = tracks[i]
-        z, alt = d["vehicle.z"], d["altitude_true"]
-        c = colors[i % len(colors)]
-        lab = r.case.name
-        if i == widest:
-            sea = -(z + alt)
-            axs[0].fill_between(s, sea, sea.min() - 8, color="sienna", alpha=0.45, label="seabed")
-            axs[0].plot(s, sea + h_d, color="k", ls="--", lw=0.7, label=f"seabed + h_d ({h_d:g} m)")
-        if len(results) == 1:
-            axs[0].step(s, -d["extractor.z_d"], where="post", color="tab:orange", lw=0.8,
-                        label="commanded z_d")
-        axs[0].plot(s, -z, color=c, lw=1.2, label=f"{lab} track" if len(results) > 1 else "actual track")
-        axs[1].plot(s, alt - h_d, color=c, lw=0.9, label=lab)
-        axs[2].plot(s, np.degrees(d["vehicle.theta"]), color=c, lw=0.9, label=lab)
-        axs[3].plot(s, np.degrees(d["controller.delta_s"]), color=c, lw=0.6, alpha=0.8, label=lab)
-    axs[0].set_ylabel("elevation −z (m)")
-    axs[0].legend(fontsize=7, loc="lower left", ncol=2)
-    axs[0].set_title(title, fontsize=10)
-    axs[1].axhline(0, color="k", lw=0.5)
-    post = [r.row.get("max_abs_err_m") for r in results if r.row.get("max_abs_err_m") is not None]
-    lim = max(2.0, 1.2 * max(post)) if post else None
-    if lim is not None:
-        axs[1].set_ylim(-lim, lim)
-    axs[1].set_ylabel("altitude error (m)\n(descent clipped)" if lim is not None else "altitude error (m)")
-    axs[2].set_ylabel("pitch θ (deg)")
-    axs[3].set_ylabel("δs (deg)")
-    axs[3].set_xlabel("north x (m)" if xkey == "x" else "distance along track (m)")
-    if len(results) > 1:
-        axs[1].legend(fontsize=7, ncol=min(4, len(results)))
-    for a in axs:
-        a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return Path(path)
 
 
 # ---------------------------------------------------------------------------
@@ -450,17 +200,15 @@ def _windows_md(res: Sequence[CaseResult]) -> str:
     rows = []
     for r in res:
         for w in PROFILE2D_WINDOWS:
-            if r.row.get(f"{w}_max_abs_err_m") is not None:
-                rows.append({"case": r.case.name, "part": w,
-                             **{k: r.row.get(f"{w}_{k}") for k in
-                                ("max_abs_err_m", "max_below_m", "min_clearance_m", "ds_sat_frac")}})
+            if r.row.get(f"{w}_max_abs_altitude_error_m") is not None:
+                rows.append({"case": r.case.name, "part": w, **{k: r.row.get(f"{w}_{k}") for k in WINDOW_KEYS}})
     if not rows:
         return ""
     return ("\nSteep parts of profile2d (vehicle x windows "
             + ", ".join(f"{k} {a:g}–{b:g} m" for k, (a, b) in PROFILE2D_WINDOWS.items()) + "):\n\n"
-            + markdown_table(rows, [("case", "case"), ("part", "part"), ("max_abs_err_m", "max (m)"),
-                                    ("max_below_m", "below (m)"), ("min_clearance_m", "clr (m)"),
-                                    ("ds_sat_frac", "δs sat")]))
+            + markdown_table(rows, [("case", "case"), ("part", "part"), ("max_abs_altitude_error_m", "max (m)"),
+                                    ("max_error_below_m", "below (m)"), ("min_clearance_m", "clr (m)"),
+                                    ("stern_plane_saturation_fraction", "δs sat")]))
 
 
 def study_angles(ctx: StudyContext) -> List[Dict[str, object]]:
@@ -474,83 +222,9 @@ def study_angles(ctx: StudyContext) -> List[Dict[str, object]]:
                               f"α3 = {r.case.labels['alpha3_deg']}° (cf. paper Fig {7 + i})")
             for i, r in enumerate(res)]
     figs.append(plot_track_panels(ctx.out / "angles_compare.png", res, "installation angles, profile2d, 2 m/s"))
-    cols = list(_METRIC_COLS) + [("ds_rms_deg", "δs RMS (°)")]
+    cols = list(_METRIC_COLS) + [("stern_plane_rms_deg", "δs RMS (°)")]
     return _finish(ctx, "angles", res, [("alpha1_deg", "α1 (°)"), ("alpha3_deg", "α3 (°)")],
                    metric_cols=cols, figures=figs, extra_md=_windows_md(res))
-
-
-def plot_table3(ctx: StudyContext, r: CaseResult, dpi: int = 80) -> List[Path]:
-    """3-D view, plan view, altitude error and pitch (paper Figs 11-13)."""
-    plt = _plt()
-    d = r.data
-    x, y, z, t = d["vehicle.x"], d["vehicle.y"], d["vehicle.z"], d["time"]
-    seabed = _seabed_of(r.summary)
-    xs = np.linspace(-500, 500, 101)
-    X, Y = np.meshgrid(xs, xs, indexing="ij")
-    D = seabed.depth_array(X, Y)
-    paths = []
-    fig = plt.figure(figsize=(8, 6))
-    ax = fig.add_subplot(projection="3d")
-    ax.plot_surface(Y, X, -D, cmap="terrain", alpha=0.55, linewidth=0, rstride=2, cstride=2)
-    ax.plot(y, x, -z, "g-", lw=2, label="track (green)")
-    ax.plot(y, x, np.full_like(z, -D.max() - 5), "r:", lw=1.2, label="horizontal projection (red)")
-    ax.set_xlabel("east y (m)")
-    ax.set_ylabel("north x (m)")
-    ax.set_zlabel("elevation −z (m)")
-    ax.legend(fontsize=8, loc="upper left")
-    ax.set_title(f"Table 3 mission, u = {r.case.labels.get('speed_mps', 2):g} m/s (cf. paper Fig 11)", fontsize=10)
-    fig.tight_layout()
-    paths.append(ctx.out / "table3_3d.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(6.5, 5.5))
-    cs = ax.contourf(Y, X, -D, levels=20, cmap="terrain")
-    fig.colorbar(cs, ax=ax, label="seabed elevation −depth (m)")
-    ax.plot(y, x, "k-", lw=1.5, label="track")
-    ax.plot([-400, 400], [-400, 400], "w--", lw=0.8, label="start–goal line")
-    ax.plot(y[0], x[0], "go", label="start")
-    ax.plot(400, 400, "r*", ms=10, label="goal")
-    ax.set_aspect("equal")
-    ax.set_xlabel("east y (m)")
-    ax.set_ylabel("north x (m)")
-    ax.set_title("plan view", fontsize=10)
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    paths.append(ctx.out / "table3_plan.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-
-    h_d = float(r.summary["h_d_m"])
-    fig, ax = plt.subplots(figsize=(9, 3.6))
-    ax.plot(t, d["altitude_true"] - h_d, "r-", lw=1)
-    ax.axhline(0, color="k", lw=0.5)
-    if r.row.get("settle_time_s") is not None:
-        ax.axvline(r.row["settle_time_s"], color="gray", ls=":", lw=0.8, label="settled")
-    ax.set_ylim(max(-6.0, ax.get_ylim()[0]), min(6.0, ax.get_ylim()[1]))
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("altitude − h_d (m)")
-    ax.set_title(f"height error, h_d = {h_d:g} m: max after settling {_fmt(r.row.get('max_abs_err_m'))} m "
-                 f"(paper Fig 12: 1.11 m); start at 40 m altitude clipped", fontsize=9)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(ctx.out / "table3_error.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(9, 3.6))
-    ax.plot(t, np.degrees(d["vehicle.theta"]), "g-", lw=1, label="pitch θ")
-    ax.plot(t, np.degrees(d["controller.theta_d"]), "k:", lw=0.8, label="θ_d (α1, saturated)")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("deg")
-    ax.set_title("pitch response (cf. paper Fig 13)", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    paths.append(ctx.out / "table3_pitch.png")
-    fig.savefig(paths[-1], dpi=dpi)
-    plt.close(fig)
-    return paths
 
 
 def study_table3(ctx: StudyContext) -> List[Dict[str, object]]:
@@ -558,7 +232,8 @@ def study_table3(ctx: StudyContext) -> List[Dict[str, object]]:
                   parameter_sets=[f"speed{u}"], stop_time=FAST_STOP_TIME if ctx.fast else None)
              for u in (2, 1, 3)]
     res = run_cases(cases, ctx)
-    figs = plot_table3(ctx, res[0])
+    from components.seabed import load_seabed
+    figs = plot_table3(ctx.out, res[0], load_seabed(str(res[0].summary.get("terrain", "table3"))))
     figs.append(plot_track_panels(ctx.out / "table3_along_track.png", res,
                                   "Table 3 mission along track at 1, 2, 3 m/s", xkey="s"))
     return _finish(ctx, "table3", res, [("speed_mps", "u (m/s)")], figures=figs)
@@ -594,9 +269,10 @@ def study_baseline(ctx: StudyContext) -> List[Dict[str, object]]:
             figs.append(plot_track_panels(ctx.out / f"baseline_{terrain}_u{u}.png", pair,
                                           f"{terrain}, u = {u} m/s: three sounders vs single altimeter",
                                           xkey="x" if terrain == "profile2d" else "s"))
-    cols = [("max_abs_err_m", "max (m)"), ("max_below_m", "below (m)"), ("rms_err_m", "RMS (m)"),
-            ("min_clearance_m", "clr (m)"), ("collided", "contact"), ("contact_events", "contacts"),
-            ("lock_loss_events", "lock losses"), ("ds_sat_frac", "δs sat"), ("reached_goal", "goal")]
+    cols = [("max_abs_altitude_error_m", "max (m)"), ("max_error_below_m", "below (m)"),
+            ("rms_altitude_error_m", "RMS (m)"), ("min_clearance_m", "clr (m)"), ("collided", "contact"),
+            ("contact_events", "contacts"), ("lost_bottom_lock_events", "lock losses"),
+            ("stern_plane_saturation_fraction_settled", "δs sat"), ("reached_goal", "goal")]
     return _finish(ctx, "baseline", res, [("terrain", "terrain"), ("speed_mps", "u (m/s)"), ("system", "system")],
                    metric_cols=cols, figures=figs, extra_md=_windows_md(res))
 
@@ -615,71 +291,19 @@ def study_rates(ctx: StudyContext) -> List[Dict[str, object]]:
                                   windows=PROFILE2D_WINDOWS if terrain == "profile2d" else None))
     res = run_cases(cases, ctx)
     for r in res:   # flips per controller tick: how close to a 2-cycle (bang-bang) limit cycle
-        f = r.row.get("ds_flips_per_s")
-        r.row["ds_flips_per_tick"] = None if f is None else f / r.case.labels["control_hz"]
-    figs = [_plot_rates(ctx, res, terrain) for terrain in ("table3", "profile2d")]
-    figs.append(_plot_rates_deltas(ctx, res))
-    cols = [("max_abs_err_m", "max (m)"), ("max_below_m", "below (m)"), ("rms_err_m", "RMS (m)"),
-            ("min_clearance_m", "clr (m)"), ("collided", "contact"), ("ds_sat_frac", "δs sat"),
-            ("ds_flips_per_s", "flips/s"), ("ds_flips_per_tick", "flips/tick"),
+        f = r.row.get("stern_plane_sign_flips_per_s")
+        r.row["stern_plane_sign_flips_per_tick"] = None if f is None else f / r.case.labels["control_hz"]
+    figs = [plot_rates(ctx.out / f"rates_{terrain}.png", res, terrain) for terrain in ("table3", "profile2d")]
+    figs.append(plot_rates_delta_s(ctx.out / "rates_2hz_delta_s.png", res))
+    cols = [("max_abs_altitude_error_m", "max (m)"), ("max_error_below_m", "below (m)"),
+            ("rms_altitude_error_m", "RMS (m)"), ("min_clearance_m", "clr (m)"), ("collided", "contact"),
+            ("stern_plane_saturation_fraction_settled", "δs sat"), ("stern_plane_sign_flips_per_s", "flips/s"), ("stern_plane_sign_flips_per_tick", "flips/tick"),
             ("pitch_rms_deg", "θ RMS (°)"), ("reached_goal", "goal")]
     gain_md = ("\nGains: paper = c1 1.5, c2 5, c3 2.5, p2 3; mission = the SSP defaults "
                "(c1 0.2, c2 3.5, c3 1, p2 20, tau_zd 1 s); 2hz = mission with c2 2, c3 1, p2 10. "
                "Sonar and extractor at 2 Hz in every case.\n")
     return _finish(ctx, "rates", res, [("terrain", "terrain"), ("gains", "gains"), ("control_hz", "ctl (Hz)")],
                    metric_cols=cols, figures=figs, extra_md=gain_md)
-
-
-def _plot_rates(ctx, res, terrain, dpi=80) -> Path:
-    plt = _plt()
-    fig, axs = plt.subplots(1, 4, figsize=(13, 3.6))
-    for gname in ("paper", "mission", "2hz"):
-        rr = sorted((r for r in res if r.case.labels["terrain"] == terrain and r.case.labels["gains"] == gname),
-                    key=lambda r: r.case.labels["control_hz"])
-        if not rr:
-            continue
-        hz = [r.case.labels["control_hz"] for r in rr]
-        for ax, key, lab in zip(axs, ("max_abs_err_m", "min_clearance_m", "ds_sat_frac", "ds_flips_per_s"),
-                                ("max |error| (m)", "min clearance (m)", "δs saturated fraction",
-                                 "δs sign flips per s")):
-            ax.plot(hz, [np.nan if r.row.get(key) is None else r.row[key] for r in rr], "o-", label=gname)
-            ax.set_xscale("log")
-            ax.set_xticks(hz)
-            ax.set_xticklabels([f"{h:g}" for h in hz])
-            ax.set_xlabel("controller rate (Hz)")
-            ax.set_title(lab, fontsize=9)
-            ax.grid(alpha=0.3)
-    axs[0].legend(fontsize=8)
-    fig.suptitle(f"{terrain}, u = 2 m/s, sonar 2 Hz", fontsize=10)
-    fig.tight_layout()
-    p = ctx.out / f"rates_{terrain}.png"
-    fig.savefig(p, dpi=dpi)
-    plt.close(fig)
-    return p
-
-
-def _plot_rates_deltas(ctx, res, dpi=80) -> Path:
-    """delta_s over 40 s of Table 3 with the 2 Hz controller, per gain set."""
-    plt = _plt()
-    sel = [r for r in res if r.case.labels["terrain"] == "table3" and r.case.labels["control_hz"] == 2]
-    fig, axs = plt.subplots(len(sel), 1, figsize=(10, 1.9 * len(sel) + 0.6), sharex=True, squeeze=False)
-    for ax, r in zip(axs[:, 0], sel):
-        t = r.data["time"]
-        t0 = min(200.0, max(0.0, float(t[-1]) - 40.0))
-        m = (t >= t0) & (t <= t0 + 40.0)
-        ax.plot(t[m], np.degrees(r.data["controller.delta_s"][m]), "m-", lw=0.9, label="δs")
-        ax.plot(t[m], np.degrees(r.data["vehicle.theta"][m]), "g-", lw=0.9, label="θ")
-        ax.set_ylabel("deg")
-        ax.set_title(f"gains {r.case.labels['gains']}: δs saturated {_fmt(r.row.get('ds_sat_frac'))}, "
-                     f"{_fmt(r.row.get('ds_flips_per_tick'))} sign flips per controller tick", fontsize=9)
-        ax.grid(alpha=0.3)
-    axs[0, 0].legend(fontsize=8, loc="upper right")
-    axs[-1, 0].set_xlabel("time (s)")
-    fig.tight_layout()
-    p = ctx.out / "rates_2hz_delta_s.png"
-    fig.savefig(p, dpi=dpi)
-    plt.close(fig)
-    return p
 
 
 def study_montecarlo(ctx: StudyContext):

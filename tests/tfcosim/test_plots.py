@@ -1,4 +1,4 @@
-"""Run plots (tfcosim/plots.py): titles say what is shown, decimation keeps the
+"""Run plots (tfcosim/plots/): titles say what is shown, decimation keeps the
 extremes, both track layouts are written, axes are scaled to the settled phase."""
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import pytest
 
 from components.seabed import load_seabed
 from tfcosim import plots
+from tfcosim.plots import mission
 
 
 SUMMARY = {"scenario": "profile2d", "terrain": "/data/survey.nc", "speed_mps": 1.5, "h_d_m": 10.0,
@@ -30,12 +31,12 @@ def test_decimation_keeps_first_last_and_the_extremes():
     a = rng.normal(size=n)
     a[77_777] = 50.0                         # a spike
     b = np.cumsum(rng.normal(size=n))
-    idx = plots._decimate(n, a, b)
+    idx = plots.decimate(n, a, b)
     assert len(idx) <= 3 * plots.MAX_POINTS
     assert idx[0] == 0 and idx[-1] == n - 1 and np.all(np.diff(idx) > 0)
     assert a[idx].max() == a.max() and a[idx].min() == a.min()
     assert b[idx].max() == b.max() and b[idx].min() == b.min()
-    assert len(plots._decimate(10, a[:10])) == 10
+    assert len(plots.decimate(10, a[:10])) == 10
 
 
 def _mission(thin: bool, n=3001):
@@ -56,14 +57,14 @@ def _mission(thin: bool, n=3001):
 def test_plot_run_writes_three_titled_figures(tmp_path, thin, monkeypatch):
     t, data, seabed = _mission(thin)
     seen = []
-    real = plots._save
+    real = mission.save
 
     def spy(fig, path):
         seen.append((path.name, fig._suptitle.get_text(), [a.get_ylabel() for a in fig.axes],
                      [a.get_ylim() for a in fig.axes]))
         return real(fig, path)
 
-    monkeypatch.setattr(plots, "_save", spy)
+    monkeypatch.setattr(mission, "save", spy)
     paths = plots.plot_run(tmp_path, t, data, seabed, 10.0, SUMMARY)
     assert sorted(p.name for p in paths.values()) == ["profile.png", "timeseries.png", "track.png"]
     for name, title, labels, _ in seen:

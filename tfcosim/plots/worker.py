@@ -1,0 +1,125 @@
+"""A background process that imports matplotlib while a mission runs and
+then draws the run's figures: importing matplotlib and drawing the first
+figure (fonts, caches) take about as long as a short simulation, so a run
+that plots starts the worker first (:func:`start_worker`) and hands it the
+prepared job at the end (:meth:`PlotWorker.draw`).
+
+Protocol: the parent writes its ``sys.path`` and then ``(out_dir, job)``
+pickles to the worker's stdin; the worker answers each job with
+``("ok", {name: path})`` or ``("error", message)`` on its stdout. The worker
+ignores SIGINT and SIGHUP (the parent handles them and ends the worker), a
+SIGTERM ends it cleanly (a PNG being written is removed, as every PNG is
+written to a temporary file and renamed), and it exits when its stdin
+closes. If the worker cannot start or dies, the parent draws itself.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+from typing import Dict, Mapping, Optional
+
+__all__ = ["PlotWorker", "start_worker", "serve"]
+
+_BOOT = ("import signal, sys, pickle\n"
+         "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+         "signal.signal(signal.SIGHUP, signal.SIG_IGN)\n"
+         "def _stop(*a):\n    raise SystemExit(0)\n"
+         "signal.signal(signal.SIGTERM, _stop)\n"
+         "sys.path[:0] = pickle.load(sys.stdin.buffer)\n"
+         "from tfcosim.plots.worker import serve\n"
+         "serve()\n")
+
+
+class PlotWorker:
+    """The parent's handle on the worker process."""
+
+    def __init__(self, proc: subprocess.Popen):
+        self.proc = proc
+
+    def draw(self, out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
+        """Draw a :func:`tfcosim.plots.mission.prepare_run` job into
+        ``out_dir`` in the worker (in this process if the worker is gone)."""
+        try:
+            pickle.dump((str(out_dir), dict(job)), self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            self.proc.stdin.flush()
+            status, value = pickle.load(self.proc.stdout)
+        except (OSError, EOFError, pickle.UnpicklingError):   # the worker died: draw here
+            self.close()
+            from .mission import render_run
+            return render_run(out_dir, job)
+        if status != "ok":
+            raise RuntimeError(value)
+        return {k: Path(v) for k, v in value.items()}
+
+    def close(self) -> None:
+        """End the worker (at once, also in the middle of a figure) and reap it."""
+        p = self.proc
+        if p.poll() is None:
+            try:
+                p.terminate()
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        for f in (p.stdin, p.stdout):
+            try:
+                f.close()
+            except OSError:
+                pass
+
+
+def start_worker() -> Optional[PlotWorker]:
+    """Start a worker (it begins importing matplotlib at once); ``None`` if it
+    cannot be started (the run then draws in its own process)."""
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, close_fds=True)
+        pickle.dump(list(sys.path), proc.stdin)
+        proc.stdin.flush()
+    except OSError:
+        return None
+    return PlotWorker(proc)
+
+
+def _warm_up() -> None:
+    """Import what the figures need and draw one small figure with text
+    (loads the fonts and fills matplotlib's caches)."""
+    import io
+
+    import matplotlib.cm  # noqa: F401
+    import matplotlib.colors  # noqa: F401
+    from .common import new_figure
+    fig = new_figure(figsize=(2, 1.5))
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1], label="θ δs −z")
+    ax.fill_between([0, 1], [0, 1], 0)
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.suptitle("warm-up", fontsize=9)
+    fig.savefig(io.BytesIO(), format="png", dpi=30)
+
+
+def serve() -> None:
+    """The worker's loop (runs in the child process)."""
+    out = os.fdopen(os.dup(1), "wb")   # the protocol's channel; stray prints go to stderr
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    inp = sys.stdin.buffer
+    from .mission import render_run
+    _warm_up()
+    while True:
+        try:
+            out_dir, job = pickle.load(inp)
+        except EOFError:
+            return
+        try:
+            paths = render_run(Path(out_dir), job)
+            reply = ("ok", {k: str(v) for k, v in paths.items()})
+        except Exception as e:  # noqa: BLE001 - reported to the parent, which records it
+            reply = ("error", f"{type(e).__name__}: {e}")
+        pickle.dump(reply, out)
+        out.flush()
