@@ -297,7 +297,8 @@ def study_rates(ctx: StudyContext) -> List[Dict[str, object]]:
     figs.append(plot_rates_delta_s(ctx.out / "rates_2hz_delta_s.png", res))
     cols = [("max_abs_altitude_error_m", "max (m)"), ("max_error_below_m", "below (m)"),
             ("rms_altitude_error_m", "RMS (m)"), ("min_clearance_m", "clr (m)"), ("collided", "contact"),
-            ("stern_plane_saturation_fraction_settled", "δs sat"), ("stern_plane_sign_flips_per_s", "flips/s"), ("stern_plane_sign_flips_per_tick", "flips/tick"),
+            ("stern_plane_saturation_fraction_settled", "δs sat"), ("stern_plane_sign_flips_per_s", "flips/s"),
+            ("stern_plane_sign_flips_per_tick", "flips/tick"),
             ("pitch_rms_deg", "θ RMS (°)"), ("reached_goal", "goal")]
     gain_md = ("\nGains: paper = c1 1.5, c2 5, c3 2.5, p2 3; mission = the SSP defaults "
                "(c1 0.2, c2 3.5, c3 1, p2 20, tau_zd 1 s); 2hz = mission with c2 2, c3 1, p2 10. "

@@ -79,3 +79,47 @@ def test_plot_run_writes_three_titled_figures(tmp_path, thin, monkeypatch):
     lo, hi = ts[3][0]
     assert 9.0 < lo < 10.0 and 10.5 < hi < 12.0
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def _pixels(path):
+    from PIL import Image
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+def test_the_background_worker_draws_the_same_figures_and_ends_cleanly(tmp_path):
+    """The worker (matplotlib imported while the mission runs, the time series
+    drawn by a forked copy) writes the very PNGs this process draws."""
+    t, data, seabed = _mission(thin=False)
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    plots.plot_run(here, t, data, seabed, 10.0, SUMMARY)
+    w = plots.start_worker()
+    assert w is not None
+    try:
+        paths = plots.plot_run(there, t, data, seabed, 10.0, SUMMARY, worker=w)
+        assert w.proc.poll() is None                     # still serving after a job
+    finally:
+        w.close()
+    assert w.proc.returncode is not None                 # reaped
+    assert sorted(p.name for p in paths.values()) == ["profile.png", "timeseries.png", "track.png"]
+    for p in paths.values():
+        assert p.parent == there
+        assert np.array_equal(_pixels(p), _pixels(here / p.name)), p.name
+    assert sorted(p.name for p in there.iterdir()) == ["profile.png", "timeseries.png", "track.png"]
+
+
+def test_a_failed_figure_is_reported_and_a_dead_worker_is_replaced_by_this_process(tmp_path):
+    t, data, seabed = _mission(thin=True)
+    job = plots.prepare_run(t, data, seabed, 10.0, SUMMARY)
+    w = plots.start_worker()
+    try:
+        with pytest.raises(RuntimeError, match="KeyError"):      # the worker's error, in one line
+            w.draw(tmp_path, {k: v for k, v in job.items() if k != "columns"})
+        w.proc.kill()
+        w.proc.wait()
+        paths = w.draw(tmp_path, job)                            # drawn here instead
+    finally:
+        w.close()
+    assert all(p.stat().st_size > 10_000 for p in paths.values())
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

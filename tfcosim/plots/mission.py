@@ -17,7 +17,8 @@ import numpy as np
 from ..evaluate import HULL_RADIUS_M
 from .common import decimate, new_figure, save, suptitle
 
-__all__ = ["FEATURE_CASES", "plot_run", "prepare_run", "render_run", "PLAN_GRID"]
+__all__ = ["FEATURE_CASES", "plot_run", "prepare_run", "render_run", "draw_track", "draw_profile",
+           "draw_timeseries", "PLAN_GRID"]
 
 #: terrain feature cases of eq (9) as numbered in the paper (extractor.feature_case)
 FEATURE_CASES = {0: "< 3 valid beams", 1: "1 steep uphill", 2: "2 small-scale sag", 3: "3 steep downhill",
@@ -99,11 +100,12 @@ def plot_run(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], se
 def render_run(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
     """Draw the three figures of a job from :func:`prepare_run`."""
     out_dir = Path(out_dir)
-    return {"track": _track(out_dir / "track.png", job), "profile": _profile(out_dir / "profile.png", job),
-            "timeseries": _timeseries(out_dir / "timeseries.png", job)}
+    return {"track": draw_track(out_dir / "track.png", job),
+            "profile": draw_profile(out_dir / "profile.png", job),
+            "timeseries": draw_timeseries(out_dir / "timeseries.png", job)}
 
 
-def _track(path: Path, j) -> Path:
+def draw_track(path: Path, j) -> Path:
     """Hill-shaded plan view, or along-track for a long, thin track."""
     summary, x, y, s, c = j["summary"], j["x"], j["y"], j["s"], j["contact"]
     if not j["thin"]:
@@ -159,7 +161,7 @@ def _track(path: Path, j) -> Path:
     return save(fig, path)
 
 
-def _profile(path: Path, j) -> Path:
+def draw_profile(path: Path, j) -> Path:
     """Vehicle, seabed and depth command along the track."""
     s, h_d, sea = j["s"], j["h_d"], j["seabed_elev"]
     fig = new_figure(figsize=(12, 4.8))
@@ -178,7 +180,7 @@ def _profile(path: Path, j) -> Path:
     return save(fig, path)
 
 
-def _timeseries(path: Path, j) -> Path:
+def draw_timeseries(path: Path, j) -> Path:
     """Altitude and error (scaled to the settled phase, the descent shaded),
     pitch with its command and the stern plane, the terrain feature case."""
     summary, h_d, ti, alt, cols, c = j["summary"], j["h_d"], j["t"], j["alt"], j["columns"], j["contact"]

@@ -2,7 +2,9 @@
 then draws the run's figures: importing matplotlib and drawing the first
 figure (fonts, caches) take about as long as a short simulation, so a run
 that plots starts the worker first (:func:`start_worker`) and hands it the
-prepared job at the end (:meth:`PlotWorker.draw`).
+prepared job at the end (:meth:`PlotWorker.draw`). The worker draws the
+time series in a forked copy of itself while it draws the other two
+figures, so the figures take about half the time on two processors.
 
 Protocol: the parent writes its ``sys.path`` and then ``(out_dir, job)``
 pickles to the worker's stdin; the worker answers each job with
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -103,13 +106,47 @@ def _warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png", dpi=30)
 
 
+def _render_split(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
+    """:func:`tfcosim.plots.mission.render_run` on two processors: a forked
+    copy of the worker draws ``timeseries.png`` while the worker draws the
+    other two (the worker has no threads, so forking it is safe)."""
+    from . import mission
+    ts_path = Path(out_dir) / "timeseries.png"
+    try:
+        pid = os.fork()
+    except OSError:
+        return mission.render_run(out_dir, job)
+    if pid == 0:   # the copy: one figure, then leave without running the parent's cleanup
+        code = 1
+        try:
+            mission.draw_timeseries(ts_path, job)
+            code = 0
+        finally:
+            os._exit(code)
+    done = False
+    try:
+        paths = {"track": mission.draw_track(Path(out_dir) / "track.png", job),
+                 "profile": mission.draw_profile(Path(out_dir) / "profile.png", job)}
+        done = True
+    finally:
+        if not done:   # ended (SIGTERM) or failed: end the copy too; its temporary PNG is removed
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        _, status = os.waitpid(pid, 0)
+    if status != 0:   # draw it here to report the copy's error
+        mission.draw_timeseries(ts_path, job)
+    paths["timeseries"] = ts_path
+    return paths
+
+
 def serve() -> None:
     """The worker's loop (runs in the child process)."""
     out = os.fdopen(os.dup(1), "wb")   # the protocol's channel; stray prints go to stderr
     os.dup2(2, 1)
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
-    from .mission import render_run
     _warm_up()
     while True:
         try:
@@ -117,7 +154,7 @@ def serve() -> None:
         except EOFError:
             return
         try:
-            paths = render_run(Path(out_dir), job)
+            paths = _render_split(Path(out_dir), job)
             reply = ("ok", {k: str(v) for k, v in paths.items()})
         except Exception as e:  # noqa: BLE001 - reported to the parent, which records it
             reply = ("error", f"{type(e).__name__}: {e}")
