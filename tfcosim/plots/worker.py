@@ -110,23 +110,23 @@ def _render_split(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
     """:func:`tfcosim.plots.mission.render_run` on two processors: a forked
     copy of the worker draws ``timeseries.png`` while the worker draws the
     other two (the worker has no threads, so forking it is safe)."""
-    from . import mission
+    from .mission import draw_profile, draw_timeseries, draw_track, render_run
     ts_path = Path(out_dir) / "timeseries.png"
     try:
         pid = os.fork()
     except OSError:
-        return mission.render_run(out_dir, job)
+        return render_run(out_dir, job)
     if pid == 0:   # the copy: one figure, then leave without running the parent's cleanup
         code = 1
         try:
-            mission.draw_timeseries(ts_path, job)
+            draw_timeseries(ts_path, job)
             code = 0
         finally:
             os._exit(code)
     done = False
     try:
-        paths = {"track": mission.draw_track(Path(out_dir) / "track.png", job),
-                 "profile": mission.draw_profile(Path(out_dir) / "profile.png", job)}
+        paths = {"track": draw_track(Path(out_dir) / "track.png", job),
+                 "profile": draw_profile(Path(out_dir) / "profile.png", job)}
         done = True
     finally:
         if not done:   # ended (SIGTERM) or failed: end the copy too; its temporary PNG is removed
@@ -136,7 +136,7 @@ def _render_split(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
                 pass
         _, status = os.waitpid(pid, 0)
     if status != 0:   # draw it here to report the copy's error
-        mission.draw_timeseries(ts_path, job)
+        draw_timeseries(ts_path, job)
     paths["timeseries"] = ts_path
     return paths
 
