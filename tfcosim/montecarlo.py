@@ -43,7 +43,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shlex
 import socket
 import time as _time
 from pathlib import Path
@@ -52,7 +51,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from .results import atomic_write, write_json
-from .studies import StudyError, markdown_table, write_table
+from .tables import StudyError, command_line, markdown_table, write_table
 
 __all__ = ["MC_RANGES", "START", "GOAL", "START_ALTITUDE_M", "plan", "run_one", "run_plan",
            "aggregate", "run_montecarlo_study", "SYSTEMS"]
@@ -154,18 +153,11 @@ def _goal_monitor(tolerance: float):
 
 def run_metrics(time: np.ndarray, data: Mapping[str, np.ndarray], seabed, h_d: float,
                 delta_s_max: float) -> Tuple[Dict[str, object], np.ndarray]:
-    """The run's metrics (:func:`tfcosim.evaluate.summarize` and the
-    contact, bottom-lock and stern-plane figures of a run's summary.json)
-    and its true altitude."""
-    from .evaluate import altitude_true, onsets, saturation_fraction, summarize, HULL_RADIUS_M
+    """The run's metrics (:func:`tfcosim.evaluate.summarize_columns`, the
+    summary.json keys of a run) and its true altitude."""
+    from .evaluate import altitude_true, summarize_columns
     alt = altitude_true(seabed, data["vehicle.x"], data["vehicle.y"], data["vehicle.z"])
-    m = summarize(time, alt, h_d, data["vehicle.x"], data["vehicle.y"], GOAL)
-    contact = alt < HULL_RADIUS_M
-    m["contact_events"] = onsets(contact)
-    m["first_contact_time_s"] = float(time[np.argmax(contact)]) if contact.any() else None
-    m["lost_bottom_lock_events"] = onsets(data["extractor.bottom_lock"] < 0.5)
-    m["stern_plane_saturation_fraction"] = saturation_fraction(data["controller.delta_s"], delta_s_max)
-    return m, alt
+    return summarize_columns(time, {**data, "altitude_true": alt}, h_d, GOAL, delta_s_max), alt
 
 
 def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[bytes] = None,
@@ -376,7 +368,9 @@ TABLE_COLUMNS = ["run_id", "index", "system", "mode", "terrain", "speed_mps", "n
                  "sounder_seed", "status", "reason", "success", "reached_goal", "collided", "contact_events",
                  "min_clearance_m", "max_abs_altitude_error_m", "max_error_above_m", "max_error_below_m",
                  "rms_altitude_error_m", "settle_time_s", "stern_plane_saturation_fraction",
-                 "lost_bottom_lock_events", "first_contact_time_s", "final_goal_distance_m", "sim_time_s",
+                 "stern_plane_saturation_fraction_settled", "stern_plane_sign_flips_per_s",
+                 "stern_plane_mean_rate_deg_s", "stern_plane_rms_deg", "lost_bottom_lock_events",
+                 "lost_bottom_lock_fraction", "first_contact_time_s", "final_goal_distance_m", "sim_time_s",
                  "wall_time_s", "cpu_time_s", "z0_m", "start_altitude_m", "stop_time_s", "plan_seed", "engine",
                  "worker"]
 
@@ -412,6 +406,7 @@ def system_summary(rows: Sequence[Mapping[str, object]]) -> Dict[str, object]:
         "max_below_max_m": _pct([r.get("max_error_below_m") for r in ok], 100),
         "max_above_max_m": _pct([r.get("max_error_above_m") for r in ok], 100),
         "stern_plane_saturation_median": _pct([r.get("stern_plane_saturation_fraction") for r in ok], 50),
+        "stern_plane_saturation_settled_median": _pct([r.get("stern_plane_saturation_fraction_settled") for r in ok], 50),
     }
 
 
@@ -486,8 +481,6 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
     return summ
 
 
-def _command(argv: Sequence[str]) -> str:
-    return "tfcosim " + " ".join(shlex.quote(a) for a in argv) if argv else "tfcosim study"
 
 
 def run_montecarlo_study(ctx) -> Dict[str, object]:
@@ -502,7 +495,7 @@ def run_montecarlo_study(ctx) -> Dict[str, object]:
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
                    retry_failed=ctx.retry_failed, quiet=ctx.quiet)
-    return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=_command(ctx.argv),
+    return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=command_line(ctx),
                      extra={"executed": len(res["executed"]), "skipped": len(res["skipped"]),
                             "scheduler": ctx.scheduler or (f"LocalCluster({ctx.workers} processes)" if ctx.workers
                                                           else "in this process")})

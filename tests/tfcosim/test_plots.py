@@ -1,4 +1,4 @@
-"""Run plots (tfcosim/plots.py): titles say what is shown, decimation keeps the
+"""Run plots (tfcosim/plots/): titles say what is shown, decimation keeps the
 extremes, both track layouts are written, axes are scaled to the settled phase."""
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import pytest
 
 from components.seabed import load_seabed
 from tfcosim import plots
+from tfcosim.plots import mission
 
 
 SUMMARY = {"scenario": "profile2d", "terrain": "/data/survey.nc", "speed_mps": 1.5, "h_d_m": 10.0,
@@ -30,12 +31,12 @@ def test_decimation_keeps_first_last_and_the_extremes():
     a = rng.normal(size=n)
     a[77_777] = 50.0                         # a spike
     b = np.cumsum(rng.normal(size=n))
-    idx = plots._decimate(n, a, b)
+    idx = plots.decimate(n, a, b)
     assert len(idx) <= 3 * plots.MAX_POINTS
     assert idx[0] == 0 and idx[-1] == n - 1 and np.all(np.diff(idx) > 0)
     assert a[idx].max() == a.max() and a[idx].min() == a.min()
     assert b[idx].max() == b.max() and b[idx].min() == b.min()
-    assert len(plots._decimate(10, a[:10])) == 10
+    assert len(plots.decimate(10, a[:10])) == 10
 
 
 def _mission(thin: bool, n=3001):
@@ -56,14 +57,14 @@ def _mission(thin: bool, n=3001):
 def test_plot_run_writes_three_titled_figures(tmp_path, thin, monkeypatch):
     t, data, seabed = _mission(thin)
     seen = []
-    real = plots._save
+    real = mission.save
 
     def spy(fig, path):
         seen.append((path.name, fig._suptitle.get_text(), [a.get_ylabel() for a in fig.axes],
                      [a.get_ylim() for a in fig.axes]))
         return real(fig, path)
 
-    monkeypatch.setattr(plots, "_save", spy)
+    monkeypatch.setattr(mission, "save", spy)
     paths = plots.plot_run(tmp_path, t, data, seabed, 10.0, SUMMARY)
     assert sorted(p.name for p in paths.values()) == ["profile.png", "timeseries.png", "track.png"]
     for name, title, labels, _ in seen:
@@ -77,4 +78,48 @@ def test_plot_run_writes_three_titled_figures(tmp_path, thin, monkeypatch):
     # not to the 40 m descent
     lo, hi = ts[3][0]
     assert 9.0 < lo < 10.0 and 10.5 < hi < 12.0
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def _pixels(path):
+    from PIL import Image
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+def test_the_background_worker_draws_the_same_figures_and_ends_cleanly(tmp_path):
+    """The worker (matplotlib imported while the mission runs, the time series
+    drawn by a forked copy) writes the very PNGs this process draws."""
+    t, data, seabed = _mission(thin=False)
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    plots.plot_run(here, t, data, seabed, 10.0, SUMMARY)
+    w = plots.start_worker()
+    assert w is not None
+    try:
+        paths = plots.plot_run(there, t, data, seabed, 10.0, SUMMARY, worker=w)
+        assert w.proc.poll() is None                     # still serving after a job
+    finally:
+        w.close()
+    assert w.proc.returncode is not None                 # reaped
+    assert sorted(p.name for p in paths.values()) == ["profile.png", "timeseries.png", "track.png"]
+    for p in paths.values():
+        assert p.parent == there
+        assert np.array_equal(_pixels(p), _pixels(here / p.name)), p.name
+    assert sorted(p.name for p in there.iterdir()) == ["profile.png", "timeseries.png", "track.png"]
+
+
+def test_a_failed_figure_is_reported_and_a_dead_worker_is_replaced_by_this_process(tmp_path):
+    t, data, seabed = _mission(thin=True)
+    job = plots.prepare_run(t, data, seabed, 10.0, SUMMARY)
+    w = plots.start_worker()
+    try:
+        with pytest.raises(RuntimeError, match="KeyError"):      # the worker's error, in one line
+            w.draw(tmp_path, {k: v for k, v in job.items() if k != "columns"})
+        w.proc.kill()
+        w.proc.wait()
+        paths = w.draw(tmp_path, job)                            # drawn here instead
+    finally:
+        w.close()
+    assert all(p.stat().st_size > 10_000 for p in paths.values())
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
