@@ -45,6 +45,7 @@ import copy
 import dataclasses
 import json
 import math
+import operator
 import os
 import sys
 from typing import Any, Callable, Dict, Iterable, List, Mapping, NamedTuple, Optional, Sequence, Tuple
@@ -71,6 +72,11 @@ INPUT, OUTPUT, PARAMETER = "input", "output", "parameter"
 _TYPES = (REAL, INTEGER, BOOLEAN, STRING)
 _CONVERT: Dict[str, Callable[[Any], Any]] = {REAL: float, INTEGER: int, BOOLEAN: bool, STRING: str}
 _ZERO = {REAL: 0.0, INTEGER: 0, BOOLEAN: False, STRING: ""}
+_METHOD = {REAL: "real", INTEGER: "integer", BOOLEAN: "boolean", STRING: "string"}
+_INF = math.inf
+#: bound on the prepared value-reference lists per FMU class and type (a host asking
+#: for ever new lists gets them checked again, never an unbounded table)
+_CACHE_SIZE = 256
 _PYFMU_VAR = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
 _PYFMU_CAUSALITY = {INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output,
                     PARAMETER: Fmi2Causality.parameter}
@@ -298,20 +304,20 @@ class TableSlave(Fmi2Slave, abc.ABC):
             raise TypeError(f"{cls.__name__}: outputs {outputs} must equal the fields of OUTPUT_TYPE")
         if cls.CAN_SERIALIZE_FMU_STATE and not cls.CAN_GET_AND_SET_FMU_STATE:
             raise TypeError(f"{cls.__name__}: serialising FMU states needs canGetAndSetFMUstate")
-        get_maps: Dict[str, Dict[int, str]] = {t: {} for t in _TYPES}
-        set_maps: Dict[str, Dict[int, Tuple[str, bool]]] = {t: {} for t in _TYPES}
-        for vr, v in enumerate(cls.VARIABLES):
-            get_maps[v.type][vr] = v.name
-            if v.causality != OUTPUT:
-                set_maps[v.type][vr] = (v.name, v.causality == PARAMETER)
-        cls._GET = get_maps
-        cls._SET = set_maps
-        cls._OUTPUTS = tuple((v.name, _CONVERT[v.type]) for v in cls.VARIABLES if v.causality == OUTPUT)
+        cls._OUTPUT_NAMES = tuple(v.name for v in cls.VARIABLES if v.causality == OUTPUT)
+        #: outputs converted to their declared type after a step (Integer, Boolean,
+        #: String); Real outputs are stored as the component returns them (floats)
+        cls._CONVERTED_OUTPUTS = tuple((v.name, _CONVERT[v.type]) for v in cls.VARIABLES
+                                       if v.causality == OUTPUT and v.type != REAL)
         cls._PARAMETERS = tuple(v.name for v in cls.VARIABLES if v.causality == PARAMETER)
         cls._REAL_PARAMETERS = tuple(v.name for v in cls.VARIABLES
                                      if v.causality == PARAMETER and v.type == REAL)
         cls._REAL_INPUTS = tuple(v.name for v in cls.VARIABLES if v.causality == INPUT and v.type == REAL)
+        cls._real_inputs_of = _tuple_getter(cls._REAL_INPUTS)   # values dict -> tuple
         cls._NAMES = tuple(v.name for v in cls.VARIABLES)
+        for type_ in _TYPES:
+            setattr(cls, f"get_{_METHOD[type_]}", _make_getter(cls, type_))
+            setattr(cls, f"set_{_METHOD[type_]}", _make_setter(cls, type_))
 
     # ------------------------------------------------------------------ instance
     def __init__(self, **kwargs):
@@ -398,8 +404,9 @@ class TableSlave(Fmi2Slave, abc.ABC):
 
     def _store_outputs(self, out) -> None:
         d = self.__dict__
-        for (name, conv), value in zip(self._OUTPUTS, out):
-            d[name] = conv(value)
+        d.update(zip(self._OUTPUT_NAMES, out))
+        for name, conv in self._CONVERTED_OUTPUTS:
+            d[name] = conv(d[name])
 
     def _refresh_initial_outputs(self) -> None:
         """Outputs during instantiated/initialisation mode, computed on a
@@ -440,14 +447,18 @@ class TableSlave(Fmi2Slave, abc.ABC):
         if self._phase != _STEPPING:
             return self._refuse_step("fmi2DoStep called outside step mode "
                                      "(before fmi2ExitInitializationMode or after fmi2Terminate)")
-        if not (step_size > 0.0 and math.isfinite(step_size)):
+        if not 0.0 < step_size < _INF:          # also NaN
             return self._refuse_step(f"communication step size {step_size!r} must be finite and > 0")
-        problem = self._check_inputs()
-        if problem:
-            return self._refuse_step(problem)
+        # one C-level sum instead of a test per input: the sum is finite when every
+        # input is (a NaN or an infinity makes it NaN or infinite); only a sum that is
+        # not (or a finite sum that overflowed) is looked at input by input
+        total = sum(self._real_inputs_of(self.__dict__))
+        if total - total != 0.0:
+            problem = self._check_inputs()
+            if problem:
+                return self._refuse_step(problem)
         try:
-            out = self._step(self._component, current_time, step_size)
-            self._store_outputs(out)
+            self._store_outputs(self._step(self._component, current_time, step_size))
         except Exception as exc:  # noqa: BLE001 - any component error refuses the step
             return self._refuse_step(f"step at t={current_time!r} failed: {exc}")
         self._time = current_time + step_size
@@ -456,56 +467,9 @@ class TableSlave(Fmi2Slave, abc.ABC):
     def terminate(self):
         self._phase = _TERMINATED
 
-    # -- getters/setters: direct dictionary access by value reference -------------------
-    def _get(self, type_: str, vrs):
-        if self._init_dirty and self._phase < _STEPPING:
-            self._refresh_initial_outputs()
-        d, names = self.__dict__, self._GET[type_]
-        try:
-            return [d[names[vr]] for vr in vrs]
-        except KeyError:
-            bad = [vr for vr in vrs if vr not in names]
-            self._fail(FmuError(f"value reference(s) {bad} are not {type_} variables"))
-
-    def _set(self, type_: str, vrs, values) -> None:
-        d, targets, conv = self.__dict__, self._SET[type_], _CONVERT[type_]
-        try:
-            for vr, value in zip(vrs, values):
-                name, is_parameter = targets[vr]
-                if is_parameter and self._phase >= _STEPPING:
-                    raise FmuError(f"parameter {name} has variability fixed and cannot be set "
-                                   "after fmi2ExitInitializationMode")
-                d[name] = conv(value)
-        except KeyError as exc:
-            self._fail(FmuError(f"value reference {exc.args[0]} is not a settable {type_} "
-                                "(input or parameter)"))
-        except Exception as exc:  # noqa: BLE001
-            self._fail(exc)
-        self._init_dirty = True
-
-    def get_real(self, vrs):
-        return self._get(REAL, vrs)
-
-    def get_integer(self, vrs):
-        return self._get(INTEGER, vrs)
-
-    def get_boolean(self, vrs):
-        return self._get(BOOLEAN, vrs)
-
-    def get_string(self, vrs):
-        return self._get(STRING, vrs)
-
-    def set_real(self, vrs, values):
-        self._set(REAL, vrs, values)
-
-    def set_integer(self, vrs, values):
-        self._set(INTEGER, vrs, values)
-
-    def set_boolean(self, vrs, values):
-        self._set(BOOLEAN, vrs, values)
-
-    def set_string(self, vrs, values):
-        self._set(STRING, vrs, values)
+    # -- getters/setters --------------------------------------------------------------
+    # get_real/set_real/... are made per class by _make_getter/_make_setter (below the
+    # class): one call handles all its value references through a table built once.
 
     # -- FMU state: every variable value plus the component's internal state ------------
     def _get_fmu_state(self):
@@ -571,6 +535,94 @@ class TableSlave(Fmi2Slave, abc.ABC):
             return state
         except Exception as exc:  # noqa: BLE001
             return {"invalid": f"cannot deserialise FMU state ({exc})"}
+
+
+def _tuple_getter(names: Tuple[str, ...]):
+    """A C-level ``values dict -> tuple of the values of names`` (``operator.itemgetter``;
+    it returns a bare value for one name, hence the two small cases)."""
+    if not names:
+        return staticmethod(lambda d: ())
+    if len(names) == 1:
+        name = names[0]
+        return staticmethod(lambda d: (d[name],))
+    return staticmethod(operator.itemgetter(*names))
+
+
+def _make_getter(cls: type, type_: str):
+    """``get_<type>(vrs)`` for ``cls``: the runtime (``PySlaveInstance::GetReal`` and
+    siblings) passes a new list of value references per call and reads the returned
+    list item by item. A tuple of value references seen before maps to a prepared
+    ``itemgetter`` over the instance's values (a master asks for the same list every
+    tick); a new one is checked once against the table of this type."""
+    names = {vr: v.name for vr, v in enumerate(cls.VARIABLES) if v.type == type_}
+    cache: Dict[tuple, Callable] = {}
+
+    def resolve(self, key: tuple):
+        bad = [vr for vr in key if vr not in names]
+        if bad:
+            self._fail(FmuError(f"value reference(s) {bad} are not {type_} variables"))
+        if len(cache) >= _CACHE_SIZE:
+            cache.clear()
+        fetch = cache[key] = _tuple_getter(tuple(names[vr] for vr in key)).__func__
+        return fetch
+
+    def get(self, vrs):
+        if self._init_dirty:          # only before exitInitializationMode
+            self._refresh_initial_outputs()
+        key = tuple(vrs)
+        try:
+            fetch = cache[key]
+        except KeyError:
+            fetch = resolve(self, key)
+        return list(fetch(self.__dict__))
+
+    get.__name__ = get.__qualname__ = f"get_{_METHOD[type_]}"
+    get.__doc__ = f"fmi2Get{type_}: the values of ``vrs`` (a list)."
+    return get
+
+
+def _make_setter(cls: type, type_: str):
+    """``set_<type>(vrs, values)`` for ``cls``: as :func:`_make_getter`, with one table
+    for Initialization Mode (inputs and parameters) and one after it (inputs only:
+    parameters are fixed). The runtime hands over values of the declared type
+    (``PyFloat``, ``PyLong``, ``PyBool``, ``str``), stored as they come; on a bad
+    value reference nothing is set."""
+    settable = {vr: v for vr, v in enumerate(cls.VARIABLES) if v.type == type_ and v.causality != OUTPUT}
+    init_names = {vr: v.name for vr, v in settable.items()}
+    step_names = {vr: v.name for vr, v in settable.items() if v.causality == INPUT}
+    init_cache: Dict[tuple, tuple] = {}
+    step_cache: Dict[tuple, tuple] = {}
+
+    def resolve(self, key: tuple, names: Dict[int, str], cache: Dict[tuple, tuple]) -> tuple:
+        for vr in key:
+            if vr not in names:
+                if vr in settable:
+                    self._fail(FmuError(f"parameter {settable[vr].name} has variability fixed and cannot "
+                                        "be set after fmi2ExitInitializationMode"))
+                self._fail(FmuError(f"value reference {vr} is not a settable {type_} (input or parameter)"))
+        if len(cache) >= _CACHE_SIZE:
+            cache.clear()
+        out = cache[key] = tuple(names[vr] for vr in key)
+        return out
+
+    def set_(self, vrs, values) -> None:
+        key = tuple(vrs)
+        if self._phase < _STEPPING:
+            try:
+                targets = init_cache[key]
+            except KeyError:
+                targets = resolve(self, key, init_names, init_cache)
+            self._init_dirty = True
+        else:
+            try:
+                targets = step_cache[key]
+            except KeyError:
+                targets = resolve(self, key, step_names, step_cache)
+        self.__dict__.update(zip(targets, values))
+
+    set_.__name__ = set_.__qualname__ = f"set_{_METHOD[type_]}"
+    set_.__doc__ = f"fmi2Set{type_}: store ``values`` under ``vrs``."
+    return set_
 
 
 #: Attributes set by pythonfmu's Fmi2Slave.__init__ or by TableSlave: no variable may use them.
