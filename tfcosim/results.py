@@ -1,6 +1,15 @@
 """Result files: ``results.csv`` and ``summary.json`` written atomically
 (temporary name in the same folder, then ``os.replace``), so an interrupted
-write never leaves a half file behind."""
+write never leaves a half file behind.
+
+``results.csv`` holds every value with 17 significant digits (``"%.17g"``, the
+bytes ``numpy.savetxt(..., fmt="%.17g")`` writes), so a round trip is exact.
+:func:`format_rows` writes those bytes without savetxt's per-row Python work:
+the cost is turning doubles into digits (about 3.7 thousand machine
+instructions per value), so each run of equal values in a column -- the
+outputs of the 2 Hz components are held for 25 rows of the 50 Hz grid -- is
+formatted once and repeated.
+"""
 from __future__ import annotations
 
 import json
@@ -11,7 +20,7 @@ from typing import Dict, Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE", "new_run_dir", "make_out_dir"]
+__all__ = ["format_rows", "write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE", "new_run_dir", "make_out_dir"]
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -65,6 +74,41 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
         raise
 
 
+_FMT = "%.17g"
+#: rows formatted at a time by :func:`write_csv`
+_CHUNK_ROWS = 8192
+_fmt = _FMT.__mod__
+
+
+def format_rows(mat: np.ndarray) -> str:
+    """The CSV lines of the rows of ``mat`` (2-D), each value ``"%.17g"``, comma
+    separated, every line ending in a newline: byte for byte what
+    ``numpy.savetxt(f, mat, delimiter=",", fmt="%.17g")`` writes.
+
+    A column's runs of identical values (same bits: ``-0.0`` and ``0.0`` differ)
+    are formatted once each and repeated.
+    """
+    mat = np.asarray(mat, dtype=float)
+    n = len(mat)
+    if n == 0 or mat.shape[1] == 0:
+        return "\n" * n
+    bits = np.ascontiguousarray(mat.T).view(np.int64)        # one row per column
+    change = np.empty(n, bool)
+    cols = []
+    for j in range(mat.shape[1]):
+        b = bits[j]
+        change[0] = True
+        np.not_equal(b[1:], b[:-1], out=change[1:])
+        starts = np.flatnonzero(change)
+        col = mat[:, j]
+        if 2 * len(starts) > n:                              # few repeats: format all
+            cols.append(list(map(_fmt, col.tolist())))
+        else:
+            text = np.array(list(map(_fmt, col[starts].tolist())), dtype=object)
+            cols.append(np.repeat(text, np.diff(starts, append=n)).tolist())
+    return "\n".join(map(",".join, zip(*cols))) + "\n"
+
+
 def write_csv(path: Path, time: np.ndarray, data: Mapping[str, np.ndarray], columns: Sequence[str]) -> None:
     """One row per sample: ``time`` then ``columns``; values with 17
     significant digits so that a CSV round trip is exact (``repr`` of a double)."""
@@ -74,8 +118,8 @@ def write_csv(path: Path, time: np.ndarray, data: Mapping[str, np.ndarray], colu
 
     def w(f):
         f.write(header + "\n")
-        if len(mat):
-            np.savetxt(f, mat, delimiter=",", fmt="%.17g")
+        for a in range(0, len(mat), _CHUNK_ROWS):       # bounded memory for the text
+            f.write(format_rows(mat[a:a + _CHUNK_ROWS]))
 
     atomic_write(path, w)
 
@@ -114,7 +158,7 @@ class CsvStream:
     def write(self, time: np.ndarray, block: np.ndarray) -> None:
         """Append rows: ``time`` (n,) and ``block`` (n, len(columns))."""
         if len(time):
-            np.savetxt(self._f, np.column_stack([np.asarray(time, float), block]), delimiter=",", fmt="%.17g")
+            self._f.write(format_rows(np.column_stack([np.asarray(time, float), block])))
             self.rows += len(time)
 
     @property
