@@ -43,6 +43,7 @@ from __future__ import annotations
 import abc
 import copy
 import dataclasses
+import inspect
 import json
 import math
 import operator
@@ -304,16 +305,34 @@ class TableSlave(Fmi2Slave, abc.ABC):
             raise TypeError(f"{cls.__name__}: outputs {outputs} must equal the fields of OUTPUT_TYPE")
         if cls.CAN_SERIALIZE_FMU_STATE and not cls.CAN_GET_AND_SET_FMU_STATE:
             raise TypeError(f"{cls.__name__}: serialising FMU states needs canGetAndSetFMUstate")
+        order = [v.causality for v in cls.VARIABLES]
+        n_in, n_out = order.count(INPUT), order.count(OUTPUT)
+        if order != [INPUT] * n_in + [OUTPUT] * n_out + [PARAMETER] * (len(order) - n_in - n_out):
+            raise TypeError(f"{cls.__name__}: VARIABLES must list inputs, then outputs, then parameters "
+                            "(variable_table)")
+        inputs = tuple(v.name for v in cls.VARIABLES[:n_in])
+        for hook in ("_step", "_initial_outputs"):
+            params = tuple(inspect.signature(getattr(cls, hook)).parameters)
+            expected = ("self", "component", "t", "h") if hook == "_step" else ("self", "component")
+            if params != expected + inputs and params[len(expected):] != ("inputs",):
+                raise TypeError(f"{cls.__name__}.{hook} must take {expected[1:]} and then the inputs "
+                                f"{inputs} in table order, got {params[1:]}")
+        #: value slots (= value references): inputs [0, n_in), outputs [n_in, n_in + n_out),
+        #: parameters after them
+        cls._N_IN = n_in
+        cls._N_OUT_END = n_in + n_out
         cls._OUTPUT_NAMES = tuple(v.name for v in cls.VARIABLES if v.causality == OUTPUT)
         #: outputs converted to their declared type after a step (Integer, Boolean,
         #: String); Real outputs are stored as the component returns them (floats)
-        cls._CONVERTED_OUTPUTS = tuple((v.name, _CONVERT[v.type]) for v in cls.VARIABLES
+        cls._CONVERTED_OUTPUTS = tuple((vr, _CONVERT[v.type]) for vr, v in enumerate(cls.VARIABLES)
                                        if v.causality == OUTPUT and v.type != REAL)
         cls._PARAMETERS = tuple(v.name for v in cls.VARIABLES if v.causality == PARAMETER)
-        cls._REAL_PARAMETERS = tuple(v.name for v in cls.VARIABLES
+        cls._REAL_PARAMETERS = tuple((vr, v.name) for vr, v in enumerate(cls.VARIABLES)
                                      if v.causality == PARAMETER and v.type == REAL)
-        cls._REAL_INPUTS = tuple(v.name for v in cls.VARIABLES if v.causality == INPUT and v.type == REAL)
-        cls._real_inputs_of = _tuple_getter(cls._REAL_INPUTS)   # values dict -> tuple
+        cls._REAL_INPUTS = tuple((vr, v.name) for vr, v in enumerate(cls.VARIABLES)
+                                 if v.causality == INPUT and v.type == REAL)
+        #: the finiteness test sums all inputs when all are numbers (Booleans add 0 or 1)
+        cls._SUM_ALL_INPUTS = all(v.type != STRING for v in cls.VARIABLES[:n_in])
         cls._NAMES = tuple(v.name for v in cls.VARIABLES)
         for type_ in _TYPES:
             setattr(cls, f"get_{_METHOD[type_]}", _make_getter(cls, type_))
@@ -327,9 +346,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
         cls = type(self)
         self.modelName = cls.MODEL_IDENTIFIER
         self.description = cls.DESCRIPTION
-        d = self.__dict__
-        for v in cls.VARIABLES:
-            d[v.name] = _ZERO[v.type] if v.start is None else v.start
+        #: every variable value, indexed by value reference (table order)
+        self._v = [_ZERO[v.type] if v.start is None else v.start for v in cls.VARIABLES]
         for v in cls.VARIABLES:
             self.register_variable(_PYFMU_VAR[v.type](
                 v.name, start=v.start, causality=_PYFMU_CAUSALITY[v.causality],
@@ -348,14 +366,16 @@ class TableSlave(Fmi2Slave, abc.ABC):
         (name -> value). Raise ParameterError/ValueError for invalid values."""
 
     @abc.abstractmethod
-    def _initial_outputs(self, component):
+    def _initial_outputs(self, component, *inputs):
         """Outputs (an ``OUTPUT_TYPE``) right after initialisation, from the
-        parameters (already in ``component``) and the current inputs."""
+        parameters (already in ``component``) and the current inputs, passed
+        as arguments named like the inputs, in table order (checked when the
+        class is made)."""
 
     @abc.abstractmethod
-    def _step(self, component, t: float, h: float):
-        """Advance ``component`` over [t, t + h] with the current inputs and
-        return its outputs (an ``OUTPUT_TYPE``)."""
+    def _step(self, component, t: float, h: float, *inputs):
+        """Advance ``component`` over [t, t + h] with the current inputs (as
+        for :meth:`_initial_outputs`) and return its outputs (an ``OUTPUT_TYPE``)."""
 
     def _shared_state(self, component) -> tuple:
         """Objects of ``component`` that never change after construction and
@@ -388,25 +408,25 @@ class TableSlave(Fmi2Slave, abc.ABC):
         return False
 
     def _parameter_values(self) -> Dict[str, Any]:
-        d = self.__dict__
-        for name in self._REAL_PARAMETERS:
-            if not math.isfinite(d[name]):
-                raise ParameterError(name, d[name], "must be a finite number")
-        return {name: d[name] for name in self._PARAMETERS}
+        v = self._v
+        for vr, name in self._REAL_PARAMETERS:
+            if not math.isfinite(v[vr]):
+                raise ParameterError(name, v[vr], "must be a finite number")
+        return dict(zip(self._PARAMETERS, v[self._N_OUT_END:]))
 
     def _check_inputs(self) -> Optional[str]:
-        d = self.__dict__
-        for name in self._REAL_INPUTS:
-            v = d[name]
-            if not (v - v == 0.0):          # NaN or +-inf
-                return f"input {name}={v!r} is not finite"
+        v = self._v
+        for vr, name in self._REAL_INPUTS:
+            x = v[vr]
+            if not (x - x == 0.0):          # NaN or +-inf
+                return f"input {name}={x!r} is not finite"
         return None
 
     def _store_outputs(self, out) -> None:
-        d = self.__dict__
-        d.update(zip(self._OUTPUT_NAMES, out))
-        for name, conv in self._CONVERTED_OUTPUTS:
-            d[name] = conv(d[name])
+        v = self._v
+        v[self._N_IN:self._N_OUT_END] = out          # one C-level copy (same length: OUTPUT_TYPE)
+        for vr, conv in self._CONVERTED_OUTPUTS:
+            v[vr] = conv(v[vr])
 
     def _refresh_initial_outputs(self) -> None:
         """Outputs during instantiated/initialisation mode, computed on a
@@ -414,7 +434,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._init_dirty = False
         try:
             if self._check_inputs() is None:
-                self._store_outputs(self._initial_outputs(self._build(self._parameter_values())))
+                self._store_outputs(self._initial_outputs(self._build(self._parameter_values()),
+                                                          *self._v[:self._N_IN]))
         except Exception as exc:  # noqa: BLE001 - reported properly at exitInitializationMode
             msg = f"{self._label()}: outputs not computable yet: {exc}"
             if msg not in self._warned:
@@ -435,7 +456,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
             if problem:
                 raise FmuError(problem)
             component = self._build(self._parameter_values())
-            out = self._initial_outputs(component)
+            out = self._initial_outputs(component, *self._v[:self._N_IN])
         except Exception as exc:  # ParameterError, SeabedError, ValueError, ...
             self._fail(exc)
         self._component = component
@@ -452,13 +473,14 @@ class TableSlave(Fmi2Slave, abc.ABC):
         # one C-level sum instead of a test per input: the sum is finite when every
         # input is (a NaN or an infinity makes it NaN or infinite); only a sum that is
         # not (or a finite sum that overflowed) is looked at input by input
-        total = sum(self._real_inputs_of(self.__dict__))
-        if total - total != 0.0:
+        inputs = self._v[:self._N_IN]
+        total = sum(inputs) if self._SUM_ALL_INPUTS else 1.0
+        if total - total != 0.0 or not self._SUM_ALL_INPUTS:
             problem = self._check_inputs()
             if problem:
                 return self._refuse_step(problem)
         try:
-            self._store_outputs(self._step(self._component, current_time, step_size))
+            self._store_outputs(self._step(self._component, current_time, step_size, *inputs))
         except Exception as exc:  # noqa: BLE001 - any component error refuses the step
             return self._refuse_step(f"step at t={current_time!r} failed: {exc}")
         self._time = current_time + step_size
@@ -476,9 +498,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
         try:
             if not self.CAN_GET_AND_SET_FMU_STATE:
                 raise FmuError("fmi2GetFMUstate is not supported (canGetAndSetFMUstate=false)")
-            d = self.__dict__
             c = self._component
-            return {"model": self.MODEL_IDENTIFIER, "values": [d[n] for n in self._NAMES],
+            return {"model": self.MODEL_IDENTIFIER, "values": list(self._v),
                     "phase": self._phase, "time": self._time, "built": c is not None,
                     "component": None if c is None else self._component_state(c),
                     "owner": self}
@@ -494,9 +515,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
             values = state["values"]
             if state.get("model") != self.MODEL_IDENTIFIER or len(values) != len(self._NAMES):
                 raise FmuError(f"the FMU state belongs to {state.get('model')!r}, not to this FMU")
-            d = self.__dict__
-            for v, value in zip(self.VARIABLES, values):
-                d[v.name] = _CONVERT[v.type](value)
+            self._v = [_CONVERT[v.type](value) for v, value in zip(self.VARIABLES, values)]
             self._phase = int(state["phase"])
             self._time = float(state["time"])
             if state["built"]:
@@ -537,33 +556,38 @@ class TableSlave(Fmi2Slave, abc.ABC):
             return {"invalid": f"cannot deserialise FMU state ({exc})"}
 
 
-def _tuple_getter(names: Tuple[str, ...]):
-    """A C-level ``values dict -> tuple of the values of names`` (``operator.itemgetter``;
-    it returns a bare value for one name, hence the two small cases)."""
-    if not names:
-        return staticmethod(lambda d: ())
-    if len(names) == 1:
-        name = names[0]
-        return staticmethod(lambda d: (d[name],))
-    return staticmethod(operator.itemgetter(*names))
+def _slots(key: tuple):
+    """``slice`` for ascending consecutive value references (the common case: all
+    outputs or all inputs of one type), else the tuple itself."""
+    if key and key == tuple(range(key[0], key[0] + len(key))):
+        return slice(key[0], key[0] + len(key))
+    return key
 
 
 def _make_getter(cls: type, type_: str):
     """``get_<type>(vrs)`` for ``cls``: the runtime (``PySlaveInstance::GetReal`` and
     siblings) passes a new list of value references per call and reads the returned
     list item by item. A tuple of value references seen before maps to a prepared
-    ``itemgetter`` over the instance's values (a master asks for the same list every
-    tick); a new one is checked once against the table of this type."""
-    names = {vr: v.name for vr, v in enumerate(cls.VARIABLES) if v.type == type_}
+    ``operator.itemgetter`` over the value slots (a slice for consecutive ones: a
+    master asks for the same list every tick); a new one is checked once against
+    the table of this type."""
+    valid = frozenset(vr for vr, v in enumerate(cls.VARIABLES) if v.type == type_)
     cache: Dict[tuple, Callable] = {}
 
     def resolve(self, key: tuple):
-        bad = [vr for vr in key if vr not in names]
+        bad = [vr for vr in key if vr not in valid]
         if bad:
             self._fail(FmuError(f"value reference(s) {bad} are not {type_} variables"))
         if len(cache) >= _CACHE_SIZE:
             cache.clear()
-        fetch = cache[key] = _tuple_getter(tuple(names[vr] for vr in key)).__func__
+        slots = _slots(key)
+        if isinstance(slots, slice):
+            fetch = operator.itemgetter(slots)               # v[a:b], already a list
+        elif not slots:
+            fetch = operator.itemgetter(slice(0, 0))
+        else:
+            fetch = operator.itemgetter(*slots)              # two or more: a tuple
+        cache[key] = fetch
         return fetch
 
     def get(self, vrs):
@@ -574,7 +598,7 @@ def _make_getter(cls: type, type_: str):
             fetch = cache[key]
         except KeyError:
             fetch = resolve(self, key)
-        return list(fetch(self.__dict__))
+        return list(fetch(self._v))
 
     get.__name__ = get.__qualname__ = f"get_{_METHOD[type_]}"
     get.__doc__ = f"fmi2Get{type_}: the values of ``vrs`` (a list)."
@@ -588,37 +612,44 @@ def _make_setter(cls: type, type_: str):
     (``PyFloat``, ``PyLong``, ``PyBool``, ``str``), stored as they come; on a bad
     value reference nothing is set."""
     settable = {vr: v for vr, v in enumerate(cls.VARIABLES) if v.type == type_ and v.causality != OUTPUT}
-    init_names = {vr: v.name for vr, v in settable.items()}
-    step_names = {vr: v.name for vr, v in settable.items() if v.causality == INPUT}
-    init_cache: Dict[tuple, tuple] = {}
-    step_cache: Dict[tuple, tuple] = {}
+    init_ok = frozenset(settable)
+    step_ok = frozenset(vr for vr, v in settable.items() if v.causality == INPUT)
+    init_cache: Dict[tuple, Any] = {}
+    step_cache: Dict[tuple, Any] = {}
 
-    def resolve(self, key: tuple, names: Dict[int, str], cache: Dict[tuple, tuple]) -> tuple:
+    def resolve(self, key: tuple, ok: frozenset, cache: Dict[tuple, Any]):
         for vr in key:
-            if vr not in names:
+            if vr not in ok:
                 if vr in settable:
                     self._fail(FmuError(f"parameter {settable[vr].name} has variability fixed and cannot "
                                         "be set after fmi2ExitInitializationMode"))
                 self._fail(FmuError(f"value reference {vr} is not a settable {type_} (input or parameter)"))
         if len(cache) >= _CACHE_SIZE:
             cache.clear()
-        out = cache[key] = tuple(names[vr] for vr in key)
+        out = cache[key] = _slots(key)
         return out
 
     def set_(self, vrs, values) -> None:
         key = tuple(vrs)
         if self._phase < _STEPPING:
             try:
-                targets = init_cache[key]
+                slots = init_cache[key]
             except KeyError:
-                targets = resolve(self, key, init_names, init_cache)
+                slots = resolve(self, key, init_ok, init_cache)
             self._init_dirty = True
         else:
             try:
-                targets = step_cache[key]
+                slots = step_cache[key]
             except KeyError:
-                targets = resolve(self, key, step_names, step_cache)
-        self.__dict__.update(zip(targets, values))
+                slots = resolve(self, key, step_ok, step_cache)
+        if len(values) != len(key):
+            self._fail(FmuError(f"{len(key)} value references but {len(values)} values"))
+        v = self._v
+        if slots.__class__ is slice:
+            v[slots] = values                      # one C-level copy, same length
+        else:
+            for vr, value in zip(slots, values):
+                v[vr] = value
 
     set_.__name__ = set_.__qualname__ = f"set_{_METHOD[type_]}"
     set_.__doc__ = f"fmi2Set{type_}: store ``values`` under ``vrs``."

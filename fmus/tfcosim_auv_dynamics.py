@@ -61,11 +61,11 @@ class AuvDynamics(TableSlave):
         return vehicle.AuvDynamics(dataclass_from(vehicle.VehicleParams, p),
                                    dataclass_from(vehicle.VehicleInitial, p))
 
-    def _initial_outputs(self, component):
+    def _initial_outputs(self, component, delta_s, delta_r, tau_u):
         return component.outputs()
 
-    def _step(self, component, t, h):
-        return component.step(h, self.delta_s, self.delta_r, self.tau_u)
+    def _step(self, component, t, h, delta_s, delta_r, tau_u):
+        return component.step(h, delta_s, delta_r, tau_u)
 
     def _component_state(self, component):
         return list(component.state)

@@ -82,13 +82,11 @@ class BacksteppingController(TableSlave):
         return controller.BacksteppingController(dataclass_from(controller.ControllerParams, p),
                                                  dataclass_from(vehicle.VehicleParams, p))
 
-    def _initial_outputs(self, component):
-        return component.update(self.z_d, self.z, self.theta, self.q, self.u, self.w,
-                                self.x, self.y, self.psi, self.r, z_d_rate=self.z_d_rate, dt=0.0)
+    def _initial_outputs(self, component, z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate):
+        return component.update(z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate=z_d_rate, dt=0.0)
 
-    def _step(self, component, t, h):
-        return component.update(self.z_d, self.z, self.theta, self.q, self.u, self.w,
-                                self.x, self.y, self.psi, self.r, z_d_rate=self.z_d_rate, dt=h)
+    def _step(self, component, t, h, z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate):
+        return component.update(z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate=z_d_rate, dt=h)
 
     def _shared_state(self, component):
         return (component.params, component.vehicle)

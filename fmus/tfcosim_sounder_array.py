@@ -89,11 +89,11 @@ class SounderArray(TableSlave):
     def _build(self, p):
         return sounders.SounderArray(dataclass_from(sounders.SounderParams, p), self._seabed(p["terrain"]))
 
-    def _initial_outputs(self, component):
-        return component.measure(self.x, self.y, self.z, self.theta, self.psi)
+    def _initial_outputs(self, component, x, y, z, theta, psi):
+        return component.measure(x, y, z, theta, psi)
 
-    def _step(self, component, t, h):
-        return component.measure(self.x, self.y, self.z, self.theta, self.psi)
+    def _step(self, component, t, h, x, y, z, theta, psi):
+        return component.measure(x, y, z, theta, psi)
 
     def _shared_state(self, component):
         return (component.params, component.seabed)   # immutable; a grid seabed can be large

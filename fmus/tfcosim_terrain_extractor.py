@@ -96,13 +96,11 @@ class TerrainExtractor(TableSlave):
     def _build(self, p):
         return extractor.TerrainExtractor(dataclass_from(extractor.ExtractorParams, p))
 
-    def _initial_outputs(self, component):
-        return component.update(self.d1, self.d2, self.d3, self.valid1, self.valid2, self.valid3,
-                                self.z, self.theta, self.u, dt=0.0, x=self.x, y=self.y, psi=self.psi)
+    def _initial_outputs(self, component, d1, d2, d3, valid1, valid2, valid3, z, theta, u, x, y, psi):
+        return component.update(d1, d2, d3, valid1, valid2, valid3, z, theta, u, dt=0.0, x=x, y=y, psi=psi)
 
-    def _step(self, component, t, h):
-        return component.update(self.d1, self.d2, self.d3, self.valid1, self.valid2, self.valid3,
-                                self.z, self.theta, self.u, dt=h, x=self.x, y=self.y, psi=self.psi)
+    def _step(self, component, t, h, d1, d2, d3, valid1, valid2, valid3, z, theta, u, x, y, psi):
+        return component.update(d1, d2, d3, valid1, valid2, valid3, z, theta, u, dt=h, x=x, y=y, psi=psi)
 
     def _shared_state(self, component):
         return (component.params,)
