@@ -273,8 +273,12 @@ class TableSlave(Fmi2Slave, abc.ABC):
     :meth:`_component_state` / :meth:`_restore_component_state` and sets
     ``CAN_SERIALIZE_FMU_STATE``.
 
-    Variable values live in plain instance attributes named like the
-    variables. Outputs are copied from the component after initialisation and
+    Variable values live in one list, ``self._v``, indexed by value reference
+    (inputs, then outputs, then parameters). ``get_real``/``set_real``/... handle
+    all the value references of one call through a table prepared the first
+    time that list of references is seen (a slice for consecutive ones);
+    ``_step`` and ``_initial_outputs`` receive the inputs as arguments named
+    like them. Outputs are copied from the component after initialisation and
     after every step. Before ``exitInitializationMode`` an output read
     returns the value computed from the current parameters and inputs on a
     throw-away component (so an importer that exchanges values during
