@@ -26,10 +26,15 @@ import time
 from pathlib import Path
 from typing import Dict, Optional
 
+from tfcosim.scenarios import SCENARIOS
+from tfcosim.schedule import BASE_STEP
+
 __all__ = ["MOCKS", "build_mocks", "run_micro", "run_components", "COMPONENT_CALLS"]
 
 MOCKS = Path(__file__).resolve().parent.parent / "tests" / "tfcosim" / "mocks"
-BASE = 0.02
+BASE = BASE_STEP
+#: the Table 3 mission's fixed stop time (s)
+TABLE3_FULL_STOP_S = SCENARIOS["table3"].full_stop_s
 
 
 def build_mocks(dest: Path) -> Dict[str, Path]:
@@ -287,7 +292,7 @@ def _record(params, stop: float):
     run (the schedule of ``tfcosim.reference``): component -> (list of
     positional tuples, list of keyword dicts, list of outputs)."""
     from tfcosim.reference import COMPONENTS, DEFAULT_RATIOS, build_system
-    base = 0.02
+    base = BASE
     n_steps = int(round(stop / base))
     rv, rs, re_, rc = (DEFAULT_RATIOS[c] for c in COMPONENTS)
     veh, snd, ext, ctl, _ = build_system(params)
@@ -340,7 +345,7 @@ def _replay_us(make, method: str, args, kws, outs, repeats: int) -> Dict[str, fl
     return {"us_per_call": best / len(args) * 1e6, "calls": len(args)}
 
 
-def run_components(params=None, stop: float = 566.0, repeats: int = 5, tiny: bool = False) -> Dict:
+def run_components(params=None, stop: float = TABLE3_FULL_STOP_S, repeats: int = 5, tiny: bool = False) -> Dict:
     """µs per call of each physics component on the mission's inputs.
 
     ``params``: per-component parameter mappings as

@@ -28,13 +28,16 @@ from typing import Dict, List, Optional
 
 from tfcosim.schedule import BASE_STEP
 
+from tfcosim import scenarios
+
 from .checks import plausibility as _plausibility, verify as _verify
 from .report import format_report
 
 __all__ = ["add_arguments", "main", "run_benchmark", "format_report", "TABLE3_STOP", "TINY_STOP", "TARGETS",
            "HELP"]
 
-TABLE3_STOP = 566.0
+#: the Table 3 mission's fixed stop time of a run that must do the whole mission's work
+TABLE3_STOP = scenarios.SCENARIOS["table3"].full_stop_s
 TINY_STOP = 4.0
 #: s simulated in the untimed warm-up run of each engine (loads and initialises everything once)
 WARMUP_STOP = 20.0

@@ -36,7 +36,7 @@ a second invocation with the same ``--out`` skips every run that has a row
 (``--retry-failed`` reruns the failed ones) and refuses a folder whose rows
 come from a different plan. At the end all rows are collected into
 ``OUT/montecarlo.csv`` (one row per run), ``OUT/summary.json``,
-``OUT/montecarlo.md`` and the plots (:mod:`tfcosim.mcplots`).
+``OUT/montecarlo.md`` and the plots (:mod:`tfcosim.plots.montecarlo`).
 """
 from __future__ import annotations
 
@@ -50,6 +50,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from . import scenarios
 from .results import atomic_write, write_json
 from .tables import StudyError, command_line, markdown_table, write_table
 
@@ -62,14 +63,15 @@ __all__ = ["MC_RANGES", "START", "GOAL", "START_ALTITUDE_M", "plan", "run_one", 
 #: Dropout: 0-10 % of pings per beam without a return (soft sediment,
 #: aeration, steep incidence).
 MC_RANGES = {"speed_mps": (1.0, 3.0), "noise_std_m": (0.0, 0.25), "dropout_prob": (0.0, 0.10)}
-START = (-400.0, -400.0)
-GOAL = (400.0, 400.0)
-START_ALTITUDE_M = 40.0
+#: the Table 3 mission's geometry (:mod:`tfcosim.scenarios`) over each random seabed
+START = scenarios.SCENARIOS["table3"].start_xy_m
+GOAL = scenarios.SCENARIOS["table3"].goal_xy_m
+START_ALTITUDE_M = scenarios.START_ALTITUDE_M
 #: --fast: start at h_d and simulate this long (s).
 FAST_STOP_TIME = 60.0
 FAST_START_ALTITUDE_M = 10.0
 #: desired altitude of every run (m): the mission's h_d, not varied
-H_D_M = 10.0
+H_D_M = scenarios.SCENARIOS["table3"].h_d_m
 #: system name -> (run id prefix, extractor mode)
 SYSTEMS = {"three-sounder": ("ts", 0), "altimeter": ("alt", 1)}
 _INT31 = 2 ** 31 - 1
@@ -110,7 +112,7 @@ RUN_COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "controller.delta_s", "ext
 #: the trace columns of ``trace_dt`` (plus ``time`` and ``altitude_true``)
 TRACE_COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "controller.delta_s", "extractor.bottom_lock")
 #: default stop time = margin x straight-line distance / speed (the run ends at the goal)
-STOP_TIME_MARGIN = 1.10
+STOP_TIME_MARGIN = scenarios.STOP_TIME_MARGIN
 
 
 def mission_parameters(spec: Mapping[str, object], seabed) -> Dict[Tuple[str, str], object]:
@@ -451,7 +453,7 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
     summ["failures"] = [{"run_id": r["run_id"], "reason": r.get("reason", "")} for r in failed]
     figs = []
     if any(r.get("status") == "ok" for r in table):
-        from .mcplots import plot_montecarlo
+        from .plots.montecarlo import plot_montecarlo
         figs = plot_montecarlo(out, by_sys, MC_RANGES["speed_mps"], H_D_M)
     summ["figures"] = [p.name for p in figs]
     summ.update(extra or {})

@@ -21,6 +21,7 @@ from components.sounders import SounderArray, SounderParams, SounderReading
 from components.vehicle import AuvDynamics, VehicleInitial, VehicleOutputs, VehicleParams
 
 from .errors import RunOutcome
+from .scenarios import SCENARIOS
 from .schedule import BASE_STEP, Schedule, ScheduleError
 
 __all__ = ["COMPONENTS", "OUTPUTS", "BASE_STEP", "DEFAULT_RATIOS", "System", "build_system",
@@ -144,7 +145,7 @@ def reference_schedule(ratios: Mapping[str, int] | None = None, base_step: float
     return Schedule.build({c: r[c] * base_step for c in COMPONENTS}, base_step=base_step)
 
 
-def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop_time: float = 566.0,
+def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop_time: float = SCENARIOS["table3"].full_stop_s,
                   ratios: Mapping[str, int] | None = None, base_step: float = BASE_STEP,
                   schedule: Schedule | None = None):
     """Run the closed loop in-process on ``schedule`` (default: the

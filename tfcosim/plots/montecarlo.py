@@ -10,15 +10,14 @@ from typing import List, Mapping, Sequence, Tuple
 
 import numpy as np
 
+from .common import new_figure
+
 __all__ = ["plot_montecarlo"]
 
 
 def _figure(*grid, figsize):
     """A figure on the Agg canvas and its axes (``grid``: rows, columns)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=figsize)
     return fig, (fig.subplots(*grid) if grid else fig.subplots())
 
 
