@@ -26,8 +26,8 @@ from typing import List, Tuple
 
 from ..master import RunOutcome
 
-from .base import ECOS_RULE, TYPES, Engine, EngineError, engine_available, interrupt_reason, open_sink, own_cdll
-from .plan import make_plan, same_as_package, start_check, validate_stop
+from .base import ECOS_RULE, TYPES, Engine, EngineError, interrupt_reason, own_cdll
+from .plan import make_plan, prepare_external, same_as_package
 from .recorder import OUTPUT_OFFSET, RateCheck, Recorder, finish
 
 __all__ = ["EcosEngine", "ecos_system", "run_ecos", "ssv_set_names"]
@@ -83,20 +83,11 @@ def run_ecos(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
     Ecos loads (libcosim 0.11 does not); they must have the same variable
     names."""
     start_time = 0.0
-    reason = engine_available("ecos")
-    if reason:
-        raise EngineError(reason)
+    plan, n_ticks, failed = prepare_external("ecos", desc, overrides, steps, stop, sink, preflight, start_time)
+    if failed is not None:
+        return failed
     from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
     from ecospy.lib import dll
-
-    plan = make_plan(desc, overrides, steps)
-    n_ticks = validate_stop(stop if stop is not None else desc.stop_time, plan.base_step, start_time)
-    if sink is not None:
-        open_sink(sink, plan.columns)
-    if preflight:
-        failed = start_check(plan, "ecos")
-        if failed is not None:
-            return failed
     if system not in ("auto", "ssp", "structure"):
         raise EngineError(f"ecos: unknown system form {system!r} (auto, ssp, structure)")
     kind, why = _ecos_choice(desc, plan, overrides, steps)

@@ -31,9 +31,8 @@ from ..master import RunOutcome
 
 import numpy as np
 
-from .base import (LIBCOSIM_RULE, TYPES, Engine, EngineError, engine_available, interrupt_reason, open_sink,
-                   own_cdll)
-from .plan import make_plan, same_as_package, start_check, validate_stop
+from .base import LIBCOSIM_RULE, TYPES, Engine, EngineError, interrupt_reason, own_cdll
+from .plan import make_plan, prepare_external, same_as_package
 from .recorder import OUTPUT_OFFSET, RateCheck, Recorder, finish
 
 __all__ = ["LibcosimEngine", "libcosim_system", "write_libcosim_config", "run_libcosim"]
@@ -94,21 +93,12 @@ def run_libcosim(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
     written to ``out_dir/engine.json``).
     """
     start_time = 0.0
-    reason = engine_available("libcosim")
-    if reason:
-        raise EngineError(reason)
+    plan, n_ticks, failed = prepare_external("libcosim", desc, overrides, steps, stop, sink, preflight, start_time)
+    if failed is not None:
+        return failed
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
-
-    plan = make_plan(desc, overrides, steps)
-    n_ticks = validate_stop(stop if stop is not None else desc.stop_time, plan.base_step, start_time)
-    if sink is not None:
-        open_sink(sink, plan.columns)
-    if preflight:
-        failed = start_check(plan, "libcosim")
-        if failed is not None:
-            return failed
     if system not in ("auto", "ssp", "osp"):
         raise EngineError(f"libcosim: unknown system form {system!r} (auto, ssp, osp)")
     why = None

@@ -13,9 +13,9 @@ import numpy as np
 
 from ..master import Master, MasterError, RunOutcome
 from ..schedule import Schedule
-from .base import TYPES
+from .base import TYPES, EngineError, engine_available, open_sink
 
-__all__ = ["Plan", "make_plan", "effective_description", "same_as_package", "start_check", "validate_stop"]
+__all__ = ["Plan", "prepare_external", "make_plan", "effective_description", "same_as_package", "start_check", "validate_stop"]
 
 
 # --------------------------------------------------------------------------
@@ -113,3 +113,21 @@ def start_check(plan: Plan, engine: str) -> Optional[RunOutcome]:
 def validate_stop(stop, base_step, start=0.0) -> int:
     """Base steps from ``start`` to ``stop`` (the schedule's rule and messages)."""
     return Schedule(base_step, {}).ticks(stop, start)
+
+
+def prepare_external(engine: str, desc, overrides, steps, stop, sink, preflight: bool,
+                     start_time: float = 0.0) -> Tuple[Plan, int, Optional[RunOutcome]]:
+    """What every external engine does before it loads anything: check that
+    ``engine`` can run here (:class:`EngineError` otherwise), resolve the
+    plan, validate the stop time, open the sink's file, and with
+    ``preflight`` start the system in our master first (a bad parameter then
+    fails cleanly instead of aborting the process). Returns the plan, the
+    number of base steps and, when the preflight failed, its outcome."""
+    reason = engine_available(engine)
+    if reason:
+        raise EngineError(reason)
+    plan = make_plan(desc, overrides, steps)
+    n_ticks = validate_stop(stop if stop is not None else desc.stop_time, plan.base_step, start_time)
+    if sink is not None:
+        open_sink(sink, plan.columns)
+    return plan, n_ticks, (start_check(plan, engine) if preflight else None)
