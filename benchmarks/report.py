@@ -11,45 +11,46 @@ __all__ = ["format_report"]
 def _format_extra(res: Dict) -> List[str]:
     """The component, results.csv and whole-process sections of the report."""
     L: List[str] = []
-    c = res.get("components")
+    c = _section(L, res, "components", "components")
     if c:
-        L.append("")
-        if "unavailable" in c:
-            L.append(f"components: unavailable: {c['unavailable']}")
-        else:
-            L.append(f"physics components on the mission's inputs ({c.get('stop_time_s', 0):g} s simulated), "
-                     "µs per call:")
-            for key, row in c["rows"].items():
-                L.append(f"  {key:<34} {row['us_per_call']:8.2f} µs x {row.get('calls', 0):>6} calls"
-                         + (f" = {row['us_per_simulated_s'] / 1e3:.2f} ms per simulated s"
-                            if row.get("us_per_simulated_s") is not None else ""))
-    w = res.get("csv")
+        L.append(f"physics components on the mission's inputs ({c.get('stop_time_s', 0):g} s simulated), "
+                 "µs per call:")
+        for key, row in c["rows"].items():
+            L.append(f"  {key:<34} {row['us_per_call']:8.2f} µs x {row.get('calls', 0):>6} calls"
+                     + (f" = {row['us_per_simulated_s'] / 1e3:.2f} ms per simulated s"
+                        if row.get("us_per_simulated_s") is not None else ""))
+    w = _section(L, res, "csv", "results.csv")
     if w:
-        L.append("")
-        if "unavailable" in w:
-            L.append(f"results.csv: unavailable: {w['unavailable']}")
-        else:
-            L.append(f"results.csv: {w['rows']} rows x {w['columns']} columns ({w['bytes'] / 1e6:.1f} MB) written "
-                     f"in {w['median_s']:.3f} s median ({w['us_per_row']:.1f} µs per row)")
-    p = res.get("process")
+        L.append(f"results.csv: {w['rows']} rows x {w['columns']} columns ({w['bytes'] / 1e6:.1f} MB) written "
+                 f"in {w['median_s']:.3f} s median ({w['us_per_row']:.1f} µs per row)")
+    p = _section(L, res, "process", "whole processes")
     if p:
-        L.append("")
-        if "unavailable" in p:
-            L.append(f"whole processes: unavailable: {p['unavailable']}")
-        else:
-            L.append(f"whole processes, {p['stop_time_s']:g} s simulated, {p['runs']} run(s) each, round robin:")
-            for key, r in p["rows"].items():
-                if r.get("median_s") is None:
-                    why = r.get("unavailable") or r.get("failed") or r.get("verification") or "no run"
-                    L.append(f"  {key:<14} -: {why}")
-                else:
-                    L.append(f"  {key:<14} min {r['min_s']:7.3f} s  median {r['median_s']:7.3f} s")
-            L.append("  ratios (medians): libcosim-bare / ours "
-                     f"{_f(p.get('libcosim_bare_over_ours'), '{:.2f}')}, ecos-bare / ours "
-                     f"{_f(p.get('ecos_bare_over_ours'), '{:.2f}')}, with plots / without "
-                     f"{_f(p.get('plots_ratio'), '{:.2f}')}; import of tfcosim run "
-                     f"{_f(p.get('import_time_s'))} s")
+        L.append(f"whole processes, {p['stop_time_s']:g} s simulated, {p['runs']} run(s) each, round robin:")
+        for key, r in p["rows"].items():
+            if r.get("median_s") is None:
+                why = r.get("unavailable") or r.get("failed") or r.get("verification") or "no run"
+                L.append(f"  {key:<14} -: {why}")
+            else:
+                L.append(f"  {key:<14} min {r['min_s']:7.3f} s  median {r['median_s']:7.3f} s")
+        L.append("  ratios (medians): libcosim-bare / ours "
+                 f"{_f(p.get('libcosim_bare_over_ours'), '{:.2f}')}, ecos-bare / ours "
+                 f"{_f(p.get('ecos_bare_over_ours'), '{:.2f}')}, with plots / without "
+                 f"{_f(p.get('plots_ratio'), '{:.2f}')}; import of tfcosim run "
+                 f"{_f(p.get('import_time_s'))} s")
     return L
+
+
+def _section(L: List[str], res: Dict, key: str, label: str):
+    """The section ``res[key]`` of the report, after a blank line; None when
+    it is absent, or unavailable (that line is written instead)."""
+    sec = res.get(key)
+    if not sec:
+        return None
+    L.append("")
+    if "unavailable" in sec:
+        L.append(f"{label}: unavailable: {sec['unavailable']}")
+        return None
+    return sec
 
 
 def _f(v, fmt="{:.3f}"):
@@ -93,60 +94,48 @@ def format_report(res: Dict) -> str:
             L.append(f"  {r['key']}: multirate probe: sounders.d2 changed at steps "
                      f"{probe['sounders.d2_changed_at_steps_1_to_30']} of 1..30 -> "
                      f"{'decimated (2 Hz)' if probe['multirate'] else 'NOT decimated'}")
-    mc = res.get("micro")
+    mc = _section(L, res, "micro", "micro-benchmark")
     if mc:
-        L.append("")
-        if "unavailable" in mc:
-            L.append(f"micro-benchmark: unavailable: {mc['unavailable']}")
-        else:
-            L.append("micro-benchmark, 2 trivial pythonfmu FMUs at 50 Hz (µs per tick, slope of two run lengths):")
-            for k, v in mc["per_tick"].items():
-                L.append(f"  {k:<14} " + (f"{v['us_per_tick']:.1f} µs/tick" if "us_per_tick" in v
-                                          else f"unavailable: {v['unavailable']}"))
-            raw = mc["raw_calls_us"]
-            L.append("  raw calls (µs): " + ", ".join(f"{k} {v:.2f}" for k, v in raw.items() if k != "calls_per_sample"))
-            sp = mc.get("fmpy_master_split_us_per_tick")
-            if sp:
-                L.append(f"  fmpy-master tick: {sp['fmi_calls_as_raw_ctypes']:.1f} µs in 7 FMI calls "
-                         f"(ctypes {sp['of_which_ctypes_ffi']:.1f}, pythonfmu + FMU body "
-                         f"{sp['of_which_pythonfmu_and_fmu_body']:.1f}), master Python {sp['master_python']:.1f} µs")
-    b = res.get("batch")
+        L.append("micro-benchmark, 2 trivial pythonfmu FMUs at 50 Hz (µs per tick, slope of two run lengths):")
+        for k, v in mc["per_tick"].items():
+            L.append(f"  {k:<14} " + (f"{v['us_per_tick']:.1f} µs/tick" if "us_per_tick" in v
+                                      else f"unavailable: {v['unavailable']}"))
+        raw = mc["raw_calls_us"]
+        L.append("  raw calls (µs): " + ", ".join(f"{k} {v:.2f}" for k, v in raw.items() if k != "calls_per_sample"))
+        sp = mc.get("fmpy_master_split_us_per_tick")
+        if sp:
+            L.append(f"  fmpy-master tick: {sp['fmi_calls_as_raw_ctypes']:.1f} µs in 7 FMI calls "
+                     f"(ctypes {sp['of_which_ctypes_ffi']:.1f}, pythonfmu + FMU body "
+                     f"{sp['of_which_pythonfmu_and_fmu_body']:.1f}), master Python {sp['master_python']:.1f} µs")
+    b = _section(L, res, "batch", "batch")
     if b:
-        L.append("")
-        if "unavailable" in b:
-            L.append(f"batch: unavailable: {b['unavailable']}")
+        L.append(f"batch: Master() {b['construct_master']['median_s'] * 1e3:.1f} ms, fresh set-up "
+                 f"{b['setup_fresh']['median_s'] * 1e3:.1f} ms"
+                 + (f" ({b['setup_fresh_fraction_of_mission'] * 100:.1f} % of a mission)"
+                    if "setup_fresh_fraction_of_mission" in b else ""))
+        if b.get("keep_instances_available"):
+            ident = b["reuse_reproduces_fresh_run"]["identical"]
+            L.append(f"       keep_instances set-up {b['setup_reuse']['median_s'] * 1e3:.1f} ms, saves "
+                     f"{b['saving_per_run_s'] * 1e3:.1f} ms per run; reused run identical to fresh: {ident}; "
+                     f"{b['batch']['missions']} x {b['batch']['mission_s']:g} s missions: "
+                     f"{b['batch']['fresh_total_s']:.3f} s fresh vs {b['batch']['reuse_total_s']:.3f} s reused "
+                     f"({b['batch']['saving_fraction'] * 100:.0f} % saved)")
         else:
-            L.append(f"batch: Master() {b['construct_master']['median_s'] * 1e3:.1f} ms, fresh set-up "
-                     f"{b['setup_fresh']['median_s'] * 1e3:.1f} ms"
-                     + (f" ({b['setup_fresh_fraction_of_mission'] * 100:.1f} % of a mission)"
-                        if "setup_fresh_fraction_of_mission" in b else ""))
-            if b.get("keep_instances_available"):
-                ident = b["reuse_reproduces_fresh_run"]["identical"]
-                L.append(f"       keep_instances set-up {b['setup_reuse']['median_s'] * 1e3:.1f} ms, saves "
-                         f"{b['saving_per_run_s'] * 1e3:.1f} ms per run; reused run identical to fresh: {ident}; "
-                         f"{b['batch']['missions']} x {b['batch']['mission_s']:g} s missions: "
-                         f"{b['batch']['fresh_total_s']:.3f} s fresh vs {b['batch']['reuse_total_s']:.3f} s reused "
-                         f"({b['batch']['saving_fraction'] * 100:.0f} % saved)")
-            else:
-                L.append(f"       {b.get('note', '')}")
-    p = res.get("profile")
+            L.append(f"       {b.get('note', '')}")
+    p = _section(L, res, "profile", "profile")
     if p:
-        L.append("")
-        if "unavailable" in p:
-            L.append(f"profile: unavailable: {p['unavailable']}")
-        else:
-            fr = p["bins_fraction"]
-            L.append(f"profile of fmpy-master ({p['profiled_total_s']:.2f} s under cProfile): "
-                     + ", ".join(f"{k} {v * 100:.0f} %" for k, v in fr.items()))
-            if "estimated_transition_s" in p:
-                L.append(f"  {p['fmi_calls_total']} FMI calls into Python x trivial-FMU call cost = "
-                         f"{p['estimated_transition_s']:.3f} s of pure transition (unprofiled)")
-            if "unprofiled_split_s" in p:
-                u = p["unprofiled_split_s"]
-                L.append(f"  unprofiled: reference loop {u['reference_loop_(a)']:.3f} s, FMI + master on top "
-                         f"{u['fmi_and_master_(b)-(a)']:.3f} s")
-            for row in p["top_by_tottime"][:8]:
-                L.append(f"  {row['tottime_s']:7.3f} s {row['ncalls']:>8}  [{row['bin']}] {row['function']}")
+        fr = p["bins_fraction"]
+        L.append(f"profile of fmpy-master ({p['profiled_total_s']:.2f} s under cProfile): "
+                 + ", ".join(f"{k} {v * 100:.0f} %" for k, v in fr.items()))
+        if "estimated_transition_s" in p:
+            L.append(f"  {p['fmi_calls_total']} FMI calls into Python x trivial-FMU call cost = "
+                     f"{p['estimated_transition_s']:.3f} s of pure transition (unprofiled)")
+        if "unprofiled_split_s" in p:
+            u = p["unprofiled_split_s"]
+            L.append(f"  unprofiled: reference loop {u['reference_loop_(a)']:.3f} s, FMI + master on top "
+                     f"{u['fmi_and_master_(b)-(a)']:.3f} s")
+        for row in p["top_by_tottime"][:8]:
+            L.append(f"  {row['tottime_s']:7.3f} s {row['ncalls']:>8}  [{row['bin']}] {row['function']}")
     L += _format_extra(res)
     t = res.get("targets")
     if t:
