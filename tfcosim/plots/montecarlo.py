@@ -31,7 +31,7 @@ def plot_montecarlo(out: Path, by_sys: Mapping[str, Sequence[Mapping[str, object
 
     ``by_sys``: system name -> its rows (with ``success``: goal reached, no contact).
     """
-    from .evaluate import HULL_RADIUS_M
+    from ..evaluate import HULL_RADIUS_M
     colors = {"three-sounder": "tab:green", "altimeter": "tab:red"}
     paths = []
 
