@@ -20,7 +20,7 @@ from components.seabed import load_seabed
 from components.sounders import SounderArray, SounderParams, SounderReading
 from components.vehicle import AuvDynamics, VehicleInitial, VehicleOutputs, VehicleParams
 
-from .errors import RunOutcome
+from .observers import CHUNK
 from .scenarios import SCENARIOS
 from .schedule import BASE_STEP, Schedule, ScheduleError
 
@@ -145,6 +145,31 @@ def reference_schedule(ratios: Mapping[str, int] | None = None, base_step: float
     return Schedule.build({c: r[c] * base_step for c in COMPONENTS}, base_step=base_step)
 
 
+def reference_blocks(sysm: System, schedule: Schedule, n_steps: int, chunk: int = CHUNK):
+    """The loop itself: rows 0 .. ``n_steps`` of the :func:`columns` (row k =
+    the outputs at t_k, row 0 the initial exchange), yielded ``chunk`` rows at
+    a time in one reused buffer (copy what you keep). Bounded memory; a
+    consumer that stops iterating stops the simulation there."""
+    loop = _Loop(sysm)
+    step = InProcessGaussSeidel(loop, schedule).step
+    buf = np.empty((chunk, len(columns())))
+    nv, ns, ne = len(OUTPUTS["vehicle"]), len(OUTPUTS["sounders"]), len(OUTPUTS["extractor"])
+    sv, ss, se, sc = slice(0, nv), slice(nv, nv + ns), slice(nv + ns, nv + ns + ne), slice(nv + ns + ne, None)
+    k = 0
+    while k <= n_steps:
+        m = min(chunk, n_steps + 1 - k)
+        for i in range(m):
+            if k + i:
+                step(k + i - 1)
+            row = buf[i]
+            row[sv] = loop.yv
+            row[ss] = loop.ys
+            row[se] = loop.ye
+            row[sc] = loop.yc
+        yield buf[:m]
+        k += m
+
+
 def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop_time: float = SCENARIOS["table3"].full_stop_s,
                   ratios: Mapping[str, int] | None = None, base_step: float = BASE_STEP,
                   schedule: Schedule | None = None):
@@ -161,20 +186,9 @@ def run_reference(params: Mapping[str, Mapping[str, object]] | None = None, stop
     schedule = (schedule or reference_schedule(ratios, base_step)).reordered(COMPONENTS)
     n_steps = schedule.ticks(stop_time)
     sysm = build_system(params)
-    loop = _Loop(sysm)
-    step = InProcessGaussSeidel(loop, schedule).step
     cols = columns()
-    out = np.empty((n_steps + 1, len(cols)))
-    nv, ns, ne = len(OUTPUTS["vehicle"]), len(OUTPUTS["sounders"]), len(OUTPUTS["extractor"])
-    sv, ss, se, sc = slice(0, nv), slice(nv, nv + ns), slice(nv + ns, nv + ns + ne), slice(nv + ns + ne, None)
-    for k in range(n_steps + 1):
-        if k:
-            step(k - 1)
-        row = out[k]
-        row[sv] = loop.yv
-        row[ss] = loop.ys
-        row[se] = loop.ye
-        row[sc] = loop.yc
+    out = np.concatenate([block.copy() for block in reference_blocks(sysm, schedule, n_steps)]) \
+        if n_steps >= 0 else np.empty((0, len(cols)))
     time = schedule.time(np.arange(n_steps + 1))
     data = {c: out[:, i] for i, c in enumerate(cols)}
     data["altitude_true"] = sysm.seabed.depth_array(data["vehicle.x"], data["vehicle.y"]) - data["vehicle.z"]
@@ -205,17 +219,14 @@ def params_from_description(desc, overrides=None) -> Dict[str, Dict[str, object]
     return out
 
 
-def run_reference_outcome(desc, overrides, steps, stop_time, coupling="gauss-seidel"):
-    """The reference loop as a :class:`tfcosim.errors.RunOutcome` (same
-    columns as the FMU master) for ``tfcosim run --engine reference``."""
-    import time as _t
+def prepare_reference(desc, overrides, steps, coupling="gauss-seidel"):
+    """The system and schedule of ``tfcosim run --engine reference``: the
+    components built from the SSP's bindings and ``overrides``, on the
+    schedule the FMU master would use (its validation and base step; the
+    FMUs' default step is the 50 Hz base step). Run it with
+    :func:`reference_blocks`."""
     if coupling != "gauss-seidel":
         raise ValueError("the reference engine implements the gauss-seidel schedule only")
-    # the FMU master's validation and base step (the FMUs' default step is the 50 Hz base step)
     schedule = Schedule.build({c.name: c.step_size for c in desc.components}, None,
                               getattr(desc, "base_step", None), dict(steps or {}), lambda: BASE_STEP)
-    t0 = _t.perf_counter()
-    time, data, _ = run_reference(params_from_description(desc, overrides), stop_time, schedule=schedule)
-    data.pop("altitude_true", None)
-    return RunOutcome(time=time, data=data, status="ok", t_end=float(time[-1]),
-                      wall_time_s=_t.perf_counter() - t0, columns=columns())
+    return build_system(params_from_description(desc, overrides)), schedule.reordered(COMPONENTS)

@@ -1,22 +1,16 @@
 """The in-process reference loop (:mod:`tfcosim.reference`: the four
 components called directly, no FMI) as an engine.
 
-The loop itself keeps its rows in memory until it ends; this adapter then
-hands them to the monitor and the sink chunk by chunk exactly as the other
-engines do, so the result files and the stop at the goal or a contact are
-the same. An interrupt during the loop therefore ends with status
-"interrupted" and no rows (the loop's rows are lost with it); memory grows
-with the stop time (about 0.3 kB per base step).
+The loop yields its rows in chunks (:func:`tfcosim.reference.reference_blocks`);
+this adapter hands each chunk to the monitor and the sink exactly as the
+other engines do, so the result files, the stop at the goal or a contact
+and the rows kept on an interrupt are the same; memory is one chunk.
 """
 from __future__ import annotations
 
 import signal
 import time as _time
 
-import numpy as np
-
-from ..master import RunOutcome
-from ..schedule import BASE_STEP
 from .base import Engine, interrupt_reason, open_sink
 from .recorder import Recorder
 
@@ -32,28 +26,25 @@ class ReferenceEngine(Engine):
 
     def run(self, desc, overrides=None, steps=None, stop=None, *, coupling="gauss-seidel", monitor=None,
             sink=None, progress=False, out_dir=None):
-        from ..reference import columns, run_reference_outcome
+        from ..reference import columns, prepare_reference, reference_blocks
         stop = stop if stop is not None else desc.stop_time
         cols = columns()
         if sink is not None:
             open_sink(sink, cols)
         wall0 = _time.perf_counter()
+        sysm, schedule = prepare_reference(desc, dict(overrides or {}), dict(steps or {}), coupling)
+        n = schedule.ticks(stop)
+        dt = schedule.base_step
+        rec = Recorder(cols, n, dt, float(schedule.time(0)), monitor, sink)
+        signum, hit = None, None
         try:
-            out = run_reference_outcome(desc, dict(overrides or {}), dict(steps or {}), stop, coupling=coupling)
-        except KeyboardInterrupt as e:
-            signum = getattr(e, "signum", None) or signal.SIGINT
-            return RunOutcome(time=np.zeros(0), data={}, status="interrupted",
-                              reason=interrupt_reason(signum, 0.0) + " (the reference loop keeps no partial rows)",
-                              t_end=0.0, wall_time_s=_time.perf_counter() - wall0, columns=cols, signum=signum)
-        n = len(out.time) - 1
-        dt = float(out.time[1] - out.time[0]) if n > 0 else BASE_STEP
-        rec = Recorder(out.columns, n, dt, float(out.time[0]), monitor, sink)
-        signum = None
-        try:
-            hit = rec.extend(np.column_stack([out.data[c] for c in out.columns]))
-            status, reason = hit if hit is not None else (out.status, out.reason)
-        except KeyboardInterrupt as e:   # while the rows are handed on: keep those delivered
+            for block in reference_blocks(sysm, schedule, n):
+                hit = rec.extend(block)
+                if hit is not None:
+                    break
+            status, reason = hit if hit is not None else ("ok", "")
+        except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM: keep the rows delivered so far
             signum = getattr(e, "signum", None) or signal.SIGINT
             status, reason = "interrupted", interrupt_reason(signum, rec.start + max(rec.last, 0) * dt)
         rec.flush()
-        return rec.outcome(status, reason, out.wall_time_s, signum)
+        return rec.outcome(status, reason, _time.perf_counter() - wall0, signum)
