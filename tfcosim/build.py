@@ -17,7 +17,8 @@ Layout of ``<ModelIdentifier>.fmu``::
     binaries/win64/<ModelIdentifier>.dll      (when the installed pythonfmu ships it)
     resources/slavemodule.txt                 name of the wrapper module
     resources/<wrapper module>.py             e.g. tfcosim_auv_dynamics.py
-    resources/tfcosim_fmu_base.py             fmus/_base.py
+    resources/tfcosim_fmu_base.py             fmus/_base.py (TableSlave, the FMU runtime side)
+    resources/tfcosim_fmu_vars.py             fmus/_vars.py (Var, the variable-table helpers)
     resources/tfcosim_components/...          the physics package (``components``)
     resources/pythonfmu/*.py                  pythonfmu's Python sources
     resources/<terrain files>                 SounderArray only, if given
@@ -37,9 +38,9 @@ from typing import Dict, Iterable, List, Mapping, Union
 from tfcosim import launcher, modeldesc
 from tfcosim.archive import write_zip
 
-__all__ = ["FMU_MODULES", "BASE_MODULE", "BuildError", "wrapper_class", "fmu_files", "archive_files",
-           "guid_members", "entry_mode", "write_fmu", "build_fmu", "build_fmus", "build_all",
-           "validate_fmus"]
+__all__ = ["FMU_MODULES", "BASE_MODULE", "VARS_MODULE", "BuildError", "wrapper_class", "fmu_files",
+           "archive_files", "guid_members", "entry_mode", "write_fmu", "build_fmu", "build_fmus",
+           "build_all", "validate_fmus"]
 
 PathLike = Union[str, os.PathLike]
 
@@ -54,6 +55,8 @@ FMU_MODULES: Dict[str, str] = {
 
 #: module name of ``fmus/_base.py`` inside the FMU
 BASE_MODULE = "tfcosim_fmu_base"
+#: module name of ``fmus/_vars.py`` inside the FMU (imported under it by ``fmus/_base.py``)
+VARS_MODULE = "tfcosim_fmu_vars"
 
 _SKIP_DIRS = {"__pycache__"}
 _SKIP_SUFFIXES = (".pyc", ".pyo", "~")
@@ -119,6 +122,7 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
     files: Dict[str, bytes] = {
         f"resources/{module}.py": (fmus_dir / f"{module}.py").read_bytes(),
         f"resources/{BASE_MODULE}.py": (fmus_dir / "_base.py").read_bytes(),
+        f"resources/{VARS_MODULE}.py": (fmus_dir / "_vars.py").read_bytes(),
         "resources/slavemodule.txt": module.encode(),
     }
     # bundled under a name of its own (fmus/_base.py BUNDLED_PACKAGE): a host or another

@@ -1,7 +1,7 @@
 """FMI 3.0 builds of the four FMUs (optional; ``pip install tfcosim[fmi3]``).
 
 One description, two emitters: the variable table of each wrapper
-(``fmus/*.py``, ``VARIABLES`` built with ``fmus/_base.py``) is the only
+(``fmus/*.py``, ``VARIABLES`` built with ``fmus/_vars.py``) is the only
 description of an FMU's interface. :mod:`tfcosim.modeldesc` writes the FMI
 2.0 ``modelDescription.xml`` from it; :func:`model_description_xml_fmi3`
 writes the FMI 3.0 one from the same table (Real -> Float64, Integer ->

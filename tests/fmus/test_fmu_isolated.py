@@ -20,7 +20,7 @@ _SCRIPT = textwrap.dedent("""
     import json, math, os, sys
     sys.path.extend(json.loads(sys.argv[1]))          # third-party packages only
     import importlib.util
-    leaked = [m for m in ("components", "fmus", "tfcosim", "tfcosim_fmu_base")
+    leaked = [m for m in ("components", "fmus", "tfcosim", "tfcosim_fmu_base", "tfcosim_fmu_vars")
               if importlib.util.find_spec(m) is not None]
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
@@ -75,10 +75,11 @@ _SCRIPT = textwrap.dedent("""
             h = 0.5 if slow else dt
             fmus[name][0].doStep((k + 1) * dt - h, h)
             transfer(name)
-    import tfcosim_components, pythonfmu, tfcosim_fmu_base
+    import tfcosim_components, pythonfmu, tfcosim_fmu_base, tfcosim_fmu_vars
     print(json.dumps({"leaked": leaked, "components": tfcosim_components.__file__,
                       "host_components": "components" in sys.modules,
-                      "base": tfcosim_fmu_base.__file__, "pythonfmu": pythonfmu.__file__,
+                      "base": tfcosim_fmu_base.__file__, "vars": tfcosim_fmu_vars.__file__,
+                      "pythonfmu": pythonfmu.__file__,
                       "z_d0": z_d0, "z": get("AuvDynamics", "z"), "x": get("AuvDynamics", "x"),
                       "h": get("TerrainExtractor", "h")}))
     for f, _ in fmus.values():
@@ -106,7 +107,7 @@ def test_fmus_run_from_outside_the_repository_in_a_clean_interpreter(fmu_paths, 
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out["leaked"] == []                       # the project was not importable
     assert out["host_components"] is False           # the FMUs never import a package named components
-    for key in ("components", "base", "pythonfmu"):
+    for key in ("components", "base", "vars", "pythonfmu"):
         path = Path(out[key]).resolve()
         assert tmp_path.resolve() in path.parents, (key, path)
         assert repo not in path.parents
