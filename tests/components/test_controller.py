@@ -12,7 +12,7 @@ V = VehicleParams()
 
 
 def eq21(z_d, z, theta, q, u, w, c1=1.5, c2=5.0, c3=2.5, p2=3.0, v=V):
-    """Paper eq (21) as corrected in SPEC §1, written from the paper with its
+    """Paper eq (21) in the corrected form of docs/conventions.md (D6), written from the paper with its
     own g2 (per unit pitch inertia, eq 4): g2_paper = (z_g W - z_b B) sin(theta) / m5."""
     m1, m3, m5 = v.m - v.X_udot, v.m - v.Z_wdot, v.Iy - v.M_qdot
     b1 = u ** 2 * v.M_ds

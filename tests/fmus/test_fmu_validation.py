@@ -26,7 +26,7 @@ PARAMETER_CLASSES = {
     "BacksteppingController": (ControllerParams, VehicleParams),
 }
 
-SPEC_VARIABLES = {   # SPEC §2: names other tools rely on
+SPEC_VARIABLES = {   # the interface of docs/fmus.md: names other tools rely on
     "AuvDynamics": ({"delta_s", "delta_r", "tau_u"},
                     {"x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r"}),
     "SounderArray": ({"x", "y", "z", "theta", "psi"},

@@ -42,7 +42,7 @@ EXPECTED_CONNECTIONS = (
 
 
 def _table3_depth(north, east):
-    """Independent evaluation of the Table 3 seabed (paper, SPEC section 1)."""
+    """Independent evaluation of the Table 3 seabed (paper eq 23 and Table 3, docs/conventions.md frames)."""
     east_c = [-400, 0, 0, 0, 200, 200, 400]
     north_c = [0, -400, -300, 0, 0, 200, 200]
     height = [25, 18, 15, 26, 18, 23, 21]
@@ -136,7 +136,7 @@ def test_committed_ssd_has_engine_forms():
     comps = root.findall("ssd:System/ssd:Elements/ssd:Component", ns)
     assert [c.get("type") for c in comps] == [ssp.FMU_MIME] * 4
     for c in comps:
-        # SPEC section 3 literal form, Annotations last (TComponent extends TElement)
+        # libcosim's literal StepSizeHint form (docs/ssp.md), Annotations last (TComponent extends TElement)
         children = [etree.QName(ch).localname for ch in c]
         assert children == ["Connectors", "ParameterBindings", "Annotations"]
         ann = c.find("ssd:Annotations/ssc:Annotation", ns)
