@@ -18,6 +18,7 @@ process that did nothing cannot look fast.
 """
 from __future__ import annotations
 
+import os
 import statistics
 import subprocess
 import sys
@@ -112,13 +113,16 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
         if why:
             rows[key]["unavailable"] = why
     tol = plausibility(ref_final, *start_xy)
+    # the processes run as a user's do: with the interpreter's bytecode caches (an environment
+    # with PYTHONDONTWRITEBYTECODE set would recompile every module in every run)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     live = [k for k in cmds if "unavailable" not in rows[k]]
     for rnd in range(-1 if warmup else 0, runs):
         for key in live:
             if rows[key].get("failed"):
                 continue
             t0 = time.perf_counter()
-            proc = subprocess.run(cmds[key], capture_output=True, text=True, timeout=timeout)
+            proc = subprocess.run(cmds[key], capture_output=True, text=True, timeout=timeout, env=env)
             wall = time.perf_counter() - t0
             if proc.returncode != 0:
                 rows[key]["failed"] = f"exit {proc.returncode}: {(proc.stderr.strip().splitlines() or [''])[-1]}"
