@@ -441,11 +441,14 @@ def _make_getter(cls: type, type_: str):
             cache.clear()
         slots = _slots(key)
         if isinstance(slots, slice):
-            fetch = operator.itemgetter(slots)               # v[a:b], already a list
+            fetch = operator.itemgetter(slots)               # v[a:b]: a new list
         elif not slots:
             fetch = operator.itemgetter(slice(0, 0))
         else:
-            fetch = operator.itemgetter(*slots)              # two or more: a tuple
+            pick = operator.itemgetter(*slots)               # two or more: a tuple
+
+            def fetch(v, pick=pick):
+                return list(pick(v))
         cache[key] = fetch
         return fetch
 
@@ -457,7 +460,7 @@ def _make_getter(cls: type, type_: str):
             fetch = cache[key]
         except KeyError:
             fetch = resolve(self, key)
-        return list(fetch(self._v))
+        return fetch(self._v)
 
     get.__name__ = get.__qualname__ = f"get_{_METHOD[type_]}"
     get.__doc__ = f"fmi2Get{type_}: the values of ``vrs`` (a list)."

@@ -10,7 +10,7 @@ from typing import List, Mapping, Sequence, Tuple
 
 import numpy as np
 
-from .common import new_figure
+from .common import new_figure, save
 
 __all__ = ["plot_montecarlo"]
 
@@ -55,8 +55,7 @@ def plot_montecarlo(out: Path, by_sys: Mapping[str, Sequence[Mapping[str, object
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    paths.append(out / "mc_error_hist.png")
-    fig.savefig(paths[-1], dpi=dpi)
+    paths.append(save(fig, out / "mc_error_hist.png", dpi))
 
     fig, ax = _figure(figsize=(7, 4.2))
     for name, rows in by_sys.items():
@@ -71,8 +70,7 @@ def plot_montecarlo(out: Path, by_sys: Mapping[str, Sequence[Mapping[str, object
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    paths.append(out / "mc_clearance_vs_speed.png")
-    fig.savefig(paths[-1], dpi=dpi)
+    paths.append(save(fig, out / "mc_clearance_vs_speed.png", dpi))
 
     edges = np.linspace(*speed_range, 5)
     fig, axs = _figure(1, 2, figsize=(12, 3.8))
@@ -100,6 +98,5 @@ def plot_montecarlo(out: Path, by_sys: Mapping[str, Sequence[Mapping[str, object
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
-    paths.append(out / "mc_success_rate.png")
-    fig.savefig(paths[-1], dpi=dpi)
+    paths.append(save(fig, out / "mc_success_rate.png", dpi))
     return paths
