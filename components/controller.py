@@ -54,6 +54,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from . import _compiled
 from ._params import ParameterError, check_finite, check_positive, param
 from .vehicle import VehicleParams
 
@@ -135,184 +136,40 @@ def wrap_angle(a: float) -> float:
     return (a + _PI) % _TWO_PI - _PI
 
 
-def _clip(v: float, lim: float) -> float:
-    return lim if v > lim else (-lim if v < -lim else v)
-
-
 class BacksteppingController:
     """Control law; ``update`` maps the current measurements to the actuator
     commands held until the next call. The state is the age of the held
     depth command (``zd_extrapolate = 1``) and the prefilter state
     (``tau_zd > 0``).
 
-    Every coefficient the law uses per call is computed once here (the
-    parameters are frozen), so a call does arithmetic only; each constant is
-    written exactly as the law's expression computes it, so the results are
-    the same to the last bit as evaluating the expressions per call."""
+    The law itself is :class:`components.control_law.Law` (compiled when a
+    copy for its source was built, :mod:`components._compiled`); its methods
+    are this object's ``update``, ``depth_law``, ``reference_model``,
+    ``effective_command`` and ``reset``, bound once (no extra call layer).
+
+    ``update(z_d, z, theta, q, u, w, x, y, psi, r, v_sway=0.0, z_d_rate=0.0, *, dt=0.02)``
+    returns a :class:`ControllerOutput` for the current measurements (SI,
+    rad); ``dt`` (s) is the time since the previous call (used by
+    ``zd_extrapolate`` and the ``tau_zd`` prefilter). ``depth_law(z_d, z,
+    theta, q, u, w, z_d_rate=0.0)`` is the stern-plane command of eq (21)
+    before fin saturation, ``(delta_s, alpha1, z_e)`` (rad unsaturated, rad,
+    m).
+    """
 
     def __init__(self, params: ControllerParams = ControllerParams(),
                  vehicle: VehicleParams = VehicleParams()):
         self.params = params
         self.vehicle = vehicle
-        p, v = params, vehicle
-        # depth law (eq 10-21)
-        self._c1, self._c2 = p.c1, p.c2
-        self._neg_c3 = -p.c3
-        self._p1_over_p2 = (1.0 / (p.c1 * p.c1)) / p.p2     # p1 / p2 with p1 = 1 / c1^2
-        self._theta_max = p.theta_max
-        self._sin_theta_max = math.sin(p.theta_max)
-        self._u_min = p.u_min
-        self._ff = bool(p.feedforward)
-        self._pull_2k = 2.0 * p.pullout_curvature_gain if p.pullout_curvature_gain > 0.0 else 0.0
-        self._m5 = v.m5
-        self._m3_m1 = v.m3 - v.m1
-        self._M_q, self._M_qq = v.M_q, v.M_qq
-        self._g2_coef = v.z_g * v.W - v.z_b * v.B           # g2 = (z_g W - z_b B) sin(theta)
-        self._M_ds = v.M_ds
-        self._ds_max = v.delta_s_max
-        # heading and surge loops
-        self._xg, self._yg, self._goal_r = p.x_goal, p.y_goal, p.goal_radius
-        self._k_psi, self._r_max = p.k_psi, p.r_max
-        self._m6_kr = v.m6 * p.k_r
-        self._m1_m2 = v.m1 - v.m2
-        self._N_r, self._N_rr, self._N_dr = v.N_r, v.N_rr, v.N_dr
-        self._dr_max = v.delta_r_max
-        self._m1_ku = v.m1 * p.k_u
-        self._u_ref = p.u_ref
-        self._X_u, self._X_uu = v.X_u, v.X_uu
-        self._m3 = v.m3
-        self._tau_max = p.tau_max
-        self._w_zd = 1.0 / p.tau_zd if p.tau_zd > 0.0 else 0.0
-        self.reset()
+        mod = _compiled.load(__package__, "control_law")
+        self.compiled = bool(mod.COMPILED)   # True when the compiled law runs (components._compiled)
+        law = self._law = mod.Law(params, vehicle, ControllerOutput)
+        self.update = law.update
+        self.depth_law = law.depth_law
+        self.reference_model = law.reference_model
+        self.effective_command = law.effective_command
+        self.reset = law.reset
 
-    def reset(self) -> None:
-        self._held = None       # (z_d, z_d_rate) last seen
-        self._age = 0.0         # s since they last changed
-        self._ref = None        # prefilter (z_r, z_r', z_c, z_c') after the last call
-
-    def reference_model(self, z_c: float, z_c_rate: float, z: float, dt: float):
-        """Advance the depth-command prefilter by ``dt`` (s) with the input of
-        the previous call held, then latch ``(z_c, z_c_rate)`` for the next
-        interval. Returns ``(z_r, z_r_rate)`` (m, m/s) at the current time."""
-        if self._ref is None:
-            z_r, v_r = z, 0.0
-        else:
-            z_r, v_r, zc0, s0 = self._ref
-            if dt > 0.0:
-                # exact solution of z_r'' = w^2 (z_c - z_r) + 2 w (z_c' - z_r') for a ramp input:
-                # e = z_r - z_c decays as (e0 + (e0' + w e0) t) exp(-w t)
-                w = self._w_zd
-                e0, ev0 = z_r - zc0, v_r - s0
-                b = ev0 + w * e0
-                ex = math.exp(-w * dt)
-                z_r = zc0 + s0 * dt + (e0 + b * dt) * ex
-                v_r = s0 + (ev0 - w * b * dt) * ex
-        self._ref = (z_r, v_r, z_c, z_c_rate)
-        return z_r, v_r
-
-    def effective_command(self, z_d: float, z_d_rate: float, dt: float) -> float:
-        """Depth command used by the law: ``z_d`` (paper) or, with
-        ``zd_extrapolate``, ``z_d + z_d_rate * age`` (m). Advances the age."""
-        p = self.params
-        if not p.zd_extrapolate:
-            return z_d
-        key = (z_d, z_d_rate)
-        if key != self._held:
-            self._held = key
-            self._age = 0.0
-        else:
-            self._age += dt
-        age = self._age if self._age < p.extrapolate_max else p.extrapolate_max
-        return z_d + z_d_rate * age
-
-    def depth_law(self, z_d: float, z: float, theta: float, q: float, u: float, w: float,
-                  z_d_rate: float = 0.0):
-        """Stern-plane command of eq (21) before fin saturation.
-
-        Returns
-        -------
-        (delta_s, alpha1, z_e) : (float, float, float)
-            rad (unsaturated), rad, m.
-        """
-        c1, c2 = self._c1, self._c2
-        theta_max = self._theta_max
-        z_e = z_d - z                                   # depth error, z down (m)
-        us = u if u > self._u_min else self._u_min      # speed floor of b1 and the feed-forward
-        zdr = z_d_rate if self._ff else 0.0
-        # feed-forward of the command rate: z' = -u sin(theta) (eq 5) solved for theta
-        ff = math.asin(_clip(-zdr / us, self._sin_theta_max)) if zdr else 0.0
-        raw = ff - c1 * z_e                             # virtual pitch command alpha_1 (eq 12)
-        saturated = False
-        if self._pull_2k:
-            # pull-out limit (D19): from a path angle gamma the vehicle levels out on an
-            # arc of curvature kappa after losing (1 - cos gamma)/kappa ~ gamma^2/(2 kappa)
-            pull = math.sqrt(self._pull_2k * us * abs(z_e))
-            if raw > ff + pull or raw < ff - pull:
-                raw = ff + _clip(raw - ff, pull)
-                saturated = True                        # treated as saturated: no derivative term
-        if raw > theta_max or raw < -theta_max or saturated:
-            alpha1 = _clip(raw, theta_max)
-            alpha1_dot = 0.0                            # a saturated command has no derivative term
-        else:
-            alpha1 = raw
-            alpha1_dot = -c1 * (zdr + u * math.sin(theta))   # alpha_1' = -c1 z_e', z_e' = z_d' + u sin(theta)
-        theta_e = theta - alpha1                        # eq (13)
-        theta_e_dot = q - alpha1_dot
-        q_e = q + c2 * theta_e                          # eq (15)
-        qdot_des = self._neg_c3 * q_e - c2 * theta_e_dot - self._p1_over_p2 * theta_e   # eq (20)
-        b1 = us * us * self._M_ds                       # b1 = u^2 M_ds
-        # eq (21); damping d4 = -(M_q + M_qq |q|) >= 0 opposes q, g2 = (z_g W - z_b B) sin(theta)
-        delta_s = (self._m5 * qdot_des - self._m3_m1 * u * w + (-(self._M_q + self._M_qq * abs(q))) * q
-                   + self._g2_coef * math.sin(theta)) / b1
-        return delta_s, alpha1, z_e
-
-    def update(self, z_d: float, z: float, theta: float, q: float, u: float, w: float,
-               x: float, y: float, psi: float, r: float, v_sway: float = 0.0,
-               z_d_rate: float = 0.0, *, dt: float = 0.02) -> ControllerOutput:
-        """All commands for the current measurements (SI, rad); ``dt`` (s) is
-        the time since the previous call (used by ``zd_extrapolate`` and the
-        ``tau_zd`` prefilter)."""
-        # one finiteness test of the sum; only when it fails (a non-finite input, or
-        # finite inputs that overflow) are the inputs looked at one by one
-        if not math.isfinite(z_d + z + theta + q + u + w + x + y + psi + r + z_d_rate + dt):
-            for name, val in (("z_d", z_d), ("z", z), ("theta", theta), ("q", q), ("u", u),
-                              ("w", w), ("x", x), ("y", y), ("psi", psi), ("r", r),
-                              ("z_d_rate", z_d_rate), ("dt", dt)):
-                if not math.isfinite(val):
-                    raise ValueError(f"input {name}={val!r} is not finite")
-        p = self.params
-        rate = z_d_rate
-        if p.zd_extrapolate:
-            z_cmd = self.effective_command(z_d, z_d_rate, dt)
-        else:
-            z_cmd = z_d
-        if self._w_zd:
-            extrapolating = p.zd_extrapolate and self._age < p.extrapolate_max
-            slope = z_d_rate if (extrapolating and p.feedforward) else 0.0
-            z_cmd, rate = self.reference_model(z_cmd, slope, z, dt)
-        ds, alpha1, z_e = self.depth_law(z_cmd, z, theta, q, u, w, rate)
-        lim = self._ds_max
-        ds = lim if ds > lim else (-lim if ds < -lim else ds)
-
-        # heading: line of sight to the goal, model-based yaw-rate loop
-        dx, dy = self._xg - x, self._yg - y
-        if math.hypot(dx, dy) > self._goal_r:
-            e_psi = (math.atan2(dy, dx) - psi + _PI) % _TWO_PI - _PI     # wrap_angle, inlined
-        else:
-            e_psi = 0.0
-        r_d, lim = self._k_psi * e_psi, self._r_max
-        r_d = lim if r_d > lim else (-lim if r_d < -lim else r_d)
-        us = u if u > self._u_min else self._u_min
-        b2 = us * us * self._N_dr                       # b2 = u^2 N_dr
-        # yaw rate: m6 r' = (m1 - m2) u v - d5 r + b2 delta_r set to m6 k_r (r_d - r),
-        # d5 = -(N_r + N_rr |r|) >= 0
-        dr = (self._m6_kr * (r_d - r) - self._m1_m2 * u * v_sway
-              + (-(self._N_r + self._N_rr * abs(r))) * r) / b2
-        lim = self._dr_max
-        dr = lim if dr > lim else (-lim if dr < -lim else dr)
-
-        # surge: m1 u' = ... - d1 u + tau set to m1 k_u (u_ref - u), d1 = -(X_u + X_uu |u|) >= 0
-        tau = self._m1_ku * (self._u_ref - u) + (-(self._X_u + self._X_uu * abs(u))) * u + self._m3 * w * q
-        lim = self._tau_max
-        tau = lim if tau > lim else (-lim if tau < -lim else tau)
-        return ControllerOutput(ds, dr, tau, alpha1, z_e)
+    @property
+    def prefilter_state(self):
+        """``(z_r, z_r', z_c, z_c')`` of the ``tau_zd`` prefilter after the last call, or None."""
+        return self._law.prefilter_state()

@@ -17,12 +17,15 @@ the restoring terms are a force ``(W - B) cos(theta)`` and a moment
 ``(z_g W - z_b B) sin(theta)`` (the paper multiplies both by an inertia), and
 the fins enter as ``u^2 M_ds delta_s`` and ``u^2 N_dr delta_r``.
 
-The equations are written once, labelled, in :func:`make_derivatives`
-(the signs are stated where they are applied); :func:`derivatives` evaluates
-them for a state tuple, :func:`rk4_step` is the textbook RK4 step of them and
-:class:`AuvDynamics` holds the state and steps it with the same RK4 unrolled.
-Everything is scalar Python (``math``) because one RK4 step of ten states is
-far cheaper without numpy's per-call overhead.
+The equations are written once, labelled, in
+:func:`components.vehicle_eom.derivatives` (the signs are stated where they
+are applied), next to the unrolled RK4 step that :class:`AuvDynamics` runs;
+that module is compiled by ``tfcosim build`` when Cython and a C compiler are
+available (:mod:`components._compiled`; the same numbers to the last bit).
+Here: the parameters, :func:`derivatives` for a state tuple, :func:`rk4_step`
+(the textbook RK4 step of them) and :class:`AuvDynamics`, which holds the
+state. Everything is scalar (``math``): one RK4 step of ten states is far
+cheaper without numpy's per-call overhead.
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple, Tuple
 
+from . import _compiled
 from ._params import (ParameterError, check_finite, check_positive, fields_with_meta,
                       param)
 
@@ -190,55 +194,19 @@ def make_derivatives(p: VehicleParams):
     Returns ``f(theta, psi, u, v, w, q, r, delta_s, delta_r, tau_u)`` giving
     the time derivative of the state ``(x, y, z, theta, psi, u, v, w, q, r)``
     as a tuple of 10 floats (m/s, rad/s, m/s^2, rad/s^2). The position does
-    not enter the equations, so ``f`` does not take it. Every coefficient is
-    bound once as a local constant (the parameters are frozen); this is the
-    one form of the equations, used by :meth:`AuvDynamics.step`,
-    :func:`rk4_step` and :func:`derivatives`.
-
-    Sign conventions (``docs/conventions.md`` D1, D2), applied below:
-
-    * ``theta`` nose-up positive, ``z`` down: ``z' = -u sin(theta) + ...``;
-    * damping opposes motion: the paper's ``-d_i x`` with
-      ``d_i = -(X + X_|x| |x|) >= 0`` for Table 2's negative derivatives, so
-      the force is ``+(X + X_|x| |x|) x``;
-    * restoring: heave force ``+(W - B) cos(theta)``, pitch moment
-      ``-(z_g W - z_b B) sin(theta)`` (the paper's ``g1 m3`` and ``g2 m5``
-      with its per-unit-inertia g1, g2);
-    * fins: ``b1 delta_s = u^2 M_ds delta_s``, ``b2 delta_r = u^2 N_dr delta_r``
-      (delta_s, delta_r already saturated).
+    not enter the equations, so ``f`` does not take it. The equations are
+    written once, in :func:`components.vehicle_eom.derivatives` (signs
+    stated there), with every coefficient bound once
+    (:class:`~components.vehicle_eom.Coefficients`); the compiled copy of
+    that module is used when one was built (:mod:`components._compiled`).
     """
-    m1, m2, m3, m5, m6 = p.m1, p.m2, p.m3, p.m5, p.m6       # lumped inertias of eq (2)
-    im1, im2, im3, im5, im6 = 1 / m1, 1 / m2, 1 / m3, 1 / m5, 1 / m6
-    Xu, Xuu, Yv, Yvv, Zw, Zww = p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.Z_w, p.Z_ww
-    Mq, Mqq, Nr, Nrr = p.M_q, p.M_qq, p.N_r, p.N_rr
-    Mds, Ndr = p.M_ds, p.N_dr
-    WB = p.W - p.B                      # g1 m3 of the paper: (W - B) cos(theta) is a force
-    BGW = p.z_g * p.W - p.z_b * p.B     # g2 m5 of the paper: (z_g W - z_b B) sin(theta) is a moment
-    m31, m12 = m3 - m1, m1 - m2
-    cos, sin = math.cos, math.sin
+    eom = _eom()
+    return functools.partial(eom.derivatives, eom.Coefficients(p))
 
-    # |x| is written as (x if x > 0.0 else -x): the same value as math.fabs, without a call
-    def f(th, ps, u, v, w, q, r, ds, dr, tu):
-        cth, sth = cos(th), sin(th)
-        cps, sps = cos(ps), sin(ps)
-        uu = u * u
-        return (u * cps * cth - v * sps + w * cps * sth,          # eq (1) x'
-                u * sps * cth + v * cps + w * sps * sth,          # eq (1) y'
-                -u * sth + w * cth,                               # eq (1) z' (z down, theta nose-up)
-                q,                                                # eq (1) theta'
-                r / cth,                                          # eq (1) psi'
-                # eq (2) m1 u' = m2 v r - m3 w q - d1 u + tau_u,  -d1 = X_u + X_uu |u|
-                (m2 * v * r - m3 * w * q + (Xu + Xuu * (u if u > 0.0 else -u)) * u + tu) * im1,
-                # eq (2) m2 v' = -m1 u r - d2 v,                  -d2 = Y_v + Y_vv |v|
-                (-m1 * u * r + (Yv + Yvv * (v if v > 0.0 else -v)) * v) * im2,
-                # eq (2) m3 w' = m1 u q - d3 w + (W - B) cos(theta),  -d3 = Z_w + Z_ww |w|
-                (m1 * u * q + (Zw + Zww * (w if w > 0.0 else -w)) * w + WB * cth) * im3,
-                # eq (2) m5 q' = (m3 - m1) u w - d4 q - (z_g W - z_b B) sin(theta) + u^2 M_ds delta_s
-                (m31 * u * w + (Mq + Mqq * (q if q > 0.0 else -q)) * q - BGW * sth + uu * Mds * ds) * im5,
-                # eq (2) m6 r' = (m1 - m2) u v - d5 r + u^2 N_dr delta_r
-                (m12 * u * v + (Nr + Nrr * (r if r > 0.0 else -r)) * r + uu * Ndr * dr) * im6)
 
-    return f
+def _eom():
+    """The equations-of-motion module: compiled when a copy for its source exists."""
+    return _compiled.load(__package__, "vehicle_eom")
 
 
 @functools.lru_cache(maxsize=16)
@@ -257,7 +225,7 @@ def derivatives(s, delta_s: float, delta_r: float, tau_u: float, p: VehicleParam
 def rk4_step(s, h: float, delta_s: float, delta_r: float, tau_u: float, p: VehicleParams):
     """One classical Runge-Kutta step of :func:`derivatives` (inputs held),
     written as the textbook scheme; :meth:`AuvDynamics.step` runs the same
-    scheme unrolled (:func:`_rk4`)."""
+    scheme unrolled (:func:`components.vehicle_eom.rk4`)."""
     k1 = derivatives(s, delta_s, delta_r, tau_u, p)
     s2 = tuple(a + 0.5 * h * b for a, b in zip(s, k1))
     k2 = derivatives(s2, delta_s, delta_r, tau_u, p)
@@ -288,9 +256,16 @@ class AuvDynamics:
         self.params = params
         self.initial = initial
         self.state = initial.state()
-        self._f = make_derivatives(params)
+        self._eom = eom = _eom()
+        self._coef = eom.Coefficients(params)
+        self._advance = eom.advance
         self._ds_max, self._dr_max = params.delta_s_max, params.delta_r_max
-        self._sub = (None, 1, 0.0, 0.0, 0.0)   # (dt, n, h, h/2, h/6) of the last step size
+        self._sub = (None, 1, 0.0)   # (dt, n, h) of the last step size
+
+    @property
+    def compiled(self) -> bool:
+        """True when the compiled equations of motion run (:mod:`components._compiled`)."""
+        return self._eom.COMPILED
 
     def reset(self, initial: VehicleInitial | None = None) -> None:
         if initial is not None:
@@ -307,44 +282,13 @@ class AuvDynamics:
             if not dt > 0:
                 raise ValueError(f"step size dt={dt!r} must be > 0")
             n = max(1, math.ceil(dt / self.params.dt_internal - 1e-9))
-            h = dt / n
-            sub = self._sub = (dt, n, h, 0.5 * h, h / 6.0)
-        _, n, h, h2, h6 = sub
+            sub = self._sub = (dt, n, dt / n)
         lim = self._ds_max
         ds = lim if delta_s > lim else (-lim if delta_s < -lim else delta_s)
         lim = self._dr_max
         dr = lim if delta_r > lim else (-lim if delta_r < -lim else delta_r)
-        s = self.state
-        f = self._f
-        for _ in range(n):
-            s = _rk4(f, s, h, h2, h6, ds, dr, tau_u)
-        self.state = s
+        s = self.state = self._advance(self._coef, self.state, sub[1], sub[2], ds, dr, tau_u)
         return _outputs(VehicleOutputs, s)
 
 
 _outputs = tuple.__new__
-
-
-def _rk4(f, s, h, h2, h6, ds, dr, tu):
-    """One classical RK4 step of ``f`` (:func:`make_derivatives`), unrolled:
-    stages at ``s``, ``s + h/2 k1``, ``s + h/2 k2``, ``s + h k3``; result
-    ``s + h/6 (k1 + 2 (k2 + k3) + k4)``. The position does not enter ``f``,
-    so its stage values are not formed."""
-    x, y, z, th, ps, u, v, w, q, r = s
-    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = f(th, ps, u, v, w, q, r, ds, dr, tu)
-    b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = f(th + h2 * a3, ps + h2 * a4, u + h2 * a5, v + h2 * a6,
-                                               w + h2 * a7, q + h2 * a8, r + h2 * a9, ds, dr, tu)
-    c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = f(th + h2 * b3, ps + h2 * b4, u + h2 * b5, v + h2 * b6,
-                                               w + h2 * b7, q + h2 * b8, r + h2 * b9, ds, dr, tu)
-    d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = f(th + h * c3, ps + h * c4, u + h * c5, v + h * c6,
-                                               w + h * c7, q + h * c8, r + h * c9, ds, dr, tu)
-    return (x + h6 * (a0 + 2.0 * (b0 + c0) + d0),
-            y + h6 * (a1 + 2.0 * (b1 + c1) + d1),
-            z + h6 * (a2 + 2.0 * (b2 + c2) + d2),
-            th + h6 * (a3 + 2.0 * (b3 + c3) + d3),
-            ps + h6 * (a4 + 2.0 * (b4 + c4) + d4),
-            u + h6 * (a5 + 2.0 * (b5 + c5) + d5),
-            v + h6 * (a6 + 2.0 * (b6 + c6) + d6),
-            w + h6 * (a7 + 2.0 * (b7 + c7) + d7),
-            q + h6 * (a8 + 2.0 * (b8 + c8) + d8),
-            r + h6 * (a9 + 2.0 * (b9 + c9) + d9))

@@ -20,6 +20,9 @@ Layout of ``<ModelIdentifier>.fmu``::
     resources/tfcosim_fmu_base.py             fmus/_base.py (TableSlave, the FMU runtime side)
     resources/tfcosim_fmu_vars.py             fmus/_vars.py (Var, the variable-table helpers)
     resources/tfcosim_components/...          the physics package (``components``)
+    resources/tfcosim_components/_compiled/<key>/*.so   its compiled modules (vehicle_eom,
+                                              control_law; tfcosim.compile_physics), when
+                                              Cython and a C compiler were available
     resources/pythonfmu/*.py                  pythonfmu's Python sources
     resources/<terrain files>                 SounderArray only, if given
 
@@ -35,7 +38,7 @@ import os
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Union
 
-from tfcosim import launcher, modeldesc
+from tfcosim import compile_physics, launcher, modeldesc
 from tfcosim.archive import write_zip
 
 __all__ = ["FMU_MODULES", "BASE_MODULE", "VARS_MODULE", "BuildError", "wrapper_class", "fmu_files",
@@ -58,7 +61,7 @@ BASE_MODULE = "tfcosim_fmu_base"
 #: module name of ``fmus/_vars.py`` inside the FMU (imported under it by ``fmus/_base.py``)
 VARS_MODULE = "tfcosim_fmu_vars"
 
-_SKIP_DIRS = {"__pycache__"}
+_SKIP_DIRS = {"__pycache__", "_compiled"}   # compiled physics: only the current copies, below
 _SKIP_SUFFIXES = (".pyc", ".pyo", "~")
 _PLATFORMS = (("linux64", ".so"), ("win64", ".dll"), ("darwin64", ".dylib"))
 
@@ -130,6 +133,9 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
     # (located beside this package, not through the module cache, which a Python FMU run in
     # this process may have filled with a package of the same name)
     files.update(_tree_files(_components_dir(components), "resources/tfcosim_components"))
+    # the compiled copies of the pure-Python-mode physics modules for these sources
+    # (compiled here if needed; none without Cython or a C compiler: the sources run)
+    files.update(compile_physics.compiled_files("resources/tfcosim_components", _components_dir(components)))
     pyfmu_dir = _installed_pythonfmu_dir(pythonfmu)
     for p in sorted(pyfmu_dir.glob("*.py")):
         files[f"resources/pythonfmu/{p.name}"] = p.read_bytes()

@@ -153,19 +153,16 @@ def reference_blocks(sysm: System, schedule: Schedule, n_steps: int, chunk: int 
     loop = _Loop(sysm)
     step = InProcessGaussSeidel(loop, schedule).step
     buf = np.empty((chunk, len(columns())))
-    nv, ns, ne = len(OUTPUTS["vehicle"]), len(OUTPUTS["sounders"]), len(OUTPUTS["extractor"])
-    sv, ss, se, sc = slice(0, nv), slice(nv, nv + ns), slice(nv + ns, nv + ns + ne), slice(nv + ns + ne, None)
+    rows = []
     k = 0
     while k <= n_steps:
         m = min(chunk, n_steps + 1 - k)
-        for i in range(m):
-            if k + i:
-                step(k + i - 1)
-            row = buf[i]
-            row[sv] = loop.yv
-            row[ss] = loop.ys
-            row[se] = loop.ye
-            row[sc] = loop.yc
+        for i in range(k, k + m):
+            if i:
+                step(i - 1)
+            rows.append(loop.yv + loop.ys + loop.ye + loop.yc)   # one row: the four output tuples
+        buf[:m] = rows      # one conversion per chunk
+        rows.clear()
         yield buf[:m]
         k += m
 

@@ -172,7 +172,7 @@ def test_prefilter_step_response_is_critically_damped(tau, dt):
     for n in range(200):
         t = n * dt
         ctl.update(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, dt=0.0 if n == 0 else dt)
-        z_r, v_r = ctl._ref[:2]
+        z_r, v_r = ctl.prefilter_state[:2]
         assert z_r == pytest.approx(1.0 - (1.0 + w * t) * math.exp(-w * t), abs=1e-9)
         assert v_r == pytest.approx(w * w * t * math.exp(-w * t), abs=1e-9)
 
@@ -187,7 +187,7 @@ def test_prefilter_rate_output_is_consistent_and_feeds_the_law():
     for n in range(20000):
         out = ctl.update(52.0, z, 0.05, 0.01, 2.0, 0.1, 0, 0, 0, 0, z_d_rate=rate,
                          dt=0.0 if n == 0 else dt)
-        z_r, v_r = ctl._ref[:2]
+        z_r, v_r = ctl.prefilter_state[:2]
         zs.append(z_r)
         vs.append(v_r)
         assert out.z_e == pytest.approx(z_r - z, abs=1e-12)
@@ -206,13 +206,13 @@ def test_prefilter_off_is_unchanged_and_reset_clears_it():
     b = BacksteppingController(ControllerParams(zd_extrapolate=1, tau_zd=0.0), V)
     for _ in range(30):
         assert a.update(*args, z_d_rate=-0.3, dt=0.02) == b.update(*args, z_d_rate=-0.3, dt=0.02)
-    assert b._ref is None
+    assert b.prefilter_state is None
     c = BacksteppingController(ControllerParams(tau_zd=1.0), V)
     first = c.update(*args, dt=0.0)
     for _ in range(10):
         c.update(*args, dt=0.02)
     c.reset()
-    assert c._ref is None and c.update(*args, dt=0.0) == first
+    assert c.prefilter_state is None and c.update(*args, dt=0.0) == first
 
 
 @pytest.mark.parametrize("value", [-1.0, float("nan"), float("inf")])

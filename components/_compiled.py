@@ -1,0 +1,88 @@
+"""The compiled copy of a physics module, used only if it was built from the
+module's exact source.
+
+Two modules of this package carry the hot loop of every simulation, the
+vehicle's equations of motion with their RK4 step
+(:mod:`components.vehicle_eom`) and the depth controller's law
+(:mod:`components.control_law`). They are written in Cython's pure-Python
+mode: they run as ordinary Python, and ``tfcosim build`` also compiles them
+with Cython and the system C compiler (:mod:`tfcosim.compile_physics`) into::
+
+    components/_compiled/<key>/<module><extension suffix>
+
+``<key>`` is the SHA-256 of the module's source and the interpreter's ABI
+(:func:`key`), so an edited source never runs a stale binary: it simply finds
+no copy until the next build. The compiled code evaluates the same
+expressions in the same order in IEEE double precision (compiled with
+``-ffp-contract=off``), so both give the same numbers to the last bit
+(``tests/components/test_compiled.py``). Inside an FMU the same layout sits in
+``resources/tfcosim_components/_compiled``.
+
+``TFCOSIM_PURE_PYTHON=1`` in the environment ignores every compiled copy.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.machinery
+import importlib.util
+import os
+import sys
+import sysconfig
+from pathlib import Path
+from types import ModuleType
+from typing import Dict
+
+__all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
+
+#: the modules of this package written for Cython's pure-Python mode
+COMPILED_MODULES = ("vehicle_eom", "control_law")
+#: environment variable: set to 1 to run the Python sources only
+ENV_PURE = "TFCOSIM_PURE_PYTHON"
+#: bump when the compiler flags change (tfcosim/compile_physics.py)
+FLAGS_VERSION = "1"
+
+_HERE = Path(__file__).resolve().parent
+_loaded: Dict[Path, ModuleType] = {}    # compiled copy -> its module (loaded once per process)
+
+
+def ext_suffix() -> str:
+    """The interpreter's extension-module suffix (``.cpython-311-x86_64-linux-gnu.so``)."""
+    return sysconfig.get_config_var("EXT_SUFFIX") or importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+def key(source: bytes) -> str:
+    """Folder name of the compiled copy of ``source``: its SHA-256, the
+    interpreter's ABI and the compiler-flag version (16 hex digits)."""
+    h = hashlib.sha256(source)
+    h.update(f"\0{ext_suffix()}\0{sys.implementation.cache_tag}\0{FLAGS_VERSION}".encode())
+    return h.hexdigest()[:16]
+
+
+def compiled_path(name: str, package_dir: Path = _HERE) -> Path:
+    """Where the compiled copy of ``package_dir/<name>.py`` is (or would be)."""
+    src = (package_dir / f"{name}.py").read_bytes()
+    return package_dir / "_compiled" / key(src) / f"{name}{ext_suffix()}"
+
+
+def load(package: str, name: str) -> ModuleType:
+    """``<package>.<name>``: the compiled copy when one exists for its current
+    source (and :data:`ENV_PURE` is not set), else the Python module."""
+    full = f"{package}.{name}"
+    if os.environ.get(ENV_PURE, "") not in ("", "0"):
+        return importlib.import_module(full)
+    pkg_dir = Path(sys.modules[package].__file__).resolve().parent
+    try:
+        path = compiled_path(name, pkg_dir)
+    except OSError:
+        return importlib.import_module(full)
+    mod = _loaded.get(path)
+    if mod is not None:
+        return mod
+    if not path.is_file():
+        return importlib.import_module(full)    # looked for again next time: a build may add it
+    spec = importlib.util.spec_from_file_location(full, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    _loaded[path] = mod
+    return mod

@@ -1,0 +1,24 @@
+"""The few names of Cython's pure-Python mode that :mod:`components.vehicle_eom`
+and :mod:`components.control_law` use, for an interpreter without Cython.
+
+With Cython installed those modules import the real ``cython`` module (whose
+decorators and types do nothing either when the code is not compiled); this
+stand-in only lets them run where Cython is missing. Compiled, they import
+nothing: Cython resolves ``cython`` at compile time.
+"""
+compiled = False          # running as Python source
+double = float            # cython.double: a C double when compiled
+int = int                 # noqa: A001 - cython.int: a C int when compiled
+bint = bool               # cython.bint: a C truth value when compiled
+
+
+def _same(obj):
+    return obj
+
+
+cclass = ccall = cfunc = final = _same    # decorators: extension type / C-callable function
+
+
+def declare(_type, value=None):
+    """cython.declare(type, value): a typed module variable when compiled."""
+    return value

@@ -1,0 +1,134 @@
+"""The compiled physics (components/_compiled.py, tfcosim/compile_physics.py):
+the compiled copies of vehicle_eom and control_law give the same numbers as
+their Python sources to the last bit, an edited source never runs a stale
+copy, and TFCOSIM_PURE_PYTHON turns the copies off."""
+import importlib
+import math
+import random
+import shutil
+import sys
+
+import pytest
+
+from components import _compiled
+from components.controller import ControllerOutput, ControllerParams
+from components.vehicle import AuvDynamics, VehicleParams
+from tfcosim import compile_physics
+
+REASON = compile_physics.unavailable()
+needs_compiler = pytest.mark.skipif(REASON is not None, reason=f"cannot compile here: {REASON}")
+
+
+@pytest.fixture(scope="module")
+def both():
+    """name -> (Python module, compiled module)."""
+    done = compile_physics.ensure_compiled()
+    assert set(done) == set(_compiled.COMPILED_MODULES)
+    out = {}
+    for name in _compiled.COMPILED_MODULES:
+        py = importlib.import_module(f"components.{name}")
+        c = _compiled.load("components", name)
+        assert py.COMPILED is False and c.COMPILED is True
+        out[name] = (py, c)
+    return out
+
+
+@needs_compiler
+def test_vehicle_derivatives_and_rk4_bit_identical(both):
+    py, c = both["vehicle_eom"]
+    p = VehicleParams()
+    cp, cc = py.Coefficients(p), c.Coefficients(p)
+    rng = random.Random(7)
+    for _ in range(2000):
+        s = (rng.uniform(-500, 500), rng.uniform(-500, 500), rng.uniform(0, 200), rng.uniform(-1.2, 1.2),
+             rng.uniform(-4, 4), rng.uniform(-3, 3), rng.uniform(-1, 1), rng.uniform(-1, 1),
+             rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5))
+        ds, dr, tu = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-2000, 2000)
+        assert c.derivatives(cc, *s[3:], ds, dr, tu) == py.derivatives(cp, *s[3:], ds, dr, tu)
+        assert c.rk4(cc, s, 0.02, ds, dr, tu) == py.rk4(cp, s, 0.02, ds, dr, tu)
+    s = (0.0, 0.0, 60.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0)
+    assert c.advance(cc, s, 500, 0.004, 0.1, -0.05, 700.0) == py.advance(cp, s, 500, 0.004, 0.1, -0.05, 700.0)
+
+
+@needs_compiler
+def test_vehicle_compiled_is_what_auv_dynamics_runs(both, monkeypatch):
+    fast = AuvDynamics()
+    assert fast.compiled
+    monkeypatch.setenv(_compiled.ENV_PURE, "1")
+    slow = AuvDynamics()
+    assert not slow.compiled
+    for k in range(3000):
+        ds = 0.3 * math.sin(0.01 * k)
+        assert fast.step(0.02, ds, -ds, 600.0) == slow.step(0.02, ds, -ds, 600.0)
+
+
+@needs_compiler
+@pytest.mark.parametrize("opts", [
+    {},                                                            # the paper's law, feed-forward on
+    {"feedforward": 0},
+    {"zd_extrapolate": 1},
+    {"zd_extrapolate": 1, "tau_zd": 1.5},
+    {"tau_zd": 0.8, "pullout_curvature_gain": 0.015},
+])
+def test_control_law_bit_identical(both, opts):
+    py, c = both["control_law"]
+    p, v = ControllerParams(**opts), VehicleParams()
+    a, b = py.Law(p, v, ControllerOutput), c.Law(p, v, ControllerOutput)
+    rng = random.Random(11)
+    z_d, rate = 60.0, 0.0
+    for k in range(3000):
+        if k % 25 == 0:                          # a 2 Hz command held between pings
+            z_d, rate = rng.uniform(40, 80), rng.uniform(-1, 1)
+        args = (z_d, rng.uniform(40, 80), rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.3),
+                rng.uniform(0.2, 3), rng.uniform(-0.5, 0.5), rng.uniform(-500, 500),
+                rng.uniform(-500, 500), rng.uniform(-4, 4), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2),
+                rate)
+        out_a, out_b = a.update(*args, dt=0.02), b.update(*args, dt=0.02)
+        assert type(out_b) is ControllerOutput
+        assert out_a == out_b
+        assert a.prefilter_state() == b.prefilter_state()
+    with pytest.raises(ValueError, match=r"input theta=nan is not finite"):
+        b.update(60.0, 60.0, math.nan, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
+    """The copy is found by the hash of the source: edit the source and the
+    same folder holds no copy for it, so the Python module runs."""
+    pkg = tmp_path / "tfc_compiled_probe"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    src = _compiled.__file__.replace("_compiled.py", "vehicle_eom.py")
+    shutil.copyfile(src, pkg / "vehicle_eom.py")
+    shutil.copyfile(src.replace("vehicle_eom.py", "_cython_shim.py"), pkg / "_cython_shim.py")
+    before = _compiled.compiled_path("vehicle_eom", pkg)
+    (pkg / "vehicle_eom.py").write_text((pkg / "vehicle_eom.py").read_text() + "\n# edited\n")
+    after = _compiled.compiled_path("vehicle_eom", pkg)
+    assert before.parent.name != after.parent.name and after.parent.parent == pkg / "_compiled"
+    # a (fake) copy for the old source is never used for the new one
+    before.parent.mkdir(parents=True)
+    before.write_bytes(b"not an extension module")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("tfc_compiled_probe")
+    mod = _compiled.load("tfc_compiled_probe", "vehicle_eom")
+    assert mod.__file__ == str(pkg / "vehicle_eom.py") and mod.COMPILED is False
+    sys.modules.pop("tfc_compiled_probe.vehicle_eom", None)
+    sys.modules.pop("tfc_compiled_probe", None)
+
+
+@needs_compiler
+def test_pure_python_switch(both, monkeypatch):
+    monkeypatch.setenv(_compiled.ENV_PURE, "1")
+    assert _compiled.load("components", "control_law").COMPILED is False
+    monkeypatch.setenv(_compiled.ENV_PURE, "0")
+    assert _compiled.load("components", "control_law").COMPILED is True
+
+
+@needs_compiler
+def test_fmus_bundle_the_compiled_copies(both):
+    from tfcosim.build import fmu_files
+    files = fmu_files("AuvDynamics")
+    for name in _compiled.COMPILED_MODULES:
+        rel = _compiled.compiled_path(name).relative_to(_compiled.compiled_path(name).parents[2]).as_posix()
+        assert files[f"resources/tfcosim_components/{rel}"] == _compiled.compiled_path(name).read_bytes()
+    # and no copy compiled from any other source
+    assert sum("/_compiled/" in k for k in files) == len(_compiled.COMPILED_MODULES)
