@@ -151,7 +151,8 @@ def reference_blocks(sysm: System, schedule: Schedule, n_steps: int, chunk: int 
     a time in one reused buffer (copy what you keep). Bounded memory; a
     consumer that stops iterating stops the simulation there."""
     loop = _Loop(sysm)
-    step = InProcessGaussSeidel(loop, schedule).step
+    gs = InProcessGaussSeidel(loop, schedule)
+    cycle, period = gs.cycle, gs.period        # gs.step(i - 1), inlined: tick i - 1 runs cycle[i % period]
     buf = np.empty((chunk, len(columns())))
     rows = []
     k = 0
@@ -159,7 +160,8 @@ def reference_blocks(sysm: System, schedule: Schedule, n_steps: int, chunk: int 
         m = min(chunk, n_steps + 1 - k)
         for i in range(k, k + m):
             if i:
-                step(i - 1)
+                for component, h in cycle[i % period]:
+                    component(h)
             rows.append(loop.yv + loop.ys + loop.ye + loop.yc)   # one row: the four output tuples
         buf[:m] = rows      # one conversion per chunk
         rows.clear()
