@@ -16,6 +16,10 @@ its best honest configuration and says so in ``schedule``):
 ``fmpy-master-jacobi``  same, jacobi: the schedule libcosim and Ecos run
 ``reference-single``    the reference loop with every component at 50 Hz
                         (the physics cost of the single-rate rows below)
+``reference-python``    the reference loop with ``TFCOSIM_PURE_PYTHON=1``: the physics
+                        as Python source, as where no C compiler is available
+``fmpy-master-python``  the fmpy master with ``TFCOSIM_PURE_PYTHON=1`` (the FMUs'
+                        physics as Python source)
 ``fmpy-master-single``  the master with every FMU at 50 Hz: the schedule
                         CoFmuPy and ``simulate_ssp`` run
 ``libcosim``            tfcosim.engines' libcosim engine (libcosim on the SSP, StepSizeHints
@@ -29,6 +33,8 @@ its best honest configuration and says so in ``schedule``):
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import time
 from typing import List
 
@@ -39,18 +45,40 @@ __all__ = ["Context", "Trial", "Unavailable", "RunFailed", "Engine", "make_engin
            "FINAL_VARIABLES"]
 
 # --------------------------------------------------------------- (a) reference
+@contextlib.contextmanager
+def _physics(pure_python: bool):
+    """The physics as Python source (``TFCOSIM_PURE_PYTHON=1``) while the block
+    runs, if asked; components pick their implementation when they are built."""
+    if not pure_python:
+        yield
+        return
+    from components._compiled import ENV_PURE
+    old = os.environ.get(ENV_PURE)
+    os.environ[ENV_PURE] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(ENV_PURE, None)
+        else:
+            os.environ[ENV_PURE] = old
+
+
 class ReferenceEngine(Engine):
     key = "reference"
     label = "in-process reference loop (components/, no FMI)"
     schedule = "gauss-seidel, vehicle+controller 50 Hz, sounders+extractor 2 Hz"
 
-    def __init__(self, single_rate=False):
+    def __init__(self, single_rate=False, pure_python=False):
         super().__init__()
-        self.single_rate = single_rate
+        self.single_rate, self.pure_python = single_rate, pure_python
         if single_rate:
             self.key = "reference-single"
             self.label = "in-process reference loop, every component at 0.02 s"
             self.schedule = "gauss-seidel, everything at 50 Hz: the physics cost of the single-rate rows"
+        if pure_python:
+            self.key = "reference-python"
+            self.label = "in-process reference loop, physics as Python source (TFCOSIM_PURE_PYTHON=1)"
 
     def prepare(self, ctx):
         from tfcosim.reference import COMPONENTS, run_reference
@@ -58,16 +86,17 @@ class ReferenceEngine(Engine):
         self._ratios = {c: 1 for c in COMPONENTS} if self.single_rate else None
 
     def run(self, ctx):
-        time_, data, _ = self._run(ctx.params, ctx.stop, self._ratios)
+        with _physics(self.pure_python):
+            time_, data, _ = self._run(ctx.params, ctx.stop, self._ratios)
         return Trial({k: float(data[k][-1]) for k in FINAL_VARIABLES}, float(time_[-1]), len(time_) - 1)
 
 
 # ------------------------------------------------------------- (b) fmpy master
 class MasterEngine(Engine):
-    def __init__(self, key, label, schedule, coupling="gauss-seidel", single_rate=False):
+    def __init__(self, key, label, schedule, coupling="gauss-seidel", single_rate=False, pure_python=False):
         super().__init__()
         self.key, self.label, self.schedule = key, label, schedule
-        self.coupling, self.single_rate = coupling, single_rate
+        self.coupling, self.single_rate, self.pure_python = coupling, single_rate, pure_python
 
     def prepare(self, ctx):
         from tfcosim.engines import get_engine
@@ -75,7 +104,8 @@ class MasterEngine(Engine):
         self._steps = {c.name: ctx.base for c in ctx.desc.components} if self.single_rate else None
 
     def run(self, ctx):
-        out = self._engine.run(ctx.desc, None, self._steps, ctx.stop, coupling=self.coupling)
+        with _physics(self.pure_python):
+            out = self._engine.run(ctx.desc, None, self._steps, ctx.stop, coupling=self.coupling)
         if out.status != "ok":
             raise RunFailed(f"status {out.status}: {out.reason}")
         return Trial({k: float(out.data[k][-1]) for k in FINAL_VARIABLES}, float(out.t_end),
@@ -296,7 +326,7 @@ class SimulateSspEngine(Engine):
 
 
 ENGINE_KEYS = ("reference", "fmpy-master", "fmpy-master-jacobi", "reference-single", "fmpy-master-single",
-               "libcosim", "libcosim-bare", "ecos", "ecos-bare", "cofmupy", "fmpy-simulate-ssp")
+               "reference-python", "fmpy-master-python", "libcosim", "libcosim-bare", "ecos", "ecos-bare", "cofmupy", "fmpy-simulate-ssp")
 
 
 def make_engines(keys=None) -> List[Engine]:
@@ -310,6 +340,9 @@ def make_engines(keys=None) -> List[Engine]:
         MasterEngine("fmpy-master-single", "tfcosim.master.Master, every FMU at 0.02 s",
                      "gauss-seidel, everything at 50 Hz: the rate CoFmuPy and simulate_ssp run",
                      single_rate=True),
+        ReferenceEngine(pure_python=True),
+        MasterEngine("fmpy-master-python", "tfcosim.master.Master, FMU physics as Python source",
+                     "gauss-seidel, 50 Hz / 2 Hz, TFCOSIM_PURE_PYTHON=1", pure_python=True),
         LibcosimEngine(),
         LibcosimEngine(bare=True),
         EcosEngine(),

@@ -45,6 +45,10 @@ BASE = BASE_STEP
 #: targets (docs/performance.md): name -> (description, comparison, value)
 TARGETS = {
     "master_over_reference": ("(b) fmpy-master / (a) reference, median wall time", "<=", 1.6),
+    "physics_python_over_compiled": ("reference-python / reference: the physics as Python source over compiled",
+                                     ">=", 2.0),
+    "master_over_reference_python": ("fmpy-master-python / reference-python: the FMI layer over Python physics",
+                                     "<=", 1.6),
     "libcosim_over_master": ("libcosim / fmpy-master", ">=", 3.0),
     "ecos_over_master": ("Ecos / fmpy-master", ">=", 3.0),
     "cofmupy_over_master": ("CoFmuPy / fmpy-master", ">=", 3.0),
@@ -62,6 +66,8 @@ EXIT_OURS_FAILED = 3
 HELP = "benchmarks side by side"
 #: rows that step every component at the base rate (their physics baseline is reference-single)
 SINGLE_RATE_ROWS = ("reference-single", "fmpy-master-single", "cofmupy", "fmpy-simulate-ssp")
+#: rows whose physics runs as Python source (their physics baseline is reference-python)
+PYTHON_ROWS = ("reference-python", "fmpy-master-python")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -262,8 +268,10 @@ def run_benchmark(args) -> Dict:
             if ref_med:
                 row["ratio_to_reference"] = row["median_s"] / ref_med
             # the same physics on the same schedule, without FMI
-            phys_key = "reference-single" if row["key"] in SINGLE_RATE_ROWS else "reference"
-            phys = single if phys_key == "reference-single" else ref_med
+            phys_key = "reference-single" if row["key"] in SINGLE_RATE_ROWS else \
+                "reference-python" if row["key"] in PYTHON_ROWS else "reference"
+            phys = single if phys_key == "reference-single" else \
+                _med(by_key, "reference-python") if phys_key == "reference-python" else ref_med
             if phys:
                 row["physics_row"], row["ratio_to_physics"] = phys_key, row["median_s"] / phys
         res["rows"] = rows
@@ -397,6 +405,10 @@ def _targets(by_key, stop, tiny=False, process=None) -> Dict:
     m, m_min = _med(by_key, "fmpy-master"), _med(by_key, "fmpy-master", "min_s")
     put("master_over_reference", _ratio(m, _med(by_key, "reference")),
         _ratio(m_min, _med(by_key, "reference", "min_s")))
+    put("physics_python_over_compiled", _ratio(_med(by_key, "reference-python"), _med(by_key, "reference")),
+        _ratio(_med(by_key, "reference-python", "min_s"), _med(by_key, "reference", "min_s")))
+    put("master_over_reference_python", _ratio(_med(by_key, "fmpy-master-python"), _med(by_key, "reference-python")),
+        _ratio(_med(by_key, "fmpy-master-python", "min_s"), _med(by_key, "reference-python", "min_s")))
     like = {"libcosim": "fmpy-master-jacobi", "ecos": "fmpy-master-jacobi", "cofmupy": "fmpy-master-single"}
     for eng in ("libcosim", "ecos", "cofmupy"):
         e = _med(by_key, eng)

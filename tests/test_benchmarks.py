@@ -37,7 +37,8 @@ def test_tiny_benchmark_has_a_row_per_engine(tiny):
             assert r["rtf_median"] == pytest.approx(res["mission"]["stop_time_s"] / r["median_s"])
         else:
             assert isinstance(r["unavailable"], str) and r["unavailable"], key
-    for key in ("reference", "fmpy-master", "fmpy-master-jacobi", "reference-single", "fmpy-master-single"):
+    for key in ("reference", "fmpy-master", "fmpy-master-jacobi", "reference-single", "fmpy-master-single",
+                "reference-python", "fmpy-master-python"):
         assert rows[key].get("verified"), key          # our own rows always run
     assert res["mission"]["base_steps"] == 200 and res["mission"]["tiny"]
     m = res["machine"]
@@ -66,6 +67,10 @@ def test_ratios_are_the_ratios_of_the_medians(tiny):
             assert r["ratio_to_reference"] == pytest.approx(r["median_s"] / ref), key
     single = rows["reference-single"]["median_s"]
     assert rows["fmpy-master-single"]["ratio_to_physics"] == pytest.approx(rows["fmpy-master-single"]["median_s"] / single)
+    py = rows["reference-python"]["median_s"]
+    assert rows["fmpy-master-python"]["physics_row"] == "reference-python"
+    assert rows["fmpy-master-python"]["ratio_to_physics"] == pytest.approx(rows["fmpy-master-python"]["median_s"] / py)
+    assert tiny["targets"]["physics_python_over_compiled"]["measured"] == pytest.approx(py / ref)
     t = tiny["targets"]
     assert t["master_over_reference"]["measured"] == pytest.approx(rows["fmpy-master"]["median_s"] / ref)
     assert t["master_over_reference"]["met"] is None            # tiny runs are not judged
