@@ -82,7 +82,16 @@ def load(package: str, name: str) -> ModuleType:
     if not path.is_file():
         return importlib.import_module(full)    # looked for again next time: a build may add it
     spec = importlib.util.spec_from_file_location(full, path)
+    prev = sys.modules.get(full)
     mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        # the extension registers itself under its name: keep sys.modules[full] the source,
+        # so ``import <package>.<name>`` (and ENV_PURE) always means the Python module
+        if prev is None:
+            sys.modules.pop(full, None)
+        else:
+            sys.modules[full] = prev
     _loaded[path] = mod
     return mod

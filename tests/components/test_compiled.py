@@ -117,8 +117,14 @@ def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
 
 @needs_compiler
 def test_pure_python_switch(both, monkeypatch):
+    # loading the compiled copy leaves the module cache with the source module
+    for name in _compiled.COMPILED_MODULES:
+        assert _compiled.load("components", name).COMPILED is True
+        assert sys.modules[f"components.{name}"].COMPILED is False
+        assert importlib.import_module(f"components.{name}").COMPILED is False
     monkeypatch.setenv(_compiled.ENV_PURE, "1")
     assert _compiled.load("components", "control_law").COMPILED is False
+    assert AuvDynamics().compiled is False
     monkeypatch.setenv(_compiled.ENV_PURE, "0")
     assert _compiled.load("components", "control_law").COMPILED is True
 
