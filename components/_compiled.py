@@ -71,7 +71,10 @@ def load(package: str, name: str) -> ModuleType:
     full = f"{package}.{name}"
     if os.environ.get(ENV_PURE, "") not in ("", "0"):
         return importlib.import_module(full)
-    pkg_dir = Path(sys.modules[package].__file__).resolve().parent
+    # the package's first search folder, not its __file__: inside FMUs the bundled package
+    # is imported once per process and pointed at the current FMU's copy
+    # (fmus/_base.py prefer_bundled_components); the first copy may be deleted by then
+    pkg_dir = Path(sys.modules[package].__path__[0]).resolve()
     try:
         path = compiled_path(name, pkg_dir)
     except OSError:
