@@ -138,3 +138,34 @@ def test_fmus_bundle_the_compiled_copies(both):
         assert files[f"resources/tfcosim_components/{rel}"] == _compiled.compiled_path(name).read_bytes()
     # and no copy compiled from any other source
     assert sum("/_compiled/" in k for k in files) == len(_compiled.COMPILED_MODULES)
+
+
+@needs_compiler
+def test_fmus_run_the_compiled_copies_run_after_run(tmp_path):
+    """Inside FMUs the bundled physics package is imported once per process,
+    from the first FMU's folder; later FMUs (other folders, the first one
+    deleted) still find the compiled copies in their own folder."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+
+    from tfcosim.build import build_fmu
+
+    fmu = build_fmu("AuvDynamics", tmp_path / "fmus")
+    md = fmpy.read_model_description(str(fmu))
+    found = []
+    for k in range(2):
+        unzip = tmp_path / f"unzipped{k}"
+        fmpy.extract(str(fmu), str(unzip))
+        s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier="AuvDynamics",
+                      instanceName=f"v{k}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        s.doStep(0.0, 0.02)
+        s.terminate()
+        s.freeInstance()
+        loaded = sys.modules["tfcosim_components._compiled"]._loaded
+        found.append({p for p in loaded if unzip in p.parents})
+        shutil.rmtree(unzip)
+    assert [len(f) for f in found] == [1, 1]      # this FMU's own compiled vehicle_eom, both times
