@@ -1,6 +1,13 @@
 """Where ``tfcosim run`` finds its FMUs and SSP: a per-user build cache keyed
 by a hash of every source that goes into them, rebuilt automatically when a
-source changed (the same build wherever the command runs)."""
+source changed (the same build wherever the command runs).
+
+The same cache holds our FMUs unpacked (:func:`unpacked_fmu`): each FMU
+file once, in a folder named by a hash of its bytes, with the bytecode of
+its Python sources compiled in. Loading an FMU from there costs no
+extraction and no compilation, in every run and every Monte Carlo worker;
+a rebuilt FMU has other bytes, hence another folder.
+"""
 from __future__ import annotations
 
 import os
@@ -10,7 +17,11 @@ from typing import Dict, List, Optional
 
 from .runconfig import RunError
 
-__all__ = ["build_sources", "build_key", "cache_dir", "default_ssp_path", "ensure_built", "build_info"]
+__all__ = ["build_sources", "build_key", "cache_dir", "default_ssp_path", "ensure_built", "build_info",
+           "UNPACKED_DIR", "fmu_digest", "unpacked_fmu"]
+
+#: folder of :func:`cache_dir` holding the unpacked FMUs (``<stem>-<digest>/``)
+UNPACKED_DIR = "unpacked"
 
 
 def build_sources() -> List[Path]:
@@ -40,9 +51,9 @@ def build_key() -> str:
     import hashlib
     import platform
     h = hashlib.sha256()
-    try:
-        from importlib.metadata import version
-        h.update(f"pythonfmu {version('pythonfmu')}\n".encode())
+    try:     # the module's own version string: the FMUs import it in this process anyway
+        import pythonfmu
+        h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
     except Exception:  # noqa: BLE001
         pass
     # the interpreter too: an FMU built here names it for non-Python hosts
@@ -109,3 +120,66 @@ def build_info(ssp_path: Path) -> Dict[str, Optional[str]]:
         except (OSError, subprocess.SubprocessError):
             pass
     return info
+
+
+def fmu_digest(data: bytes) -> str:
+    """The key of an FMU's unpacked folder: the first 20 hex digits of the
+    SHA-256 of the FMU file's bytes (the content, not its name or date)."""
+    import hashlib
+    return hashlib.sha256(data).hexdigest()[:20]
+
+
+def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
+    """The FMU ``fmu_path`` unpacked in the cache (``<cache>/unpacked/<stem>-<digest>/``),
+    made at the first call for these bytes; None when the cache cannot be
+    written (the caller then unpacks a temporary copy).
+
+    Made atomically: the archive is unpacked into a temporary folder beside
+    the final one, its Python sources compiled (``compileall``: the
+    bytecode persists even where ``PYTHONDONTWRITEBYTECODE`` is set), then
+    the folder is renamed; a process that loses the race to a parallel one
+    (another run, another dask worker) removes its copy and uses the
+    winner's. A folder under its final name is complete, and it is only
+    read afterwards: nothing deletes it when an instance is freed.
+    """
+    import shutil
+    import tempfile
+    fmu_path = Path(fmu_path)
+    try:
+        data = fmu_path.read_bytes()
+    except OSError:
+        return None
+    stem = "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in fmu_path.stem)[:60] or "fmu"
+    root = cache_dir() / UNPACKED_DIR
+    final = root / f"{stem}-{fmu_digest(data)}"
+    if (final / "modelDescription.xml").is_file():
+        return final
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=root))
+    except OSError:
+        return None
+    try:
+        from fmpy import extract
+        extract(str(fmu_path), tmp)
+        _compile_sources(tmp / "resources", final / "resources")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)      # mkdtemp made it 0700; an ordinary folder like the builds
+        os.rename(tmp, final)
+    except Exception:  # noqa: BLE001 - lost the race, disk full, unreadable archive: no cached copy
+        shutil.rmtree(tmp, ignore_errors=True)
+        return final if (final / "modelDescription.xml").is_file() else None
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return final
+
+
+def _compile_sources(folder: Path, named: Path) -> None:
+    """Bytecode of every ``.py`` file under ``folder`` (this interpreter's
+    ``__pycache__`` names and optimisation level), its code objects naming
+    the files as they will be found: under ``named``."""
+    import compileall
+    if folder.is_dir():
+        compileall.compile_dir(str(folder), ddir=str(named), quiet=2, workers=1)

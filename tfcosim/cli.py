@@ -50,11 +50,10 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
 
 
 def _version() -> str:
-    try:
-        from importlib.metadata import version
-        return version("tfcosim")
-    except Exception:  # noqa: BLE001 - a source tree without metadata
-        return "unknown"
+    """The package's version (a constant: reading the installed metadata
+    costs about 0.1 s of start-up)."""
+    from . import __version__
+    return __version__
 
 
 def _plugins() -> Dict[str, str]:

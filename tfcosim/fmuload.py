@@ -1,7 +1,9 @@
 """Loading FMUs into this process: reading and checking each component's
 FMU, refusing pythonfmu FMUs that would crash the host, warning about
-bundled packages the host shadows, the registry of live instances, and
-unregistering modules imported from deleted extraction folders."""
+bundled packages the host shadows, where an FMU is unpacked (our own FMUs
+once per content in the build cache, others in a temporary folder per
+instance), the registry of live instances, and unregistering modules
+imported from deleted extraction folders."""
 from __future__ import annotations
 
 import math
@@ -9,11 +11,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
+from .buildcache import unpacked_fmu
 from .errors import MasterError
 from .values import EXCHANGED_TYPES
 
 __all__ = ["Component", "load_component", "fmu_default_step", "check_pythonfmu", "shadowed_packages",
-           "forget_modules_from", "register_instance", "unregister_instance", "guid_alive",
+           "is_tfcosim_fmu", "unpack", "forget_modules_from", "register_instance", "unregister_instance", "guid_alive",
            "fmus_were_loaded", "live_instances"]
 
 _live: Dict[int, str] = {}      # id(Component) -> GUID of every instance not yet freed
@@ -100,6 +103,36 @@ def check_pythonfmu(comp: str, path: Path, md) -> None:
     if f"resources/{module}.py" not in names and f"resources/{module}/__init__.py" not in names:
         raise MasterError(f"{comp}: {path.name}: {marker} names module {module!r}, "
                           f"but resources/{module}.py is missing")
+
+
+#: the member that marks an FMU built by ``tfcosim build`` (the FMU side of our base class)
+TFCOSIM_MARKER = "resources/tfcosim_fmu_base.py"
+
+
+def is_tfcosim_fmu(path: Path) -> bool:
+    """Whether ``path`` is one of our FMUs (built by ``tfcosim build``): it
+    bundles our FMU base module, and its resources are only read."""
+    import zipfile
+    try:
+        with zipfile.ZipFile(path) as z:
+            return TFCOSIM_MARKER in z.NameToInfo
+    except (OSError, zipfile.BadZipFile):
+        return False
+
+
+def unpack(c: Component) -> Tuple[str, bool]:
+    """``(folder, temporary)``: where the FMU of ``c`` is unpacked for an
+    instance. Our FMUs come from the build cache
+    (:func:`tfcosim.buildcache.unpacked_fmu`: once per FMU content, the
+    bytecode kept, never deleted by the host); any other FMU, or ours when
+    the cache is not writable, is extracted into a new temporary folder,
+    which the caller deletes after freeing the instance."""
+    if is_tfcosim_fmu(c.fmu_path):
+        d = unpacked_fmu(c.fmu_path)
+        if d is not None:
+            return str(d), False
+    from fmpy import extract
+    return extract(str(c.fmu_path)), True
 
 
 def forget_modules_from(dirs) -> None:

@@ -43,7 +43,7 @@ from .algorithms import ALGORITHMS, Plan
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
 from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
-                      load_component, register_instance, unregister_instance)
+                      load_component, register_instance, unpack, unregister_instance)
 from .observers import CHUNK, Monitor, Progress, Recorder, SigintGuard, check_chunk
 from .schedule import Schedule
 from .values import OK_OR_WARNING, STORE, InputTable, as_type, interpolate
@@ -149,7 +149,6 @@ class Master:
 
     # -------------------------------------------------------------- FMU life
     def _instantiate(self):
-        from fmpy import extract
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                                fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
         from fmpy import calloc, free
@@ -185,8 +184,9 @@ class Master:
             if self.capabilities[name]["canBeInstantiatedOnlyOncePerProcess"] and guid_alive(c.md.guid):
                 raise MasterError(f"{name}: {c.fmu_path.name} can be instantiated only once per process "
                                   "(canBeInstantiatedOnlyOncePerProcess=true) and another instance is alive")
-            unzip = extract(str(c.fmu_path))
-            self._unzipped.append(unzip)
+            unzip, temporary = unpack(c)       # ours: the build cache's copy, never deleted
+            if temporary:
+                self._unzipped.append(unzip)
             try:
                 c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
                                   modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)

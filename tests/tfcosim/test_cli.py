@@ -211,6 +211,8 @@ def test_streamed_results_equal_the_in_memory_rows(ssp_path, tmp_path):
 def test_cli_polish(ssp_path, tmp_path):
     r = tfcosim("--version")
     assert r.returncode == 0 and r.stdout.startswith("tfcosim ")
+    import tfcosim as package
+    assert r.stdout.split() == ["tfcosim", package.__version__]
     r = tfcosim("run", "--engin", "libcosim", "--ssp", str(ssp_path))   # no silent abbreviation
     assert r.returncode == 2 and "usage: tfcosim run" in r.stderr and "unrecognized arguments: --engin" in r.stderr
     r = tfcosim("run", "--help")
@@ -280,6 +282,19 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     assert {"registry.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
 
 
+def test_the_version_constant_is_the_distributions():
+    """tfcosim.__version__ (what `tfcosim --version` prints without reading package
+    metadata) is the version pyproject.toml declares, and the installed one."""
+    import re
+    from importlib.metadata import version
+    import tfcosim as package
+    text = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
+    project = text[text.index("[project]"):]
+    declared = re.search(r'^version\s*=\s*"([^"]+)"', project, re.M).group(1)
+    assert package.__version__ == declared
+    assert version("tfcosim") == declared, "the installed metadata is stale: pip install -e ."
+
+
 def test_default_output_folders_are_new_and_named_by_command(tmp_path, monkeypatch):
     # one rule for `tfcosim run`, `simulate` and `study`: runs/[<name>-]<stamp>[-i], never an existing folder
     from tfcosim.results import new_run_dir
@@ -303,7 +318,7 @@ def test_the_cli_loads_only_the_subcommand_that_runs():
     assert r.returncode == 0, r.stderr
     loaded = set(r.stdout.split())
     for heavy in ("benchmarks", "matplotlib", "xmlschema", "lxml", "dask", "scipy", "tfcosim.studies",
-                  "tfcosim.commands.simulate", "tfcosim.plots"):
+                  "tfcosim.commands.simulate", "tfcosim.plots", "importlib.metadata"):
         assert heavy not in loaded, heavy
     from importlib.metadata import entry_points
     assert [ep.value for ep in entry_points(group="tfcosim.commands") if ep.name == "bench"] == \
