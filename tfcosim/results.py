@@ -5,10 +5,11 @@ write never leaves a half file behind.
 ``results.csv`` holds every value with 17 significant digits (``"%.17g"``, the
 bytes ``numpy.savetxt(..., fmt="%.17g")`` writes), so a round trip is exact.
 :func:`format_rows` writes those bytes without savetxt's per-row Python work:
-the cost is turning doubles into digits (about 3.7 thousand machine
-instructions per value), so each run of equal values in a column -- the
-outputs of the 2 Hz components are held for 25 rows of the 50 Hz grid -- is
-formatted once and repeated.
+the cost is turning doubles into digits (about 1 µs per value here), so each
+run of equal values in a column -- the outputs of the 2 Hz components are
+held for 25 rows of the 50 Hz grid -- is formatted once and repeated, each
+block of adjacent held columns is joined once per run of the block, and a
+row is one ``%`` formatting call (its changing values and its held blocks).
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Dict, Mapping, Sequence
+from typing import Dict, List, Mapping, Sequence
 
 import numpy as np
 
@@ -86,27 +87,49 @@ def format_rows(mat: np.ndarray) -> str:
     ``numpy.savetxt(f, mat, delimiter=",", fmt="%.17g")`` writes.
 
     A column's runs of identical values (same bits: ``-0.0`` and ``0.0`` differ)
-    are formatted once each and repeated.
+    are formatted once each; adjacent columns with few runs ("held") form a
+    block whose text is joined once per run of the block; each row is then one
+    ``%`` call on a row format of ``%.17g`` (a changing value) and ``%s`` (a
+    held block) fields.
     """
     mat = np.asarray(mat, dtype=float)
-    n = len(mat)
-    if n == 0 or mat.shape[1] == 0:
+    n, m = mat.shape
+    if n == 0 or m == 0:
         return "\n" * n
     bits = np.ascontiguousarray(mat.T).view(np.int64)        # one row per column
-    change = np.empty(n, bool)
-    cols = []
-    for j in range(mat.shape[1]):
-        b = bits[j]
-        change[0] = True
-        np.not_equal(b[1:], b[:-1], out=change[1:])
-        starts = np.flatnonzero(change)
-        col = mat[:, j]
-        if 2 * len(starts) > n:                              # few repeats: format all
-            cols.append(list(map(_fmt, col.tolist())))
+    change = np.empty((m, n), bool)                           # value differs from the row before
+    change[:, 0] = True
+    np.not_equal(bits[:, 1:], bits[:, :-1], out=change[:, 1:])
+    held = 2 * np.count_nonzero(change, axis=1) <= n          # few runs: format each run once
+    fields: List[list] = []
+    spec: List[str] = []
+    a = 0
+    for b in range(1, m + 1):
+        if b < m and held[b] == held[a]:
+            continue
+        if not held[a]:
+            for j in range(a, b):
+                fields.append(mat[:, j].tolist())
+                spec.append(_FMT)
         else:
-            text = np.array(list(map(_fmt, col[starts].tolist())), dtype=object)
-            cols.append(np.repeat(text, np.diff(starts, append=n)).tolist())
-    return "\n".join(map(",".join, zip(*cols))) + "\n"
+            fields.append(_held_block(mat, change, a, b))
+            spec.append("%s")
+        a = b
+    return "".join(map((",".join(spec) + "\n").__mod__, zip(*fields)))
+
+
+def _held_block(mat: np.ndarray, change: np.ndarray, a: int, b: int) -> list:
+    """The text of columns ``a:b`` (comma joined) of every row: each column's
+    runs formatted once, the block joined once per run of any of its columns."""
+    n = len(mat)
+    starts = np.flatnonzero(change[a:b].any(axis=0))         # a new block text
+    cols = []
+    for j in range(a, b):
+        own = np.flatnonzero(change[j])
+        text = np.array(list(map(_fmt, mat[own, j].tolist())), dtype=object)
+        cols.append(text[np.searchsorted(own, starts, "right") - 1] if len(own) != len(starts) else text)
+    block = cols[0] if b - a == 1 else np.array(list(map(",".join, zip(*cols))), dtype=object)
+    return np.repeat(block, np.diff(starts, append=n)).tolist()
 
 
 def write_csv(path: Path, time: np.ndarray, data: Mapping[str, np.ndarray], columns: Sequence[str]) -> None:
@@ -154,18 +177,38 @@ class CsvStream:
         fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
         self._f = os.fdopen(fd, "w", newline="")
         self._f.write(",".join(["time", *self.columns]) + "\n")
+        #: rows not formatted yet (a run hands over 250 at a time; formatting
+        #: :data:`_CHUNK_ROWS` at once saves the per-call work and repeats more)
+        self._buf = np.empty((0, len(self.columns) + 1))
+        self._n = 0
 
     def write(self, time: np.ndarray, block: np.ndarray) -> None:
-        """Append rows: ``time`` (n,) and ``block`` (n, len(columns))."""
-        if len(time):
-            self._f.write(format_rows(np.column_stack([np.asarray(time, float), block])))
-            self.rows += len(time)
+        """Append rows: ``time`` (n,) and ``block`` (n, len(columns)); the
+        arrays may be reused after the call."""
+        k = len(time)
+        if not k:
+            return
+        if self._n + k > len(self._buf):
+            self._flush()
+            if k > len(self._buf):
+                self._buf = np.empty((max(k, _CHUNK_ROWS), len(self.columns) + 1))
+        rows = self._buf[self._n:self._n + k]
+        rows[:, 0] = time
+        rows[:, 1:] = block
+        self._n += k
+        self.rows += k
+
+    def _flush(self) -> None:
+        if self._n:
+            self._f.write(format_rows(self._buf[:self._n]))
+            self._n = 0
 
     @property
     def closed(self) -> bool:
         return self._f.closed
 
     def commit(self) -> Path:
+        self._flush()
         self._f.close()
         os.chmod(self._tmp, FILE_MODE)
         os.replace(self._tmp, self.path)

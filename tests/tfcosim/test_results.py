@@ -67,3 +67,44 @@ def test_streamed_equals_one_go_and_round_trip_is_exact(tmp_path):
     for i, c in enumerate(cols):
         assert np.array_equal(back[c], mat[:, i], equal_nan=True)
         assert np.array_equal(np.signbit(back[c]), np.signbit(mat[:, i]))
+
+
+def test_format_rows_blocks_of_held_columns():
+    """Adjacent held columns (the 2 Hz outputs sit side by side in results.csv) with
+    runs that start at different rows, one changing every row in between, NaN and
+    signed zeros inside held runs, and a column held for the whole chunk."""
+    rng = np.random.default_rng(3)
+    n = 700
+    cols = [rng.standard_normal(n)]                                   # changes every row
+    for hold, offset in ((25, 0), (25, 7), (50, 3), (1000, 0), (13, 12)):
+        v = rng.standard_normal(n // hold + 2) * 1e3
+        cols.append(np.repeat(v, hold)[offset:offset + n])
+    cols.append(rng.standard_normal(n))
+    cols += [np.repeat([0.0, -0.0, np.nan, 1e-300, -np.inf], 140), np.full(n, 5e-324)]
+    mat = np.column_stack(cols)
+    assert format_rows(mat) == _savetxt(mat)
+    for a, b in ((0, 1), (1, 26), (3, 700)):
+        assert format_rows(mat[a:b]) == _savetxt(mat[a:b])
+
+
+def test_stream_buffers_and_reuses_nothing_of_the_callers(tmp_path):
+    """The stream keeps its own copy of each block (the caller reuses its arrays), in
+    blocks smaller and larger than its buffer, and writes everything at commit."""
+    rng = np.random.default_rng(11)
+    n, cols = 20_000, ["a", "b", "c"]
+    mat = _held(rng, n, len(cols), 25)
+    time = np.arange(n) * 0.02
+    s = CsvStream(tmp_path / "s.csv", cols)
+    t_buf, m_buf = np.empty(250), np.empty((250, len(cols)))
+    bounds = [0, 250, 500, 9500, 9750, n]
+    for a, b in zip(bounds, bounds[1:]):
+        if b - a == 250:                                   # the master's way: one reused chunk array
+            t_buf[:], m_buf[:] = time[a:b], mat[a:b]
+            s.write(t_buf, m_buf)
+            t_buf[:], m_buf[:] = np.nan, np.nan
+        else:
+            s.write(time[a:b], mat[a:b])
+    assert s.rows == n
+    s.commit()
+    text = (tmp_path / "s.csv").read_text()
+    assert text == "time,a,b,c\n" + _savetxt(np.column_stack([time, mat]))
