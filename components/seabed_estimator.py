@@ -72,12 +72,15 @@ grows with u) until it reaches the climb slope gamma, then climbs straight:
     f(s) = R - sqrt(R^2 - s^2)                            for s < R sin(gamma)
     f(s) = R (1 - cos(gamma)) + (s - R sin(gamma)) tan(gamma)   beyond.
 
-The estimator has bounded memory (``CAPACITY`` points in a ring buffer) and
-works on preallocated numpy arrays: the cost of one ping does not grow with
-the length of the mission.
+The estimator has bounded memory (the newest ``CAPACITY`` points count) and
+a ping visits only the points of the last ``fit_memory`` seconds: the cost of
+one ping does not grow with the length of the mission. The sums of the
+normal equations of (E1) are formed once; the Huber reweighting corrects them
+by the few points it down-weights instead of summing again.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from typing import NamedTuple, Optional
 
@@ -94,11 +97,14 @@ CAPACITY = 360
 MIN_POINTS = 3
 #: Huber threshold in units of fit_sigma.
 HUBER_K = 1.5
-#: Ridge weights holding curvature (per (10 m)^2) and the cross-track slope at 0.
+#: Ridge weights (relative to the sum of the weights) holding the slope (a
+#: little), the curvature (per (10 m)^2) and the cross-track slope at 0.
+RIDGE_SLOPE = 1e-9
 RIDGE_CURVATURE = 1e-2
 RIDGE_CROSS = 1e-2
 #: Length scale (m) of the along-track coordinate inside the fit (conditioning).
 S_SCALE = 10.0
+INV_S_SCALE = 1.0 / S_SCALE
 #: A fit steeper than the extractor's slope_max, more curved than this (1/m) or
 #: with a depth under the vehicle more than PLAUSIBLE_DEPTH (m) outside the
 #: depths of its points is implausible: the memory is cleared.
@@ -154,45 +160,42 @@ class SeabedEstimator:
 
     ``params`` is the extractor's parameter set (``fit_*``, ``outlier_*``,
     ``preview_*`` fields of :class:`components.extractor.ExtractorParams`).
+
+    The memory is a table of the stored points in the order they were stored
+    (columns ``0 .. _n - 1`` of ``_A``; rows north X, east Y and seabed depth
+    Z in m, TF = the ping time T in s for a point the fit uses, ``-inf`` for
+    one kept for the envelope only, and T; both ``-inf`` once forgotten). The
+    newest :data:`CAPACITY` points count. ``_tmax[k]`` is the latest ping
+    time among points ``0..k``, so the points of the last ``fit_memory``
+    seconds are one slice found by bisection and a ping works on that slice
+    only: a few vectorised operations for the whole slice, Python floats for
+    the handful of values that come out of it.
     """
 
     def __init__(self, params):
         self.p = params
-        self._tan_climb = math.tan(params.preview_climb_deg * math.pi / 180.0)
-        n = CAPACITY
-        self._XY = np.zeros((2, n))         # stored hit positions: north, east (m)
-        # per stored point: s, c (along / across the current heading, m; rewritten
-        # every ping), seabed depth Z (m), ping time T (s; -inf = empty or
-        # forgotten) and F (1.0: the fit uses the point, 0.0: the envelope only)
-        self._W = np.zeros((5, n))
-        self._W[3] = -np.inf
-        # work arrays (no allocation for the whole buffer per ping)
+        self._inv_tau = 1.0 / params.fit_age_tau
+        self._inv_cross2 = 1.0 / (params.fit_cross * params.fit_cross)
+        self._huber = HUBER_K * params.outlier_sigma
+        self._base = params.outlier_gate * params.outlier_sigma + params.outlier_margin
+        n = 2 * CAPACITY                    # filled up to 2 CAPACITY, then the newest CAPACITY move down
+        self._A = np.zeros((5, n))          # stored points: rows X, Y, Z, TF, T
+        # work arrays, rewritten every ping: rows s, c (along / across the current
+        # heading, m), then Z, TF, T of the slice
+        self._P = np.zeros((5, n))
         self._d = np.zeros((2, n))
         self._mask = np.zeros(n, bool)
         self._mask2 = np.zeros(n, bool)
         self._B = np.ones((4, n))           # design matrix columns [1, s/S_SCALE, (s/S_SCALE)^2, c]
-        self._ridge = np.diag([0.0, 1e-9, RIDGE_CURVATURE, RIDGE_CROSS])
+        self._coef = np.zeros(4)
         self._xy = np.zeros((2, 1))         # the vehicle's (x, y) and the rotation by -psi of
         self._rot = np.zeros((2, 2))        # one fit, filled in place (no conversion per ping)
         self.reset()
 
-    # rows of the point table (views made on access: a copied or pickled
-    # estimator, e.g. an FMU state, must not keep views into the old table)
-    @property
-    def _Z(self):
-        return self._W[2]
-
-    @property
-    def _T(self):
-        return self._W[3]
-
-    @property
-    def _F(self):
-        return self._W[4]
-
     def reset(self) -> None:
-        self._T.fill(-np.inf)
-        self._i = 0
+        self._n = 0
+        self._tmax = []                    # running maximum of T over the stored points
+        self._m = 0                        # points in the last update_fit's slice
         self.fit: Optional[SeabedFit] = None
         self._rejected = [[], [], []]      # per beam: [(ping, X, Y, Z), ...]
         self._ping = 0
@@ -201,32 +204,44 @@ class SeabedEstimator:
 
     # -- memory ----------------------------------------------------------------
     def _store(self, X: float, Y: float, Z: float, t: float, fit: bool = True) -> None:
-        i = self._i
-        XY, W = self._XY, self._W
-        XY[0, i] = X
-        XY[1, i] = Y
-        W[2, i] = Z                         # rows of W: s, c, Z, T, F
-        W[3, i] = t
-        W[4, i] = 1.0 if fit else 0.0
-        self._i = (i + 1) % CAPACITY
+        A, n, tmax = self._A, self._n, self._tmax
+        if n == A.shape[1]:                # full: keep the newest CAPACITY
+            A[:, :CAPACITY] = A[:, n - CAPACITY:]
+            del tmax[:n - CAPACITY]
+            n = CAPACITY
+        A[0, n] = X
+        A[1, n] = Y
+        A[2, n] = Z
+        A[3, n] = t if fit else -math.inf
+        A[4, n] = t
+        tmax.append(t if not tmax or t > tmax[-1] else tmax[-1])
+        self._n = n + 1
+
+    def _first(self, tmin: float) -> int:
+        """Column of the first stored point that can be as young as ``tmin``
+        (every point before it is older) among the newest CAPACITY."""
+        k = bisect.bisect_left(self._tmax, tmin)
+        lo = self._n - CAPACITY
+        return k if k > lo else lo
 
     def _forget_near(self, X, Y, Z, b, den, tol):
         """Drop stored points within ``outlier_window`` of (X, Y) that disagree
         with a confirmed new point (the seabed changed there)."""
         fit = self.fit
         w = self.p.outlier_window
-        dx, dy = self._XY[0] - X, self._XY[1] - Y
+        A = self._A[:, max(0, self._n - CAPACITY):self._n]
+        dx, dy = A[0] - X, A[1] - Y
         ds = dx * fit.cpsi + dy * fit.spsi
         near = (np.abs(ds) <= w) & (np.abs(dy * fit.cpsi - dx * fit.spsi) <= w)
-        bad = near & (np.abs(self._Z - Z - b * ds) / den > tol)
-        self._T[bad] = -np.inf
+        bad = near & (np.abs(A[2] - Z - b * ds) / den > tol)
+        A[3:5, bad] = -np.inf
 
     # -- one ping --------------------------------------------------------------
     def gate(self, hits, t: float):
         """Accept or reject each new hit against the last fit (E3); stores the
         accepted ones and returns their beam indices."""
         p = self.p
-        base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        base = self._base
         self._ping += 1
         ping = self._ping
         fit = self.fit
@@ -270,68 +285,78 @@ class SeabedEstimator:
         ``None`` (and ``self.fit`` unchanged) when too few points support it."""
         p = self.p
         cp, sp = math.cos(psi), math.sin(psi)
-        W, d, m, m2 = self._W, self._d, self._mask, self._mask2
-        # along / across track of every stored point: rotate (X - x, Y - y) by -psi
+        tmin = t - p.fit_memory
+        j0, n = self._first(tmin), self._n
+        m = self._m = n - j0 if n > j0 else 0
+        A, P, mk, mk2 = self._A, self._P[:, :m], self._mask[:m], self._mask2[:m]
+        # the slice of the last fit_memory seconds: along / across track of every point
+        # (rotate (X - x, Y - y) by -psi), then its Z, TF, T
         xy, rot = self._xy, self._rot
         xy[0, 0], xy[1, 0] = x, y
         rot[0, 0], rot[0, 1], rot[1, 0], rot[1, 1] = cp, sp, -sp, cp
-        np.subtract(self._XY, xy, out=d)
-        np.matmul(rot, d, out=W[0:2])
-        s = W[0]
-        # window: along-track span, age (an empty slot has T = -inf), fit points only
-        np.greater_equal(s, -p.fit_behind, out=m)
-        np.less_equal(s, p.fit_ahead, out=m2)
-        m &= m2
-        np.greater_equal(W[3], t - p.fit_memory, out=m2)
-        m &= m2
-        np.greater(W[4], 0.5, out=m2)
-        m &= m2
-        idx = m.nonzero()[0]
-        n = idx.size
-        if n < MIN_POINTS:
+        d = self._d[:, :m]
+        np.subtract(A[0:2, j0:n], xy, out=d)
+        np.matmul(rot, d, out=P[0:2])
+        P[2:5] = A[2:5, j0:n]
+        s = P[0]
+        # fit points: within the along-track window, used by the fit and young enough
+        np.greater_equal(s, -p.fit_behind, out=mk)
+        np.less_equal(s, p.fit_ahead, out=mk2)
+        mk &= mk2
+        np.greater_equal(P[3], tmin, out=mk2)
+        mk &= mk2
+        idx = mk.nonzero()[0]
+        k = idx.size
+        if k < MIN_POINTS:
             return None
-        sj, cj, zj, tj, _ = W[:, idx]
-        B = self._B[:, :n]
-        np.multiply(sj, 1.0 / S_SCALE, out=B[1])
+        F = P[:4, idx]                      # rows s, c, Z, T (= TF) of the fit points
+        sj, cj, zj, tj = F[0], F[1], F[2], F[3]
+        B = self._B[:, :k]
+        np.multiply(sj, INV_S_SCALE, out=B[1])
         np.multiply(B[1], B[1], out=B[2])
         B[3] = cj
         # (E2) weights: age and distance across the track
-        e = (tj - t) * (1.0 / p.fit_age_tau)
-        e -= cj * cj * (1.0 / (p.fit_cross * p.fit_cross))
-        w0 = np.exp(e, out=e)
+        e = tj - t
+        e *= self._inv_tau
+        c2 = cj * cj
+        c2 *= self._inv_cross2
+        e -= c2
+        w = np.exp(e, out=e)
         try:
-            coef = self._wls(B, zj, w0)
-            # one Huber reweighting (scale outlier_sigma) of the residuals
-            res = np.abs(zj - np.dot(coef, B))
-            np.maximum(res, 1e-12, out=res)
-            coef = self._wls(B, zj, w0 * np.minimum(1.0, (HUBER_K * p.outlier_sigma) / res))
+            Bw = B * w
+            a0, a1, a2, a3 = _solve_e1(np.dot(Bw, B.T).tolist(), np.dot(Bw, zj).tolist())
+            # one Huber reweighting (scale outlier_sigma) of the residuals; with all
+            # of them within HUBER_K outlier_sigma the weights, and the fit, stay
+            coef = self._coef
+            coef[0], coef[1], coef[2], coef[3] = a0, a1, a2, a3
+            res = np.subtract(zj, np.dot(coef, B), out=c2)
+            np.abs(res, out=res)
+            if res.max() > self._huber:
+                np.maximum(res, 1e-12, out=res)
+                np.divide(self._huber, res, out=res)
+                np.minimum(res, 1.0, out=res)
+                w *= res
+                np.multiply(B, w, out=Bw)
+                a0, a1, a2, a3 = _solve_e1(np.dot(Bw, B.T).tolist(), np.dot(Bw, zj).tolist())
         except np.linalg.LinAlgError:     # the points do not determine the fit (all weights ~0)
             return None
-        a0 = float(coef[0])
-        a1 = float(coef[1]) / S_SCALE
-        a2 = float(coef[2]) / (S_SCALE * S_SCALE)
-        zmin, zmax = float(zj.min()), float(zj.max())
+        a1 = a1 / S_SCALE
+        a2 = a2 / (S_SCALE * S_SCALE)
+        sl, _, zl, tl = F.tolist()
+        zmin, zmax = min(zl), max(zl)
         if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
                 or not zmin - PLAUSIBLE_DEPTH <= a0 <= zmax + PLAUSIBLE_DEPTH:
             # the stored points contradict each other (e.g. a host that fed all-zero
             # inputs before the first exchange): start again from this ping's hits
-            self._T[self._T < t] = -np.inf
+            old = (A[4, :n] < t).nonzero()[0]
+            A[3:5, old] = -np.inf
+            P[3:5, old[old >= j0] - j0] = -np.inf
             self.fit = None
             self.restarts += 1
             return None
-        fit = SeabedFit(x, y, cp, sp, a0, a1, a2, float(coef[3]), float(sj.min()), float(sj.max()),
-                        n, t - float(tj.max()))
+        fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, min(sl), max(sl), k, t - max(tl))
         self.fit = fit
         return fit
-
-    def _wls(self, B, z, w):
-        """Weighted least squares of ``z = b B`` (columns ``[1, s, s^2, c]``)
-        with small ridge terms holding ``b2``, ``b3`` at 0 (normal equations)."""
-        Bw = B * w
-        M = Bw @ B.T
-        sw = M[0, 0]
-        M += self._ridge * (sw if sw > 0.0 else 1.0)
-        return _solve4(M.tolist(), (Bw @ z).tolist())
 
     def envelope(self, t: float, u: float, a1: float):
         """Eq (E4) over the stored points ahead, with the along/across-track
@@ -343,37 +368,44 @@ class SeabedEstimator:
         for an along-track speed ``v``; ``None`` when no stored point lies
         ahead within the horizon."""
         p = self.p
-        W, m, m2 = self._W, self._mask, self._mask2
-        np.greater(W[0], 0.0, out=m)
-        np.less_equal(W[0], p.preview_horizon, out=m2)
-        m &= m2
-        np.greater_equal(W[3], t - p.fit_memory, out=m2)
-        m &= m2
-        idx = m.nonzero()[0]
+        m = self._m
+        P, mk, mk2 = self._P[:, :m], self._mask[:m], self._mask2[:m]
+        tmin = t - p.fit_memory
+        np.greater(P[0], 0.0, out=mk)
+        np.less_equal(P[0], p.preview_horizon, out=mk2)
+        mk &= mk2
+        np.greater_equal(P[4], tmin, out=mk2)
+        mk &= mk2
+        idx = mk.nonzero()[0]
         if not idx.size:
             return None
-        sj, cj, zj, _, fj = W[:, idx]
-        radius, s_arc, rise_arc, tg = self._climb_geometry(u, a1)
-        # f(s) on the arc and on the line; (E4) with the path's slope a1 removed
-        rise = np.minimum(sj, s_arc)
-        rise *= rise
-        np.subtract(radius * radius, rise, out=rise)
-        np.sqrt(rise, out=rise)
-        np.subtract(radius, rise, out=rise)
-        rise += np.maximum(sj - s_arc, 0.0) * tg
-        v = zj - a1 * sj
-        v += rise
-        # a point the fit accepted lies within its noise of the fit: it binds the
-        # envelope only when it is more than ENVELOPE_NOISE sigma shallower than
-        # the path (a feature the fit cannot follow); an obstacle point binds at
-        # once; points further across the track than fit_cross do not count
-        v += fj * (ENVELOPE_NOISE * p.outlier_sigma) + (np.abs(cj) > p.fit_cross) * 1e9
-        j = int(v.argmin())
-        if v[j] >= 1e8:
+        radius, s_arc, _, tg = self._climb_geometry(u, a1)
+        r2 = radius * radius
+        cross = p.fit_cross
+        noise = ENVELOPE_NOISE * p.outlier_sigma
+        sqrt = math.sqrt
+        best = math.inf
+        sb = None
+        for s, c, z, tf in zip(*P[:4, idx].tolist()):
+            if abs(c) > cross:             # further across the track than fit_cross: does not count
+                continue
+            # f(s) on the arc and on the line; (E4) with the path's slope a1 removed
+            q = s if s < s_arc else s_arc
+            rise = radius - sqrt(r2 - q * q)
+            rise += (s - s_arc if s > s_arc else 0.0) * tg
+            v = z - a1 * s
+            v += rise
+            # a point the fit accepted lies within its noise of the fit: it binds the
+            # envelope only when it is more than ENVELOPE_NOISE sigma shallower than
+            # the path (a feature the fit cannot follow); an obstacle point binds at once
+            if tf >= tmin:
+                v += noise
+            if v < best:
+                best, sb = v, s
+        if sb is None:
             return None
-        sb = float(sj[j])
-        fprime = sb / math.sqrt(radius * radius - sb * sb) if sb < s_arc else tg
-        return float(v[j]), fprime
+        fprime = sb / sqrt(r2 - sb * sb) if sb < s_arc else tg
+        return best, fprime
 
     def _climb_geometry(self, u: float, a1: float):
         """Climb profile f(s) of (E4) relative to the path of depth slope
@@ -388,9 +420,22 @@ class SeabedEstimator:
         return radius, radius * math.sin(g), radius * (1.0 - math.cos(g)), math.tan(g)
 
 
+def _solve_e1(M, r):
+    """Coefficients ``(b0, b1, b2, b3)`` of (E1) in the fit's scaled
+    coordinates from the normal equations ``M b = r`` of the weighted least
+    squares (``M = sum w B B^T``, ``r = sum w z B`` as nested lists), with
+    small ridge terms holding ``b2`` and ``b3`` at 0 (and ``b1`` a little)
+    when the points do not determine them."""
+    k = M[0][0] if M[0][0] > 0.0 else 1.0
+    M[1][1] += RIDGE_SLOPE * k
+    M[2][2] += RIDGE_CURVATURE * k
+    M[3][3] += RIDGE_CROSS * k
+    return _solve4(M, r)
+
+
 def _solve4(M, b):
     """``x`` with ``M x = b`` for a symmetric positive definite 4 x 4 ``M``
-    (nested lists): Gaussian elimination, which needs no pivoting on such a
+    (nested sequences): Gaussian elimination, which needs no pivoting on such a
     matrix, written out; four times cheaper than ``numpy.linalg.solve`` on a
     system this small. Raises ``LinAlgError`` on a non-positive pivot."""
     (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23), (a30, a31, a32, a33) = M

@@ -168,13 +168,111 @@ def test_climb_envelope_starts_before_a_step():
     assert outs[-1].z_d == pytest.approx(top_cmd, abs=0.02)
 
 
-def test_memory_is_bounded_and_the_work_arrays_are_reused():
+def test_memory_is_bounded():
     sb = PlaneSeabed(100.0, 0.02, 0.0)
     outs, ext = fly(sb, straight(2000))
     est = ext._est
-    assert est._W.shape == (5, CAPACITY) and est._B.shape == (4, CAPACITY)
+    assert est._A.shape == (5, 2 * CAPACITY) and 0 < est._n <= 2 * CAPACITY   # 6000 points were stored
     x, y, z, *_ = straight(2000)[-1]
     assert outs[-1].z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
+
+
+def _fit_by_definition(points, x, y, psi, t, p):
+    """(E1)-(E2) with one Huber reweighting, written from the module docstring:
+    weighted least squares by numpy's lstsq on the sqrt(w)-scaled rows plus the
+    ridge rows, over the stored points (X, Y, Z, T) in the window."""
+    from components.seabed_estimator import HUBER_K, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE
+    X, Y, Z, T = (np.array(v) for v in zip(*points))
+    s = (X - x) * math.cos(psi) + (Y - y) * math.sin(psi)
+    c = -(X - x) * math.sin(psi) + (Y - y) * math.cos(psi)
+    keep = (s >= -p.fit_behind) & (s <= p.fit_ahead) & (T >= t - p.fit_memory)
+    s, c, Z, T = s[keep], c[keep], Z[keep], T[keep]
+    B = np.column_stack([np.ones_like(s), s / S_SCALE, (s / S_SCALE) ** 2, c])
+    w0 = np.exp(-(t - T) / p.fit_age_tau) * np.exp(-(c / p.fit_cross) ** 2)
+
+    def wls(w):
+        ridge = np.sqrt(np.array([RIDGE_SLOPE, RIDGE_CURVATURE, RIDGE_CROSS]) * w.sum())
+        rows = np.vstack([B * np.sqrt(w)[:, None], np.diag(ridge, 1)[:3]])
+        rhs = np.concatenate([Z * np.sqrt(w), np.zeros(3)])
+        return np.linalg.lstsq(rows, rhs, rcond=None)[0]
+    b = wls(w0)
+    r = np.abs(Z - B @ b)
+    b = wls(w0 * np.minimum(1.0, HUBER_K * p.outlier_sigma / np.maximum(r, 1e-12)))
+    return b[0], b[1] / S_SCALE, b[2] / S_SCALE ** 2, b[3], keep.sum()
+
+
+def test_the_fit_is_the_weighted_least_squares_of_its_definition():
+    # many pings of scattered hits on a curved, tilted seabed with noise and spikes
+    # (the Huber weight acts), a long fit_memory so that only the newest CAPACITY
+    # points count, and points forgotten by a confirmed change
+    from components.seabed_estimator import SeabedEstimator
+    p = ExtractorParams(method=1, outlier_gate=0.0, fit_memory=1000.0)
+    est = SeabedEstimator(p)
+    rng = np.random.default_rng(5)
+    x, y, psi = 30.0, -20.0, 0.7
+    stored = []
+    for ping in range(200):                                   # 600 points > CAPACITY
+        t = 0.5 * ping
+        hits = []
+        for i in range(3):
+            X, Y = x + rng.uniform(-30.0, 35.0), y + rng.uniform(-25.0, 25.0)
+            Z = 80.0 + 0.05 * X - 0.02 * Y + 0.001 * (X - x) ** 2 + rng.normal(0.0, 0.3)
+            Z += 4.0 * (rng.random() < 0.05)                  # a spike now and then
+            hits.append((i, X, Y, Z, 1.0))
+        est.gate(hits, t)
+        stored += [(X, Y, Z, t) for _, X, Y, Z, _ in hits]
+    assert est.rejected_outliers == 0                         # gate off: every hit stored
+    fit = est.update_fit(x, y, psi, t)
+    a0, a1, a2, a3, n = _fit_by_definition(stored[-CAPACITY:], x, y, psi, t, p)
+    assert fit.n == n > 50
+    assert (fit.a0, fit.a1, fit.a2, fit.a3) == pytest.approx((a0, a1, a2, a3), rel=1e-9, abs=1e-12)
+    # with fit_memory short the older points drop out of the fit
+    p2 = ExtractorParams(method=1, outlier_gate=0.0, fit_memory=20.0)
+    est2 = SeabedEstimator(p2)
+    for k in range(0, len(stored), 3):
+        est2.gate([(i, *stored[k + i][:3], 1.0) for i in range(3)], stored[k][3])
+    fit2 = est2.update_fit(x, y, psi, t)
+    b0, b1, b2, b3, n2 = _fit_by_definition(stored, x, y, psi, t, p2)
+    assert fit2.n == n2 < n
+    assert (fit2.a0, fit2.a1, fit2.a2, fit2.a3) == pytest.approx((b0, b1, b2, b3), rel=1e-9, abs=1e-12)
+
+
+def test_the_envelope_is_its_definition():
+    # (E4) over the points ahead, from the fit's frame, evaluated independently
+    from components.seabed_estimator import ENVELOPE_NOISE, SeabedEstimator
+    p = ExtractorParams(method=1, outlier_gate=0.0)
+    est = SeabedEstimator(p)
+    rng = np.random.default_rng(8)
+    x, y, psi, u = 5.0, 7.0, -0.4, 1.7
+    pts = []
+    for ping in range(40):
+        t = 0.5 * ping
+        hits = [(i, x + rng.uniform(-20.0, 50.0), y + rng.uniform(-15.0, 15.0), 0.0, 1.0) for i in range(3)]
+        hits = [(i, X, Y, 90.0 + 0.1 * (X - x) - 3.0 * math.exp(-((X - x - 25.0) / 4.0) ** 2), phi)
+                for i, X, Y, _, phi in hits]
+        est.gate(hits, t)
+        pts += [h[1:4] for h in hits]
+    fit = est.update_fit(x, y, psi, t)
+    env = est.envelope(t, u, fit.a1)
+    radius = 1.0 / (p.preview_curvature_gain * u)
+    g = math.radians(p.preview_climb_deg) - math.atan(-fit.a1)
+    s_arc = radius * math.sin(g)
+
+    def f(s):
+        if s < s_arc:
+            return radius - math.sqrt(radius ** 2 - s ** 2)
+        return radius * (1 - math.cos(g)) + (s - s_arc) * math.tan(g)
+    best = None
+    for X, Y, Z in pts:
+        s = (X - x) * math.cos(psi) + (Y - y) * math.sin(psi)
+        c = -(X - x) * math.sin(psi) + (Y - y) * math.cos(psi)
+        if 0.0 < s <= p.preview_horizon and abs(c) <= p.fit_cross:
+            v = Z - fit.a1 * s + f(s) + ENVELOPE_NOISE * p.outlier_sigma
+            if best is None or v < best[0]:
+                best = (v, s)
+    assert best is not None and 0.0 < best[1] < s_arc      # binds on the arc
+    assert env[0] == pytest.approx(best[0], abs=1e-9)
+    assert env[1] == pytest.approx(best[1] / math.sqrt(radius ** 2 - best[1] ** 2), rel=1e-9)
 
 
 def test_contradicting_memory_is_cleared():
