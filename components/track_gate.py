@@ -80,19 +80,21 @@ class TrackMemory:
         if n == 0:
             return None
         S = self.S[:n]
+        x = S - s_abs                       # along track from s_abs, of every stored point
+        dist = np.abs(x)
         # window centre: the stored point nearest to s_abs (the first slot on a tie)
-        centre = float(S[np.abs(S - s_abs).argmin()])
+        centre = float(S[dist.argmin()])
         if abs(centre - s_abs) > window:
             return None
         sel = (np.abs(S - centre) <= window).nonzero()[0]
-        x = S[sel] - s_abs
         if sel.size > FIT_POINTS:   # the points nearest along track (the first slots on a tie)
-            keep = np.abs(x).argsort(kind="stable")[:FIT_POINTS]
-            sel, x = sel[keep], x[keep]
+            sel = sel[dist[sel].argsort(kind="stable")[:FIT_POINTS]]
+        x = x[sel]
         fit = theil_sen_line(x, self.Z[sel], slope_max)
         if fit is None:
             return None
-        lo, hi = float(x.min()), float(x.max())
+        xs = x.tolist()
+        lo, hi = min(xs), max(xs)
         extra = lo if lo > 0.0 else (-hi if hi < 0.0 else 0.0)
         return fit[0], fit[1], extra
 
@@ -111,10 +113,12 @@ class TrackMemory:
         """``min_j (z_j + tan_climb (S_j - s0))`` over the stored points with
         ``0 <= S_j - s0 <= horizon`` (m); ``None`` when there is none."""
         rel = self.S[:self.n] - s0
-        m = (rel >= 0.0) & (rel <= horizon)
-        if not m.any():
-            return None
-        return float((self.Z[:self.n][m] + tan_climb * rel[m]).min())
+        m = rel >= 0.0
+        m &= rel <= horizon
+        rel *= tan_climb
+        rel += self.Z[:self.n]
+        best = float(np.min(rel, where=m, initial=math.inf))
+        return None if best == math.inf else best
 
 
 class OutlierGate:
