@@ -49,11 +49,13 @@ if __package__:   # source tree: fmus._base
     from ._vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT, _TYPES,
                         _ZERO, dataclass_from, input_var, output_var, outputs_from, parameter_var,
                         parameters_from, variable_table)
+    from ._share import GET, SET, offer, runs
 else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physics package
     from tfcosim_components._params import ParameterError
     from tfcosim_fmu_vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                                   _TYPES, _ZERO, dataclass_from, input_var, output_var, outputs_from,
                                   parameter_var, parameters_from, variable_table)
+    from tfcosim_fmu_share import GET, SET, offer, runs
 
 #: name of the physics package inside the FMUs' resources/ (``components`` in the
 #: source tree); a name of its own so that it never shadows, or is shadowed by, a
@@ -193,6 +195,14 @@ class TableSlave(Fmi2Slave, abc.ABC):
         #: the finiteness test sums all inputs when all are numbers (Booleans add 0 or 1)
         cls._SUM_ALL_INPUTS = all(v.type != STRING for v in cls.VARIABLES[:n_in])
         cls._NAMES = tuple(v.name for v in cls.VARIABLES)
+        #: shared with the C launcher (fmus/_share.py): every Real value may be read in C,
+        #: a Real input also written (in Step Mode its setter only stores the value)
+        cls._SHARE_FLAGS = tuple((GET | (SET if v.causality == INPUT else 0)) if v.type == REAL else 0
+                                 for v in cls.VARIABLES)
+        cls._REAL_SLOTS = tuple(vr for vr, v in enumerate(cls.VARIABLES) if v.type == REAL)
+        cls._REAL_INPUT_SLOTS = tuple(vr for vr, _ in cls._REAL_INPUTS)
+        cls._REAL_OUTPUT_RUNS = runs([vr for vr, v in enumerate(cls.VARIABLES)
+                                       if v.causality == OUTPUT and v.type == REAL])
         for type_ in _TYPES:
             setattr(cls, f"get_{_METHOD[type_]}", _make_getter(cls, type_))
             setattr(cls, f"set_{_METHOD[type_]}", _make_setter(cls, type_))
@@ -217,6 +227,11 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._time = 0.0
         self._init_dirty = True
         self._warned: set = set()
+        #: the values shared with the FMU's C launcher (None: all get/set in Python), and
+        #: whether the launcher may answer now (Step Mode; mirrors ``_sh.header.active``)
+        self._active = False
+        self._sh = offer(self.resources, cls.MODEL_IDENTIFIER, cls._SHARE_FLAGS, cls._REAL_SLOTS,
+                         cls._REAL_INPUT_SLOTS)
 
     # -- to implement ---------------------------------------------------------------
     @abc.abstractmethod
@@ -286,6 +301,28 @@ class TableSlave(Fmi2Slave, abc.ABC):
         v[self._N_IN:self._N_OUT_END] = out          # one C-level copy (same length: OUTPUT_TYPE)
         for vr, conv in self._CONVERTED_OUTPUTS:
             v[vr] = conv(v[vr])
+        if self._sh is not None:
+            self._sh.push(v, self._REAL_OUTPUT_RUNS)
+
+    # -- the values shared with the launcher: valid for C only in Step Mode ------------
+    def _activate(self) -> None:
+        if self._sh is not None and not self._active:
+            self._sh.push(self._v)
+            self._sh.header.active = 1
+            self._active = True
+
+    def _deactivate(self) -> None:
+        """Take back the inputs the launcher may have set, and answer in Python."""
+        if self._active:
+            self._sh.header.active = 0
+            self._active = False
+            self._sh.pull(self._v)
+
+    def _set_phase(self, phase: int) -> None:
+        self._deactivate()
+        self._phase = phase
+        if phase == _STEPPING:
+            self._activate()
 
     def _refresh_initial_outputs(self) -> None:
         """Outputs during instantiated/initialisation mode, computed on a
@@ -306,7 +343,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._time = float(start_time)
 
     def enter_initialization_mode(self):
-        self._phase = _INITIALIZATION
+        self._set_phase(_INITIALIZATION)
         self._init_dirty = True
 
     def exit_initialization_mode(self):
@@ -320,8 +357,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
             self._fail(exc)
         self._component = component
         self._store_outputs(out)
-        self._phase = _STEPPING
         self._init_dirty = False
+        self._set_phase(_STEPPING)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._phase != _STEPPING:
@@ -329,6 +366,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
                                      "(before fmi2ExitInitializationMode or after fmi2Terminate)")
         if not 0.0 < step_size < _INF:          # also NaN
             return self._refuse_step(f"communication step size {step_size!r} must be finite and > 0")
+        if self._active:
+            self._sh.pull(self._v)              # the inputs the launcher set
         # one C-level sum instead of a test per input: the sum is finite when every
         # input is (a NaN or an infinity makes it NaN or infinite); only a sum that is
         # not (or a finite sum that overflowed) is looked at input by input
@@ -346,7 +385,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
         return True
 
     def terminate(self):
-        self._phase = _TERMINATED
+        self._set_phase(_TERMINATED)
 
     # -- getters/setters --------------------------------------------------------------
     # get_real/set_real/... are made per class by _make_getter/_make_setter (below the
@@ -357,6 +396,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
         try:
             if not self.CAN_GET_AND_SET_FMU_STATE:
                 raise FmuError("fmi2GetFMUstate is not supported (canGetAndSetFMUstate=false)")
+            if self._active:
+                self._sh.pull(self._v)
             c = self._component
             return {"model": self.MODEL_IDENTIFIER, "values": list(self._v),
                     "phase": self._phase, "time": self._time, "built": c is not None,
@@ -374,6 +415,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
             values = state["values"]
             if state.get("model") != self.MODEL_IDENTIFIER or len(values) != len(self._NAMES):
                 raise FmuError(f"the FMU state belongs to {state.get('model')!r}, not to this FMU")
+            self._deactivate()
             self._v = [_CONVERT[v.type](value) for v, value in zip(self.VARIABLES, values)]
             self._phase = int(state["phase"])
             self._time = float(state["time"])
@@ -385,6 +427,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
             else:
                 self._component = None
             self._init_dirty = self._phase < _STEPPING
+            if self._phase == _STEPPING:
+                self._activate()
         except Exception as exc:  # noqa: BLE001
             self._fail(exc)
 
@@ -455,6 +499,8 @@ def _make_getter(cls: type, type_: str):
     def get(self, vrs):
         if self._init_dirty:          # only before exitInitializationMode
             self._refresh_initial_outputs()
+        elif self._active:            # the launcher answers these itself; inputs it set
+            self._sh.pull(self._v)
         key = tuple(vrs)
         try:
             fetch = cache[key]
@@ -478,6 +524,7 @@ def _make_setter(cls: type, type_: str):
     step_ok = frozenset(vr for vr, v in settable.items() if v.causality == INPUT)
     init_cache: Dict[tuple, Any] = {}
     step_cache: Dict[tuple, Any] = {}
+    shared = type_ == REAL                 # Real slots are shared with the launcher
 
     def resolve(self, key: tuple, ok: frozenset, cache: Dict[tuple, Any]):
         for vr in key:
@@ -512,6 +559,9 @@ def _make_setter(cls: type, type_: str):
         else:
             for vr, value in zip(slots, values):
                 v[vr] = value
+        if shared and self._active:                # the launcher reads these slots too
+            self._sh.push(v, runs(range(slots.start, slots.stop)) if slots.__class__ is slice
+                          else runs(slots))
 
     set_.__name__ = set_.__qualname__ = f"set_{_METHOD[type_]}"
     set_.__doc__ = f"fmi2Set{type_}: store ``values`` under ``vrs``."

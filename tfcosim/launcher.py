@@ -3,7 +3,9 @@
 pythonfmu's FMI library calls the Python C API without linking libpython,
 so a host that does not run Python cannot load it, and its teardown writes
 into freed memory at process exit (``tfcosim/data/fmu_launcher.c`` explains
-both). :func:`apply` turns the Linux part of an FMU's file table into::
+both); it also answers ``fmi2GetReal``/``fmi2SetReal`` in C from the values
+the Python slave shares with it (``fmus/_share.py``). :func:`apply` turns the
+Linux part of an FMU's file table into::
 
     binaries/linux64/<id>.so             the launcher, compiled here
     binaries/linux64/<id>.pythonfmu.so   pythonfmu's library, unchanged
@@ -39,13 +41,15 @@ import tempfile
 from pathlib import Path
 from typing import Dict, Optional, Tuple
 
-__all__ = ["ENV_PYTHON", "SOURCE", "GUID_EXCLUDED", "unavailable", "compile_launcher",
+__all__ = ["ENV_PYTHON", "SOURCE", "SOURCES", "GUID_EXCLUDED", "unavailable", "compile_launcher",
            "python_config", "apply"]
 
 #: environment variable that points an FMU at another interpreter at run time
 ENV_PYTHON = "TFCOSIM_FMU_PYTHON"
-#: the launcher's C source (package data)
+#: the launcher's C source (package data); it includes the FMI 2 or FMI 3 part
 SOURCE = Path(__file__).resolve().parent / "data" / "fmu_launcher.c"
+#: every file of the launcher's source, compiled as one translation unit
+SOURCES = (SOURCE, SOURCE.with_name("fmu_launcher_fmi2.c"), SOURCE.with_name("fmu_launcher_fmi3.c"))
 #: suffix of the archive members that hold machine paths and stay out of the GUID
 GUID_EXCLUDED = ".python.cfg"
 
@@ -108,7 +112,8 @@ def compile_launcher(fmi_version: int = 2) -> bytes:
     if cc is None:
         raise RuntimeError(unavailable())
     with tempfile.TemporaryDirectory(prefix="tfcosim-launcher-") as tmp:
-        shutil.copyfile(SOURCE, os.path.join(tmp, "fmu_launcher.c"))
+        for src in SOURCES:
+            shutil.copyfile(src, os.path.join(tmp, src.name))
         cmd = [*cc, *_CFLAGS, *_VARIANTS[fmi_version][1], "-I", str(_fmi2_headers()),
                "-o", "launcher.so", "fmu_launcher.c",
                "-ldl", "-lpthread"]

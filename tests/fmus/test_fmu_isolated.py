@@ -20,7 +20,8 @@ _SCRIPT = textwrap.dedent("""
     import json, math, os, sys
     sys.path.extend(json.loads(sys.argv[1]))          # third-party packages only
     import importlib.util
-    leaked = [m for m in ("components", "fmus", "tfcosim", "tfcosim_fmu_base", "tfcosim_fmu_vars")
+    leaked = [m for m in ("components", "fmus", "tfcosim", "tfcosim_fmu_base", "tfcosim_fmu_vars",
+                          "tfcosim_fmu_share")
               if importlib.util.find_spec(m) is not None]
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
