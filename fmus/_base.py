@@ -1,7 +1,12 @@
 """The pythonfmu base class of the four tfcosim FMUs: :class:`TableSlave`, driven by
 the wrapper's variable table ``VARIABLES`` (declared with the helpers of
 ``fmus/_vars.py``, re-exported here): it registers the variables (table order =
-value reference), answers the get/set calls and steps the component.
+value reference), answers the get/set calls (the accessors of ``fmus/_access.py``)
+and steps the component. Its Real values are shared with the FMU's C launcher
+(``fmus/_share.py``), which then answers ``fmi2GetReal``/``fmi2SetReal`` in Step
+Mode without entering Python; the slave reads the inputs the launcher stored
+before it uses them and stores every Real output it computes into the shared
+values too.
 
 Status behaviour of the pythonfmu 0.7 runtime (``pythonfmu-export``, file
 ``src/pythonfmu/PySlaveInstance.cpp`` and ``fmi2.cpp`` of NTNU-IHB/PythonFMU):
@@ -36,26 +41,29 @@ import copy
 import inspect
 import json
 import math
-import operator
 import os
 import sys
-from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 if __package__:   # source tree: fmus._base
     from components._params import ParameterError
-    from ._vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT, _TYPES,
+    from ._vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                         _ZERO, dataclass_from, input_var, output_var, outputs_from, parameter_var,
                         parameters_from, variable_table)
     from ._share import GET, SET, offer, runs
+    from ._access import (FmuError, INITIALIZATION as _INITIALIZATION, INSTANTIATED as _INSTANTIATED,
+                          STEPPING as _STEPPING, TERMINATED as _TERMINATED, install_accessors)
 else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physics package
     from tfcosim_components._params import ParameterError
     from tfcosim_fmu_vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
-                                  _TYPES, _ZERO, dataclass_from, input_var, output_var, outputs_from,
+                                  _ZERO, dataclass_from, input_var, output_var, outputs_from,
                                   parameter_var, parameters_from, variable_table)
     from tfcosim_fmu_share import GET, SET, offer, runs
+    from tfcosim_fmu_access import (FmuError, INITIALIZATION as _INITIALIZATION, INSTANTIATED as _INSTANTIATED,
+                                    STEPPING as _STEPPING, TERMINATED as _TERMINATED, install_accessors)
 
 #: name of the physics package inside the FMUs' resources/ (``components`` in the
 #: source tree); a name of its own so that it never shadows, or is shadowed by, a
@@ -66,11 +74,7 @@ __all__ = ["Var", "REAL", "INTEGER", "BOOLEAN", "STRING", "INPUT", "OUTPUT", "PA
            "input_var", "output_var", "parameter_var", "parameters_from", "outputs_from",
            "variable_table", "dataclass_from", "TableSlave", "FmuError", "prefer_bundled_components"]
 
-_METHOD = {REAL: "real", INTEGER: "integer", BOOLEAN: "boolean", STRING: "string"}
 _INF = math.inf
-#: bound on the prepared value-reference lists per FMU class and type (a host asking
-#: for ever new lists gets them checked again, never an unbounded table)
-_CACHE_SIZE = 256
 _PYFMU_VAR = {REAL: Real, INTEGER: Integer, BOOLEAN: Boolean, STRING: String}
 _PYFMU_CAUSALITY = {INPUT: Fmi2Causality.input, OUTPUT: Fmi2Causality.output,
                     PARAMETER: Fmi2Causality.parameter}
@@ -104,14 +108,6 @@ def prefer_bundled_components(resources_dir: str) -> None:
             except ValueError:
                 pass
             paths.insert(0, bundled)
-
-
-class FmuError(Exception):
-    """A failed FMI call; the message is what the host's logger receives."""
-
-
-# phases of an instance
-_INSTANTIATED, _INITIALIZATION, _STEPPING, _TERMINATED = range(4)
 
 
 class TableSlave(Fmi2Slave, abc.ABC):
@@ -203,9 +199,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
         cls._REAL_INPUT_SLOTS = tuple(vr for vr, _ in cls._REAL_INPUTS)
         cls._REAL_OUTPUT_RUNS = runs([vr for vr, v in enumerate(cls.VARIABLES)
                                        if v.causality == OUTPUT and v.type == REAL])
-        for type_ in _TYPES:
-            setattr(cls, f"get_{_METHOD[type_]}", _make_getter(cls, type_))
-            setattr(cls, f"set_{_METHOD[type_]}", _make_setter(cls, type_))
+        install_accessors(cls)
 
     # ------------------------------------------------------------------ instance
     def __init__(self, **kwargs):
@@ -388,8 +382,8 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._set_phase(_TERMINATED)
 
     # -- getters/setters --------------------------------------------------------------
-    # get_real/set_real/... are made per class by _make_getter/_make_setter (below the
-    # class): one call handles all its value references through a table built once.
+    # get_real/set_real/... are made per class by fmus/_access.py (install_accessors):
+    # one call handles all its value references through a table built once.
 
     # -- FMU state: every variable value plus the component's internal state ------------
     def _get_fmu_state(self):
@@ -457,115 +451,6 @@ class TableSlave(Fmi2Slave, abc.ABC):
             return state
         except Exception as exc:  # noqa: BLE001
             return {"invalid": f"cannot deserialise FMU state ({exc})"}
-
-
-def _slots(key: tuple):
-    """``slice`` for ascending consecutive value references (the common case: all
-    outputs or all inputs of one type), else the tuple itself."""
-    if key and key == tuple(range(key[0], key[0] + len(key))):
-        return slice(key[0], key[0] + len(key))
-    return key
-
-
-def _make_getter(cls: type, type_: str):
-    """``get_<type>(vrs)`` for ``cls``: the runtime (``PySlaveInstance::GetReal`` and
-    siblings) passes a new list of value references per call and reads the returned
-    list item by item. A tuple of value references seen before maps to a prepared
-    ``operator.itemgetter`` over the value slots (a slice for consecutive ones: a
-    master asks for the same list every tick); a new one is checked once against
-    the table of this type."""
-    valid = frozenset(vr for vr, v in enumerate(cls.VARIABLES) if v.type == type_)
-    cache: Dict[tuple, Callable] = {}
-
-    def resolve(self, key: tuple):
-        bad = [vr for vr in key if vr not in valid]
-        if bad:
-            self._fail(FmuError(f"value reference(s) {bad} are not {type_} variables"))
-        if len(cache) >= _CACHE_SIZE:
-            cache.clear()
-        slots = _slots(key)
-        if isinstance(slots, slice):
-            fetch = operator.itemgetter(slots)               # v[a:b]: a new list
-        elif not slots:
-            fetch = operator.itemgetter(slice(0, 0))
-        else:
-            pick = operator.itemgetter(*slots)               # two or more: a tuple
-
-            def fetch(v, pick=pick):
-                return list(pick(v))
-        cache[key] = fetch
-        return fetch
-
-    def get(self, vrs):
-        if self._init_dirty:          # only before exitInitializationMode
-            self._refresh_initial_outputs()
-        elif self._active:            # the launcher answers these itself; inputs it set
-            self._sh.pull(self._v)
-        key = tuple(vrs)
-        try:
-            fetch = cache[key]
-        except KeyError:
-            fetch = resolve(self, key)
-        return fetch(self._v)
-
-    get.__name__ = get.__qualname__ = f"get_{_METHOD[type_]}"
-    get.__doc__ = f"fmi2Get{type_}: the values of ``vrs`` (a list)."
-    return get
-
-
-def _make_setter(cls: type, type_: str):
-    """``set_<type>(vrs, values)`` for ``cls``: as :func:`_make_getter`, with one table
-    for Initialization Mode (inputs and parameters) and one after it (inputs only:
-    parameters are fixed). The runtime hands over values of the declared type
-    (``PyFloat``, ``PyLong``, ``PyBool``, ``str``), stored as they come; on a bad
-    value reference nothing is set."""
-    settable = {vr: v for vr, v in enumerate(cls.VARIABLES) if v.type == type_ and v.causality != OUTPUT}
-    init_ok = frozenset(settable)
-    step_ok = frozenset(vr for vr, v in settable.items() if v.causality == INPUT)
-    init_cache: Dict[tuple, Any] = {}
-    step_cache: Dict[tuple, Any] = {}
-    shared = type_ == REAL                 # Real slots are shared with the launcher
-
-    def resolve(self, key: tuple, ok: frozenset, cache: Dict[tuple, Any]):
-        for vr in key:
-            if vr not in ok:
-                if vr in settable:
-                    self._fail(FmuError(f"parameter {settable[vr].name} has variability fixed and cannot "
-                                        "be set after fmi2ExitInitializationMode"))
-                self._fail(FmuError(f"value reference {vr} is not a settable {type_} (input or parameter)"))
-        if len(cache) >= _CACHE_SIZE:
-            cache.clear()
-        out = cache[key] = _slots(key)
-        return out
-
-    def set_(self, vrs, values) -> None:
-        key = tuple(vrs)
-        if self._phase < _STEPPING:
-            try:
-                slots = init_cache[key]
-            except KeyError:
-                slots = resolve(self, key, init_ok, init_cache)
-            self._init_dirty = True
-        else:
-            try:
-                slots = step_cache[key]
-            except KeyError:
-                slots = resolve(self, key, step_ok, step_cache)
-        if len(values) != len(key):
-            self._fail(FmuError(f"{len(key)} value references but {len(values)} values"))
-        v = self._v
-        if slots.__class__ is slice:
-            v[slots] = values                      # one C-level copy, same length
-        else:
-            for vr, value in zip(slots, values):
-                v[vr] = value
-        if shared and self._active:                # the launcher reads these slots too
-            self._sh.push(v, runs(range(slots.start, slots.stop)) if slots.__class__ is slice
-                          else runs(slots))
-
-    set_.__name__ = set_.__qualname__ = f"set_{_METHOD[type_]}"
-    set_.__doc__ = f"fmi2Set{type_}: store ``values`` under ``vrs``."
-    return set_
 
 
 #: Attributes set by pythonfmu's Fmi2Slave.__init__ or by TableSlave: no variable may use them.

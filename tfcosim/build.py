@@ -20,6 +20,7 @@ Layout of ``<ModelIdentifier>.fmu``::
     resources/tfcosim_fmu_base.py             fmus/_base.py (TableSlave, the FMU runtime side)
     resources/tfcosim_fmu_vars.py             fmus/_vars.py (Var, the variable-table helpers)
     resources/tfcosim_fmu_share.py            fmus/_share.py (values shared with the launcher)
+    resources/tfcosim_fmu_access.py           fmus/_access.py (get/set of the slave, phases)
     resources/tfcosim_components/...          the physics package (``components``)
     resources/pythonfmu/*.py                  pythonfmu's Python sources
     resources/<terrain files>                 SounderArray only, if given
@@ -39,7 +40,7 @@ from typing import Dict, Iterable, List, Mapping, Union
 from tfcosim import launcher, modeldesc
 from tfcosim.archive import write_zip
 
-__all__ = ["FMU_MODULES", "BASE_MODULE", "VARS_MODULE", "SHARE_MODULE", "BuildError", "wrapper_class", "fmu_files",
+__all__ = ["FMU_MODULES", "BASE_MODULE", "VARS_MODULE", "SHARE_MODULE", "ACCESS_MODULE", "BuildError", "wrapper_class", "fmu_files",
            "archive_files", "guid_members", "entry_mode", "write_fmu", "build_fmu", "build_fmus",
            "build_all", "validate_fmus"]
 
@@ -60,6 +61,8 @@ BASE_MODULE = "tfcosim_fmu_base"
 VARS_MODULE = "tfcosim_fmu_vars"
 #: module name of ``fmus/_share.py`` inside the FMU (imported under it by ``fmus/_base.py``)
 SHARE_MODULE = "tfcosim_fmu_share"
+#: module name of ``fmus/_access.py`` inside the FMU (imported under it by ``fmus/_base.py``)
+ACCESS_MODULE = "tfcosim_fmu_access"
 
 _SKIP_DIRS = {"__pycache__"}
 _SKIP_SUFFIXES = (".pyc", ".pyo", "~")
@@ -127,6 +130,7 @@ def fmu_files(model_identifier: str, terrain_files: Iterable[PathLike] = ()) -> 
         f"resources/{BASE_MODULE}.py": (fmus_dir / "_base.py").read_bytes(),
         f"resources/{VARS_MODULE}.py": (fmus_dir / "_vars.py").read_bytes(),
         f"resources/{SHARE_MODULE}.py": (fmus_dir / "_share.py").read_bytes(),
+        f"resources/{ACCESS_MODULE}.py": (fmus_dir / "_access.py").read_bytes(),
         "resources/slavemodule.txt": module.encode(),
     }
     # bundled under a name of its own (fmus/_base.py BUNDLED_PACKAGE): a host or another

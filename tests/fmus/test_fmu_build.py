@@ -35,7 +35,7 @@ def test_archive_layout_is_deterministic_and_complete(fmu_paths, name):
     module = FMU_MODULES[name]
     for required in ("modelDescription.xml", f"binaries/linux64/{name}.so", "resources/slavemodule.txt",
                      f"resources/{module}.py", "resources/tfcosim_fmu_base.py", "resources/tfcosim_fmu_vars.py",
-                     "resources/tfcosim_fmu_share.py",
+                     "resources/tfcosim_fmu_share.py", "resources/tfcosim_fmu_access.py",
                      "resources/tfcosim_components/__init__.py", "resources/tfcosim_components/vehicle.py",
                      "resources/tfcosim_components/seabed/__init__.py",      # sub-packages are bundled
                      "resources/tfcosim_components/seabed/grid.py",
@@ -46,6 +46,7 @@ def test_archive_layout_is_deterministic_and_complete(fmu_paths, name):
     assert zf.read("resources/tfcosim_fmu_base.py") == (REPO / "fmus" / "_base.py").read_bytes()
     assert zf.read("resources/tfcosim_fmu_vars.py") == (REPO / "fmus" / "_vars.py").read_bytes()
     assert zf.read("resources/tfcosim_fmu_share.py") == (REPO / "fmus" / "_share.py").read_bytes()
+    assert zf.read("resources/tfcosim_fmu_access.py") == (REPO / "fmus" / "_access.py").read_bytes()
 
 
 def test_guid_is_derived_from_the_content(fmu_paths):

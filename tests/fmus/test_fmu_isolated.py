@@ -21,7 +21,7 @@ _SCRIPT = textwrap.dedent("""
     sys.path.extend(json.loads(sys.argv[1]))          # third-party packages only
     import importlib.util
     leaked = [m for m in ("components", "fmus", "tfcosim", "tfcosim_fmu_base", "tfcosim_fmu_vars",
-                          "tfcosim_fmu_share")
+                          "tfcosim_fmu_share", "tfcosim_fmu_access")
               if importlib.util.find_spec(m) is not None]
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
