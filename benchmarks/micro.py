@@ -9,7 +9,9 @@ per-tick cost of a master is the slope of wall time over two run lengths,
 so loading and initialisation cancel out. Raw fmpy call costs on the same
 FMU (fmpy's Python API and the bare ctypes call the master makes) and a
 ctypes call into libc show where a tick goes: ctypes itself, the pythonfmu
-C++ -> Python transition, or the master's own Python.
+C++ -> Python transition, or the master's own Python. :func:`ours_raw_calls`
+times the calls of one 50 Hz tick on our AuvDynamics FMU with the launcher
+answering get/set in C and, side by side, with every call in Python.
 
 Components (:func:`run_components`): the inputs every component received in
 one in-process run of the mission are recorded, then replayed call by call
@@ -26,10 +28,11 @@ import time
 from pathlib import Path
 from typing import Dict, Optional
 
+from fmus._share import ENV_NO_SHARE
 from tfcosim.scenarios import SCENARIOS
 from tfcosim.schedule import BASE_STEP
 
-__all__ = ["MOCKS", "build_mocks", "run_micro", "run_components", "COMPONENT_CALLS"]
+__all__ = ["MOCKS", "build_mocks", "run_micro", "ours_raw_calls", "run_components", "COMPONENT_CALLS"]
 
 MOCKS = Path(__file__).resolve().parent.parent / "tests" / "tfcosim" / "mocks"
 BASE = BASE_STEP
@@ -231,6 +234,115 @@ def _raw_calls(fmu_path: Path, n: int, repeats: int) -> Dict[str, float]:
     return out
 
 
+def _share_env(on: bool):
+    """Context: instances made inside it share their values with the launcher iff ``on``."""
+    import contextlib
+    import os
+
+    @contextlib.contextmanager
+    def ctx():
+        old = os.environ.get(ENV_NO_SHARE)
+        if on:
+            os.environ.pop(ENV_NO_SHARE, None)
+        else:
+            os.environ[ENV_NO_SHARE] = "1"
+        try:
+            yield
+        finally:
+            if old is None:
+                os.environ.pop(ENV_NO_SHARE, None)
+            else:
+                os.environ[ENV_NO_SHARE] = old
+    return ctx()
+
+
+def ours_raw_calls(n: int = 20000, repeats: int = 5) -> Dict:
+    """µs per raw ctypes call into our AuvDynamics FMU (the master's calls of one
+    50 Hz tick: fmi2SetReal of the 3 inputs, fmi2DoStep, fmi2GetReal of the 10
+    outputs), on two instances side by side: one whose launcher answers get/set
+    from the values the slave shares (``shared``), one made with
+    ``TFCOSIM_FMU_NO_SHARE=1`` (``python``: every call enters pythonfmu's
+    runtime and the slave). The samples alternate between the two; each
+    instance's outputs must be the same after the same calls."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from tfcosim import launcher
+    from tfcosim.build import build_fmu
+    if launcher.unavailable():
+        return {"unavailable": launcher.unavailable()}
+    tmp = Path(tempfile.mkdtemp(prefix="tfcosim_micro_ours_"))
+    inst = {}
+    try:
+        path = build_fmu("AuvDynamics", tmp)
+        md = read_model_description(str(path), validate=False)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        unzip = extract(str(path), unzipdir=str(tmp / "x"))
+        for key, on in (("shared", True), ("python", False)):
+            f = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="AuvDynamics", instanceName=key)
+            with _share_env(on):
+                f.instantiate()
+            inst[key] = f
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            f.exitInitializationMode()
+        ins = [vr[k] for k in ("delta_s", "delta_r", "tau_u")]
+        outs = [vr[k] for k in ("x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r")]
+        vr_in, vr_out = (ctypes.c_uint * 3)(*ins), (ctypes.c_uint * 10)(*outs)
+        u, y = (ctypes.c_double * 3)(0.01, 0.0, 50.0), (ctypes.c_double * 10)()
+        t = {k: [0.0] for k in inst}
+
+        def sampler(key, op):
+            f = inst[key]
+            h, dll = f.component, f.dll
+            get_real, set_real, do_step = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
+
+            def get():
+                for _ in range(n):
+                    get_real(h, vr_out, 10, y)
+
+            def set_():
+                for _ in range(n):
+                    set_real(h, vr_in, 3, u)
+
+            def tick():
+                tt = t[key][0]
+                for _ in range(m):
+                    set_real(h, vr_in, 3, u)
+                    do_step(h, tt, BASE, 1)
+                    get_real(h, vr_out, 10, y)
+                    tt += BASE
+                t[key][0] = tt
+            return {"fmi2GetReal_10": get, "fmi2SetReal_3": set_, "tick_set_step_get": tick}[op]
+
+        m = max(n // 20, 10)                       # ticks per sample: a step costs ~20 gets
+        res: Dict[str, Dict[str, float]] = {k: {} for k in inst}
+        for op, count in (("fmi2GetReal_10", n), ("fmi2SetReal_3", n), ("tick_set_step_get", m)):
+            best = {k: float("inf") for k in inst}
+            for _ in range(repeats):
+                for k in inst:                     # alternate: drift hits both alike
+                    best[k] = min(best[k], _best(sampler(k, op), 1))
+            for k in inst:
+                res[k][op] = best[k] / count * 1e6
+        # the same calls in the same order on both: the same state, bit for bit
+        got = {}
+        for k, f in inst.items():
+            f.dll.fmi2GetReal(f.component, vr_out, 10, y)
+            got[k] = list(y)
+        if got["shared"] != got["python"] or t["shared"] != t["python"]:
+            raise RuntimeError("shared and Python instances differ after the same calls")
+        res["ratio_shared_to_python"] = {op: res["shared"][op] / res["python"][op] for op in res["shared"]}
+        res["calls_per_sample"] = {"get_set": n, "ticks": m}
+        return res
+    finally:
+        for f in inst.values():
+            try:
+                f.terminate()
+                f.freeInstance()
+            except Exception:  # noqa: BLE001 - report the measurement, not the teardown
+                pass
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def run_micro(fmus: Optional[Dict[str, Path]] = None, tiny: bool = False,
               engines=("fmpy-master", "libcosim", "ecos")) -> Dict:
     """µs per tick for two trivial FMUs at 50 Hz, and raw FMI call costs.
@@ -260,6 +372,10 @@ def run_micro(fmus: Optional[Dict[str, Path]] = None, tiny: bool = False,
                 rows[key] = {"unavailable": f"{type(e).__name__}: {e}"}
         res["per_tick"] = rows
         res["raw_calls_us"] = _raw_calls(fmus["mock_probe"], 2000 if tiny else 50000, repeats)
+        try:
+            res["ours_calls_us"] = ours_raw_calls(1000 if tiny else 20000, 1 if tiny else repeats)
+        except Exception as e:  # noqa: BLE001 - report, never abort the whole benchmark
+            res["ours_calls_us"] = {"unavailable": f"{type(e).__name__}: {e}"}
         raw = res["raw_calls_us"]
         m = rows.get("fmpy-master") or {}
         if "us_per_tick" in m:

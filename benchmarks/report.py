@@ -102,6 +102,12 @@ def format_report(res: Dict) -> str:
                                       else f"unavailable: {v['unavailable']}"))
         raw = mc["raw_calls_us"]
         L.append("  raw calls (µs): " + ", ".join(f"{k} {v:.2f}" for k, v in raw.items() if k != "calls_per_sample"))
+        ours = mc.get("ours_calls_us") or {}
+        if "shared" in ours:
+            L.append("  our AuvDynamics FMU, raw calls (µs), get/set answered by the launcher in C vs in Python: "
+                     + ", ".join(f"{op} {ours['shared'][op]:.2f} vs {ours['python'][op]:.2f}" for op in ours["shared"]))
+        elif ours:
+            L.append(f"  our AuvDynamics FMU, raw calls: unavailable: {ours.get('unavailable')}")
         sp = mc.get("fmpy_master_split_us_per_tick")
         if sp:
             L.append(f"  fmpy-master tick: {sp['fmi_calls_as_raw_ctypes']:.1f} µs in 7 FMI calls "
