@@ -32,7 +32,7 @@ import numpy as np
 
 from .results import atomic_write
 
-__all__ = ["Session", "Recorder", "session", "close_sessions", "archive_sha", "decimate"]
+__all__ = ["Session", "Recorder", "session", "close_sessions", "archive_sha", "archive_path", "decimate"]
 
 
 def archive_sha(blob: bytes) -> str:
@@ -148,7 +148,9 @@ _sessions: Dict[Tuple[str, Tuple[str, ...], int], Session] = {}
 _lock = threading.Lock()
 
 
-def _archive(sha: str, blob: Optional[bytes], path: Optional[str]) -> Path:
+def archive_path(sha: str, blob: Optional[bytes], path: Optional[str]) -> Path:
+    """The SSP archive ``sha`` as a file: ``path``, or ``blob`` written once to
+    the temporary folder."""
     if blob is None:
         if not path:
             raise ValueError("an SSP archive is needed: give its bytes or its path")
@@ -170,7 +172,7 @@ def session(sha: str, blob: Optional[bytes] = None, path: Optional[str] = None,
         with _lock:
             s = _sessions.get(key)
             if s is None:
-                s = _sessions[key] = Session(_archive(sha, blob, path), parameter_sets)
+                s = _sessions[key] = Session(archive_path(sha, blob, path), parameter_sets)
     return s
 
 

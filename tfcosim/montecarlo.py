@@ -77,8 +77,17 @@ SYSTEMS = {"three-sounder": ("ts", 0), "altimeter": ("alt", 1)}
 _INT31 = 2 ** 31 - 1
 
 
-def plan(n_runs: int, seed: int = 0, fast: bool = False, baseline: bool = True) -> List[Dict[str, object]]:
-    """The run specifications (JSON-serialisable dicts) of a Monte Carlo plan."""
+#: engines a Monte Carlo run can use: the FMUs under our master, or the in-process loop
+MC_ENGINES = ("fmpy", "reference")
+
+
+def plan(n_runs: int, seed: int = 0, fast: bool = False, baseline: bool = True,
+         engine: str = "fmpy") -> List[Dict[str, object]]:
+    """The run specifications (JSON-serialisable dicts) of a Monte Carlo plan;
+    ``engine`` (:data:`MC_ENGINES`) is part of each, so a folder's rows never
+    mix engines."""
+    if engine not in MC_ENGINES:
+        raise StudyError(f"--engine {engine!r}: montecarlo runs {' or '.join(MC_ENGINES)}")
     if not isinstance(n_runs, int) or n_runs < 1:
         raise StudyError(f"--runs {n_runs!r}: must be a positive integer")
     if not isinstance(seed, int) or seed < 0:
@@ -99,7 +108,7 @@ def plan(n_runs: int, seed: int = 0, fast: bool = False, baseline: bool = True) 
                 "terrain": f"random7:{terrain_seed}", "speed_mps": speed, "noise_std_m": noise,
                 "dropout_prob": dropout, "sounder_seed": sounder_seed,
                 "start_altitude_m": FAST_START_ALTITUDE_M if fast else START_ALTITUDE_M,
-                "stop_time_s": FAST_STOP_TIME if fast else None, "engine": "fmpy",
+                "stop_time_s": FAST_STOP_TIME if fast else None, "engine": engine,
             })
     return specs
 
@@ -177,8 +186,9 @@ def run_one(spec: Mapping[str, object], ssp_sha: str = "", ssp_blob: Optional[by
         from components.seabed import load_seabed
         from components.vehicle import VehicleParams
         from .batch import decimate, session
+        from .batch_reference import reference_session
         from .evaluate import GOAL_TOLERANCE_M
-        sess = session(ssp_sha, ssp_blob, ssp_path)
+        sess = (reference_session if spec.get("engine") == "reference" else session)(ssp_sha, ssp_blob, ssp_path)
         seabed = load_seabed(str(spec["terrain"]))
         params = mission_parameters(spec, seabed)
         stop = stop_time(spec, sess.base_step)
@@ -316,11 +326,13 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
 
     if Client is None:                     # in this process
         from .batch import close_sessions
+        from .batch_reference import close_reference_sessions
         try:
             for s in todo:
                 record(s, run_one(dict(s), sha, None, str(ssp), trace_dt=trace_dt))
         finally:
             close_sessions()               # the command line leaves with os._exit: no atexit
+            close_reference_sessions()
             if bar is not None:
                 bar.close()
         return {"executed": executed, "skipped": skipped, "rows": rows}
@@ -490,10 +502,8 @@ def run_montecarlo_study(ctx) -> Dict[str, object]:
     ``StudyContext``: out, fast, engine, ssp, quiet, argv, runs, seed,
     scheduler, workers, retry_failed, baseline)."""
     from .run import default_ssp_path, ensure_built
-    if ctx.engine != "fmpy":
-        raise StudyError("montecarlo runs the FMUs (engine fmpy) in every task; --engine is not supported")
     n = ctx.runs if ctx.runs is not None else (4 if ctx.fast else 200)
-    specs = plan(n, ctx.seed, fast=ctx.fast, baseline=ctx.baseline)
+    specs = plan(n, ctx.seed, fast=ctx.fast, baseline=ctx.baseline, engine=ctx.engine)
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
                    retry_failed=ctx.retry_failed, quiet=ctx.quiet)

@@ -115,6 +115,28 @@ def test_reused_instances_give_a_fresh_run_s_numbers_and_traces(ssp_path, tmp_pa
     assert alt["lost_bottom_lock_events"] >= ts["lost_bottom_lock_events"]
 
 
+def test_the_reference_engine_gives_the_fmu_runs_numbers(ssp_path, tmp_path):
+    """``--engine reference``: the in-process loop, no FMU; its rows equal the
+    FMU runs' (the master and the loop agree to 1e-9) and say which engine ran."""
+    fmu = plan(1, seed=5, fast=True)
+    ref = plan(1, seed=5, fast=True, engine="reference")
+    assert [s["engine"] for s in fmu] == ["fmpy", "fmpy"] and [s["engine"] for s in ref] == ["reference"] * 2
+    a = run_plan(tmp_path / "fmu", fmu, ssp_path, workers=0, quiet=True)["rows"]
+    b = run_plan(tmp_path / "ref", ref, ssp_path, workers=0, quiet=True)["rows"]
+    for run_id, ra in a.items():
+        rb = b[run_id]
+        assert ra["status"] == rb["status"] == "ok"
+        for k, v in _numbers(ra).items():
+            if k == "engine":
+                assert (v, rb[k]) == ("fmpy", "reference")
+            elif isinstance(v, float):
+                assert rb[k] == pytest.approx(v, rel=1e-9, abs=1e-9), k
+            else:
+                assert rb[k] == v, k
+    with pytest.raises(ValueError, match="--engine 'libcosim'"):
+        plan(1, engine="libcosim")
+
+
 def test_montecarlo_failure_and_resume(ssp_path, tmp_path):
     out = tmp_path / "mc"
     bad_file = tmp_path / "bad.asc"
