@@ -21,6 +21,8 @@ from typing import Dict, List, Mapping, Sequence
 
 import numpy as np
 
+from .csvworker import CsvWorker, can_fork
+
 __all__ = ["format_rows", "write_csv", "read_csv", "write_json", "atomic_write", "CsvStream", "FILE_MODE", "new_run_dir", "make_out_dir"]
 
 _UMASK = os.umask(0)
@@ -78,6 +80,8 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
 _FMT = "%.17g"
 #: rows formatted at a time by :func:`write_csv`
 _CHUNK_ROWS = 8192
+#: rows of a block of :class:`CsvStream` (40 s simulated at 50 Hz)
+_STREAM_ROWS = 2048
 _fmt = _FMT.__mod__
 
 
@@ -168,17 +172,35 @@ class CsvStream:
     format is :func:`write_csv`'s: ``time`` then the columns, 17 significant
     digits, one line per row, so a streamed file and a file written in one
     go are byte-identical.
+
+    Rows are collected into blocks of :data:`_STREAM_ROWS` and formatted
+    block by block, in a forked child process beside the run where that is
+    possible (:mod:`tfcosim.csvworker`: Linux, a single-threaded process;
+    ``background=False`` never), else here.
     """
 
-    def __init__(self, path: Path, columns: Sequence[str]):
+    def __init__(self, path: Path, columns: Sequence[str], background: bool = True):
         self.path = Path(path)
         self.columns = list(columns)
         self.rows = 0
         fd, self._tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
-        self._f = os.fdopen(fd, "w", newline="")
-        self._f.write(",".join(["time", *self.columns]) + "\n")
-        #: rows not formatted yet (a run hands over 250 at a time; formatting
-        #: :data:`_CHUNK_ROWS` at once saves the per-call work and repeats more)
+        header = (",".join(["time", *self.columns]) + "\n").encode()
+        self._f = self._worker = None
+        self._closed = False
+        try:
+            if background and can_fork():
+                os.write(fd, header)
+                self._worker = CsvWorker(fd, self._tmp, len(self.columns) + 1, format_rows)
+            else:
+                self._f = os.fdopen(fd, "w", newline="")
+                self._f.write(header.decode())
+        except BaseException:
+            if self._worker is None and self._f is None:
+                os.close(fd)
+            os.unlink(self._tmp)
+            raise
+        #: rows not formatted yet (a run hands over 250 at a time; a block saves
+        #: the per-call work, repeats more values and is one message to the worker)
         self._buf = np.empty((0, len(self.columns) + 1))
         self._n = 0
 
@@ -191,7 +213,7 @@ class CsvStream:
         if self._n + k > len(self._buf):
             self._flush()
             if k > len(self._buf):
-                self._buf = np.empty((max(k, _CHUNK_ROWS), len(self.columns) + 1))
+                self._buf = np.empty((max(k, _STREAM_ROWS), len(self.columns) + 1))
         rows = self._buf[self._n:self._n + k]
         rows[:, 0] = time
         rows[:, 1:] = block
@@ -200,23 +222,34 @@ class CsvStream:
 
     def _flush(self) -> None:
         if self._n:
-            self._f.write(format_rows(self._buf[:self._n]))
+            if self._worker is not None:
+                self._worker.send(self._buf[:self._n])
+            else:
+                self._f.write(format_rows(self._buf[:self._n]))
             self._n = 0
 
     @property
     def closed(self) -> bool:
-        return self._f.closed
+        return self._closed
 
     def commit(self) -> Path:
         self._flush()
-        self._f.close()
+        if self._worker is not None:
+            self._worker.finish(self._tmp)
+        else:
+            self._f.close()
+        self._closed = True
         os.chmod(self._tmp, FILE_MODE)
         os.replace(self._tmp, self.path)
         return self.path
 
     def discard(self) -> None:
+        self._closed = True
         try:
-            self._f.close()
+            if self._worker is not None:
+                self._worker.abort()
+            else:
+                self._f.close()
         finally:
             try:
                 os.unlink(self._tmp)

@@ -1,12 +1,14 @@
 """results.csv formatting: the bytes of numpy.savetxt(fmt="%.17g"), exact round trip,
-streamed and one-go files identical."""
+streamed and one-go files identical, formatted here or in the forked worker."""
 from __future__ import annotations
 
 import io
+import os
 
 import numpy as np
 import pytest
 
+from tfcosim.csvworker import CsvWorker, can_fork
 from tfcosim.results import CsvStream, format_rows, read_csv, write_csv
 
 ODD = [0.0, -0.0, np.nan, np.inf, -np.inf, 1e-300, 5e-324, -5e-324, 1e17, 123456789012345678.0,
@@ -108,3 +110,94 @@ def test_stream_buffers_and_reuses_nothing_of_the_callers(tmp_path):
     s.commit()
     text = (tmp_path / "s.csv").read_text()
     assert text == "time,a,b,c\n" + _savetxt(np.column_stack([time, mat]))
+
+
+@pytest.fixture
+def needs_fork():
+    if not can_fork():      # decided when the test runs: threads left by earlier tests count
+        pytest.skip("needs Linux and a single-threaded test process")
+
+
+def _rows(n=5000, m=6):
+    rng = np.random.default_rng(5)
+    return np.arange(n) * 0.02, _held(rng, n, m, 25)
+
+
+def test_background_stream_writes_the_same_bytes(tmp_path, needs_fork):
+    time, mat = _rows()
+    cols = [f"c{i}" for i in range(mat.shape[1])]
+    files = []
+    for background in (True, False):
+        s = CsvStream(tmp_path / f"{background}.csv", cols, background=background)
+        assert (s._worker is not None) == background
+        for a in range(0, len(time), 250):
+            s.write(time[a:a + 250], mat[a:a + 250])
+        files.append(s.commit().read_bytes())
+        assert s.closed
+    assert files[0] == files[1]
+    assert files[0].decode() == "time," + ",".join(cols) + "\n" + _savetxt(np.column_stack([time, mat]))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["False.csv", "True.csv"]
+
+
+def test_background_stream_discard_and_signals(tmp_path, needs_fork):
+    import signal
+    time, mat = _rows(3000)
+    cols = [f"c{i}" for i in range(mat.shape[1])]
+    s = CsvStream(tmp_path / "a.csv", cols)
+    pid = s._worker.pid
+    s.write(time, mat)
+    s._flush()
+    os.kill(pid, signal.SIGINT)                 # a Ctrl-C reaches the whole process group: ignored
+    os.kill(pid, signal.SIGTERM)
+    s.write(time, mat)
+    s.commit()
+    assert len((tmp_path / "a.csv").read_text().splitlines()) == 1 + 2 * len(time)
+    s = CsvStream(tmp_path / "b.csv", cols)
+    pid = s._worker.pid
+    s.write(time, mat)
+    s.discard()
+    assert s.closed and not (tmp_path / "b.csv").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv"]
+    with pytest.raises(ChildProcessError):     # reaped: no zombie left
+        os.waitpid(pid, os.WNOHANG)
+
+
+def test_worker_removes_its_file_when_the_parent_is_gone(tmp_path, needs_fork):
+    import tempfile
+    fd, tmp = tempfile.mkstemp(dir=tmp_path)
+    w = CsvWorker(fd, tmp, 3, format_rows)
+    w.send(np.ones((4, 3)))
+    w._pipe.close()                             # as if this process had died: no "done"
+    assert w._wait() != 0
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_worker_write_failure_is_an_oserror(tmp_path, needs_fork):
+    import errno
+    import tempfile
+
+    def full_disk(mat):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    fd, tmp = tempfile.mkstemp(dir=tmp_path)
+    w = CsvWorker(fd, tmp, 2, full_disk)
+    with pytest.raises(OSError) as e:
+        for _ in range(50):                      # the child fails on the first block; the pipe breaks
+            w.send(np.ones((4096, 2)))
+        w.finish(tmp)
+    assert e.value.errno == errno.ENOSPC and w.pid is None
+
+
+def test_no_fork_while_other_threads_run(tmp_path):
+    import threading
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not can_fork()
+        s = CsvStream(tmp_path / "t.csv", ["a"])
+        assert s._worker is None
+        s.write(np.arange(3.0), np.ones((3, 1)))
+        assert s.commit().read_text() == "time,a\n0,1\n1,1\n2,1\n"
+    finally:
+        stop.set()
+        t.join()
