@@ -123,10 +123,11 @@ def build_info(ssp_path: Path) -> Dict[str, Optional[str]]:
 
 
 def fmu_digest(data: bytes) -> str:
-    """The key of an FMU's unpacked folder: the first 20 hex digits of the
-    SHA-256 of the FMU file's bytes (the content, not its name or date)."""
+    """The key of an FMU's unpacked folder: an 80-bit BLAKE2b digest (20 hex
+    digits) of the FMU file's bytes (the content, not its name or date;
+    BLAKE2b: about 1 ms for one of our FMUs here, SHA-256 1.5 ms)."""
     import hashlib
-    return hashlib.sha256(data).hexdigest()[:20]
+    return hashlib.blake2b(data, digest_size=10).hexdigest()
 
 
 def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
