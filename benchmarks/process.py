@@ -8,7 +8,9 @@ timed from outside, interleaved round robin so load changes hit all alike:
 ``libcosim-bare``  libcosimpy on the same SSP, ``simulate_until(T)``, no
                    recording (libcosim's best case)
 ``ecos-bare``      ecospy on the same SSP, ``step(n)``, final values only
-``import-run``     ``python -c "import tfcosim.commands.run, tfcosim.run"``
+``import-run``     what ``tfcosim run`` does before it reads the SSP: the
+                   command line parsed (:func:`tfcosim.cli.build_parser`,
+                   ``--version`` included) and ``tfcosim.run`` imported
 ``python``         ``python -c pass`` (the interpreter's own start-up)
 
 Import time = median(import-run) - median(python). Every bare run prints
@@ -28,11 +30,17 @@ from typing import Callable, Dict, List, Optional
 
 from .checks import plausibility, verify
 
-__all__ = ["PROCESS_STOP", "TINY_PROCESS_STOP", "commands", "run_processes", "BARE_LIBCOSIM", "BARE_ECOS"]
+__all__ = ["PROCESS_STOP", "TINY_PROCESS_STOP", "commands", "run_processes", "BARE_LIBCOSIM", "BARE_ECOS",
+           "STARTUP_RUN"]
 
 #: s simulated by each whole-process run (issue target: ours >= 3x faster than the bare runs)
 PROCESS_STOP = 120.0
 TINY_PROCESS_STOP = 4.0
+
+#: the start-up of ``tfcosim run`` (``import-run``): its parser built, its modules imported
+STARTUP_RUN = ("from tfcosim import cli\n"
+               "cli.build_parser('run').parse_args(['run', '--no-plots'])\n"
+               "import tfcosim.run\n")
 
 BARE_LIBCOSIM = """
 import sys
@@ -73,7 +81,7 @@ def commands(ssp_path: Path, stop: float, work: Path) -> Dict[str, List[str]]:
         "ours-plots": run + ["--out", str(work / "ours-plots")],
         "libcosim-bare": [py, "-c", BARE_LIBCOSIM, str(ssp_path), f"{stop:g}"],
         "ecos-bare": [py, "-c", BARE_ECOS, str(ssp_path), f"{stop:g}"],
-        "import-run": [py, "-c", "import tfcosim.commands.run, tfcosim.run"],
+        "import-run": [py, "-c", STARTUP_RUN],
         "python": [py, "-c", "pass"],
     }
 
