@@ -1,8 +1,8 @@
 """results.csv formatted in a forked child process while the run goes on.
 
 Turning doubles into 17 significant digits is most of what writing
-``results.csv`` costs (:func:`tfcosim.results.format_rows`, about 15 µs per
-row of 38 columns: a quarter of a second per 120 s simulated). On a machine
+``results.csv`` costs (:func:`tfcosim.results.format_rows`, 15-30 µs per
+row of 38 columns: 0.4-0.9 s of CPU for the Table 3 mission). On a machine
 with a free processor that work can run beside the simulation: the parent
 hands each block of rows to a child process as raw doubles through a pipe
 (a copy, no formatting), the child formats them and writes the file. At the
