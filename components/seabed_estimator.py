@@ -133,10 +133,15 @@ class SeabedFit(NamedTuple):
 
     def depth(self, X: float, Y: float) -> float:
         """Fitted seabed depth (m) at world position (X, Y)."""
+        return self.depth_along(X, Y)[0]
+
+    def depth_along(self, X: float, Y: float):
+        """``(depth, s)``: the fitted seabed depth (E1, m) at world position
+        (X, Y) and its along-track coordinate ``s`` (m) in the fit's frame."""
         dx, dy = X - self.x0, Y - self.y0
         s = dx * self.cpsi + dy * self.spsi
         c = -dx * self.spsi + dy * self.cpsi
-        return self.a0 + s * (self.a1 + self.a2 * s) + self.a3 * c
+        return self.a0 + s * (self.a1 + self.a2 * s) + self.a3 * c, s
 
     def along(self, X: float, Y: float) -> float:
         return (X - self.x0) * self.cpsi + (Y - self.y0) * self.spsi
@@ -186,7 +191,7 @@ class SeabedEstimator:
         self._d = np.zeros((2, n))
         self._mask = np.zeros(n, bool)
         self._mask2 = np.zeros(n, bool)
-        self._B = np.ones((4, n))           # design matrix columns [1, s/S_SCALE, (s/S_SCALE)^2, c]
+        self._B = np.ones((5, n))           # design matrix columns [1, s/S_SCALE, (s/S_SCALE)^2, c], then Z
         self._coef = np.zeros(4)
         self._xy = np.zeros((2, 1))         # the vehicle's (x, y) and the rotation by -psi of
         self._rot = np.zeros((2, 2))        # one fit, filled in place (no conversion per ping)
@@ -250,11 +255,10 @@ class SeabedEstimator:
             if fit is None or p.outlier_gate <= 0.0:
                 ok, zp, b, den = True, Z, 0.0, 1.0
             else:
-                zp = fit.depth(X, Y)
+                zp, s = fit.depth_along(X, Y)
                 b = fit.a1      # |a1| <= slope_max: a steeper fit is refused
                 den = math.sin(phi) - b * math.cos(phi)
                 den = den if den > GRAZING else GRAZING
-                s = fit.along(X, Y)
                 extra = s - fit.s_max if s > fit.s_max else (fit.s_min - s if s < fit.s_min else 0.0)
                 ok = abs(Z - zp) / den <= base + p.outlier_slope * extra
             history = [h for h in self._rejected[i] if ping - h[0] <= CONFIRM_PINGS]
@@ -309,12 +313,13 @@ class SeabedEstimator:
         k = idx.size
         if k < MIN_POINTS:
             return None
-        F = P[:4, idx]                      # rows s, c, Z, T (= TF) of the fit points
+        F = P[:4].take(idx, axis=1)         # rows s, c, Z, T (= TF) of the fit points
         sj, cj, zj, tj = F[0], F[1], F[2], F[3]
-        B = self._B[:, :k]
+        Bz = self._B[:, :k]
+        B = Bz[:4]
         np.multiply(sj, INV_S_SCALE, out=B[1])
         np.multiply(B[1], B[1], out=B[2])
-        B[3] = cj
+        Bz[3:5] = F[1:3]
         # (E2) weights: age and distance across the track
         e = tj - t
         e *= self._inv_tau
@@ -324,7 +329,7 @@ class SeabedEstimator:
         w = np.exp(e, out=e)
         try:
             Bw = B * w
-            a0, a1, a2, a3 = _solve_e1(np.dot(Bw, B.T).tolist(), np.dot(Bw, zj).tolist())
+            a0, a1, a2, a3 = _solve_e1(np.dot(Bw, Bz.T).tolist())
             # one Huber reweighting (scale outlier_sigma) of the residuals; with all
             # of them within HUBER_K outlier_sigma the weights, and the fit, stay
             coef = self._coef
@@ -337,13 +342,13 @@ class SeabedEstimator:
                 np.minimum(res, 1.0, out=res)
                 w *= res
                 np.multiply(B, w, out=Bw)
-                a0, a1, a2, a3 = _solve_e1(np.dot(Bw, B.T).tolist(), np.dot(Bw, zj).tolist())
+                a0, a1, a2, a3 = _solve_e1(np.dot(Bw, Bz.T).tolist())
         except np.linalg.LinAlgError:     # the points do not determine the fit (all weights ~0)
             return None
         a1 = a1 / S_SCALE
         a2 = a2 / (S_SCALE * S_SCALE)
-        sl, _, zl, tl = F.tolist()
-        zmin, zmax = min(zl), max(zl)
+        smin, _, zmin, _ = F.min(axis=1).tolist()
+        smax, _, zmax, tnew = F.max(axis=1).tolist()
         if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
                 or not zmin - PLAUSIBLE_DEPTH <= a0 <= zmax + PLAUSIBLE_DEPTH:
             # the stored points contradict each other (e.g. a host that fed all-zero
@@ -354,7 +359,7 @@ class SeabedEstimator:
             self.fit = None
             self.restarts += 1
             return None
-        fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, min(sl), max(sl), k, t - max(tl))
+        fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
         self.fit = fit
         return fit
 
@@ -386,7 +391,7 @@ class SeabedEstimator:
         sqrt = math.sqrt
         best = math.inf
         sb = None
-        for s, c, z, tf in zip(*P[:4, idx].tolist()):
+        for s, c, z, tf in zip(*P[:4].take(idx, axis=1).tolist()):
             if abs(c) > cross:             # further across the track than fit_cross: does not count
                 continue
             # f(s) on the arc and on the line; (E4) with the path's slope a1 removed
@@ -420,17 +425,18 @@ class SeabedEstimator:
         return radius, radius * math.sin(g), radius * (1.0 - math.cos(g)), math.tan(g)
 
 
-def _solve_e1(M, r):
+def _solve_e1(Mr):
     """Coefficients ``(b0, b1, b2, b3)`` of (E1) in the fit's scaled
     coordinates from the normal equations ``M b = r`` of the weighted least
-    squares (``M = sum w B B^T``, ``r = sum w z B`` as nested lists), with
-    small ridge terms holding ``b2`` and ``b3`` at 0 (and ``b1`` a little)
-    when the points do not determine them."""
+    squares, given as the rows ``[M_i0, M_i1, M_i2, M_i3, r_i]`` (``M = sum
+    w B B^T``, ``r = sum w z B``), with small ridge terms holding ``b2`` and
+    ``b3`` at 0 (and ``b1`` a little) when the points do not determine them."""
+    M = [row[:4] for row in Mr]
     k = M[0][0] if M[0][0] > 0.0 else 1.0
     M[1][1] += RIDGE_SLOPE * k
     M[2][2] += RIDGE_CURVATURE * k
     M[3][3] += RIDGE_CROSS * k
-    return _solve4(M, r)
+    return _solve4(M, [row[4] for row in Mr])
 
 
 def _solve4(M, b):

@@ -117,7 +117,7 @@ class TrackMemory:
         m &= rel <= horizon
         rel *= tan_climb
         rel += self.Z[:self.n]
-        best = float(np.min(rel, where=m, initial=math.inf))
+        best = float(np.minimum.reduce(rel, where=m, initial=math.inf))
         return None if best == math.inf else best
 
 
