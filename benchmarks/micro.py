@@ -32,6 +32,8 @@ from fmus._share import ENV_NO_SHARE
 from tfcosim.scenarios import SCENARIOS
 from tfcosim.schedule import BASE_STEP
 
+from .rowbase import python_physics
+
 __all__ = ["MOCKS", "build_mocks", "run_micro", "ours_raw_calls", "run_components", "COMPONENT_CALLS"]
 
 MOCKS = Path(__file__).resolve().parent.parent / "tests" / "tfcosim" / "mocks"
@@ -486,5 +488,7 @@ def run_components(params=None, stop: float = TABLE3_FULL_STOP_S, repeats: int =
         row = {"label": label}
         row.update(_replay_us(make, method, args, kws, outs, repeats))
         row["us_per_simulated_s"] = row["us_per_call"] * row["calls"] / stop
+        with python_physics():             # the same calls on the Python sources (no compiled copies)
+            row["python_us_per_call"] = _replay_us(make, method, args, kws, outs, repeats)["us_per_call"]
         rows[key] = row
     return {"stop_time_s": stop, "repeats": repeats, "rows": rows}

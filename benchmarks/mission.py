@@ -33,37 +33,16 @@ its best honest configuration and says so in ``schedule``):
 """
 from __future__ import annotations
 
-import contextlib
-import os
 import time
 from typing import List
 
 from .cofmupy_row import CofmupyEngine
-from .rowbase import FINAL_VARIABLES, Context, Engine, RunFailed, Trial, Unavailable, err as _err
+from .rowbase import FINAL_VARIABLES, Context, Engine, RunFailed, Trial, Unavailable, err as _err, python_physics
 
 __all__ = ["Context", "Trial", "Unavailable", "RunFailed", "Engine", "make_engines", "ENGINE_KEYS",
            "FINAL_VARIABLES"]
 
 # --------------------------------------------------------------- (a) reference
-@contextlib.contextmanager
-def _physics(pure_python: bool):
-    """The physics as Python source (``TFCOSIM_PURE_PYTHON=1``) while the block
-    runs, if asked; components pick their implementation when they are built."""
-    if not pure_python:
-        yield
-        return
-    from components._compiled import ENV_PURE
-    old = os.environ.get(ENV_PURE)
-    os.environ[ENV_PURE] = "1"
-    try:
-        yield
-    finally:
-        if old is None:
-            os.environ.pop(ENV_PURE, None)
-        else:
-            os.environ[ENV_PURE] = old
-
-
 class ReferenceEngine(Engine):
     key = "reference"
     label = "in-process reference loop (components/, no FMI)"
@@ -86,7 +65,7 @@ class ReferenceEngine(Engine):
         self._ratios = {c: 1 for c in COMPONENTS} if self.single_rate else None
 
     def run(self, ctx):
-        with _physics(self.pure_python):
+        with python_physics(self.pure_python):
             time_, data, _ = self._run(ctx.params, ctx.stop, self._ratios)
         return Trial({k: float(data[k][-1]) for k in FINAL_VARIABLES}, float(time_[-1]), len(time_) - 1)
 
@@ -104,7 +83,7 @@ class MasterEngine(Engine):
         self._steps = {c.name: ctx.base for c in ctx.desc.components} if self.single_rate else None
 
     def run(self, ctx):
-        with _physics(self.pure_python):
+        with python_physics(self.pure_python):
             out = self._engine.run(ctx.desc, None, self._steps, ctx.stop, coupling=self.coupling)
         if out.status != "ok":
             raise RunFailed(f"status {out.status}: {out.reason}")

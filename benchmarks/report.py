@@ -16,9 +16,11 @@ def _format_extra(res: Dict) -> List[str]:
         L.append(f"physics components on the mission's inputs ({c.get('stop_time_s', 0):g} s simulated), "
                  "µs per call:")
         for key, row in c["rows"].items():
+            py = row.get("python_us_per_call")
             L.append(f"  {key:<34} {row['us_per_call']:8.2f} µs x {row.get('calls', 0):>6} calls"
                      + (f" = {row['us_per_simulated_s'] / 1e3:.2f} ms per simulated s"
-                        if row.get("us_per_simulated_s") is not None else ""))
+                        if row.get("us_per_simulated_s") is not None else "")
+                     + (f"; as Python source {py:.2f} µs ({py / row['us_per_call']:.1f}x)" if py else ""))
     w = _section(L, res, "csv", "results.csv")
     if w:
         L.append(f"results.csv: {w['rows']} rows x {w['columns']} columns ({w['bytes'] / 1e6:.1f} MB) written "

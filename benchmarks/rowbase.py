@@ -3,11 +3,14 @@ the trial it returns (final state, simulated time, phases), the row
 interface, and the two ways a row can fail (unavailable here, run failed)."""
 from __future__ import annotations
 
+import contextlib
+import os
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional
 
-__all__ = ["FINAL_VARIABLES", "Unavailable", "RunFailed", "Context", "Trial", "Engine", "err"]
+__all__ = ["FINAL_VARIABLES", "Unavailable", "RunFailed", "Context", "Trial", "Engine", "err", "python_physics"]
 
 #: the final-state variables every row reports and is checked on
 FINAL_VARIABLES = ("vehicle.x", "vehicle.y", "vehicle.z")
@@ -67,3 +70,22 @@ def err(e: BaseException) -> str:
     """``Type: first line of the message`` of an exception (one line for a row)."""
     text = str(e).strip().splitlines()[0] if str(e).strip() else ""
     return f"{type(e).__name__}: {text}" if text else type(e).__name__
+
+
+@contextlib.contextmanager
+def python_physics(pure_python: bool = True):
+    """The physics as Python source (``TFCOSIM_PURE_PYTHON=1``) while the block
+    runs, if asked; components pick their implementation when they are built."""
+    if not pure_python:
+        yield
+        return
+    from components._compiled import ENV_PURE
+    old = os.environ.get(ENV_PURE)
+    os.environ[ENV_PURE] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(ENV_PURE, None)
+        else:
+            os.environ[ENV_PURE] = old

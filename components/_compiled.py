@@ -1,12 +1,15 @@
 """The compiled copy of a physics module, used only if it was built from the
 module's exact source.
 
-Two modules of this package carry the hot loop of every simulation, the
+Three modules of this package carry the hot loops of every simulation: the
 vehicle's equations of motion with their RK4 step
-(:mod:`components.vehicle_eom`) and the depth controller's law
-(:mod:`components.control_law`). They are written in Cython's pure-Python
-mode: they run as ordinary Python, and ``tfcosim build`` also compiles them
-with Cython and the system C compiler (:mod:`tfcosim.compile_physics`) into::
+(:mod:`components.vehicle_eom`), the depth controller's law
+(:mod:`components.control_law`) and the sum of the paper's Gaussian seabed
+features that the sounders' ray cast evaluates
+(:mod:`components.seabed.gaussian_sum`). They are written in Cython's
+pure-Python mode: they run as ordinary Python, and ``tfcosim build`` also
+compiles them with Cython and the system C compiler
+(:mod:`tfcosim.compile_physics`) into::
 
     components/_compiled/<key>/<module><extension suffix>
 
@@ -35,8 +38,8 @@ from typing import Dict
 
 __all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
 
-#: the modules of this package written for Cython's pure-Python mode
-COMPILED_MODULES = ("vehicle_eom", "control_law")
+#: the modules of this package written for Cython's pure-Python mode (dotted, below the package)
+COMPILED_MODULES = ("vehicle_eom", "control_law", "seabed.gaussian_sum")
 #: environment variable: set to 1 to run the Python sources only
 ENV_PURE = "TFCOSIM_PURE_PYTHON"
 #: bump when the compiler flags change (tfcosim/compile_physics.py)
@@ -59,31 +62,39 @@ def key(source: bytes) -> str:
     return h.hexdigest()[:16]
 
 
+def source_path(name: str, package_dir: Path = _HERE) -> Path:
+    """The source of module ``name`` (dotted, below the package)."""
+    return package_dir.joinpath(*name.split(".")[:-1], name.split(".")[-1] + ".py")
+
+
 def compiled_path(name: str, package_dir: Path = _HERE) -> Path:
-    """Where the compiled copy of ``package_dir/<name>.py`` is (or would be)."""
-    src = (package_dir / f"{name}.py").read_bytes()
-    return package_dir / "_compiled" / key(src) / f"{name}{ext_suffix()}"
+    """Where the compiled copy of module ``name`` of the package in
+    ``package_dir`` is (or would be)."""
+    src = source_path(name, package_dir).read_bytes()
+    return package_dir / "_compiled" / key(src) / f"{name.rsplit('.', 1)[-1]}{ext_suffix()}"
 
 
 def load(package: str, name: str) -> ModuleType:
-    """``<package>.<name>``: the compiled copy when one exists for its current
-    source (and :data:`ENV_PURE` is not set), else the Python module."""
+    """``<package>.<name>`` (``package``: this package, under whatever name it
+    was imported; ``name`` dotted below it): the compiled copy when one exists
+    for its current source (and :data:`ENV_PURE` is not set), else the Python
+    module."""
     full = f"{package}.{name}"
-    if os.environ.get(ENV_PURE, "") not in ("", "0"):
-        return importlib.import_module(full)
     # the package's first search folder, not its __file__: inside FMUs the bundled package
     # is imported once per process and pointed at the current FMU's copy
     # (fmus/_base.py prefer_bundled_components); the first copy may be deleted by then
     pkg_dir = Path(sys.modules[package].__path__[0]).resolve()
+    if os.environ.get(ENV_PURE, "") not in ("", "0"):
+        return _source(full, name, pkg_dir)
     try:
         path = compiled_path(name, pkg_dir)
     except OSError:
-        return importlib.import_module(full)
+        return _source(full, name, pkg_dir)
     mod = _loaded.get(path)
     if mod is not None:
         return mod
     if not path.is_file():
-        return importlib.import_module(full)    # looked for again next time: a build may add it
+        return _source(full, name, pkg_dir)     # looked for again next time: a build may add it
     spec = importlib.util.spec_from_file_location(full, path)
     prev = sys.modules.get(full)
     mod = importlib.util.module_from_spec(spec)
@@ -98,3 +109,23 @@ def load(package: str, name: str) -> ModuleType:
             sys.modules[full] = prev
     _loaded[path] = mod
     return mod
+
+
+def _source(full: str, name: str, pkg_dir: Path) -> ModuleType:
+    """The Python module ``full``: imported, or (a subpackage imported from a
+    folder that is gone, as in an FMU host) loaded from ``pkg_dir``."""
+    mod = sys.modules.get(full)
+    if mod is not None:
+        return mod
+    try:
+        return importlib.import_module(full)
+    except ImportError:
+        spec = importlib.util.spec_from_file_location(full, source_path(name, pkg_dir))
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[full] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del sys.modules[full]
+            raise
+        return mod

@@ -55,7 +55,8 @@ def test_every_section_is_there_or_says_why_not(tiny):
     csv = tiny["csv"]
     assert csv["rows"] == tiny["mission"]["base_steps"] + 1 and csv["bytes"] > csv["rows"] * csv["columns"] * 5
     comp = tiny["components"]
-    assert "unavailable" in comp or all(r["us_per_call"] > 0 for r in comp["rows"].values())
+    assert "unavailable" in comp or all(r["us_per_call"] > 0 and r["python_us_per_call"] > 0
+                                        for r in comp["rows"].values())
     assert sorted(tiny["targets"]) == sorted(TARGETS)
 
 

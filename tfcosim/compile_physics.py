@@ -1,7 +1,8 @@
 """Compiles the physics modules written for Cython's pure-Python mode
 (:data:`components._compiled.COMPILED_MODULES`: the vehicle's equations of
-motion and the depth controller's law) into extension modules beside their
-sources, where :func:`components._compiled.load` finds them.
+motion, the depth controller's law, the Gaussian seabed's sum) into
+extension modules in ``components/_compiled/``, where
+:func:`components._compiled.load` finds them.
 
 Called by ``tfcosim build`` (so by the first ``tfcosim run`` after a change);
 the FMUs bundle the compiled copies (``resources/tfcosim_components/_compiled``).
@@ -50,8 +51,8 @@ def unavailable() -> Optional[str]:
 
 
 def compile_module(name: str, package_dir: Path = COMPONENTS_DIR) -> Path:
-    """Compile ``package_dir/<name>.py`` unless its compiled copy exists;
-    returns the copy's path. Raises RuntimeError with the reason when it
+    """Compile module ``name`` (dotted, below the package in ``package_dir``)
+    unless its compiled copy exists; returns the copy's path. Raises RuntimeError with the reason when it
     cannot be compiled. The copy appears atomically (written beside its final
     place, then renamed), so parallel builds and runs never see half a file."""
     out = _compiled.compiled_path(name, package_dir)
@@ -60,16 +61,21 @@ def compile_module(name: str, package_dir: Path = COMPONENTS_DIR) -> Path:
     reason = unavailable()
     if reason is not None:
         raise RuntimeError(reason)
+    parts = ["components", *name.split(".")]       # compiled as components.<name>
+    leaf = parts[-1]
+    rel = "/".join(parts) + ".py"
     with tempfile.TemporaryDirectory(prefix="tfcosim-physics-") as tmp:
-        pkg = Path(tmp, "components")      # compiled as components.<name>
-        pkg.mkdir()
-        (pkg / "__init__.py").write_bytes(b"")
-        shutil.copyfile(package_dir / f"{name}.py", pkg / f"{name}.py")
-        _run([sys.executable, "-m", "cython", "-3", "--fast-fail", f"components/{name}.py",
-              "-o", f"{name}.c"], tmp, f"cythonizing {name}.py")
-        so = f"{name}{_compiled.ext_suffix()}"
-        _run([*compiler(), *_CFLAGS, "-I", sysconfig.get_paths()["include"], "-o", so, f"{name}.c"],
-             tmp, f"compiling {name}.c")
+        pkg = Path(tmp)
+        for part in parts[:-1]:
+            pkg = pkg / part
+            pkg.mkdir()
+            (pkg / "__init__.py").write_bytes(b"")
+        shutil.copyfile(_compiled.source_path(name, package_dir), Path(tmp, rel))
+        _run([sys.executable, "-m", "cython", "-3", "--fast-fail", rel, "-o", f"{leaf}.c"],
+             tmp, f"cythonizing {rel}")
+        so = f"{leaf}{_compiled.ext_suffix()}"
+        _run([*compiler(), *_CFLAGS, "-I", sysconfig.get_paths()["include"], "-o", so, f"{leaf}.c"],
+             tmp, f"compiling {leaf}.c")
         out.parent.mkdir(parents=True, exist_ok=True)
         part = out.with_name(f".{out.name}.{os.getpid()}.part")
         shutil.copyfile(Path(tmp, so), part)

@@ -16,7 +16,10 @@ from typing import Iterable, NamedTuple, Sequence
 
 import numpy as np
 
+from .. import _compiled
 from .base import Seabed, SeabedError, finite_number
+
+_TOP = __package__.rsplit(".", 1)[0]     # components (tfcosim_components inside an FMU)
 
 __all__ = ["FLAT_DEPTH", "PlaneSeabed", "FlatSeabed", "GaussianFeature", "TABLE3",
            "TABLE3_BASE_DEPTH", "GaussianSeabed"]
@@ -162,32 +165,32 @@ class GaussianSeabed(Seabed):
         self._yn = np.array([f.y for f in feats], float)
         self._hn = np.array([f.height for f in feats], float)
         self._kn = np.array([-0.5 / f.sigma ** 2 for f in feats], float)
+        self._bind()
         self.max_slope = sum(abs(f.height) * _INV_SQRT_E / f.sigma for f in feats)
         self.max_curvature = sum(abs(f.height) / f.sigma ** 2 for f in feats)
 
+    def _bind(self) -> None:
+        # eq (23) at one point: compiled when a copy for its source was built
+        kernel = _compiled.load(_TOP, "seabed.gaussian_sum")
+        self._depth, self._depth_and_gradient = kernel.depth, kernel.depth_and_gradient
+
+    def __getstate__(self):
+        # pickled and copied without the two functions (a compiled one does not pickle
+        # by name); they are bound again on the way back
+        return {k: v for k, v in self.__dict__.items() if k not in ("_depth", "_depth_and_gradient")}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind()
+
     def depth(self, x: float, y: float) -> float:
-        d = self.base_depth
-        exp = math.exp
-        for xn, yn, h, k, _ in self._terms:
-            dx = x - xn
-            dy = y - yn
-            d -= h * exp((dx * dx + dy * dy) * k)
-        return d
+        """Eq (23) at one point (:func:`components.seabed.gaussian_sum.depth`)."""
+        return self._depth(self._terms, self.base_depth, x, y)
 
     def depth_and_gradient(self, x: float, y: float):
-        d = self.base_depth
-        gx = 0.0
-        gy = 0.0
-        exp = math.exp
-        for xn, yn, h, k, q in self._terms:
-            dx = x - xn
-            dy = y - yn
-            t = h * exp((dx * dx + dy * dy) * k)
-            d -= t
-            t *= q
-            gx += t * dx
-            gy += t * dy
-        return d, gx, gy
+        """Eq (23) and its gradient at one point
+        (:func:`components.seabed.gaussian_sum.depth_and_gradient`)."""
+        return self._depth_and_gradient(self._terms, self.base_depth, x, y)
 
     def depth_array(self, x, y) -> np.ndarray:
         x = np.asarray(x, float)

@@ -91,6 +91,35 @@ def test_control_law_bit_identical(both, opts):
         b.update(60.0, 60.0, math.nan, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
+@needs_compiler
+def test_gaussian_sum_bit_identical(both):
+    import copy
+
+    from components.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed
+    py, c = both["seabed.gaussian_sum"]
+    sb = GaussianSeabed(TABLE3_BASE_DEPTH, TABLE3)
+    assert sb._depth_and_gradient is c.depth_and_gradient         # the seabed runs the compiled sum
+    rng = random.Random(3)
+    for _ in range(5000):
+        x, y = rng.uniform(-600, 600), rng.uniform(-600, 600)
+        assert c.depth(sb._terms, sb.base_depth, x, y) == py.depth(sb._terms, sb.base_depth, x, y)
+        assert c.depth_and_gradient(sb._terms, sb.base_depth, x, y) == \
+            py.depth_and_gradient(sb._terms, sb.base_depth, x, y)
+    # the ray cast on it: the same ranges
+    slow = copy.deepcopy(sb)                                      # FMU state snapshots deep-copy seabeds
+    slow._depth, slow._depth_and_gradient = py.depth, py.depth_and_gradient
+    hits = 0
+    for _ in range(200):
+        p = (rng.uniform(-400, 400), rng.uniform(-400, 400), rng.uniform(20, 80))
+        d = (rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), 1.0)
+        n = math.sqrt(d[0] ** 2 + d[1] ** 2 + 1.0)
+        d = (d[0] / n, d[1] / n, d[2] / n)
+        r = sb.ray_intersect(*p, *d, 200.0)
+        assert r == slow.ray_intersect(*p, *d, 200.0)
+        hits += r is not None
+    assert hits > 150
+
+
 def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
     """The copy is found by the hash of the source: edit the source and the
     same folder holds no copy for it, so the Python module runs."""
@@ -141,7 +170,7 @@ def test_fmus_bundle_the_compiled_copies(both):
 
 
 @needs_compiler
-def test_fmus_run_the_compiled_copies_run_after_run(tmp_path):
+def test_fmus_run_the_compiled_copies_run_after_run(tmp_path, monkeypatch):
     """Inside FMUs the bundled physics package is imported once per process,
     from the first FMU's folder; later FMUs (other folders, the first one
     deleted) still find the compiled copies in their own folder."""
@@ -150,22 +179,28 @@ def test_fmus_run_the_compiled_copies_run_after_run(tmp_path):
 
     from tfcosim.build import build_fmu
 
-    fmu = build_fmu("AuvDynamics", tmp_path / "fmus")
+    fmu = build_fmu("SounderArray", tmp_path / "fmus")
     md = fmpy.read_model_description(str(fmu))
-    found = []
-    for k in range(2):
+    ranges = [v.valueReference for v in md.modelVariables if v.name in ("d1", "d2", "d3")]
+    assert len(ranges) == 3
+    found, measured = [], []
+    for k in range(3):
         unzip = tmp_path / f"unzipped{k}"
         fmpy.extract(str(fmu), str(unzip))
-        s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier="AuvDynamics",
+        if k == 2:           # the Python sources, also from a folder that is not the first one
+            monkeypatch.setenv(_compiled.ENV_PURE, "1")
+        s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier="SounderArray",
                       instanceName=f"v{k}")
         s.instantiate()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
         s.exitInitializationMode()
-        s.doStep(0.0, 0.02)
+        s.doStep(0.0, 0.5)
+        measured.append(s.getReal(ranges))
         s.terminate()
         s.freeInstance()
         loaded = sys.modules["tfcosim_components._compiled"]._loaded
         found.append({p for p in loaded if unzip in p.parents})
         shutil.rmtree(unzip)
-    assert [len(f) for f in found] == [1, 1]      # this FMU's own compiled vehicle_eom, both times
+    assert [len(f) for f in found] == [1, 1, 0]   # this FMU's own compiled copy; none when told
+    assert measured[0] == measured[1] == measured[2] and any(d > 0 for d in measured[0])
