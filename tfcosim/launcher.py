@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import functools
 import os
-import shlex
 import shutil
 import subprocess
 import sys
@@ -40,6 +39,8 @@ import sysconfig
 import tempfile
 from pathlib import Path
 from typing import Dict, Optional, Tuple
+
+from .ccompiler import compiler, compiler_name
 
 __all__ = ["ENV_PYTHON", "SOURCE", "SOURCES", "GUID_EXCLUDED", "unavailable", "compile_launcher",
            "python_config", "apply"]
@@ -82,18 +83,12 @@ def _libpython() -> Optional[Path]:
     return p if p.is_file() else None
 
 
-def _compiler() -> Optional[list]:
-    cc = os.environ.get("CC") or "cc"
-    argv = shlex.split(cc)
-    return argv if argv and shutil.which(argv[0]) else None
-
-
 def unavailable() -> Optional[str]:
     """None if launchers can be built here, else why not (one phrase)."""
     if not sys.platform.startswith("linux"):
         return f"the launcher is Linux only (this is {sys.platform})"
-    if _compiler() is None:
-        return f"no C compiler ({os.environ.get('CC') or 'cc'} not found)"
+    if compiler() is None:
+        return f"no C compiler ({compiler_name()} not found)"
     if _fmi2_headers() is None:
         return "fmpy's FMI 2 headers (fmpy/c-code) are missing"
     if _libpython() is None:
@@ -108,7 +103,7 @@ _VARIANTS = {2: ("linux64", ()), 3: ("x86_64-linux", ("-DTFCOSIM_FMI3",))}
 @functools.lru_cache(maxsize=None)
 def compile_launcher(fmi_version: int = 2) -> bytes:
     """The launcher library for FMI 2 or 3 (compiled once per process)."""
-    cc = _compiler()
+    cc = compiler()
     if cc is None:
         raise RuntimeError(unavailable())
     with tempfile.TemporaryDirectory(prefix="tfcosim-launcher-") as tmp:
