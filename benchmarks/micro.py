@@ -32,7 +32,7 @@ from fmus._share import ENV_NO_SHARE
 from tfcosim.scenarios import SCENARIOS
 from tfcosim.schedule import BASE_STEP
 
-from .rowbase import python_physics
+from .rowbase import environment, python_physics
 
 __all__ = ["MOCKS", "build_mocks", "run_micro", "ours_raw_calls", "run_components", "COMPONENT_CALLS"]
 
@@ -238,24 +238,7 @@ def _raw_calls(fmu_path: Path, n: int, repeats: int) -> Dict[str, float]:
 
 def _share_env(on: bool):
     """Context: instances made inside it share their values with the launcher iff ``on``."""
-    import contextlib
-    import os
-
-    @contextlib.contextmanager
-    def ctx():
-        old = os.environ.get(ENV_NO_SHARE)
-        if on:
-            os.environ.pop(ENV_NO_SHARE, None)
-        else:
-            os.environ[ENV_NO_SHARE] = "1"
-        try:
-            yield
-        finally:
-            if old is None:
-                os.environ.pop(ENV_NO_SHARE, None)
-            else:
-                os.environ[ENV_NO_SHARE] = old
-    return ctx()
+    return environment(ENV_NO_SHARE, None if on else "1")
 
 
 def ours_raw_calls(n: int = 20000, repeats: int = 5) -> Dict:

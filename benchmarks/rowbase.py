@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Mapping, Optional
 
-__all__ = ["FINAL_VARIABLES", "Unavailable", "RunFailed", "Context", "Trial", "Engine", "err", "python_physics"]
+__all__ = ["FINAL_VARIABLES", "Unavailable", "RunFailed", "Context", "Trial", "Engine", "err", "python_physics", "environment"]
 
 #: the final-state variables every row reports and is checked on
 FINAL_VARIABLES = ("vehicle.x", "vehicle.y", "vehicle.z")
@@ -73,19 +73,26 @@ def err(e: BaseException) -> str:
 
 
 @contextlib.contextmanager
-def python_physics(pure_python: bool = True):
-    """The physics as Python source (``TFCOSIM_PURE_PYTHON=1``) while the block
-    runs, if asked; components pick their implementation when they are built."""
-    if not pure_python:
-        yield
-        return
-    from components._compiled import ENV_PURE
-    old = os.environ.get(ENV_PURE)
-    os.environ[ENV_PURE] = "1"
+def environment(name: str, value: Optional[str]):
+    """The environment variable ``name`` set to ``value`` (None: unset) while
+    the block runs, then as it was."""
+    old = os.environ.get(name)
+    if value is None:
+        os.environ.pop(name, None)
+    else:
+        os.environ[name] = value
     try:
         yield
     finally:
         if old is None:
-            os.environ.pop(ENV_PURE, None)
+            os.environ.pop(name, None)
         else:
-            os.environ[ENV_PURE] = old
+            os.environ[name] = old
+
+
+def python_physics(pure_python: bool = True):
+    """Context: the physics as Python source (``TFCOSIM_PURE_PYTHON=1``) while
+    the block runs, if asked; components pick their implementation when they
+    are built."""
+    from components._compiled import ENV_PURE
+    return environment(ENV_PURE, "1") if pure_python else contextlib.nullcontext()

@@ -144,7 +144,7 @@ class Session:
             shutil.rmtree(self._dir, ignore_errors=True)
 
 
-_sessions: Dict[Tuple[str, Tuple[str, ...], int], Session] = {}
+_sessions: Dict[tuple, Session] = {}
 _lock = threading.Lock()
 
 
@@ -162,17 +162,20 @@ def archive_path(sha: str, blob: Optional[bytes], path: Optional[str]) -> Path:
 
 
 def session(sha: str, blob: Optional[bytes] = None, path: Optional[str] = None,
-            parameter_sets: Sequence[str] = ()) -> Session:
+            parameter_sets: Sequence[str] = (), factory: Callable = Session):
     """This process's (and thread's) session of the archive ``sha``: built at
     the first call, then reused. ``blob`` (the archive's bytes, written once
-    to the temporary folder) or ``path`` locates the archive."""
-    key = (sha, tuple(parameter_sets), threading.get_ident())
+    to the temporary folder) or ``path`` locates the archive. ``factory``:
+    the session class (``factory(ssp_path, parameter_sets)``; default
+    :class:`Session`, the FMUs; :class:`tfcosim.batch_reference.ReferenceSession`,
+    the in-process loop)."""
+    key = (sha, tuple(parameter_sets), threading.get_ident(), factory)
     s = _sessions.get(key)
     if s is None:
         with _lock:
             s = _sessions.get(key)
             if s is None:
-                s = _sessions[key] = Session(archive_path(sha, blob, path), parameter_sets)
+                s = _sessions[key] = factory(archive_path(sha, blob, path), parameter_sets)
     return s
 
 

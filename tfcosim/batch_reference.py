@@ -13,16 +13,14 @@ no FMU is loaded, no value crosses a C boundary.
 """
 from __future__ import annotations
 
-import atexit
 import shutil
 import tempfile
-import threading
 from pathlib import Path
 from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
 
-from .batch import Recorder, archive_path
+from .batch import Recorder, session
 
-__all__ = ["ReferenceSession", "reference_session", "close_reference_sessions"]
+__all__ = ["ReferenceSession", "reference_session"]
 
 
 class ReferenceSession:
@@ -64,27 +62,8 @@ class ReferenceSession:
         shutil.rmtree(self._dir, ignore_errors=True)
 
 
-_sessions: Dict[Tuple[str, Tuple[str, ...]], ReferenceSession] = {}
-_lock = threading.Lock()
-
-
 def reference_session(sha: str, blob: Optional[bytes] = None, path: Optional[str] = None,
                       parameter_sets: Sequence[str] = ()) -> ReferenceSession:
-    """This process's session of the archive ``sha`` (:func:`tfcosim.batch.session`'s rules)."""
-    key = (sha, tuple(parameter_sets))
-    s = _sessions.get(key)
-    if s is None:
-        with _lock:
-            s = _sessions.get(key)
-            if s is None:
-                s = _sessions[key] = ReferenceSession(archive_path(sha, blob, path), parameter_sets)
-    return s
-
-
-def close_reference_sessions() -> None:
-    """Close every cached session of this process (also run at exit)."""
-    while _sessions:
-        _sessions.popitem()[1].close()
-
-
-atexit.register(close_reference_sessions)
+    """This process's :class:`ReferenceSession` of the archive ``sha``
+    (:func:`tfcosim.batch.session`, which also closes it)."""
+    return session(sha, blob, path, parameter_sets, factory=ReferenceSession)

@@ -326,13 +326,11 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
 
     if Client is None:                     # in this process
         from .batch import close_sessions
-        from .batch_reference import close_reference_sessions
         try:
             for s in todo:
                 record(s, run_one(dict(s), sha, None, str(ssp), trace_dt=trace_dt))
         finally:
             close_sessions()               # the command line leaves with os._exit: no atexit
-            close_reference_sessions()
             if bar is not None:
                 bar.close()
         return {"executed": executed, "skipped": skipped, "rows": rows}

@@ -25,20 +25,9 @@ COMPILED = cython.compiled
 
 @cython.ccall
 def depth(terms: tuple, base: cython.double, x: cython.double, y: cython.double) -> cython.double:
-    """Eq (23): the depth at ``(x, y)`` (m, positive down)."""
-    d: cython.double = base
-    xn: cython.double
-    yn: cython.double
-    h: cython.double
-    k: cython.double
-    q: cython.double
-    dx: cython.double
-    dy: cython.double
-    for xn, yn, h, k, q in terms:
-        dx = x - xn
-        dy = y - yn
-        d -= h * exp((dx * dx + dy * dy) * k)
-    return d
+    """Eq (23): the depth at ``(x, y)`` (m, positive down); the first value of
+    :func:`depth_and_gradient`, computed by the same operations."""
+    return depth_and_gradient(terms, base, x, y)[0]
 
 
 @cython.ccall
