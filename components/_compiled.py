@@ -97,12 +97,19 @@ def load(package: str, name: str) -> ModuleType:
         return _source(full, name, pkg_dir)     # looked for again next time: a build may add it
     spec = importlib.util.spec_from_file_location(full, path)
     prev = sys.modules.get(full)
+    before = set(sys.modules)
     mod = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(mod)
     finally:
-        # the extension registers itself under its name: keep sys.modules[full] the source,
-        # so ``import <package>.<name>`` (and ENV_PURE) always means the Python module
+        # the extension registers itself in sys.modules, under this name and under the
+        # name it was compiled as (components.<name>, also inside an FMU's
+        # tfcosim_components): take both out again, so ``import <package>.<name>`` (and
+        # ENV_PURE) always means the Python source, and an FMU's copy never stands in
+        # for the source tree's module
+        for k in set(sys.modules) - before:
+            if sys.modules.get(k) is mod:
+                del sys.modules[k]
         if prev is None:
             sys.modules.pop(full, None)
         else:

@@ -203,4 +203,8 @@ def test_fmus_run_the_compiled_copies_run_after_run(tmp_path, monkeypatch):
         found.append({p for p in loaded if unzip in p.parents})
         shutil.rmtree(unzip)
     assert [len(f) for f in found] == [1, 1, 0]   # this FMU's own compiled copy; none when told
+    # the FMU's copies (compiled as components.*) never stand in for the source tree's modules
+    for name in _compiled.COMPILED_MODULES:
+        m = sys.modules.get(f"components.{name}")
+        assert m is None or m.COMPILED is False
     assert measured[0] == measured[1] == measured[2] and any(d > 0 for d in measured[0])
