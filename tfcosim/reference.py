@@ -97,10 +97,12 @@ class _Loop:
                                   dt=0.0, x=yv.x, y=yv.y, psi=yv.psi)
         self.yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
                              z_d_rate=ye.z_d_rate)
+        # the two 50 Hz calls, bound once
+        self._vehicle_step, self._controller_update = veh.step, ctl.update
 
     def vehicle(self, h: float) -> None:
         yc = self.yc
-        self.yv = self.sysm.vehicle.step(h, yc.delta_s, yc.delta_r, yc.tau_u)
+        self.yv = self._vehicle_step(h, yc.delta_s, yc.delta_r, yc.tau_u)
 
     def sounders(self, h: float) -> None:
         yv = self.yv
@@ -113,8 +115,8 @@ class _Loop:
 
     def controller(self, h: float) -> None:
         ye, yv = self.ye, self.yv
-        self.yc = self.sysm.controller.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi,
-                                              yv.r, z_d_rate=ye.z_d_rate, dt=h)
+        self.yc = self._controller_update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi,
+                                          yv.r, z_d_rate=ye.z_d_rate, dt=h)
 
 
 class InProcessGaussSeidel:
