@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -113,9 +115,22 @@ def test_stream_buffers_and_reuses_nothing_of_the_callers(tmp_path):
 
 
 @pytest.fixture
-def needs_fork():
-    if not can_fork():      # decided when the test runs: threads left by earlier tests count
-        pytest.skip("needs Linux and a single-threaded test process")
+def needs_fork(request):
+    """Run the test here when this process may fork (Linux, one thread), else
+    in a fresh pytest process (threads left by earlier tests, e.g. dask's,
+    forbid the fork here) and pass or fail with it; yields whether to run."""
+    if can_fork():
+        yield True
+        return
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the background writer is Linux only")
+    assert not os.environ.get("TFCOSIM_TEST_FRESH"), "a fresh pytest process cannot fork either"
+    r = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                        f"{request.node.fspath}::{request.node.name}"],
+                       capture_output=True, text=True, cwd=str(request.config.rootpath),
+                       env={**os.environ, "TFCOSIM_TEST_FRESH": "1"})
+    assert r.returncode == 0 and " passed" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
+    yield False
 
 
 def _rows(n=5000, m=6):
@@ -124,6 +139,8 @@ def _rows(n=5000, m=6):
 
 
 def test_background_stream_writes_the_same_bytes(tmp_path, needs_fork):
+    if not needs_fork:
+        return                                  # ran in a fresh process
     time, mat = _rows()
     cols = [f"c{i}" for i in range(mat.shape[1])]
     files = []
@@ -140,6 +157,8 @@ def test_background_stream_writes_the_same_bytes(tmp_path, needs_fork):
 
 
 def test_background_stream_discard_and_signals(tmp_path, needs_fork):
+    if not needs_fork:
+        return                                  # ran in a fresh process
     import signal
     time, mat = _rows(3000)
     cols = [f"c{i}" for i in range(mat.shape[1])]
@@ -163,6 +182,8 @@ def test_background_stream_discard_and_signals(tmp_path, needs_fork):
 
 
 def test_worker_removes_its_file_when_the_parent_is_gone(tmp_path, needs_fork):
+    if not needs_fork:
+        return                                  # ran in a fresh process
     import tempfile
     fd, tmp = tempfile.mkstemp(dir=tmp_path)
     w = CsvWorker(fd, tmp, 3, format_rows)
@@ -173,6 +194,8 @@ def test_worker_removes_its_file_when_the_parent_is_gone(tmp_path, needs_fork):
 
 
 def test_worker_write_failure_is_an_oserror(tmp_path, needs_fork):
+    if not needs_fork:
+        return                                  # ran in a fresh process
     import errno
     import tempfile
 
