@@ -16,7 +16,7 @@ def _same(obj):
     return obj
 
 
-cclass = ccall = cfunc = final = _same    # decorators: extension type / C-callable function
+cclass = ccall = cfunc = _same    # decorators: extension type / C-callable function
 
 
 def declare(_type, value=None):

@@ -153,8 +153,7 @@ def reference_blocks(sysm: System, schedule: Schedule, n_steps: int, chunk: int 
     a time in one reused buffer (copy what you keep). Bounded memory; a
     consumer that stops iterating stops the simulation there."""
     loop = _Loop(sysm)
-    gs = InProcessGaussSeidel(loop, schedule)
-    cycle, period = gs.cycle, gs.period        # gs.step(i - 1), inlined: tick i - 1 runs cycle[i % period]
+    step = InProcessGaussSeidel(loop, schedule).step
     buf = np.empty((chunk, len(columns())))
     rows = []
     k = 0
@@ -162,8 +161,7 @@ def reference_blocks(sysm: System, schedule: Schedule, n_steps: int, chunk: int 
         m = min(chunk, n_steps + 1 - k)
         for i in range(k, k + m):
             if i:
-                for component, h in cycle[i % period]:
-                    component(h)
+                step(i - 1)
             rows.append(loop.yv + loop.ys + loop.ye + loop.yc)   # one row: the four output tuples
         buf[:m] = rows      # one conversion per chunk
         rows.clear()

@@ -208,3 +208,32 @@ def test_fmus_run_the_compiled_copies_run_after_run(tmp_path, monkeypatch):
         m = sys.modules.get(f"components.{name}")
         assert m is None or m.COMPILED is False
     assert measured[0] == measured[1] == measured[2] and any(d > 0 for d in measured[0])
+
+
+def test_the_sources_run_without_cython():
+    """Where Cython is not installed the three modules import the stand-in
+    (components/_cython_shim.py) and give the same numbers."""
+    import subprocess
+    probe = ("import sys; sys.modules['cython'] = None\n"          # 'import cython' raises ImportError
+             "import os; os.environ['TFCOSIM_PURE_PYTHON'] = '1'\n"
+             "from components.vehicle import AuvDynamics\n"
+             "from components.controller import BacksteppingController, ControllerParams\n"
+             "from components.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed\n"
+             "import components.vehicle_eom as e\n"
+             "assert e.cython.__name__ == 'components._cython_shim'\n"
+             "v, c = AuvDynamics(), BacksteppingController(ControllerParams(tau_zd=1.0, zd_extrapolate=1))\n"
+             "for k in range(200):\n"
+             "    y = v.step(0.02, 0.1, -0.05, 600.0)\n"
+             "    o = c.update(55.0, y.z, y.theta, y.q, y.u, y.w, y.x, y.y, y.psi, y.r, z_d_rate=0.2, dt=0.02)\n"
+             "sb = GaussianSeabed(TABLE3_BASE_DEPTH, TABLE3)\n"
+             "print(repr((v.state, tuple(o), sb.depth_and_gradient(12.0, -30.0))))\n")
+    from pathlib import Path
+    root = Path(_compiled.__file__).resolve().parents[1]
+    without = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=root)
+    assert without.returncode == 0, without.stderr[-2000:]
+    with_cython = subprocess.run([sys.executable, "-c", probe.replace("sys.modules['cython'] = None", "pass")
+                                  .replace("assert e.cython.__name__ == 'components._cython_shim'",
+                                           "assert e.cython.__name__ == 'cython'")],
+                                 capture_output=True, text=True, cwd=root)
+    assert with_cython.returncode == 0, with_cython.stderr[-2000:]
+    assert without.stdout == with_cython.stdout and without.stdout.startswith("((")
