@@ -19,6 +19,8 @@ observer and slave).
 
 The due pattern repeats with the lcm of the ratios, so the per-phase lists
 of due plans, gets and transfers are precomputed (:class:`~tfcosim.schedule.Schedule`).
+Gauss-seidel's ticks also run in C, a chunk at a time, with the same calls
+(:meth:`GaussSeidel.compiled`, ``tfcosim/tickloop.py``).
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ import numpy as np
 
 from .exchange import ARRAY, TYPES, Exchange, Ports, raw_call
 from .schedule import Schedule
+from .tickloop import CompiledTicks, NotCompilable, library
 from .values import OK_OR_WARNING
 
 __all__ = ["Plan", "GaussSeidel", "Jacobi", "ALGORITHMS"]
@@ -67,6 +70,18 @@ class GaussSeidel:
         # tick n: a due component reads an input table at its step's start time
         self.feed = tuple(exchange.table_feed_gs(n_ticks, start_time, self.dt, schedule.ratios)) \
             if exchange.input_table is not None else ()
+
+    def compiled(self, stage) -> "CompiledTicks | None":
+        """The same ticks in C (:class:`~tfcosim.tickloop.CompiledTicks`,
+        staging the recorder's rows ``stage``), or None: no compiler, or a
+        call the C loop cannot make (String values)."""
+        lib = library()
+        if lib is None:
+            return None
+        try:
+            return CompiledTicks(lib, self.cycle, self.t0, self.dt, stage, self.feed)
+        except NotCompilable:
+            return None
 
     def step(self, n: int) -> None:
         n1 = n + 1
@@ -135,6 +150,10 @@ class Jacobi:
         self.moves = tuple(tuple(m for L, m in moves if n % L == 0) for n in range(period))
         self.feed = tuple(exchange.table_values(start_time + (np.arange(n_ticks) + 1) * self.dt, after_event=True)) \
             if exchange.input_table is not None else ()
+
+    def compiled(self, stage) -> None:
+        """No C loop for this algorithm: its Python :meth:`step` runs."""
+        return None
 
     def step(self, n: int) -> None:
         ns0, dns = self.ns0, self.dns

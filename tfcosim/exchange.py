@@ -39,7 +39,17 @@ def raw_call(fn, *args):
     """``fn(*args)`` as a zero-argument call: ``fn`` (a ctypes function of an
     FMU's binary) called through a prototype without argument types, over
     ``args`` that are already ctypes objects of the right C types."""
-    return functools.partial(_PROTO(ctypes.cast(fn, ctypes.c_void_p).value), *args)
+    address = ctypes.cast(fn, ctypes.c_void_p).value
+    call = functools.partial(_PROTO(address), *args)
+    call.c_function = address           # for the C tick loop (tfcosim/tickloop.py)
+    return call
+
+
+def _gather(Y: np.ndarray, idx: np.ndarray, buf: np.ndarray):
+    """``buf[:] = Y[idx]`` as a zero-argument call (``numpy.take`` into ``buf``)."""
+    take = functools.partial(Y.take, idx, None, buf)
+    take.c_gather = (Y, idx, buf)       # for the C tick loop (tfcosim/tickloop.py)
+    return take
 
 
 class _Source:
@@ -189,7 +199,7 @@ class Exchange:
                                      self._pointer(ARRAY[t], t, int(idx[0]))))
             else:
                 buf = np.array([b""] * len(lk), dtype=object) if t == "String" else np.zeros(len(lk), Y.dtype)
-                gathers.append(functools.partial(Y.take, idx, None, buf))
+                gathers.append(_gather(Y, idx, buf))
                 sets.append(self.set_call(c.name, t, lk, buf))
             set_labels.append(f"fmi2Set{t}")
         p.gathers, p.sets, p.set_labels = tuple(gathers), tuple(sets), tuple(set_labels)

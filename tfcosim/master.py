@@ -100,6 +100,10 @@ class Master:
             raise MasterError(f"unknown coupling {coupling!r}; choose one of {', '.join(COUPLINGS)}")
         self.desc = desc
         self.coupling = coupling
+        #: "c": gauss-seidel ticks run in C when they can (tfcosim/tickloop.py); "python": never
+        self.tick_loop = "c"
+        #: which loop the last run used ("c" or "python")
+        self.tick_loop_used: Optional[str] = None
         self.log: List[str] = []
         #: set-up findings that do not stop the run (e.g. suspicious declared dependencies)
         self.warnings: List[str] = []
@@ -385,12 +389,20 @@ class Master:
                                                   start_time, n_ticks)
             rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
             step, stage = algorithm.step, rec.stage
+            ticks = algorithm.compiled(stage) if self.tick_loop == "c" else None
+            self.tick_loop_used = "c" if ticks is not None else "python"
             while k0 < n_ticks:
                 k1 = min(k0 + CHUNK, n_ticks)
-                for n in range(k0, k1):
-                    step(n)
-                    for rows, Y in stage:      # the recorder's row (Recorder.row, inlined)
-                        rows[n - k0] = Y
+                if ticks is not None:
+                    try:
+                        ticks.run(k0, k1)          # the same ticks in C, rows staged
+                    finally:
+                        n = ticks.at               # a failed call's tick, as in the loop below
+                else:
+                    for n in range(k0, k1):
+                        step(n)
+                        for rows, Y in stage:      # the recorder's row (Recorder.row, inlined)
+                            rows[n - k0] = Y
                 n = k1
                 rec.flush(k1 - k0)
                 last_row = k1
