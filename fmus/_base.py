@@ -53,7 +53,7 @@ if __package__:   # source tree: fmus._base
     from ._vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                         _ZERO, dataclass_from, input_var, output_var, outputs_from, parameter_var,
                         parameters_from, variable_table)
-    from ._share import GET, SET, offer, runs
+    from ._share import GET, SET, STEP_DECLINED, STEP_DONE, STEP_DONE_LOGGED, offer, runs
     from ._access import (FmuError, INITIALIZATION as _INITIALIZATION, INSTANTIATED as _INSTANTIATED,
                           STEPPING as _STEPPING, TERMINATED as _TERMINATED, install_accessors)
 else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physics package
@@ -61,7 +61,7 @@ else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physi
     from tfcosim_fmu_vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                                   _ZERO, dataclass_from, input_var, output_var, outputs_from,
                                   parameter_var, parameters_from, variable_table)
-    from tfcosim_fmu_share import GET, SET, offer, runs
+    from tfcosim_fmu_share import GET, SET, STEP_DECLINED, STEP_DONE, STEP_DONE_LOGGED, offer, runs
     from tfcosim_fmu_access import (FmuError, INITIALIZATION as _INITIALIZATION, INSTANTIATED as _INSTANTIATED,
                                     STEPPING as _STEPPING, TERMINATED as _TERMINATED, install_accessors)
 
@@ -226,6 +226,11 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._active = False
         self._sh = offer(self.resources, cls.MODEL_IDENTIFIER, cls._SHARE_FLAGS, cls._REAL_SLOTS,
                          cls._REAL_INPUT_SLOTS)
+        #: why the launcher's last step call was declined (do_step then refuses with it)
+        self._declined: Optional[str] = None
+        if self._sh is not None:
+            self._sh.share_step(self._shared_step)
+            self._out_packers = self._sh.packers(cls._REAL_OUTPUT_RUNS)
 
     # -- to implement ---------------------------------------------------------------
     @abc.abstractmethod
@@ -296,7 +301,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
         for vr, conv in self._CONVERTED_OUTPUTS:
             v[vr] = conv(v[vr])
         if self._sh is not None:
-            self._sh.push(v, self._REAL_OUTPUT_RUNS)
+            self._sh.push_packed(v, self._out_packers)
 
     # -- the values shared with the launcher: valid for C only in Step Mode ------------
     def _activate(self) -> None:
@@ -354,7 +359,37 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._init_dirty = False
         self._set_phase(_STEPPING)
 
+    def _shared_step(self, current_time: float, step_size: float) -> int:
+        """fmi2DoStep as the launcher calls it in Step Mode (``fmus/_share.py``):
+        the step of :meth:`do_step` without logging. ``STEP_DONE`` (or
+        ``STEP_DONE_LOGGED`` when messages are queued), else ``STEP_DECLINED``
+        with nothing changed: the launcher then calls :meth:`do_step` through
+        pythonfmu, which refuses the step with its message (a component error
+        is not repeated: its message is kept in ``_declined``)."""
+        if not 0.0 < step_size < _INF:
+            return STEP_DECLINED
+        v = self._v
+        self._sh.pull(v)
+        inputs = v[:self._N_IN]
+        if self._SUM_ALL_INPUTS:
+            total = sum(inputs)
+            if total - total != 0.0:
+                return STEP_DECLINED
+        elif self._check_inputs():
+            return STEP_DECLINED
+        try:
+            out = self._step(self._component, current_time, step_size, *inputs)
+        except Exception as exc:  # noqa: BLE001 - refused by do_step, with this message
+            self._declined = f"step at t={current_time!r} failed: {exc}"
+            return STEP_DECLINED
+        self._store_outputs(out)
+        self._time = current_time + step_size
+        return STEP_DONE_LOGGED if self.log_queue else STEP_DONE
+
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._declined is not None:          # the launcher's step call failed just now
+            msg, self._declined = self._declined, None
+            return self._refuse_step(msg)
         if self._phase != _STEPPING:
             return self._refuse_step("fmi2DoStep called outside step mode "
                                      "(before fmi2ExitInitializationMode or after fmi2Terminate)")

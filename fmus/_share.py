@@ -13,6 +13,11 @@ is what the slave (``fmus/_base.py``) then keeps in step with its own values:
 * While ``active`` is 1 (Step Mode only) every ``GET`` slot holds the value
   Python would return, and C may write the ``SET`` slots (plain Real inputs):
   the slave reads them back (:meth:`Shared.pull`) before it uses its inputs.
+* ``header.step`` (layout version 2): the address of a Python callable
+  ``step(t, h)`` that the launcher's ``fmi2DoStep`` calls directly in Step
+  Mode (:meth:`Shared.share_step`); it returns :data:`STEP_DONE`,
+  :data:`STEP_DONE_LOGGED` or :data:`STEP_DECLINED` (nothing changed: the
+  launcher then forwards the call to pythonfmu's ``doStep``).
 
 No launcher (pythonfmu's library alone), a launcher without
 ``tfcosim_share``, an instance not created by that launcher, or the
@@ -26,16 +31,19 @@ from __future__ import annotations
 
 import ctypes
 import os
+import struct
 from typing import List, Optional, Sequence, Tuple
 
 __all__ = ["ENV_NO_SHARE", "GET", "SET", "SHARE_VERSION", "SharedHeader", "Shared", "offer", "runs",
-           "launcher_path"]
+           "launcher_path", "STEP_DECLINED", "STEP_DONE", "STEP_DONE_LOGGED"]
 
 #: set to 1 to keep every get/set in Python (for comparisons and tests)
 ENV_NO_SHARE = "TFCOSIM_FMU_NO_SHARE"
 #: layout version of :class:`SharedHeader` (``SHARE_VERSION`` in the C source)
-SHARE_VERSION = 1
+SHARE_VERSION = 2
 GET, SET = 1, 2
+#: what the shared step function returns (``STEP_*`` in the C source)
+STEP_DECLINED, STEP_DONE, STEP_DONE_LOGGED = 0, 1, 2
 
 
 class SharedHeader(ctypes.Structure):
@@ -43,7 +51,7 @@ class SharedHeader(ctypes.Structure):
 
     _fields_ = [("version", ctypes.c_uint32), ("n", ctypes.c_uint32), ("active", ctypes.c_int32),
                 ("reserved", ctypes.c_int32), ("values", ctypes.POINTER(ctypes.c_double)),
-                ("flags", ctypes.POINTER(ctypes.c_uint8))]
+                ("flags", ctypes.POINTER(ctypes.c_uint8)), ("step", ctypes.c_void_p)]
 
 
 def runs(vrs: Sequence[int]) -> Tuple[Tuple[int, int], ...]:
@@ -66,22 +74,42 @@ class Shared:
         n = len(flags)
         self.values = (ctypes.c_double * n)()
         self.flags = (ctypes.c_uint8 * n)(*flags)
-        self.header = SharedHeader(SHARE_VERSION, n, 0, 0, self.values, self.flags)
+        self.header = SharedHeader(SHARE_VERSION, n, 0, 0, self.values, self.flags, None)
+        self._step = None
         #: runs of the Real slots (all copied on activation) and of the C-settable inputs
         self.real_runs = runs(real_slots)
         self.input_runs = runs(input_slots)
+        self._real_packers = self.packers(self.real_runs)
+        self._input_packers = self.packers(self.input_runs)
+
+    def share_step(self, step) -> None:
+        """Let the launcher call ``step(t, h)`` for fmi2DoStep in Step Mode
+        (kept alive here: the launcher holds only its address)."""
+        self._step = step
+        self.header.step = id(step)
+
+    @staticmethod
+    def packers(slot_runs) -> Tuple:
+        """``(struct, byte offset, start, stop)`` per run: one ``pack_into`` /
+        ``unpack_from`` copies a run between ``v`` and the block (a ctypes slice
+        makes a list and converts value by value: twice the time)."""
+        return tuple((struct.Struct(f"={b - a}d"), a * 8, a, b) for a, b in slot_runs)
+
+    def push_packed(self, v: list, packers) -> None:
+        """Copy the runs of :meth:`packers` from ``v`` into the block."""
+        values = self.values
+        for S, off, a, b in packers:
+            S.pack_into(values, off, *v[a:b])
 
     def push(self, v: list, slot_runs=None) -> None:
         """Copy the slots ``slot_runs`` (default: every Real one) of ``v`` into the block."""
-        values = self.values
-        for a, b in self.real_runs if slot_runs is None else slot_runs:
-            values[a:b] = v[a:b]
+        self.push_packed(v, self._real_packers if slot_runs is None else self.packers(slot_runs))
 
     def pull(self, v: list) -> None:
         """Copy the C-settable inputs from the block into ``v``."""
         values = self.values
-        for a, b in self.input_runs:
-            v[a:b] = values[a:b]
+        for S, off, a, b in self._input_packers:
+            v[a:b] = S.unpack_from(values, off)
 
 
 def launcher_path(resources: str, model_identifier: str) -> str:

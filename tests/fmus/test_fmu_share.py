@@ -9,11 +9,14 @@ slave holds in Python and with an instance that does not share
 """
 from __future__ import annotations
 
+import ctypes
+import gc
 import math
 import sys
 
 import pytest
 from fmpy.fmi1 import FMICallException
+from pythonfmu.enums import Fmi2Status
 
 from tfcosim import launcher
 from tfcosim.build import FMU_MODULES
@@ -28,13 +31,14 @@ INPUTS = ("delta_s", "delta_r", "tau_u")
 @pytest.fixture
 def counted(monkeypatch):
     """``counted(fmu) -> calls``: from now on every get_real/set_real/do_step that
-    enters the Python slave of ``fmu`` (its class, its instance name) is appended
-    to ``calls`` as ``(method, slave)``."""
+    enters the Python slave of ``fmu`` (its class, its instance name) through
+    pythonfmu's runtime, and every ``_shared_step`` the launcher calls directly
+    for fmi2DoStep, is appended to ``calls`` as ``(method, slave)``."""
     def install(f):
         mi = f.md.coSimulation.modelIdentifier
         cls = getattr(sys.modules[FMU_MODULES[mi]], mi)
         calls = []
-        for name in ("get_real", "set_real", "do_step"):
+        for name in ("get_real", "set_real", "do_step", "_shared_step"):
             orig = getattr(cls, name)
 
             def wrapper(self, *args, _orig=orig, _name=name):
@@ -42,6 +46,10 @@ def counted(monkeypatch):
                     calls.append((_name, self))
                 return _orig(self, *args)
             monkeypatch.setattr(cls, name, wrapper)
+        # the live slave handed its bound step to the launcher before the patch: hand the wrapper
+        for slave in gc.get_objects():
+            if type(slave) is cls and slave.instance_name == f.fmu.instanceName and slave._sh is not None:
+                slave._sh.share_step(slave._shared_step)
         return calls
     return install
 
@@ -71,7 +79,8 @@ def test_after_initialisation_get_and_set_stay_in_c_and_match_python(open_fmu, c
     calls = counted(f)
     f.init()
     out = _drive(f, 0, 20)
-    assert [c for c, _ in calls] == ["do_step"] * 20          # no get_real/set_real in Python
+    # no get_real/set_real in Python, and every step called by the launcher directly
+    assert [c for c, _ in calls] == ["_shared_step"] * 20
     slave = _slave(calls)
     assert slave._sh is not None and slave._active
     # what Python holds after the last step: the outputs C returned, bit for bit
@@ -89,7 +98,7 @@ def test_a_set_in_c_is_seen_by_the_next_step(open_fmu, counted):
     for f, thrust in ((a, 900.0), (b, 0.0)):
         f.fmu.setReal(_vrs(f, ["tau_u"]), [thrust])
         f.step(0.0, 0.5)
-    assert not [c for c, _ in calls if c != "do_step"]
+    assert not [c for c, _ in calls if c != "_shared_step"]
     assert a.get("u") > b.get("u")                              # the thrust acted in a only
     assert _slave(calls)._v[a.vars["tau_u"].valueReference] == 900.0
 
@@ -172,7 +181,7 @@ def test_fmu_state_restored_in_step_mode_is_answered_in_c(open_fmu, counted):
     f.fmu.setFMUstate(state)
     assert f.get("delta_r") == 0.0625
     assert _drive(f, 5, 10) == first
-    assert not [c for c, _ in calls if c != "do_step"]
+    assert not [c for c, _ in calls if c != "_shared_step"]
     f.fmu.freeFMUstate(state)
 
 
@@ -187,7 +196,7 @@ def test_reset_shares_the_new_slave(open_fmu, counted):
     f.init()
     n = len(calls)
     assert _drive(f, 0, 10) == first
-    assert [c for c, _ in calls[n:]] == ["do_step"] * 10
+    assert [c for c, _ in calls[n:]] == ["_shared_step"] * 10
     assert len({id(s) for _, s in calls}) == 2                 # pythonfmu made a new slave
 
 
@@ -201,7 +210,7 @@ def test_mixed_types_share_only_the_real_inputs(open_fmu, counted):
     f.fmu.setBoolean(_vrs(f, ["valid1", "valid2", "valid3"]), [True, True, False])
     f.step(0.0, 0.5)
     slave = _slave(calls)
-    assert [c for c, _ in calls] == ["do_step"]
+    assert [c for c, _ in calls] == ["_shared_step"]
     assert [slave._v[vr] for vr in _vrs(f, real_in)] == [24.0, 12.0, 23.0, 60.0, 0.01, 2.0]
     assert [slave._v[vr] for vr in _vrs(f, ["valid1", "valid2", "valid3"])] == [True, True, False]
     assert f.get("h") == slave._v[f.vars["h"].valueReference]
@@ -227,3 +236,99 @@ def test_without_the_launcher_the_slave_does_not_share(open_fmu, counted, monkey
         assert _slave(calls)._sh is None
     finally:
         plain.close()
+
+
+# -- fmi2DoStep called by the launcher directly (the slave's shared step) -----------------
+
+def _status_after(f, fn):
+    """fmi2Status of ``fn()`` (fmpy raises on an error status)."""
+    try:
+        fn()
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
+def test_a_declined_step_is_refused_by_pythonfmu_with_its_message(open_fmu, counted):
+    f = open_fmu("AuvDynamics", "declined")
+    calls = counted(f)
+    f.init()
+    f.fmu.setReal(_vrs(f, ["tau_u"]), [math.nan])             # stored in C; the shared step declines
+    assert _status_after(f, lambda: f.fmu.doStep(0.0, 0.02)) == 2   # fmi2Discard
+    assert [c for c, _ in calls] == ["_shared_step", "do_step"]
+    assert "input tau_u=nan is not finite" in f.error_text()
+    # a bad step size: declined as well, refused by do_step with its own message
+    f.fmu.setReal(_vrs(f, ["tau_u"]), [100.0])
+    assert _status_after(f, lambda: f.fmu.doStep(0.0, -0.02)) == 2
+    assert "communication step size -0.02 must be finite and > 0" in f.error_text()
+    # and the instance goes on stepping through the launcher afterwards
+    n = len(calls)
+    f.step(0.0, 0.02)
+    assert [c for c, _ in calls[n:]] == ["_shared_step"]
+
+
+def test_a_component_error_is_refused_once_with_the_components_message(open_fmu, counted, monkeypatch):
+    f = open_fmu("AuvDynamics", "component-error")
+    calls = counted(f)
+    f.init()
+    cls = type(_slave_of(f))
+    tries = []
+
+    def broken(self, component, t, h, *inputs):
+        tries.append(t)
+        raise ValueError("broken on purpose")
+    monkeypatch.setattr(cls, "_step", broken)
+    before = f.get("x")
+    assert _status_after(f, lambda: f.fmu.doStep(0.0, 0.02)) == 2
+    assert tries == [0.0]                                       # not run a second time by do_step
+    assert "step at t=0.0 failed: broken on purpose" in f.error_text()
+    assert [c for c, _ in calls] == ["_shared_step", "do_step"]
+    assert f.get("x") == before                                 # nothing changed
+
+
+def test_last_successful_time_after_steps_taken_by_the_launcher(open_fmu):
+    f = open_fmu("AuvDynamics", "last-time")
+    f.init()
+    for k in range(3):
+        f.step(0.25 * k, 0.25)
+    t = ctypes.c_double(-1.0)
+    assert f.fmu.dll.fmi2GetRealStatus(f.fmu.component, 2, ctypes.byref(t)) == 0   # fmi2LastSuccessfulTime
+    assert t.value == 0.75
+
+
+def test_messages_logged_by_a_successful_step_reach_the_host(open_fmu, monkeypatch):
+    f = open_fmu("AuvDynamics", "chatty")
+    f.init()
+    cls = type(_slave_of(f))
+    orig = cls._step
+
+    def chatty(self, component, t, h, *inputs):
+        self.log(f"stepping at {t}", Fmi2Status.warning)
+        return orig(self, component, t, h, *inputs)
+    monkeypatch.setattr(cls, "_step", chatty)
+    f.step(0.0, 0.02)
+    assert any(s == 1 and "stepping at 0.0" in m for s, _, m in f.messages)   # fmi2Warning
+    assert _slave_of(f).log_queue == []                         # drained by the launcher
+
+
+def test_an_exception_out_of_the_shared_step_is_fatal_and_ends_the_binding(open_fmu, counted, monkeypatch):
+    f = open_fmu("AuvDynamics", "interrupted")
+    f.init()
+    slave = _slave_of(f)
+
+    def interrupted(t, h):
+        raise KeyboardInterrupt
+    slave._sh.share_step(interrupted)
+    assert _status_after(f, lambda: f.fmu.doStep(0.0, 0.02)) == 4   # fmi2Fatal
+    assert any(s == 4 and "fmi2DoStep: KeyboardInterrupt" in m for s, _, m in f.messages)
+    calls = counted(f)
+    f.get("x")                                                  # no binding any more: Python answers
+    assert [c for c, _ in calls] == ["get_real"]
+
+
+def _slave_of(f):
+    mi = f.md.coSimulation.modelIdentifier
+    cls = getattr(sys.modules[FMU_MODULES[mi]], mi)
+    found = [o for o in gc.get_objects() if type(o) is cls and o.instance_name == f.fmu.instanceName]
+    assert len(found) == 1
+    return found[0]

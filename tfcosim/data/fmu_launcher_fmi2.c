@@ -29,30 +29,87 @@
  *   any call that returned fmi2Error or fmi2Fatal (pythonfmu may have released
  *   the slave then; the instance is answered by Python from then on).
  *
+ * - fmi2DoStep in Step Mode: the slave may also share a step function (layout
+ *   version 2: `step`, a Python callable taking (t, h)). The launcher then
+ *   calls it directly through the Python C API instead of pythonfmu's doStep
+ *   path (which looks the method up by name, builds its arguments from a
+ *   format string and scans the log queue on every call). The callable
+ *   returns STEP_DONE (stepped, nothing logged), STEP_DONE_LOGGED (stepped,
+ *   messages queued: handed to the host's logger by a forwarded empty
+ *   fmi2GetReal, which drains pythonfmu's queue) or STEP_DECLINED (nothing
+ *   changed: a bad step size, a non-finite input, a component error). A
+ *   declined step is forwarded to pythonfmu's doStep, so the refusal, its
+ *   message and its status are exactly pythonfmu's. A Python exception out of
+ *   the callable (e.g. KeyboardInterrupt) is logged with fmi2Fatal and drops
+ *   the binding. fmi2GetRealStatus(fmi2LastSuccessfulTime) is answered here
+ *   after a step taken this way (pythonfmu did not see it).
+ *
  * A slave that does not share (pythonfmu's library alone, no launcher; the
  * environment variable TFCOSIM_FMU_NO_SHARE=1; an FMU not built by tfcosim)
  * leaves the binding empty: every call then goes to Python as before.
  */
 #include <stdint.h>
 
-#define SHARE_VERSION 1u
+#define SHARE_VERSION 2u
 #define SHARE_GET 1u
 #define SHARE_SET 2u
+#define STEP_DECLINED 0
+#define STEP_DONE 1
+#define STEP_DONE_LOGGED 2
 
 /* the layout the slave fills in (fmus/_share.py, class SharedHeader) */
 struct tfcosim_shared {
-    uint32_t version;        /* SHARE_VERSION */
+    uint32_t version;        /* SHARE_VERSION (1: no `step`) */
     uint32_t n;              /* value references 0 .. n-1 have a slot */
     int32_t active;          /* 1: C may answer (written by the slave) */
     int32_t reserved;
     double *values;          /* n values, indexed by value reference */
     const uint8_t *flags;    /* n flags: SHARE_GET | SHARE_SET */
+    void *step;              /* version 2: PyObject *, step(t, h) -> STEP_*, or NULL */
 };
 
 struct instance {
     fmi2Component inner;                  /* pythonfmu's component */
     const struct tfcosim_shared *shared;  /* NULL: everything goes to Python */
+    int can_step;                         /* 1: call `shared->step` for fmi2DoStep when set */
+    int fast_valid;                       /* the last successful step was taken here ... */
+    double fast_last;                     /* ... and ended at this time */
+    fmi2CallbackFunctions cb;             /* the host's callbacks (fatal messages of the step path) */
+    char name[128];                       /* the instance name, for them */
 };
+
+/* the few Python C API functions the step path calls (all in the stable ABI), looked up in the
+ * process when a slave shares a step function (Python is running then) */
+static struct {
+    int ok;
+    int (*GILState_Ensure)(void);
+    void (*GILState_Release)(int);
+    void *(*Float_FromDouble)(double);
+    void *(*Object_CallFunctionObjArgs)(void *, ...);
+    long (*Long_AsLong)(void *);
+    void (*DecRef)(void *);
+    void *(*Err_Occurred)(void);
+    void (*Err_Fetch)(void **, void **, void **);
+    void *(*Object_Str)(void *);
+    void *(*Object_GetAttrString)(void *, const char *);
+    const char *(*Unicode_AsUTF8)(void *);
+    void (*Err_Clear)(void);
+} py;
+
+static int python_api(void)
+{
+    if (py.ok) return 1;
+#define PYFN(field, name) if (!(*(void **)&py.field = dlsym(RTLD_DEFAULT, name))) return 0;
+    PYFN(GILState_Ensure, "PyGILState_Ensure") PYFN(GILState_Release, "PyGILState_Release")
+    PYFN(Float_FromDouble, "PyFloat_FromDouble") PYFN(Object_CallFunctionObjArgs, "PyObject_CallFunctionObjArgs")
+    PYFN(Long_AsLong, "PyLong_AsLong") PYFN(DecRef, "Py_DecRef") PYFN(Err_Occurred, "PyErr_Occurred")
+    PYFN(Err_Fetch, "PyErr_Fetch") PYFN(Object_Str, "PyObject_Str")
+    PYFN(Object_GetAttrString, "PyObject_GetAttrString") PYFN(Unicode_AsUTF8, "PyUnicode_AsUTF8")
+    PYFN(Err_Clear, "PyErr_Clear")
+#undef PYFN
+    py.ok = 1;
+    return 1;
+}
 
 /* the instance whose Python slave is being created in this thread */
 static __thread struct instance *pending;
@@ -61,7 +118,9 @@ static __thread struct instance *pending;
 __attribute__((visibility("default"))) int tfcosim_share(const struct tfcosim_shared *s)
 {
     struct instance *w = pending;
-    if (!w || !s || s->version != SHARE_VERSION || !s->n || !s->values || !s->flags) return 0;
+    if (!w || !s || (s->version != 1u && s->version != SHARE_VERSION) || !s->n || !s->values || !s->flags)
+        return 0;
+    w->can_step = s->version >= 2u && python_api();   /* `step` is filled in after this call */
     w->shared = s;
     pending = NULL;
     return 1;
@@ -84,9 +143,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
     if (!ensure_loaded()) {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
-                              "tfcosim FMU launcher: %s", load_error);
+        if (functions && functions->logger) {
+            char text[ERR_LEN + 32];      /* formatted here: a logger that is not variadic gets the text */
+            snprintf(text, sizeof text, "tfcosim FMU launcher: %s", load_error);
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal", text);
+        }
         return NULL;
     }
     struct instance *w = calloc(1, sizeof *w);
@@ -96,6 +157,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               "tfcosim FMU launcher: out of memory");
         return NULL;
     }
+    if (functions) w->cb = *functions;
+    snprintf(w->name, sizeof w->name, "%s", instanceName ? instanceName : "");
     pending = w;
     w->inner = real.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible,
                                     loggingOn);
@@ -119,7 +182,7 @@ fmi2Status fmi2Reset(fmi2Component c)
 {
     if (!ensure_loaded()) return fmi2Fatal;
     struct instance *w = c;
-    if (w) w->shared = NULL;             /* pythonfmu replaces the slave: its values go */
+    if (w) w->shared = NULL, w->fast_valid = 0;   /* pythonfmu replaces the slave: its values go */
     pending = w;
     fmi2Status st = real.fmi2Reset(INNER(c));
     pending = NULL;
@@ -160,6 +223,84 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     return checked(c, real.fmi2SetReal(INNER(c), vr, n, v));
 }
 
+/* the pending Python exception as a fatal message to the host; clears it */
+static void report_exception(struct instance *w)
+{
+    void *type = NULL, *value = NULL, *tb = NULL;
+    py.Err_Fetch(&type, &value, &tb);
+    void *tname = type ? py.Object_GetAttrString(type, "__name__") : NULL;
+    void *text = value ? py.Object_Str(value) : NULL;
+    const char *a = tname ? py.Unicode_AsUTF8(tname) : NULL, *b = text ? py.Unicode_AsUTF8(text) : NULL;
+    if (w->cb.logger) {
+        /* formatted here, as pythonfmu passes its messages: a host logger that is not variadic
+         * (e.g. a ctypes callback) gets the text itself */
+        char text_buf[1024];
+        snprintf(text_buf, sizeof text_buf, "tfcosim FMU launcher: fmi2DoStep: %s: %s", a ? a : "exception",
+                 b ? b : "");
+        w->cb.logger(w->cb.componentEnvironment, w->name, fmi2Fatal, "logStatusFatal", text_buf);
+    }
+    if (py.Err_Occurred()) py.Err_Clear();
+    void *objs[] = {tname, text, type, value, tb};
+    for (size_t i = 0; i < sizeof objs / sizeof objs[0]; i++)
+        if (objs[i]) py.DecRef(objs[i]);
+}
+
+/* the slave's step function (see the top of this file): STEP_* or -1 after an exception */
+static int shared_step(struct instance *w, void *step, double t, double h)
+{
+    int gil = py.GILState_Ensure();
+    void *a = py.Float_FromDouble(t), *b = py.Float_FromDouble(h);
+    void *r = (a && b) ? py.Object_CallFunctionObjArgs(step, a, b, NULL) : NULL;
+    if (a) py.DecRef(a);
+    if (b) py.DecRef(b);
+    long code = -1;
+    if (r) {
+        code = py.Long_AsLong(r);
+        py.DecRef(r);
+        if (code == -1 && py.Err_Occurred()) r = NULL;
+    }
+    if (!r) {
+        report_exception(w);
+        code = -1;
+    }
+    py.GILState_Release(gil);
+    return (int)code;
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior)
+{
+    struct instance *w = c;
+    const struct tfcosim_shared *s = w ? w->shared : NULL;
+    if (s && s->active && w->can_step && s->step) {
+        int code = shared_step(w, s->step, t, h);
+        if (code == STEP_DONE || code == STEP_DONE_LOGGED) {
+            if (code == STEP_DONE_LOGGED) real.fmi2GetReal(w->inner, NULL, 0, NULL);   /* drains the log queue */
+            w->fast_valid = 1;
+            w->fast_last = t + h;
+            return fmi2OK;
+        }
+        if (code < 0) {
+            w->shared = NULL;
+            w->fast_valid = 0;
+            return fmi2Fatal;
+        }
+        /* STEP_DECLINED: pythonfmu's own path refuses it, with its message and status */
+    }
+    if (!ensure_loaded()) return fmi2Fatal;
+    if (w) w->fast_valid = 0;
+    return checked(c, real.fmi2DoStep(INNER(c), t, h, no_prior));
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *v)
+{
+    struct instance *w = c;
+    if (w && w->fast_valid && kind == fmi2LastSuccessfulTime && v) {
+        *v = w->fast_last;
+        return fmi2OK;
+    }
+    return ensure_loaded() ? checked(c, real.fmi2GetRealStatus(INNER(c), kind, v)) : fmi2Fatal;
+}
+
 #define FORWARD(name, params, args) \
     fmi2Status name params { return ensure_loaded() ? checked(c, real.name args) : fmi2Fatal; }
 
@@ -198,10 +339,8 @@ FORWARD(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference 
         (INNER(c), vr, n, order, v))
 FORWARD(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], fmi2Real v[]), (INNER(c), vr, n, order, v))
-FORWARD(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior), (INNER(c), t, h, no_prior))
 FORWARD(fmi2CancelStep, (fmi2Component c), (INNER(c)))
 FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *v), (INNER(c), s, v))
-FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *v), (INNER(c), s, v))
 FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *v), (INNER(c), s, v))
 FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v), (INNER(c), s, v))
 FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *v), (INNER(c), s, v))
