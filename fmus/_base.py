@@ -210,27 +210,44 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self.modelName = cls.MODEL_IDENTIFIER
         self.description = cls.DESCRIPTION
         #: every variable value, indexed by value reference (table order)
-        self._v = [_ZERO[v.type] if v.start is None else v.start for v in cls.VARIABLES]
+        self._v = []
         for v in cls.VARIABLES:
             self.register_variable(_PYFMU_VAR[v.type](
                 v.name, start=v.start, causality=_PYFMU_CAUSALITY[v.causality],
                 variability=_PYFMU_VARIABILITY[v.variability], description=v.description,
                 initial=None if v.initial is None else Fmi2Initial[v.initial]), nested=False)
+        #: the values shared with the FMU's C launcher (None: all get/set in Python), and
+        #: whether the launcher may answer now (Step Mode; mirrors ``_sh.header.active``)
+        self._active = False
+        self._instantiated_state()
+        self._sh = offer(self.resources, cls.MODEL_IDENTIFIER, cls._SHARE_FLAGS, cls._REAL_SLOTS,
+                         cls._REAL_INPUT_SLOTS)
+        if self._sh is not None:
+            self._sh.share_step(self._shared_step)
+            self._sh.share_reset(self._shared_reset)
+            self._out_packers = self._sh.packers(cls._REAL_OUTPUT_RUNS)
+            self._in_packers = self._sh.packers(self._sh.input_runs)
+
+    def _instantiated_state(self) -> None:
+        """The state right after instantiation: start values, no component
+        (set by ``__init__`` and by the launcher's fmi2Reset, :meth:`_shared_reset`)."""
+        self._v[:] = [_ZERO[v.type] if v.start is None else v.start for v in type(self).VARIABLES]
         self._component = None
         self._phase = _INSTANTIATED
         self._time = 0.0
         self._init_dirty = True
         self._warned: set = set()
-        #: the values shared with the FMU's C launcher (None: all get/set in Python), and
-        #: whether the launcher may answer now (Step Mode; mirrors ``_sh.header.active``)
-        self._active = False
-        self._sh = offer(self.resources, cls.MODEL_IDENTIFIER, cls._SHARE_FLAGS, cls._REAL_SLOTS,
-                         cls._REAL_INPUT_SLOTS)
         #: why the launcher's last step call was declined (do_step then refuses with it)
         self._declined: Optional[str] = None
-        if self._sh is not None:
-            self._sh.share_step(self._shared_step)
-            self._out_packers = self._sh.packers(cls._REAL_OUTPUT_RUNS)
+
+    def _shared_reset(self) -> int:
+        """fmi2Reset as the launcher calls it (``fmus/_share.py``): this slave back
+        in the state pythonfmu's fmi2Reset gives by creating a new one (what
+        ``__init__`` leaves), without registering the variables again; the values
+        stay shared (inactive until Step Mode). Returns 1."""
+        self._deactivate()
+        self._instantiated_state()
+        return 1
 
     # -- to implement ---------------------------------------------------------------
     @abc.abstractmethod
@@ -368,8 +385,9 @@ class TableSlave(Fmi2Slave, abc.ABC):
         is not repeated: its message is kept in ``_declined``)."""
         if not 0.0 < step_size < _INF:
             return STEP_DECLINED
-        v = self._v
-        self._sh.pull(v)
+        v, values = self._v, self._sh.values
+        for S, off, a, b in self._in_packers:          # Shared.pull, inlined (once per step)
+            v[a:b] = S.unpack_from(values, off)
         inputs = v[:self._N_IN]
         if self._SUM_ALL_INPUTS:
             total = sum(inputs)
@@ -382,7 +400,11 @@ class TableSlave(Fmi2Slave, abc.ABC):
         except Exception as exc:  # noqa: BLE001 - refused by do_step, with this message
             self._declined = f"step at t={current_time!r} failed: {exc}"
             return STEP_DECLINED
-        self._store_outputs(out)
+        v[self._N_IN:self._N_OUT_END] = out            # _store_outputs, inlined
+        for vr, conv in self._CONVERTED_OUTPUTS:
+            v[vr] = conv(v[vr])
+        for S, off, a, b in self._out_packers:
+            S.pack_into(values, off, *v[a:b])
         self._time = current_time + step_size
         return STEP_DONE_LOGGED if self.log_queue else STEP_DONE
 

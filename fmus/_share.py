@@ -18,6 +18,10 @@ is what the slave (``fmus/_base.py``) then keeps in step with its own values:
   Mode (:meth:`Shared.share_step`); it returns :data:`STEP_DONE`,
   :data:`STEP_DONE_LOGGED` or :data:`STEP_DECLINED` (nothing changed: the
   launcher then forwards the call to pythonfmu's ``doStep``).
+* ``header.reset``: the address of a Python callable ``reset()`` that the
+  launcher's ``fmi2Reset`` calls instead of pythonfmu's (which creates the
+  slave anew): it puts the same slave back into its state right after
+  instantiation and returns 1 (:meth:`Shared.share_reset`).
 
 No launcher (pythonfmu's library alone), a launcher without
 ``tfcosim_share``, an instance not created by that launcher, or the
@@ -51,7 +55,7 @@ class SharedHeader(ctypes.Structure):
 
     _fields_ = [("version", ctypes.c_uint32), ("n", ctypes.c_uint32), ("active", ctypes.c_int32),
                 ("reserved", ctypes.c_int32), ("values", ctypes.POINTER(ctypes.c_double)),
-                ("flags", ctypes.POINTER(ctypes.c_uint8)), ("step", ctypes.c_void_p)]
+                ("flags", ctypes.POINTER(ctypes.c_uint8)), ("step", ctypes.c_void_p), ("reset", ctypes.c_void_p)]
 
 
 def runs(vrs: Sequence[int]) -> Tuple[Tuple[int, int], ...]:
@@ -74,8 +78,8 @@ class Shared:
         n = len(flags)
         self.values = (ctypes.c_double * n)()
         self.flags = (ctypes.c_uint8 * n)(*flags)
-        self.header = SharedHeader(SHARE_VERSION, n, 0, 0, self.values, self.flags, None)
-        self._step = None
+        self.header = SharedHeader(SHARE_VERSION, n, 0, 0, self.values, self.flags, None, None)
+        self._step = self._reset = None
         #: runs of the Real slots (all copied on activation) and of the C-settable inputs
         self.real_runs = runs(real_slots)
         self.input_runs = runs(input_slots)
@@ -94,6 +98,11 @@ class Shared:
         ``unpack_from`` copies a run between ``v`` and the block (a ctypes slice
         makes a list and converts value by value: twice the time)."""
         return tuple((struct.Struct(f"={b - a}d"), a * 8, a, b) for a, b in slot_runs)
+
+    def share_reset(self, reset) -> None:
+        """Let the launcher call ``reset()`` for fmi2Reset (kept alive here)."""
+        self._reset = reset
+        self.header.reset = id(reset)
 
     def push_packed(self, v: list, packers) -> None:
         """Copy the runs of :meth:`packers` from ``v`` into the block."""

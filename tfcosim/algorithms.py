@@ -71,13 +71,16 @@ class GaussSeidel:
         self.feed = tuple(exchange.table_feed_gs(n_ticks, start_time, self.dt, schedule.ratios)) \
             if exchange.input_table is not None else ()
 
-    def compiled(self, stage) -> "CompiledTicks | None":
+    def compiled(self, stage, previous: "CompiledTicks | None" = None) -> "CompiledTicks | None":
         """The same ticks in C (:class:`~tfcosim.tickloop.CompiledTicks`,
         staging the recorder's rows ``stage``), or None: no compiler, or a
-        call the C loop cannot make (String values)."""
+        call the C loop cannot make (String values). ``previous``: the C loop
+        of an earlier run, reused when it was made from the same plans."""
         lib = library()
         if lib is None:
             return None
+        if previous is not None and previous.reuse(self.cycle, self.t0, self.dt, stage, self.feed):
+            return previous
         try:
             return CompiledTicks(lib, self.cycle, self.t0, self.dt, stage, self.feed)
         except NotCompilable:
@@ -151,7 +154,7 @@ class Jacobi:
         self.feed = tuple(exchange.table_values(start_time + (np.arange(n_ticks) + 1) * self.dt, after_event=True)) \
             if exchange.input_table is not None else ()
 
-    def compiled(self, stage) -> None:
+    def compiled(self, stage, previous=None) -> None:
         """No C loop for this algorithm: its Python :meth:`step` runs."""
         return None
 

@@ -104,6 +104,10 @@ class Master:
         self.tick_loop = "c"
         #: which loop the last run used ("c" or "python")
         self.tick_loop_used: Optional[str] = None
+        #: (instance handles, Exchange, plans) of the last run: reused while the instances are
+        #: (kept and reset between runs), with the C loop made over them
+        self._bound = None
+        self._ticks = None
         self.log: List[str] = []
         #: set-up findings that do not stop the run (e.g. suspicious declared dependencies)
         self.warnings: List[str] = []
@@ -205,6 +209,7 @@ class Master:
             register_instance(c)
 
     def _free(self):
+        self._bound = self._ticks = None      # a new instance may get a freed one's address
         for c in self.comps.values():
             if c.alive:
                 try:
@@ -322,10 +327,16 @@ class Master:
             except Exception as e:  # noqa: BLE001
                 raise FmuCallError(name, "fmi2EnterInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None
-        ex = self.exchange = Exchange(self._order, self.comps, self.links, self.input_table)
+        handles = tuple(self.comps[name].handle for name in self._order)
+        if self._bound is not None and self._bound[0] == handles:
+            ex, plans = self._bound[1:]      # the same instances (kept and reset): the same calls
+        else:
+            ex = Exchange(self._order, self.comps, self.links, self.input_table)
+            plans = {name: Plan(self.comps[name], ex.bind(self.comps[name]), self._fail(self.comps[name]))
+                     for name in self._order}
+            self._bound, self._ticks = (handles, ex, plans), None
+        self.exchange = ex
         self.columns, self.column_types = ex.columns, ex.column_types
-        plans = {name: Plan(self.comps[name], ex.bind(self.comps[name]), self._fail(self.comps[name]))
-                 for name in self._order}
         if self.input_table is not None:     # inputs at the start time, as before an event
             for Y, a, b, V in ex.table_values(np.array([start_time]), after_event=False):
                 Y[a:b] = V[0]
@@ -389,7 +400,8 @@ class Master:
                                                   start_time, n_ticks)
             rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
             step, stage = algorithm.step, rec.stage
-            ticks = algorithm.compiled(stage) if self.tick_loop == "c" else None
+            ticks = algorithm.compiled(stage, self._ticks) if self.tick_loop == "c" else None
+            self._ticks = ticks if ticks is not None else self._ticks
             self.tick_loop_used = "c" if ticks is not None else "python"
             while k0 < n_ticks:
                 k1 = min(k0 + CHUNK, n_ticks)

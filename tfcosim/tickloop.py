@@ -129,9 +129,18 @@ def _load(path: str) -> ctypes.CDLL:
     return lib
 
 
+_LIBRARY: Optional[ctypes.CDLL] = None
+
+
 def library() -> Optional[ctypes.CDLL]:
-    """The compiled loop (compiled on first use), or None (see :func:`unavailable`;
-    a failed compilation also gives None: the Python loop then runs)."""
+    """The compiled loop (compiled on first use, then kept for the process), or
+    None (see :func:`unavailable`; a failed compilation also gives None: the
+    Python loop then runs)."""
+    global _LIBRARY
+    if os.environ.get(ENV_PYTHON_TICKS, "") == "1":
+        return None
+    if _LIBRARY is not None:
+        return _LIBRARY
     if unavailable() is not None:
         return None
     from .buildcache import cache_dir
@@ -139,9 +148,10 @@ def library() -> Optional[ctypes.CDLL]:
     try:
         if not path.is_file():
             _compile(path)
-        return _load(str(path))
+        _LIBRARY = _load(str(path))
     except (OSError, RuntimeError):
         return None
+    return _LIBRARY
 
 
 def _address(obj) -> int:
@@ -164,6 +174,8 @@ class CompiledTicks:
     def __init__(self, lib: ctypes.CDLL, cycle: Sequence[Sequence], t0: float, dt: float,
                  stage: Sequence, feed: Sequence):
         self._run = lib.tk_run
+        #: what the prepared calls were made from (:meth:`reuse` compares it)
+        self.cycle_key = tuple(tuple(id(p) for p in due) for due in cycle)
         plans: List = []
         for due in cycle:
             for p in due:
@@ -194,6 +206,24 @@ class CompiledTicks:
         for due in cycle:
             order += [index[id(p)] for p in due]
             starts.append(len(order))
+        self._plan_arrays = (_array(_Plan, cplans), (ctypes.c_int32 * len(starts))(*starts),
+                             _array(ctypes.c_int32, order))
+        self._keep = keep
+        self._period = len(cycle)
+        self._bind_run(t0, dt, stage, feed)
+
+    def reuse(self, cycle: Sequence[Sequence], t0: float, dt: float, stage: Sequence,
+              feed: Sequence) -> bool:
+        """Run again over the same prepared calls (the same plans: instances kept
+        between runs) with this run's staging rows, input table and times;
+        False if ``cycle`` is not what these calls were made from."""
+        if tuple(tuple(id(p) for p in due) for due in cycle) != self.cycle_key:
+            return False
+        self._bind_run(t0, dt, stage, feed)
+        return True
+
+    def _bind_run(self, t0: float, dt: float, stage: Sequence, feed: Sequence) -> None:
+        keep: List = []
         stages = []
         for rows, Y in stage:
             if Y.dtype == object or not (Y.flags.c_contiguous and rows.flags.c_contiguous):
@@ -207,11 +237,10 @@ class CompiledTicks:
             V = np.ascontiguousarray(V, dtype=Y.dtype)
             keep += [Y, V]
             feeds.append(_Feed(Y.ctypes.data + a * Y.itemsize, V.ctypes.data, (b - a) * Y.itemsize))
-        self._arrays = (_array(_Plan, cplans), (ctypes.c_int32 * len(starts))(*starts),
-                        _array(ctypes.c_int32, order), _array(_Stage, stages), _array(_Feed, feeds))
-        pa, sa, oa, sta, fa = self._arrays
-        self._keep = keep
-        self.loop = _Loop(_VERSION, len(cycle), t0, dt, sa, oa, pa, len(stages), len(feeds), sta, fa)
+        pa, sa, oa = self._plan_arrays
+        sta, fa = _array(_Stage, stages), _array(_Feed, feeds)
+        self._run_keep = (keep, sta, fa)
+        self.loop = _Loop(_VERSION, self._period, t0, dt, sa, oa, pa, len(stages), len(feeds), sta, fa)
         self._loop_ref = ctypes.byref(self.loop)
 
     @staticmethod

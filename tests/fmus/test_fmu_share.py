@@ -185,15 +185,38 @@ def test_fmu_state_restored_in_step_mode_is_answered_in_c(open_fmu, counted):
     f.fmu.freeFMUstate(state)
 
 
-def test_reset_shares_the_new_slave(open_fmu, counted):
-    f = open_fmu("AuvDynamics")
-    calls = counted(f)
-    f.init()
-    first = _drive(f, 0, 10)
+def _reset_and_init(f, **params):
     f.fmu.reset()
     f.fmu.setupExperiment(startTime=0.0)
     f.fmu.enterInitializationMode()
+    f.set(**params)
     f.init()
+
+
+def test_reset_by_the_launcher_keeps_the_slave_and_gives_a_fresh_instances_numbers(open_fmu, counted):
+    f, fresh = open_fmu("AuvDynamics", "reset"), open_fmu("AuvDynamics", "fresh")
+    calls = counted(f)
+    f.set(z0=30.0, u0=1.5)                                      # not start values: reset drops them
+    f.init()
+    _drive(f, 0, 10)
+    slave = _slave_of(f)
+    _reset_and_init(f)
+    fresh.init()
+    n = len(calls)
+    assert _drive(f, 0, 10) == _drive(fresh, 0, 10)            # as a new instance with start values
+    assert [c for c, _ in calls[n:]] == ["_shared_step"] * 10  # still answered by the launcher
+    assert {id(s) for _, s in calls} == {id(slave)}             # the same slave, reset in place
+    assert slave._phase == 2 and slave._active                  # Step Mode again, values shared
+
+
+def test_reset_through_pythonfmu_shares_the_new_slave(open_fmu, counted):
+    """Without the shared reset (a launcher of layout 1) pythonfmu creates a new slave."""
+    f = open_fmu("AuvDynamics", "pyreset")
+    calls = counted(f)
+    f.init()
+    first = _drive(f, 0, 10)
+    _slave_of(f)._sh.header.reset = None
+    _reset_and_init(f)
     n = len(calls)
     assert _drive(f, 0, 10) == first
     assert [c for c, _ in calls[n:]] == ["_shared_step"] * 10

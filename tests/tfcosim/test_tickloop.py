@@ -124,3 +124,16 @@ def test_a_call_that_is_not_a_plain_c_call_is_refused():
     plan = types.SimpleNamespace(name="s", gathers=(), sets=(), gets=(lambda: 0,), do_step=None)
     with pytest.raises(tickloop.NotCompilable, match="String values"):
         tickloop.CompiledTicks(tickloop.library(), [(plan,)], 0.0, 0.02, (), ())
+
+
+def test_runs_with_kept_instances_reuse_the_prepared_calls_and_give_the_same_rows(mock_fmus):
+    m = Master(_system(mock_fmus, 0.06))
+    first = m.run(2.0, keep_instances=True)
+    ticks, bound = m._ticks, m._bound
+    second = m.run(3.0, keep_instances=True)              # longer: new staging rows, same calls
+    assert m._ticks is ticks and m._bound is bound
+    m.close()
+    assert m._ticks is None and m._bound is None          # freed: nothing kept that points at them
+    fresh = Master(_system(mock_fmus, 0.06)).run(3.0)
+    _same(second, fresh)
+    np.testing.assert_array_equal(first.data["probe.seen"], fresh.data["probe.seen"][:len(first.time)])

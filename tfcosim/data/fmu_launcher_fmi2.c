@@ -43,6 +43,13 @@
  *   the callable (e.g. KeyboardInterrupt) is logged with fmi2Fatal and drops
  *   the binding. fmi2GetRealStatus(fmi2LastSuccessfulTime) is answered here
  *   after a step taken this way (pythonfmu did not see it).
+ * - fmi2Reset: the slave may share a reset function (`reset`, no arguments)
+ *   that puts the same slave back into the state right after instantiation
+ *   (start values, no component, Instantiated), which is what pythonfmu's
+ *   fmi2Reset gives by creating the slave anew -- without importing,
+ *   registering every variable and offering the values again (most of a
+ *   Monte Carlo run's set-up). The binding stays. It returns 1; 0 means
+ *   "not here" and the call goes to pythonfmu as before.
  *
  * A slave that does not share (pythonfmu's library alone, no launcher; the
  * environment variable TFCOSIM_FMU_NO_SHARE=1; an FMU not built by tfcosim)
@@ -66,6 +73,7 @@ struct tfcosim_shared {
     double *values;          /* n values, indexed by value reference */
     const uint8_t *flags;    /* n flags: SHARE_GET | SHARE_SET */
     void *step;              /* version 2: PyObject *, step(t, h) -> STEP_*, or NULL */
+    void *reset;             /* version 2: PyObject *, reset() -> 1 (reset in place) or 0, or NULL */
 };
 
 struct instance {
@@ -95,6 +103,8 @@ static struct {
     const char *(*Unicode_AsUTF8)(void *);
     void (*Err_Clear)(void);
 } py;
+
+static int shared_reset(struct instance *w, void *reset);
 
 static int python_api(void)
 {
@@ -182,6 +192,19 @@ fmi2Status fmi2Reset(fmi2Component c)
 {
     if (!ensure_loaded()) return fmi2Fatal;
     struct instance *w = c;
+    const struct tfcosim_shared *s = w ? w->shared : NULL;
+    if (s && w->can_step && s->reset) {
+        int code = shared_reset(w, s->reset);
+        if (code == 1) {
+            w->fast_valid = 0;
+            return fmi2OK;
+        }
+        if (code < 0) {
+            w->shared = NULL;
+            w->fast_valid = 0;
+            return fmi2Fatal;
+        }
+    }
     if (w) w->shared = NULL, w->fast_valid = 0;   /* pythonfmu replaces the slave: its values go */
     pending = w;
     fmi2Status st = real.fmi2Reset(INNER(c));
@@ -224,7 +247,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 
 /* the pending Python exception as a fatal message to the host; clears it */
-static void report_exception(struct instance *w)
+static void report_exception(struct instance *w, const char *fn)
 {
     void *type = NULL, *value = NULL, *tb = NULL;
     py.Err_Fetch(&type, &value, &tb);
@@ -235,7 +258,7 @@ static void report_exception(struct instance *w)
         /* formatted here, as pythonfmu passes its messages: a host logger that is not variadic
          * (e.g. a ctypes callback) gets the text itself */
         char text_buf[1024];
-        snprintf(text_buf, sizeof text_buf, "tfcosim FMU launcher: fmi2DoStep: %s: %s", a ? a : "exception",
+        snprintf(text_buf, sizeof text_buf, "tfcosim FMU launcher: %s: %s: %s", fn, a ? a : "exception",
                  b ? b : "");
         w->cb.logger(w->cb.componentEnvironment, w->name, fmi2Fatal, "logStatusFatal", text_buf);
     }
@@ -260,7 +283,26 @@ static int shared_step(struct instance *w, void *step, double t, double h)
         if (code == -1 && py.Err_Occurred()) r = NULL;
     }
     if (!r) {
-        report_exception(w);
+        report_exception(w, "fmi2DoStep");
+        code = -1;
+    }
+    py.GILState_Release(gil);
+    return (int)code;
+}
+
+/* the slave's reset function: 1, 0, or -1 after an exception */
+static int shared_reset(struct instance *w, void *reset)
+{
+    int gil = py.GILState_Ensure();
+    void *r = py.Object_CallFunctionObjArgs(reset, NULL);
+    long code = -1;
+    if (r) {
+        code = py.Long_AsLong(r);
+        py.DecRef(r);
+        if (code == -1 && py.Err_Occurred()) r = NULL;
+    }
+    if (!r) {
+        report_exception(w, "fmi2Reset");
         code = -1;
     }
     py.GILState_Release(gil);
