@@ -8,7 +8,11 @@ Measures, for the four Table 3 FMUs and :class:`tfcosim.master.Master`:
 * the same with instances kept alive and reset between runs
   (``Master.run(..., keep_instances=True)``, if this master has it), and
   whether a reused run reproduces a fresh one exactly;
-* a small batch of short missions both ways.
+* a small batch of short missions both ways;
+* Monte Carlo missions as a worker runs them (:func:`run_montecarlo`:
+  ``tfcosim.montecarlo.run_one`` in this process, no cluster), per engine:
+  the worker CPU per mission and what it makes of 200 + 200 missions on two
+  workers.
 """
 from __future__ import annotations
 
@@ -21,7 +25,7 @@ import numpy as np
 
 from tfcosim.schedule import BASE_STEP
 
-__all__ = ["run_batch"]
+__all__ = ["run_batch", "run_montecarlo"]
 
 
 def _times(fn, n):
@@ -85,3 +89,41 @@ def run_batch(desc, base: float = BASE_STEP, tiny: bool = False) -> Dict:
     res["batch"] = {"missions": n_missions, "mission_s": mission, "fresh_total_s": fresh_b,
                     "reuse_total_s": reuse_b, "saving_fraction": 1 - reuse_b / fresh_b}
     return res
+
+
+def run_montecarlo(ssp_path, tiny: bool = False, engines=("reference", "fmpy"), workers: int = 2,
+                   study_missions: int = 400) -> Dict:
+    """Worker CPU per Monte Carlo mission, per engine, from missions of the
+    study's own plan (``tfcosim study montecarlo``: random terrain, speed,
+    noise and dropout, each with its baseline run) run one after the other
+    the way a worker runs them (instances kept), after one untimed mission;
+    ``projected_min``: ``study_missions`` missions on ``workers`` workers,
+    ignoring the cluster's start (about a second) and the scheduling."""
+    from pathlib import Path
+    from tfcosim.batch import archive_sha, close_sessions
+    from tfcosim.montecarlo import plan, run_one
+    n_runs = 1 if tiny else 4
+    blob = Path(ssp_path).read_bytes()
+    sha = archive_sha(blob)
+    out: Dict = {"missions": 2 * n_runs, "fast_plan": tiny, "workers": workers, "study_missions": study_missions}
+    for engine in engines:
+        specs = plan(n_runs, seed=0, fast=tiny, engine=engine)
+        try:
+            warm = run_one(specs[0], sha, ssp_path=str(ssp_path))
+            if warm.get("status") != "ok":
+                raise RuntimeError(f"{warm.get('run_id')}: {warm.get('reason')}")
+            rows = [run_one(spec, sha, ssp_path=str(ssp_path)) for spec in specs]
+            bad = [r for r in rows if r.get("status") != "ok"]
+            if bad:
+                raise RuntimeError(f"{bad[0].get('run_id')}: {bad[0].get('reason')}")
+            cpu = [float(r["cpu_time_s"]) for r in rows]
+            per = statistics.mean(cpu)
+            out[engine] = {"cpu_per_mission_s": per, "cpu_min_s": min(cpu), "cpu_max_s": max(cpu),
+                           "simulated_s": statistics.mean(float(r.get("sim_time_s") or 0.0)
+                                                          for r in rows),
+                           "projected_min": study_missions * per / workers / 60.0}
+        except Exception as e:  # noqa: BLE001 - report, never abort the whole benchmark
+            out[engine] = {"unavailable": f"{type(e).__name__}: {e}"}
+        finally:
+            close_sessions()
+    return out

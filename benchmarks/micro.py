@@ -94,14 +94,19 @@ def _slope_us(run_ticks, n1: int, n2: int, repeats: int) -> Dict[str, float]:
             "ticks_short": n1, "ticks_long": n2}
 
 
-def _master(desc, n1, n2, repeats):
+def _master(desc, n1, n2, repeats, loop: str = "c"):
     from tfcosim.master import Master
+    used = []
 
     def run(n):
-        out = Master(desc).run(n * BASE)
+        m = Master(desc)
+        m.tick_loop = loop
+        out = m.run(n * BASE)
+        used.append(m.tick_loop_used)
         if out.status != "ok" or int(out.data["probe.n_steps"][-1]) != n:
             raise RuntimeError(f"micro master run: {out.status} {out.reason}")
     res = _slope_us(run, n1, n2, repeats)
+    res["tick_loop"] = used[-1]
     # FMI calls the master makes per tick: clock doStep + getReal + getInteger,
     # probe setReal + doStep + getReal + getInteger
     res["fmi_calls_per_tick"] = 7
@@ -345,9 +350,10 @@ def run_micro(fmus: Optional[Dict[str, Path]] = None, tiny: bool = False,
         desc = _system(fmus)
         rows = {}
         for key, fn in (("fmpy-master", lambda: _master(desc, n1, n2, repeats)),
+                        ("fmpy-master-python-loop", lambda: _master(desc, n1, n2, repeats, "python")),
                         ("libcosim", lambda: _libcosim(fmus, n1, n2, repeats)),
                         ("ecos", lambda: _ecos(fmus, n1, n2, repeats))):
-            if key not in engines:
+            if key.replace("-python-loop", "") not in engines:
                 continue
             try:
                 rows[key] = fn()
@@ -362,15 +368,19 @@ def run_micro(fmus: Optional[Dict[str, Path]] = None, tiny: bool = False,
         except Exception as e:  # noqa: BLE001 - report, never abort the whole benchmark
             res["ours_calls_us"] = {"unavailable": f"{type(e).__name__}: {e}"}
         raw = res["raw_calls_us"]
-        m = rows.get("fmpy-master") or {}
+        m, mp = rows.get("fmpy-master") or {}, rows.get("fmpy-master-python-loop") or {}
         if "us_per_tick" in m:
             fmi = (2 * raw["raw_ctypes_fmi2DoStep"] + 2 * raw["raw_ctypes_fmi2GetReal_1"]
                    + 2 * raw["raw_ctypes_fmi2GetInteger_1"] + raw["raw_ctypes_fmi2SetReal_1"])
             ffi = 7 * raw["ctypes_call_into_libc"]
+            # the C loop pays no ctypes call per FMI call: the master's own cost is what is
+            # left after the FMUs' (pythonfmu + body); the Python loop pays the ctypes calls
             res["fmpy_master_split_us_per_tick"] = {
+                "tick_loop": m.get("tick_loop"),
                 "fmi_calls_as_raw_ctypes": fmi, "of_which_ctypes_ffi": ffi,
                 "of_which_pythonfmu_and_fmu_body": fmi - ffi,
-                "master_python": m["us_per_tick"] - fmi}
+                "master_own": m["us_per_tick"] - (fmi - ffi if m.get("tick_loop") == "c" else fmi),
+                "master_own_python_loop": mp["us_per_tick"] - fmi if "us_per_tick" in mp else None}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return res

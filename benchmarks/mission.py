@@ -13,6 +13,8 @@ its best honest configuration and says so in ``schedule``):
 ``reference``           in-process loop on ``components/`` (no FMI)
 ``fmpy-master``         tfcosim.engines' fmpy engine (:class:`tfcosim.master.Master`),
                         gauss-seidel, 50 Hz / 2 Hz
+``fmpy-master-pyticks`` the same master with its Python tick loop (``TFCOSIM_PYTHON_TICKS=1``):
+                        what the C tick loop saves
 ``fmpy-master-jacobi``  same, jacobi: the schedule libcosim and Ecos run
 ``reference-single``    the reference loop with every component at 50 Hz
                         (the physics cost of the single-rate rows below)
@@ -33,6 +35,8 @@ its best honest configuration and says so in ``schedule``):
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import time
 from typing import List
 
@@ -71,11 +75,30 @@ class ReferenceEngine(Engine):
 
 
 # ------------------------------------------------------------- (b) fmpy master
+@contextlib.contextmanager
+def _python_ticks(on: bool):
+    """The master's Python tick loop instead of its C loop (``TFCOSIM_PYTHON_TICKS=1``) while on."""
+    from tfcosim.tickloop import ENV_PYTHON_TICKS
+    old = os.environ.get(ENV_PYTHON_TICKS)
+    if on:
+        os.environ[ENV_PYTHON_TICKS] = "1"
+    try:
+        yield
+    finally:
+        if on:
+            if old is None:
+                os.environ.pop(ENV_PYTHON_TICKS, None)
+            else:
+                os.environ[ENV_PYTHON_TICKS] = old
+
+
 class MasterEngine(Engine):
-    def __init__(self, key, label, schedule, coupling="gauss-seidel", single_rate=False, pure_python=False):
+    def __init__(self, key, label, schedule, coupling="gauss-seidel", single_rate=False, pure_python=False,
+                 python_ticks=False):
         super().__init__()
         self.key, self.label, self.schedule = key, label, schedule
         self.coupling, self.single_rate, self.pure_python = coupling, single_rate, pure_python
+        self.python_ticks = python_ticks
 
     def prepare(self, ctx):
         from tfcosim.engines import get_engine
@@ -83,7 +106,7 @@ class MasterEngine(Engine):
         self._steps = {c.name: ctx.base for c in ctx.desc.components} if self.single_rate else None
 
     def run(self, ctx):
-        with python_physics(self.pure_python):
+        with python_physics(self.pure_python), _python_ticks(self.python_ticks):
             out = self._engine.run(ctx.desc, None, self._steps, ctx.stop, coupling=self.coupling)
         if out.status != "ok":
             raise RunFailed(f"status {out.status}: {out.reason}")
@@ -304,7 +327,7 @@ class SimulateSspEngine(Engine):
         return Trial(final, float(r["time"][-1]) + ctx.base, len(r))
 
 
-ENGINE_KEYS = ("reference", "fmpy-master", "fmpy-master-jacobi", "reference-single", "fmpy-master-single",
+ENGINE_KEYS = ("reference", "fmpy-master", "fmpy-master-pyticks", "fmpy-master-jacobi", "reference-single", "fmpy-master-single",
                "reference-python", "fmpy-master-python", "libcosim", "libcosim-bare", "ecos", "ecos-bare", "cofmupy", "fmpy-simulate-ssp")
 
 
@@ -313,6 +336,8 @@ def make_engines(keys=None) -> List[Engine]:
         ReferenceEngine(),
         MasterEngine("fmpy-master", "tfcosim.master.Master (fmpy, raw ctypes)",
                      "gauss-seidel, vehicle+controller 50 Hz, sounders+extractor 2 Hz"),
+        MasterEngine("fmpy-master-pyticks", "tfcosim.master.Master, its Python tick loop",
+                     "gauss-seidel, 50 Hz / 2 Hz, TFCOSIM_PYTHON_TICKS=1", python_ticks=True),
         MasterEngine("fmpy-master-jacobi", "tfcosim.master.Master, --coupling jacobi",
                      "jacobi, 50 Hz / 2 Hz: the schedule libcosim and Ecos run", coupling="jacobi"),
         ReferenceEngine(single_rate=True),

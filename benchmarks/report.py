@@ -112,9 +112,13 @@ def format_report(res: Dict) -> str:
             L.append(f"  our AuvDynamics FMU, raw calls: unavailable: {ours.get('unavailable')}")
         sp = mc.get("fmpy_master_split_us_per_tick")
         if sp:
-            L.append(f"  fmpy-master tick: {sp['fmi_calls_as_raw_ctypes']:.1f} µs in 7 FMI calls "
+            py_loop = sp.get("master_own_python_loop")
+            L.append(f"  fmpy-master tick: 7 FMI calls = {sp['fmi_calls_as_raw_ctypes']:.1f} µs through ctypes "
                      f"(ctypes {sp['of_which_ctypes_ffi']:.1f}, pythonfmu + FMU body "
-                     f"{sp['of_which_pythonfmu_and_fmu_body']:.1f}), master Python {sp['master_python']:.1f} µs")
+                     f"{sp['of_which_pythonfmu_and_fmu_body']:.1f}); the master's own cost per tick "
+                     f"{sp['master_own']:.1f} µs ({sp.get('tick_loop')} loop)"
+                     + (f", {py_loop:.1f} µs with its Python loop (ctypes calls included)" if py_loop is not None
+                        else ""))
     b = _section(L, res, "batch", "batch")
     if b:
         L.append(f"batch: Master() {b['construct_master']['median_s'] * 1e3:.1f} ms, fresh set-up "
@@ -130,6 +134,20 @@ def format_report(res: Dict) -> str:
                      f"({b['batch']['saving_fraction'] * 100:.0f} % saved)")
         else:
             L.append(f"       {b.get('note', '')}")
+    mc = _section(L, res, "montecarlo", "Monte Carlo")
+    if mc:
+        parts = []
+        for eng in ("reference", "fmpy"):
+            row = mc.get(eng) or {}
+            if "unavailable" in row:
+                parts.append(f"{eng}: unavailable: {row['unavailable']}")
+            elif row:
+                parts.append(f"--engine {eng} {row['cpu_per_mission_s']:.2f} s of worker CPU per mission "
+                             f"({row['cpu_min_s']:.2f}-{row['cpu_max_s']:.2f}; {row['simulated_s']:.0f} s simulated) "
+                             f"-> {mc['study_missions']} missions on {mc['workers']} workers "
+                             f"{row['projected_min']:.1f} min")
+        L.append(f"Monte Carlo, {mc['missions']} missions of the study's plan run as a worker runs them: "
+                 + "; ".join(parts))
     p = _section(L, res, "profile", "profile")
     if p:
         fr = p["bins_fraction"]

@@ -57,6 +57,10 @@ TARGETS = {
     "process_ecos_bare_over_ours": ("whole process: Ecos bare run / tfcosim run --no-plots", ">=", 3.0),
     "plots_ratio": ("whole process: tfcosim run with plots / without", "<=", 1.3),
     "import_time_s": ("import of tfcosim run (s, over a bare interpreter)", "<=", 0.3),
+    "setup_reuse_ms": ("Monte Carlo set-up of a reused run (ms, one-tick run with the instances kept)", "<=", 5.0),
+    "montecarlo_400_min_reference": ("Monte Carlo 200 + 200 missions on 2 workers, --engine reference (min, "
+                                     "worker CPU per mission x 400 / 2)", "<=", 4.0),
+    "montecarlo_400_min_fmpy": ("Monte Carlo 200 + 200 missions on 2 workers, through the FMUs (min)", "<=", 4.0),
 }
 #: sections besides the mission rows (each can be left out with --skip)
 SECTIONS = ("micro", "components", "batch", "profile", "csv", "process")
@@ -296,6 +300,12 @@ def run_benchmark(args) -> Dict:
                         b["saving_fraction_of_mission"] = b["saving_per_run_s"] / m["median_s"]
             except Exception as x:  # noqa: BLE001
                 res["batch"] = {"unavailable": _err(x)}
+            _log(args, "bench: Monte Carlo missions as a worker runs them")
+            from .batch import run_montecarlo
+            try:
+                res["montecarlo"] = run_montecarlo(ctx.ssp_path, tiny=tiny)
+            except Exception as x:  # noqa: BLE001
+                res["montecarlo"] = {"unavailable": _err(x)}
         if "profile" not in skip:
             _log(args, "bench: cProfile of one fmpy-master run")
             from .profiling import profile_master
@@ -341,7 +351,7 @@ def run_benchmark(args) -> Dict:
                                                engine_available, log=lambda m: _log(args, m), warmup=not tiny)
             except Exception as x:  # noqa: BLE001
                 res["process"] = {"unavailable": _err(x)}
-        res["targets"] = _targets(by_key, stop, tiny, res.get("process"))
+        res["targets"] = _targets(by_key, stop, tiny, res.get("process"), res.get("batch"), res.get("montecarlo"))
         res["machine_load_at_end"] = machine_info()["load_average_1_5_15"]
     finally:
         for e in engines:
@@ -387,7 +397,7 @@ def _csv_write(ctx, work: Path) -> Dict:
             "min_s": min(walls), "us_per_row": statistics.median(walls) / len(t_) * 1e6}
 
 
-def _targets(by_key, stop, tiny=False, process=None) -> Dict:
+def _targets(by_key, stop, tiny=False, process=None, batch=None, montecarlo=None) -> Dict:
     """Each target on median wall times (``measured``) and on the best run
     (``measured_min``, less sensitive to other load on the machine)."""
     out = {}
@@ -432,4 +442,13 @@ def _targets(by_key, stop, tiny=False, process=None) -> Dict:
     put("plots_ratio", p.get("plots_ratio"), _ratio(pmin("ours-plots"), pmin("ours")))
     imp_min = (pmin("import-run") - pmin("python")) if (pmin("import-run") and pmin("python")) else None
     put("import_time_s", p.get("import_time_s"), imp_min)
+    reuse = (batch or {}).get("setup_reuse") or {}
+    put("setup_reuse_ms", reuse["median_s"] * 1e3 if "median_s" in reuse else None,
+        reuse["min_s"] * 1e3 if "min_s" in reuse else None)
+    mc = montecarlo or {}
+    for eng in ("reference", "fmpy"):
+        row = mc.get(eng) or {}
+        proj = row.get("projected_min")
+        best = row["cpu_min_s"] * mc["study_missions"] / mc["workers"] / 60.0 if "cpu_min_s" in row else None
+        put(f"montecarlo_400_min_{eng}", proj, best, {"unavailable": row.get("unavailable")})
     return out
