@@ -39,7 +39,7 @@ from typing import Dict
 __all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
 
 #: the modules of this package written for Cython's pure-Python mode (dotted, below the package)
-COMPILED_MODULES = ("vehicle_eom", "control_law", "seabed.gaussian_sum")
+COMPILED_MODULES = ("vehicle_eom", "control_law", "seabed.gaussian_sum", "seabed_fit")
 #: environment variable: set to 1 to run the Python sources only
 ENV_PURE = "TFCOSIM_PURE_PYTHON"
 #: bump when the compiler flags change (tfcosim/compile_physics.py)

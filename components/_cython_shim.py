@@ -1,5 +1,6 @@
-"""The few names of Cython's pure-Python mode that :mod:`components.vehicle_eom`
-and :mod:`components.control_law` use, for an interpreter without Cython.
+"""The few names of Cython's pure-Python mode that the modules of
+:data:`components._compiled.COMPILED_MODULES` use, for an interpreter
+without Cython.
 
 With Cython installed those modules import the real ``cython`` module (whose
 decorators and types do nothing either when the code is not compiled); this
@@ -10,6 +11,8 @@ compiled = False          # running as Python source
 double = float            # cython.double: a C double when compiled
 int = int                 # noqa: A001 - cython.int: a C int when compiled
 bint = bool               # cython.bint: a C truth value when compiled
+Py_ssize_t = int          # cython.Py_ssize_t: a C index when compiled
+void = None               # cython.void: a C function returning nothing
 
 
 def _same(obj):
@@ -17,6 +20,10 @@ def _same(obj):
 
 
 cclass = ccall = cfunc = _same    # decorators: extension type / C-callable function
+
+
+def locals(**_types):     # noqa: A001 - cython.locals(name=type, ...): typed local variables
+    return _same
 
 
 def declare(_type, value=None):

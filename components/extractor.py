@@ -60,7 +60,8 @@ eq (8) and the selection of eq (9) :func:`slopes` / :func:`select_slope`,
 the command of eq (9) :func:`depth_command`; the hit memory, the outlier
 gate, the stuck-beam check and the preview's envelope in
 :mod:`components.track_gate`; ``method = 1`` in
-:mod:`components.seabed_estimator`.
+:mod:`components.seabed_estimator` (the method) and
+:mod:`components.seabed_fit` (its code).
 """
 from __future__ import annotations
 
@@ -68,9 +69,9 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from . import _compiled
 from ._params import ParameterError, check_finite, check_positive, check_range, param
 from .robust import GRAZING
-from .seabed_estimator import SeabedEstimator, hit_points
 from .track_gate import OutlierGate, StuckBeamCheck, TrackMemory
 
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -339,7 +340,8 @@ class TerrainExtractor:
         p = params
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
-        self._est = SeabedEstimator(p)
+        # method = 1: the compiled estimator when a copy for its source was built
+        self._est = _compiled.load(__package__, "seabed_fit").SeabedEstimator(p)
         self._memory = TrackMemory()                 # hit points along track (gate, preview)
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
@@ -459,7 +461,7 @@ class TerrainExtractor:
         valid = [i in idx for i in range(3)]
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
-        hits = hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
+        hits = est.hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
         idx = est.gate(hits, t)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)

@@ -1,7 +1,8 @@
 """The compiled physics (components/_compiled.py, tfcosim/compile_physics.py):
-the compiled copies of vehicle_eom and control_law give the same numbers as
-their Python sources to the last bit, an edited source never runs a stale
-copy, and TFCOSIM_PURE_PYTHON turns the copies off."""
+the compiled copies of vehicle_eom, control_law, seabed.gaussian_sum and
+seabed_fit give the same numbers as their Python sources to the last bit, an
+edited source never runs a stale copy, and TFCOSIM_PURE_PYTHON turns the
+copies off."""
 import importlib
 import math
 import random
@@ -120,6 +121,117 @@ def test_gaussian_sum_bit_identical(both):
     assert hits > 150
 
 
+def _estimator_pings(rng, n):
+    """``n`` pings of three hits ``(i, X, Y, Z, phi)`` around a vehicle on a
+    turning track over a tilted, curved seabed, with noise, spikes both ways
+    (rejected, some confirmed: repeated changes), stretches of contradicting
+    depths and missing returns: every branch of the gate, the fit, the Huber
+    reweighting, the restart and the envelope."""
+    x = y = 0.0
+    psi = 0.3
+    out = []
+    for k in range(n):
+        psi += rng.uniform(-0.05, 0.05)
+        x += math.cos(psi)
+        y += math.sin(psi)
+        t = 0.5 * k
+        hits = []
+        for i, ahead in enumerate((20.0, 0.0, -15.0)):
+            if rng.random() < 0.08:
+                continue
+            X = x + (ahead + rng.uniform(-3.0, 3.0)) * math.cos(psi) + rng.uniform(-2.0, 2.0)
+            Y = y + (ahead + rng.uniform(-3.0, 3.0)) * math.sin(psi) + rng.uniform(-2.0, 2.0)
+            Z = 80.0 + 0.08 * X - 0.03 * Y + 3.0 * math.sin(X / 40.0) + rng.gauss(0.0, 0.3)
+            if rng.random() < 0.06:
+                Z += rng.choice((-6.0, 5.0))                  # a spike, closer or farther
+            if 150 <= k < 160 and i == 0:
+                Z -= 4.0                                      # a real change: repeats, confirmed
+            if k < 3 or 400 <= k < 403:
+                Z -= 70.0 * (k % 2)                           # contradicting points: the memory restarts
+            hits.append((i, X, Y, Z, rng.uniform(0.4, 2.7)))
+        out.append((hits, x, y, psi, t, rng.uniform(0.05, 3.0)))
+    return out
+
+
+@needs_compiler
+@pytest.mark.parametrize("opts", [
+    {"outlier_gate": 3.0, "preview": 1},                          # the mission's
+    {"outlier_gate": 0.0},                                        # no gate: every hit stored
+    {"outlier_gate": 1.0, "outlier_confirm": 1, "fit_memory": 8.0, "fit_cross": 3.0},
+])
+def test_seabed_fit_bit_identical(both, opts):
+    """The estimator's memory, gate (E3), fit (E1-E2) and envelope (E4):
+    the compiled copy and the source on 600 pings (more points than the
+    table holds), every result compared exactly."""
+    from components.extractor import ExtractorParams
+    py, c = both["seabed_fit"]
+    p = ExtractorParams(method=1, **opts)
+    a, b = py.SeabedEstimator(p), c.SeabedEstimator(p)
+    rng = random.Random(17)
+    fits = envs = 0
+    for hits, x, y, psi, t, u in _estimator_pings(rng, 600):
+        assert a.gate(hits, t) == b.gate(hits, t)
+        fa, fb = a.update_fit(x, y, psi, t), b.update_fit(x, y, psi, t)
+        assert fa == fb
+        if fa is not None:
+            fits += 1
+            ea, eb = a.envelope(t, u, fa.a1), b.envelope(t, u, fb.a1)
+            assert ea == eb
+            envs += ea is not None
+        assert (a.rejected_outliers, a.restarts, a.stored) == (b.rejected_outliers, b.restarts, b.stored)
+    assert fits > 500 and envs > 100 and a.restarts > 0
+    if opts["outlier_gate"] > 0:
+        assert a.rejected_outliers > 10
+    for _ in range(2000):
+        d = (rng.uniform(0, 60), rng.uniform(0, 60), rng.uniform(0, 60))
+        v = [rng.random() < 0.8 for _ in range(3)]
+        al = (rng.uniform(0, 1), rng.uniform(1, 2), rng.uniform(2, 3))
+        pose = [rng.uniform(-500, 500), rng.uniform(-500, 500), rng.uniform(0, 200), rng.uniform(-0.5, 0.5),
+                rng.uniform(-4, 4)]
+        assert a.hit_points(d, v, al, *pose) == b.hit_points(d, v, al, *pose)
+        m = [rng.uniform(-2, 2) for _ in range(14)]
+        m[0], m[4], m[7], m[9] = (abs(v) + 1.0 for v in (m[0], m[4], m[7], m[9]))
+        assert py.solve_e1(*m) == c.solve_e1(*m)
+
+
+@needs_compiler
+def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monkeypatch):
+    """The extractor with method = 1 on the Table 3 seabed: compiled and
+    source give the same outputs ping for ping; a deep copy (an FMU state)
+    of the compiled one continues exactly like it."""
+    import copy
+
+    from components.extractor import ExtractorParams, TerrainExtractor
+    from components.seabed import load_seabed
+    from components.sounders import SounderArray, SounderParams
+    p = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, fit_margin=0.15)
+    py, c = both["seabed_fit"]
+    fast = TerrainExtractor(p)
+    assert type(fast._est) is c.SeabedEstimator
+    monkeypatch.setenv(_compiled.ENV_PURE, "1")
+    slow = TerrainExtractor(p)
+    assert type(slow._est) is py.SeabedEstimator
+    snd = SounderArray(SounderParams(noise_std=0.3, dropout_prob=0.05, seed=4), load_seabed("table3"))
+    twin = None
+    outs_fast, outs_twin = [], []
+    for k in range(400):
+        x, y = -380.0 + 1.4 * k, -390.0 + 1.4 * k
+        z = snd.seabed.depth(x, y) - 10.0 + 2.0 * math.sin(0.05 * k)
+        th, psi = 0.05 * math.sin(0.1 * k), 0.785 + 0.05 * math.sin(0.02 * k)
+        r = snd.measure(x, y, z, th, psi)
+        args = (r.d1, r.d2, r.d3, r.valid1, r.valid2, r.valid3, z, th, 2.0)
+        kw = dict(dt=0.5 if k else 0.0, x=x, y=y, psi=psi)
+        o = fast.update(*args, **kw)
+        assert o == slow.update(*args, **kw)
+        if k == 200:
+            twin = copy.deepcopy(fast)
+        if twin is not None and k > 200:
+            outs_fast.append(o)
+            outs_twin.append(twin.update(*args, **kw))
+        assert k < 20 or o.bottom_lock
+    assert outs_fast == outs_twin and len(outs_fast) == 199
+
+
 def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
     """The copy is found by the hash of the source: edit the source and the
     same folder holds no copy for it, so the Python module runs."""
@@ -210,8 +322,71 @@ def test_fmus_run_the_compiled_copies_run_after_run(tmp_path, monkeypatch):
     assert measured[0] == measured[1] == measured[2] and any(d > 0 for d in measured[0])
 
 
+@needs_compiler
+def test_the_extractor_fmu_runs_the_compiled_estimator(tmp_path, monkeypatch):
+    """The TerrainExtractor FMU with method = 1 loads the compiled
+    seabed_fit from its own folder (none when told not to) and gives the
+    same outputs as the component in-process."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+
+    from components.extractor import ExtractorParams, TerrainExtractor
+    from tfcosim.build import build_fmu
+
+    fmu = build_fmu("TerrainExtractor", tmp_path / "fmus")
+    md = fmpy.read_model_description(str(fmu))
+    var = {v.name: v for v in md.modelVariables}
+    params = {"method": 1, "outlier_gate": 3.0, "preview": 1}
+
+    def ping(k):
+        valid = k % 11 != 5
+        return {"d1": 23.0 - 0.04 * k if valid else 0.0, "d2": 10.0 + 0.02 * k, "d3": 20.5 + 0.01 * k,
+                "valid1": valid, "valid2": True, "valid3": k % 7 != 3, "z": 55.0 + 0.01 * k,
+                "theta": 0.02, "u": 2.0, "x": 0.9 * k, "y": 0.4 * k, "psi": 0.42}
+
+    def put(s, values):
+        for name, v in values.items():
+            t = var[name].type
+            {"Real": s.setReal, "Integer": s.setInteger, "Boolean": s.setBoolean}[t](
+                [var[name].valueReference], [v])
+
+    outputs = [var[n].valueReference for n in ("z_d", "z_seabed", "seabed_slope", "seabed_curvature")]
+    runs, found = [], []
+    for k, pure in enumerate(("0", "1")):
+        monkeypatch.setenv(_compiled.ENV_PURE, pure)
+        unzip = tmp_path / f"unzipped{k}"
+        fmpy.extract(str(fmu), str(unzip))
+        s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier="TerrainExtractor",
+                      instanceName=f"e{k}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        put(s, params)
+        put(s, ping(0))
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        out = [s.getReal(outputs)]
+        for i in range(1, 60):
+            put(s, ping(i))
+            s.doStep(0.5 * (i - 1), 0.5)
+            out.append(s.getReal(outputs))
+        s.terminate()
+        s.freeInstance()
+        runs.append(out)
+        loaded = sys.modules["tfcosim_components._compiled"]._loaded
+        found.append({p.name.split(".")[0] for p in loaded if unzip in p.parents})
+        shutil.rmtree(unzip)
+    assert "seabed_fit" in found[0] and "seabed_fit" not in found[1]
+    monkeypatch.setenv(_compiled.ENV_PURE, "0")
+    ext = TerrainExtractor(ExtractorParams(**params))
+    want = []
+    for i in range(60):
+        o = ext.update(**ping(i), dt=0.5 if i else 0.0)
+        want.append([o.z_d, o.z_seabed, o.seabed_slope, o.seabed_curvature])
+    assert runs[0] == runs[1] == want and ext._est.fit is not None
+
+
 def test_the_sources_run_without_cython():
-    """Where Cython is not installed the three modules import the stand-in
+    """Where Cython is not installed the modules import the stand-in
     (components/_cython_shim.py) and give the same numbers."""
     import subprocess
     probe = ("import sys; sys.modules['cython'] = None\n"          # 'import cython' raises ImportError
@@ -226,7 +401,15 @@ def test_the_sources_run_without_cython():
              "    y = v.step(0.02, 0.1, -0.05, 600.0)\n"
              "    o = c.update(55.0, y.z, y.theta, y.q, y.u, y.w, y.x, y.y, y.psi, y.r, z_d_rate=0.2, dt=0.02)\n"
              "sb = GaussianSeabed(TABLE3_BASE_DEPTH, TABLE3)\n"
-             "print(repr((v.state, tuple(o), sb.depth_and_gradient(12.0, -30.0))))\n")
+             "from components.extractor import ExtractorParams, TerrainExtractor\n"
+             "import components.seabed_fit as f\n"
+             "assert f.cython is e.cython\n"
+             "ex = TerrainExtractor(ExtractorParams(method=1, outlier_gate=3.0, preview=1))\n"
+             "for k in range(60):\n"
+             "    oe = ex.update(23.1 - 0.05 * k, 10.0 + 0.02 * k, 19.9, True, True, k % 9 != 4, 55.0, 0.02, 2.0,\n"
+             "                   dt=0.5 if k else 0.0, x=1.0 * k, y=0.3 * k, psi=0.29)\n"
+             "assert oe.bottom_lock\n"
+             "print(repr((v.state, tuple(o), sb.depth_and_gradient(12.0, -30.0), tuple(oe))))\n")
     from pathlib import Path
     root = Path(_compiled.__file__).resolve().parents[1]
     without = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=root)

@@ -1,4 +1,6 @@
-"""The extractor's seabed estimator (``method = 1``, components/seabed_estimator.py).
+"""The extractor's seabed estimator (``method = 1``, components/seabed_estimator.py,
+its code components/seabed_fit.py; here the Python source, the compiled copy
+against it in test_compiled.py).
 
 The pings come from the SounderArray's ray cast over seabeds whose depth
 and slope are known in closed form, so the fit, the command and the climb
@@ -172,7 +174,7 @@ def test_memory_is_bounded():
     sb = PlaneSeabed(100.0, 0.02, 0.0)
     outs, ext = fly(sb, straight(2000))
     est = ext._est
-    assert est._A.shape == (5, 2 * CAPACITY) and 0 < est._n <= 2 * CAPACITY   # 6000 points were stored
+    assert CAPACITY <= est.stored <= 2 * CAPACITY            # 6000 points were stored
     x, y, z, *_ = straight(2000)[-1]
     assert outs[-1].z_seabed == pytest.approx(sb.depth(x, y), abs=1e-6)
 
@@ -205,7 +207,7 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
     # many pings of scattered hits on a curved, tilted seabed with noise and spikes
     # (the Huber weight acts), a long fit_memory so that only the newest CAPACITY
     # points count, and points forgotten by a confirmed change
-    from components.seabed_estimator import SeabedEstimator
+    from components.seabed_fit import SeabedEstimator
     p = ExtractorParams(method=1, outlier_gate=0.0, fit_memory=1000.0)
     est = SeabedEstimator(p)
     rng = np.random.default_rng(5)
@@ -239,7 +241,8 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
 
 def test_the_envelope_is_its_definition():
     # (E4) over the points ahead, from the fit's frame, evaluated independently
-    from components.seabed_estimator import ENVELOPE_NOISE, SeabedEstimator
+    from components.seabed_estimator import ENVELOPE_NOISE
+    from components.seabed_fit import SeabedEstimator
     p = ExtractorParams(method=1, outlier_gate=0.0)
     est = SeabedEstimator(p)
     rng = np.random.default_rng(8)
@@ -311,15 +314,21 @@ def test_paper_method_ignores_position_and_heading():
 
 
 def test_the_small_solver_equals_numpy_and_refuses_a_singular_system():
-    from components.seabed_estimator import _solve4
+    from components.seabed_estimator import RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE
+    from components.seabed_fit import solve_e1
     rng = np.random.default_rng(3)
+    upper = [(0, 0), (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (3, 3)]
     for _ in range(50):
         a = rng.normal(size=(12, 4))
         m = a.T @ a + 1e-3 * np.eye(4)
         b = rng.normal(size=4)
-        assert np.allclose(_solve4(m.tolist(), b.tolist()), np.linalg.solve(m, b), rtol=1e-9, atol=1e-12)
-    with pytest.raises(np.linalg.LinAlgError):
-        _solve4(np.zeros((4, 4)).tolist(), [1.0, 0.0, 0.0, 0.0])
+        ok, *x = solve_e1(*(m[i, j] for i, j in upper), *b)
+        ridged = m + np.diag([0.0, RIDGE_SLOPE, RIDGE_CURVATURE, RIDGE_CROSS]) * m[0, 0]
+        assert ok and np.allclose(x, np.linalg.solve(ridged, b), rtol=1e-9, atol=1e-12)
+    assert solve_e1(*[0.0] * 10, 1.0, 0.0, 0.0, 0.0) == (False, 0.0, 0.0, 0.0, 0.0)
+    # the fit's normal equations of two points at the same place: a1 is held by its ridge only,
+    # and a zero second pivot is refused
+    assert solve_e1(2.0, 0.0, 0.0, 0.0, -2.0 * RIDGE_SLOPE, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0)[0] is False
 
 
 def test_a_copied_extractor_continues_exactly_like_the_original():

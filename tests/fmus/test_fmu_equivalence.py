@@ -83,7 +83,7 @@ def _pings():
     for k, p in enumerate(_poses()):
         r = sa.measure(**p)
         row = dict(d1=r.d1, d2=r.d2, d3=r.d3, valid1=r.valid1, valid2=r.valid2, valid3=r.valid3,
-                   z=p["z"], theta=p["theta"], u=2.0 + 0.01 * k)
+                   z=p["z"], theta=p["theta"], u=2.0 + 0.01 * k, x=p["x"], y=p["y"], psi=p["psi"])
         if k in (7, 8, 15):
             row.update(valid1=False, valid2=False, valid3=False, d1=0.0, d2=0.0, d3=0.0)
         if k == 20:
@@ -92,8 +92,9 @@ def _pings():
     return rows
 
 
-@pytest.mark.parametrize("extra", [{}, {"preview": 1, "preview_horizon": 30.0}],
-                         ids=["paper", "preview"])
+@pytest.mark.parametrize("extra", [{}, {"preview": 1, "preview_horizon": 30.0},
+                                   {"method": 1, "outlier_gate": 3.0, "preview": 1}],
+                         ids=["paper", "preview", "estimator"])
 def test_terrain_extractor_equals_component(open_fmu, extra):
     params = dict(h_d=12.0, T=2.0, alpha1_deg=30.0, lost_climb_rate=0.5, **extra)
     rows = _pings()
@@ -104,7 +105,10 @@ def test_terrain_extractor_equals_component(open_fmu, extra):
     for g, w in zip(got, want):
         assert_close(g, w)
     assert {g["feature_case"] for g in got} - {0}      # real slope cases occurred
-    assert not got[7]["bottom_lock"] and got[6]["bottom_lock"]
+    if extra.get("method") == 1:      # the fit gives the command (until 10 m per ping outrun it)
+        assert all(g["bottom_lock"] for g in got[1:6]) and got[3]["seabed_curvature"] != 0.0
+    else:
+        assert not got[7]["bottom_lock"] and got[6]["bottom_lock"]
 
 
 @pytest.mark.parametrize("extra", [{}, {"zd_extrapolate": 1, "extrapolate_max": 0.3}],

@@ -23,7 +23,8 @@ def _sounder_inputs(k):
 def _extractor_inputs(k):
     valid = k % 7 != 3
     return dict(d1=24.0 + 0.3 * k if valid else 0.0, d2=12.0 + 0.1 * math.sin(k), d3=23.0 - 0.2 * k,
-                valid1=valid, valid2=True, valid3=k % 5 != 0, z=60.0 - 0.1 * k, theta=0.01, u=2.0)
+                valid1=valid, valid2=True, valid3=k % 5 != 0, z=60.0 - 0.1 * k, theta=0.01, u=2.0,
+                x=1.0 * k, y=0.5 * k, psi=0.46)
 
 
 def _controller_inputs(k):
@@ -35,6 +36,7 @@ CASES = {
     "AuvDynamics": ({"u0": 1.8}, _vehicle_inputs, 0.1),
     "SounderArray": ({"noise_std": 0.4, "dropout_prob": 0.2, "seed": 5}, _sounder_inputs, 0.5),
     "TerrainExtractor": ({"preview": 1}, _extractor_inputs, 0.5),
+    "TerrainExtractor[estimator]": ({"method": 1, "outlier_gate": 3.0, "preview": 1}, _extractor_inputs, 0.5),
     "BacksteppingController": ({"zd_extrapolate": 1, "c1": 0.3, "tau_zd": 0.8}, _controller_inputs, 0.02),
 }
 
@@ -42,7 +44,7 @@ CASES = {
 @pytest.mark.parametrize("name", list(CASES))
 def test_get_and_set_fmu_state_reproduce_the_run(open_fmu, name):
     params, inputs, h = CASES[name]
-    f = open_fmu(name)
+    f = open_fmu(name.split("[")[0])
     f.set(**params)
     f.init()
 
