@@ -1,12 +1,13 @@
 """The compiled copy of a physics module, used only if it was built from the
 module's exact source.
 
-Three modules of this package carry the hot loops of every simulation: the
+Four modules of this package carry the hot loops of every simulation: the
 vehicle's equations of motion with their RK4 step
 (:mod:`components.vehicle_eom`), the depth controller's law
-(:mod:`components.control_law`) and the sum of the paper's Gaussian seabed
+(:mod:`components.control_law`), the sum of the paper's Gaussian seabed
 features that the sounders' ray cast evaluates
-(:mod:`components.seabed.gaussian_sum`). They are written in Cython's
+(:mod:`components.seabed.gaussian_sum`) and the seabed estimator's memory,
+gate, fit and envelope (:mod:`components.seabed_fit`). They are written in Cython's
 pure-Python mode: they run as ordinary Python, and ``tfcosim build`` also
 compiles them with Cython and the system C compiler
 (:mod:`tfcosim.compile_physics`) into::

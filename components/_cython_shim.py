@@ -8,11 +8,18 @@ stand-in only lets them run where Cython is missing. Compiled, they import
 nothing: Cython resolves ``cython`` at compile time.
 """
 compiled = False          # running as Python source
-double = float            # cython.double: a C double when compiled
 int = int                 # noqa: A001 - cython.int: a C int when compiled
 bint = bool               # cython.bint: a C truth value when compiled
 Py_ssize_t = int          # cython.Py_ssize_t: a C index when compiled
 void = None               # cython.void: a C function returning nothing
+
+
+class double(float):
+    """cython.double: a C double when compiled; ``double[::1]`` (a typed
+    memoryview of doubles when compiled) is the same name here."""
+
+    def __class_getitem__(cls, _item):
+        return cls
 
 
 def _same(obj):

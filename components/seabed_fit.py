@@ -166,9 +166,9 @@ class SeabedEstimator:
 
     @cython.locals(k=cython.Py_ssize_t, r=cython.Py_ssize_t)
     @cython.cfunc
-    def _store(self, X: cython.double, Y: cython.double, Z: cython.double, t: cython.double,
-               fit: cython.bint) -> cython.void:
-        A: cython.double[::1] = self._A
+    def _store(self, A: cython.double[::1], X: cython.double, Y: cython.double, Z: cython.double,
+               t: cython.double, fit: cython.bint) -> cython.void:
+        """Store a point in the point table ``A`` (this estimator's)."""
         n: cython.Py_ssize_t = self._n
         if n == _N:                        # full: keep the newest CAPACITY
             for r in range(0, 6 * _N, _N):
@@ -215,6 +215,7 @@ class SeabedEstimator:
         confirm: cython.Py_ssize_t = p.outlier_confirm
         confirm_closer: cython.Py_ssize_t = p.outlier_confirm_closer
         judge: cython.bint = self._fit is not None and self._p.outlier_gate > 0.0
+        A: cython.double[::1] = self._A
         self._ping += 1
         ping: cython.Py_ssize_t = self._ping
         accepted = []
@@ -247,13 +248,13 @@ class SeabedEstimator:
             if ok:
                 accepted.append(i)
                 self._rejected[i] = []
-                self._store(X, Y, Z, t, True)
+                self._store(A, X, Y, Z, t, True)
             else:
                 self._rejected_outliers += 1
                 history.append((ping, X, Y, Z))
                 self._rejected[i] = history
                 if Z < zp:   # closer than the fit: a possible obstacle, kept for the envelope only
-                    self._store(X, Y, Z, t, False)
+                    self._store(A, X, Y, Z, t, False)
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
@@ -321,7 +322,7 @@ class SeabedEstimator:
                 P[_W + i] = -1.0
         if k < _MIN_POINTS:
             return None
-        ok, a0, a1, a2, a3 = self._weighted_fit(j0, m)
+        ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
         if not ok:                         # the points do not determine the fit (all weights ~0)
             return None
         # one Huber reweighting (scale outlier_sigma) of the residuals; with all of them
@@ -338,7 +339,7 @@ class SeabedEstimator:
                     r = P[_R + i]
                     r = huber / (r if r > 1e-12 else 1e-12)
                     P[_W + i] *= r if r < 1.0 else 1.0
-            ok, a0, a1, a2, a3 = self._weighted_fit(j0, m)
+            ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
             if not ok:
                 return None
         a1 = a1 / S_SCALE
@@ -366,7 +367,8 @@ class SeabedEstimator:
                    m13=cython.double, m22=cython.double, m23=cython.double, m33=cython.double,
                    r0=cython.double, r1=cython.double, r2=cython.double, r3=cython.double)
     @cython.cfunc
-    def _weighted_fit(self, j0: cython.Py_ssize_t, m: cython.Py_ssize_t
+    def _weighted_fit(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
+                      m: cython.Py_ssize_t
                       ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
         """(E1) by weighted least squares over the fit points of the slice
         (weight ``w >= 0`` in the work table): the normal equations ``M b = r``,
@@ -374,8 +376,6 @@ class SeabedEstimator:
         (s / S_SCALE)^2, c)``, summed in table order, then solved
         (:func:`solve_e1`). Returns ``(ok, b0, b1, b2, b3)`` in the scaled
         coordinates."""
-        A: cython.double[::1] = self._A
-        P: cython.double[::1] = self._P
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
         for i in range(m):
             w = P[_W + i]

@@ -1,6 +1,7 @@
 """Compiles the physics modules written for Cython's pure-Python mode
 (:data:`components._compiled.COMPILED_MODULES`: the vehicle's equations of
-motion, the depth controller's law, the Gaussian seabed's sum) into
+motion, the depth controller's law, the Gaussian seabed's sum, the seabed
+estimator's per-ping work) into
 extension modules in ``components/_compiled/``, where
 :func:`components._compiled.load` finds them.
 
