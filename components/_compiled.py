@@ -1,13 +1,15 @@
 """The compiled copy of a physics module, used only if it was built from the
 module's exact source.
 
-Four modules of this package carry the hot loops of every simulation: the
+Five modules of this package carry the hot loops of every simulation: the
 vehicle's equations of motion with their RK4 step
 (:mod:`components.vehicle_eom`), the depth controller's law
 (:mod:`components.control_law`), the sum of the paper's Gaussian seabed
 features that the sounders' ray cast evaluates
-(:mod:`components.seabed.gaussian_sum`) and the seabed estimator's memory,
-gate, fit and envelope (:mod:`components.seabed_fit`). They are written in Cython's
+(:mod:`components.seabed.gaussian_sum`), the seabed estimator's memory,
+gate, fit and envelope (:mod:`components.seabed_fit`) and the paper
+method's memory of hit points (:mod:`components.track_memory`). They are
+written in Cython's
 pure-Python mode: they run as ordinary Python, and ``tfcosim build`` also
 compiles them with Cython and the system C compiler
 (:mod:`tfcosim.compile_physics`) into::
@@ -40,7 +42,7 @@ from typing import Dict
 __all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
 
 #: the modules of this package written for Cython's pure-Python mode (dotted, below the package)
-COMPILED_MODULES = ("vehicle_eom", "control_law", "seabed.gaussian_sum", "seabed_fit")
+COMPILED_MODULES = ("vehicle_eom", "control_law", "seabed.gaussian_sum", "seabed_fit", "track_memory")
 #: environment variable: set to 1 to run the Python sources only
 ENV_PURE = "TFCOSIM_PURE_PYTHON"
 #: bump when the compiler flags change (tfcosim/compile_physics.py)

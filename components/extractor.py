@@ -57,10 +57,10 @@ Degraded modes are documented in ``docs/conventions.md`` (D10).
 
 Where the code is: eq (7) :func:`track_hits`, eq (6) :func:`altitude`,
 eq (8) and the selection of eq (9) :func:`slopes` / :func:`select_slope`,
-the command of eq (9) :func:`depth_command`; the hit memory, the outlier
-gate, the stuck-beam check and the preview's envelope in
-:mod:`components.track_gate`; ``method = 1`` in
-:mod:`components.seabed_estimator` (the method) and
+the command of eq (9) :func:`depth_command`; the hit memory with the
+gate's line and the preview's envelope in :mod:`components.track_memory`,
+the outlier gate and the stuck-beam check in :mod:`components.track_gate`;
+``method = 1`` in :mod:`components.seabed_estimator` (the method) and
 :mod:`components.seabed_fit` (its code).
 """
 from __future__ import annotations
@@ -72,7 +72,7 @@ from typing import NamedTuple
 from . import _compiled
 from ._params import ParameterError, check_finite, check_positive, check_range, param
 from .robust import GRAZING
-from .track_gate import OutlierGate, StuckBeamCheck, TrackMemory
+from .track_gate import OutlierGate, StuckBeamCheck
 
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
            "track_hits", "altitude", "slopes", "depth_command",
@@ -342,7 +342,8 @@ class TerrainExtractor:
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
         # method = 1: the compiled estimator when a copy for its source was built
         self._est = _compiled.load(__package__, "seabed_fit").SeabedEstimator(p)
-        self._memory = TrackMemory()                 # hit points along track (gate, preview)
+        # hit points along track (gate, preview): the compiled memory when a copy for its source was built
+        self._memory = _compiled.load(__package__, "track_memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
         self.reset()

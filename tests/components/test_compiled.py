@@ -1,6 +1,7 @@
 """The compiled physics (components/_compiled.py, tfcosim/compile_physics.py):
-the compiled copies of vehicle_eom, control_law, seabed.gaussian_sum and
-seabed_fit give the same numbers as their Python sources to the last bit, an
+the compiled copies of vehicle_eom, control_law, seabed.gaussian_sum,
+seabed_fit and track_memory give the same numbers as their Python sources
+to the last bit, an
 edited source never runs a stale copy, and TFCOSIM_PURE_PYTHON turns the
 copies off."""
 import importlib
@@ -232,6 +233,64 @@ def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monk
     assert outs_fast == outs_twin and len(outs_fast) == 199
 
 
+@needs_compiler
+def test_track_memory_bit_identical(both):
+    """The paper method's memory: its line (Theil-Sen), envelope and
+    forgetting, compiled and source, on a ring that wraps around, with
+    rounded positions (ties) and forgotten slots."""
+    py, c = both["track_memory"]
+    a, b = py.TrackMemory(), c.TrackMemory()
+    rng = random.Random(23)
+    lines = 0
+    for k in range(3 * py.CAPACITY):
+        s = round(rng.uniform(0.0, 0.5 * k + 5.0), 1)
+        z = 90.0 - 0.1 * s + rng.gauss(0.0, 0.5) + (6.0 if rng.random() < 0.05 else 0.0)
+        a.store(s, z)
+        b.store(s, z)
+        q = round(rng.uniform(-5.0, 0.5 * k + 10.0), 1)
+        w, m = rng.choice((3.0, 10.0, 25.0)), rng.choice((0.05, 1.0))
+        la = a.line(q, w, m)
+        assert la == b.line(q, w, m)
+        lines += la is not None
+        assert a.envelope(q, 40.0, 0.3) == b.envelope(q, 40.0, 0.3)
+        if k % 37 == 36:
+            args = (s, z - 3.0, rng.uniform(-0.3, 0.3), rng.uniform(0.25, 1.0), 1.0, 10.0)
+            a.forget_near(*args)
+            b.forget_near(*args)
+        assert a.slots() == b.slots() and a.n == b.n
+    assert lines > 300 and math.inf in a.slots()[0]
+    for _ in range(500):
+        n = rng.randint(0, 20)
+        x = [rng.choice([0.0, 1.0, rng.uniform(-10, 10)]) for _ in range(n)]
+        z = [rng.uniform(60, 80) for _ in range(n)]
+        assert py.theil_sen_line(x, z, 0.5) == c.theil_sen_line(x, z, 0.5)
+
+
+@needs_compiler
+def test_the_paper_method_with_its_gate_compiled_and_source(both, monkeypatch):
+    """The extractor's paper method with the outlier gate and the preview
+    (the slope_preview set's options) on noisy Table 3 pings: the compiled
+    memory and the source give the same outputs."""
+    from components.extractor import ExtractorParams, TerrainExtractor
+    from components.seabed import load_seabed
+    from components.sounders import SounderArray, SounderParams
+    py, c = both["track_memory"]
+    p = ExtractorParams(method=0, outlier_gate=3.0, preview=1, preview_climb_deg=17.5)
+    fast = TerrainExtractor(p)
+    monkeypatch.setenv(_compiled.ENV_PURE, "1")
+    slow = TerrainExtractor(p)
+    assert type(fast._memory) is c.TrackMemory and type(slow._memory) is py.TrackMemory
+    snd = SounderArray(SounderParams(noise_std=0.4, dropout_prob=0.1, seed=8), load_seabed("table3"))
+    for k in range(300):
+        x = y = -380.0 + 1.4 * k
+        z = snd.seabed.depth(x, y) - 10.0 + 2.0 * math.sin(0.05 * k)
+        th = 0.05 * math.sin(0.1 * k)
+        r = snd.measure(x, y, z, th, 0.785)
+        args = (r.d1, r.d2, r.d3, r.valid1, r.valid2, r.valid3, z, th, 2.0)
+        assert fast.update(*args, dt=0.5 if k else 0.0) == slow.update(*args, dt=0.5 if k else 0.0)
+    assert fast.rejected_outliers == slow.rejected_outliers > 0
+
+
 def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
     """The copy is found by the hash of the source: edit the source and the
     same folder holds no copy for it, so the Python module runs."""
@@ -375,7 +434,7 @@ def test_the_extractor_fmu_runs_the_compiled_estimator(tmp_path, monkeypatch):
         loaded = sys.modules["tfcosim_components._compiled"]._loaded
         found.append({p.name.split(".")[0] for p in loaded if unzip in p.parents})
         shutil.rmtree(unzip)
-    assert "seabed_fit" in found[0] and "seabed_fit" not in found[1]
+    assert {"seabed_fit", "track_memory"} <= found[0] and not found[1]
     monkeypatch.setenv(_compiled.ENV_PURE, "0")
     ext = TerrainExtractor(ExtractorParams(**params))
     want = []

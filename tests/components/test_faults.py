@@ -243,7 +243,7 @@ def _step(x_step, rise):
 # ----------------------------------------------------------------- the gate's memory
 def _line_by_definition(S, Z, s_abs, window, slope_max):
     """TrackMemory.line written as a scan over the slots (the first round's code)."""
-    from components.robust import theil_sen_line
+    from components.track_memory import theil_sen_line
     if not S:
         return None
     centre = min(S, key=lambda sj: abs(sj - s_abs))
@@ -260,7 +260,7 @@ def _line_by_definition(S, Z, s_abs, window, slope_max):
 
 
 def test_track_memory_line_and_envelope_are_the_scalar_rule():
-    from components.track_gate import CAPACITY, TrackMemory
+    from components.track_memory import CAPACITY, TrackMemory
     rng = np.random.default_rng(11)
     mem = TrackMemory()
     S, Z = [], []
@@ -281,4 +281,4 @@ def test_track_memory_line_and_envelope_are_the_scalar_rule():
             q, zq = S[-1], Z[-1] - 3.0
             mem.forget_near(q, zq, 0.0, 1.0, 1.0, 10.0)
             S = [math.inf if -10.0 <= sj - q <= 10.0 and abs(zj - zq) > 1.0 else sj for sj, zj in zip(S, Z)]
-    assert np.array_equal(mem.S, np.array(S)) and math.inf in S
+    assert mem.slots()[0] == S and math.inf in S

@@ -1,7 +1,8 @@
-"""The shared robust-fit helpers (components/robust.py)."""
+"""The shared robust-fit helpers (components/robust.py) and the Theil-Sen line (components/track_memory.py)."""
 import pytest
 
-from components.robust import MIN_LINE_POINTS, median, theil_sen_line
+from components.robust import MIN_LINE_POINTS, median
+from components.track_memory import theil_sen_line
 
 
 def test_median_odd_and_even():
@@ -48,3 +49,16 @@ def test_theil_sen_line_is_the_rule_exactly_and_ignores_the_order():
         assert theil_sen_line(x[k].tolist(), z[k].tolist(), 1.0) == want
     # no pair 0.2 m apart: slope 0, intercept the median depth
     assert theil_sen_line([0.0, 0.05, 0.1, 0.15, 0.19], [1.0, 5.0, 2.0, 4.0, 3.0], 1.0) == (3.0, 0.0)
+
+
+def test_theil_sen_line_equals_the_rule_with_ties_and_every_size():
+    """Many point sets of 5..15 points whose coordinates repeat (equal
+    slopes and residuals: the medians' ties), both parities of the counts."""
+    import random
+    rng = random.Random(9)
+    for _ in range(400):
+        n = rng.randint(MIN_LINE_POINTS, 15)
+        pts = [(rng.choice([-3.0, -1.0, 0.0, 0.5, 2.0, 4.0, rng.uniform(-9, 9)]),
+                rng.choice([70.0, 70.5, 71.0, rng.uniform(68, 73)])) for _ in range(n)]
+        want = _theil_sen_by_definition(pts, 0.8)
+        assert theil_sen_line([x for x, _ in pts], [z for _, z in pts], 0.8) == want
