@@ -57,11 +57,10 @@ Degraded modes are documented in ``docs/conventions.md`` (D10).
 
 Where the code is: eq (7) :func:`track_hits`, eq (6) :func:`altitude`,
 eq (8) and the selection of eq (9) :func:`slopes` / :func:`select_slope`,
-the command of eq (9) :func:`depth_command`; the hit memory with the
-gate's line and the preview's envelope in :mod:`components.track_memory`,
-the outlier gate and the stuck-beam check in :mod:`components.track_gate`;
-``method = 1`` in :mod:`components.seabed_estimator` (the method) and
-:mod:`components.seabed_fit` (its code).
+the command of eq (9) :func:`depth_command`; the hit memory, its line and
+envelope in :mod:`components.track_memory`, the gate and stuck-beam check
+in :mod:`components.track_gate`; ``method = 1`` in
+:mod:`components.seabed_estimator` (its code: :mod:`components.seabed_fit`).
 """
 from __future__ import annotations
 
@@ -340,9 +339,8 @@ class TerrainExtractor:
         p = params
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
-        # method = 1: the compiled estimator when a copy for its source was built
+        # method 1's estimator, the hit points along track (gate, preview): compiled copies if built
         self._est = _compiled.load(__package__, "seabed_fit").SeabedEstimator(p)
-        # hit points along track (gate, preview): the compiled memory when a copy for its source was built
         self._memory = _compiled.load(__package__, "track_memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
