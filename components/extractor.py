@@ -57,10 +57,10 @@ Degraded modes are documented in ``docs/conventions.md`` (D10).
 
 Where the code is: eq (7) :func:`track_hits`, eq (6) :func:`altitude`,
 eq (8) and the selection of eq (9) :func:`slopes` / :func:`select_slope`,
-the command of eq (9) :func:`depth_command`; the hit memory, the outlier
-gate, the stuck-beam check and the preview's envelope in
-:mod:`components.track_gate`; ``method = 1`` in
-:mod:`components.seabed_estimator`.
+the command of eq (9) :func:`depth_command`; the hit memory, its line and
+envelope in :mod:`components.track_memory`, the gate and stuck-beam check
+in :mod:`components.track_gate`; ``method = 1`` in
+:mod:`components.seabed_estimator` (its code: :mod:`components.seabed_fit`).
 """
 from __future__ import annotations
 
@@ -68,10 +68,10 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from . import _compiled
 from ._params import ParameterError, check_finite, check_positive, check_range, param
 from .robust import GRAZING
-from .seabed_estimator import SeabedEstimator, hit_points
-from .track_gate import OutlierGate, StuckBeamCheck, TrackMemory
+from .track_gate import OutlierGate, StuckBeamCheck
 
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
            "track_hits", "altitude", "slopes", "depth_command",
@@ -339,8 +339,9 @@ class TerrainExtractor:
         p = params
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
-        self._est = SeabedEstimator(p)
-        self._memory = TrackMemory()                 # hit points along track (gate, preview)
+        # method 1's estimator, the hit points along track (gate, preview): compiled copies if built
+        self._est = _compiled.load(__package__, "seabed_fit").SeabedEstimator(p)
+        self._memory = _compiled.load(__package__, "track_memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
         self.reset()
@@ -459,7 +460,7 @@ class TerrainExtractor:
         valid = [i in idx for i in range(3)]
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
-        hits = hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
+        hits = est.hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
         idx = est.gate(hits, t)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
