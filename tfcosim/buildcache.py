@@ -17,11 +17,31 @@ from typing import Dict, List, Optional
 
 from .runconfig import RunError
 
-__all__ = ["build_sources", "build_key", "cache_dir", "default_ssp_path", "ensure_built", "build_info",
+__all__ = ["build_sources", "build_key", "cache_dir", "default_ssp_path", "ensure_built", "build_info", "git_commit",
            "UNPACKED_DIR", "fmu_digest", "unpacked_fmu"]
 
 #: folder of :func:`cache_dir` holding the unpacked FMUs (``<stem>-<digest>/``)
 UNPACKED_DIR = "unpacked"
+
+
+def _walk(root: Path, suffixes) -> List[Path]:
+    """The files under ``root`` ending in one of ``suffixes``, sorted, outside
+    ``__pycache__`` (``os.scandir``: a third of ``Path.rglob``'s time)."""
+    out: List[Path] = []
+    stack = [str(root)]
+    while stack:
+        try:
+            entries = os.scandir(stack.pop())
+        except OSError:
+            continue
+        with entries:
+            for e in entries:
+                if e.is_dir(follow_symlinks=False):
+                    if e.name != "__pycache__":
+                        stack.append(e.path)
+                elif e.name.endswith(suffixes) and e.is_file():
+                    out.append(Path(e.path))
+    return sorted(out)
 
 
 def build_sources() -> List[Path]:
@@ -33,38 +53,103 @@ def build_sources() -> List[Path]:
     # whatever ``import components`` finds now: a third-party FMU run in this process
     # may have put its own bundled ``components`` package in the module cache
     for pkg in (here.parent / "components", here.parent / "fmus"):
-        files += sorted(p for p in pkg.rglob("*") if p.is_file() and p.suffix in (".py", ".asc", ".nc", ".bag")
-                        and "__pycache__" not in p.parts)
-    src = Path(sspmod.SOURCE_DIR)
-    files += sorted(p for p in src.rglob("*") if p.is_file() and p.suffix in (".ssd", ".ssv", ".py")
-                    and "__pycache__" not in p.parts)
+        files += _walk(pkg, (".py", ".asc", ".nc", ".bag"))
+    files += _walk(Path(sspmod.SOURCE_DIR), (".ssd", ".ssv", ".py"))
     files += [here / n for n in ("build.py", "modeldesc.py", "archive.py", "launcher.py") if (here / n).is_file()]
     files += sorted((here / "ssp").glob("*.py"))
-    files += sorted(p for p in here.rglob("*") if p.suffix in (".c", ".h") and p.is_file())
+    files += _walk(here, (".c", ".h"))
     return files
 
 
-def build_key() -> str:
-    """Hash of the build inputs: the sources of :func:`build_sources` (names
-    and contents), the pythonfmu version, the Python version and interpreter. A changed
-    source gives a new key, hence a fresh build."""
-    import hashlib
-    import platform
-    h = hashlib.sha256()
-    try:     # the module's own version string: the FMUs import it in this process anyway
+def _pythonfmu_version() -> Optional[str]:
+    """pythonfmu's version string, read from its ``_version.py`` without
+    importing the package (its ``__init__`` loads the FMU builder: ~40 ms);
+    an import where the file is not found."""
+    import importlib.util
+    import re
+    try:
+        spec = importlib.util.find_spec("pythonfmu")
+        for where in (spec.submodule_search_locations or []) if spec else []:
+            f = Path(where) / "_version.py"
+            if f.is_file():
+                m = re.search(r"""^__version__\s*=\s*['"]([^'"]+)['"]""", f.read_text(), re.M)
+                if m:
+                    return m.group(1)
         import pythonfmu
-        h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    except Exception:  # noqa: BLE001
-        pass
+        return pythonfmu.__version__
+    except Exception:  # noqa: BLE001 - no pythonfmu: the key leaves it out, as before
+        return None
+
+
+def _key_header() -> bytes:
+    """What goes into the key besides the sources: the pythonfmu version and the interpreter."""
+    import platform
+    v = _pythonfmu_version()
+    head = f"pythonfmu {v}\n" if v is not None else ""
     # the interpreter too: an FMU built here names it for non-Python hosts
-    h.update(f"python {platform.python_version()} {sys.executable}\n".encode())
-    for p in build_sources():
+    return (head + f"python {platform.python_version()} {sys.executable}\n").encode()
+
+
+def _key_of(header: bytes, files: List[Path]) -> str:
+    import hashlib
+    h = hashlib.sha256(header)
+    for p in files:
         h.update(p.name.encode() + b"\0")
         try:
             h.update(p.read_bytes())
         except OSError:
             h.update(b"<missing>")
     return h.hexdigest()[:16]
+
+
+#: a source modified less than this long before its stamp was recorded is hashed
+#: again at every call (file times have a coarse granularity: an edit in the same
+#: tick would otherwise keep size and times; git's "racy" rule)
+RACY_S = 2.0
+
+
+def build_key() -> str:
+    """Hash of the build inputs: the sources of :func:`build_sources` (names
+    and contents), the pythonfmu version, the Python version and interpreter. A changed
+    source gives a new key, hence a fresh build.
+
+    The key is remembered in the cache (``<cache>/keys/``) with a stamp of
+    every source's path, size, inode, modification and change time (the
+    change time cannot be set back, so any write to a source changes the
+    stamp); while the stamp holds, the sources are not read again. A source
+    changed within :data:`RACY_S` of the recording is never trusted to its
+    stamp."""
+    import hashlib
+    import json
+    import time
+    header = _key_header()
+    files = build_sources()
+    stamp = hashlib.sha256(header)
+    newest = 0
+    for p in files:
+        try:
+            st = p.stat()
+            stamp.update(f"{p}\0{st.st_size}\0{st.st_ino}\0{st.st_mtime_ns}\0{st.st_ctime_ns}\n".encode())
+            newest = max(newest, st.st_mtime_ns, st.st_ctime_ns)
+        except OSError:
+            stamp.update(f"{p}\0<missing>\n".encode())
+    stamp = stamp.hexdigest()
+    root = str(Path(__file__).resolve().parent.parent)
+    memo = cache_dir() / "keys" / f"{hashlib.sha256(root.encode()).hexdigest()[:16]}.json"
+    try:
+        rec = json.loads(memo.read_text())
+        if rec.get("stamp") == stamp and isinstance(rec.get("key"), str):
+            return rec["key"]
+    except (OSError, ValueError, AttributeError):
+        pass
+    key = _key_of(header, files)
+    if newest < (time.time() - RACY_S) * 1e9:      # every source older than the racy window
+        try:
+            from .results import atomic_write
+            atomic_write(memo, lambda f: json.dump({"stamp": stamp, "key": key, "sources": root}, f))
+        except OSError:
+            pass                                   # a read-only cache: hash every time
+    return key
 
 
 def cache_dir() -> Path:
@@ -104,22 +189,80 @@ def ensure_built(ssp_path: Path, quiet: bool = True) -> Path:
 
 def build_info(ssp_path: Path) -> Dict[str, Optional[str]]:
     """What the run was built from: the cache key (default SSP) and the git
-    commit of the sources when they are a git checkout."""
-    import subprocess
+    commit of the sources when they are a git checkout (:func:`git_commit`)."""
     info: Dict[str, Optional[str]] = {"key": None, "git_commit": None}
     name = Path(ssp_path).parent.name
     if name.startswith("build-"):
         info["key"] = name[len("build-"):]
     root = Path(__file__).resolve().parent.parent
     if (root / ".git").exists():
-        try:
-            r = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
-                               text=True, timeout=5)
-            if r.returncode == 0:
-                info["git_commit"] = r.stdout.strip()
-        except (OSError, subprocess.SubprocessError):
-            pass
+        info["git_commit"] = git_commit(root)
     return info
+
+
+#: hex digits of :func:`git_commit` (git's own default abbreviation in a repository this size)
+COMMIT_DIGITS = 7
+
+
+def git_commit(root: Path) -> Optional[str]:
+    """The commit checked out in the git work tree ``root``, abbreviated to
+    :data:`COMMIT_DIGITS`: read from ``.git`` itself (HEAD, the ref's file or
+    ``packed-refs``; a linked work tree's ``gitdir``/``commondir``), which costs
+    no process; ``git rev-parse --short HEAD`` where that layout is not found.
+    None when neither answers."""
+    try:
+        sha = _read_head(Path(root) / ".git")
+        if sha is not None:
+            return sha[:COMMIT_DIGITS]
+    except (OSError, ValueError):
+        pass
+    import subprocess
+    try:
+        r = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
+                           text=True, timeout=5)
+        return r.stdout.strip() if r.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _read_head(dot_git: Path) -> Optional[str]:
+    """The full commit id HEAD names in ``dot_git`` (a folder, or a linked work
+    tree's ``gitdir:`` file), None where the layout is not the plain one."""
+    import re
+    full = re.compile(r"^[0-9a-f]{40}$")
+    gitdir = dot_git
+    if dot_git.is_file():
+        text = dot_git.read_text().strip()
+        if not text.startswith("gitdir:"):
+            return None
+        gitdir = (dot_git.parent / text[len("gitdir:"):].strip()).resolve()
+    common = gitdir
+    if (gitdir / "commondir").is_file():
+        common = (gitdir / (gitdir / "commondir").read_text().strip()).resolve()
+    head = (gitdir / "HEAD").read_text().strip()
+    for _ in range(5):                       # a symbolic ref may name another one
+        if full.match(head):
+            return head
+        if not head.startswith("ref:"):
+            return None
+        ref = head[len("ref:"):].strip()
+        if not ref.startswith("refs/") or ".." in ref:
+            return None
+        for base in (gitdir, common):
+            f = base / ref
+            if f.is_file():
+                head = f.read_text().strip()
+                break
+        else:
+            packed = common / "packed-refs"
+            if not packed.is_file():
+                return None
+            for line in packed.read_text().splitlines():
+                parts = line.split()
+                if len(parts) == 2 and parts[1] == ref and full.match(parts[0]):
+                    return parts[0]
+            return None
+    return None
 
 
 def fmu_digest(data: bytes) -> str:

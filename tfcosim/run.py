@@ -21,12 +21,11 @@ from typing import Optional
 
 import numpy as np
 
-from components.vehicle import VehicleParams
-
 from . import scenarios
+from .algorithms import ALGORITHMS
 from .buildcache import build_info, build_key, cache_dir, default_ssp_path, ensure_built
-from .engines import RUN_ENGINES, get_engine
-from .master import COUPLINGS, RunOutcome
+from .engines.registry import RUN_ENGINES, get_engine
+from .errors import RunOutcome
 from .missionsink import EVAL_COLUMNS, ResultSink, fmu_resource_dirs, mission_monitor
 from .outdir import (RUN_FILES, Interrupted, check_out, clear_old_results, interrupt_reason, remove_if_empty,
                      signal_exit_code, signals)
@@ -39,6 +38,9 @@ __all__ = ["RunConfig", "RunResult", "run_mission", "parse_set", "parse_xy", "EN
            "Interrupted", "signal_exit_code", "RUN_FILES", "RunOutcome"]
 
 ENGINES = RUN_ENGINES
+#: the couplings of our master (:data:`tfcosim.master.COUPLINGS`; read here without importing
+#: the master, which only the fmpy engine needs)
+COUPLINGS = tuple(ALGORITHMS)
 #: scenario name -> parameter set(s) inside the SSP; None = the archive's own bindings
 #: (the scenario table is :mod:`tfcosim.scenarios`; this mapping is kept for callers)
 SCENARIOS = {s.name: (None if not s.parameter_sets else
@@ -108,7 +110,6 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     from . import ssp as sspmod
     from components.seabed import load_seabed
     from .evaluate import summarize_columns, HULL_RADIUS_M
-    from .plots.worker import start_worker
 
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
@@ -130,7 +131,10 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     psets = list(scen.parameter_sets) + list(cfg.parameter_sets)
     tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
     stream_sink = None
-    plotter = start_worker() if cfg.plots else None   # imports matplotlib while the mission runs
+    plotter = None
+    if cfg.plots:          # imports matplotlib while the mission runs; without plots nothing of it is loaded
+        from .plots.worker import start_worker
+        plotter = start_worker()
     try:
         desc = sspmod.read_ssp(ssp_path, psets or None, extract_dir=tmp)
         ov = overrides(cfg)
@@ -153,7 +157,9 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         terrain = str(params.get(("sounders", "terrain"), "table3"))
         sounder_res = tmp / "_sounder_resources"
         try:
-            seabed = load_seabed(terrain, search_dirs=fmu_resource_dirs(desc, "sounders", sounder_res))
+            # the FMU's shipped terrain files, unpacked only when the terrain names a file
+            seabed = load_seabed(terrain, search_dirs=_Deferred(lambda: fmu_resource_dirs(desc, "sounders",
+                                                                                        sounder_res)))
         except ValueError as e:   # SeabedError: name the FMU's resources, not our temporary copy
             msg = str(e).replace(str(sounder_res / "resources"), "<SounderArray.fmu>/resources")
             raise RunError(f"--terrain {msg}" if cfg.terrain is not None and not msg.startswith("terrain")
@@ -211,8 +217,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         time_, data = stream_sink.result()
         outcome.time, outcome.data = time_, data
         # the metrics (NaN altitude rows, outside a gridded terrain, are left out and counted)
-        summ = summarize_columns(time_, data, h_d, goal, float(params.get(("vehicle", "delta_s_max"),
-                                                                          VehicleParams.delta_s_max)))
+        summ = summarize_columns(time_, data, h_d, goal, _delta_s_max(params))
         status, reason = outcome.status, outcome.reason
         if summ.get("collided") and status in ("ok", "stopped"):   # a contact is never a success
             k = int(np.argmax(data["altitude_true"] < HULL_RADIUS_M))
@@ -295,6 +300,26 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream.closed:
             stream_sink.stream.discard()
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+class _Deferred:
+    """An iterable computed at its first iteration (``make()``), then kept."""
+
+    def __init__(self, make):
+        self._make, self._items = make, None
+
+    def __iter__(self):
+        if self._items is None:
+            self._items = tuple(self._make())
+        return iter(self._items)
+
+
+def _delta_s_max(params) -> float:
+    """The stern-plane limit of the run (the vehicle's default unless a parameter sets it)."""
+    if ("vehicle", "delta_s_max") in params:
+        return float(params[("vehicle", "delta_s_max")])
+    from components.vehicle import VehicleParams     # the physics module, only for its default
+    return float(VehicleParams.delta_s_max)
 
 
 def _float_or_none(v):

@@ -22,24 +22,45 @@ size) are returned in ``outcome.engine_info`` and written to
 
 Modules: ``base`` the interface, ``plan`` resolving a run for an external
 engine, ``recorder`` chunked recording, ``registry`` the engines by name,
-one module per adapter, ``compare`` the comparison.
+one module per adapter, ``compare`` the comparison. Each is imported when one of
+its names is first used.
 """
 from __future__ import annotations
 
-from .base import CHUNK, ECOS_RULE, LIBCOSIM_RULE, Engine, EngineError, engine_available
-from .compare import COMPARED, compare_engines, max_differences
-from .ecos import EcosEngine, ecos_system, run_ecos
-from .ecos_emulator import EcosEmulatorEngine, emulate_ecos
-from .fmpy import FmpyEngine
-from .fmpy_ssp import run_fmpy_ssp
-from .libcosim import LibcosimEngine, libcosim_system, run_libcosim, write_libcosim_config
-from .plan import effective_description
-from .recorder import OUTPUT_OFFSET, observed_rate_issues
-from .reference import ReferenceEngine
-from .registry import ENGINES, RUN_ENGINES, get_engine
+import importlib
+
+#: public name -> the submodule defining it. Imported on first use (PEP 562),
+#: so ``tfcosim run`` loads only the engine it runs, not the adapters of the
+#: others or the comparison (``from tfcosim.engines import X`` works as before)
+_WHERE = {
+    **dict.fromkeys(("CHUNK", "ECOS_RULE", "LIBCOSIM_RULE", "Engine", "EngineError", "engine_available"), "base"),
+    **dict.fromkeys(("COMPARED", "compare_engines", "max_differences"), "compare"),
+    **dict.fromkeys(("EcosEngine", "ecos_system", "run_ecos"), "ecos"),
+    **dict.fromkeys(("EcosEmulatorEngine", "emulate_ecos"), "ecos_emulator"),
+    "FmpyEngine": "fmpy",
+    "run_fmpy_ssp": "fmpy_ssp",
+    **dict.fromkeys(("LibcosimEngine", "libcosim_system", "run_libcosim", "write_libcosim_config"), "libcosim"),
+    "effective_description": "plan",
+    **dict.fromkeys(("OUTPUT_OFFSET", "observed_rate_issues"), "recorder"),
+    "ReferenceEngine": "reference",
+    **dict.fromkeys(("ENGINES", "RUN_ENGINES", "get_engine"), "registry"),
+}
 
 __all__ = ["Engine", "EngineError", "engine_available", "get_engine", "ENGINES", "RUN_ENGINES", "CHUNK",
            "FmpyEngine", "ReferenceEngine", "LibcosimEngine", "EcosEngine", "EcosEmulatorEngine",
            "effective_description", "libcosim_system", "write_libcosim_config", "run_libcosim",
            "ecos_system", "run_ecos", "emulate_ecos", "run_fmpy_ssp", "observed_rate_issues", "OUTPUT_OFFSET",
            "LIBCOSIM_RULE", "ECOS_RULE", "COMPARED", "max_differences", "compare_engines"]
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

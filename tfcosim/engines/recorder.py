@@ -19,7 +19,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..master import RunOutcome
+from ..errors import RunOutcome
 from .base import CHUNK
 
 __all__ = ["Recorder", "RateCheck", "observed_rate_issues", "OUTPUT_OFFSET", "finish", "write_info"]
