@@ -22,7 +22,6 @@ from typing import Optional
 import numpy as np
 
 from . import scenarios
-from .algorithms import ALGORITHMS
 from .buildcache import build_info, build_key, cache_dir, default_ssp_path, ensure_built
 from .engines.registry import RUN_ENGINES, get_engine
 from .errors import RunOutcome
@@ -38,9 +37,6 @@ __all__ = ["RunConfig", "RunResult", "run_mission", "parse_set", "parse_xy", "EN
            "Interrupted", "signal_exit_code", "RUN_FILES", "RunOutcome"]
 
 ENGINES = RUN_ENGINES
-#: the couplings of our master (:data:`tfcosim.master.COUPLINGS`; read here without importing
-#: the master, which only the fmpy engine needs)
-COUPLINGS = tuple(ALGORITHMS)
 #: scenario name -> parameter set(s) inside the SSP; None = the archive's own bindings
 #: (the scenario table is :mod:`tfcosim.scenarios`; this mapping is kept for callers)
 SCENARIOS = {s.name: (None if not s.parameter_sets else
@@ -114,8 +110,9 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
     engine = get_engine(cfg.engine)
-    if cfg.coupling not in COUPLINGS:
-        raise RunError(f"--coupling {cfg.coupling!r}: choose one of {', '.join(COUPLINGS)}")
+    from .algorithms import ALGORITHMS     # the master's couplings, without the master (fmpy engine only)
+    if cfg.coupling not in ALGORITHMS:
+        raise RunError(f"--coupling {cfg.coupling!r}: choose one of {', '.join(ALGORITHMS)}")
     try:
         scen = scenarios.get(cfg.scenario)
     except ValueError as e:

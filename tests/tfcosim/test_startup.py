@@ -48,7 +48,7 @@ def test_the_import_of_tfcosim_run_loads_no_engine_no_fmi_no_xml():
     assert "tfcosim.run" in mods and "numpy" in mods
     for name in NEVER + ("fmpy", "pythonfmu", "lxml", "tfcosim.master", "tfcosim.fmuload",
                          "tfcosim.engines.fmpy", "tfcosim.engines.reference", "tfcosim.reference",
-                         "components.vehicle", "subprocess"):
+                         "components.vehicle", "subprocess", "tfcosim.algorithms", "tfcosim.exchange"):
         assert not _loaded(mods, name), name
 
 
