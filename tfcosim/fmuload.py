@@ -61,7 +61,8 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
     if str(md.fmiVersion) != "2.0":
         raise MasterError(f"{cd.name}: {path.name} is an FMI {md.fmiVersion} FMU "
                           "(only FMI 2.0 co-simulation FMUs are supported)")
-    check_pythonfmu(cd.name, path, md)
+    if check_pythonfmu(cd.name, path, md):
+        _import_host_pythonfmu()
     warnings += shadowed_packages(cd.name, path)
     for v in md.modelVariables:
         if v.causality in ("input", "output") and v.type not in EXCHANGED_TYPES:
@@ -81,19 +82,20 @@ def fmu_default_step(c: Component) -> Optional[float]:
     return h if h is not None and math.isfinite(h) and h > 0 else None
 
 
-def check_pythonfmu(comp: str, path: Path, md) -> None:
+def check_pythonfmu(comp: str, path: Path, md) -> bool:
     """Refuse a pythonfmu FMU whose wrapper module is missing: the pythonfmu
     0.7 runtime crashes the host process (SIGSEGV in fmi2Instantiate) when
     ``resources/slavemodule.txt`` is missing or empty or names a module that
     is not in ``resources/`` (an import error *inside* the module is reported
-    properly, as a failed fmi2Instantiate)."""
+    properly, as a failed fmi2Instantiate). Returns whether ``path`` is a
+    pythonfmu FMU."""
     import zipfile
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
             marker = "resources/slavemodule.txt"
             if marker not in names and "pythonfmu" not in (md.generationTool or "").lower():
-                return
+                return False
             lines = z.read(marker).decode("utf-8", "replace").split() if marker in names else []
     except (OSError, zipfile.BadZipFile) as e:
         raise MasterError(f"{comp}: cannot read FMU {path.name}: {e}") from None
@@ -103,6 +105,21 @@ def check_pythonfmu(comp: str, path: Path, md) -> None:
     if f"resources/{module}.py" not in names and f"resources/{module}/__init__.py" not in names:
         raise MasterError(f"{comp}: {path.name}: {marker} names module {module!r}, "
                           f"but resources/{module}.py is missing")
+    return True
+
+
+def _import_host_pythonfmu() -> None:
+    """Import this process's installed pythonfmu before a pythonfmu FMU runs
+    its module here: the FMU's ``from pythonfmu import ...`` then gets the
+    installed package (the same version: it is part of the build key), not
+    the copy bundled in the FMU's resources, which would otherwise stay
+    registered as ``pythonfmu`` for the rest of the process (and a later
+    ``tfcosim build`` in it would use that copy). Nothing when it is not
+    installed (the FMUs bring their own)."""
+    try:
+        import pythonfmu  # noqa: F401
+    except ImportError:
+        pass
 
 
 #: the member that marks an FMU built by ``tfcosim build`` (the FMU side of our base class)

@@ -65,12 +65,17 @@ def test_a_reference_run_without_plots_loads_neither_plots_nor_fmi(sources_archi
 
 
 def test_an_fmu_run_without_plots_loads_only_its_engine(ssp_path, tmp_path):
+    """... and the FMUs run on the installed pythonfmu (not the copy each FMU
+    bundles, which would then be this process's ``pythonfmu``)."""
     mods = _modules_after(
+        "import importlib.util\n"
+        "installed = importlib.util.find_spec('pythonfmu').origin\n"
         "from tfcosim.cli import main\n"
         f"rc = main(['run', '--ssp', {str(ssp_path)!r}, '--no-plots', '--quiet', '--stop-time', '2',"
         f" '--out', {str(tmp_path / 'r')!r}])\n"
         "assert rc == 0, rc\n"
-        "import os, sys; sys.stdout.flush()\n")
+        "import pythonfmu\n"
+        "assert pythonfmu.__file__ == installed, (pythonfmu.__file__, installed)\n")
     assert "tfcosim.engines.fmpy" in mods and "tfcosim.master" in mods and "fmpy" in mods
     for name in NEVER + ("tfcosim.engines.reference", "tfcosim.reference"):
         assert not _loaded(mods, name), name
