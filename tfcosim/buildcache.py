@@ -135,7 +135,10 @@ def build_key() -> str:
             stamp.update(f"{p}\0<missing>\n".encode())
     stamp = stamp.hexdigest()
     root = str(Path(__file__).resolve().parent.parent)
-    memo = cache_dir() / "keys" / f"{hashlib.sha256(root.encode()).hexdigest()[:16]}.json"
+    # one record per source tree and interpreter (the console script and ``python -m`` may
+    # name different executables, hence different keys: they must not evict each other)
+    record = hashlib.sha256(root.encode() + b"\0" + header).hexdigest()[:16]
+    memo = cache_dir() / "keys" / f"{record}.json"
     try:
         rec = json.loads(memo.read_text())
         if rec.get("stamp") == stamp and isinstance(rec.get("key"), str):

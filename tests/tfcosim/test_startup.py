@@ -130,6 +130,21 @@ def test_the_build_key_is_the_hash_of_the_sources_and_is_remembered(one_source, 
     assert buildcache.build_key() == key
 
 
+def test_each_interpreter_keeps_its_own_record(one_source, tmp_path, monkeypatch):
+    """The console script and ``python -m`` can name different executables (other keys):
+    alternating between them hashes nothing after the first call of each."""
+    keys = {}
+    for exe in ("/venv/bin/python3", "/venv/bin/python", "/venv/bin/python3"):
+        monkeypatch.setattr(sys, "executable", exe)
+        keys.setdefault(exe, buildcache.build_key())
+        assert buildcache.build_key() == keys[exe]
+    assert len(set(keys.values())) == 2 and len(_memo_files(tmp_path)) == 2
+    monkeypatch.setattr(buildcache, "_key_of", lambda *a: pytest.fail("sources hashed again"))
+    for exe, key in keys.items():
+        monkeypatch.setattr(sys, "executable", exe)
+        assert buildcache.build_key() == key
+
+
 def test_a_changed_source_changes_the_key_even_with_its_old_size_and_time(one_source, tmp_path):
     key = buildcache.build_key()
     st = one_source.stat()
