@@ -110,7 +110,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
     engine = get_engine(cfg.engine)
-    from .algorithms import ALGORITHMS     # the master's couplings, without the master (fmpy engine only)
+    from .algorithms import ALGORITHMS     # the master's couplings (here, not at import: tests/tfcosim/test_startup.py)
     if cfg.coupling not in ALGORITHMS:
         raise RunError(f"--coupling {cfg.coupling!r}: choose one of {', '.join(ALGORITHMS)}")
     try:
