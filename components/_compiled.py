@@ -70,11 +70,23 @@ def source_path(name: str, package_dir: Path = _HERE) -> Path:
     return package_dir.joinpath(*name.split(".")[:-1], name.split(".")[-1] + ".py")
 
 
+_paths: Dict[tuple, Path] = {}          # (source, its stat) -> compiled_path: hashed once per version
+
+
 def compiled_path(name: str, package_dir: Path = _HERE) -> Path:
     """Where the compiled copy of module ``name`` of the package in
-    ``package_dir`` is (or would be)."""
-    src = source_path(name, package_dir).read_bytes()
-    return package_dir / "_compiled" / key(src) / f"{name.rsplit('.', 1)[-1]}{ext_suffix()}"
+    ``package_dir`` is (or would be). The source is read and hashed once per
+    process and version of the file (its size, inode, modification and
+    change times: any write changes the change time), not on every call (an
+    FMU loads its physics at every initialisation)."""
+    src_path = source_path(name, package_dir)
+    st = os.stat(src_path)
+    memo = (str(src_path), st.st_size, st.st_ino, st.st_mtime_ns, st.st_ctime_ns)
+    out = _paths.get(memo)
+    if out is None:
+        src = src_path.read_bytes()
+        out = _paths[memo] = package_dir / "_compiled" / key(src) / f"{name.rsplit('.', 1)[-1]}{ext_suffix()}"
+    return out
 
 
 def load(package: str, name: str) -> ModuleType:
@@ -86,7 +98,7 @@ def load(package: str, name: str) -> ModuleType:
     # the package's first search folder, not its __file__: inside FMUs the bundled package
     # is imported once per process and pointed at the current FMU's copy
     # (fmus/_base.py prefer_bundled_components); the first copy may be deleted by then
-    pkg_dir = Path(sys.modules[package].__path__[0]).resolve()
+    pkg_dir = _resolved(sys.modules[package].__path__[0])
     if os.environ.get(ENV_PURE, "") not in ("", "0"):
         return _source(full, name, pkg_dir)
     try:
@@ -119,6 +131,17 @@ def load(package: str, name: str) -> ModuleType:
             sys.modules[full] = prev
     _loaded[path] = mod
     return mod
+
+
+_dirs: Dict[str, Path] = {}
+
+
+def _resolved(folder: str) -> Path:
+    """``Path(folder).resolve()``, once per folder name and process."""
+    out = _dirs.get(folder)
+    if out is None:
+        out = _dirs[folder] = Path(folder).resolve()
+    return out
 
 
 def _source(full: str, name: str, pkg_dir: Path) -> ModuleType:
