@@ -217,6 +217,18 @@ def test_pack_is_deterministic_and_sorted(tmp_path, fmus):
             {f"resources/{p.name}" for p in SSV_FILES}
 
 
+def test_pack_stores_the_fmus_and_deflates_the_rest(archive, fmus):
+    """An FMU is a deflated zip already: stored as it is (unpacking does not
+    inflate it a second time); the SSD and the parameter sets are deflated."""
+    with zipfile.ZipFile(archive) as zf:
+        kinds = {i.filename: i.compress_type for i in zf.infolist()}
+        assert {n for n, k in kinds.items() if k == zipfile.ZIP_STORED} == \
+            {f"resources/{p.name}" for p in fmus.values()}
+        assert kinds["SystemStructure.ssd"] == zipfile.ZIP_DEFLATED
+        assert all(kinds[n] == zipfile.ZIP_DEFLATED for n in kinds if n.endswith(".ssv"))
+        assert zf.read("resources/AuvDynamics.fmu") == fmus["vehicle"].read_bytes()
+
+
 def test_pack_replaces_atomically(tmp_path, fmus):
     out = tmp_path / "tf.ssp"
     out.write_bytes(b"old")

@@ -67,7 +67,9 @@ def pack_ssp(ssd_path: PathLike, fmu_paths: Mapping[str, PathLike],
                 raise SspError(f"{located(ssd_label, el)}: {local_name(el)} source "
                                f"{el.get('source')!r} is not among the files packed")
 
-    return write_zip(Path(out_path), entries, compresslevel=_COMPRESSLEVEL)
+    # the FMUs are zips already: stored, so unpacking the SSP does not inflate them again
+    return write_zip(Path(out_path), entries, compresslevel=_COMPRESSLEVEL,
+                     stored=lambda name: name.lower().endswith(".fmu"))
 
 
 def source_files(source_dir: PathLike = SOURCE_DIR) -> Tuple[Path, List[Path]]:
