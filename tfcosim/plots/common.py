@@ -8,7 +8,7 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["new_figure", "save", "decimate", "figure_title", "suptitle", "pyplot", "MAX_POINTS", "DPI"]
+__all__ = ["new_figure", "save", "write_png", "decimate", "figure_title", "suptitle", "pyplot", "MAX_POINTS", "DPI"]
 
 #: at most about this many points per line (min/max per bucket): a figure is
 #: about 1000 pixels wide, so every pixel column keeps its extremes
@@ -34,12 +34,32 @@ def pyplot():
 
 
 def save(fig, path: Path, dpi: int = DPI) -> Path:
-    """Write ``fig`` as a PNG, atomically (a temporary file renamed)."""
+    """Write ``fig`` as a PNG at ``dpi``, atomically (a temporary file renamed)."""
     from ..results import atomic_write
     path = Path(path)
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=dpi, pil_kwargs={"compress_level": 1}),
-                 mode="wb")
+    atomic_write(path, lambda f: write_png(fig, f, dpi), mode="wb")
     return path
+
+
+def write_png(fig, f, dpi: int = DPI) -> None:
+    """Draw ``fig`` on its Agg canvas at ``dpi`` and write it to the binary file
+    ``f`` as a PNG: the pixels ``savefig`` would write, zlib level 1, and as
+    RGB when every pixel is opaque (the figures have an opaque background),
+    which encodes in about two thirds of the time of RGBA; the PNG carries
+    the resolution and matplotlib's name and version, as ``savefig``'s does."""
+    import matplotlib
+    from PIL import Image
+    from PIL.PngImagePlugin import PngInfo
+    if fig.dpi != dpi:
+        fig.set_dpi(dpi)
+    canvas = fig.canvas
+    canvas.draw()
+    rgba = np.asarray(canvas.buffer_rgba())
+    pixels = rgba[..., :3] if bool((rgba[..., 3] == 255).all()) else rgba
+    info = PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/")
+    Image.fromarray(np.ascontiguousarray(pixels)).save(f, format="png", compress_level=1, dpi=(dpi, dpi),
+                                                       pnginfo=info)
 
 
 def decimate(n: int, *series) -> np.ndarray:

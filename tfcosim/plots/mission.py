@@ -1,24 +1,30 @@
 """The figures of one run (``tfcosim run``): ``track.png``, ``profile.png``,
 ``timeseries.png``.
 
-Drawing is split in two: :func:`prepare_run` does the numpy work (decimated
+Drawing is split in three: :func:`prepare_run` does the numpy work (decimated
 traces, the seabed grid under the plan view, the settled-phase axis limits)
-and needs no matplotlib; :func:`render_run` draws from that plain,
-picklable job, in this process or in the background worker
-(:mod:`tfcosim.plots.worker`) that imported matplotlib while the mission ran.
+and needs no matplotlib; :func:`new_layout` makes a figure with everything
+that does not depend on the run (panels, axis labels, grid, margins);
+:func:`render_run` draws the job, a plain picklable dict, onto the layouts.
+The background worker (:mod:`tfcosim.plots.worker`) imports matplotlib and
+lays the figures out, drawing each once, while the mission runs, so what is
+left when the mission ends is the data, the ticks and the PNG.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, Mapping
+from typing import Dict, List, Mapping, MutableMapping, Optional, Tuple
 
 import numpy as np
 
 from ..evaluate import HULL_RADIUS_M
-from .common import decimate, new_figure, save, suptitle
+from .common import DPI, decimate, new_figure, save, suptitle
 
-__all__ = ["FEATURE_CASES", "plot_run", "prepare_run", "render_run", "draw_track", "draw_profile",
-           "draw_timeseries", "PLAN_GRID"]
+__all__ = ["FEATURE_CASES", "FIGURES", "plot_run", "prepare_run", "render_run", "draw_figure", "layout_key",
+           "new_layout", "draw_track", "draw_profile", "draw_timeseries", "PLAN_GRID"]
+
+#: a figure and its axes, laid out before the data is drawn (:func:`new_layout`)
+Layout = Tuple[object, List[object]]
 
 #: terrain feature cases of eq (9) as numbered in the paper (extractor.feature_case)
 FEATURE_CASES = {0: "< 3 valid beams", 1: "1 steep uphill", 2: "2 small-scale sag", 3: "3 steep downhill",
@@ -97,23 +103,98 @@ def plot_run(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], se
     return render_run(out_dir, job)
 
 
-def render_run(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
-    """Draw the three figures of a job from :func:`prepare_run`."""
+def render_run(out_dir: Path, job: Mapping[str, object],
+               layouts: Optional[MutableMapping[Tuple, Layout]] = None) -> Dict[str, Path]:
+    """Draw the three figures of a job from :func:`prepare_run`. ``layouts``:
+    figures laid out in advance (:func:`new_layout`), keyed by
+    :func:`layout_key`; one that matches a figure is used (and removed)."""
     out_dir = Path(out_dir)
-    return {"track": draw_track(out_dir / "track.png", job),
-            "profile": draw_profile(out_dir / "profile.png", job),
-            "timeseries": draw_timeseries(out_dir / "timeseries.png", job)}
+    return {name: draw_figure(name, out_dir / f"{name}.png", job, layouts) for name in FIGURES}
 
 
-def draw_track(path: Path, j) -> Path:
+def draw_figure(name: str, path: Path, job: Mapping[str, object],
+                layouts: Optional[MutableMapping[Tuple, Layout]] = None) -> Path:
+    """Draw figure ``name`` of :data:`FIGURES` into ``path``, on a layout from
+    ``layouts`` if one matches the job, else on a new one."""
+    key = layout_key(name, job)
+    layout = (layouts or {}).pop(key, None) or new_layout(key)
+    return _FILL[name](path, job, layout)
+
+
+def layout_key(name: str, job: Mapping[str, object]) -> Tuple:
+    """What a figure laid out before the data is known must match: the figure
+    and, for the track, its layout (plan view or along-track); for the time
+    series, whether the feature-case panel has its labels."""
+    if name == "track":
+        return ("track", bool(job["thin"]))
+    if name == "timeseries":
+        return ("timeseries", "extractor.feature_case" in job["columns"])
+    if name == "profile":
+        return ("profile",)
+    raise ValueError(f"figure {name!r}: choose one of {', '.join(FIGURES)}")
+
+
+def new_layout(key: Tuple) -> Layout:
+    """The figure of ``key`` (:func:`layout_key`) with its axes and everything
+    that does not depend on the run: size, panels, axis labels, grid, margins.
+    Made at the figure's PNG resolution, so drawing it once in advance (the
+    background worker does, while the mission runs) creates the ticks and
+    caches the labels' text layout that the final drawing reuses."""
+    name = key[0]
+    if name == "track" and not key[1]:
+        fig = new_figure(figsize=(8.5, 7.5), dpi=DPI)
+        ax = fig.subplots()
+        ax.set_aspect("equal")
+        ax.set_xlabel("east y (m)")
+        ax.set_ylabel("north x (m)")
+        fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.9)
+        return fig, [ax]
+    if name == "track":
+        fig = new_figure(figsize=(12, 7), dpi=DPI)
+        axs = list(fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]}))
+        axs[0].set_ylabel("elevation −z (m)")
+        axs[1].set_ylabel("cross-track (m)\n(+ left of start→goal)")
+        axs[1].set_xlabel("distance along track (m)")
+        for a in axs:
+            a.grid(alpha=0.3)
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.9, hspace=0.08)
+        return fig, axs
+    if name == "profile":
+        fig = new_figure(figsize=(12, 4.8), dpi=DPI)
+        ax = fig.subplots()
+        ax.set_xlabel("distance along track (m)")
+        ax.set_ylabel("elevation −z (m)")
+        ax.grid(alpha=0.3)
+        fig.subplots_adjust(left=0.07, right=0.98, bottom=0.11, top=0.86)
+        return fig, [ax]
+    if name == "timeseries":
+        fig = new_figure(figsize=(12, 11), dpi=DPI)
+        axs = list(fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": [2, 2, 2, 1.3]}))
+        axs[0].set_ylabel("altitude (m)")
+        axs[1].set_ylabel("altitude error (m)")
+        axs[2].set_ylabel("pitch θ, θ_d, stern plane δs (deg)")
+        if key[1]:
+            axs[3].set_yticks(sorted(FEATURE_CASES))
+            axs[3].set_yticklabels([FEATURE_CASES[k] for k in sorted(FEATURE_CASES)], fontsize=7)
+            axs[3].set_ylim(-0.5, 6.5)
+            axs[3].set_ylabel("terrain feature\ncase (eq 9)")
+        axs[3].set_xlabel("time (s)")
+        for a in axs:
+            a.grid(alpha=0.3)
+        fig.subplots_adjust(left=0.17, right=0.98, bottom=0.05, top=0.93, hspace=0.12)
+        return fig, axs
+    raise ValueError(f"figure layout {key!r}: unknown")
+
+
+def draw_track(path: Path, j, layout: Optional[Layout] = None) -> Path:
     """Hill-shaded plan view, or along-track for a long, thin track."""
+    fig, axs = layout or new_layout(layout_key("track", j))
     summary, x, y, s, c = j["summary"], j["x"], j["y"], j["s"], j["contact"]
     if not j["thin"]:
         import matplotlib
         from matplotlib.cm import ScalarMappable
         from matplotlib.colors import LightSource, Normalize
-        fig = new_figure(figsize=(8.5, 7.5))
-        ax = fig.subplots()
+        ax = axs[0]
         x0, x1, y0, y1 = j["plan"]["extent"]
         D = j["plan"]["depth"]
         if D is not None:
@@ -135,66 +216,46 @@ def draw_track(path: Path, j) -> Path:
             ax.plot(c["y"], c["x"], "X", color="red", mec="k", ms=12, label=f"first contact t={c['t']:g} s")
         ax.set_xlim(y0, y1)
         ax.set_ylim(x0, x1)
-        ax.set_aspect("equal")
-        ax.set_xlabel("east y (m)")
-        ax.set_ylabel("north x (m)")
         ax.legend(fontsize=8, loc="best")
         suptitle(fig, summary, "track over the hill-shaded seabed (plan view, true scale)")
-        fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.9)
     else:
-        fig = new_figure(figsize=(12, 7))
-        axs = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
         axs[0].fill_between(s, j["seabed_elev"], j["seabed_elev_min"] - 10, color="sienna", alpha=0.5,
                             label="seabed under the vehicle")
         axs[0].plot(s, -j["z"], "g-", lw=1.4, label="vehicle")
         if c is not None:
             axs[0].plot(c["s"], c["elev"], "X", color="red", ms=11, label=f"first contact t={c['t']:g} s")
-        axs[0].set_ylabel("elevation −z (m)")
         axs[0].legend(fontsize=8)
         axs[1].plot(s, j["cross"], "k-", lw=1)
-        axs[1].set_ylabel("cross-track (m)\n(+ left of start→goal)")
-        axs[1].set_xlabel("distance along track (m)")
-        for a in axs:
-            a.grid(alpha=0.3)
         suptitle(fig, summary, "track of a long, thin mission: along-track elevation and cross-track offset")
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.9, hspace=0.08)
     return save(fig, path)
 
 
-def draw_profile(path: Path, j) -> Path:
+def draw_profile(path: Path, j, layout: Optional[Layout] = None) -> Path:
     """Vehicle, seabed and depth command along the track."""
+    fig, (ax,) = layout or new_layout(layout_key("profile", j))
     s, h_d, sea = j["s"], j["h_d"], j["seabed_elev"]
-    fig = new_figure(figsize=(12, 4.8))
-    ax = fig.subplots()
     ax.fill_between(s, sea, j["seabed_elev_min"] - 15, color="sienna", alpha=0.5, label="seabed")
     ax.plot(s, sea + h_d, "b--", lw=1, label=f"seabed + h_d ({h_d:g} m)")
     if "extractor.z_d" in j["columns"]:
         ax.plot(s, -j["columns"]["extractor.z_d"], "c-", lw=0.8, label="depth command −z_d")
     ax.plot(s, -j["z"], "g-", lw=1.5, label="vehicle −z")
-    ax.set_xlabel("distance along track (m)")
-    ax.set_ylabel("elevation −z (m)")
     ax.legend(fontsize=8, loc="best")
-    ax.grid(alpha=0.3)
     suptitle(fig, j["summary"], "vertical profile along the track")
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.11, top=0.86)
     return save(fig, path)
 
 
-def draw_timeseries(path: Path, j) -> Path:
+def draw_timeseries(path: Path, j, layout: Optional[Layout] = None) -> Path:
     """Altitude and error (scaled to the settled phase, the descent shaded),
     pitch with its command and the stern plane, the terrain feature case."""
+    fig, axs = layout or new_layout(layout_key("timeseries", j))
     summary, h_d, ti, alt, cols, c = j["summary"], j["h_d"], j["t"], j["alt"], j["columns"], j["contact"]
     t_settle = summary.get("settle_time_s")
-    fig = new_figure(figsize=(12, 11))
-    axs = fig.subplots(4, 1, sharex=True, gridspec_kw={"height_ratios": [2, 2, 2, 1.3]})
     axs[0].plot(ti, alt, "g-", lw=1, label="true altitude")
     if "extractor.h" in cols:
         axs[0].plot(ti, cols["extractor.h"], "k:", lw=0.8, label="measured altitude h")
     axs[0].axhline(h_d, color="b", ls="--", lw=0.8, label=f"h_d = {h_d:g} m")
-    axs[0].set_ylabel("altitude (m)")
     axs[1].plot(ti, alt - h_d, "r-", lw=1, label="true altitude − h_d")
     axs[1].axhline(0, color="k", lw=0.5)
-    axs[1].set_ylabel("altitude error (m)")
     mx, rms = summary.get("max_abs_altitude_error_m"), summary.get("rms_altitude_error_m")
     if mx is not None:
         axs[1].set_title(f"after settling: max |error| {mx:.2f} m, RMS {rms:.2f} m", fontsize=9)
@@ -217,17 +278,13 @@ def draw_timeseries(path: Path, j) -> Path:
         axs[2].plot(ti, np.degrees(cols["controller.theta_d"]), "k:", lw=0.8, label="pitch command θ_d")
     if "controller.delta_s" in cols:
         axs[2].plot(ti, np.degrees(cols["controller.delta_s"]), "m-", lw=0.6, alpha=0.7, label="stern plane δs")
-    axs[2].set_ylabel("pitch θ, θ_d, stern plane δs (deg)")
     axs[2].legend(fontsize=8, loc="lower right", ncol=3)
     if "extractor.feature_case" in cols:
         axs[3].step(ti, cols["extractor.feature_case"], "k-", where="post", lw=0.8)
-        axs[3].set_yticks(sorted(FEATURE_CASES))
-        axs[3].set_yticklabels([FEATURE_CASES[k] for k in sorted(FEATURE_CASES)], fontsize=7)
-        axs[3].set_ylim(-0.5, 6.5)
-        axs[3].set_ylabel("terrain feature\ncase (eq 9)")
-    axs[3].set_xlabel("time (s)")
-    for a in axs:
-        a.grid(alpha=0.3)
     suptitle(fig, summary, "altitude, error, pitch and terrain feature case over time")
-    fig.subplots_adjust(left=0.17, right=0.98, bottom=0.05, top=0.93, hspace=0.12)
     return save(fig, path)
+
+
+#: the figures of a run, in the order they are drawn, and what fills each
+FIGURES = ("track", "profile", "timeseries")
+_FILL = {"track": draw_track, "profile": draw_profile, "timeseries": draw_timeseries}

@@ -2,7 +2,10 @@
 then draws the run's figures: importing matplotlib and drawing the first
 figure (fonts, caches) take about as long as a short simulation, so a run
 that plots starts the worker first (:func:`start_worker`) and hands it the
-prepared job at the end (:meth:`PlotWorker.draw`). The worker draws the
+prepared job at the end (:meth:`PlotWorker.draw`). While the mission runs
+the worker also lays the figures out and draws each once empty
+(:func:`tfcosim.plots.mission.new_layout`: panels, labels, ticks), which
+takes about a fifth off drawing them when the data comes. It draws the
 time series in a forked copy of itself while it draws the other two
 figures, so the figures take about half the time on two processors.
 
@@ -12,7 +15,10 @@ pickles to the worker's stdin; the worker answers each job with
 ignores SIGINT and SIGHUP (the parent handles them and ends the worker), a
 SIGTERM ends it cleanly (a PNG being written is removed, as every PNG is
 written to a temporary file and renamed), and it exits when its stdin
-closes. If the worker cannot start or dies, the parent draws itself.
+closes. The parent ends a worker that has answered every job with SIGKILL
+(it has nothing half written; its interpreter's orderly exit would cost
+the run time), a busy one with SIGTERM. If the worker cannot start or
+dies, the parent draws itself.
 """
 from __future__ import annotations
 
@@ -41,14 +47,18 @@ class PlotWorker:
 
     def __init__(self, proc: subprocess.Popen):
         self.proc = proc
+        #: a job was sent and not answered: the worker may be writing a PNG
+        self.busy = False
 
     def draw(self, out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
         """Draw a :func:`tfcosim.plots.mission.prepare_run` job into
         ``out_dir`` in the worker (in this process if the worker is gone)."""
         try:
+            self.busy = True
             pickle.dump((str(out_dir), dict(job)), self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             self.proc.stdin.flush()
             status, value = pickle.load(self.proc.stdout)
+            self.busy = False
         except (OSError, EOFError, pickle.UnpicklingError):   # the worker died: draw here
             self.close()
             from .mission import render_run
@@ -58,11 +68,18 @@ class PlotWorker:
         return {k: Path(v) for k, v in value.items()}
 
     def close(self) -> None:
-        """End the worker (at once, also in the middle of a figure) and reap it."""
+        """End the worker (at once, also in the middle of a figure) and reap it.
+        An idle worker (every job answered, so no PNG half written) is
+        killed outright: its interpreter's clean exit, with matplotlib
+        loaded, would cost the run a few tenths of a second; a busy one gets
+        SIGTERM, which removes the PNG it is writing."""
         p = self.proc
         if p.poll() is None:
             try:
-                p.terminate()
+                if self.busy:
+                    p.terminate()
+                else:
+                    p.kill()
                 p.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 p.kill()
@@ -94,7 +111,7 @@ def _warm_up() -> None:
 
     import matplotlib.cm  # noqa: F401
     import matplotlib.colors  # noqa: F401
-    from .common import new_figure
+    from .common import new_figure, write_png
     fig = new_figure(figsize=(2, 1.5))
     ax = fig.subplots()
     ax.plot([0, 1], [0, 1], label="θ δs −z")
@@ -103,30 +120,48 @@ def _warm_up() -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.suptitle("warm-up", fontsize=9)
-    fig.savefig(io.BytesIO(), format="png", dpi=30)
+    write_png(fig, io.BytesIO(), 30)
 
 
-def _render_split(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
+#: the layouts the worker makes while the mission runs: the figures of a
+#: plan-view run (the thin track's layout is made when a job needs it)
+PREPARED = (("track", False), ("profile",), ("timeseries", True))
+
+
+def _prepare_layouts() -> Dict[tuple, object]:
+    """The figures of :data:`PREPARED`, each drawn once empty (that creates
+    the axes' ticks and caches the labels' text layout for the final draw)."""
+    from .mission import new_layout
+    layouts = {}
+    for key in PREPARED:
+        layouts[key] = layout = new_layout(key)
+        layout[0].canvas.draw()
+    return layouts
+
+
+def _render_split(out_dir: Path, job: Mapping[str, object], layouts: Dict[tuple, object]) -> Dict[str, Path]:
     """:func:`tfcosim.plots.mission.render_run` on two processors: a forked
     copy of the worker draws ``timeseries.png`` while the worker draws the
-    other two (the worker has no threads, so forking it is safe)."""
-    from .mission import draw_profile, draw_timeseries, draw_track, render_run
+    other two (the worker has no threads, so forking it is safe). A layout
+    from ``layouts`` is used once and removed."""
+    from .mission import draw_figure, render_run
     ts_path = Path(out_dir) / "timeseries.png"
     try:
         pid = os.fork()
     except OSError:
-        return render_run(out_dir, job)
+        return render_run(out_dir, job, layouts)
     if pid == 0:   # the copy: one figure, then leave without running the parent's cleanup
         code = 1
         try:
-            draw_timeseries(ts_path, job)
+            draw_figure("timeseries", ts_path, job, layouts)
             code = 0
         finally:
             os._exit(code)
+    layouts.pop(("timeseries", True), None)    # the copy used it: what is left here is untouched
     done = False
     try:
-        paths = {"track": draw_track(Path(out_dir) / "track.png", job),
-                 "profile": draw_profile(Path(out_dir) / "profile.png", job)}
+        paths = {"track": draw_figure("track", Path(out_dir) / "track.png", job, layouts),
+                 "profile": draw_figure("profile", Path(out_dir) / "profile.png", job, layouts)}
         done = True
     finally:
         if not done:   # ended (SIGTERM) or failed: end the copy too; its temporary PNG is removed
@@ -136,7 +171,7 @@ def _render_split(out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
                 pass
         _, status = os.waitpid(pid, 0)
     if status != 0:   # draw it here to report the copy's error
-        draw_timeseries(ts_path, job)
+        draw_figure("timeseries", ts_path, job)
     paths["timeseries"] = ts_path
     return paths
 
@@ -148,13 +183,14 @@ def serve() -> None:
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
     _warm_up()
+    layouts = _prepare_layouts()
     while True:
         try:
             out_dir, job = pickle.load(inp)
         except EOFError:
             return
         try:
-            paths = _render_split(Path(out_dir), job)
+            paths = _render_split(Path(out_dir), job, layouts)
             reply = ("ok", {k: str(v) for k, v in paths.items()})
         except Exception as e:  # noqa: BLE001 - reported to the parent, which records it
             reply = ("error", f"{type(e).__name__}: {e}")
