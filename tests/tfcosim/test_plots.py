@@ -1,13 +1,21 @@
 """Run plots (tfcosim/plots/): titles say what is shown, decimation keeps the
-extremes, both track layouts are written, axes are scaled to the settled phase."""
+extremes, both track layouts are written, axes are scaled to the settled phase;
+the background worker draws the same pixels, a figure laid out and drawn once
+before the data comes gives the very PNG of one drawn in one go, the PNG writer
+gives savefig's pixels, the worker stops laying out when a job waits, and an
+idle worker is killed while a busy one is asked to end."""
 from __future__ import annotations
+
+import io
+import os
+import signal
 
 import numpy as np
 import pytest
 
 from components.seabed import load_seabed
 from tfcosim import plots
-from tfcosim.plots import mission
+from tfcosim.plots import common, mission, worker
 
 
 SUMMARY = {"scenario": "profile2d", "terrain": "/data/survey.nc", "speed_mps": 1.5, "h_d_m": 10.0,
@@ -123,3 +131,109 @@ def test_a_failed_figure_is_reported_and_a_dead_worker_is_replaced_by_this_proce
         w.close()
     assert all(p.stat().st_size > 10_000 for p in paths.values())
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.parametrize("thin", [False, True])
+def test_a_layout_drawn_in_advance_gives_the_pixels_of_a_fresh_one_and_is_used_once(tmp_path, thin, monkeypatch):
+    t, data, seabed = _mission(thin)
+    job = plots.prepare_run(t, data, seabed, 10.0, SUMMARY)
+    fresh, ahead = tmp_path / "fresh", tmp_path / "ahead"
+    fresh.mkdir()
+    ahead.mkdir()
+    mission.render_run(fresh, job)
+    layouts = worker._prepare_layouts()
+    assert sorted(layouts) == sorted(worker.PREPARED)
+    made = {k: id(v[0]) for k, v in layouts.items()}
+    figures = {}
+    real = mission.save
+
+    def spy(fig, path):
+        figures[path.name] = id(fig)
+        return real(fig, path)
+
+    monkeypatch.setattr(mission, "save", spy)
+    mission.render_run(ahead, job, layouts)
+    for name in mission.FIGURES:
+        assert np.array_equal(_pixels(ahead / f"{name}.png"), _pixels(fresh / f"{name}.png")), name
+    # the prepared figures that match the job were drawn on (and taken out); a thin
+    # track has no prepared layout, so the plan view's is left over
+    used = {k for k in worker.PREPARED if mission.layout_key(k[0], job) == k}
+    assert used == ({("profile",), ("timeseries", True)} if thin else set(worker.PREPARED))
+    assert sorted(layouts) == sorted(set(worker.PREPARED) - used)
+    for key in used:
+        assert figures[f"{key[0]}.png"] == made[key]
+
+
+def test_layout_key_names_the_figure_and_what_its_layout_depends_on():
+    t, data, seabed = _mission(thin=True)
+    job = plots.prepare_run(t, data, seabed, 10.0, SUMMARY)
+    assert mission.layout_key("track", job) == ("track", True)
+    assert mission.layout_key("timeseries", job) == ("timeseries", True)
+    no_case = {**job, "columns": {k: v for k, v in job["columns"].items() if k != "extractor.feature_case"}}
+    assert mission.layout_key("timeseries", no_case) == ("timeseries", False)
+    with pytest.raises(ValueError, match="figure 'map'"):
+        mission.layout_key("map", job)
+
+
+def test_laying_out_stops_when_a_job_is_waiting():
+    calls = []
+
+    def stop_after(n):
+        def stop():
+            calls.append(1)
+            return len(calls) > n
+        return stop
+
+    assert worker._prepare_layouts(stop=lambda: True) == {}
+    calls.clear()
+    assert list(worker._prepare_layouts(stop=stop_after(1))) == [worker.PREPARED[0]]
+    r, w = os.pipe()
+    with os.fdopen(r, "rb") as rf, os.fdopen(w, "wb") as wf:
+        assert not worker._readable(rf)
+        wf.write(b"x")
+        wf.flush()
+        assert worker._readable(rf)
+
+
+def _figure(transparent: bool):
+    fig = common.new_figure(figsize=(3, 2), dpi=common.DPI)
+    ax = fig.subplots()
+    ax.plot([0, 1, 2], [0, 1, 0.5], "r-", label="θ")
+    ax.legend()
+    if transparent:
+        fig.patch.set_alpha(0.0)
+        ax.patch.set_alpha(0.0)
+    return fig
+
+
+@pytest.mark.parametrize("transparent", [False, True])
+def test_the_png_has_savefig_pixels_rgb_when_opaque(transparent):
+    from PIL import Image
+    ref, got = io.BytesIO(), io.BytesIO()
+    _figure(transparent).savefig(ref, format="png", dpi=common.DPI)
+    common.write_png(_figure(transparent), got, common.DPI)
+    a, b = Image.open(io.BytesIO(ref.getvalue())), Image.open(io.BytesIO(got.getvalue()))
+    assert a.mode == "RGBA" and b.mode == ("RGBA" if transparent else "RGB")
+    assert b.size == a.size == (3 * common.DPI, 2 * common.DPI)
+    assert np.array_equal(np.asarray(a.convert("RGBA")), np.asarray(b.convert("RGBA")))
+    assert b.info["Software"] == a.info["Software"] and b.info["dpi"] == pytest.approx(a.info["dpi"])
+
+
+def test_a_figure_made_at_another_resolution_is_written_at_the_one_asked_for():
+    from PIL import Image
+    fig = common.new_figure(figsize=(3, 2))   # matplotlib's default resolution
+    fig.subplots().plot([0, 1], [1, 0])
+    f = io.BytesIO()
+    common.write_png(fig, f, 50)
+    assert Image.open(io.BytesIO(f.getvalue())).size == (150, 100)
+
+
+def test_an_idle_worker_is_killed_and_a_busy_one_asked_to_end():
+    idle = plots.start_worker()
+    idle.close()
+    assert idle.proc.returncode == -signal.SIGKILL
+    busy = plots.start_worker()
+    busy.busy = True     # as while a job is out: SIGTERM, which removes a PNG being written
+    busy.close()
+    # its SIGTERM handler exits with 0; before the interpreter has installed it, SIGTERM's default
+    assert busy.proc.returncode in (0, -signal.SIGTERM)

@@ -5,12 +5,15 @@ that plots starts the worker first (:func:`start_worker`) and hands it the
 prepared job at the end (:meth:`PlotWorker.draw`). While the mission runs
 the worker also lays the figures out and draws each once empty
 (:func:`tfcosim.plots.mission.new_layout`: panels, labels, ticks), which
-takes about a fifth off drawing them when the data comes. It draws the
+takes about a fifth off drawing them when the data comes. A layout costs
+more processor time than it saves, so the worker lays out only while a
+processor is to spare (:data:`SPARE_SHARE`) and no job is waiting yet (a
+short mission). It draws the
 time series in a forked copy of itself while it draws the other two
 figures, so the figures take about half the time on two processors.
 
-Protocol: the parent writes its ``sys.path`` and then ``(out_dir, job)``
-pickles to the worker's stdin; the worker answers each job with
+Protocol: the parent passes its ``sys.path`` (JSON, the one argument) and
+writes ``(out_dir, job)`` pickles to the worker's stdin; the worker answers each job with
 ``("ok", {name: path})`` or ``("error", message)`` on its stdout. The worker
 ignores SIGINT and SIGHUP (the parent handles them and ends the worker), a
 SIGTERM ends it cleanly (a PNG being written is removed, as every PNG is
@@ -22,22 +25,25 @@ dies, the parent draws itself.
 """
 from __future__ import annotations
 
+import json
 import os
 import pickle
+import select
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Dict, Mapping, Optional
 
 __all__ = ["PlotWorker", "start_worker", "serve"]
 
-_BOOT = ("import signal, sys, pickle\n"
+_BOOT = ("import json, signal, sys\n"
          "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
          "signal.signal(signal.SIGHUP, signal.SIG_IGN)\n"
          "def _stop(*a):\n    raise SystemExit(0)\n"
          "signal.signal(signal.SIGTERM, _stop)\n"
-         "sys.path[:0] = pickle.load(sys.stdin.buffer)\n"
+         "sys.path[:0] = json.loads(sys.argv[1])\n"
          "from tfcosim.plots.worker import serve\n"
          "serve()\n")
 
@@ -95,10 +101,8 @@ def start_worker() -> Optional[PlotWorker]:
     """Start a worker (it begins importing matplotlib at once); ``None`` if it
     cannot be started (the run then draws in its own process)."""
     try:
-        proc = subprocess.Popen([sys.executable, "-c", _BOOT], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                stderr=subprocess.DEVNULL, close_fds=True)
-        pickle.dump(list(sys.path), proc.stdin)
-        proc.stdin.flush()
+        proc = subprocess.Popen([sys.executable, "-c", _BOOT, json.dumps(list(sys.path))], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, close_fds=True)
     except OSError:
         return None
     return PlotWorker(proc)
@@ -123,20 +127,36 @@ def _warm_up() -> None:
     write_png(fig, io.BytesIO(), 30)
 
 
-#: the layouts the worker makes while the mission runs: the figures of a
-#: plan-view run (the thin track's layout is made when a job needs it)
-PREPARED = (("track", False), ("profile",), ("timeseries", True))
+#: the share of a processor the worker must have had while it imported
+#: matplotlib for it to lay the figures out in advance: a layout costs more
+#: processor time than it later saves, which pays only where a processor is
+#: idle while the mission runs, not on a machine that is already saturated
+SPARE_SHARE = 0.8
+#: the layouts the worker makes while the mission runs, in this order: the
+#: figures of a plan-view run (the thin track's layout is made when a job needs it)
+PREPARED = (("timeseries", True), ("track", False), ("profile",))
 
 
-def _prepare_layouts() -> Dict[tuple, object]:
+def _prepare_layouts(stop=lambda: False) -> Dict[tuple, object]:
     """The figures of :data:`PREPARED`, each drawn once empty (that creates
-    the axes' ticks and caches the labels' text layout for the final draw)."""
+    the axes' ticks and caches the labels' text layout for the final draw),
+    until ``stop()`` says a job is waiting."""
     from .mission import new_layout
     layouts = {}
     for key in PREPARED:
+        if stop():
+            break
         layouts[key] = layout = new_layout(key)
         layout[0].canvas.draw()
     return layouts
+
+
+def _readable(f) -> bool:
+    """Whether the unbuffered file ``f`` has data waiting (does not block)."""
+    try:
+        return bool(select.select([f], [], [], 0)[0])
+    except (OSError, ValueError):
+        return False
 
 
 def _render_split(out_dir: Path, job: Mapping[str, object], layouts: Dict[tuple, object]) -> Dict[str, Path]:
@@ -181,9 +201,11 @@ def serve() -> None:
     out = os.fdopen(os.dup(1), "wb")   # the protocol's channel; stray prints go to stderr
     os.dup2(2, 1)
     sys.stdout = sys.stderr
-    inp = sys.stdin.buffer
+    inp = sys.stdin.buffer    # nothing read from it yet: a waiting job shows on its descriptor
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     _warm_up()
-    layouts = _prepare_layouts()
+    share = (time.process_time() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
+    layouts = _prepare_layouts(stop=lambda: _readable(inp)) if share >= SPARE_SHARE else {}
     while True:
         try:
             out_dir, job = pickle.load(inp)
