@@ -13,7 +13,14 @@ timed from outside, interleaved round robin so load changes hit all alike:
                    ``--version`` included) and ``tfcosim.run`` imported
 ``python``         ``python -c pass`` (the interpreter's own start-up)
 
-Import time = median(import-run) - median(python). Every bare run prints
+Import time = median(import-run) - median(python). The plots' cost is also
+given pair by pair (``plots_ratio_paired``: the median over the rounds of
+ours-plots / ours in the same round, so a load change between rounds does not
+move it) and in processor time (``plots_cpu_ratio``: user + system seconds of
+each process and of the processes it waited for, the plot worker included),
+with the load average before and after (``load_avg``): on a machine whose
+processors are busy the plots cost what they cost in processor time, as the
+background worker then overlaps nothing. Every bare run prints
 its final vehicle state and every ``ours`` run leaves results.csv; both are
 checked against the reference loop at T (:mod:`benchmarks.checks`), so a
 process that did nothing cannot look fast.
@@ -21,6 +28,7 @@ process that did nothing cannot look fast.
 from __future__ import annotations
 
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -30,8 +38,8 @@ from typing import Callable, Dict, List, Optional
 
 from .checks import plausibility, verify
 
-__all__ = ["PROCESS_STOP", "TINY_PROCESS_STOP", "commands", "run_processes", "BARE_LIBCOSIM", "BARE_ECOS",
-           "STARTUP_RUN"]
+__all__ = ["PROCESS_STOP", "TINY_PROCESS_STOP", "commands", "run_processes", "paired_ratio", "BARE_LIBCOSIM",
+           "BARE_ECOS", "STARTUP_RUN"]
 
 #: s simulated by each whole-process run (issue target: ours >= 3x faster than the bare runs)
 PROCESS_STOP = 120.0
@@ -114,8 +122,10 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
     :func:`commands`)."""
     work.mkdir(parents=True, exist_ok=True)
     cmds = cmds if cmds is not None else commands(ssp_path, stop, work)
-    rows: Dict[str, Dict] = {k: {"command": " ".join(v[:3]) + (" ..." if len(v) > 3 else ""), "wall_s": []}
-                             for k, v in cmds.items()}
+    rows: Dict[str, Dict] = {k: {"command": " ".join(v[:3]) + (" ..." if len(v) > 3 else ""), "wall_s": [],
+                                 "cpu_s": []} for k, v in cmds.items()}
+    by_round: Dict[str, Dict[int, float]] = {k: {} for k in cmds}
+    load0 = os.getloadavg()
     for key, engine in (("libcosim-bare", "libcosim"), ("ecos-bare", "ecos")):
         why = available(engine)
         if why:
@@ -129,9 +139,12 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
         for key in live:
             if rows[key].get("failed"):
                 continue
+            ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             proc = subprocess.run(cmds[key], capture_output=True, text=True, timeout=timeout, env=env)
             wall = time.perf_counter() - t0
+            ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
             if proc.returncode != 0:
                 rows[key]["failed"] = f"exit {proc.returncode}: {(proc.stderr.strip().splitlines() or [''])[-1]}"
                 log(f"bench: process {key}: {rows[key]['failed']}")
@@ -140,6 +153,7 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
                 rows[key]["warmup_s"] = wall
                 continue
             rows[key]["wall_s"].append(wall)
+            rows[key]["cpu_s"].append(cpu)
             try:
                 got = _final_of(key, proc, work)
             except (ValueError, OSError, KeyError, IndexError) as e:
@@ -151,12 +165,16 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
                 if not ok:
                     rows[key]["verification"] = why
                     log(f"bench: process {key}: IMPLAUSIBLE trajectory: {why}")
+            if rows[key].get("verified", True):
+                by_round[key][rnd] = wall
             log(f"bench: process {key}: {wall:.3f} s")
     for key, r in rows.items():
         w = r["wall_s"]
         if w and r.get("verified", True) and not r.get("failed"):
             r["median_s"], r["min_s"] = statistics.median(w), min(w)
+            r["median_cpu_s"] = statistics.median(r["cpu_s"])
     med = {k: r.get("median_s") for k, r in rows.items()}
+    cpu = {k: r.get("median_cpu_s") for k, r in rows.items()}
 
     def ratio(a, b):
         return med[a] / med[b] if (med.get(a) and med.get(b)) else None
@@ -164,6 +182,17 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
            "libcosim_bare_over_ours": ratio("libcosim-bare", "ours"),
            "ecos_bare_over_ours": ratio("ecos-bare", "ours"),
            "plots_ratio": ratio("ours-plots", "ours"),
+           "plots_ratio_paired": paired_ratio(by_round.get("ours-plots", {}), by_round.get("ours", {})),
+           "plots_cpu_ratio": (cpu["ours-plots"] / cpu["ours"]) if (cpu.get("ours-plots") and cpu.get("ours"))
+           else None,
+           "load_avg": {"before": list(load0), "after": list(os.getloadavg())},
            "import_time_s": (med["import-run"] - med["python"]) if (med.get("import-run") and med.get("python"))
            else None}
     return out
+
+
+def paired_ratio(a: Dict[int, float], b: Dict[int, float]) -> Optional[float]:
+    """The median over the rounds both ran of ``a[round] / b[round]`` (None
+    without a common round)."""
+    common = sorted(set(a) & set(b))
+    return statistics.median(a[r] / b[r] for r in common) if common else None

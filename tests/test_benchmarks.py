@@ -12,7 +12,7 @@ import sys
 import pytest
 
 from benchmarks.mission import ENGINE_KEYS, Trial
-from benchmarks.process import run_processes
+from benchmarks.process import paired_ratio, run_processes
 from benchmarks.report import format_report
 from benchmarks.run import SECTIONS, TARGETS, _plausibility, _verify, add_arguments, main
 
@@ -126,6 +126,16 @@ def test_a_whole_process_with_a_wrong_trajectory_gets_no_time(tmp_path):
     assert rows["libcosim-bare"]["verified"] and rows["libcosim-bare"]["median_s"] > 0
     assert rows["ecos-bare"]["verified"] is False and "vehicle.x" in rows["ecos-bare"]["verification"]
     assert "median_s" not in rows["ecos-bare"] and res["ecos_bare_over_ours"] is None
+    assert rows["libcosim-bare"]["median_cpu_s"] > 0 and res["plots_ratio_paired"] is None
+    assert set(res["load_avg"]) == {"before", "after"}
+
+
+def test_the_paired_ratio_is_taken_round_by_round():
+    """A slow round slows both commands of the round: the paired ratio stays
+    2 where the ratio of the medians (3.6 / 1.1) would not."""
+    a, b = {0: 2.0, 1: 2.2, 2: 20.0, 3: 5.0}, {0: 1.0, 1: 1.1, 2: 10.0}
+    assert paired_ratio(a, b) == pytest.approx(2.0)
+    assert paired_ratio(a, {}) is None
 
 
 def test_component_micro_benchmark_replays_the_schedule():
