@@ -53,7 +53,7 @@ if __package__:   # source tree: fmus._base
     from ._vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                         _ZERO, dataclass_from, input_var, output_var, outputs_from, parameter_var,
                         parameters_from, variable_table)
-    from ._share import GET, SET, offer, runs
+    from ._share import GET, SET, STEP_DECLINED, STEP_DONE, STEP_DONE_LOGGED, offer, runs
     from ._access import (FmuError, INITIALIZATION as _INITIALIZATION, INSTANTIATED as _INSTANTIATED,
                           STEPPING as _STEPPING, TERMINATED as _TERMINATED, install_accessors)
 else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physics package
@@ -61,7 +61,7 @@ else:             # inside the FMU as tfcosim_fmu_base, beside the bundled physi
     from tfcosim_fmu_vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                                   _ZERO, dataclass_from, input_var, output_var, outputs_from,
                                   parameter_var, parameters_from, variable_table)
-    from tfcosim_fmu_share import GET, SET, offer, runs
+    from tfcosim_fmu_share import GET, SET, STEP_DECLINED, STEP_DONE, STEP_DONE_LOGGED, offer, runs
     from tfcosim_fmu_access import (FmuError, INITIALIZATION as _INITIALIZATION, INSTANTIATED as _INSTANTIATED,
                                     STEPPING as _STEPPING, TERMINATED as _TERMINATED, install_accessors)
 
@@ -210,22 +210,44 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self.modelName = cls.MODEL_IDENTIFIER
         self.description = cls.DESCRIPTION
         #: every variable value, indexed by value reference (table order)
-        self._v = [_ZERO[v.type] if v.start is None else v.start for v in cls.VARIABLES]
+        self._v = []
         for v in cls.VARIABLES:
             self.register_variable(_PYFMU_VAR[v.type](
                 v.name, start=v.start, causality=_PYFMU_CAUSALITY[v.causality],
                 variability=_PYFMU_VARIABILITY[v.variability], description=v.description,
                 initial=None if v.initial is None else Fmi2Initial[v.initial]), nested=False)
+        #: the values shared with the FMU's C launcher (None: all get/set in Python), and
+        #: whether the launcher may answer now (Step Mode; mirrors ``_sh.header.active``)
+        self._active = False
+        self._instantiated_state()
+        self._sh = offer(self.resources, cls.MODEL_IDENTIFIER, cls._SHARE_FLAGS, cls._REAL_SLOTS,
+                         cls._REAL_INPUT_SLOTS)
+        if self._sh is not None:
+            self._sh.share_step(self._shared_step)
+            self._sh.share_reset(self._shared_reset)
+            self._out_packers = self._sh.packers(cls._REAL_OUTPUT_RUNS)
+            self._in_packers = self._sh.packers(self._sh.input_runs)
+
+    def _instantiated_state(self) -> None:
+        """The state right after instantiation: start values, no component
+        (set by ``__init__`` and by the launcher's fmi2Reset, :meth:`_shared_reset`)."""
+        self._v[:] = [_ZERO[v.type] if v.start is None else v.start for v in type(self).VARIABLES]
         self._component = None
         self._phase = _INSTANTIATED
         self._time = 0.0
         self._init_dirty = True
         self._warned: set = set()
-        #: the values shared with the FMU's C launcher (None: all get/set in Python), and
-        #: whether the launcher may answer now (Step Mode; mirrors ``_sh.header.active``)
-        self._active = False
-        self._sh = offer(self.resources, cls.MODEL_IDENTIFIER, cls._SHARE_FLAGS, cls._REAL_SLOTS,
-                         cls._REAL_INPUT_SLOTS)
+        #: why the launcher's last step call was declined (do_step then refuses with it)
+        self._declined: Optional[str] = None
+
+    def _shared_reset(self) -> int:
+        """fmi2Reset as the launcher calls it (``fmus/_share.py``): this slave back
+        in the state pythonfmu's fmi2Reset gives by creating a new one (what
+        ``__init__`` leaves), without registering the variables again; the values
+        stay shared (inactive until Step Mode). Returns 1."""
+        self._deactivate()
+        self._instantiated_state()
+        return 1
 
     # -- to implement ---------------------------------------------------------------
     @abc.abstractmethod
@@ -296,7 +318,7 @@ class TableSlave(Fmi2Slave, abc.ABC):
         for vr, conv in self._CONVERTED_OUTPUTS:
             v[vr] = conv(v[vr])
         if self._sh is not None:
-            self._sh.push(v, self._REAL_OUTPUT_RUNS)
+            self._sh.push_packed(v, self._out_packers)
 
     # -- the values shared with the launcher: valid for C only in Step Mode ------------
     def _activate(self) -> None:
@@ -354,7 +376,42 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._init_dirty = False
         self._set_phase(_STEPPING)
 
+    def _shared_step(self, current_time: float, step_size: float) -> int:
+        """fmi2DoStep as the launcher calls it in Step Mode (``fmus/_share.py``):
+        the step of :meth:`do_step` without logging. ``STEP_DONE`` (or
+        ``STEP_DONE_LOGGED`` when messages are queued), else ``STEP_DECLINED``
+        with nothing changed: the launcher then calls :meth:`do_step` through
+        pythonfmu, which refuses the step with its message (a component error
+        is not repeated: its message is kept in ``_declined``)."""
+        if not 0.0 < step_size < _INF:
+            return STEP_DECLINED
+        v, values = self._v, self._sh.values
+        for S, off, a, b in self._in_packers:          # Shared.pull, inlined (once per step)
+            v[a:b] = S.unpack_from(values, off)
+        inputs = v[:self._N_IN]
+        if self._SUM_ALL_INPUTS:
+            total = sum(inputs)
+            if total - total != 0.0:
+                return STEP_DECLINED
+        elif self._check_inputs():
+            return STEP_DECLINED
+        try:
+            out = self._step(self._component, current_time, step_size, *inputs)
+        except Exception as exc:  # noqa: BLE001 - refused by do_step, with this message
+            self._declined = f"step at t={current_time!r} failed: {exc}"
+            return STEP_DECLINED
+        v[self._N_IN:self._N_OUT_END] = out            # _store_outputs, inlined
+        for vr, conv in self._CONVERTED_OUTPUTS:
+            v[vr] = conv(v[vr])
+        for S, off, a, b in self._out_packers:
+            S.pack_into(values, off, *v[a:b])
+        self._time = current_time + step_size
+        return STEP_DONE_LOGGED if self.log_queue else STEP_DONE
+
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._declined is not None:          # the launcher's step call failed just now
+            msg, self._declined = self._declined, None
+            return self._refuse_step(msg)
         if self._phase != _STEPPING:
             return self._refuse_step("fmi2DoStep called outside step mode "
                                      "(before fmi2ExitInitializationMode or after fmi2Terminate)")
