@@ -16,9 +16,11 @@ interactively).
     settle time is marked), pitch θ with its command θ_d and the stern
     plane δs, and the terrain feature case with its legend.
 * :mod:`.study` — the paper studies' figures (``tfcosim study``).
-* :mod:`.worker` — a background process that imports matplotlib while the
-  mission runs and draws the run's figures at its end.
-* :mod:`.common` — figure, title, decimation, atomic PNG write.
+* :mod:`.worker` — a background process that imports matplotlib (and, with
+  a processor to spare, lays the figures out) while the mission runs and
+  draws the run's figures at its end.
+* :mod:`.common` — figure, title, decimation, atomic PNG write (RGB when
+  every pixel is opaque).
 
 Line plots are decimated to about :data:`MAX_POINTS` points per series
 (min/max of each bucket kept, so peaks survive); every file is written

@@ -8,9 +8,9 @@ the worker also lays the figures out and draws each once empty
 takes about a fifth off drawing them when the data comes. A layout costs
 more processor time than it saves, so the worker lays out only while a
 processor is to spare (:data:`SPARE_SHARE`) and no job is waiting yet (a
-short mission). It draws the
-time series in a forked copy of itself while it draws the other two
-figures, so the figures take about half the time on two processors.
+short mission). It draws the time series in a forked copy of itself while
+it draws the other two figures, so the figures take about half the time on
+two processors.
 
 Protocol: the parent passes its ``sys.path`` (JSON, the one argument) and
 writes ``(out_dir, job)`` pickles to the worker's stdin; the worker answers each job with
@@ -152,7 +152,8 @@ def _prepare_layouts(stop=lambda: False) -> Dict[tuple, object]:
 
 
 def _readable(f) -> bool:
-    """Whether the unbuffered file ``f`` has data waiting (does not block)."""
+    """Whether ``f``'s descriptor has data waiting (does not block; what ``f``
+    has already read into its buffer does not count)."""
     try:
         return bool(select.select([f], [], [], 0)[0])
     except (OSError, ValueError):
