@@ -195,6 +195,18 @@ def test_laying_out_stops_when_a_job_is_waiting():
         assert worker._readable(rf)
 
 
+def test_idle_processors_from_two_readings_of_the_processor_times():
+    assert worker._idle_processors((100, 1000), (150, 1200), 2) == pytest.approx(0.5)   # a quarter idle
+    assert worker._idle_processors((100, 1000), (300, 1200), 4) == pytest.approx(4.0)
+    assert worker._idle_processors(None, (300, 1200), 2) == 0.0                          # no /proc/stat
+    assert worker._idle_processors((100, 1000), (100, 1000), 2) == 0.0                   # no time passed
+    now = worker._cpu_times()
+    if now is not None:                                                                  # Linux
+        assert 0 <= now[0] <= now[1]
+        later = worker._cpu_times()
+        assert later[1] >= now[1] and 0.0 <= worker._idle_processors(now, later, os.cpu_count()) <= os.cpu_count()
+
+
 def _figure(transparent: bool):
     fig = common.new_figure(figsize=(3, 2), dpi=common.DPI)
     ax = fig.subplots()

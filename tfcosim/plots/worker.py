@@ -7,7 +7,7 @@ the worker also lays the figures out and draws each once empty
 (:func:`tfcosim.plots.mission.new_layout`: panels, labels, ticks), which
 takes about a fifth off drawing them when the data comes. A layout costs
 more processor time than it saves, so the worker lays out only while a
-processor is to spare (:data:`SPARE_SHARE`) and no job is waiting yet (a
+processor is idle (:data:`SPARE_PROCESSORS`) and no job is waiting yet (a
 short mission). It draws the time series in a forked copy of itself while
 it draws the other two figures, so the figures take about half the time on
 two processors.
@@ -32,7 +32,6 @@ import select
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Dict, Mapping, Optional
 
@@ -127,11 +126,13 @@ def _warm_up() -> None:
     write_png(fig, io.BytesIO(), 30)
 
 
-#: the share of a processor the worker must have had while it imported
-#: matplotlib for it to lay the figures out in advance: a layout costs more
-#: processor time than it later saves, which pays only where a processor is
-#: idle while the mission runs, not on a machine that is already saturated
-SPARE_SHARE = 0.8
+#: processors the machine must have had idle, on average, while the worker
+#: imported matplotlib, for it to lay the figures out in advance: a layout
+#: costs more processor time than it later saves, which pays only where a
+#: processor is idle while the mission runs; where the mission and the
+#: worker already fill the machine (two processors: the mission's master and
+#: its results writer, and the worker), laying out would slow the mission
+SPARE_PROCESSORS = 0.75
 #: the layouts the worker makes while the mission runs, in this order: the
 #: figures of a plan-view run (the thin track's layout is made when a job needs it)
 PREPARED = (("timeseries", True), ("track", False), ("profile",))
@@ -149,6 +150,26 @@ def _prepare_layouts(stop=lambda: False) -> Dict[tuple, object]:
         layouts[key] = layout = new_layout(key)
         layout[0].canvas.draw()
     return layouts
+
+
+def _cpu_times() -> Optional[tuple]:
+    """(idle, total) time of all the machine's processors so far, in clock
+    ticks (``/proc/stat``: idle and I/O wait; total without the guest
+    times, which user time includes), or None where there is no /proc/stat."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    return (v[3] + v[4], sum(v)) if len(v) >= 5 else None
+
+
+def _idle_processors(before: Optional[tuple], after: Optional[tuple], ncpu: int) -> float:
+    """How many of ``ncpu`` processors were idle on average between two
+    :func:`_cpu_times` readings (0 when either is missing or no time passed)."""
+    if before is None or after is None or after[1] <= before[1]:
+        return 0.0
+    return ncpu * (after[0] - before[0]) / (after[1] - before[1])
 
 
 def _readable(f) -> bool:
@@ -203,10 +224,10 @@ def serve() -> None:
     os.dup2(2, 1)
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer    # nothing read from it yet: a waiting job shows on its descriptor
-    wall0, cpu0 = time.perf_counter(), time.process_time()
+    before = _cpu_times()
     _warm_up()
-    share = (time.process_time() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
-    layouts = _prepare_layouts(stop=lambda: _readable(inp)) if share >= SPARE_SHARE else {}
+    spare = _idle_processors(before, _cpu_times(), os.cpu_count() or 1)
+    layouts = _prepare_layouts(stop=lambda: _readable(inp)) if spare >= SPARE_PROCESSORS else {}
     while True:
         try:
             out_dir, job = pickle.load(inp)
