@@ -61,6 +61,27 @@ def _mission(thin: bool, n=3001):
     return t, data, seabed
 
 
+def test_every_time_series_keeps_its_own_extremes():
+    """A pitch spike or a stern-plane saturation between the samples kept for
+    the altitude and the depth is still drawn: each line is decimated on its
+    own values (with the time or track position of the samples it keeps)."""
+    n = 30_001
+    t, data, seabed = _mission(False, n)
+    rng = np.random.default_rng(7)
+    data["vehicle.theta"] = 0.01 * rng.normal(size=n)
+    data["vehicle.theta"][12_345] = 0.4                       # a spike: not an extreme of alt or z
+    data["controller.delta_s"] = 0.1 * np.sin(t)
+    data["controller.delta_s"][20_001] = -0.35                # a saturation
+    job = plots.prepare_run(t, data, seabed, 10.0, SUMMARY)
+    assert len(job["t"]) < n / 4                              # decimated ...
+    assert job["theta"].max() == 0.4 and job["t_theta"][np.argmax(job["theta"])] == t[12_345]
+    ds, tds = job["columns"]["controller.delta_s"], job["t_columns"]["controller.delta_s"]
+    assert ds.min() == -0.35 and tds[np.argmin(ds)] == t[20_001]
+    assert ds.max() == data["controller.delta_s"].max()
+    for c, v in job["columns"].items():                       # ... each line with its own positions
+        assert len(v) == len(job["t_columns"][c]) == len(job["s_columns"][c]) < n / 4
+
+
 @pytest.mark.parametrize("thin", [True, False])
 def test_plot_run_writes_three_titled_figures(tmp_path, thin, monkeypatch):
     t, data, seabed = _mission(thin)

@@ -57,9 +57,18 @@ def prepare_run(time: np.ndarray, data: Mapping[str, np.ndarray], seabed, h_d: f
         "t": time[idx], "x": x[idx], "y": y[idx], "z": z[idx], "alt": alt[idx], "s": s_along[idx],
         "seabed_elev": seabed_elev[idx], "seabed_elev_min": float(seabed_elev.min()),
         "start": (float(x[0]), float(y[0])), "end": (float(x[-1]), float(y[-1])), "goal": goal,
-        "contact": contact, "theta": np.asarray(data["vehicle.theta"], float)[idx],
-        "columns": {c: np.asarray(data[c], float)[idx] for c in _OPTIONAL if c in data},
+        "contact": contact,
     }
+    # the time-series lines, each decimated on its own values: the extremes of every line
+    # stay (pitch, its command, the stern plane), not only those of the altitude and depth
+    own = {"vehicle.theta": np.asarray(data["vehicle.theta"], float)}
+    own.update({c: np.asarray(data[c], float) for c in _OPTIONAL if c in data})
+    keep = {c: decimate(n, v) for c, v in own.items()}
+    th = keep.pop("vehicle.theta")
+    job["theta"], job["t_theta"] = own["vehicle.theta"][th], time[th]
+    job["columns"] = {c: own[c][i] for c, i in keep.items()}
+    job["t_columns"] = {c: time[i] for c, i in keep.items()}
+    job["s_columns"] = {c: s_along[i] for c, i in keep.items()}
     ext_x, ext_y = float(np.ptp(x)), float(np.ptp(y))
     job["thin"] = thin = min(ext_x, ext_y) < 0.25 * max(ext_x, ext_y, 1.0)
     if thin:   # cross-track offset from the straight start -> end (or goal) line
@@ -237,7 +246,8 @@ def draw_profile(path: Path, j, layout: Optional[Layout] = None) -> Path:
     ax.fill_between(s, sea, j["seabed_elev_min"] - 15, color="sienna", alpha=0.5, label="seabed")
     ax.plot(s, sea + h_d, "b--", lw=1, label=f"seabed + h_d ({h_d:g} m)")
     if "extractor.z_d" in j["columns"]:
-        ax.plot(s, -j["columns"]["extractor.z_d"], "c-", lw=0.8, label="depth command −z_d")
+        ax.plot(j["s_columns"]["extractor.z_d"], -j["columns"]["extractor.z_d"], "c-", lw=0.8,
+                label="depth command −z_d")
     ax.plot(s, -j["z"], "g-", lw=1.5, label="vehicle −z")
     ax.legend(fontsize=8, loc="best")
     suptitle(fig, j["summary"], "vertical profile along the track")
@@ -251,8 +261,9 @@ def draw_timeseries(path: Path, j, layout: Optional[Layout] = None) -> Path:
     summary, h_d, ti, alt, cols, c = j["summary"], j["h_d"], j["t"], j["alt"], j["columns"], j["contact"]
     t_settle = summary.get("settle_time_s")
     axs[0].plot(ti, alt, "g-", lw=1, label="true altitude")
+    tc = j["t_columns"]
     if "extractor.h" in cols:
-        axs[0].plot(ti, cols["extractor.h"], "k:", lw=0.8, label="measured altitude h")
+        axs[0].plot(tc["extractor.h"], cols["extractor.h"], "k:", lw=0.8, label="measured altitude h")
     axs[0].axhline(h_d, color="b", ls="--", lw=0.8, label=f"h_d = {h_d:g} m")
     axs[1].plot(ti, alt - h_d, "r-", lw=1, label="true altitude − h_d")
     axs[1].axhline(0, color="k", lw=0.5)
@@ -273,14 +284,16 @@ def draw_timeseries(path: Path, j, layout: Optional[Layout] = None) -> Path:
         axs[0].axhline(HULL_RADIUS_M, color="black", ls=":", lw=1, label=f"hull radius {HULL_RADIUS_M:g} m (contact)")
     axs[0].legend(fontsize=8, loc="lower right")
     axs[1].legend(fontsize=8, loc="lower right")
-    axs[2].plot(ti, np.degrees(j["theta"]), "g-", lw=1, label="pitch θ")
+    axs[2].plot(j["t_theta"], np.degrees(j["theta"]), "g-", lw=1, label="pitch θ")
     if "controller.theta_d" in cols:
-        axs[2].plot(ti, np.degrees(cols["controller.theta_d"]), "k:", lw=0.8, label="pitch command θ_d")
+        axs[2].plot(tc["controller.theta_d"], np.degrees(cols["controller.theta_d"]), "k:", lw=0.8,
+                    label="pitch command θ_d")
     if "controller.delta_s" in cols:
-        axs[2].plot(ti, np.degrees(cols["controller.delta_s"]), "m-", lw=0.6, alpha=0.7, label="stern plane δs")
+        axs[2].plot(tc["controller.delta_s"], np.degrees(cols["controller.delta_s"]), "m-", lw=0.6, alpha=0.7,
+                    label="stern plane δs")
     axs[2].legend(fontsize=8, loc="lower right", ncol=3)
     if "extractor.feature_case" in cols:
-        axs[3].step(ti, cols["extractor.feature_case"], "k-", where="post", lw=0.8)
+        axs[3].step(tc["extractor.feature_case"], cols["extractor.feature_case"], "k-", where="post", lw=0.8)
     suptitle(fig, summary, "altitude, error, pitch and terrain feature case over time")
     return save(fig, path)
 
