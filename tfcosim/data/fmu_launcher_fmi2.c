@@ -104,7 +104,7 @@ static struct {
     void (*Err_Clear)(void);
 } py;
 
-static int shared_reset(struct instance *w, void *reset);
+static int call_slave(struct instance *w, void *fn, const char *label, int with_time, double t, double h);
 
 static int python_api(void)
 {
@@ -194,7 +194,7 @@ fmi2Status fmi2Reset(fmi2Component c)
     struct instance *w = c;
     const struct tfcosim_shared *s = w ? w->shared : NULL;
     if (s && w->can_step && s->reset) {
-        int code = shared_reset(w, s->reset);
+        int code = call_slave(w, s->reset, "fmi2Reset", 0, 0.0, 0.0);   /* 1, 0 or -1 */
         if (code == 1) {
             w->fast_valid = 0;
             return fmi2OK;
@@ -268,12 +268,19 @@ static void report_exception(struct instance *w, const char *fn)
         if (objs[i]) py.DecRef(objs[i]);
 }
 
-/* the slave's step function (see the top of this file): STEP_* or -1 after an exception */
-static int shared_step(struct instance *w, void *step, double t, double h)
+/* fn(t, h) (`with_time`) or fn() of the slave, under the GIL: its int result, or -1 after an
+ * exception (reported to the host as a fatal message of `label`) */
+static int call_slave(struct instance *w, void *fn, const char *label, int with_time, double t, double h)
 {
     int gil = py.GILState_Ensure();
-    void *a = py.Float_FromDouble(t), *b = py.Float_FromDouble(h);
-    void *r = (a && b) ? py.Object_CallFunctionObjArgs(step, a, b, NULL) : NULL;
+    void *a = NULL, *b = NULL, *r = NULL;
+    if (with_time) {
+        a = py.Float_FromDouble(t);
+        b = py.Float_FromDouble(h);
+        if (a && b) r = py.Object_CallFunctionObjArgs(fn, a, b, NULL);
+    } else {
+        r = py.Object_CallFunctionObjArgs(fn, NULL);
+    }
     if (a) py.DecRef(a);
     if (b) py.DecRef(b);
     long code = -1;
@@ -283,26 +290,7 @@ static int shared_step(struct instance *w, void *step, double t, double h)
         if (code == -1 && py.Err_Occurred()) r = NULL;
     }
     if (!r) {
-        report_exception(w, "fmi2DoStep");
-        code = -1;
-    }
-    py.GILState_Release(gil);
-    return (int)code;
-}
-
-/* the slave's reset function: 1, 0, or -1 after an exception */
-static int shared_reset(struct instance *w, void *reset)
-{
-    int gil = py.GILState_Ensure();
-    void *r = py.Object_CallFunctionObjArgs(reset, NULL);
-    long code = -1;
-    if (r) {
-        code = py.Long_AsLong(r);
-        py.DecRef(r);
-        if (code == -1 && py.Err_Occurred()) r = NULL;
-    }
-    if (!r) {
-        report_exception(w, "fmi2Reset");
+        report_exception(w, label);
         code = -1;
     }
     py.GILState_Release(gil);
@@ -314,7 +302,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     struct instance *w = c;
     const struct tfcosim_shared *s = w ? w->shared : NULL;
     if (s && s->active && w->can_step && s->step) {
-        int code = shared_step(w, s->step, t, h);
+        int code = call_slave(w, s->step, "fmi2DoStep", 1, t, h);   /* STEP_* or -1 */
         if (code == STEP_DONE || code == STEP_DONE_LOGGED) {
             if (code == STEP_DONE_LOGGED) real.fmi2GetReal(w->inner, NULL, 0, NULL);   /* drains the log queue */
             w->fast_valid = 1;

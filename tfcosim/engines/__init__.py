@@ -27,7 +27,8 @@ its names is first used.
 """
 from __future__ import annotations
 
-import importlib
+from ..lazy import lazy_attributes
+
 
 #: public name -> the submodule defining it. Imported on first use (PEP 562),
 #: so ``tfcosim run`` loads only the engine it runs, not the adapters of the
@@ -53,14 +54,4 @@ __all__ = ["Engine", "EngineError", "engine_available", "get_engine", "ENGINES",
            "LIBCOSIM_RULE", "ECOS_RULE", "COMPARED", "max_differences", "compare_engines"]
 
 
-def __getattr__(name: str):
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_attributes(__name__, _WHERE, globals(), __all__)

@@ -32,7 +32,8 @@ the schemas.
 """
 from __future__ import annotations
 
-import importlib
+from ..lazy import lazy_attributes
+
 
 from .model import (DEFAULT_PARAMETER_SET, FMU_MIME, OSP_ANNOTATION_TYPE, OSP_NS, OSP_SYSTEM_STRUCTURE_NS,
                     PARAMETER_MAPPING_MIME, PARAMETER_SET_MIME, SOURCE_DIR, SOURCE_SSD, SSB_NS, SSC_NS,
@@ -62,14 +63,4 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_attributes(__name__, _LAZY, globals(), _LAZY)
