@@ -39,6 +39,12 @@ def _format_extra(res: Dict) -> List[str]:
                  f"{_f(p.get('ecos_bare_over_ours'), '{:.2f}')}, with plots / without "
                  f"{_f(p.get('plots_ratio'), '{:.2f}')}; import of tfcosim run "
                  f"{_f(p.get('import_time_s'))} s")
+        if p.get("plots_ratio_paired") is not None or p.get("plots_cpu_ratio") is not None:
+            load = p.get("load_avg") or {}
+            L.append(f"  with plots / without, pair by pair {_f(p.get('plots_ratio_paired'), '{:.2f}')}, "
+                     f"in processor time {_f(p.get('plots_cpu_ratio'), '{:.2f}')}; load average before "
+                     f"{_f((load.get('before') or [None])[0], '{:.2f}')}, after "
+                     f"{_f((load.get('after') or [None])[0], '{:.2f}')}")
     return L
 
 
