@@ -226,7 +226,6 @@ class TableSlave(Fmi2Slave, abc.ABC):
             self._sh.share_step(self._shared_step)
             self._sh.share_reset(self._shared_reset)
             self._out_packers = self._sh.packers(cls._REAL_OUTPUT_RUNS)
-            self._in_packers = self._sh.packers(self._sh.input_runs)
 
     def _instantiated_state(self) -> None:
         """The state right after instantiation: start values, no component
@@ -376,47 +375,12 @@ class TableSlave(Fmi2Slave, abc.ABC):
         self._init_dirty = False
         self._set_phase(_STEPPING)
 
-    def _shared_step(self, current_time: float, step_size: float) -> int:
-        """fmi2DoStep as the launcher calls it in Step Mode (``fmus/_share.py``):
-        the step of :meth:`do_step` without logging. ``STEP_DONE`` (or
-        ``STEP_DONE_LOGGED`` when messages are queued), else ``STEP_DECLINED``
-        with nothing changed: the launcher then calls :meth:`do_step` through
-        pythonfmu, which refuses the step with its message (a component error
-        is not repeated: its message is kept in ``_declined``)."""
-        if not 0.0 < step_size < _INF:
-            return STEP_DECLINED
-        v, values = self._v, self._sh.values
-        for S, off, a, b in self._in_packers:          # Shared.pull, inlined (once per step)
-            v[a:b] = S.unpack_from(values, off)
-        inputs = v[:self._N_IN]
-        if self._SUM_ALL_INPUTS:
-            total = sum(inputs)
-            if total - total != 0.0:
-                return STEP_DECLINED
-        elif self._check_inputs():
-            return STEP_DECLINED
-        try:
-            out = self._step(self._component, current_time, step_size, *inputs)
-        except Exception as exc:  # noqa: BLE001 - refused by do_step, with this message
-            self._declined = f"step at t={current_time!r} failed: {exc}"
-            return STEP_DECLINED
-        v[self._N_IN:self._N_OUT_END] = out            # _store_outputs, inlined
-        for vr, conv in self._CONVERTED_OUTPUTS:
-            v[vr] = conv(v[vr])
-        for S, off, a, b in self._out_packers:
-            S.pack_into(values, off, *v[a:b])
-        self._time = current_time + step_size
-        return STEP_DONE_LOGGED if self.log_queue else STEP_DONE
-
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._declined is not None:          # the launcher's step call failed just now
-            msg, self._declined = self._declined, None
-            return self._refuse_step(msg)
-        if self._phase != _STEPPING:
-            return self._refuse_step("fmi2DoStep called outside step mode "
-                                     "(before fmi2ExitInitializationMode or after fmi2Terminate)")
+    def _advance(self, current_time: float, step_size: float) -> Optional[str]:
+        """The step of fmi2DoStep in Step Mode (for :meth:`do_step` and the
+        launcher's :meth:`_shared_step`): None when it was taken, else why not
+        (the instance keeps its state from before the step)."""
         if not 0.0 < step_size < _INF:          # also NaN
-            return self._refuse_step(f"communication step size {step_size!r} must be finite and > 0")
+            return f"communication step size {step_size!r} must be finite and > 0"
         if self._active:
             self._sh.pull(self._v)              # the inputs the launcher set
         # one C-level sum instead of a test per input: the sum is finite when every
@@ -427,13 +391,35 @@ class TableSlave(Fmi2Slave, abc.ABC):
         if total - total != 0.0 or not self._SUM_ALL_INPUTS:
             problem = self._check_inputs()
             if problem:
-                return self._refuse_step(problem)
+                return problem
         try:
             self._store_outputs(self._step(self._component, current_time, step_size, *inputs))
         except Exception as exc:  # noqa: BLE001 - any component error refuses the step
-            return self._refuse_step(f"step at t={current_time!r} failed: {exc}")
+            return f"step at t={current_time!r} failed: {exc}"
         self._time = current_time + step_size
-        return True
+        return None
+
+    def _shared_step(self, current_time: float, step_size: float) -> int:
+        """fmi2DoStep as the launcher calls it in Step Mode (``fmus/_share.py``):
+        :meth:`_advance` without logging. ``STEP_DONE`` (or ``STEP_DONE_LOGGED``
+        when messages are queued), else ``STEP_DECLINED`` with nothing changed:
+        the launcher then calls :meth:`do_step` through pythonfmu, which refuses
+        the step with the reason kept in ``_declined`` (the step is not tried twice)."""
+        problem = self._advance(current_time, step_size)
+        if problem is not None:
+            self._declined = problem
+            return STEP_DECLINED
+        return STEP_DONE_LOGGED if self.log_queue else STEP_DONE
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._declined is not None:          # the launcher's step call was declined just now
+            msg, self._declined = self._declined, None
+            return self._refuse_step(msg)
+        if self._phase != _STEPPING:
+            return self._refuse_step("fmi2DoStep called outside step mode "
+                                     "(before fmi2ExitInitializationMode or after fmi2Terminate)")
+        problem = self._advance(current_time, step_size)
+        return True if problem is None else self._refuse_step(problem)
 
     def terminate(self):
         self._set_phase(_TERMINATED)

@@ -26,7 +26,6 @@ it). Without a compiler, with String values exchanged, or with
 from __future__ import annotations
 
 import ctypes
-import functools
 import hashlib
 import os
 import subprocess
@@ -118,7 +117,6 @@ def _compile(dest: Path) -> None:
             os.unlink(tmp)
 
 
-@functools.lru_cache(maxsize=None)
 def _load(path: str) -> ctypes.CDLL:
     lib = ctypes.CDLL(path)
     lib.tk_version.restype = ctypes.c_int
@@ -129,29 +127,29 @@ def _load(path: str) -> ctypes.CDLL:
     return lib
 
 
-_LIBRARY: Optional[ctypes.CDLL] = None
+#: the loaded library; False once compiling or loading it failed in this process
+_LIBRARY: "ctypes.CDLL | bool | None" = None
 
 
 def library() -> Optional[ctypes.CDLL]:
     """The compiled loop (compiled on first use, then kept for the process), or
-    None (see :func:`unavailable`; a failed compilation also gives None: the
-    Python loop then runs)."""
+    None (see :func:`unavailable`; a failed compilation also gives None, and is
+    not tried again in this process: the Python loop then runs)."""
     global _LIBRARY
     if os.environ.get(ENV_PYTHON_TICKS, "") == "1":
         return None
-    if _LIBRARY is not None:
-        return _LIBRARY
-    if unavailable() is not None:
-        return None
-    from .buildcache import cache_dir
-    path = cache_dir() / "tickloop" / _digest() / "tick_kernel.so"
-    try:
-        if not path.is_file():
-            _compile(path)
-        _LIBRARY = _load(str(path))
-    except (OSError, RuntimeError):
-        return None
-    return _LIBRARY
+    if _LIBRARY is None:
+        _LIBRARY = False
+        if unavailable() is None:
+            from .buildcache import cache_dir
+            path = cache_dir() / "tickloop" / _digest() / "tick_kernel.so"
+            try:
+                if not path.is_file():
+                    _compile(path)
+                _LIBRARY = _load(str(path))
+            except (OSError, RuntimeError):
+                pass
+    return _LIBRARY or None
 
 
 def _address(obj) -> int:

@@ -137,3 +137,16 @@ def test_runs_with_kept_instances_reuse_the_prepared_calls_and_give_the_same_row
     fresh = Master(_system(mock_fmus, 0.06)).run(3.0)
     _same(second, fresh)
     np.testing.assert_array_equal(first.data["probe.seen"], fresh.data["probe.seen"][:len(first.time)])
+
+
+def test_a_failed_compilation_gives_the_python_loop_and_is_not_tried_again(monkeypatch, tmp_path):
+    monkeypatch.setenv("TFCOSIM_CACHE", str(tmp_path))         # no compiled copy there
+    monkeypatch.setattr(tickloop, "_LIBRARY", None)
+    tries = []
+
+    def broken(dest):
+        tries.append(dest)
+        raise RuntimeError("compiling the C tick loop failed (test)")
+    monkeypatch.setattr(tickloop, "_compile", broken)
+    assert tickloop.library() is None and tickloop.library() is None
+    assert len(tries) == 1
