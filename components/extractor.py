@@ -68,7 +68,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from . import _compiled
+from . import _compiled, bottom_search
 from ._params import ParameterError, check_finite, check_positive, check_range, param
 from .robust import GRAZING
 from .track_gate import OutlierGate, StuckBeamCheck
@@ -161,6 +161,11 @@ class ExtractorParams:
                               "give a command (lost-lock behaviour instead)", "docs/conventions.md D18")
     fit_extrapolate: float = param(10.0, "m", "estimator: a fit whose points all lie more than this behind "
                                    "the vehicle does not give a command", "docs/conventions.md D18")
+    search_descent_rate: float = param(0.0, "m/s", "bottom search: descent rate while no beam has seen the "
+                                       "seabed since the start (bounded by components/bottom_search.py S1); 0 = off",
+                                       "project choice: dive rates of survey AUVs; mission 0.5")
+    search_range_max: float = param(100.0, "m", "bottom search: the sounders' range_max (the run copies it)",
+                                    "same as the sounders' range_max")
     stuck_pings: int = param(6, "1",
                              "with the outlier gate on, a beam whose range repeats exactly for this many "
                              "pings while the vehicle's depth or pitch or another beam's range changes is "
@@ -211,6 +216,10 @@ class ExtractorParams:
                 raise ParameterError(n, getattr(self, n), "must be >= 0")
         if self.fit_margin >= self.h_d:
             raise ParameterError("fit_margin", self.fit_margin, "must be < h_d")
+        for n in ("search_descent_rate", "search_range_max"):
+            check_finite(n, getattr(self, n))
+            if getattr(self, n) < 0:
+                raise ParameterError(n, getattr(self, n), "must be >= 0")
         if self.stuck_pings == 1:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be 0 (off) or >= 2")
         if not self.alpha1_deg < self.alpha2_deg < self.alpha3_deg:
@@ -344,10 +353,14 @@ class TerrainExtractor:
         self._memory = _compiled.load(__package__, "track_memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
+        self._search = bottom_search.BottomSearch(p.search_descent_rate, p.search_range_max, p.h_d,
+                                                  p.preview_curvature_gain)
         self.reset()
 
     def reset(self) -> None:
         self._last_z_d = None
+        self._locked = False                # bottom lock at least once since the start
+        self._blind = 0                     # consecutive pings without any return before that
         self._s = 0.0                       # dead-reckoned along-track position (m)
         self._t = 0.0                       # time since the first ping (s)
         self._est.reset()
@@ -355,6 +368,7 @@ class TerrainExtractor:
         self._memory.reset()
         self._gate.reset()
         self._stuck.reset()
+        self._search.reset()
 
     @property
     def rejected_outliers(self) -> int:
@@ -401,6 +415,7 @@ class TerrainExtractor:
         if p.mode == MODE_ALTIMETER:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
+        self._blind = 0 if idx else self._blind + 1     # pings in a row without any return
         if p.method == METHOD_ESTIMATOR:
             return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
         return self._update_paper(d, idx, z, theta, u, dt)
@@ -436,6 +451,7 @@ class TerrainExtractor:
                 h_e = z - z_d
                 z_d_rate = -u * math.cos(theta) * self._tan_climb
         self._last_z_d = z_d
+        self._locked = True
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z + h, k, 0.0)
 
@@ -483,14 +499,22 @@ class TerrainExtractor:
         delta_h = z_sb - p.h_d - z_d
         h_e = z - z_d
         self._last_z_d = z_d
+        self._locked = True
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z_sb, -fit.a1, -2.0 * fit.a2)
 
     def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
         """No altitude: hold the last command (the current depth if there is
         none), moving it up by lost_climb_rate times the time since the
-        previous ping ``dt``."""
+        previous ping ``dt``. Before the first lock, with no return on any
+        beam for SEARCH_CONFIRM_PINGS pings, search for the bottom instead
+        (:mod:`components.bottom_search`)."""
         p = self.params
+        cmd = (self._search.command(z, u, dt) if not self._locked and dt > 0.0
+               and self._blind >= bottom_search.SEARCH_CONFIRM_PINGS else None)
+        if cmd is not None:
+            self._last_z_d = cmd[0]
+            return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, cmd[0], False, cmd[1], 0.0, 0.0, 0.0)
         last = z if self._last_z_d is None else self._last_z_d
         z_d = min(last, z) - p.lost_climb_rate * dt
         self._last_z_d = z_d

@@ -29,6 +29,7 @@ from .missionsink import EVAL_COLUMNS, ResultSink, fmu_resource_dirs, mission_mo
 from .outdir import (RUN_FILES, Interrupted, check_out, clear_old_results, interrupt_reason, remove_if_empty,
                      signal_exit_code, signals)
 from .results import make_out_dir, new_run_dir, write_json
+from .verdict import flown_warnings, judge
 from .runconfig import (BASE_STEP, RunConfig, RunError, RunResult, SetupError, is_file_spec, overrides,
                         parse_set, parse_xy, rate_to_step, stop_time)
 
@@ -167,7 +168,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                 ov[k] = v
                 params[k] = v
         stop = stop_time(cfg, params, desc.stop_time)
-        h_d = scenarios.h_d_of(params, scen)
+        h_d, floor, warnings = _preflight(cfg, params, ov, seabed)
         goal = scenarios.goal_of(params, scen)
 
         bar = None
@@ -222,7 +223,12 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                       f"kept flying: {summ['contact_events']} contact(s), min clearance "
                       f"{summ['min_clearance_m']:.2f} m")
             status = "collided"
+        status, reason = judge(status, reason, time_, data, summ, h_d, floor)
         outcome.status, outcome.reason = status, reason
+        summ["warnings"] = warnings + flown_warnings(time_, data, summ, h_d, floor)
+        summ["min_clearance_floor_m"] = floor
+        summ["min_clearance_fraction"] = (summ["min_clearance_m"] / h_d
+                                          if summ.get("min_clearance_m") is not None else None)
         summ.update({
             "status": status, "reason": reason, "t_end_s": outcome.t_end,
             "wall_time_s": wall, "engine": cfg.engine, "coupling": cfg.coupling,
@@ -297,6 +303,27 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream.closed:
             stream_sink.stream.discard()
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _preflight(cfg: RunConfig, params, ov, seabed):
+    """The checks before the flight (:mod:`tfcosim.preflight`): h_d, the
+    clearance floor, the start, the sounders' range (bad input); the range
+    handed to the extractor's bottom search; the warnings of the planned
+    track, each passed to ``cfg.on_warning``. Returns (h_d, floor, warnings)."""
+    from . import preflight
+    h_d = preflight.desired_altitude(params, cfg.sets, cfg.altitude is not None)
+    floor = preflight.clearance_floor(cfg.min_clearance, h_d)
+    preflight.check_start(params, cfg.sets, seabed)
+    preflight.check_sounder_range(params, h_d)
+    rng = params.get(("sounders", "range_max"))
+    key = ("extractor", "search_range_max")
+    if rng is not None and key not in cfg.sets and _float_or_none(params.get(key, 100.0)) != _float_or_none(rng):
+        ov[key] = params[key] = float(rng)      # the bottom search bounds its rate by the sounders' range
+    warnings = preflight.planned_warnings(params, seabed, h_d)
+    for w in warnings:
+        if cfg.on_warning is not None:
+            cfg.on_warning(w)
+    return h_d, floor, warnings
 
 
 class _Deferred:

@@ -74,6 +74,13 @@ class RunConfig:
     overwrite: bool = False
     #: result columns kept in memory for the caller (None: all); results.csv always has all
     keep_columns: Optional[Sequence[str]] = None
+    #: desired altitude h_d (m): the extractor's and the evaluation's; None: the SSP's (10 m)
+    altitude: Optional[object] = None
+    #: clearance floor (m): a run whose true clearance fell below it, without a
+    #: contact, is "unsafe"; None: h_d / 2
+    min_clearance: Optional[object] = None
+    #: called with each warning found before the flight (one line), e.g. to print it
+    on_warning: Optional[object] = None
     #: called with the simulated time (s) after every checked chunk of rows (every engine:
     #: every 5 s of simulated time): progress displays, and tests that act at a simulated time
     on_progress: Optional[object] = None
@@ -116,6 +123,13 @@ def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
                 raise RunError(f"--{name.split('_')[0]} {val!r}: must lie in (0, 180) degrees")
             ov[("sounders", name)] = val
             ov[("extractor", name)] = val
+    if cfg.altitude is not None:
+        from .preflight import number
+        h = number(cfg.altitude, f"--altitude {cfg.altitude}")
+        given = cfg.sets.get(("extractor", "h_d"))
+        if given is not None and _as_float(given) != h:
+            raise RunError(f"--altitude {cfg.altitude} and --set extractor.h_d={given}: choose one")
+        ov[("extractor", "h_d")] = h
     if cfg.terrain is not None:
         t = str(cfg.terrain).strip()
         if not t:
@@ -126,6 +140,13 @@ def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
         ov[("sounders", "terrain")] = t
     ov.update(cfg.sets)
     return ov
+
+
+def _as_float(v):
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return None
 
 
 def stop_time(cfg: RunConfig, params: Mapping[Tuple[str, str], object], desc_stop: Optional[float]) -> float:

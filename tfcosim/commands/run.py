@@ -1,6 +1,8 @@
 """``tfcosim run``: one mission (default: the paper's Table 3 mission) through
-:func:`tfcosim.run.run_mission`; prints the summary line, exit 0 ok, 3 a
-failed or collided run, 128 + the signal when interrupted."""
+:func:`tfcosim.run.run_mission`; prints the summary line and the warnings
+(on stderr), exit 0 ok, 3 a failed or collided run, 4 an unsafe one (true
+clearance below ``--min-clearance``, no contact), 128 + the signal when
+interrupted."""
 from __future__ import annotations
 
 import sys
@@ -8,6 +10,7 @@ from pathlib import Path
 
 
 EXIT_RUN_FAILED = 3
+EXIT_UNSAFE = 4
 
 
 def add_arguments(r) -> None:
@@ -28,6 +31,12 @@ def add_arguments(r) -> None:
                                                   "default: the scenario's, or 90 %% along a grid's diagonal")
     r.add_argument("--parameter-set", action="append",
                    help="extra SSV parameter set from the SSP (name) or a file; repeatable")
+    r.add_argument("--altitude", metavar="M",
+                   help="desired altitude h_d above the seabed (m; the extractor's and the evaluation's; "
+                        "at least the hull radius 0.55 m; default 10)")
+    r.add_argument("--min-clearance", metavar="M",
+                   help="clearance floor (m, 0 .. h_d; default h_d / 2): a run whose true clearance fell "
+                        "below it without a contact ends 'unsafe', exit 4")
     r.add_argument("--speed", type=float, metavar="M/S", help="surge speed u0 = u_ref (m/s; default 2)")
     r.add_argument("--alpha1", type=float, metavar="DEG",
                    help="forward beam angle (deg), sounders and extractor")
@@ -56,6 +65,12 @@ def main(args) -> int:
     from ..run import RunConfig, parse_set, run_mission, signal_exit_code
     if args.keep_flying and args.stop_on_contact:
         raise ValueError("--keep-flying and --stop-on-contact: choose one")
+    planned = []
+
+    def warn(w):          # a warning found before the flight: at once, on stderr
+        planned.append(w)
+        print(f"tfcosim run: warning: {w}", file=sys.stderr, flush=True)
+
     cfg = RunConfig(ssp=Path(args.ssp) if args.ssp else None, scenario=args.scenario,
                     parameter_sets=list(args.parameter_set or []),
                     speed=args.speed, alpha1=args.alpha1, alpha3=args.alpha3,
@@ -64,7 +79,8 @@ def main(args) -> int:
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
                     progress=not args.quiet, plots=not args.no_plots, terrain=args.terrain,
                     start=args.start, goal=args.goal, overwrite=args.overwrite,
-                    keep_columns=())
+                    keep_columns=(), altitude=args.altitude, min_clearance=args.min_clearance,
+                    on_warning=warn)
     res = run_mission(cfg, Path(args.out) if args.out else None)
     s = res.summary
     if args.quiet:
@@ -76,9 +92,14 @@ def main(args) -> int:
               f" | max|err| {f(s['max_abs_altitude_error_m'])} m, rms {f(s['rms_altitude_error_m'])} m,"
               f" min clearance {f(s['min_clearance_m'])} m, collided {s['collided']},"
               f" goal {s['reached_goal']}, {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.2f} s")
+    for w in s.get("warnings", [])[len(planned):]:      # the flown ones (the planned ones came first)
+        print(f"tfcosim run: warning: {w}", file=sys.stderr)
     if res.outcome.status == "interrupted" or s.get("interrupted_after_run"):
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
         return signal_exit_code(res.outcome.signum)
+    if res.outcome.status == "unsafe":
+        print(f"tfcosim run: unsafe: {res.outcome.reason}; results in {res.out_dir}", file=sys.stderr)
+        return EXIT_UNSAFE
     if res.outcome.status != "ok":
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
         return EXIT_RUN_FAILED
