@@ -5,7 +5,8 @@ ONE parametrised test, :func:`test_bad_input`, runs every case of
 
 * ``cli``: ``python -m tfcosim run ...`` in a subprocess exits with the
   documented status (2 = bad input detected before anything ran, 3 = the run
-  failed and wrote partial results), prints exactly one line on stderr that
+  failed and wrote partial results, 4 = unsafe), prints exactly one line on stderr
+  (after the one-line warnings found before the flight, if any) that
   names the thing and the value (no traceback), and leaves nothing behind:
   no folder in the private ``TMPDIR`` of the run (SSP and fmpy extraction
   folders), no output folder for status 2, complete ``results.csv`` and
@@ -105,6 +106,19 @@ class Files:
             from components.seabed import save_esri_ascii
             ax = np.linspace(-420.0, -370.0, 11)
             save_esri_ascii(p, ax, ax, np.full((11, 11), 70.0))
+        return p
+
+    def wall_grid(self) -> Path:
+        """A 200 m ESRI grid around the Table 3 start: 70 m deep, then a
+        40 m wall across the track 21 m ahead, too steep and too close to
+        climb: the hull touches it after about 9 s."""
+        p = self.path("wall.asc")
+        if not p.exists():
+            import numpy as np
+            from components.seabed import save_esri_ascii
+            ax = np.linspace(-450.0, -250.0, 21)
+            gx, gy = np.meshgrid(ax, ax, indexing="ij")
+            save_esri_ascii(p, ax, ax, np.where(gx + gy < -770.0, 70.0, 30.0))
         return p
 
     def asc(self, name, header, rows) -> Path:
@@ -270,7 +284,39 @@ CASES = [
          _cli("--set", "sounders.range_min=100"),
          ("sounders:", "parameter range_max=100.0 is invalid: must be > range_min = 100.0"), 2),
     Case("desired_altitude_zero", "cli", "`--set extractor.h_d=0`", _cli("--set", "extractor.h_d=0"),
-         ("extractor:", "parameter h_d=0.0 is invalid: must be > 0"), 2),
+         ("--set extractor.h_d=0", "must be at least the hull radius 0.55 m"), 2),
+    Case("desired_altitude_below_hull", "cli", "`--set extractor.h_d=0.3` (inside the hull)",
+         _cli("--set", "extractor.h_d=0.3"), ("--set extractor.h_d=0.3", "at least the hull radius 0.55 m"), 2),
+    Case("desired_altitude_not_a_number", "cli", "`--set extractor.h_d=ten`",
+         _cli("--set", "extractor.h_d=ten"), ("--set extractor.h_d=ten", "not a number"), 2),
+    Case("altitude_below_hull", "cli", "`--altitude 0.3`", _cli("--altitude", "0.3"),
+         ("--altitude 0.3", "at least the hull radius 0.55 m"), 2),
+    Case("altitude_negative", "cli", "`--altitude=-5`", _cli("--altitude=-5"),
+         ("--altitude -5", "at least the hull radius 0.55 m"), 2),
+    Case("altitude_not_a_number", "cli", "`--altitude ten`", _cli("--altitude", "ten"),
+         ("--altitude ten", "not a number"), 2),
+    Case("altitude_infinite", "cli", "`--altitude inf`", _cli("--altitude", "inf"),
+         ("--altitude inf", "must be a finite number"), 2),
+    Case("altitude_and_set_disagree", "cli", "`--altitude 15 --set extractor.h_d=12`",
+         _cli("--altitude", "15", "--set", "extractor.h_d=12"),
+         ("--altitude 15 and --set extractor.h_d=12", "choose one"), 2),
+    Case("min_clearance_negative", "cli", "`--min-clearance=-1`", _cli("--min-clearance=-1"),
+         ("--min-clearance -1", "must be >= 0 m"), 2),
+    Case("min_clearance_not_a_number", "cli", "`--min-clearance half`", _cli("--min-clearance", "half"),
+         ("--min-clearance half", "not a number"), 2),
+    Case("min_clearance_above_altitude", "cli", "`--min-clearance 12` (h_d = 10 m)", _cli("--min-clearance", "12"),
+         ("--min-clearance 12", "above the desired altitude h_d = 10 m"), 2),
+    Case("min_clearance_above_set_altitude", "cli", "`--min-clearance 9 --set extractor.h_d=8`",
+         _cli("--min-clearance", "9", "--set", "extractor.h_d=8"),
+         ("--min-clearance 9", "above the desired altitude h_d = 8 m"), 2),
+    Case("start_above_sea_surface", "cli", "`--set vehicle.z0=-5` (5 m in the air)", _cli("--set", "vehicle.z0=-5"),
+         ("--set vehicle.z0=-5", "5 m above the sea surface"), 2),
+    Case("start_inside_seabed", "cli", "`--set vehicle.z0=99.8` (Table 3 is 99.90 m deep at the start)",
+         _cli("--set", "vehicle.z0=99.8"),
+         ("--set vehicle.z0=99.8", "inside the seabed", "altitude 0.10 m", "hull radius 0.55 m"), 2),
+    Case("sounder_range_below_altitude", "cli", "`--set sounders.range_max=8` (h_d = 10 m)",
+         _cli("--set", "sounders.range_max=8"),
+         ("sounders.range_max=8", "not above the desired altitude h_d = 10 m"), 2),
     Case("pitch_limit_negative", "cli", "`--set controller.theta_max=-0.1`",
          _cli("--set", "controller.theta_max=-0.1"),
          ("controller:", "parameter theta_max=-0.1 is invalid: must be > 0"), 2),
@@ -318,12 +364,15 @@ CASES = [
     Case("vehicle_leaves_terrain_grid", "cli", "vehicle drives off a 50 m x 50 m grid (SeabedOutOfBounds)",
          _cli("--set", lambda f: f"sounders.terrain={f.small_grid()}", stop="40"),
          ("sounders: fmi2DoStep returned discard at t=21 s", "outside the grid 'small'", "partial results in"), 3),
-    Case("seabed_contact", "cli", "h_d = 0.2 m from 2 m altitude: the hull touches the seabed (a contact ends the run)",
-         _cli("--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
-         ("seabed contact at t=4.84 s (altitude 0.5", "partial results in"), 3),
+    Case("seabed_contact", "cli", "a 40 m wall 21 m ahead: the hull touches the seabed (a contact ends the run)",
+         _cli("--set", lambda f: f"sounders.terrain={f.wall_grid()}", stop="30"),
+         ("seabed contact at t=9.26 s (altitude 0.5", "partial results in"), 3),
     Case("seabed_contact_keep_flying", "cli", "the same with `--keep-flying`: flies on, still a failure",
-         _cli("--keep-flying", "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2", stop="30"),
-         ("seabed contact at t=4.84 s", "kept flying:", "contact(s)", "partial results in"), 3),
+         _cli("--keep-flying", "--set", lambda f: f"sounders.terrain={f.wall_grid()}", stop="30"),
+         ("seabed contact at t=9.26 s", "kept flying:", "contact(s)", "partial results in"), 3),
+    Case("clearance_below_floor", "cli", "a start 3.9 m above the seabed, below the 5 m floor: unsafe",
+         _cli("--set", "vehicle.z0=96", stop="20"),
+         ("unsafe: true clearance below the 5.00 m floor (--min-clearance) from t=0.0 s", "results in"), 4),
     # ---- output folder (checked before anything is simulated)
     Case("out_not_empty", "cli", "`--out` names a folder holding an earlier run",
          _cli("--out", lambda f: f.earlier_run()), ("earlier_run", "folder exists and is not empty", "--overwrite"), 2),
@@ -633,7 +682,9 @@ def _one_line(msg: str) -> str:
 def test_bad_input(case, request):
     if case.surface == "cli":
         r, out, tmpdir = request.getfixturevalue("cli_results")[case.id]
-        msg = _one_line(r.stderr)
+        # the warnings found before the flight come first, one line each; then the one error line
+        warnings = [line for line in r.stderr.splitlines() if line.startswith("tfcosim run: warning: ")]
+        msg = _one_line("\n".join(line for line in r.stderr.splitlines() if line not in warnings))
         assert msg.startswith("tfcosim run: "), msg
         assert r.returncode == case.code, (r.returncode, msg)
         assert _leftovers(tmpdir) == [], "temporary files left behind"
@@ -645,7 +696,9 @@ def test_bad_input(case, request):
             assert text.endswith("\n") and lines[0].startswith("time,")
             assert len({len(line.split(",")) for line in lines}) == 1
             summary = json.loads((out / "summary.json").read_text())
-            assert summary["status"] in ("failed", "collided") and summary["reason"] in msg
+            assert summary["status"] in {3: ("failed", "collided"), 4: ("unsafe",)}[case.code]
+            assert summary["reason"] in msg
+            assert all(w[len("tfcosim run: warning: "):] in summary["warnings"] for w in warnings)
             assert summary["collided"] == (summary["status"] == "collided")    # never ok with a contact
             assert summary["t_end_s"] == pytest.approx(float(lines[-1].split(",")[0]))
             assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []

@@ -10,8 +10,9 @@ subcommand that runs is imported, so ``tfcosim --help`` is instant and
 ``tfcosim run`` loads nothing it does not use.
 
 Library code raises typed errors; only this module prints them (one line)
-and turns them into exit codes: 2 bad input, 3 a failed run, 128 + the
-signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
+and turns them into exit codes: 2 bad input, 3 a failed run, 70 an
+internal error (a bug), 128 + the signal when interrupted (130 Ctrl-C, 143
+SIGTERM, 129 SIGHUP); a subcommand returns its own (``run``: 4 unsafe).
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ __all__ = ["main", "entry", "build_parser", "COMMANDS", "PLUGIN_GROUP"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
+EXIT_INTERNAL_ERROR = 70    #: a bug, not bad input (sysexits EX_SOFTWARE)
 EXIT_INTERRUPTED = 130      #: SIGINT; SIGTERM 143, SIGHUP 129 (128 + the signal number)
 
 #: built-in subcommands: name -> (module, one line of help), in the order ``--help`` lists them
@@ -133,7 +135,7 @@ def main(argv=None) -> int:
             raise
         print(f"tfcosim {args.command}: internal error: {type(e).__name__}: {_one_line(e)} "
               "(set TFCOSIM_TRACEBACK=1 for the traceback)", file=sys.stderr)
-        return EXIT_RUN_FAILED
+        return EXIT_INTERNAL_ERROR
 
 
 def _one_line(e: BaseException) -> str:

@@ -90,16 +90,16 @@ def check_start(params: Params, sets: Mapping, seabed) -> None:
 def check_sounder_range(params: Params, h_d: float) -> None:
     """The sounders must be able to measure the desired altitude: range_max
     above h_d, range_min below it (an inverted window is the FMU's to refuse)."""
-    lo = params.get(("sounders", "range_min"))
-    hi = params.get(("sounders", "range_max"))
-    lo = None if lo is None else number(lo, f"sounders.range_min={lo}")
-    hi = None if hi is None else number(hi, f"sounders.range_max={hi}")
-    if lo is not None and hi is not None and lo >= hi:
+    from components.sounders import SounderParams
+    lo = params.get(("sounders", "range_min"), SounderParams.range_min)
+    hi = params.get(("sounders", "range_max"), SounderParams.range_max)
+    lo, hi = number(lo, f"sounders.range_min={lo}"), number(hi, f"sounders.range_max={hi}")
+    if lo >= hi:
         return
-    if hi is not None and hi <= h_d:
+    if hi <= h_d:
         raise RunError(f"sounders.range_max={hi:g}: not above the desired altitude h_d = {h_d:g} m "
                        "(the sounders could not see the seabed there)")
-    if lo is not None and lo >= h_d:
+    if lo >= h_d:
         raise RunError(f"sounders.range_min={lo:g}: not below the desired altitude h_d = {h_d:g} m "
                        "(the sounders could not see the seabed there)")
 
@@ -114,6 +114,16 @@ def vehicle_params(params: Params):
 
 
 def planned_warnings(params: Params, seabed, h_d: float) -> List[str]:
+    """Warnings before the flight (:func:`_planned_warnings`); none when a
+    parameter they need is not a valid number (the FMU refuses it with its
+    own message when the run starts)."""
+    try:
+        return _planned_warnings(params, seabed, h_d)
+    except (ValueError, TypeError):
+        return []
+
+
+def _planned_warnings(params: Params, seabed, h_d: float) -> List[str]:
     """Warnings before the flight: the stern plane cannot hold the controller's
     pitch limit at this speed; the seabed along the planned (straight) track
     climbs faster than the vehicle can climb."""

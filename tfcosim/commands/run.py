@@ -92,8 +92,9 @@ def main(args) -> int:
               f" | max|err| {f(s['max_abs_altitude_error_m'])} m, rms {f(s['rms_altitude_error_m'])} m,"
               f" min clearance {f(s['min_clearance_m'])} m, collided {s['collided']},"
               f" goal {s['reached_goal']}, {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.2f} s")
-    for w in s.get("warnings", [])[len(planned):]:      # the flown ones (the planned ones came first)
-        print(f"tfcosim run: warning: {w}", file=sys.stderr)
+    if not args.quiet:       # the flown ones (the planned ones came first, on stderr); stderr keeps the error
+        for w in s.get("warnings", [])[len(planned):]:
+            print(f"warning: {w}")
     if res.outcome.status == "interrupted" or s.get("interrupted_after_run"):
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
         return signal_exit_code(res.outcome.signum)
