@@ -11,7 +11,7 @@ coefficients, and the seabed along a planned track checked against them.
 
   (``pi/2`` when the fin wins at any pitch, or when the vehicle has no
   restoring moment). Table 2 with BG = 2 cm: 11.2 deg at 0.5 m/s, 51 deg at
-  1 m/s, unbounded from about 1.14 m/s.
+  1 m/s, unbounded from about 1.13 m/s.
 * **Climb limit.** The steepest seabed the vehicle can follow at a constant
   altitude is the smaller of the controller's pitch limit and that authority.
 * **Seabed climbs along the track.** The seabed elevation along the straight

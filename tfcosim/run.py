@@ -223,9 +223,10 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                       f"kept flying: {summ['contact_events']} contact(s), min clearance "
                       f"{summ['min_clearance_m']:.2f} m")
             status = "collided"
-        status, reason = judge(status, reason, time_, data, summ, h_d, floor)
+        complete = bool(summ.get("reached_goal")) or cfg.stop_time is None   # the whole mission was flown
+        status, reason = judge(status, reason, time_, data, summ, h_d, floor, complete)
         outcome.status, outcome.reason = status, reason
-        summ["warnings"] = warnings + flown_warnings(time_, data, summ, h_d, floor)
+        summ["warnings"] = warnings + flown_warnings(time_, data, summ, h_d, floor, complete)
         summ["min_clearance_floor_m"] = floor
         summ["min_clearance_fraction"] = (summ["min_clearance_m"] / h_d
                                           if summ.get("min_clearance_m") is not None else None)

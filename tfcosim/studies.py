@@ -404,8 +404,12 @@ def main(args) -> int:
         failed = result.get("failed_runs", 0)
         ctx.say(f"study montecarlo: {ctx.out} ({wall:.0f} s); {failed} failed run(s)")
         return 3 if failed else 0
-    failed = [r["case"] for r in result if r.get("status") not in ("ok",)]
+    # an unsafe run (the clearance floor broken, no contact) is a measured result of the study
+    failed = [r["case"] for r in result if r.get("status") not in ("ok", "unsafe")]
     ctx.say(f"study {args.name}: {ctx.out} ({wall:.0f} s)")
+    unsafe = [r["case"] for r in result if r.get("status") == "unsafe"]
+    if unsafe:
+        ctx.say(f"study {args.name}: unsafe (clearance below h_d / 2, no contact): {', '.join(unsafe)}")
     if failed:
         print(f"tfcosim study {args.name}: run(s) not ok: {', '.join(failed)}", file=sys.stderr)
         return 3

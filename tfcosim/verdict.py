@@ -60,7 +60,7 @@ def longest_stretch(time, flag) -> Tuple[float, float]:
 
 
 def flown_warnings(time, data: Mapping[str, np.ndarray], summary: Mapping, h_d: float,
-                   floor: float) -> List[str]:
+                   floor: float, complete: bool = True) -> List[str]:
     """One-line warnings about the flown mission: the floor broken, bottom
     lock lost for at least :data:`LOCK_LOSS_WARN_S`, never settled, the
     stern plane at its limit for more than :data:`SATURATION_WARN_FRACTION`
@@ -81,6 +81,7 @@ def flown_warnings(time, data: Mapping[str, np.ndarray], summary: Mapping, h_d: 
                        + (f" ({frac:.0%} of the mission without lock)" if frac is not None else ""))
     if summary.get("settle_time_s") is None and len(time):
         out.append(f"never settled into the ±{SETTLE_BAND_M:g} m band around h_d = {h_d:g} m"
+                   + ("" if complete else f" in the {summary.get('sim_time_s', 0.0):g} s asked for (--stop-time)")
                    + _lock_note(summary))
     sat = summary.get("stern_plane_saturation_fraction_settled")
     where = "after settling"
@@ -98,16 +99,19 @@ def _lock_note(summary: Mapping) -> str:
 
 
 def judge(status: str, reason: str, time, data: Mapping[str, np.ndarray], summary: Mapping, h_d: float,
-          floor: float) -> Tuple[str, str]:
+          floor: float, complete: bool = True) -> Tuple[str, str]:
     """The run's status and reason after the evaluation. Only a run that
     ended normally (``ok``, or ``stopped`` by the monitor) is judged: never
-    settled -> ``failed``; the floor broken -> ``unsafe`` (both: ``failed``,
-    the reason says both). Others (collided, failed, interrupted) keep theirs."""
+    settled -> ``failed`` (only a ``complete`` mission: one that reached its
+    goal or flew its whole default stop time; a run cut short by the user's
+    stop time is warned about instead); the floor broken -> ``unsafe`` (both:
+    ``failed``, the reason says both). Others (collided, failed,
+    interrupted) keep theirs."""
     if status not in ("ok", "stopped") or not len(time):
         return status, reason
     notes: List[str] = []
     new = status
-    if summary.get("settle_time_s") is None:
+    if summary.get("settle_time_s") is None and complete:
         new = "failed"
         notes.append(f"never settled into the ±{SETTLE_BAND_M:g} m band around h_d = {h_d:g} m"
                      + _lock_note(summary))

@@ -69,7 +69,8 @@ def _check_study(out: Path, n_cases: int):
     assert len(rows) == n_cases
     md = (out / "metrics.md").read_text()
     for r in rows:
-        assert r["status"] == "ok", r
+        # unsafe: the clearance fell below the default floor h_d / 2 (a result, not a failure)
+        assert r["status"] == ("unsafe" if r["min_clearance_m"] < 0.5 * 10.0 else "ok"), r
         for key in CORE:
             assert isinstance(r[key], float) and math.isfinite(r[key]), (r["case"], key, r[key])
         assert r["collided"] in (True, False)
@@ -290,7 +291,7 @@ def test_full_study(ssp_path, tmp_path, name):
     out = tmp_path / name
     assert cli.main(["study", name, "--quiet", "--ssp", str(ssp_path), "--out", str(out)]) == 0
     rows = read_table(out / "metrics.csv")
-    assert rows and all(r["status"] == "ok" for r in rows)
+    assert rows and all(r["status"] == ("unsafe" if r["min_clearance_m"] < 5.0 else "ok") for r in rows)
     assert all(math.isfinite(r["max_abs_altitude_error_m"]) and math.isfinite(r["min_clearance_m"]) for r in rows)
 
 
