@@ -23,10 +23,15 @@ climb envelope and the controller's pull-out limit, D18/D19), losing
 
 (found by bisection; the left side falls with ``w``), and never above the
 nominal ``search_descent_rate`` nor ``u sin(SEARCH_PATH_MAX)``. With the
-mission's values (R = 25 m, h_d = 10 m, u = 2 m/s, T = 0.5 s, k = 0.015 s/m^2)
-S1 allows 8.3 m/s, so the nominal 0.5 m/s and the 15 deg path bind
-(0.5 m/s); with R = 12 m it allows 0.25 m/s; with R <= h_d / 2 + the pull-out
-distance nothing: the vehicle does not search.
+mission's values (h_d = 10 m, u = 2 m/s, T = 0.5 s, k = 0.015 s/m^2) S1 allows
+1.44 m/s with R = 25 m and 0.96 m/s with R = 12 m, so the nominal 0.5 m/s
+binds; S1 binds where the range barely covers h_d / 2 and the pull-out (at
+0.5 m/s with R = 9 m: 0.115 m/s, below the 15 deg path's 0.129 m/s); with R <= h_d / 2 it allows nothing
+and the vehicle does not search (``tfcosim run`` refuses a range_max not
+above h_d anyway).
+
+Nominal rate 0.5 m/s (the mission's ``search_descent_rate``): the order of
+the dive rates of survey AUVs, a 14.5 deg path at the mission's 2 m/s.
 """
 from __future__ import annotations
 

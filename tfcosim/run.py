@@ -29,7 +29,6 @@ from .missionsink import EVAL_COLUMNS, ResultSink, fmu_resource_dirs, mission_mo
 from .outdir import (RUN_FILES, Interrupted, check_out, clear_old_results, interrupt_reason, remove_if_empty,
                      signal_exit_code, signals)
 from .results import make_out_dir, new_run_dir, write_json
-from .verdict import flown_warnings, judge
 from .runconfig import (BASE_STEP, RunConfig, RunError, RunResult, SetupError, is_file_spec, overrides,
                         parse_set, parse_xy, rate_to_step, stop_time)
 
@@ -107,6 +106,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
     from . import ssp as sspmod
     from components.seabed import load_seabed
     from .evaluate import summarize_columns, HULL_RADIUS_M
+    from .verdict import flown_warnings, judge
 
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")

@@ -21,7 +21,7 @@ def s1_margin(w, u, R, h_d, T, k):
     return R * math.cos(gamma) - w * T * 3 - (1 - math.cos(gamma)) / (k * u) - h_d / 2
 
 
-@pytest.mark.parametrize("u,R,h_d", [(2.0, 25.0, 10.0), (2.0, 7.0, 10.0), (0.5, 10.02, 10.0), (1.0, 9.0, 12.0)])
+@pytest.mark.parametrize("u,R,h_d", [(2.0, 25.0, 10.0), (2.0, 7.0, 10.0), (0.5, 9.0, 10.0), (1.0, 9.0, 12.0)])
 def test_safe_rate_is_the_largest_rate_that_satisfies_s1(u, R, h_d):
     w = bs.safe_search_rate(u, R, h_d, DT, 0.015)
     if w < u:
@@ -38,8 +38,8 @@ def test_safe_rate_is_zero_when_the_range_cannot_cover_half_the_altitude():
 def test_search_rate_is_the_nominal_rate_bounded_by_the_path_angle_and_s1():
     assert bs.search_rate(0.5, 2.0, 25.0, 10.0, DT, 0.015) == 0.5                # the nominal binds
     assert bs.search_rate(0.5, 0.5, 25.0, 10.0, DT, 0.015) == pytest.approx(0.5 * math.sin(math.radians(15)))
-    w = bs.search_rate(0.5, 0.5, 10.02, 10.0, DT, 0.015)                          # S1 binds at low speed
-    assert 0.0 < w < 0.5 * math.sin(math.radians(15)) and s1_margin(w, 0.5, 10.02, 10.0, DT, 0.015) >= -1e-9
+    w = bs.search_rate(0.5, 0.5, 9.0, 10.0, DT, 0.015)                            # S1 binds at low speed
+    assert 0.0 < w < 0.5 * math.sin(math.radians(15)) and s1_margin(w, 0.5, 9.0, 10.0, DT, 0.015) >= -1e-9
     assert bs.search_rate(0.0, 2.0, 25.0, 10.0, DT, 0.015) == 0.0                 # off
 
 

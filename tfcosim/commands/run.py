@@ -11,6 +11,12 @@ from pathlib import Path
 
 EXIT_RUN_FAILED = 3
 EXIT_UNSAFE = 4
+DESCRIPTION = ("Run one mission and write results.csv, summary.json and plots into --out. Warnings (the "
+               "vehicle's limits against the seabed along the planned track) are printed on stderr before "
+               "the flight and kept in summary.json 'warnings'. Exit status: 0 ok (settled, the clearance "
+               "floor held); 2 bad input (one line, nothing written); 3 failed (FMU error, never settled "
+               "into the altitude band) or collided (seabed contact); 4 unsafe (true clearance below "
+               "--min-clearance, no contact); 70 internal error; 130/143/129 interrupted.")
 
 
 def add_arguments(r) -> None:
