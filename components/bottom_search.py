@@ -86,11 +86,14 @@ def search_rate(nominal: float, u: float, range_max: float, h_d: float, ping_per
 
 
 class BottomSearch:
-    """The search's depth command, a ramp descending at the search rate from
-    the depth where the search began: ``z_d = min(z_prev + w dt, z + w dt)``
-    (m) with the rate ``w`` as ``z_d_rate`` (the controller's feed-forward).
-    The cap keeps the command at most one ping's descent below the vehicle,
-    so it never runs away from a vehicle that lags."""
+    """The search's state and depth command. Before the first bottom lock
+    (:meth:`lock`), after :data:`SEARCH_CONFIRM_PINGS` pings in a row without
+    any return (:meth:`observe`), the command is a ramp descending at the
+    search rate ``w`` from the depth where the search began:
+    ``z_d = min(z_prev, z) + w dt`` (m) with ``z_d_rate = w`` (the
+    controller's feed-forward). The ``min`` keeps the command at most one
+    ping's descent below the vehicle, so it never runs away from a vehicle
+    that lags."""
 
     def __init__(self, nominal: float, range_max: float, h_d: float, curvature_gain: float):
         self.nominal, self.range_max, self.h_d, self.k = nominal, range_max, h_d, curvature_gain
@@ -98,10 +101,22 @@ class BottomSearch:
 
     def reset(self) -> None:
         self._z_d = None
+        self._locked = False      # bottom lock at least once since the start
+        self._blind = 0           # pings in a row without any return
+
+    def observe(self, returns: bool) -> None:
+        """One ping: did any beam return?"""
+        self._blind = 0 if returns else self._blind + 1
+
+    def lock(self) -> None:
+        """The extractor has bottom lock: no search from now on."""
+        self._locked = True
 
     def command(self, z: float, u: float, dt: float):
-        """``(z_d, z_d_rate)`` for this ping, or None when the rate is 0
-        (no search: off, or S1 allows none)."""
+        """``(z_d, z_d_rate)`` for this ping (m, m/s), or None when there is
+        no search now (locked, returns seen, off, or S1 allows no rate)."""
+        if self._locked or self._blind < SEARCH_CONFIRM_PINGS or dt <= 0.0:
+            return None
         w = search_rate(self.nominal, u, self.range_max, self.h_d, dt, self.k)
         if w <= 0.0:
             return None

@@ -359,8 +359,6 @@ class TerrainExtractor:
 
     def reset(self) -> None:
         self._last_z_d = None
-        self._locked = False                # bottom lock at least once since the start
-        self._blind = 0                     # consecutive pings without any return before that
         self._s = 0.0                       # dead-reckoned along-track position (m)
         self._t = 0.0                       # time since the first ping (s)
         self._est.reset()
@@ -415,7 +413,7 @@ class TerrainExtractor:
         if p.mode == MODE_ALTIMETER:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
-        self._blind = 0 if idx else self._blind + 1     # pings in a row without any return
+        self._search.observe(bool(idx))
         if p.method == METHOD_ESTIMATOR:
             return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
         return self._update_paper(d, idx, z, theta, u, dt)
@@ -451,7 +449,7 @@ class TerrainExtractor:
                 h_e = z - z_d
                 z_d_rate = -u * math.cos(theta) * self._tan_climb
         self._last_z_d = z_d
-        self._locked = True
+        self._search.lock()
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z + h, k, 0.0)
 
@@ -499,19 +497,17 @@ class TerrainExtractor:
         delta_h = z_sb - p.h_d - z_d
         h_e = z - z_d
         self._last_z_d = z_d
-        self._locked = True
+        self._search.lock()
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z_sb, -fit.a1, -2.0 * fit.a2)
 
     def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
         """No altitude: hold the last command (the current depth if there is
         none), moving it up by lost_climb_rate times the time since the
-        previous ping ``dt``. Before the first lock, with no return on any
-        beam for SEARCH_CONFIRM_PINGS pings, search for the bottom instead
-        (:mod:`components.bottom_search`)."""
+        previous ping ``dt``; before the first lock, with no returns,
+        search for the bottom instead (:mod:`components.bottom_search`)."""
         p = self.params
-        cmd = (self._search.command(z, u, dt) if not self._locked and dt > 0.0
-               and self._blind >= bottom_search.SEARCH_CONFIRM_PINGS else None)
+        cmd = self._search.command(z, u, dt)
         if cmd is not None:
             self._last_z_d = cmd[0]
             return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, cmd[0], False, cmd[1], 0.0, 0.0, 0.0)
