@@ -41,12 +41,13 @@ def label(sets: Mapping, comp: str, var: str, value, option: Optional[str] = Non
     return f"{comp}.{var} = {value} (parameter set)"
 
 
-def desired_altitude(params: Params, sets: Mapping, altitude_given: bool) -> float:
+def desired_altitude(params: Params, sets: Mapping, altitude=None) -> float:
     """The run's h_d (m), checked: a number, at least the hull radius (a
-    desired altitude inside the hull flies into the seabed)."""
+    desired altitude inside the hull flies into the seabed). ``altitude``:
+    the ``--altitude`` text, if given."""
     from .evaluate import HULL_RADIUS_M
     raw = params.get(("extractor", "h_d"), 10.0)
-    lab = label(sets, "extractor", "h_d", raw, "--altitude" if altitude_given else None)
+    lab = (f"--altitude {altitude}" if altitude is not None else label(sets, "extractor", "h_d", raw))
     h_d = number(raw, lab)
     if h_d < HULL_RADIUS_M:
         raise RunError(f"{lab}: the desired altitude must be at least the hull radius "

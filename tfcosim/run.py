@@ -312,7 +312,7 @@ def _preflight(cfg: RunConfig, params, ov, seabed):
     handed to the extractor's bottom search; the warnings of the planned
     track, each passed to ``cfg.on_warning``. Returns (h_d, floor, warnings)."""
     from . import preflight
-    h_d = preflight.desired_altitude(params, cfg.sets, cfg.altitude is not None)
+    h_d = preflight.desired_altitude(params, cfg.sets, cfg.altitude)
     floor = preflight.clearance_floor(cfg.min_clearance, h_d)
     preflight.check_start(params, cfg.sets, seabed)
     preflight.check_sounder_range(params, h_d)

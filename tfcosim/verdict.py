@@ -64,7 +64,7 @@ def flown_warnings(time, data: Mapping[str, np.ndarray], summary: Mapping, h_d: 
     """One-line warnings about the flown mission: the floor broken, bottom
     lock lost for at least :data:`LOCK_LOSS_WARN_S`, never settled, the
     stern plane at its limit for more than :data:`SATURATION_WARN_FRACTION`
-    after settling (of the whole run when it never settled)."""
+    after settling."""
     out: List[str] = []
     br = floor_breach(time, data.get("altitude_true", ()), data.get("vehicle.x", ()), data.get("vehicle.y", ()),
                       floor) if len(time) else None
@@ -83,12 +83,9 @@ def flown_warnings(time, data: Mapping[str, np.ndarray], summary: Mapping, h_d: 
         out.append(f"never settled into the ±{SETTLE_BAND_M:g} m band around h_d = {h_d:g} m"
                    + ("" if complete else f" in the {summary.get('sim_time_s', 0.0):g} s asked for (--stop-time)")
                    + _lock_note(summary))
-    sat = summary.get("stern_plane_saturation_fraction_settled")
-    where = "after settling"
-    if sat is None:
-        sat, where = summary.get("stern_plane_saturation_fraction"), "of the run"
+    sat = summary.get("stern_plane_saturation_fraction_settled")     # the descent saturates it by design
     if sat is not None and sat > SATURATION_WARN_FRACTION:
-        out.append(f"stern plane at its limit {sat:.0%} of the time {where}: the vehicle is at the edge "
+        out.append(f"stern plane at its limit {sat:.0%} of the time after settling: the vehicle is at the edge "
                    f"of its control authority")
     return out
 
