@@ -97,10 +97,15 @@ def test_signal_while_plotting_is_recorded_and_keeps_the_results(ssp_path, tmp_p
 
 
 def test_signal_while_plotting_a_collided_run_keeps_collided(ssp_path, tmp_path):
+    import numpy as np
+    from components.seabed import save_esri_ascii
     out, tmpdir = tmp_path / "run", tmp_path / "tmp"
     tmpdir.mkdir()
+    ax = np.linspace(-450.0, -250.0, 21)              # a 40 m wall across the track 21 m ahead
+    gx, gy = np.meshgrid(ax, ax, indexing="ij")
+    save_esri_ascii(tmp_path / "wall.asc", ax, ax, np.where(gx + gy < -770.0, 70.0, 30.0))
     r = _signal_run(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "30", "--quiet",
-                     "--set", "vehicle.z0=98", "--set", "extractor.h_d=0.2"], tmpdir, "SIGINT", -1)
+                     "--set", f"sounders.terrain={tmp_path / 'wall.asc'}"], tmpdir, "SIGINT", -1)
     assert r.returncode == 130, r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "collided" and summary["collided"] and summary["plots"] == "interrupted"
