@@ -1,6 +1,6 @@
 """Batch mode (Monte Carlo): what a run costs besides stepping.
 
-Measures, for the four Table 3 FMUs and :class:`tfcosim.master.Master`:
+Measures, for the four Table 3 FMUs and :class:`tfcosim.cosim.master.Master`:
 
 * building a ``Master`` (reads the four modelDescriptions);
 * a fresh set-up: extract + instantiate + parameters + initialise + free,
@@ -10,7 +10,7 @@ Measures, for the four Table 3 FMUs and :class:`tfcosim.master.Master`:
   whether a reused run reproduces a fresh one exactly;
 * a small batch of short missions both ways;
 * Monte Carlo missions as a worker runs them (:func:`run_montecarlo`:
-  ``tfcosim.montecarlo.run_one`` in this process, no cluster), per engine:
+  ``tfcosim.studies.montecarlo.run_one`` in this process, no cluster), per engine:
   the worker CPU per mission and what it makes of 200 + 200 missions on two
   workers.
 """
@@ -23,7 +23,7 @@ from typing import Dict
 
 import numpy as np
 
-from tfcosim.schedule import BASE_STEP
+from tfcosim.cosim.schedule import BASE_STEP
 
 __all__ = ["run_batch", "run_montecarlo"]
 
@@ -48,7 +48,7 @@ def _ok(out):
 
 
 def run_batch(desc, base: float = BASE_STEP, tiny: bool = False) -> Dict:
-    from tfcosim.master import Master
+    from tfcosim.cosim.master import Master
     reps = 2 if tiny else 10
     mission = 1.0 if tiny else 40.0          # s, one short mission of the batch
     n_missions = 2 if tiny else 5
@@ -100,8 +100,8 @@ def run_montecarlo(ssp_path, tiny: bool = False, engines=("reference", "fmpy"), 
     ``projected_min``: ``study_missions`` missions on ``workers`` workers,
     ignoring the cluster's start (about a second) and the scheduling."""
     from pathlib import Path
-    from tfcosim.batch import archive_sha, close_sessions
-    from tfcosim.montecarlo import plan, run_one
+    from tfcosim.cosim.batch import archive_sha, close_sessions
+    from tfcosim.studies.montecarlo import plan, run_one
     n_runs = 1 if tiny else 4
     blob = Path(ssp_path).read_bytes()
     sha = archive_sha(blob)

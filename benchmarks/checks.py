@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from typing import Dict, Tuple
 
-from tfcosim.schedule import BASE_STEP
+from tfcosim.cosim.schedule import BASE_STEP
 
 __all__ = ["plausibility", "verify", "BASE"]
 

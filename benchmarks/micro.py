@@ -28,9 +28,9 @@ import time
 from pathlib import Path
 from typing import Dict, Optional
 
-from fmus._share import ENV_NO_SHARE
-from tfcosim.scenarios import SCENARIOS
-from tfcosim.schedule import BASE_STEP
+from tfcosim_fmus._share import ENV_NO_SHARE
+from tfcosim.mission.scenarios import SCENARIOS
+from tfcosim.cosim.schedule import BASE_STEP
 
 from .rowbase import environment, python_physics
 
@@ -95,7 +95,7 @@ def _slope_us(run_ticks, n1: int, n2: int, repeats: int) -> Dict[str, float]:
 
 
 def _master(desc, n1, n2, repeats, loop: str = "c"):
-    from tfcosim.master import Master
+    from tfcosim.cosim.master import Master
     used = []
 
     def run(n):
@@ -256,8 +256,8 @@ def ours_raw_calls(n: int = 20000, repeats: int = 5) -> Dict:
     instance's outputs must be the same after the same calls."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
-    from tfcosim import launcher
-    from tfcosim.build import build_fmu
+    from tfcosim.build import launcher
+    from tfcosim.build.builder import build_fmu
     if launcher.unavailable():
         return {"unavailable": launcher.unavailable()}
     tmp = Path(tempfile.mkdtemp(prefix="tfcosim_micro_ours_"))
@@ -400,9 +400,9 @@ COMPONENT_CALLS = {
 
 def _record(params, stop: float):
     """Every component's call arguments, in call order, from one reference
-    run (the schedule of ``tfcosim.reference``): component -> (list of
+    run (the schedule of ``tfcosim.engines.reference_loop``): component -> (list of
     positional tuples, list of keyword dicts, list of outputs)."""
-    from tfcosim.reference import COMPONENTS, DEFAULT_RATIOS, build_system
+    from tfcosim.engines.reference_loop import COMPONENTS, DEFAULT_RATIOS, build_system
     base = BASE
     n_steps = int(round(stop / base))
     rv, rs, re_, rc = (DEFAULT_RATIOS[c] for c in COMPONENTS)
@@ -460,10 +460,10 @@ def run_components(params=None, stop: float = TABLE3_FULL_STOP_S, repeats: int =
     """µs per call of each physics component on the mission's inputs.
 
     ``params``: per-component parameter mappings as
-    :func:`tfcosim.reference.build_system` takes them (the SSP's, from
-    :func:`tfcosim.reference.params_from_description`); ``None`` = the
+    :func:`tfcosim.engines.reference_loop.build_system` takes them (the SSP's, from
+    :func:`tfcosim.engines.reference_loop.params_from_description`); ``None`` = the
     components' defaults. ``tiny``: at most 20 s simulated, one repeat."""
-    from tfcosim.reference import build_system
+    from tfcosim.engines.reference_loop import build_system
     if tiny:
         stop, repeats = min(stop, 20.0), 1
     params = {c: dict(v) for c, v in (params or {}).items()}

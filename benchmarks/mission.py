@@ -11,7 +11,7 @@ Rows and what they run (a row that cannot run our multirate schedule runs
 its best honest configuration and says so in ``schedule``):
 
 ``reference``           in-process loop on ``components/`` (no FMI)
-``fmpy-master``         tfcosim.engines' fmpy engine (:class:`tfcosim.master.Master`),
+``fmpy-master``         tfcosim.engines' fmpy engine (:class:`tfcosim.cosim.master.Master`),
                         gauss-seidel, 50 Hz / 2 Hz
 ``fmpy-master-pyticks`` the same master with its Python tick loop (``TFCOSIM_PYTHON_TICKS=1``):
                         what the C tick loop saves
@@ -40,6 +40,8 @@ import os
 import time
 from typing import List
 
+from tfcosim.util.errors import BadInput
+
 from .cofmupy_row import CofmupyEngine
 from .rowbase import FINAL_VARIABLES, Context, Engine, RunFailed, Trial, Unavailable, err as _err, python_physics
 
@@ -64,7 +66,7 @@ class ReferenceEngine(Engine):
             self.label = "in-process reference loop, physics as Python source (TFCOSIM_PURE_PYTHON=1)"
 
     def prepare(self, ctx):
-        from tfcosim.reference import COMPONENTS, run_reference
+        from tfcosim.engines.reference_loop import COMPONENTS, run_reference
         self._run = run_reference
         self._ratios = {c: 1 for c in COMPONENTS} if self.single_rate else None
 
@@ -78,7 +80,7 @@ class ReferenceEngine(Engine):
 @contextlib.contextmanager
 def _python_ticks(on: bool):
     """The master's Python tick loop instead of its C loop (``TFCOSIM_PYTHON_TICKS=1``) while on."""
-    from tfcosim.tickloop import ENV_PYTHON_TICKS
+    from tfcosim.cosim.tickloop import ENV_PYTHON_TICKS
     old = os.environ.get(ENV_PYTHON_TICKS)
     if on:
         os.environ[ENV_PYTHON_TICKS] = "1"
@@ -334,18 +336,18 @@ ENGINE_KEYS = ("reference", "fmpy-master", "fmpy-master-pyticks", "fmpy-master-j
 def make_engines(keys=None) -> List[Engine]:
     all_ = [
         ReferenceEngine(),
-        MasterEngine("fmpy-master", "tfcosim.master.Master (fmpy, raw ctypes)",
+        MasterEngine("fmpy-master", "tfcosim.cosim.master.Master (fmpy, raw ctypes)",
                      "gauss-seidel, vehicle+controller 50 Hz, sounders+extractor 2 Hz"),
-        MasterEngine("fmpy-master-pyticks", "tfcosim.master.Master, its Python tick loop",
+        MasterEngine("fmpy-master-pyticks", "tfcosim.cosim.master.Master, its Python tick loop",
                      "gauss-seidel, 50 Hz / 2 Hz, TFCOSIM_PYTHON_TICKS=1", python_ticks=True),
-        MasterEngine("fmpy-master-jacobi", "tfcosim.master.Master, --coupling jacobi",
+        MasterEngine("fmpy-master-jacobi", "tfcosim.cosim.master.Master, --coupling jacobi",
                      "jacobi, 50 Hz / 2 Hz: the schedule libcosim and Ecos run", coupling="jacobi"),
         ReferenceEngine(single_rate=True),
-        MasterEngine("fmpy-master-single", "tfcosim.master.Master, every FMU at 0.02 s",
+        MasterEngine("fmpy-master-single", "tfcosim.cosim.master.Master, every FMU at 0.02 s",
                      "gauss-seidel, everything at 50 Hz: the rate CoFmuPy and simulate_ssp run",
                      single_rate=True),
         ReferenceEngine(pure_python=True),
-        MasterEngine("fmpy-master-python", "tfcosim.master.Master, FMU physics as Python source",
+        MasterEngine("fmpy-master-python", "tfcosim.cosim.master.Master, FMU physics as Python source",
                      "gauss-seidel, 50 Hz / 2 Hz, TFCOSIM_PURE_PYTHON=1", pure_python=True),
         LibcosimEngine(),
         LibcosimEngine(bare=True),
@@ -358,6 +360,6 @@ def make_engines(keys=None) -> List[Engine]:
         return all_
     unknown = set(keys) - set(ENGINE_KEYS)
     if unknown:
-        raise ValueError(f"--engines: unknown engine(s) {', '.join(sorted(unknown))}; "
+        raise BadInput(f"--engines: unknown engine(s) {', '.join(sorted(unknown))}; "
                          f"choose from {', '.join(ENGINE_KEYS)}")
     return [e for e in all_ if e.key in keys]

@@ -10,7 +10,7 @@ timed from outside, interleaved round robin so load changes hit all alike:
 ``ecos-bare``      ecospy on the same SSP, ``step(n)``, final values only
 ``import-run``     what ``tfcosim run`` does before it reads the SSP: the
                    command line parsed (:func:`tfcosim.cli.build_parser`,
-                   ``--version`` included) and ``tfcosim.run`` imported
+                   ``--version`` included) and ``tfcosim.mission.run`` imported
 ``python``         ``python -c pass`` (the interpreter's own start-up)
 
 Import time = median(import-run) - median(python). The plots' cost is also
@@ -48,7 +48,7 @@ TINY_PROCESS_STOP = 4.0
 #: the start-up of ``tfcosim run`` (``import-run``): its parser built, its modules imported
 STARTUP_RUN = ("from tfcosim import cli\n"
                "cli.build_parser('run').parse_args(['run', '--no-plots'])\n"
-               "import tfcosim.run\n")
+               "import tfcosim.mission.run\n")
 
 BARE_LIBCOSIM = """
 import sys
@@ -100,7 +100,7 @@ def _final_of(key: str, proc: subprocess.CompletedProcess, work: Path):
         t, x, y, z = (float(v) for v in proc.stdout.split()[-4:])
         return t, {"vehicle.x": x, "vehicle.y": y, "vehicle.z": z}
     if key in ("ours", "ours-plots"):
-        from tfcosim.results import read_csv
+        from tfcosim.util.csvfile import read_csv
         rows = read_csv(work / key / "results.csv")
         return float(rows["time"][-1]), {k: float(rows[k][-1]) for k in ("vehicle.x", "vehicle.y", "vehicle.z")}
     return None

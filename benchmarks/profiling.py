@@ -6,7 +6,7 @@ same thread), so every function can be put in one of four bins by its file:
 ``physics``   ``components/`` (the equations, as shipped inside the FMUs)
 ``fmu``       the FMU wrappers and pythonfmu's Python side (``tfcosim_*``
               in the FMU resources, ``pythonfmu/``)
-``master``    the co-simulation core (``tfcosim/master.py`` and the modules
+``master``    the co-simulation core (``tfcosim/cosim/master.py`` and the modules
               of its tick loop: ``algorithms``, ``exchange``, ``observers``,
               ``schedule``, ``values``); its own time includes the ctypes
               calls and pythonfmu's C++ runtime, which cProfile cannot see
@@ -65,7 +65,7 @@ def _label(key) -> str:
 
 
 def profile_master(desc, stop: float, top: int = 15) -> Dict:
-    from tfcosim.master import Master
+    from tfcosim.cosim.master import Master
     m = Master(desc)
     prof = cProfile.Profile()
     prof.enable()

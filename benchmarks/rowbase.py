@@ -94,5 +94,5 @@ def python_physics(pure_python: bool = True):
     """Context: the physics as Python source (``TFCOSIM_PURE_PYTHON=1``) while
     the block runs, if asked; components pick their implementation when they
     are built."""
-    from components._compiled import ENV_PURE
+    from tfcosim_physics._compiled import ENV_PURE
     return environment(ENV_PURE, "1") if pure_python else contextlib.nullcontext()

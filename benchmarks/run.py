@@ -26,9 +26,11 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional
 
-from tfcosim.schedule import BASE_STEP
+from tfcosim.util.errors import BadInput
 
-from tfcosim import scenarios
+from tfcosim.cosim.schedule import BASE_STEP
+
+from tfcosim.mission import scenarios
 
 from .checks import plausibility as _plausibility, verify as _verify
 from .report import format_report
@@ -123,8 +125,8 @@ def _log(args, msg):
 
 def run_benchmark(args) -> Dict:
     from tfcosim import ssp as sspmod
-    from tfcosim.reference import params_from_description
-    from tfcosim.buildcache import default_ssp_path, ensure_built
+    from tfcosim.engines.reference_loop import params_from_description
+    from tfcosim.build.cache import default_ssp_path, ensure_built
 
     from .machine import machine_info
     from .mission import make_engines
@@ -133,16 +135,16 @@ def run_benchmark(args) -> Dict:
     tiny = bool(args.tiny)
     runs = 1 if tiny else int(args.runs)
     if runs < 1:
-        raise ValueError(f"--runs {args.runs}: must be at least 1")
+        raise BadInput(f"--runs {args.runs}: must be at least 1")
     stop = float(args.stop_time) if args.stop_time is not None else (TINY_STOP if tiny else TABLE3_STOP)
     n_ticks = int(round(stop / BASE))
     if not (math.isfinite(stop) and stop > 0 and abs(n_ticks * BASE - stop) < 1e-9 * max(1.0, stop)):
-        raise ValueError(f"--stop-time {stop!r}: must be a positive whole number of {BASE:g} s steps")
+        raise BadInput(f"--stop-time {stop!r}: must be a positive whole number of {BASE:g} s steps")
     keys = [k.strip() for k in args.engines.split(",") if k.strip()] if getattr(args, "engines", None) else None
     skip = {s.strip() for s in (getattr(args, "skip", "") or "").split(",") if s.strip()}
     bad_skip = skip - set(SECTIONS)
     if bad_skip:
-        raise ValueError(f"--skip {','.join(sorted(bad_skip))}: choose from {', '.join(SECTIONS)}")
+        raise BadInput(f"--skip {','.join(sorted(bad_skip))}: choose from {', '.join(SECTIONS)}")
     engines = make_engines(keys)
     ssp_path = ensure_built(Path(args.ssp) if args.ssp else default_ssp_path()).resolve()
     res: Dict = {"schema": 1, "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]) if sys.argv else "",
@@ -229,7 +231,7 @@ def run_benchmark(args) -> Dict:
         if ref_trials:
             ref_final = ref_trials[0].final
         else:  # no reference row asked for: compute it once, untimed
-            from tfcosim.reference import run_reference
+            from tfcosim.engines.reference_loop import run_reference
             t_, d_, _ = run_reference(ctx.params, stop)
             ref_final = {k: float(d_[k][-1]) for k in ("vehicle.x", "vehicle.y", "vehicle.z")}
         x0 = float(desc.parameters.get(("vehicle", "x0"), 0.0))
@@ -344,7 +346,7 @@ def run_benchmark(args) -> Dict:
             pstop = TINY_PROCESS_STOP if tiny else min(PROCESS_STOP, stop) if args.stop_time else PROCESS_STOP
             _log(args, f"bench: whole processes, {pstop:g} s simulated")
             try:
-                from tfcosim.reference import run_reference
+                from tfcosim.engines.reference_loop import run_reference
                 t_, d_, _ = run_reference(ctx.params, pstop)
                 pref = {k: float(d_[k][-1]) for k in ("vehicle.x", "vehicle.y", "vehicle.z")}
                 res["process"] = run_processes(snapshot, pstop, runs, work / "process", pref, (x0, y0),
@@ -374,12 +376,12 @@ def _ratio(a, b):
 
 def _csv_write(ctx, work: Path) -> Dict:
     """Time to write the mission's rows (the reference loop's, every output)
-    to results.csv the way a run does: :class:`tfcosim.results.CsvStream`
+    to results.csv the way a run does: :class:`tfcosim.util.csvfile.CsvStream`
     in chunks of the engines' chunk size."""
     import numpy as np
     from tfcosim.engines import CHUNK
-    from tfcosim.reference import run_reference
-    from tfcosim.results import CsvStream
+    from tfcosim.engines.reference_loop import run_reference
+    from tfcosim.util.csvfile import CsvStream
     t_, d_, _ = run_reference(ctx.params, ctx.stop)
     cols = list(d_)
     mat = np.column_stack([d_[c] for c in cols])

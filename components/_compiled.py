@@ -3,16 +3,16 @@ module's exact source.
 
 Five modules of this package carry the hot loops of every simulation: the
 vehicle's equations of motion with their RK4 step
-(:mod:`components.vehicle_eom`), the depth controller's law
-(:mod:`components.control_law`), the sum of the paper's Gaussian seabed
+(:mod:`components.vehicle.eom`), the depth controller's law
+(:mod:`components.controller.law`), the sum of the paper's Gaussian seabed
 features that the sounders' ray cast evaluates
 (:mod:`components.seabed.gaussian_sum`), the seabed estimator's memory,
-gate, fit and envelope (:mod:`components.seabed_fit`) and the paper
-method's memory of hit points (:mod:`components.track_memory`). They are
+gate, fit and envelope (:mod:`components.extractor.fit`) and the paper
+method's memory of hit points (:mod:`components.extractor.memory`). They are
 written in Cython's
 pure-Python mode: they run as ordinary Python, and ``tfcosim build`` also
 compiles them with Cython and the system C compiler
-(:mod:`tfcosim.compile_physics`) into::
+(:mod:`tfcosim.build.compile_physics`) into::
 
     components/_compiled/<key>/<module><extension suffix>
 
@@ -42,10 +42,10 @@ from typing import Dict
 __all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
 
 #: the modules of this package written for Cython's pure-Python mode (dotted, below the package)
-COMPILED_MODULES = ("vehicle_eom", "control_law", "seabed.gaussian_sum", "seabed_fit", "track_memory")
+COMPILED_MODULES = ("vehicle.eom", "controller.law", "seabed.gaussian_sum", "extractor.fit", "extractor.memory")
 #: environment variable: set to 1 to run the Python sources only
 ENV_PURE = "TFCOSIM_PURE_PYTHON"
-#: bump when the compiler flags change (tfcosim/compile_physics.py)
+#: bump when the compiler flags change (tfcosim/build/compile_physics.py)
 FLAGS_VERSION = "1"
 
 _HERE = Path(__file__).resolve().parent

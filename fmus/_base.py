@@ -49,7 +49,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 from pythonfmu.enums import Fmi2Status
 
 if __package__:   # source tree: fmus._base
-    from components._params import ParameterError
+    from tfcosim_physics._params import ParameterError
     from ._vars import (BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, STRING, Var, _CONVERT,
                         _ZERO, dataclass_from, input_var, output_var, outputs_from, parameter_var,
                         parameters_from, variable_table)

@@ -1,6 +1,6 @@
 """The Real values of a tfcosim FMU instance, shared with the FMU's C launcher.
 
-The launcher (``tfcosim/data/fmu_launcher_fmi2.c``, the FMU's
+The launcher (``tfcosim/build/data/fmu_launcher_fmi2.c``, the FMU's
 ``binaries/linux64/<id>.so`` in front of pythonfmu's runtime) can answer
 ``fmi2GetReal`` and ``fmi2SetReal`` without entering Python when the slave
 shares its Real values with it. :func:`offer` makes the shared block and hands

@@ -5,7 +5,7 @@ The same table
 
 * registers the pythonfmu variables at run time (``TableSlave`` in
   ``fmus/_base.py``; registration order = value reference = table order), and
-* is read by ``tfcosim.modeldesc`` to write ``modelDescription.xml``
+* is read by ``tfcosim.build.modeldesc`` to write ``modelDescription.xml``
   (units, descriptions, start values, dependencies),
 
 so the XML and the running FMU cannot drift apart. The table is FMI-version
@@ -22,7 +22,7 @@ import dataclasses
 from typing import Any, Callable, Dict, Iterable, Mapping, NamedTuple, Optional, Sequence, Tuple
 
 if __package__:   # source tree: fmus._vars
-    from components._params import fields_with_meta
+    from tfcosim_physics._params import fields_with_meta
 else:             # inside the FMU as tfcosim_fmu_vars, beside the bundled physics package
     from tfcosim_components._params import fields_with_meta
 

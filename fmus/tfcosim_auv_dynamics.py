@@ -19,7 +19,7 @@ else:             # inside the FMU: resources/ is on sys.path
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
 if __package__:
-    from components import vehicle
+    from tfcosim_physics import vehicle
 else:             # bundled under a name no other FMU uses (tfcosim.build)
     from tfcosim_components import vehicle
 

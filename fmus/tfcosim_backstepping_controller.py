@@ -34,7 +34,7 @@ else:             # inside the FMU: resources/ is on sys.path
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
 if __package__:
-    from components import controller, vehicle
+    from tfcosim_physics import controller, vehicle
 else:             # bundled under a name no other FMU uses (tfcosim.build)
     from tfcosim_components import controller, vehicle
 

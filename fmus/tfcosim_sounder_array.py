@@ -25,8 +25,8 @@ else:             # inside the FMU: resources/ is on sys.path
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
 if __package__:
-    from components import seabed, sounders
-    from components._params import ParameterError
+    from tfcosim_physics import seabed, sounders
+    from tfcosim_physics._params import ParameterError
 else:             # bundled under a name no other FMU uses (tfcosim.build)
     from tfcosim_components import seabed, sounders
     from tfcosim_components._params import ParameterError

@@ -1,5 +1,5 @@
 """FMU wrapper ``TerrainExtractor``: ``components.extractor`` (paper eq 6-9,
-or the seabed estimator of ``components.seabed_estimator`` with ``method = 1``).
+or the seabed estimator of ``components.extractor.estimator`` with ``method = 1``).
 
 Every step (one sonar ping) and at initialisation the outputs are
 ``TerrainExtractor.update`` on the current inputs, with the step size as the
@@ -29,7 +29,7 @@ else:             # inside the FMU: resources/ is on sys.path
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
 if __package__:
-    from components import extractor
+    from tfcosim_physics import extractor
 else:             # bundled under a name no other FMU uses (tfcosim.build)
     from tfcosim_components import extractor
 

@@ -11,10 +11,10 @@ import sys
 
 import pytest
 
-from benchmarks.mission import ENGINE_KEYS, Trial
-from benchmarks.process import paired_ratio, run_processes
-from benchmarks.report import format_report
-from benchmarks.run import SECTIONS, TARGETS, _plausibility, _verify, add_arguments, main
+from tfcosim_benchmarks.mission import ENGINE_KEYS, Trial
+from tfcosim_benchmarks.process import paired_ratio, run_processes
+from tfcosim_benchmarks.report import format_report
+from tfcosim_benchmarks.run import SECTIONS, TARGETS, _plausibility, _verify, add_arguments, main
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +142,7 @@ def test_component_micro_benchmark_replays_the_schedule():
     """Every component row replays exactly the calls of the reference schedule
     (50 Hz vehicle and controller, 2 Hz sounders and extractor, plus the
     initial exchange) and reproduces the recorded outputs (checked inside)."""
-    from benchmarks.micro import COMPONENT_CALLS, run_components
+    from tfcosim_benchmarks.micro import COMPONENT_CALLS, run_components
     res = run_components(None, stop=4.0, tiny=True)
     assert set(res["rows"]) == set(COMPONENT_CALLS)
     calls = {k: r["calls"] for k, r in res["rows"].items()}

@@ -1,14 +1,14 @@
 """Generated documentation matches its single source."""
 from pathlib import Path
 
-from tfcosim.docgen import parameters_markdown
+from tfcosim.build.docgen import parameters_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_parameters_doc_is_up_to_date():
     committed = (ROOT / "docs" / "parameters.md").read_text()
-    assert committed == parameters_markdown(), "run `python -m tfcosim.docgen` and commit docs/parameters.md"
+    assert committed == parameters_markdown(), "run `python -m tfcosim.build.docgen` and commit docs/parameters.md"
 
 
 def test_every_parameter_has_unit_description_and_the_paper_values_are_cited():

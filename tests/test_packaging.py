@@ -16,6 +16,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,7 +25,9 @@ SKIP = {".git", ".venv", "build", "runs", "dist", "__pycache__", ".pytest_cache"
 
 def _copy_sources(dst: Path) -> None:
     def ignore(folder, names):
-        return [n for n in names if n in SKIP or n.endswith(".egg-info") or n.endswith((".fmu", ".ssp", ".pyc"))]
+        top = Path(folder).resolve() == ROOT.resolve()      # build/ and runs/ are artefacts at the root only
+        return [n for n in names if (n in SKIP and (top or n not in ("build", "runs")))
+                or n.endswith(".egg-info") or n.endswith((".fmu", ".ssp", ".pyc"))]
     shutil.copytree(ROOT, dst, ignore=ignore)
 
 
@@ -36,6 +39,12 @@ def test_wheel_installs_into_a_fresh_venv_and_runs_a_mission(tmp_path):
     assert r.returncode == 0, r.stderr
     wheels = list(dist.glob("tfcosim-*.whl"))
     assert len(wheels) == 1
+    # only tfcosim* names go into site-packages (the wheel's RECORD lists every file it installs)
+    with zipfile.ZipFile(wheels[0]) as z:
+        record = next(n for n in z.namelist() if n.endswith(".dist-info/RECORD"))
+        tops = {line.split(",")[0].split("/")[0] for line in z.read(record).decode().splitlines() if line}
+    assert tops and all(t.startswith("tfcosim") for t in tops), sorted(tops)
+    assert {"tfcosim", "tfcosim_physics", "tfcosim_fmus", "tfcosim_ssp_sources"} <= tops, sorted(tops)
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
     py = venv / "bin" / "python"
     purelib = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
@@ -54,8 +63,8 @@ def test_wheel_installs_into_a_fresh_venv_and_runs_a_mission(tmp_path):
     assert summary["status"] == "ok" and summary["t_end_s"] == 2.0
     assert summary["ssp"].startswith(str(tmp_path / "cache"))
     # the code that ran is the installed copy, not the checkout
-    where = subprocess.run([str(py), "-c", "import tfcosim, components, ssp.generate as g; "
-                            "print(tfcosim.__file__, components.__file__, g.__file__)"],
+    where = subprocess.run([str(py), "-c", "import tfcosim, tfcosim_physics, tfcosim_ssp_sources.generate as g; "
+                            "print(tfcosim.__file__, tfcosim_physics.__file__, g.__file__)"],
                            capture_output=True, text=True, cwd=work, env=env, check=True).stdout.split()
     assert all(w.startswith(purelib) for w in where), where
     assert sorted(os.listdir(work)) == ["r"]

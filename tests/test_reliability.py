@@ -1,4 +1,4 @@
-"""Catalogue of bad inputs (issue 8), each through a public surface.
+"""Catalogue of bad inputs, each through a public surface.
 
 ONE parametrised test, :func:`test_bad_input`, runs every case of
 :data:`CASES` and checks what a user of an industrial tool expects:
@@ -11,7 +11,7 @@ ONE parametrised test, :func:`test_bad_input`, runs every case of
   folders), no output folder for status 2, complete ``results.csv`` and
   ``summary.json`` for status 3;
 * ``api``: the Python API raises the documented exception (or returns a
-  failed outcome) with that one line, and ``tfcosim.master.live_instances()``
+  failed outcome) with that one line, and ``tfcosim.cosim.master.live_instances()``
   is the same before and after;
 * ``fmu``: the FMU, driven through fmpy, returns the status of
   ``docs/fmus.md`` (fmi2Fatal or fmi2Discard), logs an error message that
@@ -102,7 +102,7 @@ class Files:
         p = self.path("small.asc")
         if not p.exists():
             import numpy as np
-            from components.seabed import save_esri_ascii
+            from tfcosim_physics.seabed import save_esri_ascii
             ax = np.linspace(-420.0, -370.0, 11)
             save_esri_ascii(p, ax, ax, np.full((11, 11), 70.0))
         return p
@@ -520,11 +520,11 @@ class ApiContext:
         return ssp.read_ssp(self.built / "terrain_following.ssp", extract_dir=d)
 
     def master(self, **kw):
-        from tfcosim.master import Master
+        from tfcosim.cosim.master import Master
         return Master(self.desc(), **kw)
 
     def mission(self, **kw):
-        from tfcosim.run import RunConfig, run_mission
+        from tfcosim.mission.run import RunConfig, run_mission
         cfg = RunConfig(ssp=self.built / "terrain_following.ssp", stop_time=1.0, progress=False, plots=False, **kw)
         return run_mission(cfg, self.tmp / "mission")
 
@@ -544,7 +544,7 @@ class ApiContext:
 
     def mocks(self, feed_vehicle=False, **params):
         """A system of mock FMUs (and the vehicle), run for 3 s; returns the outcome."""
-        from tfcosim.master import Master
+        from tfcosim.cosim.master import Master
         from tfcosim.ssp import ComponentDesc, ConnectionDesc, SystemDescription
         d = self._mock_fmus()
         mime = "application/x-fmu-sharedlibrary"
@@ -650,7 +650,7 @@ def test_bad_input(case, request):
             assert summary["t_end_s"] == pytest.approx(float(lines[-1].split(",")[0]))
             assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
     elif case.surface == "api":
-        from tfcosim.master import live_instances
+        from tfcosim.cosim.master import live_instances
         ctx = request.getfixturevalue("api")
         before = live_instances()
         try:

@@ -1,4 +1,4 @@
-"""Run-time reliability (issue 8): Ctrl-C, determinism, sensor-fault
+"""Run-time reliability: Ctrl-C, determinism, sensor-fault
 survival of the Table 3 mission, and checkpoint / resume of the four FMUs
 through fmpy. Bad inputs and run-time failures of single FMUs are in
 ``test_reliability.py``; the numbers are discussed in docs/reliability.md."""
@@ -17,10 +17,19 @@ import pytest
 FAULTS = ["--set", "sounders.dropout_prob=0.5", "--set", "sounders.noise_std=0.5", "--set", "sounders.seed=1"]
 
 
+def _as_from_a_terminal():
+    """In the child before it execs: SIGINT back to its default action. A test
+    run started in the background (``cmd &`` in a script, ``nohup``) inherits
+    SIGINT ignored, and Python then installs no KeyboardInterrupt handler: a
+    Ctrl-C test would see its signal ignored and the run fly on to the goal."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _tfcosim(args, tmpdir, **kw):
     env = dict(os.environ, TMPDIR=str(tmpdir))
     return subprocess.Popen([sys.executable, "-m", "tfcosim", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, **kw)
+                            stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_as_from_a_terminal, **kw)
 
 
 #: runs `tfcosim` in this process after wrapping run_mission: at the first checked
@@ -28,7 +37,8 @@ def _tfcosim(args, tmpdir, **kw):
 #: AT < 0, it does so from inside plot_run). Driven by simulated time, not by sleeps.
 SIGNAL_AT = """
 import os, signal, sys
-from tfcosim import cli, plots, run
+from tfcosim import cli, plots
+from tfcosim.mission import run
 SIG, AT = getattr(signal, sys.argv[1]), float(sys.argv[2])
 _run = run.run_mission
 def run_mission(cfg, out=None):
@@ -53,7 +63,7 @@ sys.exit(cli.main(sys.argv[3:]))
 def _signal_run(args, tmpdir, signame, at):
     env = dict(os.environ, TMPDIR=str(tmpdir))
     return subprocess.run([sys.executable, "-c", SIGNAL_AT, signame, str(at), *args], capture_output=True,
-                          text=True, env=env, timeout=300)
+                          text=True, env=env, timeout=300, preexec_fn=_as_from_a_terminal)
 
 
 @pytest.mark.parametrize("signame, code, who", [("SIGINT", 130, "the user"), ("SIGTERM", 143, "SIGTERM"),
@@ -127,8 +137,8 @@ def test_same_ssp_parameters_and_seed_give_byte_identical_results(ssp_path, tmp_
 def test_table3_mission_survives_half_dropout_and_half_metre_noise(ssp_path, tmp_path):
     """`tfcosim run --set sounders.dropout_prob=0.5 --set sounders.noise_std=0.5
     --set sounders.seed=1` (the numbers are in docs/reliability.md)."""
-    from tfcosim.evaluate import onsets
-    from tfcosim.run import RunConfig, parse_set, run_mission
+    from tfcosim.mission.evaluate import onsets
+    from tfcosim.mission.run import RunConfig, parse_set, run_mission
     cfg = RunConfig(ssp=ssp_path, sets=parse_set(FAULTS[1::2]), progress=False, plots=False)
     res = run_mission(cfg, tmp_path / "faults")
     s = res.summary
@@ -266,7 +276,7 @@ SURVEY = [   # (scenario, --set overrides) on the Table 3 mission, fmpy master
 def survey(ssp_path, seeds=(1,), scenarios=SURVEY, out=None):
     """Markdown rows: each scenario with the outlier gate off and on (mission default)."""
     import tempfile
-    from tfcosim.run import RunConfig, parse_set, run_mission
+    from tfcosim.mission.run import RunConfig, parse_set, run_mission
     rows = []
     for name, sets in scenarios:
         for seed in seeds:

@@ -2,7 +2,7 @@
 
 Each subcommand is a module with ``add_arguments(parser)`` and
 ``main(args) -> exit status``: the built-in ones in :data:`COMMANDS`
-(:mod:`tfcosim.commands` and :mod:`tfcosim.studies`), others registered by
+(:mod:`tfcosim.commands` and :mod:`tfcosim.studies.paper`), others registered by
 an installed package under the entry-point group ``tfcosim.commands``
 (``bench``: the benchmark suite in ``benchmarks/``, a tool on top of
 tfcosim that tfcosim itself does not import). Only the module of the
@@ -10,8 +10,14 @@ subcommand that runs is imported, so ``tfcosim --help`` is instant and
 ``tfcosim run`` loads nothing it does not use.
 
 Library code raises typed errors; only this module prints them (one line)
-and turns them into exit codes: 2 bad input, 3 a failed run, 128 + the
-signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP).
+and turns them into exit codes: 2 bad input (:data:`BAD_INPUT`: the
+project's :class:`~tfcosim.util.errors.BadInput` family, the physics'
+parameter and seabed errors, a path that does not exist or cannot be
+read), 3 a failed run, 4 an unsafe one, 70 an internal error (anything
+else: a bug, reported with a hint to ``TFCOSIM_TRACEBACK=1``), 128 + the
+signal when interrupted (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP). A built-in
+subcommand whose module fails to import is an internal error too, never a
+command missing from ``--help``.
 """
 from __future__ import annotations
 
@@ -25,6 +31,7 @@ __all__ = ["main", "entry", "build_parser", "COMMANDS", "PLUGIN_GROUP"]
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
+EXIT_INTERNAL = 70          #: a bug (sysexits' EX_SOFTWARE)
 EXIT_INTERRUPTED = 130      #: SIGINT; SIGTERM 143, SIGHUP 129 (128 + the signal number)
 
 #: built-in subcommands: name -> (module, one line of help), in the order ``--help`` lists them
@@ -33,7 +40,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     "validate": ("tfcosim.commands.validate", "run fmpy's validation on the built FMUs"),
     "run": ("tfcosim.commands.run", "run a mission (default: the paper's Table 3 mission)"),
     "simulate": ("tfcosim.commands.simulate", "run any SSP 1.0 system of FMI 2.0 co-simulation FMUs"),
-    "study": ("tfcosim.studies", "paper studies and sweeps"),
+    "study": ("tfcosim.studies.paper", "paper studies and sweeps"),
 }
 #: entry-point group of subcommands from other packages (value: a module with
 #: ``add_arguments``, ``main`` and a one-line ``HELP``)
@@ -66,11 +73,42 @@ def _plugins() -> Dict[str, str]:
         return {}
 
 
-def _load(module: str):
+def _bad_input() -> tuple:
+    """The exception types that mean bad input (one line, exit 2)."""
+    from tfcosim_physics._params import ParameterError
+    from tfcosim_physics.seabed.base import SeabedError
+
+    from .util.errors import BadInput
+    return (BadInput, ParameterError, SeabedError, FileNotFoundError, PermissionError, IsADirectoryError,
+            NotADirectoryError)
+
+
+class _Unavailable:
+    """A plugin subcommand whose package cannot be imported: listed in
+    ``--help`` with the reason, and running it says why (exit 2)."""
+
+    def __init__(self, name: str, error: BaseException):
+        self.HELP = f"(unavailable: {_one_line(error)})"
+        self._why = f"tfcosim {name}: unavailable: {type(error).__name__}: {_one_line(error)}"
+
+    def add_arguments(self, parser) -> None:
+        parser.add_argument("rest", nargs=argparse.REMAINDER)
+
+    def main(self, args) -> int:
+        print(self._why, file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _load(name: str, module: str, builtin: bool):
+    """The subcommand's module. A built-in one that fails to import raises
+    (an internal error: the installation is broken); a plugin that does is
+    kept in the parser as unavailable, with the reason."""
+    if builtin:
+        return importlib.import_module(module)
     try:
         return importlib.import_module(module)
-    except ImportError:      # an optional part that is not installed: the command is left out
-        return None
+    except Exception as e:  # noqa: BLE001 - a broken plugin must not hide the built-in commands
+        return _Unavailable(name, e)
 
 
 def build_parser(command: Optional[str] = None) -> argparse.ArgumentParser:
@@ -90,9 +128,7 @@ def build_parser(command: Optional[str] = None) -> argparse.ArgumentParser:
             table[name] = (mod, None)
     for name, (mod, text) in table.items():
         wanted = command is None or command == name
-        module = _load(mod) if (wanted or text is None) else None
-        if (wanted or text is None) and module is None:
-            continue
+        module = _load(name, mod, name in COMMANDS) if (wanted or text is None) else None
         if text is None:
             text = getattr(module, "HELP", name)
         s = sub.add_parser(name, help=text, description=getattr(module, "DESCRIPTION", None))
@@ -113,7 +149,11 @@ def main(argv=None) -> int:
         if argv[i] in ("--start", "--goal") and argv[i + 1][:2].lstrip("-")[:1].isdigit():
             argv[i:i + 2] = [f"{argv[i]}={argv[i + 1]}", ""]
     argv = [a for a in argv if a != ""]
-    parser = build_parser(_command_of(argv))
+    command = _command_of(argv) or "?"
+    try:
+        parser = build_parser(None if command == "?" else command)
+    except Exception as e:  # noqa: BLE001 - a built-in command that cannot load is a bug
+        return _internal_error(command, e)
     args, extra = parser.parse_known_args(argv)
     if extra:   # the subcommand's usage, not the top-level one
         subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
@@ -125,15 +165,21 @@ def main(argv=None) -> int:
         what = "interrupted" if signum is None else f"interrupted by signal {signum}"
         print(f"tfcosim {args.command}: {what}", file=sys.stderr)
         return 128 + (signum or 2)
-    except (ValueError, KeyError, FileNotFoundError, OSError) as e:
-        print(f"tfcosim {args.command}: {_one_line(e)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as e:  # noqa: BLE001 - a bug must still end in one line and a status
-        if os.environ.get("TFCOSIM_TRACEBACK"):
-            raise
-        print(f"tfcosim {args.command}: internal error: {type(e).__name__}: {_one_line(e)} "
-              "(set TFCOSIM_TRACEBACK=1 for the traceback)", file=sys.stderr)
-        return EXIT_RUN_FAILED
+    except Exception as e:  # noqa: BLE001 - every error ends in one line and a status
+        if isinstance(e, _bad_input()):
+            print(f"tfcosim {args.command}: {_one_line(e)}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        return _internal_error(args.command, e)
+
+
+def _internal_error(command: str, e: BaseException) -> int:
+    """A bug: one line with the exception's type, exit 70 (the traceback with
+    ``TFCOSIM_TRACEBACK=1``)."""
+    if os.environ.get("TFCOSIM_TRACEBACK"):
+        raise e
+    print(f"tfcosim {command}: internal error: {type(e).__name__}: {_one_line(e)} "
+          "(set TFCOSIM_TRACEBACK=1 for the traceback)", file=sys.stderr)
+    return EXIT_INTERNAL
 
 
 def _one_line(e: BaseException) -> str:
@@ -154,7 +200,7 @@ def entry() -> None:
     status is ours. Every result file is closed by then (atomic writes).
     """
     code = main()
-    master = sys.modules.get("tfcosim.master")      # no FMU can have been loaded without it
+    master = sys.modules.get("tfcosim.cosim.master")      # no FMU can have been loaded without it
     if master is not None and master.fmus_were_loaded():
         sys.stdout.flush()
         sys.stderr.flush()

@@ -1,6 +1,6 @@
-"""The compiled physics (components/_compiled.py, tfcosim/compile_physics.py):
-the compiled copies of vehicle_eom, control_law, seabed.gaussian_sum,
-seabed_fit and track_memory give the same numbers as their Python sources
+"""The compiled physics (components/_compiled.py, tfcosim/build/compile_physics.py):
+the compiled copies of vehicle.eom, controller.law, seabed.gaussian_sum,
+extractor.fit and extractor.memory give the same numbers as their Python sources
 to the last bit, an
 edited source never runs a stale copy, and TFCOSIM_PURE_PYTHON turns the
 copies off."""
@@ -9,13 +9,14 @@ import math
 import random
 import shutil
 import sys
+from pathlib import Path
 
 import pytest
 
-from components import _compiled
-from components.controller import ControllerOutput, ControllerParams
-from components.vehicle import AuvDynamics, VehicleParams
-from tfcosim import compile_physics
+from tfcosim_physics import _compiled
+from tfcosim_physics.controller import ControllerOutput, ControllerParams
+from tfcosim_physics.vehicle import AuvDynamics, VehicleParams
+from tfcosim.build import compile_physics
 
 REASON = compile_physics.unavailable()
 needs_compiler = pytest.mark.skipif(REASON is not None, reason=f"cannot compile here: {REASON}")
@@ -28,8 +29,8 @@ def both():
     assert set(done) == set(_compiled.COMPILED_MODULES)
     out = {}
     for name in _compiled.COMPILED_MODULES:
-        py = importlib.import_module(f"components.{name}")
-        c = _compiled.load("components", name)
+        py = importlib.import_module(f"tfcosim_physics.{name}")
+        c = _compiled.load("tfcosim_physics", name)
         assert py.COMPILED is False and c.COMPILED is True
         out[name] = (py, c)
     return out
@@ -37,7 +38,7 @@ def both():
 
 @needs_compiler
 def test_vehicle_derivatives_and_rk4_bit_identical(both):
-    py, c = both["vehicle_eom"]
+    py, c = both["vehicle.eom"]
     p = VehicleParams()
     cp, cc = py.Coefficients(p), c.Coefficients(p)
     rng = random.Random(7)
@@ -73,7 +74,7 @@ def test_vehicle_compiled_is_what_auv_dynamics_runs(both, monkeypatch):
     {"tau_zd": 0.8, "pullout_curvature_gain": 0.015},
 ])
 def test_control_law_bit_identical(both, opts):
-    py, c = both["control_law"]
+    py, c = both["controller.law"]
     p, v = ControllerParams(**opts), VehicleParams()
     a, b = py.Law(p, v, ControllerOutput), c.Law(p, v, ControllerOutput)
     rng = random.Random(11)
@@ -97,7 +98,7 @@ def test_control_law_bit_identical(both, opts):
 def test_gaussian_sum_bit_identical(both):
     import copy
 
-    from components.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed
+    from tfcosim_physics.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed
     py, c = both["seabed.gaussian_sum"]
     sb = GaussianSeabed(TABLE3_BASE_DEPTH, TABLE3)
     assert sb._depth_and_gradient is c.depth_and_gradient         # the seabed runs the compiled sum
@@ -164,8 +165,8 @@ def test_seabed_fit_bit_identical(both, opts):
     """The estimator's memory, gate (E3), fit (E1-E2) and envelope (E4):
     the compiled copy and the source on 600 pings (more points than the
     table holds), every result compared exactly."""
-    from components.extractor import ExtractorParams
-    py, c = both["seabed_fit"]
+    from tfcosim_physics.extractor import ExtractorParams
+    py, c = both["extractor.fit"]
     p = ExtractorParams(method=1, **opts)
     a, b = py.SeabedEstimator(p), c.SeabedEstimator(p)
     rng = random.Random(17)
@@ -202,11 +203,11 @@ def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monk
     of the compiled one continues exactly like it."""
     import copy
 
-    from components.extractor import ExtractorParams, TerrainExtractor
-    from components.seabed import load_seabed
-    from components.sounders import SounderArray, SounderParams
+    from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+    from tfcosim_physics.seabed import load_seabed
+    from tfcosim_physics.sounders import SounderArray, SounderParams
     p = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, fit_margin=0.15)
-    py, c = both["seabed_fit"]
+    py, c = both["extractor.fit"]
     fast = TerrainExtractor(p)
     assert type(fast._est) is c.SeabedEstimator
     monkeypatch.setenv(_compiled.ENV_PURE, "1")
@@ -238,7 +239,7 @@ def test_track_memory_bit_identical(both):
     """The paper method's memory: its line (Theil-Sen), envelope and
     forgetting, compiled and source, on a ring that wraps around, with
     rounded positions (ties) and forgotten slots."""
-    py, c = both["track_memory"]
+    py, c = both["extractor.memory"]
     a, b = py.TrackMemory(), c.TrackMemory()
     rng = random.Random(23)
     lines = 0
@@ -271,10 +272,10 @@ def test_the_paper_method_with_its_gate_compiled_and_source(both, monkeypatch):
     """The extractor's paper method with the outlier gate and the preview
     (the slope_preview set's options) on noisy Table 3 pings: the compiled
     memory and the source give the same outputs."""
-    from components.extractor import ExtractorParams, TerrainExtractor
-    from components.seabed import load_seabed
-    from components.sounders import SounderArray, SounderParams
-    py, c = both["track_memory"]
+    from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+    from tfcosim_physics.seabed import load_seabed
+    from tfcosim_physics.sounders import SounderArray, SounderParams
+    py, c = both["extractor.memory"]
     p = ExtractorParams(method=0, outlier_gate=3.0, preview=1, preview_climb_deg=17.5)
     fast = TerrainExtractor(p)
     monkeypatch.setenv(_compiled.ENV_PURE, "1")
@@ -297,21 +298,24 @@ def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
     pkg = tmp_path / "tfc_compiled_probe"
     pkg.mkdir()
     (pkg / "__init__.py").write_text("")
-    src = _compiled.__file__.replace("_compiled.py", "vehicle_eom.py")
-    shutil.copyfile(src, pkg / "vehicle_eom.py")
-    shutil.copyfile(src.replace("vehicle_eom.py", "_cython_shim.py"), pkg / "_cython_shim.py")
-    before = _compiled.compiled_path("vehicle_eom", pkg)
-    (pkg / "vehicle_eom.py").write_text((pkg / "vehicle_eom.py").read_text() + "\n# edited\n")
-    after = _compiled.compiled_path("vehicle_eom", pkg)
+    (pkg / "vehicle").mkdir()
+    (pkg / "vehicle" / "__init__.py").write_text("")
+    here = Path(_compiled.__file__).parent
+    shutil.copyfile(here / "vehicle" / "eom.py", pkg / "vehicle" / "eom.py")
+    shutil.copyfile(here / "_cython_shim.py", pkg / "_cython_shim.py")
+    before = _compiled.compiled_path("vehicle.eom", pkg)
+    (pkg / "vehicle" / "eom.py").write_text((pkg / "vehicle" / "eom.py").read_text() + "\n# edited\n")
+    after = _compiled.compiled_path("vehicle.eom", pkg)
     assert before.parent.name != after.parent.name and after.parent.parent == pkg / "_compiled"
     # a (fake) copy for the old source is never used for the new one
     before.parent.mkdir(parents=True)
     before.write_bytes(b"not an extension module")
     monkeypatch.syspath_prepend(str(tmp_path))
     importlib.import_module("tfc_compiled_probe")
-    mod = _compiled.load("tfc_compiled_probe", "vehicle_eom")
-    assert mod.__file__ == str(pkg / "vehicle_eom.py") and mod.COMPILED is False
-    sys.modules.pop("tfc_compiled_probe.vehicle_eom", None)
+    mod = _compiled.load("tfc_compiled_probe", "vehicle.eom")
+    assert mod.__file__ == str(pkg / "vehicle" / "eom.py") and mod.COMPILED is False
+    for n in [n for n in sys.modules if n.startswith("tfc_compiled_probe.")]:
+        sys.modules.pop(n, None)
     sys.modules.pop("tfc_compiled_probe", None)
 
 
@@ -319,19 +323,19 @@ def test_edited_source_never_runs_a_stale_copy(tmp_path, monkeypatch):
 def test_pure_python_switch(both, monkeypatch):
     # loading the compiled copy leaves the module cache with the source module
     for name in _compiled.COMPILED_MODULES:
-        assert _compiled.load("components", name).COMPILED is True
-        assert sys.modules[f"components.{name}"].COMPILED is False
-        assert importlib.import_module(f"components.{name}").COMPILED is False
+        assert _compiled.load("tfcosim_physics", name).COMPILED is True
+        assert sys.modules[f"tfcosim_physics.{name}"].COMPILED is False
+        assert importlib.import_module(f"tfcosim_physics.{name}").COMPILED is False
     monkeypatch.setenv(_compiled.ENV_PURE, "1")
-    assert _compiled.load("components", "control_law").COMPILED is False
+    assert _compiled.load("tfcosim_physics", "controller.law").COMPILED is False
     assert AuvDynamics().compiled is False
     monkeypatch.setenv(_compiled.ENV_PURE, "0")
-    assert _compiled.load("components", "control_law").COMPILED is True
+    assert _compiled.load("tfcosim_physics", "controller.law").COMPILED is True
 
 
 @needs_compiler
 def test_fmus_bundle_the_compiled_copies(both):
-    from tfcosim.build import fmu_files
+    from tfcosim.build.builder import fmu_files
     files = fmu_files("AuvDynamics")
     for name in _compiled.COMPILED_MODULES:
         rel = _compiled.compiled_path(name).relative_to(_compiled.compiled_path(name).parents[2]).as_posix()
@@ -348,7 +352,7 @@ def test_fmus_run_the_compiled_copies_run_after_run(tmp_path, monkeypatch):
     import fmpy
     from fmpy.fmi2 import FMU2Slave
 
-    from tfcosim.build import build_fmu
+    from tfcosim.build.builder import build_fmu
 
     fmu = build_fmu("SounderArray", tmp_path / "fmus")
     md = fmpy.read_model_description(str(fmu))
@@ -376,7 +380,7 @@ def test_fmus_run_the_compiled_copies_run_after_run(tmp_path, monkeypatch):
     assert [len(f) for f in found] == [1, 1, 0]   # this FMU's own compiled copy; none when told
     # the FMU's copies (compiled as components.*) never stand in for the source tree's modules
     for name in _compiled.COMPILED_MODULES:
-        m = sys.modules.get(f"components.{name}")
+        m = sys.modules.get(f"tfcosim_physics.{name}")
         assert m is None or m.COMPILED is False
     assert measured[0] == measured[1] == measured[2] and any(d > 0 for d in measured[0])
 
@@ -389,8 +393,8 @@ def test_the_extractor_fmu_runs_the_compiled_estimator(tmp_path, monkeypatch):
     import fmpy
     from fmpy.fmi2 import FMU2Slave
 
-    from components.extractor import ExtractorParams, TerrainExtractor
-    from tfcosim.build import build_fmu
+    from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+    from tfcosim.build.builder import build_fmu
 
     fmu = build_fmu("TerrainExtractor", tmp_path / "fmus")
     md = fmpy.read_model_description(str(fmu))
@@ -434,7 +438,7 @@ def test_the_extractor_fmu_runs_the_compiled_estimator(tmp_path, monkeypatch):
         loaded = sys.modules["tfcosim_components._compiled"]._loaded
         found.append({p.name.split(".")[0] for p in loaded if unzip in p.parents})
         shutil.rmtree(unzip)
-    assert {"seabed_fit", "track_memory"} <= found[0] and not found[1]
+    assert {"fit", "memory"} <= found[0] and not found[1]
     monkeypatch.setenv(_compiled.ENV_PURE, "0")
     ext = TerrainExtractor(ExtractorParams(**params))
     want = []
@@ -450,18 +454,18 @@ def test_the_sources_run_without_cython():
     import subprocess
     probe = ("import sys; sys.modules['cython'] = None\n"          # 'import cython' raises ImportError
              "import os; os.environ['TFCOSIM_PURE_PYTHON'] = '1'\n"
-             "from components.vehicle import AuvDynamics\n"
-             "from components.controller import BacksteppingController, ControllerParams\n"
-             "from components.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed\n"
-             "import components.vehicle_eom as e\n"
-             "assert e.cython.__name__ == 'components._cython_shim'\n"
+             "from tfcosim_physics.vehicle import AuvDynamics\n"
+             "from tfcosim_physics.controller import BacksteppingController, ControllerParams\n"
+             "from tfcosim_physics.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed\n"
+             "import tfcosim_physics.vehicle.eom as e\n"
+             "assert e.cython.__name__ == 'tfcosim_physics._cython_shim'\n"
              "v, c = AuvDynamics(), BacksteppingController(ControllerParams(tau_zd=1.0, zd_extrapolate=1))\n"
              "for k in range(200):\n"
              "    y = v.step(0.02, 0.1, -0.05, 600.0)\n"
              "    o = c.update(55.0, y.z, y.theta, y.q, y.u, y.w, y.x, y.y, y.psi, y.r, z_d_rate=0.2, dt=0.02)\n"
              "sb = GaussianSeabed(TABLE3_BASE_DEPTH, TABLE3)\n"
-             "from components.extractor import ExtractorParams, TerrainExtractor\n"
-             "import components.seabed_fit as f\n"
+             "from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor\n"
+             "import tfcosim_physics.extractor.fit as f\n"
              "assert f.cython is e.cython\n"
              "ex = TerrainExtractor(ExtractorParams(method=1, outlier_gate=3.0, preview=1))\n"
              "for k in range(60):\n"
@@ -474,7 +478,7 @@ def test_the_sources_run_without_cython():
     without = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=root)
     assert without.returncode == 0, without.stderr[-2000:]
     with_cython = subprocess.run([sys.executable, "-c", probe.replace("sys.modules['cython'] = None", "pass")
-                                  .replace("assert e.cython.__name__ == 'components._cython_shim'",
+                                  .replace("assert e.cython.__name__ == 'tfcosim_physics._cython_shim'",
                                            "assert e.cython.__name__ == 'cython'")],
                                  capture_output=True, text=True, cwd=root)
     assert with_cython.returncode == 0, with_cython.stderr[-2000:]

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from components._params import ParameterError
-from components.controller import BacksteppingController, ControllerParams
-from components.vehicle import VehicleParams
+from tfcosim_physics._params import ParameterError
+from tfcosim_physics.controller import BacksteppingController, ControllerParams
+from tfcosim_physics.vehicle import VehicleParams
 
 V = VehicleParams()
 

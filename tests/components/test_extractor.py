@@ -1,11 +1,11 @@
-"""Extractor checks: eq (6)-(9) from hand-built hit points (issue 2)."""
+"""Extractor checks: eq (6)-(9) from hand-built hit points."""
 import math
 
 import numpy as np
 import pytest
 
-from components._params import ParameterError
-from components.extractor import ExtractorParams, TerrainExtractor, select_slope
+from tfcosim_physics._params import ParameterError
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor, select_slope
 
 DEG = math.pi / 180
 P = ExtractorParams()

@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from components._params import ParameterError
-from components.extractor import ExtractorParams, TerrainExtractor
-from components.seabed import FlatSeabed, GridSeabed
-from components.sounders import SounderArray, SounderParams
+from tfcosim_physics._params import ParameterError
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.seabed import FlatSeabed, GridSeabed
+from tfcosim_physics.sounders import SounderArray, SounderParams
 
 DEPTH, Z, U, DT = 100.0, 90.0, 2.0, 0.5          # seabed, vehicle depth, speed, ping period
 START = 10                                       # pings before the gate has a basis everywhere
@@ -243,7 +243,7 @@ def _step(x_step, rise):
 # ----------------------------------------------------------------- the gate's memory
 def _line_by_definition(S, Z, s_abs, window, slope_max):
     """TrackMemory.line written as a scan over the slots (the first round's code)."""
-    from components.track_memory import theil_sen_line
+    from tfcosim_physics.extractor.memory import theil_sen_line
     if not S:
         return None
     centre = min(S, key=lambda sj: abs(sj - s_abs))
@@ -260,7 +260,7 @@ def _line_by_definition(S, Z, s_abs, window, slope_max):
 
 
 def test_track_memory_line_and_envelope_are_the_scalar_rule():
-    from components.track_memory import CAPACITY, TrackMemory
+    from tfcosim_physics.extractor.memory import CAPACITY, TrackMemory
     rng = np.random.default_rng(11)
     mem = TrackMemory()
     S, Z = [], []

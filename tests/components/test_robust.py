@@ -1,8 +1,8 @@
-"""The shared robust-fit helpers (components/robust.py) and the Theil-Sen line (components/track_memory.py)."""
+"""The shared robust-fit helpers (components/extractor/robust.py) and the Theil-Sen line (components/extractor/memory.py)."""
 import pytest
 
-from components.robust import MIN_LINE_POINTS, median
-from components.track_memory import theil_sen_line
+from tfcosim_physics.extractor.robust import MIN_LINE_POINTS, median
+from tfcosim_physics.extractor.memory import theil_sen_line
 
 
 def test_median_odd_and_even():

@@ -8,10 +8,10 @@ import h5netcdf
 import numpy as np
 import pytest
 
-from components.seabed import (
-    PROFILE2D_LENGTH, PROFILE2D_SEGMENTS, TABLE3, TABLE3_BASE_DEPTH, FlatSeabed,
-    GaussianFeature, GaussianSeabed, GridSeabed, PlaneSeabed, Profile2D, Seabed,
-    SeabedError, SeabedOutOfBounds, load_seabed, save_esri_ascii)
+from tfcosim_physics.seabed import (
+    PROFILE2D_LENGTH, PROFILE2D_SEGMENTS, TABLE3, TABLE3_BASE_DEPTH, FlatSeabed, GaussianFeature,
+    GaussianSeabed, GridSeabed, PlaneSeabed, Profile2D, Seabed, SeabedError, SeabedOutOfBounds, load_seabed,
+    save_esri_ascii)
 
 
 # ---------------------------------------------------------------------------
@@ -538,7 +538,7 @@ def test_package_exports_are_the_submodules_objects():
     submodule defines (no stale copies)."""
     import importlib
 
-    import components.seabed as pkg
+    import tfcosim_physics.seabed as pkg
     owners = {"Seabed": "base", "SeabedError": "base", "GaussianSeabed": "analytic", "TABLE3": "analytic",
               "Profile2D": "profile", "GridSeabed": "grid", "save_esri_ascii": "writer",
               "random_gaussian_seabed": "random_terrain", "load_seabed": "registry",
@@ -546,4 +546,4 @@ def test_package_exports_are_the_submodules_objects():
     for name in pkg.__all__:
         assert hasattr(pkg, name), name
     for name, module in owners.items():
-        assert getattr(pkg, name) is getattr(importlib.import_module(f"components.seabed.{module}"), name)
+        assert getattr(pkg, name) is getattr(importlib.import_module(f"tfcosim_physics.seabed.{module}"), name)

@@ -1,5 +1,5 @@
-"""The extractor's seabed estimator (``method = 1``, components/seabed_estimator.py,
-its code components/seabed_fit.py; here the Python source, the compiled copy
+"""The extractor's seabed estimator (``method = 1``, components/extractor/estimator.py,
+its code components/extractor/fit.py; here the Python source, the compiled copy
 against it in test_compiled.py).
 
 The pings come from the SounderArray's ray cast over seabeds whose depth
@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from components.extractor import ExtractorParams, TerrainExtractor
-from components.seabed import PlaneSeabed, Seabed
-from components.seabed_estimator import CAPACITY
-from components.sounders import SounderArray, SounderParams
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.seabed import PlaneSeabed, Seabed
+from tfcosim_physics.extractor.estimator import CAPACITY
+from tfcosim_physics.sounders import SounderArray, SounderParams
 
 H_D = 10.0
 #: the mission's extractor values (ssp/generate.py)
@@ -183,7 +183,8 @@ def _fit_by_definition(points, x, y, psi, t, p):
     """(E1)-(E2) with one Huber reweighting, written from the module docstring:
     weighted least squares by numpy's lstsq on the sqrt(w)-scaled rows plus the
     ridge rows, over the stored points (X, Y, Z, T) in the window."""
-    from components.seabed_estimator import HUBER_K, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE
+    from tfcosim_physics.extractor.estimator import (
+        HUBER_K, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE)
     X, Y, Z, T = (np.array(v) for v in zip(*points))
     s = (X - x) * math.cos(psi) + (Y - y) * math.sin(psi)
     c = -(X - x) * math.sin(psi) + (Y - y) * math.cos(psi)
@@ -207,7 +208,7 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
     # many pings of scattered hits on a curved, tilted seabed with noise and spikes
     # (the Huber weight acts), a long fit_memory so that only the newest CAPACITY
     # points count, and points forgotten by a confirmed change
-    from components.seabed_fit import SeabedEstimator
+    from tfcosim_physics.extractor.fit import SeabedEstimator
     p = ExtractorParams(method=1, outlier_gate=0.0, fit_memory=1000.0)
     est = SeabedEstimator(p)
     rng = np.random.default_rng(5)
@@ -241,8 +242,8 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
 
 def test_the_envelope_is_its_definition():
     # (E4) over the points ahead, from the fit's frame, evaluated independently
-    from components.seabed_estimator import ENVELOPE_NOISE
-    from components.seabed_fit import SeabedEstimator
+    from tfcosim_physics.extractor.estimator import ENVELOPE_NOISE
+    from tfcosim_physics.extractor.fit import SeabedEstimator
     p = ExtractorParams(method=1, outlier_gate=0.0)
     est = SeabedEstimator(p)
     rng = np.random.default_rng(8)
@@ -314,8 +315,8 @@ def test_paper_method_ignores_position_and_heading():
 
 
 def test_the_small_solver_equals_numpy_and_refuses_a_singular_system():
-    from components.seabed_estimator import RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE
-    from components.seabed_fit import solve_e1
+    from tfcosim_physics.extractor.estimator import RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE
+    from tfcosim_physics.extractor.fit import solve_e1
     rng = np.random.default_rng(3)
     upper = [(0, 0), (0, 1), (0, 2), (0, 3), (1, 1), (1, 2), (1, 3), (2, 2), (2, 3), (3, 3)]
     for _ in range(50):

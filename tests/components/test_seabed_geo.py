@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
-from components.seabed import GridSeabed, SeabedError, load_seabed, local_metric_axes, save_esri_ascii
+from tfcosim_physics.seabed import GridSeabed, SeabedError, load_seabed, local_metric_axes, save_esri_ascii
 
 #: WGS 84: length of one degree of latitude / longitude at 60 deg N (m)
 DEG_LAT_60 = 111_412.24

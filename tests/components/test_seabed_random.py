@@ -7,10 +7,10 @@ import pickle
 import numpy as np
 import pytest
 
-from components.seabed import (
+from tfcosim_physics.seabed import (
     RANDOM_RANGES, TABLE3, GaussianSeabed, SeabedError, load_seabed, parse_random_spec,
     random_gaussian_seabed)
-from components.sounders import SounderArray, SounderParams
+from tfcosim_physics.sounders import SounderArray, SounderParams
 
 
 def _line_coords(f, ranges=RANDOM_RANGES):

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from components._params import ParameterError, fields_with_meta
-from components.seabed import (FlatSeabed, GaussianSeabed, GridSeabed, PlaneSeabed,
-                               SeabedOutOfBounds, load_seabed)
-from components.sounders import SounderArray, SounderParams, SounderReading, beam_direction
+from tfcosim_physics._params import ParameterError, fields_with_meta
+from tfcosim_physics.seabed import (
+    FlatSeabed, GaussianSeabed, GridSeabed, PlaneSeabed, SeabedOutOfBounds, load_seabed)
+from tfcosim_physics.sounders import SounderArray, SounderParams, SounderReading, beam_direction
 
 
 def _direction_by_rotation(alpha, theta, psi):

@@ -1,12 +1,12 @@
-"""Vehicle model checks against analytic results (issue 2 acceptance)."""
+"""Vehicle model checks against analytic results."""
 import math
 
 import numpy as np
 import pytest
 
-from components._params import ParameterError
-from components.vehicle import (AuvDynamics, VehicleInitial, VehicleParams, derivatives,
-                                make_derivatives, rk4_step)
+from tfcosim_physics._params import ParameterError
+from tfcosim_physics.vehicle import (
+    AuvDynamics, VehicleInitial, VehicleParams, derivatives, make_derivatives, rk4_step)
 
 P = VehicleParams()
 
@@ -147,7 +147,7 @@ def test_fins_saturate():
 
 
 def test_heave_stays_small_in_a_pitch_manoeuvre():
-    """Linear heave damping keeps w/u small (issue 2: m1 u q coupling)."""
+    """Linear heave damping keeps w/u small (the m1 u q coupling)."""
     veh = AuvDynamics(P, VehicleInitial(u0=3.0))
     wmax = 0.0
     for n in range(3000):

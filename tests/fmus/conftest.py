@@ -7,7 +7,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 from fmu_harness import Fmu
-from tfcosim.build import build_fmus
+from tfcosim.build.builder import build_fmus
 
 
 @pytest.fixture(scope="session")

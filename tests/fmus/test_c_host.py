@@ -4,8 +4,8 @@
 in C, compiled here with ``cc`` against fmpy's FMI 2 headers. It is run as
 ``env -i PATH=/usr/bin:/bin fmi2_host ...``: no LD_PRELOAD, no PYTHONHOME, no
 venv on PATH. Loading works only through the launcher that ``tfcosim build``
-puts in front of pythonfmu's runtime (tfcosim/launcher.py,
-tfcosim/data/fmu_launcher.c); a clean exit shows that the runtime's exit-time
+puts in front of pythonfmu's runtime (tfcosim/build/launcher.py,
+tfcosim/build/data/fmu_launcher.c); a clean exit shows that the runtime's exit-time
 write into freed memory is gone (before the launcher, SounderArray aborted
 with ``free(): corrupted unsorted chunks`` in every run of this host).
 
@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-from tfcosim import launcher
+from tfcosim.build import launcher
 
 pytestmark = pytest.mark.skipif(launcher.unavailable() is not None,
                                 reason=f"FMU launcher cannot be built here: {launcher.unavailable()}")
@@ -46,7 +46,7 @@ INPUTS = {
 
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory):
-    from tfcosim.launcher import _fmi2_headers
+    from tfcosim.build.launcher import _fmi2_headers
     exe = tmp_path_factory.mktemp("c_host") / "fmi2_host"
     subprocess.run(["cc", "-O1", "-Wall", "-I", str(_fmi2_headers()), "-o", str(exe), str(HOST_SOURCE),
                     "-ldl"], check=True)
@@ -139,7 +139,7 @@ def reference(unzipped):
 
 def pythonfmu_runtime() -> bytes:
     import pythonfmu
-    from tfcosim.build import _installed_pythonfmu_dir
+    from tfcosim.build.builder import _installed_pythonfmu_dir
     d = _installed_pythonfmu_dir(pythonfmu) / "resources" / "binaries" / "linux64"
     return next(d.glob("*.so")).read_bytes()
 
@@ -244,7 +244,7 @@ def test_interpreter_override_and_missing_interpreter(c_host, unzipped, tmp_path
 
 def test_guid_ignores_the_interpreter_paths(monkeypatch, tmp_path):
     from fmpy import read_model_description
-    from tfcosim.build import build_fmu
+    from tfcosim.build.builder import build_fmu
     a = build_fmu("TerrainExtractor", tmp_path / "a")
     monkeypatch.setattr(launcher, "python_config", lambda: b"executable=/elsewhere/bin/python\n")
     b = build_fmu("TerrainExtractor", tmp_path / "b")
@@ -254,7 +254,7 @@ def test_guid_ignores_the_interpreter_paths(monkeypatch, tmp_path):
 
 def test_without_a_c_compiler_the_build_says_what_that_means(monkeypatch, tmp_path, capsys):
     import zipfile
-    from tfcosim.build import build_fmu
+    from tfcosim.build.builder import build_fmu
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setattr(launcher, "_warned", False)
     paths = [build_fmu(n, tmp_path) for n in ("AuvDynamics", "TerrainExtractor")]
@@ -279,7 +279,7 @@ def test_the_launcher_compiles_to_the_same_bytes_every_time():
 @pytest.fixture(scope="session")
 def unzipped3(tmp_path_factory):
     from fmpy import extract, read_model_description
-    from tfcosim import fmi3
+    from tfcosim.build import fmi3
     if fmi3.available():
         pytest.skip(fmi3.available())
     paths = fmi3.build_fmus3(tmp_path_factory.mktemp("fmus3"))
@@ -290,7 +290,7 @@ def unzipped3(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def c_host3(tmp_path_factory):
-    from tfcosim.launcher import _fmi2_headers
+    from tfcosim.build.launcher import _fmi2_headers
     exe = tmp_path_factory.mktemp("c_host3") / "fmi3_host"
     subprocess.run(["cc", "-O1", "-Wall", "-I", str(_fmi2_headers()), "-o", str(exe),
                     str(HOST_SOURCE.with_name("fmi3_host.c")), "-ldl"], check=True)

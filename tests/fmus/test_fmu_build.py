@@ -6,12 +6,12 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from components.seabed import load_seabed
+from tfcosim_physics.seabed import load_seabed
 from fmu_harness import Fmu
-from tfcosim.build import (FMU_MODULES, BuildError, archive_files, build_fmu, build_fmus, guid_members,
-                           wrapper_class)
-from tfcosim.fmudoc import update_fmus_doc, variables_markdown
-from tfcosim.modeldesc import fmu_guid
+from tfcosim.build.builder import (
+    FMU_MODULES, BuildError, archive_files, build_fmu, build_fmus, guid_members, wrapper_class)
+from tfcosim.build.fmudoc import update_fmus_doc, variables_markdown
+from tfcosim.build.modeldesc import fmu_guid
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -36,7 +36,7 @@ def test_archive_layout_is_deterministic_and_complete(fmu_paths, name):
     for required in ("modelDescription.xml", f"binaries/linux64/{name}.so", "resources/slavemodule.txt",
                      f"resources/{module}.py", "resources/tfcosim_fmu_base.py", "resources/tfcosim_fmu_vars.py",
                      "resources/tfcosim_fmu_share.py", "resources/tfcosim_fmu_access.py",
-                     "resources/tfcosim_components/__init__.py", "resources/tfcosim_components/vehicle.py",
+                     "resources/tfcosim_components/__init__.py", "resources/tfcosim_components/vehicle/model.py",
                      "resources/tfcosim_components/seabed/__init__.py",      # sub-packages are bundled
                      "resources/tfcosim_components/seabed/grid.py",
                      "resources/pythonfmu/fmi2slave.py"):
@@ -56,7 +56,7 @@ def test_guid_is_derived_from_the_content(fmu_paths):
         files = guid_members(archive_files(name))
         assert md.guid == fmu_guid(wrapper_class(name), files)
         changed = dict(files)
-        changed["resources/tfcosim_components/vehicle.py"] = files["resources/tfcosim_components/vehicle.py"] + b"\n"
+        changed["resources/tfcosim_components/vehicle/model.py"] = files["resources/tfcosim_components/vehicle/model.py"] + b"\n"
         assert fmu_guid(wrapper_class(name), changed) != md.guid
         guids[name] = md.guid
     assert len(set(guids.values())) == len(guids)
@@ -96,7 +96,7 @@ def test_terrain_file_shipped_in_resources_is_found(tmp_path):
 
 def test_docs_variable_tables_are_generated_from_the_model_descriptions(fmu_paths):
     """docs/fmus.md holds the generated tables; regenerate with
-    ``python -m tfcosim.fmudoc``."""
+    ``python -m tfcosim.build.fmudoc``."""
     doc = (REPO / "docs" / "fmus.md").read_text()
     assert update_fmus_doc(doc, fmu_paths) == doc
     table = variables_markdown(fmu_paths["AuvDynamics"])

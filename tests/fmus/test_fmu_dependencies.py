@@ -8,8 +8,8 @@ declares it at the chosen operating point. The vehicle has no feedthrough.
 """
 import pytest
 
-from components.seabed import load_seabed
-from components.sounders import SounderArray, SounderParams
+from tfcosim_physics.seabed import load_seabed
+from tfcosim_physics.sounders import SounderArray, SounderParams
 
 
 def _declared(md):

@@ -6,11 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from components.controller import BacksteppingController, ControllerParams
-from components.extractor import ExtractorParams, TerrainExtractor
-from components.seabed import load_seabed
-from components.sounders import SounderArray, SounderParams
-from components.vehicle import AuvDynamics, VehicleInitial, VehicleParams
+from tfcosim_physics.controller import BacksteppingController, ControllerParams
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.seabed import load_seabed
+from tfcosim_physics.sounders import SounderArray, SounderParams
+from tfcosim_physics.vehicle import AuvDynamics, VehicleInitial, VehicleParams
 from fmu_harness import assert_close
 
 

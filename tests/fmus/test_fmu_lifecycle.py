@@ -3,13 +3,13 @@ import math
 
 import pytest
 
-from components.controller import BacksteppingController, ControllerParams
-from components.extractor import ExtractorParams, TerrainExtractor
-from components.seabed import load_seabed
-from components.sounders import SounderArray, SounderParams
-from components.vehicle import AuvDynamics, VehicleInitial, VehicleParams
+from tfcosim_physics.controller import BacksteppingController, ControllerParams
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.seabed import load_seabed
+from tfcosim_physics.sounders import SounderArray, SounderParams
+from tfcosim_physics.vehicle import AuvDynamics, VehicleInitial, VehicleParams
 from fmu_harness import assert_close
-from tfcosim.build import FMU_MODULES
+from tfcosim.build.builder import FMU_MODULES
 
 
 def test_controller_outputs_are_calculated_at_initialisation(open_fmu):

@@ -1,5 +1,5 @@
 """fmi2GetReal / fmi2SetReal answered by the launcher from the values the Python
-slave shares with it (tfcosim/data/fmu_launcher_fmi2.c, fmus/_share.py).
+slave shares with it (tfcosim/build/data/fmu_launcher_fmi2.c, fmus/_share.py).
 
 Whether a call entered Python is observed by counting the calls of the slave
 class's ``get_real`` / ``set_real`` (pythonfmu's runtime looks them up on the
@@ -18,8 +18,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from pythonfmu.enums import Fmi2Status
 
-from tfcosim import launcher
-from tfcosim.build import FMU_MODULES
+from tfcosim.build import launcher
+from tfcosim.build.builder import FMU_MODULES
 
 pytestmark = pytest.mark.skipif(launcher.unavailable() is not None,
                                 reason=f"FMU launcher cannot be built here: {launcher.unavailable()}")
@@ -244,7 +244,7 @@ def test_without_the_launcher_the_slave_does_not_share(open_fmu, counted, monkey
     to share with, every call in Python, the same numbers."""
     from fmpy import extract, read_model_description
     from fmu_harness import Fmu
-    from tfcosim.build import build_fmu
+    from tfcosim.build.builder import build_fmu
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setattr(launcher, "_warned", True)            # no warning on stderr
     d = extract(str(build_fmu("AuvDynamics", tmp_path)), unzipdir=str(tmp_path / "plain"))

@@ -6,7 +6,7 @@ import math
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from components.seabed import load_seabed
+from tfcosim_physics.seabed import load_seabed
 
 _SB = load_seabed("table3")
 

@@ -9,13 +9,13 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from components._params import fields_with_meta
-from components.controller import ControllerParams
-from components.extractor import ExtractorParams
-from components.sounders import SounderParams
-from components.vehicle import VehicleInitial, VehicleParams
-from tfcosim.build import FMU_MODULES, validate_fmus, wrapper_class
-from tfcosim.modeldesc import check_model_description, unit_definition
+from tfcosim_physics._params import fields_with_meta
+from tfcosim_physics.controller import ControllerParams
+from tfcosim_physics.extractor import ExtractorParams
+from tfcosim_physics.sounders import SounderParams
+from tfcosim_physics.vehicle import VehicleInitial, VehicleParams
+from tfcosim.build.builder import FMU_MODULES, validate_fmus, wrapper_class
+from tfcosim.build.modeldesc import check_model_description, unit_definition
 
 NAMES = tuple(FMU_MODULES)
 

@@ -1,5 +1,5 @@
-"""The FMUs' unpacked copies in the build cache (tfcosim.buildcache.unpacked_fmu,
-tfcosim.fmuload.unpack): once per FMU content, complete when visible, with the
+"""The FMUs' unpacked copies in the build cache (tfcosim.util.cache.unpacked_fmu,
+tfcosim.cosim.fmuload.unpack): once per FMU content, complete when visible, with the
 bytecode compiled in, only read by the runs that use it, never deleted by the
 master, and never stale after a rebuild; other FMUs (and ours where the cache
 cannot be written) still get a temporary folder that is deleted."""
@@ -14,8 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from tfcosim import buildcache, fmuload
-from tfcosim.master import Master
+from tfcosim.util import cache as buildcache
+from tfcosim.cosim import fmuload
+from tfcosim.cosim.master import Master
 from tfcosim.ssp import read_ssp
 
 FMU = "AuvDynamics.fmu"
@@ -92,7 +93,7 @@ def test_losing_the_race_to_a_parallel_process_uses_the_winners_copy(built, cach
 
 
 def test_parallel_processes_share_one_copy(built, cache):
-    code = ("import sys; from pathlib import Path; from tfcosim.buildcache import unpacked_fmu; "
+    code = ("import sys; from pathlib import Path; from tfcosim.util.cache import unpacked_fmu; "
             "print(unpacked_fmu(Path(sys.argv[1])))")
     procs = [subprocess.Popen([sys.executable, "-c", code, str(built / "fmus" / FMU)], stdout=subprocess.PIPE,
                               text=True, env=dict(os.environ, TFCOSIM_CACHE=str(cache))) for _ in range(4)]

@@ -1,4 +1,4 @@
-"""`tfcosim run` end to end through the CLI (issue 4): output layout, summary
+"""`tfcosim run` end to end through the CLI: output layout, summary
 keys, and one-line errors with non-zero exit status for bad input."""
 import json
 import shutil
@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tfcosim.results import read_csv
+from tfcosim.util.csvfile import read_csv
 
 SUMMARY_KEYS = {"max_abs_altitude_error_m", "rms_altitude_error_m", "settle_time_s", "min_clearance_m",
                 "collided", "reached_goal", "sim_time_s", "wall_time_s", "status", "reason"}
@@ -105,7 +105,7 @@ def test_bad_rate_is_refused(ssp_path, tmp_path):
     assert "--sonar-rate 3" in msg and "integer multiple" in msg
 
 
-# --------------------------------------------------------------------------- issue 14
+# ---------------------------------------------------------------------------
 def test_overwrite_replaces_an_earlier_run_and_leaves_no_old_plots(ssp_path, tmp_path):
     out = tmp_path / "run"
     r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "10", "--out", str(out), "--quiet")
@@ -136,8 +136,9 @@ def test_unwritable_out_is_found_before_any_fmu_is_loaded(ssp_path, tmp_path, mo
     """The results file is opened before the FMUs are instantiated: a folder that refuses
     it (read-only file system, no permission) is bad input, not a lost run."""
     import tempfile as tf
-    from tfcosim import master, results
-    from tfcosim.run import RunConfig, RunError, run_mission
+    from tfcosim.cosim import master
+    from tfcosim.util import csvfile as results
+    from tfcosim.mission.run import RunConfig, RunError, run_mission
     real = tf.mkstemp
 
     def refuse(*a, dir=None, **k):
@@ -181,7 +182,7 @@ def test_streamed_results_equal_the_in_memory_rows(ssp_path, tmp_path):
     """Master.run with a sink hands over every row once, in order, identical to the
     rows it returns without one; a monitor stop inside the third chunk cuts both alike."""
     from tfcosim import ssp as sspmod
-    from tfcosim.master import CHUNK, Master
+    from tfcosim.cosim.master import CHUNK, Master
     desc = sspmod.read_ssp(ssp_path, extract_dir=tmp_path / "x")
 
     def stop_at(row_abs):
@@ -251,7 +252,7 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     """`tfcosim run` without --ssp builds once into the per-user cache, whatever the
     working directory, and a changed source gives a new key (a fresh build)."""
     import os
-    from tfcosim import buildcache as runmod
+    from tfcosim.build import cache as runmod
     cache, cwd = tmp_path / "cache", tmp_path / "elsewhere"
     cwd.mkdir()
     env = dict(os.environ, TFCOSIM_CACHE=str(cache))
@@ -279,7 +280,7 @@ def test_default_build_lives_in_the_cache_keyed_by_the_sources(tmp_path, monkeyp
     assert runmod.build_key() != k1
     monkeypatch.undo()
     names = {p.name for p in runmod.build_sources()}
-    assert {"registry.py", "terrain_following.ssd", "build.py", "tfcosim_sounder_array.py"} <= names
+    assert {"registry.py", "terrain_following.ssd", "builder.py", "tfcosim_sounder_array.py"} <= names
 
 
 def test_the_version_constant_is_the_distributions():
@@ -297,7 +298,7 @@ def test_the_version_constant_is_the_distributions():
 
 def test_default_output_folders_are_new_and_named_by_command(tmp_path, monkeypatch):
     # one rule for `tfcosim run`, `simulate` and `study`: runs/[<name>-]<stamp>[-i], never an existing folder
-    from tfcosim.results import new_run_dir
+    from tfcosim.util.files import new_run_dir
     monkeypatch.chdir(tmp_path)
     a = new_run_dir("study-speeds")
     assert a.parent == tmp_path / "runs" and a.name.startswith("study-speeds-") and not a.exists()
@@ -312,18 +313,62 @@ def test_the_cli_loads_only_the_subcommand_that_runs():
     schema, dask or scipy stacks nor the benchmark suite (a tool on top of
     tfcosim, registered as the `bench` subcommand through an entry point)."""
     code = ("import sys\nfrom tfcosim import cli\np = cli.build_parser('run')\n"
-            "p.parse_args(['run', '--engine', 'reference'])\nimport tfcosim.run\n"
+            "p.parse_args(['run', '--engine', 'reference'])\nimport tfcosim.mission.run\n"
             "print(' '.join(sorted(sys.modules)))\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     loaded = set(r.stdout.split())
-    for heavy in ("benchmarks", "matplotlib", "xmlschema", "lxml", "dask", "scipy", "tfcosim.studies",
+    for heavy in ("tfcosim_benchmarks", "matplotlib", "xmlschema", "lxml", "dask", "scipy", "tfcosim.studies",
                   "tfcosim.commands.simulate", "tfcosim.plots", "importlib.metadata"):
         assert heavy not in loaded, heavy
     from importlib.metadata import entry_points
     assert [ep.value for ep in entry_points(group="tfcosim.commands") if ep.name == "bench"] == \
-        ["benchmarks.run"], "the bench entry point is not installed: pip install -e ."
+        ["tfcosim_benchmarks.run"], "the bench entry point is not installed: pip install -e ."
     r = tfcosim("--help")
     assert r.returncode == 0 and "bench" in r.stdout and "benchmarks side by side" in r.stdout
     r = tfcosim("bench", "--skip", "nope")
     assert r.returncode == 2 and "tfcosim bench: --skip nope: choose from micro" in r.stderr
+
+
+def test_a_bug_is_an_internal_error_not_bad_input(monkeypatch, capsys):
+    """Bad input (the BadInput family, the physics' parameter and seabed
+    errors, a missing file) is exit 2; any other exception -- a KeyError or
+    an OSError from a bug -- is exit 70 with the traceback hint."""
+    from tfcosim import cli
+    from tfcosim.commands import build as build_cmd
+    from tfcosim.mission.runconfig import RunError
+    from tfcosim_physics._params import ParameterError
+
+    for exc, code in ((RunError("--speed -1: must be > 0 m/s"), 2), (ParameterError("m", 0.0, "must be > 0"), 2),
+                      (FileNotFoundError("no.asc"), 2), (KeyError("missing_key"), 70),
+                      (OSError(28, "No space left on device"), 70), (ValueError("math domain error"), 70),
+                      (ZeroDivisionError("division by zero"), 70)):
+        def boom(args, exc=exc):
+            raise exc
+        monkeypatch.setattr(build_cmd, "main", boom)
+        assert cli.main(["build"]) == code, exc
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1, err
+        assert ("internal error" in err[0]) == (code == 70), err
+        if code == 70:
+            assert type(exc).__name__ in err[0] and "TFCOSIM_TRACEBACK=1" in err[0]
+
+
+def test_a_builtin_command_that_cannot_import_is_an_internal_error(monkeypatch, capsys):
+    """A broken built-in command never vanishes from the parser."""
+    from tfcosim import cli
+    monkeypatch.setitem(cli.COMMANDS, "validate", ("tfcosim.commands.no_such_module", "broken"))
+    assert cli.main(["validate"]) == 70
+    assert "internal error: ModuleNotFoundError" in capsys.readouterr().err
+    with pytest.raises(ModuleNotFoundError):
+        cli.build_parser(None)
+
+
+def test_a_broken_plugin_is_listed_as_unavailable(monkeypatch, capsys):
+    from tfcosim import cli
+    monkeypatch.setattr(cli, "_plugins", lambda: {"brokenplug": "tfcosim_no_such_plugin.cmd"})
+    p = cli.build_parser(None)
+    sub = next(a for a in p._actions if a.dest == "command")
+    assert "brokenplug" in sub.choices and "build" in sub.choices
+    assert cli.main(["brokenplug"]) == 2
+    assert "tfcosim brokenplug: unavailable: ModuleNotFoundError" in capsys.readouterr().err

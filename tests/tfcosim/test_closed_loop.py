@@ -26,9 +26,10 @@ import numpy as np
 import pytest
 
 from tfcosim import ssp
-from components.vehicle import VehicleParams
-from tfcosim.evaluate import GOAL_TOLERANCE_M, HULL_RADIUS_M, SETTLE_BAND_M, saturation_fraction, summarize
-from tfcosim.reference import params_from_description, run_reference
+from tfcosim_physics.vehicle import VehicleParams
+from tfcosim.mission.evaluate import (
+    GOAL_TOLERANCE_M, HULL_RADIUS_M, SETTLE_BAND_M, saturation_fraction, summarize)
+from tfcosim.engines.reference_loop import params_from_description, run_reference
 
 REPO = Path(__file__).resolve().parents[2]
 SSP_DIR = REPO / "ssp"

@@ -8,7 +8,7 @@ estimator"). Met targets are asserted as stated; the ones not met are
 shows up (and docs/results.md has to be updated).
 
 Settling: from the first base step with |error| < 0.25 m
-(``tfcosim.evaluate.summarize``).
+(``tfcosim.mission.evaluate.summarize``).
 """
 from __future__ import annotations
 
@@ -17,10 +17,10 @@ import math
 import numpy as np
 import pytest
 
-from components.vehicle import VehicleParams
+from tfcosim_physics.vehicle import VehicleParams
 from tfcosim import ssp
-from tfcosim.evaluate import SETTLE_BAND_M, saturation_fraction, summarize
-from tfcosim.reference import params_from_description, run_reference
+from tfcosim.mission.evaluate import SETTLE_BAND_M, saturation_fraction, summarize
+from tfcosim.engines.reference_loop import params_from_description, run_reference
 
 CTL_2HZ = {"vehicle": 1, "sounders": 25, "extractor": 25, "controller": 25}
 

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 
-from tfcosim.evaluate import onsets, saturation_fraction, summarize, summarize_columns
+from tfcosim.mission.evaluate import onsets, saturation_fraction, summarize, summarize_columns
 
 
 def test_onsets_counts_rising_edges_and_a_true_start():

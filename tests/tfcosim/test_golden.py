@@ -22,11 +22,12 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO))
+if __name__ == "__main__":      # run as a script: the shared test helpers' folder
+    sys.path.insert(0, str(REPO / "tests"))
 
-from tests.conftest import pack_sources  # noqa: E402
+from helpers import pack_sources  # noqa: E402
 from tfcosim import ssp  # noqa: E402
-from tfcosim.reference import params_from_description, run_reference  # noqa: E402
+from tfcosim.engines.reference_loop import params_from_description, run_reference  # noqa: E402
 
 GOLDEN = REPO / "tests" / "golden"
 SETS = {"default": None, "paper": ["paper"]}

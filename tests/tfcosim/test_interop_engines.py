@@ -1,7 +1,7 @@
 """libcosim and Ecos run our SSP (docs/interoperability.md).
 
 60 s of simulated time per run keeps the set fast; the whole missions are
-measured once for the document (python -m tfcosim.engines compare).
+measured once for the document (python -m tfcosim.studies compare).
 """
 import json
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tfcosim import engines, ssp
-from tfcosim.master import Master
+from tfcosim.cosim.master import Master
 
 STOP = 60.0
 
@@ -39,11 +39,12 @@ def jacobi_table3(table3):
 def _worst(a, b, desc):
     alt = {}
     for name, o in (("a", a), ("b", b)):
-        from components.seabed import load_seabed
-        from tfcosim.evaluate import altitude_true
+        from tfcosim_physics.seabed import load_seabed
+        from tfcosim.mission.evaluate import altitude_true
         seabed = load_seabed(str(desc.parameters.get(("sounders", "terrain"), "table3")))
         alt[name] = altitude_true(seabed, o.data["vehicle.x"], o.data["vehicle.y"], o.data["vehicle.z"])
-    return engines.max_differences(a, b, alt["a"], alt["b"])
+    from tfcosim.studies.compare import max_differences
+    return max_differences(a, b, alt["a"], alt["b"])
 
 
 def _same_format(out, ref):
@@ -178,8 +179,8 @@ def test_wrong_step_size_annotation_is_detected_in_ecos(ssp_path, tmp_path):
 
 @needs_libcosim
 def test_tfcosim_run_engine_libcosim_writes_our_result_files(ssp_path, tmp_path):
-    from tfcosim.results import read_csv
-    from tfcosim.run import RunConfig, run_mission
+    from tfcosim.util.csvfile import read_csv
+    from tfcosim.mission.run import RunConfig, run_mission
     cfg = dict(ssp=ssp_path, stop_time=10.0, plots=False, progress=False)
     ours = run_mission(RunConfig(engine="fmpy", coupling="jacobi", **cfg), tmp_path / "fmpy")
     lc = run_mission(RunConfig(engine="libcosim", **cfg), tmp_path / "libcosim")

@@ -1,4 +1,4 @@
-"""FMI 3.0 builds of the four FMUs (tfcosim.fmi3, optional extra ``fmi3``)."""
+"""FMI 3.0 builds of the four FMUs (tfcosim.build.fmi3, optional extra ``fmi3``)."""
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -7,8 +7,9 @@ import zipfile
 import numpy as np
 import pytest
 
-from tfcosim import engines, fmi3, ssp
-from tfcosim.build import FMU_MODULES
+from tfcosim import engines, ssp
+from tfcosim.build import fmi3
+from tfcosim.build.builder import FMU_MODULES
 
 pytestmark = pytest.mark.skipif(fmi3.available() is not None, reason=str(fmi3.available()))
 

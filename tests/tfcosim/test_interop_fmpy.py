@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from tfcosim import engines, ssp
-from tfcosim.build import FMU_MODULES
-from tfcosim.master import Master
+from tfcosim.build.builder import FMU_MODULES
+from tfcosim.cosim.master import Master
 
 
 @pytest.mark.parametrize("model", list(FMU_MODULES))
@@ -60,7 +60,7 @@ def test_fmpy_simulate_ssp_runs_single_rate_without_our_bindings(ssp_path):
     assert res["vehicle.x"][0] == pytest.approx(2.0 * 0.02, abs=1e-3)          # from x0 = 0
     # the extractor's first ping saw zero inputs (no return, depth 0): it holds the
     # depth and climbs lost_climb_rate over the step
-    from components.extractor import ExtractorParams
+    from tfcosim_physics.extractor import ExtractorParams
     assert res["controller.z_d"][0] == pytest.approx(-ExtractorParams().lost_climb_rate * 0.02)
     assert res["extractor.valid2"].dtype == np.bool_ and res["extractor.valid2"][-1]   # Boolean connections work
 

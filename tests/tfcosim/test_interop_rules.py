@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tfcosim import engines, ssp
-from tfcosim.master import Master
+from tfcosim.cosim.master import Master
 
 MOCKS = Path(__file__).parent / "mocks"
 DT = 0.02

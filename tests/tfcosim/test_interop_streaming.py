@@ -13,7 +13,7 @@ import pytest
 from tfcosim import engines
 from tfcosim.engines.base import CHUNK
 from tfcosim.engines.recorder import RateCheck, Recorder, observed_rate_issues
-from tfcosim.master import RunOutcome
+from tfcosim.cosim.master import RunOutcome
 
 
 class _Sink:
@@ -118,8 +118,8 @@ def test_sigterm_during_the_run_keeps_partial_results(engine, ssp_path, tmp_path
     why = engines.engine_available(engine)
     if why:
         pytest.skip(why)
-    from tfcosim.results import read_csv
-    from tfcosim.run import RunConfig, run_mission
+    from tfcosim.util.csvfile import read_csv
+    from tfcosim.mission.run import RunConfig, run_mission
     fired = []
 
     def at(t):                     # a SIGTERM once 10 s are simulated (the run's own handler raises it)

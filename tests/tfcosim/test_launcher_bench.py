@@ -4,8 +4,8 @@ get/set in C, one with every call in Python; after the same calls both hold
 the same state (the function raises otherwise). No timing is asserted."""
 import pytest
 
-from benchmarks.micro import ours_raw_calls
-from tfcosim import launcher
+from tfcosim_benchmarks.micro import ours_raw_calls
+from tfcosim.build import launcher
 
 pytestmark = pytest.mark.skipif(launcher.unavailable() is not None,
                                 reason=f"FMU launcher cannot be built here: {launcher.unavailable()}")

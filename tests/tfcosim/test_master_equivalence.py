@@ -1,4 +1,4 @@
-"""The FMU master reproduces the in-process reference loop (issue 4):
+"""The FMU master reproduces the in-process reference loop:
 same schedule, same numbers to 1e-9 over the whole mission."""
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from tfcosim import ssp
-from tfcosim.master import Master, live_instances
-from tfcosim.reference import BASE_STEP, params_from_description, run_reference
+from tfcosim.cosim.master import Master, live_instances
+from tfcosim.engines.reference_loop import BASE_STEP, params_from_description, run_reference
 
 
 def _compare(ssp_path, tmp_path, sets, stop, steps=None):
@@ -71,11 +71,11 @@ def test_shared_modules_stay_importable_after_a_run(ssp_path, tmp_path):
     master pre-imports the host's copies), so builds keep working."""
     import sys
     from pathlib import Path
-    from tfcosim.build import build_fmu
+    from tfcosim.build.builder import build_fmu
     desc = ssp.read_ssp(ssp_path, None, extract_dir=tmp_path / "x")
     assert Master(desc).run(2.0).status == "ok"
-    for name in ("pythonfmu", "components.seabed", "components.sounders", "components.extractor",
-                 "components.controller"):
+    for name in ("pythonfmu", "tfcosim_physics.seabed", "tfcosim_physics.sounders", "tfcosim_physics.extractor",
+                 "tfcosim_physics.controller"):
         assert Path(sys.modules[name].__file__).is_file(), name
     fmu = build_fmu("AuvDynamics", tmp_path / "fmus")
     import zipfile

@@ -1,4 +1,4 @@
-"""The master's observers (tfcosim/observers.py) with the mock FMUs: hooks
+"""The master's observers (tfcosim/cosim/observers.py) with the mock FMUs: hooks
 acting at a simulated time, the signal guard driven by them (no wall-clock
 sleeps), streaming in chunks equal to holding the whole run, and the order in which monitors are asked."""
 from __future__ import annotations
@@ -9,9 +9,9 @@ import signal
 import numpy as np
 import pytest
 
-from tfcosim.master import CHUNK, Master, live_instances
+from tfcosim.cosim.master import CHUNK, Master, live_instances
 
-from test_master_schedule import _system, mock_fmus  # noqa: F401 - the module's fixture
+from mock_systems import _system, mock_fmus  # noqa: F401 - mock_fmus is a fixture
 
 
 def _at(t_hit, action):

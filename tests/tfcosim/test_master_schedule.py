@@ -6,28 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tfcosim.master import Master, MasterError, live_instances
+from tfcosim.cosim.master import Master, MasterError, live_instances
 from tfcosim.ssp import ComponentDesc, ConnectionDesc, SystemDescription
 
-MOCKS = Path(__file__).parent / "mocks"
-
-
-@pytest.fixture(scope="module")
-def mock_fmus(tmp_path_factory):
-    from pythonfmu import FmuBuilder
-    out = tmp_path_factory.mktemp("mock_fmus")
-    return {name: FmuBuilder.build_FMU(MOCKS / f"{name}.py", dest=out)
-            for name in ("mock_clock", "mock_probe", "mock_faulty")}
-
-
-def _system(fmus, probe_step, base=0.02, extra=()):
-    d = fmus["mock_clock"].parent
-    comps = [ComponentDesc("clock", fmus["mock_clock"].name, "application/x-fmu-sharedlibrary", base, []),
-             ComponentDesc("probe", fmus["mock_probe"].name, "application/x-fmu-sharedlibrary", probe_step, [])]
-    comps += list(extra)
-    conns = [ConnectionDesc("clock", "t_out", "probe", "u")]
-    return SystemDescription(name="mock", components=comps, connections=conns, parameters={},
-                             base_step=base, start_time=0.0, stop_time=None, extract_dir=d)
+from mock_systems import MOCKS, _system, mock_fmus  # noqa: F401 - mock_fmus is a fixture
 
 
 @pytest.mark.parametrize("ratio", [1, 3, 25])
@@ -156,7 +138,7 @@ def test_base_step_sources_in_order(mock_fmus):
 
 
 def test_input_table_is_refused_for_a_connected_input(mock_fmus):
-    from tfcosim.master import InputTable
+    from tfcosim.cosim.master import InputTable
     table = InputTable(time=np.array([0.0, 1.0]), columns={("probe", "u"): [0.0, 1.0]}, source="t.csv")
     with pytest.raises(MasterError, match=r"t\.csv: column probe\.u: input is already connected from clock\.t_out"):
         Master(_system(mock_fmus, 0.5), inputs=table)
@@ -164,7 +146,7 @@ def test_input_table_is_refused_for_a_connected_input(mock_fmus):
 
 def test_input_table_drives_an_unconnected_input(mock_fmus):
     """The probe records its input at each step start: a ramp u = 2 t."""
-    from tfcosim.master import InputTable
+    from tfcosim.cosim.master import InputTable
     desc = _system(mock_fmus, 0.06)
     desc.connections.clear()
     table = InputTable(time=np.array([0.0, 10.0]), columns={("probe", "u"): [0.0, 20.0]})

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from tfcosim import cli
-from tfcosim.batch import Recorder, close_sessions, decimate
-from tfcosim.montecarlo import GOAL, aggregate, plan, run_one, run_plan
-from tfcosim.studies import read_table
+from tfcosim.cosim.batch import Recorder, close_sessions, decimate
+from tfcosim.studies.montecarlo import GOAL, aggregate, plan, run_one, run_plan
+from tfcosim.studies.paper import read_table
 
 #: keys that depend on where and how fast a run went, not on its numbers
 PLACE = ("worker", "wall_time_s", "cpu_time_s")
@@ -83,7 +83,7 @@ def test_plan_is_prefix_stable_and_pairs_the_systems():
 # runs in this process: reuse, metrics, traces
 # ---------------------------------------------------------------------------
 def test_reused_instances_give_a_fresh_run_s_numbers_and_traces(ssp_path, tmp_path):
-    from components.seabed import load_seabed
+    from tfcosim_physics.seabed import load_seabed
     specs = plan(2, seed=8, fast=True)
     out = tmp_path / "mc"
     res = run_plan(out, specs, ssp_path, workers=0, quiet=True, trace_dt=1.0)   # one session, 4 runs

@@ -13,7 +13,7 @@ import signal
 import numpy as np
 import pytest
 
-from components.seabed import load_seabed
+from tfcosim_physics.seabed import load_seabed
 from tfcosim import plots
 from tfcosim.plots import common, mission, worker
 

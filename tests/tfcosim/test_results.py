@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from tfcosim.csvworker import CsvWorker, can_fork
-from tfcosim.results import CsvStream, format_rows, read_csv, write_csv
+from tfcosim.util.csvworker import CsvWorker, can_fork
+from tfcosim.util.csvfile import CsvStream, format_rows, read_csv, write_csv
 
 ODD = [0.0, -0.0, np.nan, np.inf, -np.inf, 1e-300, 5e-324, -5e-324, 1e17, 123456789012345678.0,
        0.1, 1 / 3, -2.5, 1e16, 9007199254740993.0, 1.0, -1.0]

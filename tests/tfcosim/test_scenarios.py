@@ -1,4 +1,4 @@
-"""The scenario table (tfcosim.scenarios) against the SSP it describes: each
+"""The scenario table (tfcosim.mission.scenarios) against the SSP it describes: each
 scenario's start, goal, h_d, seabed and speed are what its parameter sets
 give the FMUs, and the stop-time rules follow from them."""
 from __future__ import annotations
@@ -7,8 +7,9 @@ import math
 
 import pytest
 
-from tests.conftest import pack_sources
-from tfcosim import scenarios, ssp
+from helpers import pack_sources
+from tfcosim.mission import scenarios
+from tfcosim import ssp
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,7 @@ def test_scenario_matches_its_parameter_sets(archive, tmp_path, name):
     assert str(p[("sounders", "terrain")]) == s.seabed
     assert float(p[("controller", "u_ref")]) == s.speed_mps
     # the start altitude rule: the SSP's z0 is START_ALTITUDE_M above the seabed at the start
-    from components.seabed import load_seabed
+    from tfcosim_physics.seabed import load_seabed
     depth = float(load_seabed(s.seabed).depth(*s.start_xy_m))
     assert float(p[("vehicle", "z0")]) == pytest.approx(scenarios.start_depth(depth), abs=1e-6)
     # the fixed full-mission stop time covers at least the straight line at the mission speed

@@ -1,4 +1,4 @@
-"""The schedule (tfcosim/schedule.py): ratios, due patterns, time formula and
+"""The schedule (tfcosim/cosim/schedule.py): ratios, due patterns, time formula and
 its refusals, independently of any FMU."""
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from tfcosim.errors import MasterError
-from tfcosim.schedule import BASE_STEP, Schedule, ScheduleError, step_for_rate
+from tfcosim.cosim.errors import MasterError
+from tfcosim.cosim.schedule import BASE_STEP, Schedule, ScheduleError, step_for_rate
 
 MISSION = {"vehicle": 0.02, "sounders": 0.5, "extractor": 0.5, "controller": 0.02}
 

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from tfcosim.cli import main
-from tfcosim.simulate import read_results_csv
+from tfcosim.cosim.simulate import read_results_csv
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -481,7 +481,7 @@ def test_contradicting_dependency_is_warned_and_an_order_fixes_the_lag(test_fmus
 
 
 def test_an_order_against_declared_feedthrough_is_warned(test_fmus, tmp_path):
-    from tfcosim.master import Master
+    from tfcosim.cosim.master import Master
     from tfcosim.ssp import read_ssp
     ssp = make_ssp(tmp_path / "chain.ssp",
                    [("a", test_fmus["SimTyped"], None, TYPED_PORTS), ("b", test_fmus["SimTyped"], None, TYPED_PORTS)],
@@ -537,12 +537,27 @@ def test_fmu_bundling_a_components_package_runs_beside_ours(test_fmus, built, tm
     assert float(data["vehicle.x"][-1]) > float(data["vehicle.x"][0])     # u0 = 2 m/s north
 
 
-def test_host_package_shadowing_an_fmu_package_is_warned(test_fmus, tmp_path):
-    import components  # noqa: F401 - the host has imported the project's package
-    from tfcosim.master import Master
+def test_host_package_shadowing_an_fmu_package_is_warned(test_fmus, tmp_path, monkeypatch):
+    """An FMU that bundles a package the host has already imported from
+    elsewhere would get the host's: warned. The project's own physics is
+    imported as ``tfcosim_physics``, so it never shadows an FMU's ``components``."""
+    import tfcosim_physics  # noqa: F401 - the project's physics alone shadows nothing
+    from tfcosim.cosim.master import Master
     from tfcosim.ssp import read_ssp
     ssp = make_ssp(tmp_path / "third.ssp", [("third", test_fmus["SimBundled"], None, [])], base_step=0.1)
-    m = Master(read_ssp(ssp, extract_dir=tmp_path / "x"))
+    saved = {n: m for n, m in sys.modules.items() if n == "components" or n.startswith("components.")}
+    for n in saved:
+        monkeypatch.delitem(sys.modules, n)
+    assert not [w for w in Master(read_ssp(ssp, extract_dir=tmp_path / "x")).warnings if "bundles" in w]
+    host = tmp_path / "host" / "components"
+    host.mkdir(parents=True)
+    (host / "__init__.py").write_text("")
+    monkeypatch.syspath_prepend(str(host.parent))
+    __import__("components")
+    try:
+        m = Master(read_ssp(ssp, extract_dir=tmp_path / "y"))
+    finally:
+        sys.modules.pop("components", None)
     assert any("third: SimBundled.fmu bundles a Python package 'components'" in w for w in m.warnings)
 
 
@@ -638,7 +653,7 @@ def test_interpolation_equals_fmpys_input_rules():
     value for value: linear and piecewise constant, at, between, before and
     after rows and at double rows, before and after the event."""
     from fmpy.simulation import Input
-    from tfcosim.master import _interpolate
+    from tfcosim.cosim.master import _interpolate
     rng = np.random.default_rng(3)
     t = np.array([0.0, 0.2, 0.2, 0.5, 0.9, 0.9, 1.3])
     v = rng.normal(size=len(t))
@@ -654,7 +669,7 @@ def test_interpolation_equals_fmpys_input_rules():
 def test_our_mission_ssp_through_simulate_equals_the_master(ssp_path, tmp_path, capsys):
     """`tfcosim simulate` on the mission's SSP: the same Master, the same
     numbers as the mission command's engine (exact: 17-digit CSV)."""
-    from tfcosim.master import Master
+    from tfcosim.cosim.master import Master
     from tfcosim.ssp import read_ssp
     out = tmp_path / "run"
     code, _, err = _simulate(capsys, ssp_path, "--stop-time", 2.0, "--out", out, "--quiet")
@@ -737,7 +752,7 @@ def test_c_fmu_plain_discard_is_a_failure_with_its_message(cstair_fmu, tmp_path,
 
 
 def test_set_values_keep_text_for_every_type():
-    from tfcosim.simulate import SimulateError, parse_sets
+    from tfcosim.cosim.simulate import SimulateError, parse_sets
     assert parse_sets(["a.k=2.5", 'b.s=" padded, with = "', "c.d.e=x=y", " m.mode = high "]) == {
         ("a", "k"): "2.5", ("b", "s"): " padded, with = ", ("c", "d.e"): "x=y", ("m", "mode"): "high"}
     for bad in ("a=1", ".k=1", "a.=1", "a.k"):

@@ -189,7 +189,7 @@ def test_generator_mission_numbers():
 
 
 def test_generator_seabed_matches_component_model():
-    seabed = pytest.importorskip("components.seabed")
+    seabed = pytest.importorskip("tfcosim_physics.seabed")
     gen = _load_generator()
     model = seabed.load_seabed("table3")
     for x, y in [(-400, -400), (0, 0), (200, 200), (-150, 320)]:

@@ -14,14 +14,14 @@ from pathlib import Path
 
 import pytest
 
-from tfcosim import buildcache
+from tfcosim.build import cache as buildcache
 
 REPO = Path(__file__).resolve().parents[2]
 
 #: never needed by ``tfcosim run --no-plots`` (any engine)
-NEVER = ("matplotlib", "tfcosim.plots", "tfcosim.engines.compare", "tfcosim.engines.libcosim",
+NEVER = ("matplotlib", "tfcosim.plots", "tfcosim.studies.compare", "tfcosim.engines.libcosim",
          "tfcosim.engines.ecos", "tfcosim.engines.ecos_emulator", "tfcosim.engines.fmpy_ssp",
-         "tfcosim.engines.plan", "tfcosim.build", "tfcosim.studies", "tfcosim.montecarlo", "dask", "scipy",
+         "tfcosim.engines.plan", "tfcosim.build.builder", "tfcosim.studies", "tfcosim.studies.montecarlo", "dask", "scipy",
          "pandas", "xmlschema", "libcosimpy", "ecospy", "h5py", "h5netcdf", "importlib.metadata")
 
 
@@ -44,11 +44,11 @@ def test_the_import_of_tfcosim_run_loads_no_engine_no_fmi_no_xml():
     """What benchmarks/process.py times as the import of ``tfcosim run``."""
     mods = _modules_after("from tfcosim import cli\n"
                           "cli.build_parser('run').parse_args(['run', '--no-plots'])\n"
-                          "import tfcosim.run\n")
-    assert "tfcosim.run" in mods and "numpy" in mods
-    for name in NEVER + ("fmpy", "pythonfmu", "lxml", "tfcosim.master", "tfcosim.fmuload",
-                         "tfcosim.engines.fmpy", "tfcosim.engines.reference", "tfcosim.reference",
-                         "components.vehicle", "subprocess", "tfcosim.algorithms", "tfcosim.exchange"):
+                          "import tfcosim.mission.run\n")
+    assert "tfcosim.mission.run" in mods and "numpy" in mods
+    for name in NEVER + ("fmpy", "pythonfmu", "lxml", "tfcosim.cosim.master", "tfcosim.cosim.fmuload",
+                         "tfcosim.engines.fmpy", "tfcosim.engines.reference", "tfcosim.engines.reference_loop",
+                         "tfcosim_physics.vehicle", "subprocess", "tfcosim.cosim.algorithms", "tfcosim.cosim.exchange"):
         assert not _loaded(mods, name), name
 
 
@@ -58,8 +58,8 @@ def test_a_reference_run_without_plots_loads_neither_plots_nor_fmi(sources_archi
         f"rc = main(['run', '--engine', 'reference', '--ssp', {str(sources_archive)!r}, '--no-plots',"
         f" '--quiet', '--stop-time', '2', '--out', {str(tmp_path / 'r')!r}])\n"
         "assert rc == 0, rc\n")
-    assert "tfcosim.engines.reference" in mods and "tfcosim.reference" in mods
-    for name in NEVER + ("fmpy", "pythonfmu", "tfcosim.master", "tfcosim.fmuload", "tfcosim.engines.fmpy"):
+    assert "tfcosim.engines.reference" in mods and "tfcosim.engines.reference_loop" in mods
+    for name in NEVER + ("fmpy", "pythonfmu", "tfcosim.cosim.master", "tfcosim.cosim.fmuload", "tfcosim.engines.fmpy"):
         assert not _loaded(mods, name), name
     assert (tmp_path / "r" / "results.csv").is_file()
 
@@ -76,8 +76,8 @@ def test_an_fmu_run_without_plots_loads_only_its_engine(ssp_path, tmp_path):
         "assert rc == 0, rc\n"
         "import pythonfmu\n"
         "assert pythonfmu.__file__ == installed, (pythonfmu.__file__, installed)\n")
-    assert "tfcosim.engines.fmpy" in mods and "tfcosim.master" in mods and "fmpy" in mods
-    for name in NEVER + ("tfcosim.engines.reference", "tfcosim.reference"):
+    assert "tfcosim.engines.fmpy" in mods and "tfcosim.cosim.master" in mods and "fmpy" in mods
+    for name in NEVER + ("tfcosim.engines.reference", "tfcosim.engines.reference_loop"):
         assert not _loaded(mods, name), name
 
 
@@ -175,7 +175,7 @@ def test_an_unwritable_cache_still_gives_the_key(one_source, tmp_path, monkeypat
 
 
 def test_the_pythonfmu_version_is_read_without_importing_it():
-    code = ("import sys\nfrom tfcosim.buildcache import _pythonfmu_version\n"
+    code = ("import sys\nfrom tfcosim.build.cache import _pythonfmu_version\n"
             "v = _pythonfmu_version()\nassert 'pythonfmu' not in sys.modules\n"
             "import pythonfmu\nassert v == pythonfmu.__version__, (v, pythonfmu.__version__)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=REPO)

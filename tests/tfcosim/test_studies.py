@@ -4,7 +4,7 @@ tests/tfcosim/test_montecarlo.py).
 Each deterministic study runs through the command line into a temporary
 folder; the test checks the files, that the table's metrics are finite, and
 recomputes metrics from each case's ``results.csv`` independently of
-``tfcosim.evaluate.summarize``. The full studies (the numbers in
+``tfcosim.mission.evaluate.summarize``. The full studies (the numbers in
 docs/results.md) are marked ``slow``.
 """
 from __future__ import annotations
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from tfcosim import cli
-from tfcosim.results import read_csv
-from tfcosim.studies import PROFILE2D_WINDOWS
-from tfcosim.tables import read_table
+from tfcosim.util.csvfile import read_csv
+from tfcosim.studies.paper import PROFILE2D_WINDOWS
+from tfcosim.studies.tables import read_table
 
 HULL = 0.55
 DS_MAX = math.radians(25.0)
@@ -92,7 +92,7 @@ def _check_study(out: Path, n_cases: int):
 @pytest.fixture
 def figures(monkeypatch):
     """The study figures as drawn: file name -> the matplotlib Figure."""
-    from tfcosim.plots import study as study_plots
+    from tfcosim.studies import figures as study_plots
     seen = {}
     real = study_plots.save
 
@@ -268,8 +268,8 @@ def test_bad_study_input(ssp_path, tmp_path, capsys):
 
 def test_fmu_builds_random_seabed(ssp_path, tmp_path):
     """The SounderArray FMU builds ``random7:<seed>`` itself (no file)."""
-    from components.seabed import load_seabed
-    from tfcosim.run import RunConfig, run_mission
+    from tfcosim_physics.seabed import load_seabed
+    from tfcosim.mission.run import RunConfig, run_mission
     res = run_mission(RunConfig(ssp=ssp_path, stop_time=5.0, sets={("sounders", "terrain"): "random7:5"},
                                 progress=False, plots=False), tmp_path / "r")
     assert res.ok
@@ -297,8 +297,8 @@ def test_full_study(ssp_path, tmp_path, name):
 def test_track_panels_draw_the_seabed_under_the_longest_run(tmp_path, monkeypatch):
     # a short first case (a run that ended early) must not crop the seabed of the figure
     import matplotlib.axes
-    from tfcosim.plots.study import plot_track_panels
-    from tfcosim.studies import Case, CaseResult
+    from tfcosim.studies.figures import plot_track_panels
+    from tfcosim.studies.paper import Case, CaseResult
     spans = []
     orig = matplotlib.axes.Axes.fill_between
 

@@ -1,4 +1,4 @@
-"""The master's gauss-seidel ticks in C (tfcosim/tickloop.py) give exactly
+"""The master's gauss-seidel ticks in C (tfcosim/cosim/tickloop.py) give exactly
 what its Python loop gives: the same rows bit for bit, the same status,
 reason and last row when a call fails, the same input-table values; and
 the C loop is left out where it cannot make a call (String values)."""
@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tfcosim import ssp, tickloop
-from tfcosim.master import InputTable, Master, live_instances
+from tfcosim import ssp
+from tfcosim.cosim import tickloop
+from tfcosim.cosim.master import InputTable, Master, live_instances
 from tfcosim.ssp import ComponentDesc, ConnectionDesc, SystemDescription
 
 MOCKS = Path(__file__).parent / "mocks"

@@ -11,7 +11,7 @@ def add_arguments(b) -> None:
 
 
 def main(args) -> int:
-    from ..build import build_all
+    from ..build.builder import build_all
     paths = build_all(Path(args.out), quiet=args.quiet)
     if not args.quiet:
         for p in paths:

@@ -1,11 +1,10 @@
 """``tfcosim run``: one mission (default: the paper's Table 3 mission) through
-:func:`tfcosim.run.run_mission`; prints the summary line, exit 0 ok, 3 a
+:func:`tfcosim.mission.run.run_mission`; prints the summary line, exit 0 ok, 3 a
 failed or collided run, 128 + the signal when interrupted."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
-
 
 EXIT_RUN_FAILED = 3
 
@@ -53,9 +52,10 @@ def add_arguments(r) -> None:
 
 
 def main(args) -> int:
-    from ..run import RunConfig, parse_set, run_mission, signal_exit_code
+    from ..mission.run import RunConfig, parse_set, run_mission, signal_exit_code
     if args.keep_flying and args.stop_on_contact:
-        raise ValueError("--keep-flying and --stop-on-contact: choose one")
+        from ..mission.runconfig import RunError
+        raise RunError("--keep-flying and --stop-on-contact: choose one")
     cfg = RunConfig(ssp=Path(args.ssp) if args.ssp else None, scenario=args.scenario,
                     parameter_sets=list(args.parameter_set or []),
                     speed=args.speed, alpha1=args.alpha1, alpha3=args.alpha3,

@@ -1,5 +1,5 @@
 """``tfcosim simulate``: any SSP 1.0 system of FMI 2.0 co-simulation FMUs
-through the multirate master (:mod:`tfcosim.simulate`)."""
+through the multirate master (:mod:`tfcosim.cosim.simulate`)."""
 from __future__ import annotations
 
 import sys
@@ -30,13 +30,13 @@ def add_arguments(m) -> None:
 
 
 def main(args) -> int:
-    from ..simulate import parse_sets, simulate
+    from ..cosim.simulate import parse_sets, simulate
     order = [n.strip() for n in args.order.split(",")] if args.order else None
     res = simulate(Path(args.ssp), Path(args.out) if args.out else None, stop_time=args.stop_time,
                    start_time=args.start_time, step=args.step, coupling=args.coupling,
                    sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
                    input_csv=Path(args.input) if args.input else None, order=order,
-                   progress=not args.quiet, release_host_components=True)
+                   progress=not args.quiet)
     s, o = res.summary, res.outcome
     if not args.quiet:
         for w in s["warnings"]:

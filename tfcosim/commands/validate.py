@@ -12,10 +12,10 @@ def add_arguments(v) -> None:
 
 
 def main(args) -> int:
-    from ..build import validate_fmus
+    from ..build.builder import validate_fmus
     fmus = [Path(p) for p in args.fmus] or sorted((Path(args.out or "build") / "fmus").glob("*.fmu"))
     if not fmus and args.out is None:   # no ./build: the build `tfcosim run` uses (per-user cache)
-        from ..buildcache import default_ssp_path, ensure_built
+        from ..build.cache import default_ssp_path, ensure_built
         ssp = ensure_built(default_ssp_path(), quiet=False)
         fmus = sorted((ssp.parent / "fmus").glob("*.fmu"))
     if not fmus:

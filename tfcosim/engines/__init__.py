@@ -2,12 +2,12 @@
 (``fmpy``), the in-process reference loop (``reference``), libcosim
 (``libcosim``), Ecos (``ecos``) and our emulation of Ecos's transfer rule
 (``ecos-emulator``); plus fmpy's own single-rate SSP runner
-(:func:`run_fmpy_ssp`) and the comparison of all of them
-(``python -m tfcosim.engines compare``).
+(:func:`run_fmpy_ssp`). Their comparison is :mod:`tfcosim.studies.compare`
+(``python -m tfcosim.studies compare``).
 
 Every engine takes the same inputs (system description, overrides, step
 overrides, stop time, monitor, sink) and returns a
-:class:`tfcosim.master.RunOutcome` in our result format, streaming its rows
+:class:`tfcosim.cosim.master.RunOutcome` in our result format, streaming its rows
 to the sink in chunks (:mod:`tfcosim.engines.base`). The external engines
 run the system in the form that expresses the run exactly ("auto"): the SSP
 itself when the package's own bindings and step hints describe it, a
@@ -22,12 +22,13 @@ size) are returned in ``outcome.engine_info`` and written to
 
 Modules: ``base`` the interface, ``plan`` resolving a run for an external
 engine, ``recorder`` chunked recording, ``registry`` the engines by name,
-one module per adapter, ``compare`` the comparison. Each is imported when one of
+one module per adapter, ``reference_loop`` the in-process loop of the physics.
+Each is imported when one of
 its names is first used.
 """
 from __future__ import annotations
 
-from ..lazy import lazy_attributes
+from ..util.lazy import lazy_attributes
 
 
 #: public name -> the submodule defining it. Imported on first use (PEP 562),
@@ -35,7 +36,6 @@ from ..lazy import lazy_attributes
 #: others or the comparison (``from tfcosim.engines import X`` works as before)
 _WHERE = {
     **dict.fromkeys(("CHUNK", "ECOS_RULE", "LIBCOSIM_RULE", "Engine", "EngineError", "engine_available"), "base"),
-    **dict.fromkeys(("COMPARED", "compare_engines", "max_differences"), "compare"),
     **dict.fromkeys(("EcosEngine", "ecos_system", "run_ecos"), "ecos"),
     **dict.fromkeys(("EcosEmulatorEngine", "emulate_ecos"), "ecos_emulator"),
     "FmpyEngine": "fmpy",
@@ -51,7 +51,7 @@ __all__ = ["Engine", "EngineError", "engine_available", "get_engine", "ENGINES",
            "FmpyEngine", "ReferenceEngine", "LibcosimEngine", "EcosEngine", "EcosEmulatorEngine",
            "effective_description", "libcosim_system", "write_libcosim_config", "run_libcosim",
            "ecos_system", "run_ecos", "emulate_ecos", "run_fmpy_ssp", "observed_rate_issues", "OUTPUT_OFFSET",
-           "LIBCOSIM_RULE", "ECOS_RULE", "COMPARED", "max_differences", "compare_engines"]
+           "LIBCOSIM_RULE", "ECOS_RULE"]
 
 
 __getattr__, __dir__ = lazy_attributes(__name__, _WHERE, globals(), __all__)

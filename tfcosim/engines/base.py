@@ -4,7 +4,7 @@ An :class:`Engine` is given the system description (a
 :class:`tfcosim.ssp.SystemDescription`), the parameter overrides
 (``(component, variable) -> value``), the step overrides
 (``component -> step in s``), the stop time, a monitor and a sink, and
-returns a :class:`tfcosim.master.RunOutcome`. Every engine
+returns a :class:`tfcosim.cosim.master.RunOutcome`. Every engine
 
 * records one row per base step (row 0 = the values after initialisation),
   columns ``component.variable`` for every Real/Integer/Boolean output in

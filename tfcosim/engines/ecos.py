@@ -19,16 +19,13 @@ step after its step *began*. No coupling of our master reproduces that;
 from __future__ import annotations
 
 import ctypes
-import signal
-import time as _time
 from pathlib import Path
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
-from ..master import RunOutcome
-
-from .base import ECOS_RULE, TYPES, Engine, EngineError, interrupt_reason, own_cdll
+from ..cosim.master import RunOutcome
+from .base import ECOS_RULE, TYPES, Engine, EngineError, own_cdll
+from .external import ExternalSimulation, drive
 from .plan import make_plan, prepare_external, same_as_package
-from .recorder import OUTPUT_OFFSET, RateCheck, Recorder, finish
 
 __all__ = ["EcosEngine", "ecos_system", "run_ecos", "ssv_set_names"]
 
@@ -79,15 +76,13 @@ def run_ecos(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
     :data:`ECOS_RULE`). Arguments as :func:`run_libcosim`; ``system`` is
     "auto", "ssp" or "structure"; ``log_level`` is Ecos's ("trace" ...
     "off"). ``fmus``: component -> FMU file to load instead of the package's
-    (structure mode), e.g. the FMI 3.0 builds of :mod:`tfcosim.fmi3`, which
+    (structure mode), e.g. the FMI 3.0 builds of :mod:`tfcosim.build.fmi3`, which
     Ecos loads (libcosim 0.11 does not); they must have the same variable
     names."""
     start_time = 0.0
     plan, n_ticks, failed = prepare_external("ecos", desc, overrides, steps, stop, sink, preflight, start_time)
     if failed is not None:
         return failed
-    from ecospy import EcosLib, EcosSimulation, EcosSimulationStructure
-    from ecospy.lib import dll
     if system not in ("auto", "ssp", "structure"):
         raise EngineError(f"ecos: unknown system form {system!r} (auto, ssp, structure)")
     kind, why = _ecos_choice(desc, plan, overrides, steps)
@@ -98,18 +93,39 @@ def run_ecos(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
     if system == "ssp" and kind == "ssp":
         why = None
     system = kind if system == "auto" else system
-    EcosLib.set_log_level(log_level)
-    structure = None
-    if system == "ssp":
-        source = str(Path(ssp_path) if ssp_path is not None else Path(desc.extract_dir))
-        set_name = sorted(set(ssv_set_names(desc)) or {None}, key=str)[0]
-        sim = EcosSimulation(ssp_path=source, step_size=plan.base_step)
-    else:
-        source = "EcosSimulationStructure"
-        set_name = "tfcosim"
+    sim = _EcosSimulation(desc, plan, system, why, ssp_path, fmus, log_level, start_time)
+    return drive(sim, plan, n_ticks, start_time, monitor, sink, out_dir)
+
+
+class _EcosSimulation(ExternalSimulation):
+    """An Ecos simulation of the SSP itself or of a structure built here."""
+
+    name, rule = "ecos", ECOS_RULE
+
+    def __init__(self, desc, plan, system: str, why, ssp_path, fmus, log_level: str, start_time: float):
+        from ecospy import EcosLib, EcosSimulation
+        self.plan, self.system, self.system_reason, self.fmus = plan, system, why, fmus
+        self.start_time, self._lib = start_time, EcosLib
+        EcosLib.set_log_level(log_level)
+        self.structure = None
+        if system == "ssp":
+            self.source = str(Path(ssp_path) if ssp_path is not None else Path(desc.extract_dir))
+            self.set_name = sorted(set(ssv_set_names(desc)) or {None}, key=str)[0]
+            self.sim = EcosSimulation(ssp_path=self.source, step_size=plan.base_step)
+        else:
+            self.source, self.set_name = "EcosSimulationStructure", "tfcosim"
+            self.structure = self._structure(desc)
+            self.sim = EcosSimulation(structure=self.structure, step_size=plan.base_step)
+        self._prepare_calls()
+
+    def _structure(self, desc):
+        """The system as an ``EcosSimulationStructure``: models with their step
+        sizes, connections, the run's parameter values as one set."""
+        from ecospy import EcosSimulationStructure
+        plan = self.plan
         structure = EcosSimulationStructure()
         for c in desc.components:
-            path = Path((fmus or {}).get(c.name) or desc.component_path(c.name))
+            path = Path((self.fmus or {}).get(c.name) or desc.component_path(c.name))
             if not path.is_file():
                 raise EngineError(f"ecos: FMU {path} for {c.name} not found")
             structure.add_model(c.name, str(path), plan.ratios[c.name] * plan.base_step)
@@ -117,87 +133,67 @@ def run_ecos(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
             make = {"Real": structure.make_real_connection, "Integer": structure.make_int_connection,
                     "Boolean": structure.make_bool_connection}[sv.type]
             make(f"{s}::{sv.name}", f"{d}::{dv.name}")
-        values = {}
-        for (c, n), value in plan.params.items():
-            values[f"{c}::{n}"] = value
+        values = {f"{c}::{n}": value for (c, n), value in plan.params.items()}
         if values:
-            structure.add_parameter_set(set_name, values)
-        sim = EcosSimulation(structure=structure, step_size=plan.base_step)
+            structure.add_parameter_set(self.set_name, values)
+        return structure
 
-    col = {c: i for i, c in enumerate(plan.columns)}
-    lib = own_cdll(dll._name)
-    fns = {}
-    for t, suffix, ct in (("Real", "real", ctypes.c_double), ("Integer", "integer", ctypes.c_int),
-                          ("Boolean", "bool", ctypes.c_bool)):
-        f = getattr(lib, f"ecos_simulation_get_{suffix}")
-        f.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.POINTER(ct)]
-        f.restype = ctypes.c_bool
-        fns[t] = (f, ct)
-    stepf = lib.ecos_simulation_step
-    stepf.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
-    stepf.restype = ctypes.c_double
-    reads = []
-    for name in plan.order:
-        for t in TYPES:
-            fn, ct = fns[t]
-            for o, _ in plan.outputs[name][t]:
-                buf = ct()
-                reads.append((fn, f"{name}::{o}".encode(), buf, ctypes.byref(buf), col[f"{name}.{o}"]))
-    handle = sim.sim
-    rate = RateCheck(plan.columns, plan.ratios, OUTPUT_OFFSET["ecos"])
-    rec = Recorder(plan.columns, n_ticks, plan.base_step, start_time, monitor, sink, rate)
-    status, why_stop, signum = "ok", "", None
-    wall0 = _time.perf_counter()
-    t_step = 0.0
+    def _prepare_calls(self) -> None:
+        """Ecos's C getters and step with our own argtypes, one read per output."""
+        from ecospy.lib import dll
+        plan = self.plan
+        col = {c: i for i, c in enumerate(plan.columns)}
+        lib = own_cdll(dll._name)
+        fns = {}
+        for t, suffix, ct in (("Real", "real", ctypes.c_double), ("Integer", "integer", ctypes.c_int),
+                              ("Boolean", "bool", ctypes.c_bool)):
+            f = getattr(lib, f"ecos_simulation_get_{suffix}")
+            f.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.POINTER(ct)]
+            f.restype = ctypes.c_bool
+            fns[t] = (f, ct)
+        self.stepf = lib.ecos_simulation_step
+        self.stepf.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
+        self.stepf.restype = ctypes.c_double
+        self.reads = []
+        for name in plan.order:
+            for t in TYPES:
+                fn, ct = fns[t]
+                for o, _ in plan.outputs[name][t]:
+                    buf = ct()
+                    self.reads.append((fn, f"{name}::{o}".encode(), buf, ctypes.byref(buf), col[f"{name}.{o}"]))
+        self.handle = self.sim.sim
 
-    def read(row):
-        for fn, ident, buf, ref, i in reads:
-            if not fn(handle, ident, ref):
-                raise EngineError(f"ecos: cannot read {ident.decode()}: {EcosLib.get_last_error()}")
+    def start(self, rec) -> None:
+        if self.system == "structure" and not self.plan.params:
+            self.set_name = None
+        if not self.sim.init(self.start_time, self.set_name):
+            raise EngineError(f"ecos: init failed: {self._lib.get_last_error()}")
+        self.read(rec.row(0))
+        rec.tick(0)
+
+    def step(self, n: int) -> Optional[str]:
+        self.stepf(self.handle, 1)
+        return None
+
+    def read(self, row) -> None:
+        for fn, ident, buf, ref, i in self.reads:
+            if not fn(self.handle, ident, ref):
+                raise EngineError(f"ecos: cannot read {ident.decode()}: {self._lib.get_last_error()}")
             row[i] = buf.value
 
-    try:
-        if system == "structure" and not plan.params:
-            set_name = None
-        if not sim.init(start_time, set_name):
-            raise EngineError(f"ecos: init failed: {EcosLib.get_last_error()}")
-        read(rec.row(0))
-        rec.tick(0)
-        for n in range(n_ticks):
-            s0 = _time.perf_counter()
-            stepf(handle, 1)
-            t_step += _time.perf_counter() - s0
-            read(rec.row(n + 1))
-            hit = rec.tick(n + 1)
-            if hit is not None:
-                status, why_stop = hit
-                break
-        sim.terminate()
-    except EngineError as e:
-        status, why_stop = "failed", str(e)
-    except KeyboardInterrupt as e:   # Ctrl-C, or SIGTERM/SIGHUP raised as one: keep the rows so far
-        signum = getattr(e, "signum", None) or signal.SIGINT
-        status, why_stop = "interrupted", interrupt_reason(signum, start_time + max(rec.last, 0) * plan.base_step)
-    finally:
-        wall = _time.perf_counter() - wall0
-        sim.free()
-        if structure is not None:
-            structure.free()
-    rec.flush()
-    steps_done = max(rec.last, 0)
-    info = {"engine": "ecos", "version": str(EcosLib.version()), "system": system,
-            "system_reason": why, "source": source, "parameter_set": set_name,
-            "fmus": {k: str(v) for k, v in (fmus or {}).items()},
-            "multirate": True, "rule": ECOS_RULE, "base_step_s": plan.base_step,
-            "steps_s": {n: plan.ratios[n] * plan.base_step for n in plan.order},
-            "ticks": steps_done, "stepping_wall_s": t_step,
-            "wall_per_step_us": (t_step / steps_done * 1e6) if steps_done else None,
-            "recording_wall_s": wall - t_step}
-    out = rec.outcome(status, why_stop, wall, signum)
-    finish(out, info, rate.issues(), out_dir)
-    return out
+    def stop(self) -> None:
+        self.sim.terminate()
 
+    def close(self) -> None:
+        self.sim.free()
+        if self.structure is not None:
+            self.structure.free()
 
+    def version(self) -> str:
+        return str(self._lib.version())
+
+    def extra_info(self):
+        return {"parameter_set": self.set_name, "fmus": {k: str(v) for k, v in (self.fmus or {}).items()}}
 
 
 class EcosEngine(Engine):

@@ -1,9 +1,9 @@
-"""Our own master (:class:`tfcosim.master.Master`: fmpy's FMI 2.0 bindings,
+"""Our own master (:class:`tfcosim.cosim.master.Master`: fmpy's FMI 2.0 bindings,
 raw ctypes calls, gauss-seidel or jacobi on the multirate schedule) as an
 engine: the default of ``tfcosim run``."""
 from __future__ import annotations
 
-from ..master import COUPLINGS, Master
+from ..cosim.master import COUPLINGS, Master
 from .base import TYPES, Engine, open_sink
 
 __all__ = ["FmpyEngine"]

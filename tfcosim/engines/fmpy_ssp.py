@@ -7,7 +7,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..master import RunOutcome
+from ..cosim.master import RunOutcome
 from .base import EngineError
 from .plan import make_plan, validate_stop
 

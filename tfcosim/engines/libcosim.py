@@ -22,18 +22,15 @@ bit for bit.
 from __future__ import annotations
 
 import ctypes
-import signal
-import time as _time
 from pathlib import Path
-from typing import Tuple
-
-from ..master import RunOutcome
+from typing import Optional, Tuple
 
 import numpy as np
 
-from .base import LIBCOSIM_RULE, TYPES, Engine, EngineError, interrupt_reason, own_cdll
+from ..cosim.master import RunOutcome
+from .base import LIBCOSIM_RULE, TYPES, Engine, EngineError, own_cdll
+from .external import ExternalSimulation, drive
 from .plan import make_plan, prepare_external, same_as_package
-from .recorder import OUTPUT_OFFSET, RateCheck, Recorder, finish
 
 __all__ = ["LibcosimEngine", "libcosim_system", "write_libcosim_config", "run_libcosim"]
 
@@ -96,9 +93,6 @@ def run_libcosim(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
     plan, n_ticks, failed = prepare_external("libcosim", desc, overrides, steps, stop, sink, preflight, start_time)
     if failed is not None:
         return failed
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
     if system not in ("auto", "ssp", "osp"):
         raise EngineError(f"libcosim: unknown system form {system!r} (auto, ssp, osp)")
     why = None
@@ -107,102 +101,96 @@ def run_libcosim(desc, overrides=None, steps=None, stop=None, out_dir=None, *,
                else same_as_package(desc, plan, steps))
         if system == "auto":
             system = "osp" if why else "ssp"
-    log_output_level(getattr(CosimLogLevel, log_level))
-    from libcosimpy._internal import get_last_error_message
     if system == "ssp":
         source = Path(ssp_path) if ssp_path is not None else Path(desc.extract_dir)
-        load = CosimExecution.from_ssp_file
     else:
         if out_dir is None:
             import tempfile
             out_dir = Path(tempfile.mkdtemp(prefix="tfcosim_libcosim_"))
         source = write_libcosim_config(desc, Path(out_dir) / "OspSystemStructure.xml", overrides, steps)
-        load = CosimExecution.from_osp_config_file
-    try:
-        ex = load(str(source))
-    except AssertionError:      # libcosimpy asserts on a NULL execution
-        raise EngineError(f"libcosim cannot load {source}: {get_last_error_message()}") from None
+    sim = _LibcosimSimulation(plan, system, why or "", source, log_level, start_time)
+    return drive(sim, plan, n_ticks, start_time, monitor, sink, out_dir)
 
-    index = {s.name.decode(): s.index for s in ex.slave_infos()}
-    missing = [n for n in plan.order if n not in index]
-    if missing:
-        raise EngineError(f"libcosim: components {missing} not in the execution")
-    last = CosimObserver.create_last_value()
-    series = CosimObserver.create_time_series(4)    # row 0 (Real/Integer at step 0)
-    ex.add_observer(last)
-    ex.add_observer(series)
-    lib = _libcosim_lib()
-    getters = {"Real": (lib.cosim_observer_slave_get_real, ctypes.c_double, np.float64),
-               "Integer": (lib.cosim_observer_slave_get_integer, ctypes.c_int, np.int32),
-               "Boolean": (lib.cosim_observer_slave_get_boolean, ctypes.c_bool, np.bool_)}
-    reads = []          # (fn, slave index, vr array, n, value pointer, values, columns)
-    col = {c: i for i, c in enumerate(plan.columns)}
-    from libcosimpy.CosimEnums import CosimVariableType
-    vtype = {"Real": CosimVariableType.REAL, "Integer": CosimVariableType.INTEGER}
-    observed = []
-    for name in plan.order:
-        for t in TYPES:
-            outs = plan.outputs[name][t]
-            if not outs:
-                continue
-            fn, ct, dtype = getters[t]
-            vr = (ctypes.c_uint32 * len(outs))(*[r for _, r in outs])
-            vals = np.zeros(len(outs), dtype)
-            cols = np.array([col[f"{name}.{o}"] for o, _ in outs], np.intp)
-            reads.append((fn, index[name], vr, len(outs), vals.ctypes.data_as(ctypes.POINTER(ct)),
-                          vals, cols))
-            if t in vtype:
-                for _, r in outs:
-                    series.start_time_series(index[name], r, vtype[t])
-                    observed.append((index[name], r, vtype[t]))
-    lptr = ctypes.cast(last.ptr(), ctypes.c_void_p)
-    rate = RateCheck(plan.columns, plan.ratios, OUTPUT_OFFSET["libcosim"])
-    rec = Recorder(plan.columns, n_ticks, plan.base_step, start_time, monitor, sink, rate)
-    status, why_stop, signum = "ok", "", None
-    wall0 = _time.perf_counter()
-    t_step = 0.0
-    try:
-        for n in range(n_ticks):
-            s0 = _time.perf_counter()
-            ok = ex.step(1)
-            t_step += _time.perf_counter() - s0
-            if not ok:
-                status, why_stop = "failed", (f"libcosim: step to t={start_time + (n + 1) * plan.base_step:g} s "
-                                              f"failed: {get_last_error_message()}")
-                break
-            row = rec.row(n + 1)
-            for fn, si, vr, k, ptr, vals, cols in reads:
-                if fn(lptr, si, vr, k, ptr) != 0:
-                    raise EngineError("libcosim: cannot read observed values")
-                row[cols] = vals
-            if n == 0:
-                _libcosim_row0(rec, series, plan, index, col, lib)
-                for si, r, vt in observed:
-                    series.stop_time_series(si, r, vt)
-            hit = rec.tick(n + 1)
-            if hit is not None:
-                status, why_stop = hit
-                break
-    except EngineError as e:
-        status, why_stop = "failed", str(e)
-    except KeyboardInterrupt as e:   # Ctrl-C, or SIGTERM/SIGHUP raised as one: keep the rows so far
-        signum = getattr(e, "signum", None) or signal.SIGINT
-        status, why_stop = "interrupted", interrupt_reason(signum, start_time + max(rec.last, 0) * plan.base_step)
-    finally:
-        wall = _time.perf_counter() - wall0
-        del ex
-    rec.flush()
-    steps_done = max(rec.last, 0)
-    info = {"engine": "libcosim", "version": _libcosim_version(), "system": system,
-            "system_reason": why or "", "source": str(source), "multirate": True,
-            "rule": LIBCOSIM_RULE, "base_step_s": plan.base_step,
-            "steps_s": {n: plan.ratios[n] * plan.base_step for n in plan.order},
-            "ticks": steps_done, "stepping_wall_s": t_step,
-            "wall_per_step_us": (t_step / steps_done * 1e6) if steps_done else None,
-            "recording_wall_s": wall - t_step}
-    out = rec.outcome(status, why_stop, wall, signum)
-    finish(out, info, rate.issues(), out_dir)
-    return out
+
+class _LibcosimSimulation(ExternalSimulation):
+    """A loaded libcosim execution with a last-value observer (the rows) and
+    a time-series observer of the first step (row 0)."""
+
+    name, rule = "libcosim", LIBCOSIM_RULE
+
+    def __init__(self, plan, system: str, why: str, source: Path, log_level: str, start_time: float):
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy._internal import get_last_error_message
+        self.plan, self.system, self.system_reason, self.source = plan, system, why, str(source)
+        self.start_time, self._error = start_time, get_last_error_message
+        log_output_level(getattr(CosimLogLevel, log_level))
+        load = CosimExecution.from_ssp_file if system == "ssp" else CosimExecution.from_osp_config_file
+        try:
+            self.ex = load(str(source))
+        except AssertionError:      # libcosimpy asserts on a NULL execution
+            raise EngineError(f"libcosim cannot load {source}: {get_last_error_message()}") from None
+        self.index = {s.name.decode(): s.index for s in self.ex.slave_infos()}
+        missing = [n for n in plan.order if n not in self.index]
+        if missing:
+            raise EngineError(f"libcosim: components {missing} not in the execution")
+        self.last = CosimObserver.create_last_value()
+        self.series = CosimObserver.create_time_series(4)    # row 0 (Real/Integer at step 0)
+        self.ex.add_observer(self.last)
+        self.ex.add_observer(self.series)
+        self.lib = _libcosim_lib()
+        self.col = {c: i for i, c in enumerate(plan.columns)}
+        self._prepare_reads()
+        self.lptr = ctypes.cast(self.last.ptr(), ctypes.c_void_p)
+
+    def _prepare_reads(self) -> None:
+        """One prepared call per component and type: (fn, slave, vrs, n, pointer, values, columns)."""
+        from libcosimpy.CosimEnums import CosimVariableType
+        lib, plan = self.lib, self.plan
+        getters = {"Real": (lib.cosim_observer_slave_get_real, ctypes.c_double, np.float64),
+                   "Integer": (lib.cosim_observer_slave_get_integer, ctypes.c_int, np.int32),
+                   "Boolean": (lib.cosim_observer_slave_get_boolean, ctypes.c_bool, np.bool_)}
+        vtype = {"Real": CosimVariableType.REAL, "Integer": CosimVariableType.INTEGER}
+        self.reads, self.observed = [], []
+        for name in plan.order:
+            for t in TYPES:
+                outs = plan.outputs[name][t]
+                if not outs:
+                    continue
+                fn, ct, dtype = getters[t]
+                vr = (ctypes.c_uint32 * len(outs))(*[r for _, r in outs])
+                vals = np.zeros(len(outs), dtype)
+                cols = np.array([self.col[f"{name}.{o}"] for o, _ in outs], np.intp)
+                self.reads.append((fn, self.index[name], vr, len(outs),
+                                   vals.ctypes.data_as(ctypes.POINTER(ct)), vals, cols))
+                if t in vtype:
+                    for _, r in outs:
+                        self.series.start_time_series(self.index[name], r, vtype[t])
+                        self.observed.append((self.index[name], r, vtype[t]))
+
+    def step(self, n: int) -> Optional[str]:
+        if self.ex.step(1):
+            return None
+        return (f"libcosim: step to t={self.start_time + (n + 1) * self.plan.base_step:g} s "
+                f"failed: {self._error()}")
+
+    def read(self, row) -> None:
+        for fn, si, vr, k, ptr, vals, cols in self.reads:
+            if fn(self.lptr, si, vr, k, ptr) != 0:
+                raise EngineError("libcosim: cannot read observed values")
+            row[cols] = vals
+
+    def after_first_step(self, rec) -> None:
+        _libcosim_row0(rec, self.series, self.plan, self.index, self.col, self.lib)
+        for si, r, vt in self.observed:
+            self.series.stop_time_series(si, r, vt)
+
+    def close(self) -> None:
+        del self.ex
+
+    def version(self) -> str:
+        return _libcosim_version()
 
 
 def _libcosim_row0(rec, series, plan, index, col, lib):

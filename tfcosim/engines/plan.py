@@ -11,8 +11,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..master import Master, MasterError, RunOutcome
-from ..schedule import Schedule
+from ..cosim.master import Master, MasterError, RunOutcome
+from ..cosim.schedule import Schedule
 from .base import TYPES, EngineError, engine_available, open_sink
 
 __all__ = ["Plan", "prepare_external", "make_plan", "effective_description", "same_as_package", "start_check", "validate_stop"]

@@ -19,7 +19,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..errors import RunOutcome
+from ..cosim.errors import RunOutcome
 from .base import CHUNK
 
 __all__ = ["Recorder", "RateCheck", "observed_rate_issues", "OUTPUT_OFFSET", "finish", "write_info"]
@@ -215,7 +215,7 @@ def write_info(out_dir, info: Dict[str, Any]) -> None:
     """``out_dir/engine.json`` (nothing without an out_dir)."""
     if out_dir is None:
         return
-    from ..results import write_json
+    from ..util.files import write_json
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "engine.json", info)

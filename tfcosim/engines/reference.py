@@ -1,7 +1,7 @@
-"""The in-process reference loop (:mod:`tfcosim.reference`: the four
+"""The in-process reference loop (:mod:`tfcosim.engines.reference_loop`: the four
 components called directly, no FMI) as an engine.
 
-The loop yields its rows in chunks (:func:`tfcosim.reference.reference_blocks`);
+The loop yields its rows in chunks (:func:`tfcosim.engines.reference_loop.reference_blocks`);
 this adapter hands each chunk to the monitor and the sink exactly as the
 other engines do, so the result files, the stop at the goal or a contact
 and the rows kept on an interrupt are the same; memory is one chunk.
@@ -26,7 +26,7 @@ class ReferenceEngine(Engine):
 
     def run(self, desc, overrides=None, steps=None, stop=None, *, coupling="gauss-seidel", monitor=None,
             sink=None, progress=False, out_dir=None):
-        from ..reference import columns, prepare_reference, reference_blocks
+        from .reference_loop import columns, prepare_reference, reference_blocks
         stop = stop if stop is not None else desc.stop_time
         cols = columns()
         if sink is not None:

@@ -10,6 +10,7 @@ import importlib
 from typing import Dict, Tuple
 
 from .base import Engine
+from ..util.errors import BadInput
 
 __all__ = ["ENGINES", "RUN_ENGINES", "get_engine"]
 
@@ -32,7 +33,7 @@ def get_engine(name: str) -> Engine:
     try:
         module, cls = _CLASSES[name]
     except (KeyError, TypeError):
-        raise ValueError(f"--engine {name!r}: choose one of {', '.join(RUN_ENGINES)}") from None
+        raise BadInput(f"--engine {name!r}: choose one of {', '.join(RUN_ENGINES)}") from None
     engine = getattr(importlib.import_module(f"{__package__}.{module}"), cls)()
     return _instances.setdefault(name, engine)
 

@@ -1,4 +1,4 @@
-"""PNG figures (matplotlib on the Agg canvas, never pyplot's GUI; never shown
+"""A run's PNG figures (matplotlib on the Agg canvas, never pyplot's GUI; never shown
 interactively).
 
 * :mod:`.mission` — the three figures of a run (``track.png``,
@@ -15,7 +15,6 @@ interactively).
     phase (the initial descent is shaded and runs off the scale; the
     settle time is marked), pitch θ with its command θ_d and the stern
     plane δs, and the terrain feature case with its legend.
-* :mod:`.study` — the paper studies' figures (``tfcosim study``).
 * :mod:`.worker` — a background process that imports matplotlib (and, with
   a processor to spare, lays the figures out) while the mission runs and
   draws the run's figures at its end.

@@ -35,7 +35,7 @@ def pyplot():
 
 def save(fig, path: Path, dpi: int = DPI) -> Path:
     """Write ``fig`` as a PNG at ``dpi``, atomically (a temporary file renamed)."""
-    from ..results import atomic_write
+    from ..util.files import atomic_write
     path = Path(path)
     atomic_write(path, lambda f: write_png(fig, f, dpi), mode="wb")
     return path

@@ -17,7 +17,7 @@ from typing import Dict, List, Mapping, MutableMapping, Optional, Tuple
 
 import numpy as np
 
-from ..evaluate import HULL_RADIUS_M
+from tfcosim_physics.vehicle import HULL_RADIUS_M
 from .common import DPI, decimate, new_figure, save, suptitle
 
 __all__ = ["FEATURE_CASES", "FIGURES", "plot_run", "prepare_run", "render_run", "draw_figure", "layout_key",

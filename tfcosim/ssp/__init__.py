@@ -32,7 +32,7 @@ the schemas.
 """
 from __future__ import annotations
 
-from ..lazy import lazy_attributes
+from ..util.lazy import lazy_attributes
 
 
 from .model import (DEFAULT_PARAMETER_SET, FMU_MIME, OSP_ANNOTATION_TYPE, OSP_NS, OSP_SYSTEM_STRUCTURE_NS,

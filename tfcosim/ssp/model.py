@@ -15,6 +15,9 @@ import posixpath
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
+from ..util.errors import BadInput
+from ..util.paths import SSP_SOURCES, package_dir
+
 __all__ = [
     "PathLike", "Source", "SSD_NS", "SSC_NS", "SSV_NS", "SSM_NS", "SSB_NS", "OSP_NS",
     "OSP_ANNOTATION_TYPE", "OSP_SYSTEM_STRUCTURE_NS", "FMU_MIME", "PARAMETER_SET_MIME",
@@ -41,8 +44,8 @@ SSD_NAME = "SystemStructure.ssd"
 #: parameter_set name meaning "the package's own bindings, nothing on top"
 DEFAULT_PARAMETER_SET = "default"
 
-#: The committed sources (``ssp/`` at the repository root, beside ``tfcosim/``).
-SOURCE_DIR = Path(__file__).resolve().parents[2] / "ssp"
+#: The committed sources (``ssp/`` at the repository root; installed as ``tfcosim_ssp_sources``).
+SOURCE_DIR = package_dir(SSP_SOURCES)
 SOURCE_SSD = "terrain_following.ssd"
 
 #: namespace -> the prefix SSP tools (and libcosim, literally) expect
@@ -56,7 +59,7 @@ SINK_KINDS = ("input", "parameter")
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
-class SspError(ValueError):
+class SspError(BadInput):
     """An SSP input is malformed or inconsistent; the message is one line."""
 
 

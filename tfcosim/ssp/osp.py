@@ -19,7 +19,7 @@ from urllib.parse import quote
 
 from lxml import etree
 
-from tfcosim.results import atomic_write
+from tfcosim.util.files import atomic_write
 
 from .model import OSP_SYSTEM_STRUCTURE_NS, ComponentDesc, PathLike, Source, SspError, SystemDescription
 from .xmltools import parse_xml, qname, read_source

@@ -2,7 +2,7 @@
 
 :func:`pack_ssp` validates the SSD and the SSVs, checks that every
 component has an FMU and every binding source is packed, and writes the
-archive with :func:`tfcosim.archive.write_zip` (same inputs, same bytes);
+archive with :func:`tfcosim.util.archive.write_zip` (same inputs, same bytes);
 :func:`build_ssp` packs the committed sources (:data:`~tfcosim.ssp.model.SOURCE_DIR`)
 with a folder of FMUs, which is what ``tfcosim build`` does.
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Tuple
 from urllib.parse import unquote
 
-from tfcosim.archive import write_zip
+from tfcosim.util.archive import write_zip
 
 from .model import SOURCE_DIR, SOURCE_SSD, SSD_NAME, SSD_NS, SSV_NS, PathLike, SspError
 from .schema import load_checked

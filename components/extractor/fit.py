@@ -1,0 +1,511 @@
+# cython: boundscheck=False, wraparound=False, initializedcheck=False
+"""The seabed estimator's per-ping work (the extractor's ``method = 1``):
+the memory of accepted hit points, the outlier gate (E3), the weighted fit
+(E1)-(E2) with its Huber reweighting, and the climb envelope (E4). The
+method, its equations and its constants are stated in
+:mod:`components.extractor.estimator`.
+
+Written in Cython's pure-Python mode (:mod:`components._compiled`): it runs
+as ordinary Python, and when ``tfcosim build`` could compile it the compiled
+copy runs the same loops, the same expressions in the same order, in C
+doubles, to the same last bit. The point table and the work table are flat
+``array('d')`` buffers allocated once; a ping loops over the slice of the
+last ``fit_memory`` seconds (found by bisection) and allocates nothing per
+point. The sums of (E1)'s normal equations are sequential sums over the
+points in table order. The annotations (``cython.double``,
+``cython.double[::1]``) and ``cython.locals`` only matter to the compiler.
+"""
+import math
+from array import array
+
+try:
+    import cython
+except ImportError:               # no Cython here: the same code as plain Python
+    from .. import _cython_shim as cython
+
+if cython.compiled:
+    from cython.cimports.libc.math import atan, cos, exp, sin, sqrt, tan
+else:
+    from math import atan, cos, exp, sin, sqrt, tan
+
+from .robust import CONFIRM_PINGS, GRAZING
+from .estimator import (
+    CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_CLIMB_LEFT, MIN_POINTS,
+    PLAUSIBLE_DEPTH, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE, SeabedFit)
+
+__all__ = ["SeabedEstimator", "solve_e1", "COMPILED"]
+
+COMPILED = cython.compiled
+"""True when this is the compiled copy."""
+
+# the same values as C constants of the compiled copy
+_N = cython.declare(cython.Py_ssize_t, 2 * CAPACITY)     # columns of the point table
+_CAP = cython.declare(cython.Py_ssize_t, CAPACITY)
+_MIN_POINTS = cython.declare(cython.Py_ssize_t, MIN_POINTS)
+_INV_S = cython.declare(cython.double, INV_S_SCALE)
+_GRAZING = cython.declare(cython.double, GRAZING)
+_CONFIRM_PINGS = cython.declare(cython.Py_ssize_t, CONFIRM_PINGS)
+_INF = cython.declare(cython.double, math.inf)
+# rows of the point table (offsets into one flat array of 6 x _N values)
+_X = cython.declare(cython.Py_ssize_t, 0)               # north (m)
+_Y = cython.declare(cython.Py_ssize_t, 2 * CAPACITY)    # east (m)
+_Z = cython.declare(cython.Py_ssize_t, 4 * CAPACITY)    # seabed depth (m)
+_TF = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)   # ping time if the fit uses the point, else -inf
+_T = cython.declare(cython.Py_ssize_t, 8 * CAPACITY)    # ping time (s); -inf once forgotten
+_TMAX = cython.declare(cython.Py_ssize_t, 10 * CAPACITY)  # latest ping time among points 0..k
+# rows of the work table (one ping's slice of the point table, column i = point j0 + i)
+_S = cython.declare(cython.Py_ssize_t, 0)               # along track (m)
+_C = cython.declare(cython.Py_ssize_t, 2 * CAPACITY)    # across track (m)
+_W = cython.declare(cython.Py_ssize_t, 4 * CAPACITY)    # (E2) weight of a fit point; -1 for others
+_R = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)    # |residual| of a fit point from the first fit
+
+
+@cython.cclass
+class SeabedEstimator:
+    """Memory of accepted hit points and the local seabed fit
+    (:mod:`components.extractor.estimator`); ``params`` is the extractor's
+    parameter set (``fit_*``, ``outlier_*``, ``preview_*`` fields of
+    :class:`components.extractor.ExtractorParams`).
+
+    The point table holds the stored points in the order they were stored
+    (columns ``0 .. n - 1``, rows ``_X`` .. ``_TMAX`` above); it fills up to
+    2 :data:`CAPACITY` columns, then the newest CAPACITY move down, so the
+    newest CAPACITY points count. :meth:`update_fit` works on the slice of
+    the last ``fit_memory`` seconds and leaves its along- and across-track
+    coordinates in the work table for :meth:`envelope` (same ping).
+    """
+
+    _p: object              # the extractor's parameters
+    _A: object              # the point table, array('d') of 6 rows x _N
+    _P: object              # the work table, array('d') of 4 rows x _N
+    _n: cython.Py_ssize_t   # stored points (columns in use)
+    _j0: cython.Py_ssize_t  # first column and length of the last update_fit's slice
+    _m: cython.Py_ssize_t
+    _ping: cython.Py_ssize_t
+    _rejected: list         # per beam: [(ping, X, Y, Z), ...] of its recently rejected returns
+    _fit: object            # the last SeabedFit, or None
+    _rejected_outliers: cython.Py_ssize_t
+    _restarts: cython.Py_ssize_t
+    _inv_tau: cython.double
+    _inv_cross2: cython.double
+    _huber: cython.double
+    _base: cython.double
+    _noise: cython.double
+    _climb: cython.double
+    # the last fit's frame, coefficients and span (valid while _fit is not None)
+    _fx: cython.double
+    _fy: cython.double
+    _fc: cython.double
+    _fs: cython.double
+    _f0: cython.double
+    _f1: cython.double
+    _f2: cython.double
+    _f3: cython.double
+    _fsmin: cython.double
+    _fsmax: cython.double
+
+    def __init__(self, params):
+        p = self._p = params
+        self._inv_tau = 1.0 / p.fit_age_tau
+        self._inv_cross2 = 1.0 / (p.fit_cross * p.fit_cross)
+        self._huber = HUBER_K * p.outlier_sigma
+        self._base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        self._noise = ENVELOPE_NOISE * p.outlier_sigma
+        self._climb = p.preview_climb_deg * math.pi / 180.0
+        self._A = array("d", bytes(8 * 6 * _N))
+        self._P = array("d", bytes(8 * 4 * _N))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every point and the fit."""
+        self._n = 0
+        self._j0 = 0
+        self._m = 0
+        self._fit = None
+        self._rejected = [[], [], []]
+        self._ping = 0
+        self._rejected_outliers = 0
+        self._restarts = 0
+
+    @property
+    def fit(self):
+        """The last :class:`SeabedFit` (None before the first, after a restart)."""
+        return self._fit
+
+    @property
+    def rejected_outliers(self) -> int:
+        """Returns rejected by the gate (E3) so far."""
+        return self._rejected_outliers
+
+    @property
+    def restarts(self) -> int:
+        """Times the memory was cleared after an implausible fit."""
+        return self._restarts
+
+    @property
+    def stored(self) -> int:
+        """Columns of the point table in use (at most 2 :data:`CAPACITY`)."""
+        return self._n
+
+    @cython.locals(phi=cython.double, di=cython.double, horiz=cython.double, i=cython.Py_ssize_t,
+                   cp=cython.double, sp=cython.double)
+    def hit_points(self, d, valid, alpha, x: cython.double, y: cython.double, z: cython.double,
+                   theta: cython.double, psi: cython.double) -> list:
+        """World-frame hit points (eq 7 in 3-D) of the valid beams:
+        ``[(i, X, Y, Z, phi), ...]`` with ``phi = alpha_i - theta``."""
+        cp = cos(psi)
+        sp = sin(psi)
+        out = []
+        for i in range(3):
+            if valid[i]:
+                phi = alpha[i] - theta
+                di = d[i]
+                horiz = di * cos(phi)
+                out.append((i, x + horiz * cp, y + horiz * sp, z + di * sin(phi), phi))   # eq (7)
+        return out
+
+    @cython.locals(k=cython.Py_ssize_t, r=cython.Py_ssize_t)
+    @cython.cfunc
+    def _store(self, A: cython.double[::1], X: cython.double, Y: cython.double, Z: cython.double,
+               t: cython.double, fit: cython.bint) -> cython.void:
+        """Store a point in the point table ``A`` (this estimator's)."""
+        n: cython.Py_ssize_t = self._n
+        if n == _N:                        # full: keep the newest CAPACITY
+            for r in range(0, 6 * _N, _N):
+                for k in range(_CAP):
+                    A[r + k] = A[r + n - _CAP + k]
+            n = _CAP
+        A[_X + n] = X
+        A[_Y + n] = Y
+        A[_Z + n] = Z
+        A[_TF + n] = t if fit else -_INF
+        A[_T + n] = t
+        A[_TMAX + n] = t if n == 0 or t > A[_TMAX + n - 1] else A[_TMAX + n - 1]
+        self._n = n + 1
+
+    @cython.locals(dx=cython.double, dy=cython.double, ds=cython.double, j=cython.Py_ssize_t)
+    @cython.cfunc
+    def _forget_near(self, X: cython.double, Y: cython.double, Z: cython.double, b: cython.double,
+                     den: cython.double, tol: cython.double) -> cython.void:
+        """Drop stored points within ``outlier_window`` of (X, Y) that disagree
+        with a confirmed new point (the seabed changed there)."""
+        A: cython.double[::1] = self._A
+        w: cython.double = self._p.outlier_window
+        cp: cython.double = self._fc
+        sp: cython.double = self._fs
+        j0: cython.Py_ssize_t = self._n - _CAP if self._n > _CAP else 0
+        for j in range(j0, self._n):
+            dx = A[_X + j] - X
+            dy = A[_Y + j] - Y
+            ds = dx * cp + dy * sp
+            if abs(ds) <= w and abs(dy * cp - dx * sp) <= w and abs(A[_Z + j] - Z - b * ds) / den > tol:
+                A[_TF + j] = -_INF
+                A[_T + j] = -_INF
+
+    @cython.locals(i=cython.Py_ssize_t, X=cython.double, Y=cython.double, Z=cython.double,
+                   phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
+                   s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
+                   dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t)
+    def gate(self, hits, t: cython.double) -> list:
+        """Accept or reject each new hit ``(i, X, Y, Z, phi)`` against the
+        last fit (E3); stores the accepted ones and returns their beam indices."""
+        base: cython.double = self._base
+        p = self._p
+        slope_k: cython.double = p.outlier_slope
+        confirm: cython.Py_ssize_t = p.outlier_confirm
+        confirm_closer: cython.Py_ssize_t = p.outlier_confirm_closer
+        judge: cython.bint = self._fit is not None and self._p.outlier_gate > 0.0
+        A: cython.double[::1] = self._A
+        self._ping += 1
+        ping: cython.Py_ssize_t = self._ping
+        accepted = []
+        for hit in hits:
+            i, X, Y, Z, phi = hit
+            if not judge:
+                ok, zp, b, den = True, Z, 0.0, 1.0
+            else:
+                # the fit's depth (E1) at the hit and its along-track coordinate
+                dx = X - self._fx
+                dy = Y - self._fy
+                s = dx * self._fc + dy * self._fs
+                zp = self._f0 + s * (self._f1 + self._f2 * s) + self._f3 * (-dx * self._fs + dy * self._fc)
+                b = self._f1    # |a1| <= slope_max: a steeper fit is refused
+                den = sin(phi) - b * cos(phi)
+                den = den if den > _GRAZING else _GRAZING
+                extra = s - self._fsmax if s > self._fsmax else (self._fsmin - s if s < self._fsmin else 0.0)
+                ok = abs(Z - zp) / den <= base + slope_k * extra          # (E3)
+            history = [h for h in self._rejected[i] if ping - h[0] <= _CONFIRM_PINGS]
+            if not ok:
+                agree = 0
+                for h in history:
+                    dsc = (X - h[1]) * self._fc + (Y - h[2]) * self._fs
+                    if abs(Z - h[3] - b * dsc) / den <= base:
+                        agree += 1
+                need = confirm_closer if Z < zp else confirm
+                ok = agree >= need
+                if ok:
+                    self._forget_near(X, Y, Z, b, den, base)
+            if ok:
+                accepted.append(i)
+                self._rejected[i] = []
+                self._store(A, X, Y, Z, t, True)
+            else:
+                self._rejected_outliers += 1
+                history.append((ping, X, Y, Z))
+                self._rejected[i] = history
+                if Z < zp:   # closer than the fit: a possible obstacle, kept for the envelope only
+                    self._store(A, X, Y, Z, t, False)
+        return accepted
+
+    @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
+                   s=cython.double, c=cython.double, z=cython.double, tf=cython.double, b1=cython.double,
+                   r=cython.double, ok=cython.bint, a0=cython.double, a1=cython.double, a2=cython.double,
+                   a3=cython.double)
+    def update_fit(self, x: cython.double, y: cython.double, psi: cython.double, t: cython.double):
+        """Fit eq (E1) around the vehicle at (x, y) heading psi at time t;
+        ``None`` (and :attr:`fit` unchanged) when too few points support it."""
+        A: cython.double[::1] = self._A
+        P: cython.double[::1] = self._P
+        cp: cython.double = cos(psi)
+        sp: cython.double = sin(psi)
+        p = self._p
+        tmin: cython.double = t - p.fit_memory
+        lo: cython.double = -p.fit_behind
+        hi: cython.double = p.fit_ahead
+        inv_tau: cython.double = self._inv_tau
+        inv_cross2: cython.double = self._inv_cross2
+        huber: cython.double = self._huber
+        n: cython.Py_ssize_t = self._n
+        j0: cython.Py_ssize_t = 0
+        hi_j: cython.Py_ssize_t = n
+        # the first stored point that can be as young as tmin (every point before it is
+        # older), among the newest CAPACITY: bisection (left) of the running maximum of T
+        while j0 < hi_j:
+            j = (j0 + hi_j) // 2
+            if A[_TMAX + j] < tmin:
+                j0 = j + 1
+            else:
+                hi_j = j
+        j0 = j0 if j0 > n - _CAP else n - _CAP
+        m: cython.Py_ssize_t = n - j0 if n > j0 else 0
+        k: cython.Py_ssize_t = 0
+        smin: cython.double = _INF
+        smax: cython.double = -_INF
+        zmin: cython.double = _INF
+        zmax: cython.double = -_INF
+        tnew: cython.double = -_INF
+        rmax: cython.double = 0.0
+        self._j0 = j0
+        self._m = m
+        # the slice of the last fit_memory seconds: along / across track of every point
+        # (rotate (X - x, Y - y) by -psi); (E2) weights of the fit points: within the
+        # along-track window, used by the fit and young enough
+        for i in range(m):
+            j = j0 + i
+            dx = A[_X + j] - x
+            dy = A[_Y + j] - y
+            s = cp * dx + sp * dy
+            c = -sp * dx + cp * dy
+            P[_S + i] = s
+            P[_C + i] = c
+            tf = A[_TF + j]
+            if s >= lo and s <= hi and tf >= tmin:
+                P[_W + i] = exp((tf - t) * inv_tau - (c * c) * inv_cross2)         # (E2)
+                z = A[_Z + j]
+                k += 1
+                smin = s if s < smin else smin
+                smax = s if s > smax else smax
+                zmin = z if z < zmin else zmin
+                zmax = z if z > zmax else zmax
+                tnew = tf if tf > tnew else tnew
+            else:
+                P[_W + i] = -1.0
+        if k < _MIN_POINTS:
+            return None
+        ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
+        if not ok:                         # the points do not determine the fit (all weights ~0)
+            return None
+        # one Huber reweighting (scale outlier_sigma) of the residuals; with all of them
+        # within HUBER_K outlier_sigma the weights, and the fit, stay
+        for i in range(m):
+            if P[_W + i] >= 0.0:
+                b1 = P[_S + i] * _INV_S
+                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i]))
+                P[_R + i] = r
+                rmax = r if r > rmax else rmax
+        if rmax > huber:
+            for i in range(m):
+                if P[_W + i] >= 0.0:
+                    r = P[_R + i]
+                    r = huber / (r if r > 1e-12 else 1e-12)
+                    P[_W + i] *= r if r < 1.0 else 1.0
+            ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
+            if not ok:
+                return None
+        a1 = a1 / S_SCALE
+        a2 = a2 / (S_SCALE * S_SCALE)
+        if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
+                or not (zmin - PLAUSIBLE_DEPTH <= a0 and a0 <= zmax + PLAUSIBLE_DEPTH):
+            # the stored points contradict each other (e.g. a host that fed all-zero
+            # inputs before the first exchange): start again from this ping's hits
+            for j in range(n):
+                if A[_T + j] < t:
+                    A[_TF + j] = -_INF
+                    A[_T + j] = -_INF
+            self._fit = None
+            self._restarts += 1
+            return None
+        self._fx, self._fy, self._fc, self._fs = x, y, cp, sp
+        self._f0, self._f1, self._f2, self._f3 = a0, a1, a2, a3
+        self._fsmin, self._fsmax = smin, smax
+        fit = self._fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
+        return fit
+
+    @cython.locals(i=cython.Py_ssize_t, w=cython.double, b1=cython.double, b2=cython.double,
+                   c=cython.double, z=cython.double, wb=cython.double, m00=cython.double, m01=cython.double,
+                   m02=cython.double, m03=cython.double, m11=cython.double, m12=cython.double,
+                   m13=cython.double, m22=cython.double, m23=cython.double, m33=cython.double,
+                   r0=cython.double, r1=cython.double, r2=cython.double, r3=cython.double)
+    @cython.cfunc
+    def _weighted_fit(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
+                      m: cython.Py_ssize_t
+                      ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
+        """(E1) by weighted least squares over the fit points of the slice
+        (weight ``w >= 0`` in the work table): the normal equations ``M b = r``,
+        ``M = sum w B B^T``, ``r = sum w z B`` with ``B = (1, s / S_SCALE,
+        (s / S_SCALE)^2, c)``, summed in table order, then solved
+        (:func:`solve_e1`). Returns ``(ok, b0, b1, b2, b3)`` in the scaled
+        coordinates."""
+        m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
+        for i in range(m):
+            w = P[_W + i]
+            if w < 0.0:
+                continue
+            b1 = P[_S + i] * _INV_S
+            b2 = b1 * b1
+            c = P[_C + i]
+            z = A[_Z + j0 + i]
+            m00 += w
+            m01 += w * b1
+            m02 += w * b2
+            m03 += w * c
+            r0 += w * z
+            wb = b1 * w
+            m11 += wb * b1
+            m12 += wb * b2
+            m13 += wb * c
+            r1 += wb * z
+            wb = b2 * w
+            m22 += wb * b2
+            m23 += wb * c
+            r2 += wb * z
+            wb = c * w
+            m33 += wb * c
+            r3 += wb * z
+        return solve_e1(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, r0, r1, r2, r3)
+
+    @cython.locals(radius=cython.double, s_arc=cython.double, tg=cython.double, s=cython.double,
+                   c=cython.double, q=cython.double, rise=cython.double, v=cython.double,
+                   i=cython.Py_ssize_t, j=cython.Py_ssize_t)
+    def envelope(self, t: cython.double, u: cython.double, a1: cython.double):
+        """Eq (E4) over the stored points ahead, with the along/across-track
+        coordinates of the last :meth:`update_fit` (same ping); ``a1`` is
+        the fitted depth slope at the vehicle (the path the command follows).
+
+        Returns ``(z_env, fprime)``: the envelope depth (m) and ``f'(s)`` at
+        the binding point, so that the envelope's rate is ``v (a1 - f')``
+        for an along-track speed ``v``; ``None`` when no stored point lies
+        ahead within the horizon."""
+        A: cython.double[::1] = self._A
+        P: cython.double[::1] = self._P
+        p = self._p
+        tmin: cython.double = t - p.fit_memory
+        horizon: cython.double = p.preview_horizon
+        cross: cython.double = p.fit_cross
+        noise: cython.double = self._noise
+        radius, s_arc, _, tg = self._climb_geometry(u, a1)
+        r2: cython.double = radius * radius
+        best: cython.double = _INF
+        sb: cython.double = 0.0
+        found: cython.bint = False
+        for i in range(self._m):
+            s = P[_S + i]
+            j = self._j0 + i
+            if not (s > 0.0 and s <= horizon and A[_T + j] >= tmin):
+                continue
+            c = P[_C + i]
+            if abs(c) > cross:             # further across the track than fit_cross: does not count
+                continue
+            # f(s) on the arc and on the line; (E4) with the path's slope a1 removed
+            q = s if s < s_arc else s_arc
+            rise = radius - sqrt(r2 - q * q)
+            rise += (s - s_arc if s > s_arc else 0.0) * tg
+            v = A[_Z + j] - a1 * s
+            v += rise
+            # a point the fit accepted lies within its noise of the fit: it binds the
+            # envelope only when it is more than ENVELOPE_NOISE sigma shallower than
+            # the path (a feature the fit cannot follow); an obstacle point binds at once
+            if A[_TF + j] >= tmin:
+                v += noise
+            if v < best:
+                best = v
+                sb = s
+                found = True
+        if not found:
+            return None
+        return best, (sb / sqrt(r2 - sb * sb) if sb < s_arc else tg)
+
+    @cython.ccall
+    def _climb_geometry(self, u: cython.double, a1: cython.double
+                        ) -> tuple[cython.double, cython.double, cython.double, cython.double]:
+        """Climb profile f(s) of (E4) relative to the path of depth slope
+        ``a1``: a circular arc of radius ``R = 1 / (preview_curvature_gain u)``
+        up to the climb that is left before the path slope reaches gamma,
+        then a straight line. Returns ``(R, s_arc, f(s_arc), f' beyond)``."""
+        us: cython.double = u if u > 0.1 else 0.1
+        radius: cython.double = 1.0 / (self._p.preview_curvature_gain * us)
+        g: cython.double = self._climb - atan(-a1)
+        g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
+        return radius, radius * sin(g), radius * (1.0 - cos(g)), tan(g)
+
+
+@cython.locals(k=cython.double, f=cython.double, x0=cython.double, x1=cython.double, x2=cython.double,
+               x3=cython.double, a10=cython.double, a11=cython.double, a12=cython.double, a13=cython.double,
+               a20=cython.double, a21=cython.double, a22=cython.double, a23=cython.double, a30=cython.double,
+               a31=cython.double, a32=cython.double, a33=cython.double)
+@cython.ccall
+def solve_e1(a00: cython.double, a01: cython.double, a02: cython.double, a03: cython.double,
+             m11: cython.double, m12: cython.double, m13: cython.double, m22: cython.double,
+             m23: cython.double, m33: cython.double, b0: cython.double, b1: cython.double,
+             b2: cython.double, b3: cython.double
+             ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
+    """Coefficients ``(ok, x0, x1, x2, x3)`` of (E1) in the fit's scaled
+    coordinates from the normal equations ``M x = b`` of the weighted least
+    squares (``M`` symmetric, given by its upper triangle ``a00 .. a03, m11
+    .. m33``), with small ridge terms holding ``x2`` and ``x3`` at 0 (and
+    ``x1`` a little) when the points do not determine them: Gaussian
+    elimination, which needs no pivoting on a positive definite matrix,
+    written out; ``ok`` false (and x zero) on a non-positive pivot."""
+    k = a00 if a00 > 0.0 else 1.0
+    a10, a11, a12, a13 = a01, m11 + RIDGE_SLOPE * k, m12, m13
+    a20, a21, a22, a23 = a02, m12, m22 + RIDGE_CURVATURE * k, m23
+    a30, a31, a32, a33 = a03, m13, m23, m33 + RIDGE_CROSS * k
+    if a00 <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0
+    f = a10 / a00; a11 -= f * a01; a12 -= f * a02; a13 -= f * a03; b1 -= f * b0  # noqa: E702
+    f = a20 / a00; a21 -= f * a01; a22 -= f * a02; a23 -= f * a03; b2 -= f * b0  # noqa: E702
+    f = a30 / a00; a31 -= f * a01; a32 -= f * a02; a33 -= f * a03; b3 -= f * b0  # noqa: E702
+    if a11 <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0
+    f = a21 / a11; a22 -= f * a12; a23 -= f * a13; b2 -= f * b1  # noqa: E702
+    f = a31 / a11; a32 -= f * a12; a33 -= f * a13; b3 -= f * b1  # noqa: E702
+    if a22 <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0
+    f = a32 / a22; a33 -= f * a23; b3 -= f * b2  # noqa: E702
+    if a33 <= 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0
+    x3 = b3 / a33
+    x2 = (b2 - a23 * x3) / a22
+    x1 = (b1 - a12 * x2 - a13 * x3) / a11
+    x0 = (b0 - a01 * x1 - a02 * x2 - a03 * x3) / a00
+    return True, x0, x1, x2, x3

@@ -1,0 +1,506 @@
+"""Slope-based terrain-feature extraction (paper eq 6-9, signs of ``docs/conventions.md`` D3-D4).
+
+Inputs are the three slant ranges ``d_i`` (m) with validity flags, the
+vehicle depth ``z`` (m, down), pitch ``theta`` (rad, nose-up) and surge
+speed ``u`` (m/s). Geometry in the vertical plane of the track, along-track
+coordinate ``s`` forward of the vehicle:
+
+* beam i points at ``alpha_i`` from body +x towards body +z; its hit point is
+  ``s_i = d_i cos(alpha_i - theta)``, ``z_i = z + d_i sin(alpha_i - theta)``
+  (eq 7 with the pitch sign of the kinematics, D3);
+* altitude ``h = d sin(alpha - theta)`` from the valid beam with the
+  smallest ``|alpha - theta - 90 deg|`` (eq 6);
+* slopes of seabed *elevation*, uphill positive, A forward, B middle, C back
+  (eq 8 re-signed): ``k_AB = (z_B - z_A)/(s_A - s_B)``, etc.;
+* eq (9) selects one slope, ``delta_h = u T k``, ``h_e = h_d + delta_h - h``
+  and the depth command ``z_d = z - h_e``.
+
+Optional seabed preview (``preview = 1``, off by default = the paper's
+literal extractor): every valid hit point is stored in a small ring buffer in
+along-track coordinates ``S`` (the vehicle's along-track position is dead-
+reckoned, ``S += u cos(theta) dt`` with ``dt`` the time since the previous
+ping). The command is then limited by a safety envelope over the known seabed
+ahead, ``z_env = min_j (z_j - h_d + m + tan(gamma) (S_j - S))`` (``m =
+preview_margin``) over the stored
+points with ``0 <= S_j - S <= preview_horizon``, and ``z_d = min(z_d, z_env)``
+(shallower wins), so the vehicle starts climbing ``preview_horizon`` metres
+(at most) before a cliff or flank at the climb slope ``gamma =
+preview_climb_deg``. While the envelope is the binding term the command rate
+is that of the envelope, ``-u cos(theta) tan(gamma)``. The along-track
+coordinate assumes a straight track (the heading changes slowly on the
+missions here).
+
+Optional outlier rejection (``outlier_gate = k > 0``, off by default; the
+full rule and its measured effect are in ``docs/reliability.md``): accepted
+hit points ``(S_j, z_j)`` are kept in the same ring buffer (only accepted
+ones). A new hit point ``(S_i, z_i)`` of beam i is compared with a Theil-Sen
+line through the stored points near it (within ``outlier_window`` of the
+stored point nearest to ``S_i``, at most 15, at least 5, else it is accepted
+unjudged) and rejected when its range residual
+
+    |z_i - z_line(S_i)| / max(sin(phi_i) - b cos(phi_i), 0.25)
+        > k * outlier_sigma + outlier_margin + outlier_slope * extrapolation
+
+(``phi_i = alpha_i - theta``, ``b`` the line's depth slope). A rejected
+return is accepted after all when ``outlier_confirm`` (closer returns:
+``outlier_confirm_closer``) rejected returns of the same beam in the last 4
+pings agree with it: a real change of the seabed repeats, a spike does not;
+the stored points near it that contradict it are then forgotten. A range
+that repeats bit for bit for ``stuck_pings - 1`` pings while the vehicle's
+depth or pitch changed, or another accepted beam's range changed, is
+rejected as stuck. Rejected beams degrade the extractor exactly like missing
+returns (fewer beams; none: hold and climb, ``bottom_lock`` false); when
+only beams more than 30 deg from vertical are left, the altitude is what the
+middle beam would measure against the stored seabed around the vehicle.
+
+Degraded modes are documented in ``docs/conventions.md`` (D10).
+
+Where the code is: eq (7) :func:`track_hits`, eq (6) :func:`altitude`,
+eq (8) and the selection of eq (9) :func:`slopes` / :func:`select_slope`,
+the command of eq (9) :func:`depth_command`; the hit memory, its line and
+envelope in :mod:`components.extractor.memory`, the gate and stuck-beam check
+in :mod:`components.extractor.gate`; ``method = 1`` in
+:mod:`components.extractor.estimator` (its code: :mod:`components.extractor.fit`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from .. import _compiled
+from .._params import ParameterError, check_finite, check_positive, check_range, param
+from .robust import GRAZING
+from .gate import OutlierGate, StuckBeamCheck
+
+_TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
+__all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
+           "track_hits", "altitude", "slopes", "depth_command",
+           "MODE_THREE_SOUNDERS", "MODE_ALTIMETER", "METHOD_PAPER", "METHOD_ESTIMATOR"]
+
+DEG = math.pi / 180.0
+MODE_THREE_SOUNDERS = 0
+MODE_ALTIMETER = 1
+METHOD_PAPER = 0
+METHOD_ESTIMATOR = 1
+
+
+@dataclass(frozen=True)
+class ExtractorParams:
+    alpha1_deg: float = param(30.0, "deg", "installation angle of the forward beam", "paper §4.2 (same as the sounders)")
+    alpha2_deg: float = param(90.0, "deg", "installation angle of the middle beam", "paper §2: straight down (same as the sounders)")
+    alpha3_deg: float = param(150.0, "deg", "installation angle of the backward beam", "paper §4.2 (same as the sounders)")
+    h_d: float = param(10.0, "m", "desired altitude above the seabed", "paper §4.3")
+    T: float = param(0.5, "s", "look-ahead time in delta_h = u T k", "paper: the sampling period")
+    mode: int = param(MODE_THREE_SOUNDERS, "1",
+                      "0 = three sounders (paper), 1 = single downward altimeter baseline (beam 2 only, delta_h = 0)",
+                      "this project: the baseline the paper compares against")
+    lost_climb_rate: float = param(0.25, "m/s",
+                                   "climb rate of the held command while no altitude is available",
+                                   "safe-side choice, docs/conventions.md")
+    slope_max: float = param(1.0, "1", "slopes are clipped to +-slope_max before use",
+                             "45 deg; steeper estimates come from grazing or outlier returns")
+    preview: int = param(0, "1",
+                         "1 = limit z_d by the safety envelope over the stored seabed hit points ahead, "
+                         "0 = paper's extractor (eq 6-9 only)",
+                         "project option: use the forward beam's preview of the seabed, docs/conventions.md D14")
+    preview_climb_deg: float = param(15.0, "deg",
+                                     "climb slope gamma of the preview envelope: the allowed depth below "
+                                     "z_seabed - h_d grows by tan(gamma) per metre ahead",
+                                     "docs/conventions.md D14")
+    preview_horizon: float = param(40.0, "m",
+                                   "stored hit points further ahead than this (along track) are ignored "
+                                   "by the envelope", "docs/conventions.md D14")
+    preview_margin: float = param(0.0, "m",
+                                  "the envelope lets the vehicle come this much closer than h_d over a "
+                                  "previewed feature (trades the error above before a rise against the "
+                                  "error below on it)", "docs/conventions.md D14")
+    preview_curvature_gain: float = param(0.015, "s/m2",
+                                          "estimator's climb envelope: path curvature the vehicle is assumed to "
+                                          "reach per m/s of speed (arc radius 1 / (gain u))",
+                                          "half the measured 0.031 1/m per m/s (docs/conventions.md D18)")
+    outlier_gate: float = param(0.0, "1",
+                                "outlier gate k: a return whose range residual against the seabed line fitted "
+                                "to earlier accepted hit points exceeds k*outlier_sigma + outlier_margin is "
+                                "rejected (0 = off)", "docs/reliability.md; mission value 3")
+    outlier_sigma: float = param(0.5, "m",
+                                 "range noise standard deviation assumed by the outlier gate",
+                                 "docs/reliability.md: the largest sounder noise considered (0.5 m)")
+    outlier_margin: float = param(1.0, "m",
+                                  "constant allowance of the outlier gate (heave, dead reckoning, "
+                                  "interpolation between hit points)", "docs/reliability.md")
+    outlier_window: float = param(10.0, "m",
+                                  "the gate's prediction is a line fitted to the accepted hit points within "
+                                  "this along-track distance of the new point (at least 5 points)",
+                                  "docs/reliability.md: about 10 pings of the forward beam at 2 m/s")
+    outlier_slope: float = param(0.2, "1",
+                                 "gate allowance per metre the new point lies beyond the fitted points "
+                                 "(change of seabed slope when extrapolating)", "docs/reliability.md")
+    outlier_confirm: int = param(2, "1",
+                                 "a return the gate rejects as farther than predicted is accepted when this many "
+                                 "rejected returns of the same beam in the last 4 pings agree with it (a real "
+                                 "change of the seabed repeats, a multipath spike does not)",
+                                 "docs/reliability.md")
+    outlier_confirm_closer: int = param(2, "1",
+                                        "as outlier_confirm, for a return closer than predicted (a possible "
+                                        "obstacle)", "docs/reliability.md")
+    method: int = param(METHOD_PAPER, "1",
+                        "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
+                        "points (components/extractor/estimator.py)", "docs/conventions.md D18")
+    fit_behind: float = param(15.0, "m", "estimator: stored hit points up to this far behind the vehicle "
+                              "(along track) enter the seabed fit", "docs/conventions.md D18")
+    fit_ahead: float = param(25.0, "m", "estimator: stored hit points up to this far ahead enter the fit "
+                             "(the forward beam hits 7-33 m ahead at 10 m altitude)", "docs/conventions.md D18")
+    fit_memory: float = param(30.0, "s", "estimator: hit points older than this are not used", "docs/conventions.md D18")
+    fit_age_tau: float = param(10.0, "s", "estimator: weight exp(-age / fit_age_tau) of a stored hit point",
+                               "docs/conventions.md D18")
+    fit_cross: float = param(10.0, "m", "estimator: weight exp(-(c / fit_cross)^2) of a hit point c metres "
+                             "across the current track", "docs/conventions.md D18")
+    fit_margin: float = param(0.15, "m", "estimator: the command keeps the vehicle this much above h_d",
+                              "docs/conventions.md D18: safe side of the fit's noise")
+    fit_bridge: float = param(10.0, "s", "estimator: a fit whose youngest point is older than this does not "
+                              "give a command (lost-lock behaviour instead)", "docs/conventions.md D18")
+    fit_extrapolate: float = param(10.0, "m", "estimator: a fit whose points all lie more than this behind "
+                                   "the vehicle does not give a command", "docs/conventions.md D18")
+    stuck_pings: int = param(6, "1",
+                             "with the outlier gate on, a beam whose range repeats exactly for this many "
+                             "pings while the vehicle's depth or pitch or another beam's range changes is "
+                             "rejected as stuck (0 = no check)",
+                             "docs/reliability.md: 3 s at 2 Hz")
+
+    def __post_init__(self):
+        for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
+            check_range(n, getattr(self, n), 0.0, 180.0)
+        check_positive("h_d", self.h_d)
+        check_finite("T", self.T)
+        if self.T < 0:
+            raise ParameterError("T", self.T, "must be >= 0")
+        if self.mode not in (MODE_THREE_SOUNDERS, MODE_ALTIMETER):
+            raise ParameterError("mode", self.mode, "must be 0 (three sounders) or 1 (altimeter)")
+        check_finite("lost_climb_rate", self.lost_climb_rate)
+        if self.lost_climb_rate < 0:
+            raise ParameterError("lost_climb_rate", self.lost_climb_rate, "must be >= 0")
+        check_positive("slope_max", self.slope_max)
+        if self.preview not in (0, 1):
+            raise ParameterError("preview", self.preview, "must be 0 (off) or 1 (on)")
+        check_range("preview_climb_deg", self.preview_climb_deg, 0.0, 90.0)
+        check_positive("preview_horizon", self.preview_horizon)
+        check_positive("preview_curvature_gain", self.preview_curvature_gain)
+        check_finite("preview_margin", self.preview_margin)
+        if not 0.0 <= self.preview_margin < self.h_d:
+            raise ParameterError("preview_margin", self.preview_margin, "must lie in [0, h_d)")
+        check_positive("outlier_window", self.outlier_window)
+        for n in ("outlier_gate", "outlier_sigma", "outlier_margin", "outlier_slope"):
+            check_finite(n, getattr(self, n))
+            if getattr(self, n) < 0:
+                raise ParameterError(n, getattr(self, n), "must be >= 0")
+        if isinstance(self.outlier_confirm, bool) or not isinstance(self.outlier_confirm, int) \
+                or self.outlier_confirm < 1:
+            raise ParameterError("outlier_confirm", self.outlier_confirm, "must be an integer >= 1")
+        if isinstance(self.outlier_confirm_closer, bool) or not isinstance(self.outlier_confirm_closer, int) \
+                or self.outlier_confirm_closer < 1:
+            raise ParameterError("outlier_confirm_closer", self.outlier_confirm_closer, "must be an integer >= 1")
+        if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
+            raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
+        if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
+            raise ParameterError("method", self.method, "must be 0 (paper, eq 6-9) or 1 (seabed estimator)")
+        for n in ("fit_behind", "fit_ahead", "fit_memory", "fit_age_tau", "fit_cross", "fit_bridge"):
+            check_positive(n, getattr(self, n))
+        for n in ("fit_margin", "fit_extrapolate"):
+            check_finite(n, getattr(self, n))
+            if getattr(self, n) < 0:
+                raise ParameterError(n, getattr(self, n), "must be >= 0")
+        if self.fit_margin >= self.h_d:
+            raise ParameterError("fit_margin", self.fit_margin, "must be < h_d")
+        if self.stuck_pings == 1:
+            raise ParameterError("stuck_pings", self.stuck_pings, "must be 0 (off) or >= 2")
+        if not self.alpha1_deg < self.alpha2_deg < self.alpha3_deg:
+            raise ParameterError("alpha2_deg", self.alpha2_deg,
+                                 "beams must be ordered alpha1 < alpha2 < alpha3 (forward, middle, back)")
+
+
+class ExtractorOutput(NamedTuple):
+    h: float            #: measured altitude (m)
+    k_ab: float         #: elevation slope A-B (1)
+    k_bc: float         #: elevation slope B-C (1)
+    k_ac: float         #: elevation slope A-C (1)
+    delta_h: float      #: altitude correction u T k (m)
+    feature_case: int   #: 1..6 as in the paper's text, 0 with fewer than three beams
+    h_e: float          #: altitude error h_d + delta_h - h (m)
+    z_d: float          #: depth command (m)
+    bottom_lock: bool   #: an altitude could be formed from this ping
+    z_d_rate: float     #: estimated rate of the depth command (m/s), -u k
+    z_seabed: float     #: seabed depth under the vehicle (m): z + h (paper), the fit (estimator)
+    seabed_slope: float  #: seabed elevation slope along track used for the command (1, uphill +)
+    seabed_curvature: float  #: seabed elevation curvature along track (1/m; 0 in the paper's method)
+
+
+def select_slope(k_ab: float, k_bc: float, k_ac: float):
+    """Eq (9): the slope used for delta_h and the paper's case number.
+
+    The conditions are tested in the order eq (9) writes them, with its
+    boundaries (``>=``) exactly as printed; the first that holds wins. Eq (9)
+    leaves ``k_ab == k_bc <= 0`` uncovered; there all slopes are equal and we
+    return ``(k_ab, 6)`` (gentle downhill / flat).
+
+    Returns
+    -------
+    (k, case) : (float, int)
+    """
+    if k_ab > k_bc >= 0.0:
+        return k_ab, 1          # steep uphill
+    if 0.0 >= k_ab > k_bc:
+        return k_ab, 6          # gentle downhill
+    if k_ab >= 0.0 > k_bc:
+        return k_ac, 2          # small-scale sag
+    if k_bc >= 0.0 > k_ab:
+        return k_ac, 4          # small-scale uplift
+    if 0.0 >= k_bc > k_ab:
+        return k_bc, 3          # steep downhill
+    if k_bc >= k_ab > 0.0:
+        return k_bc, 5          # gentle uphill
+    return k_ab, 6              # k_ab == k_bc <= 0, not covered by eq (9)
+
+
+# ------------------------------------------------------------------ eq 6-9
+def track_hits(d, idx, alpha, z: float, theta: float):
+    """Eq (7): hit points of the beams ``idx`` in the track's vertical plane,
+    ``s_i = d_i cos(alpha_i - theta)`` forward of the vehicle and
+    ``z_i = z + d_i sin(alpha_i - theta)`` (m, down). The pitch enters with
+    the sign of the kinematics, theta nose-up positive (D3: the paper prints
+    ``alpha + theta``). Returns ``(s, z)``, lists of 3 (0 for other beams)."""
+    s_hit = [0.0, 0.0, 0.0]
+    z_hit = [0.0, 0.0, 0.0]
+    for i in idx:
+        s_hit[i] = d[i] * math.cos(alpha[i] - theta)
+        z_hit[i] = z + d[i] * math.sin(alpha[i] - theta)
+    return s_hit, z_hit
+
+
+def altitude(d, idx, alpha, theta: float):
+    """Eq (6): altitude ``h = d_i sin(alpha_i - theta)`` (m) from the beam of
+    ``idx`` nearest vertical (smallest ``|alpha_i - theta - 90 deg|``).
+    Returns ``(h, i)``."""
+    ib = min(idx, key=lambda i: abs(alpha[i] - theta - 0.5 * math.pi))
+    return d[ib] * math.sin(alpha[ib] - theta), ib
+
+
+def slopes(idx, s_hit, z_hit, slope_max: float):
+    """Eq (8) and the selection of eq (9) on the hit points of the beams
+    ``idx`` (A forward, B middle, C back): ``(k_ab, k_bc, k_ac, k, case)``.
+
+    Eq (8) re-signed (D4): slopes of seabed *elevation*, uphill positive,
+    ``k_AB = (z_B - z_A) / (s_A - s_B)`` etc. (z is down), each clipped to
+    ``+-slope_max``. With two beams the one slope is ``k`` (case 0), with one
+    ``k = 0``."""
+    def slope(i, j):  # hit i ahead of hit j
+        ds = s_hit[i] - s_hit[j]
+        if abs(ds) < 1e-9:
+            return 0.0
+        return _clip((z_hit[j] - z_hit[i]) / ds, slope_max)
+
+    k_ab = k_bc = k_ac = 0.0
+    case = 0
+    if len(idx) == 3:
+        k_ab, k_bc, k_ac = slope(0, 1), slope(1, 2), slope(0, 2)
+        k, case = select_slope(k_ab, k_bc, k_ac)
+    elif len(idx) == 2:
+        i, j = idx
+        k = slope(i, j)
+        if (i, j) == (0, 1):
+            k_ab = k
+        elif (i, j) == (1, 2):
+            k_bc = k
+        else:
+            k_ac = k
+    else:
+        k = 0.0
+    return k_ab, k_bc, k_ac, k, case
+
+
+def depth_command(h: float, k: float, u: float, z: float, h_d: float, T: float):
+    """Eq (9) and the command: ``delta_h = u T k``, ``h_e = h_d + delta_h - h``,
+    ``z_d = z - h_e`` (m) and its rate ``z_d_rate = -u k`` (m/s: uphill,
+    k > 0, is shallower). Returns ``(delta_h, h_e, z_d, z_d_rate)``."""
+    delta_h = u * T * k
+    h_e = h_d + delta_h - h
+    return delta_h, h_e, z - h_e, -u * k
+
+
+def _clip(v: float, lim: float) -> float:
+    return lim if v > lim else (-lim if v < -lim else v)
+
+
+# ------------------------------------------------------------- the component
+class TerrainExtractor:
+    """Turns one ping of the three sounders into a depth command."""
+
+    def __init__(self, params: ExtractorParams = ExtractorParams()):
+        self.params = params
+        p = params
+        self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
+        self._tan_climb = math.tan(p.preview_climb_deg * DEG)
+        # method 1's estimator, the hit points along track (gate, preview): compiled copies if built
+        self._est = _compiled.load(_TOP, "extractor.fit").SeabedEstimator(p)
+        self._memory = _compiled.load(_TOP, "extractor.memory").TrackMemory()
+        self._gate = OutlierGate(p, self._memory)
+        self._stuck = StuckBeamCheck(p.stuck_pings)
+        self.reset()
+
+    def reset(self) -> None:
+        self._last_z_d = None
+        self._s = 0.0                       # dead-reckoned along-track position (m)
+        self._t = 0.0                       # time since the first ping (s)
+        self._est.reset()
+        self._first = True
+        self._memory.reset()
+        self._gate.reset()
+        self._stuck.reset()
+
+    @property
+    def rejected_outliers(self) -> int:
+        """Diagnostics (not an FMU output): returns rejected by the paper method's gate so far."""
+        return self._gate.rejected
+
+    @property
+    def rejected_stuck(self) -> int:
+        """Diagnostics (not an FMU output): returns rejected as stuck so far."""
+        return self._stuck.rejected
+
+    def envelope(self):
+        """Safety envelope over the stored points ahead (D14): ``z_env`` (m),
+        or ``None`` when no stored point lies within the horizon."""
+        p = self.params
+        best = self._memory.envelope(self._s, p.preview_horizon, self._tan_climb)
+        return None if best is None else best - p.h_d + p.preview_margin
+
+    def update(self, d1: float, d2: float, d3: float, valid1: bool, valid2: bool,
+               valid3: bool, z: float, theta: float, u: float, *, dt: float = 0.5,
+               x: float = 0.0, y: float = 0.0, psi: float = 0.0) -> ExtractorOutput:
+        """Process one ping; see the module docstring for the geometry.
+
+        ``dt`` (s) is the time since the previous ping (0 on the first):
+        the preview's along-track dead reckoning, the estimator's ages and
+        the lost-lock climb use it. ``x``, ``y`` (m) and ``psi`` (rad) place
+        the hits in the world frame for the estimator (``method = 1``); the
+        paper's method does not use them.
+        """
+        # one finiteness test of the sum; the inputs one by one only when it fails
+        if not math.isfinite(d1 + d2 + d3 + z + theta + u + dt + x + y + psi):
+            for name, val in (("d1", d1), ("d2", d2), ("d3", d3), ("z", z), ("theta", theta), ("u", u),
+                              ("dt", dt), ("x", x), ("y", y), ("psi", psi)):
+                if not math.isfinite(val):
+                    raise ValueError(f"input {name}={val!r} is not finite")
+        p = self.params
+        if self._first:
+            self._first = False
+        else:
+            self._s += u * math.cos(theta) * dt
+            self._t += dt
+        d = (d1, d2, d3)
+        valid = [bool(valid1), bool(valid2), bool(valid3)]
+        if p.mode == MODE_ALTIMETER:
+            valid[0] = valid[2] = False
+        idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
+        if p.method == METHOD_ESTIMATOR:
+            return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
+        return self._update_paper(d, idx, z, theta, u, dt)
+
+    def _update_paper(self, d, idx, z, theta, u, dt):
+        """``method = 0``: eq 6-9 on this ping's accepted beams, then the
+        optional preview limit."""
+        p, a = self.params, self._alpha
+        s_hit, z_hit = track_hits(d, idx, a, z, theta)                  # eq (7)
+        gate = p.outlier_gate > 0.0
+        if gate:
+            valid = [i in idx for i in range(3)]
+            idx = self._gate.judge(valid, [self._s + si for si in s_hit], z_hit, [ai - theta for ai in a])
+            idx = self._stuck.filter(d, valid, idx, z, theta)
+            for i in idx:   # accepted points are the gate's reference (and the preview's)
+                self._memory.store(self._s + s_hit[i], z_hit[i])
+        if not idx:
+            return self._lost(z, u, dt)
+        h, ib = altitude(d, idx, a, theta)                              # eq (6)
+        if gate and abs(a[ib] - theta - 0.5 * math.pi) > _SLANTED:
+            h = self._altitude_from_memory(z, theta, h)
+        k_ab, k_bc, k_ac, k, case = slopes(idx, s_hit, z_hit, p.slope_max)   # eq (8)-(9)
+        if p.mode == MODE_ALTIMETER:
+            k = 0.0
+        delta_h, h_e, z_d, z_d_rate = depth_command(h, k, u, z, p.h_d, p.T)  # eq (9)
+        if p.preview:
+            if not gate:
+                for i in idx:
+                    self._memory.store(self._s + s_hit[i], z_hit[i])
+            z_env = self.envelope()
+            if z_env is not None and z_env < z_d:
+                z_d = z_env
+                h_e = z - z_d
+                z_d_rate = -u * math.cos(theta) * self._tan_climb
+        self._last_z_d = z_d
+        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
+                               z + h, k, 0.0)
+
+    def _altitude_from_memory(self, z, theta, h):
+        """Only slanted beams left (gate on): what the middle beam would have
+        measured, from the line through the accepted hit points around the
+        vehicle (earlier forward-beam hits), if they cover it; else ``h``."""
+        p, a = self.params, self._alpha
+        mem = self._memory.line(self._s, p.outlier_window, p.slope_max)
+        if mem is not None and mem[2] <= _MEMORY_EXTRAPOLATION:
+            phi2 = a[1] - theta
+            den = math.sin(phi2) - mem[1] * math.cos(phi2)
+            if den > GRAZING and mem[0] > z:
+                return (mem[0] - z) / den * math.sin(phi2)
+        return h
+
+    def _update_estimator(self, d, idx, z, theta, u, x, y, psi, dt):
+        """``method = 1``: command from the seabed fit of
+        :mod:`components.extractor.estimator` (eq E1-E4 there)."""
+        p, est, a = self.params, self._est, self._alpha
+        t = self._t
+        valid = [i in idx for i in range(3)]
+        if p.outlier_gate > 0.0:
+            idx = self._stuck.filter(d, valid, list(idx), z, theta)
+        hits = est.hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
+        idx = est.gate(hits, t)
+        # the paper's slopes of this ping, for the record (not used for the command)
+        s_hit, z_hit = track_hits(d, idx, a, z, theta)
+        k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
+        fit = est.update_fit(x, y, psi, t)
+        if fit is None or fit.newest_age > p.fit_bridge or fit.s_max < -p.fit_extrapolate:
+            return self._lost(z, u, dt)
+        z_sb = fit.a0                              # seabed depth under the vehicle (E1)
+        h = z_sb - z                               # vertical altitude
+        v_track = u * math.cos(theta)              # along-track speed
+        z_d = z_sb - p.h_d - p.fit_margin
+        z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
+        if p.preview:
+            env = est.envelope(t, u, fit.a1)       # (E4)
+            if env is not None:
+                z_env = env[0] + p.preview_margin - p.h_d
+                if z_env < z_d:
+                    z_d = z_env
+                    z_d_rate = v_track * (fit.a1 - env[1])
+        delta_h = z_sb - p.h_d - z_d
+        h_e = z - z_d
+        self._last_z_d = z_d
+        return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
+                               z_sb, -fit.a1, -2.0 * fit.a2)
+
+    def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
+        """No altitude: hold the last command (the current depth if there is
+        none), moving it up by lost_climb_rate times the time since the
+        previous ping ``dt``."""
+        p = self.params
+        last = z if self._last_z_d is None else self._last_z_d
+        z_d = min(last, z) - p.lost_climb_rate * dt
+        self._last_z_d = z_d
+        return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,
+                               0.0, 0.0, 0.0)
+
+
+#: With the gate on, a beam further than this from vertical (rad) does not give
+#: the altitude while the stored hit points cover the seabed under the vehicle.
+_SLANTED = math.radians(30.0)
+#: ... within this extrapolation distance (m).
+_MEMORY_EXTRAPOLATION = 2.0

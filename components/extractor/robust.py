@@ -1,0 +1,24 @@
+"""Constants shared by the extractor's two outlier gates (the slope
+method's gate against a Theil-Sen line, ``components.extractor.gate`` and
+``components.extractor.memory``, and the seabed estimator's gate against its
+fit, ``components.extractor.fit``), and the median they are defined with.
+"""
+from __future__ import annotations
+
+__all__ = ["median", "GRAZING", "CONFIRM_PINGS", "MIN_LINE_POINTS"]
+
+#: Floor of the range sensitivity sin(phi) - b cos(phi) of an outlier gate: a
+#: beam grazing the seabed is judged by at most 4x its depth residual.
+GRAZING = 0.25
+#: Rejected returns older than this many pings do not confirm a new one.
+CONFIRM_PINGS = 4
+#: Fewest points a Theil-Sen line is fitted to (with fewer there is no basis
+#: for a judgement and the gate accepts).
+MIN_LINE_POINTS = 5
+
+
+def median(v):
+    """Median of a sequence (the mean of the two middle values for an even count)."""
+    v = sorted(v)
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])

@@ -1,0 +1,484 @@
+"""The multirate FMI 2.0 co-simulation master.
+
+A general host for FMI 2.0 co-simulation FMUs (``tfcosim simulate`` runs any
+SSP 1.0 system with it; ``tfcosim run`` the mission). Reads a system as
+plain data (:class:`tfcosim.ssp.SystemDescription`), checks it against the
+FMUs (:mod:`tfcosim.cosim.fmuload`, :mod:`tfcosim.cosim.wiring`), builds its
+:class:`~tfcosim.cosim.schedule.Schedule`, instantiates every FMU with fmpy,
+applies parameters, initialises in data-flow order and steps on an integer
+tick grid with one of the algorithms of :mod:`tfcosim.cosim.algorithms`:
+
+* ``gauss-seidel`` (default): in tick ``n`` (covering ``[t_n, t_{n+1}]``) a
+  component is due when ``(n + 1) % r == 0`` and calls
+  ``doStep(t_{n+1} - r*dt, r*dt)``; due components step in data-flow order,
+  each reading what its predecessors produced in this tick;
+* ``jacobi`` (libcosim's fixed-step rule, bit for bit): a component is due
+  when ``n % r == 0`` and calls ``doStep(t_n, r*dt)``; all due components
+  step on the inputs transferred so far; after tick ``n`` a connection is
+  transferred when ``(n + 1) % lcm(r_src, r_dst) == 0``; times are integer
+  nanoseconds as in libcosim (docs/interoperability.md).
+
+Values travel through flat arrays that the FMUs write into directly
+(:mod:`tfcosim.cosim.exchange`); every FMI call of the tick loop is resolved once
+into a call without arguments. :meth:`Master.run` is: set up, then for every
+tick the algorithm's ``step(n)`` and the recorder's row, and every
+:data:`~tfcosim.cosim.observers.CHUNK` ticks the observers (non-finite guard,
+signals, monitors, progress, streaming to a sink) of :mod:`tfcosim.cosim.observers`.
+Real, Integer (with Enumeration), Boolean and String values are exchanged
+and recorded; input tables (:class:`InputTable`) feed unconnected inputs. A
+discarded step whose FMU reports ``fmi2Terminated`` (and no error message)
+ends the run with status ``terminated`` (docs/architecture.md).
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import re
+import time as _time
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .algorithms import ALGORITHMS, Plan
+from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
+from .exchange import Exchange
+from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
+                      load_component, register_instance, unpack, unregister_instance)
+from .observers import CHUNK, Monitor, Progress, Recorder, SigintGuard, check_chunk
+from .schedule import Schedule
+from .values import OK_OR_WARNING, STORE, InputTable, as_type, interpolate
+from .wiring import (check_capabilities, dataflow_order, default_step, resolve_connections, resolve_inputs,
+                     resolve_parameters)
+
+__all__ = ["MasterError", "FmuCallError", "TerminateRequest", "RunOutcome", "InputTable", "Master",
+           "COUPLINGS", "CHUNK", "live_instances", "fmus_were_loaded"]
+
+COUPLINGS = tuple(ALGORITHMS)
+#: old private names, kept for callers of this round (use tfcosim.cosim.values.as_type / interpolate)
+_as_type, _interpolate = as_type, interpolate
+#: pythonfmu's own log line after a Python exception (the FMU's message precedes it)
+_RUNTIME_FATAL = "Fatal py exception encountered"
+_INSTANCE_PREFIX = re.compile(r"^\w+ instance '[^']*': ")
+#: fmi2StatusKind values
+_FMI2_LAST_SUCCESSFUL_TIME, _FMI2_TERMINATED = 2, 3
+_FMI2_DISCARD, _FMI2_ERROR = 2, 3
+
+
+class Master:
+    """Runs a :class:`~tfcosim.ssp.SystemDescription` with fmpy.
+
+    Parameters
+    ----------
+    desc : SystemDescription
+        Components (with extracted FMU paths), connections, parameters, steps.
+    coupling : {"gauss-seidel", "jacobi"}
+    base_step : float, optional
+        Base step (s); default the description's, else the smallest
+        component step.
+    step_sizes : mapping, optional
+        Component name -> step (s), overriding the description.
+    parameters : mapping, optional
+        ``(component, variable) -> value`` applied after the description's.
+    order : sequence of str, optional
+        Execution order (every component once), replacing the data-flow
+        order derived from the declared dependencies.
+    inputs : InputTable, optional
+        Time-varying values for unconnected inputs.
+
+    The base step is, in this order: ``base_step``; the description's
+    (``osp:FixedStepAlgorithm``); the smallest component step
+    (``osp:StepSizeHint`` or ``step_sizes``); the FMUs' common
+    ``DefaultExperiment`` step size. Without any, or when the FMUs' default
+    steps differ, :class:`MasterError` asks for one.
+    """
+
+    def __init__(self, desc, coupling: str = "gauss-seidel", base_step: Optional[float] = None,
+                 step_sizes: Optional[Mapping[str, float]] = None,
+                 parameters: Optional[Mapping[Tuple[str, str], object]] = None,
+                 order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None):
+        if coupling not in COUPLINGS:
+            raise MasterError(f"unknown coupling {coupling!r}; choose one of {', '.join(COUPLINGS)}")
+        self.desc = desc
+        self.coupling = coupling
+        #: "c": gauss-seidel ticks run in C when they can (tfcosim/cosim/tickloop.py); "python": never
+        self.tick_loop = "c"
+        #: which loop the last run used ("c" or "python")
+        self.tick_loop_used: Optional[str] = None
+        #: (instance handles, Exchange, plans) of the last run: reused while the instances are
+        #: (kept and reset between runs), with the C loop made over them
+        self._bound = None
+        self._ticks = None
+        self.log: List[str] = []
+        #: set-up findings that do not stop the run (e.g. suspicious declared dependencies)
+        self.warnings: List[str] = []
+        self._log_records: List[Tuple[str, int, str]] = []   # (instance, status, text)
+        self._reset_ready = False                            # instances kept alive and reset
+        self._unzipped: List[str] = []
+        self._callbacks = None
+        comps: Dict[str, Component] = {}
+        for cd in desc.components:
+            if cd.name in comps:
+                raise MasterError(f"duplicate component name {cd.name!r}")
+            comps[cd.name] = load_component(cd, desc, self.warnings)
+        self.comps = comps
+        sched = Schedule.build({name: c.step_decl for name, c in comps.items()}, base_step,
+                               getattr(desc, "base_step", None), step_sizes or {},
+                               lambda: default_step(comps))
+        for name, c in comps.items():
+            c.ratio, c.step = sched.ratios[name], sched.step(name)
+        self.base_step, self.base_step_source = sched.base_step, sched.base_step_source
+        self.capabilities = check_capabilities(comps)
+        self.links = resolve_connections(comps, desc)
+        self.param_values = resolve_parameters(comps, desc, parameters or {})
+        self.input_table = resolve_inputs(comps, self.links, inputs)
+        self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order)
+        #: the schedule, components in execution order
+        self.plan: Schedule = sched.reordered(self._order)
+        self.exchange: Optional[Exchange] = None
+        self.columns: List[str] = []
+        self.column_types: Dict[str, str] = {}
+
+    @property
+    def order(self) -> List[str]:
+        return list(self._order)
+
+    def schedule(self) -> Dict[str, object]:
+        """The plan as plain data (for summaries): base step and where it came
+        from, coupling, execution order, each component's step, ratio, FMU and
+        capability flags, and the set-up warnings."""
+        return {
+            "base_step_s": self.base_step, "base_step_source": self.base_step_source,
+            "coupling": self.coupling, "order": list(self._order), "order_source": self.order_source,
+            "components": {name: {"fmu": self.comps[name].fmu_path.name, "step_s": self.comps[name].step,
+                                  "ratio": self.comps[name].ratio, **self.capabilities[name]}
+                           for name in self._order},
+            "warnings": list(self.warnings),
+        }
+
+    # -------------------------------------------------------------- FMU life
+    def _instantiate(self):
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+                               fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
+        from fmpy import calloc, free
+
+        if self._reset_ready:
+            self._reset_ready = False
+            return                      # instances kept alive and reset by the previous run
+        log = self.log
+        records = self._log_records
+
+        def logger(env, instance, status, category, message):
+            try:
+                text = message.decode("utf-8", "replace") if message else ""
+                inst = instance.decode("utf-8", "replace") if instance else "?"
+            except Exception:  # noqa: BLE001
+                text, inst = str(message), "?"
+            log.append(f"[{inst}] {text}")
+            records.append((inst, int(status), text))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - plain messages without printf formatting
+            pass
+        self._callbacks = cb
+        self._unzipped = []
+        for name in self._order:
+            c = self.comps[name]
+            if self.capabilities[name]["canBeInstantiatedOnlyOncePerProcess"] and guid_alive(c.md.guid):
+                raise MasterError(f"{name}: {c.fmu_path.name} can be instantiated only once per process "
+                                  "(canBeInstantiatedOnlyOncePerProcess=true) and another instance is alive")
+            unzip, temporary = unpack(c)       # ours: the build cache's copy, never deleted
+            if temporary:
+                self._unzipped.append(unzip)
+            try:
+                c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
+                                  modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
+                c.fmu.instantiate(callbacks=cb, loggingOn=True)
+            except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception (no binary, bad binary, NULL)
+                text = str(e).replace(str(unzip).rstrip("/\\") + "/", "").strip()
+                log = self._last_log(name)
+                raise MasterError(f"{name}: cannot instantiate {c.fmu_path.name}: {text}"
+                                  + (f": {log}" if log else "")) from None
+            c.alive = True
+            c.handle = c.fmu.component
+            register_instance(c)
+
+    def _free(self):
+        self._bound = self._ticks = None      # a new instance may get a freed one's address
+        for c in self.comps.values():
+            if c.alive:
+                try:
+                    c.fmu.terminate()
+                except Exception:  # noqa: BLE001 - an FMU in error state may refuse
+                    pass
+                try:
+                    c.fmu.freeInstance()
+                except Exception:  # noqa: BLE001
+                    pass
+                c.alive = False
+                unregister_instance(c)
+        import shutil
+        for d in self._unzipped:
+            shutil.rmtree(d, ignore_errors=True)
+        forget_modules_from(self._unzipped)
+        self._unzipped = []
+
+    def _reset_all(self) -> None:
+        """fmi2Reset every instance (back to its instantiated state, default
+        start values) so the next :meth:`run` skips extraction and
+        instantiation; on any failure free everything instead."""
+        try:
+            for c in self.comps.values():
+                c.fmu.reset()
+            self._reset_ready = True
+        except Exception:  # noqa: BLE001 - fall back to a clean free
+            self._reset_ready = False
+            self._free()
+
+    def set_parameters(self, parameters: Optional[Mapping[Tuple[str, str], object]] = None) -> None:
+        """Replace the overrides applied (after the description's values) at the next run."""
+        self.param_values = resolve_parameters(self.comps, self.desc, parameters or {})
+
+    def close(self) -> None:
+        """Free instances kept alive by ``run(keep_instances=True)``."""
+        self._reset_ready = False
+        self._free()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _last_log(self, comp: str) -> str:
+        """The message that explains a failed call of ``comp``, on one line:
+        its last error-status message of its own (not the runtime's generic
+        "Fatal py exception" line that pythonfmu adds after it), else its last
+        message of any kind; the redundant "<Model> instance '<comp>': "
+        prefix is dropped."""
+        mine = [(st, text) for inst, st, text in self._log_records if inst == comp]
+        own = [text for st, text in mine if st >= 3 and not text.startswith(_RUNTIME_FATAL)]
+        text = own[-1] if own else (mine[-1][1] if mine else "")
+        text = _INSTANCE_PREFIX.sub("", text, count=1) if f"instance {comp!r}: " in text else text
+        return "; ".join(part.strip() for part in text.splitlines() if part.strip())
+
+    def _check(self, c, fn: str, status: int, t: float):
+        if status > OK_OR_WARNING:
+            if fn == "fmi2DoStep" and status == _FMI2_DISCARD:
+                self._raise_if_terminate_request(c, t)
+            raise FmuCallError(c.name, fn, status, t, self._last_log(c.name))
+
+    def _raise_if_terminate_request(self, c, t: float) -> None:
+        """A discarded step is a terminate request when the FMU says so
+        (fmi2GetBooleanStatus(fmi2Terminated) true) and its last message does
+        not have error status: the pythonfmu 0.7 runtime reports
+        fmi2Terminated after every discard, also after a failed step that it
+        explains with an error message (our FMUs do)."""
+        flag = ctypes.c_int(0)
+        try:
+            st = c.fmu.dll.fmi2GetBooleanStatus(c.handle, _FMI2_TERMINATED, ctypes.byref(flag))
+        except Exception:  # noqa: BLE001 - a binary without the function
+            return
+        if st > OK_OR_WARNING or not flag.value:
+            return
+        mine = [status for inst, status, _text in self._log_records if inst == c.name]
+        if mine and mine[-1] >= _FMI2_ERROR:
+            return
+        last = ctypes.c_double(float("nan"))
+        try:
+            if c.fmu.dll.fmi2GetRealStatus(c.handle, _FMI2_LAST_SUCCESSFUL_TIME, ctypes.byref(last)) > OK_OR_WARNING:
+                last.value = float("nan")
+        except Exception:  # noqa: BLE001
+            pass
+        raise TerminateRequest(c.name, t, last.value)
+
+    def _apply_parameters(self):
+        for (comp, name), (v, value) in self.param_values.items():
+            fmu = self.comps[comp].fmu
+            try:
+                if v.type == "Real":
+                    fmu.setReal([v.valueReference], [value])
+                elif v.type in ("Integer", "Enumeration"):
+                    fmu.setInteger([v.valueReference], [value])
+                elif v.type == "Boolean":
+                    fmu.setBoolean([v.valueReference], [value])
+                else:
+                    fmu.setString([v.valueReference], [value])
+            except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
+                raise FmuCallError(comp, f"fmi2Set{STORE[v.type]}({name}={value!r})", getattr(e, "status", 3),
+                                   0.0, self._last_log(comp)) from None
+
+    def _fail(self, c: Component):
+        """``fail(label, status, t)`` for the calls of ``c``: raises its error."""
+        return functools.partial(self._check, c)
+
+    def _initialize(self, start_time: float, stop_time: float) -> Dict[str, Plan]:
+        for name in self._order:
+            self.comps[name].fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        self._apply_parameters()
+        for name in self._order:
+            try:
+                self.comps[name].fmu.enterInitializationMode()
+            except Exception as e:  # noqa: BLE001
+                raise FmuCallError(name, "fmi2EnterInitializationMode", getattr(e, "status", 3), start_time,
+                                   self._last_log(name)) from None
+        handles = tuple(self.comps[name].handle for name in self._order)
+        if self._bound is not None and self._bound[0] == handles:
+            ex, plans = self._bound[1:]      # the same instances (kept and reset): the same calls
+        else:
+            ex = Exchange(self._order, self.comps, self.links, self.input_table)
+            plans = {name: Plan(self.comps[name], ex.bind(self.comps[name]), self._fail(self.comps[name]))
+                     for name in self._order}
+            self._bound, self._ticks = (handles, ex, plans), None
+        self.exchange = ex
+        self.columns, self.column_types = ex.columns, ex.column_types
+        if self.input_table is not None:     # inputs at the start time, as before an event
+            for Y, a, b, V in ex.table_values(np.array([start_time]), after_event=False):
+                Y[a:b] = V[0]
+        done = set()
+        for name in self._order:
+            c, p = self.comps[name], plans[name]
+            if c.sources <= done:
+                p.ports.push(p.fail, start_time)
+            try:
+                c.fmu.exitInitializationMode()
+            except Exception as e:  # noqa: BLE001
+                raise FmuCallError(name, "fmi2ExitInitializationMode", getattr(e, "status", 3), start_time,
+                                   self._last_log(name)) from None
+            p.ports.pull(p.fail, start_time)
+            done.add(name)
+        for name in self._order:   # late inputs (e.g. controller -> vehicle)
+            plans[name].ports.push(plans[name].fail, start_time)
+        if self.input_table is not None:     # the values a first step reads
+            for Y, a, b, V in ex.table_values(np.array([start_time]), after_event=True):
+                Y[a:b] = V[0]
+        return plans
+
+    # ------------------------------------------------------------------ run
+    def run(self, stop_time: float, start_time: float = 0.0, progress: bool = False,
+            monitor: Optional[Monitor] = None, keep_instances: bool = False,
+            sink: Optional[Callable[[np.ndarray, np.ndarray, List[str]], None]] = None,
+            observers: Sequence[Monitor] = ()) -> RunOutcome:
+        """Simulate ``[start_time, stop_time]``; always frees every instance
+        (or, with ``keep_instances``, resets them for the next run).
+
+        ``monitor(time, data, k0, k1)`` is called every :data:`CHUNK` ticks
+        with the rows recorded so far; returning ``(row, reason)`` or
+        ``(row, reason, status)`` stops the run at ``row`` (e.g. seabed
+        contact, status "stopped"; goal reached, status "ok"). ``observers``
+        are more callables of the same kind, called after it in turn (e.g.
+        a test's hook acting at a simulated time).
+
+        Streaming: with ``sink(time, block, columns)`` every recorded row is
+        handed over exactly once, in order, in blocks of up to :data:`CHUNK`
+        rows (``block[i, j]`` is column ``columns[j]`` at ``time[i]``; the
+        arrays are reused after the call). The master then holds only one
+        chunk in memory, whatever the stop time: ``monitor`` sees that window
+        (rows and indices relative to it), and the returned outcome holds
+        only the rows of the last window.
+        """
+        n_ticks = self.plan.ticks(stop_time, start_time)
+        dt = self.base_step
+        monitors = tuple(m for m in (monitor, *observers) if m is not None)
+        wall0 = _time.perf_counter()
+        status, reason, last_row = "ok", "", 0
+        rec: Optional[Recorder] = None
+        k0 = n = 0
+        guard = SigintGuard()   # a signal -> stop at the next chunk (see SigintGuard)
+        bar = Progress(n_ticks, progress)
+        try:
+            self._instantiate()
+            plans = self._initialize(start_time, stop_time)
+            if self.exchange.n_str and sink is not None:
+                raise MasterError("a results sink takes numeric outputs only; this system has String outputs")
+            algorithm = ALGORITHMS[self.coupling]([plans[c] for c in self._order], self.plan, self.exchange,
+                                                  start_time, n_ticks)
+            rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
+            step, stage = algorithm.step, rec.stage
+            ticks = algorithm.compiled(stage, self._ticks) if self.tick_loop == "c" else None
+            self._ticks = ticks if ticks is not None else self._ticks
+            self.tick_loop_used = "c" if ticks is not None else "python"
+            while k0 < n_ticks:
+                k1 = min(k0 + CHUNK, n_ticks)
+                if ticks is not None:
+                    try:
+                        ticks.run(k0, k1)          # the same ticks in C, rows staged
+                    finally:
+                        n = ticks.at               # a failed call's tick, as in the loop below
+                else:
+                    for n in range(k0, k1):
+                        step(n)
+                        for rows, Y in stage:      # the recorder's row (Recorder.row, inlined)
+                            rows[n - k0] = Y
+                n = k1
+                rec.flush(k1 - k0)
+                last_row = k1
+                stop = check_chunk(rec, k0, k1, guard, monitors)
+                bar.advance(k1 - k0)
+                k0 = k1
+                if stop is not None:
+                    last_row, status, reason = stop
+                if sink is not None:
+                    rec.deliver(sink, last_row)
+                    if stop is None:
+                        rec.move_on(last_row)
+                if stop is not None:
+                    bar.end_early()
+                    break
+        except TerminateRequest as e:
+            # rows up to the requesting component's step start are consistent
+            last_row = self._flush_partial(rec, k0, n)
+            last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
+            status, reason = "terminated", str(e)
+            stop = check_chunk(rec, min(k0, last_row), last_row, guard, monitors) if rec is not None else None
+            if stop is not None:
+                last_row, status, reason = stop
+        except KeyboardInterrupt:
+            last_row = self._flush_partial(rec, k0, n)
+            status, reason = "interrupted", guard.reason(start_time + last_row * dt)
+        except FmuCallError as e:
+            last_row = self._flush_partial(rec, k0, n)
+            status, reason = "failed", str(e)
+            if guard.hit or "KeyboardInterrupt" in reason:   # a Ctrl-C that landed inside an FMU
+                status, reason = "interrupted", guard.reason(start_time + last_row * dt)
+        finally:
+            bar.close()
+            guard.restore()
+            if keep_instances and status in ("ok", "stopped", "terminated") and rec is not None:
+                for c in self.comps.values():
+                    try:
+                        c.fmu.terminate()
+                    except Exception:  # noqa: BLE001
+                        pass
+                self._reset_all()
+            else:
+                self._reset_ready = False
+                self._free()
+        if sink is not None and rec is not None and rec.delivered < last_row:
+            rec.deliver(sink, last_row)   # rows before a failure
+        wall = _time.perf_counter() - wall0
+        if rec is None:
+            if status == "ok":
+                raise RuntimeError("no result")  # pragma: no cover
+            time, data = np.zeros(0), {}
+        else:
+            time, data = rec.time(last_row), rec.data(last_row, self.columns)
+        return RunOutcome(time=time, data=data, status=status, reason=reason,
+                          t_end=start_time + last_row * dt if rec is not None else start_time,
+                          wall_time_s=wall, columns=list(self.columns),
+                          signum=guard.signum if status == "interrupted" else None)
+
+    @staticmethod
+    def _flush_partial(rec: Optional[Recorder], k0: int, n: int) -> int:
+        """After an exception in tick ``n`` of the chunk from ``k0``: record
+        the rows of the ticks that completed; returns the last row."""
+        if rec is None:
+            return 0
+        if n > k0 and rec.staged_from == k0 + 1:
+            rec.flush(n - k0)
+        return rec.staged_from - 1

@@ -1,0 +1,250 @@
+"""``tfcosim simulate SSP``: run any SSP 1.0 system of FMI 2.0 co-simulation FMUs.
+
+The same :class:`~tfcosim.cosim.master.Master` as ``tfcosim run``, with nothing
+mission-specific: the base step comes from ``--step``, the SSP
+(``osp:FixedStepAlgorithm``), the components' step sizes or the FMUs' common
+default step; parameters from the SSP, ``--parameter-set`` and ``--set``;
+time-varying inputs from ``--input CSV``. Writes ``results.csv`` (``time``,
+then every output of every component, every type) and ``summary.json``.
+
+This module imports neither ``components`` nor the mission code: a
+third-party Python FMU may bundle a package of that name, and the host must
+not have imported one first (all Python FMUs share this interpreter).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import shutil
+import tempfile
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .master import COUPLINGS, InputTable, Master, MasterError, RunOutcome
+from ..util.errors import BadInput
+from ..util.files import atomic_write, make_out_dir, new_run_dir, write_json
+
+__all__ = ["SimulateError", "SimulateResult", "simulate", "parse_sets", "read_input_csv",
+           "write_results_csv", "read_results_csv"]
+
+
+class SimulateError(BadInput):
+    """Bad input for ``tfcosim simulate`` (one line naming the option and the value)."""
+
+
+@dataclass
+class SimulateResult:
+    out_dir: Path
+    summary: Dict
+    outcome: RunOutcome
+
+
+def parse_sets(items: Sequence[str]) -> Dict[Tuple[str, str], str]:
+    """``["gain.k=2", "label.text=hello world"]`` -> ``{("gain", "k"): "2", ...}``.
+    The value is kept as text (converted to the variable's type by the master);
+    surrounding whitespace is dropped except inside a String in quotes
+    (``--set 'c.s=" padded "'``)."""
+    out = {}
+    for it in items or ():
+        key, sep, value = it.partition("=")
+        comp, dot, var = key.partition(".")
+        if not sep or not dot or not comp.strip() or not var.strip():
+            raise SimulateError(f"--set {it!r}: expected Component.variable=value")
+        value = value.strip()
+        if len(value) >= 2 and value[0] == value[-1] == '"':
+            value = value[1:-1]
+        out[(comp.strip(), var.strip())] = value
+    return out
+
+
+def _split_column(name: str, components: Sequence[str]) -> Optional[Tuple[str, str]]:
+    """``Component.variable`` -> (component, variable); component names may
+    contain dots, so the longest known component prefix wins."""
+    best = None
+    for comp in components:
+        if name.startswith(comp + ".") and len(name) > len(comp) + 1:
+            if best is None or len(comp) > len(best):
+                best = comp
+    return (best, name[len(best) + 1:]) if best else None
+
+
+def read_input_csv(path: Path, components: Sequence[str]) -> InputTable:
+    """Read an input table: a header ``time,Component.variable,...`` and one
+    row per sample; values stay text until the master types them. A time
+    given twice is a step (the second row holds the value after it)."""
+    path = Path(path)
+    label = f"--input {path}"
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise SimulateError(f"{label}: no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise SimulateError(f"{label}: cannot read ({e})") from None
+    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
+    if not rows:
+        raise SimulateError(f"{label}: empty file")
+    header = [h.strip() for h in rows[0]]
+    if header[0] != "time":
+        raise SimulateError(f"{label}: the first column must be 'time', not {header[0]!r}")
+    if len(header) < 2:
+        raise SimulateError(f"{label}: no input columns besides time")
+    if len(rows) < 2:
+        raise SimulateError(f"{label}: no rows")
+    keys = []
+    for h in header[1:]:
+        key = _split_column(h, components)
+        if key is None:
+            raise SimulateError(f"{label}: column {h!r} names no component "
+                                f"(expected Component.variable; components: {', '.join(components)})")
+        if key in keys:
+            raise SimulateError(f"{label}: column {h!r} given twice")
+        keys.append(key)
+    times = []
+    for i, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise SimulateError(f"{label}: row {i} has {len(r)} fields, the header {len(header)}")
+        try:
+            t = float(r[0])
+        except ValueError:
+            raise SimulateError(f"{label}: row {i}: time {r[0]!r} is not a number") from None
+        if not math.isfinite(t):
+            raise SimulateError(f"{label}: row {i}: time {r[0]!r} is not finite")
+        if times and t < times[-1]:
+            raise SimulateError(f"{label}: row {i}: time {r[0].strip()} is smaller than the previous "
+                                f"{times[-1]:g} (time must not decrease; a repeated time is a step)")
+        if len(times) >= 2 and t == times[-1] == times[-2]:
+            raise SimulateError(f"{label}: row {i}: time {r[0].strip()} appears more than twice")
+        times.append(t)
+    columns = {key: [r[j + 1] for r in rows[1:]] for j, key in enumerate(keys)}   # Strings keep their spaces
+    return InputTable(time=np.array(times), columns=columns, source=label)
+
+
+def _fmt_value(x, type_: str) -> str:
+    if type_ == "String":
+        return '"' + str(x).replace('"', '""') + '"'
+    if type_ == "Real":
+        return repr(float(x))
+    return str(int(x))
+
+
+def write_results_csv(path: Path, outcome: RunOutcome, types: Dict[str, str]) -> None:
+    """``time`` then every output column; Reals with 17 significant digits
+    (``repr``: a round trip is exact), Integers, Enumerations and Booleans
+    (1/0) as integers, Strings always in double quotes (``""`` inside)."""
+    cols = list(outcome.columns)
+
+    def w(f):
+        wr = csv.writer(f, lineterminator="\n")
+        wr.writerow(["time", *cols])
+        series = [(outcome.data[c], types.get(c, "Real")) for c in cols]
+        for k, t in enumerate(outcome.time):
+            f.write(",".join([repr(float(t))] + [_fmt_value(v[k], ty) for v, ty in series]) + "\n")
+
+    atomic_write(path, w)
+
+
+def read_results_csv(path: Path) -> Dict[str, List[str]]:
+    """``results.csv`` back as ``column -> list of text fields`` (quotes removed)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header = rows[0]
+    return {h: [r[i] for r in rows[1:]] for i, h in enumerate(header)}
+
+
+def _new_out_dir(name: str) -> Path:
+    safe = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name) or "system"
+    return new_run_dir(f"simulate-{safe}")
+
+
+def _positive(value, option: str) -> float:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise SimulateError(f"{option} {value!r}: must be a positive number of seconds")
+    return float(value)
+
+
+def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[float] = None,
+             start_time: Optional[float] = None, step: Optional[float] = None,
+             coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
+             parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
+             order: Optional[Sequence[str]] = None, progress: bool = False) -> SimulateResult:
+    """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
+    into ``out_dir`` (default a new folder under ``runs/``).
+
+    Bad input (a missing or malformed SSP, an unknown variable, a value of
+    the wrong type, no base step, a step that is not a multiple of the base,
+    a bad input table, an FMU refusing its parameters before the first step)
+    raises a ``ValueError`` subclass with one line, and leaves no folder or
+    file behind. A failure during the run is reported in the result
+    (``status`` failed) with the rows up to it written.
+    """
+    from .. import ssp as sspmod
+
+    ssp = Path(ssp)
+    if not ssp.exists():
+        raise SimulateError(f"SSP {ssp}: no such file")
+    if coupling not in COUPLINGS:
+        raise SimulateError(f"--coupling {coupling!r}: choose one of {', '.join(COUPLINGS)}")
+    if step is not None:
+        _positive(step, "--step")
+    tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
+    created = None
+    try:
+        desc = sspmod.read_ssp(ssp, list(parameter_sets) or None, extract_dir=tmp)
+        names = [c.name for c in desc.components]
+        if not names:
+            raise SimulateError(f"SSP {ssp}: the system has no components")
+        for (comp, var) in (sets or {}):
+            if comp not in names:
+                raise SimulateError(f"--set {comp}.{var}: unknown component {comp!r} "
+                                    f"(components: {', '.join(names)})")
+        t0 = desc.start_time if start_time is None else start_time
+        if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
+            raise SimulateError(f"--start-time {t0!r}: must be a finite number of seconds")
+        t1 = stop_time if stop_time is not None else desc.stop_time
+        if t1 is None:
+            raise SimulateError(f"SSP {ssp}: no stop time (DefaultExperiment stopTime); give --stop-time")
+        if not (isinstance(t1, (int, float)) and math.isfinite(t1) and t1 > t0):
+            raise SimulateError(f"--stop-time {t1!r}: must be a finite time after the start time {t0:g} s")
+        table = read_input_csv(Path(input_csv), names) if input_csv is not None else None
+        master = Master(desc, coupling=coupling, base_step=step, parameters=dict(sets or {}),
+                        order=order, inputs=table)
+        n = (t1 - t0) / master.base_step
+        if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
+            raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
+                                f"({master.base_step:g} s)")
+        out_dir = Path(out_dir) if out_dir else _new_out_dir(desc.name or ssp.stem)
+        created = make_out_dir(out_dir, SimulateError)
+        wall0 = _time.perf_counter()
+        outcome = master.run(t1, start_time=t0, progress=progress)
+        wall = _time.perf_counter() - wall0
+        if outcome.status == "failed" and not len(outcome.time):
+            # refused before the first step (parameters, initial inputs): bad input
+            raise SimulateError(outcome.reason)
+        summary = {
+            "ssp": str(ssp), "system": desc.name,
+            "status": outcome.status, "reason": outcome.reason,
+            "start_time": t0, "stop_time": t1, "t_end": outcome.t_end,
+            "sim_time_s": outcome.t_end - t0, "wall_time_s": wall,
+            "rows": int(len(outcome.time)), "columns": list(outcome.columns),
+            "column_types": {c: master.column_types[c] for c in outcome.columns},
+            "parameter_sets": list(parameter_sets),
+            "sets": {f"{c}.{v}": str(x) for (c, v), x in (sets or {}).items()},
+            "input": str(input_csv) if input_csv is not None else None,
+            "schedule": master.schedule(),
+            "warnings": list(master.warnings) + list(desc.warnings),
+        }
+        write_results_csv(out_dir / "results.csv", outcome, master.column_types)
+        write_json(out_dir / "summary.json", summary)
+        created = None
+        return SimulateResult(out_dir, summary, outcome)
+    except MasterError as e:
+        raise SimulateError(str(e)) from None
+    finally:
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+        shutil.rmtree(tmp, ignore_errors=True)
