@@ -1,4 +1,4 @@
-"""The bottom search (components/bottom_search.py): the safe rate of its
+"""The bottom search (components/extractor/search.py): the safe rate of its
 equation S1 evaluated independently, and the extractor's depth command while
 the seabed is beyond the sounders' range (component level; the closed-loop
 mission is in tests/tfcosim/test_honest_runs.py)."""
@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from components import bottom_search as bs
-from components.extractor import ExtractorParams, TerrainExtractor
-from components.seabed import FlatSeabed
-from components.sounders import SounderArray, SounderParams
+from tfcosim_physics.extractor import search as bs
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.seabed import FlatSeabed
+from tfcosim_physics.sounders import SounderArray, SounderParams
 
 U, DT = 2.0, 0.5
 

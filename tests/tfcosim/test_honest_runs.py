@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from tfcosim.results import read_csv
+from tfcosim.util.csvfile import read_csv
 
 
 def run(archive, out, *args):
@@ -107,7 +107,7 @@ def test_low_speed_warns_of_the_stern_plane_authority_at_the_start(sources_archi
 
 
 def test_seabed_too_steep_for_the_vehicle_is_warned_about_before_the_flight(sources_archive, tmp_path):
-    from components.seabed import save_esri_ascii
+    from tfcosim_physics.seabed import save_esri_ascii
     ax = np.linspace(-450.0, -250.0, 21)
     gx, gy = np.meshgrid(ax, ax, indexing="ij")
     grid = tmp_path / "wall.asc"

@@ -1,10 +1,10 @@
-"""The verdict on a flown mission (tfcosim/verdict.py) on synthetic result
+"""The verdict on a flown mission (tfcosim/mission/verdict.py) on synthetic result
 columns whose answers are known by construction."""
 import numpy as np
 import pytest
 
-from tfcosim.evaluate import summarize
-from tfcosim.verdict import (LOCK_LOSS_WARN_S, SATURATION_WARN_FRACTION, floor_breach, flown_warnings, judge,
+from tfcosim.mission.evaluate import summarize
+from tfcosim.mission.verdict import (LOCK_LOSS_WARN_S, SATURATION_WARN_FRACTION, floor_breach, flown_warnings, judge,
                              longest_stretch)
 
 DT = 0.02

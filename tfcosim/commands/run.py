@@ -1,13 +1,12 @@
 """``tfcosim run``: one mission (default: the paper's Table 3 mission) through
-:func:`tfcosim.run.run_mission`; prints the summary line and the warnings
-(on stderr), exit 0 ok, 3 a failed or collided run, 4 an unsafe one (true
-clearance below ``--min-clearance``, no contact), 128 + the signal when
-interrupted."""
+:func:`tfcosim.mission.run.run_mission`; prints the summary line and the
+warnings (those found before the flight on stderr), exit 0 ok, 3 a failed or
+collided run, 4 an unsafe one (true clearance below ``--min-clearance``, no
+contact), 128 + the signal when interrupted."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
-
 
 EXIT_RUN_FAILED = 3
 EXIT_UNSAFE = 4
@@ -68,9 +67,10 @@ def add_arguments(r) -> None:
 
 
 def main(args) -> int:
-    from ..run import RunConfig, parse_set, run_mission, signal_exit_code
+    from ..mission.run import RunConfig, parse_set, run_mission, signal_exit_code
     if args.keep_flying and args.stop_on_contact:
-        raise ValueError("--keep-flying and --stop-on-contact: choose one")
+        from ..mission.runconfig import RunError
+        raise RunError("--keep-flying and --stop-on-contact: choose one")
     planned = []
 
     def warn(w):          # a warning found before the flight: at once, on stderr
