@@ -21,6 +21,9 @@ rates      controller at 2, 5, 10, 25, 50 Hz (sonar 2 Hz) on Table 3 and
            profile2d with the paper's, the mission's and 2 Hz gains
 montecarlo random seabeds (``random7:<seed>``), speeds, sensor noise and
            dropout on dask.distributed (:mod:`tfcosim.montecarlo`)
+battery    the scenario battery: seabed families, altitudes, speeds, turns and
+           sensor faults, each case against its physical bound, in a tuning
+           and a validation set (:mod:`tfcosim.battery`)
 ========== ===================================================================
 
 ``--fast`` shortens every run (and trims the sweeps) for tests.
@@ -54,7 +57,7 @@ __all__ = ["STUDIES", "StudyError", "StudyContext", "Case", "CaseResult", "run_c
            "write_table", "read_table", "add_arguments", "main", "run_study",
            "PAPER_GAINS", "GAINS_2HZ", "PROFILE2D_WINDOWS", "CONTROL_RATES"]
 
-STUDIES = ("speeds", "angles", "table3", "baseline", "rates", "montecarlo")
+STUDIES = ("speeds", "angles", "table3", "baseline", "rates", "montecarlo", "battery")
 
 #: The paper's controller gains (§4).
 PAPER_GAINS = {("controller", "c1"): 1.5, ("controller", "c2"): 5.0,
@@ -312,9 +315,15 @@ def study_montecarlo(ctx: StudyContext):
     return run_montecarlo_study(ctx)
 
 
+def study_battery(ctx: StudyContext):
+    from .battery_report import run_battery_study
+    return run_battery_study(ctx)
+
+
 _RUNNERS: Dict[str, Callable[[StudyContext], object]] = {
     "speeds": study_speeds, "angles": study_angles, "table3": study_table3,
     "baseline": study_baseline, "rates": study_rates, "montecarlo": study_montecarlo,
+    "battery": study_battery,
 }
 
 
@@ -324,7 +333,7 @@ def run_study(name: str, ctx: StudyContext):
     from .run import ENGINES
     if ctx.engine not in ENGINES:
         raise StudyError(f"--engine {ctx.engine!r}: choose one of {', '.join(ENGINES)}")
-    if name != "montecarlo":          # the Monte Carlo validates its plan first
+    if name not in ("montecarlo", "battery"):     # these validate their plan first
         ctx.out.mkdir(parents=True, exist_ok=True)
     return _RUNNERS[name](ctx)
 
@@ -347,10 +356,16 @@ def add_arguments(parser) -> None:
     mc.add_argument("--runs", type=int, help="number of random missions (default 200; --fast: 4)")
     mc.add_argument("--seed", type=int, default=0, help="master seed of the plan (default 0)")
     mc.add_argument("--scheduler", help="address of an existing dask scheduler (default: a LocalCluster)")
-    mc.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    mc.add_argument("--workers", type=int, default=2,
+                    help="LocalCluster worker processes (montecarlo), worker processes (battery); default 2")
     mc.add_argument("--retry-failed", action="store_true", help="rerun runs recorded as failed")
     mc.add_argument("--no-baseline", action="store_true",
                     help="skip the single-altimeter baseline on the same seeds")
+    bt = parser.add_argument_group("battery")
+    bt.add_argument("--set-name", choices=("tuning", "validation", "all"), default="all",
+                    help="which cases of the battery (default all)")
+    bt.add_argument("--case", action="append", default=[], metavar="NAME",
+                    help="only this battery case (repeatable; names as in battery.md)")
 
 
 def _default_out(name: str) -> Path:
@@ -371,6 +386,10 @@ def _argv_from_args(args) -> List[str]:
         out += ["--parameter-set", name]
     if args.ssp:
         out += ["--ssp", str(args.ssp)]
+    if args.name == "battery":
+        out += ["--set-name", args.set_name, "--workers", str(args.workers)]
+        for c in args.case:
+            out += ["--case", c]
     if args.name == "montecarlo":
         if args.runs is not None:
             out += ["--runs", str(args.runs)]
@@ -391,7 +410,10 @@ def main(args) -> int:
                        engine=args.engine, ssp=ssp, quiet=args.quiet, argv=list(argv),
                        runs=args.runs, seed=args.seed, scheduler=args.scheduler, workers=args.workers,
                        retry_failed=args.retry_failed, baseline=not args.no_baseline,
-                       parameter_sets=tuple(getattr(args, "parameter_set", None) or ()))
+                       parameter_sets=tuple(getattr(args, "parameter_set", None) or ()),
+                       set_name=getattr(args, "set_name", "all"), case_names=tuple(getattr(args, "case", ()) or ()))
+    if args.name != "battery" and (getattr(args, "set_name", "all") != "all" or getattr(args, "case", None)):
+        raise StudyError("--set-name and --case apply to the battery study only")
     if args.name != "montecarlo" and (args.runs is not None or args.scheduler):
         raise StudyError("--runs and --scheduler apply to the montecarlo study only")
     if args.name == "montecarlo" and ctx.parameter_sets:
@@ -400,6 +422,13 @@ def main(args) -> int:
     t0 = _time.perf_counter()
     result = run_study(args.name, ctx)
     wall = _time.perf_counter() - t0
+    if args.name == "battery":
+        missed = len(result.get("missed", []))
+        ctx.say(f"study battery: {ctx.out} ({wall:.0f} s); {result['cases']} case(s), {missed} missing a target")
+        if result.get("failed"):
+            print(f"tfcosim study battery: run(s) failed: {', '.join(result['failed'])}", file=sys.stderr)
+            return 3
+        return 0
     if args.name == "montecarlo":
         failed = result.get("failed_runs", 0)
         ctx.say(f"study montecarlo: {ctx.out} ({wall:.0f} s); {failed} failed run(s)")

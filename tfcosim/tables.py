@@ -43,6 +43,9 @@ class StudyContext:
     baseline: bool = True
     #: parameter sets applied to every case before its own (``--parameter-set``)
     parameter_sets: Sequence[str] = ()
+    # battery: which set (tuning, validation, all) and which cases (empty: all of the set)
+    set_name: str = "all"
+    case_names: Sequence[str] = ()
 
     def say(self, msg: str) -> None:
         if not self.quiet:
