@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
@@ -34,7 +34,8 @@ import numpy as np
 from components.seabed import GaussianFeature, GaussianSeabed
 from components.seabed import families as fam
 
-__all__ = ["BatteryCase", "CASES", "SETS", "cases", "seabed_of", "run_case", "target_failures",
+__all__ = ["BatteryCase", "CASES", "SETS", "TARGETS", "cases", "seabed_of", "run_case", "target_checks",
+           "target_failures", "error_limit",
            "LEAD_IN_M", "ERROR_MARGIN_M", "SATURATION_LIMIT"]
 
 #: flat distance before the first feature (m): the vehicle settles there
@@ -99,7 +100,8 @@ def seabed_of(case: BatteryCase):
     if case.family == "flat":
         return fam.profile_seabed(lambda x: 0.0 * x, span, n)
     if case.family == "ridge":
-        return fam.profile_seabed(lambda x: fam.ridge_elevation(x, x0, g["flank_deg"], g["height"]), span, n)
+        return fam.profile_seabed(lambda x: fam.ridge_elevation(x, x0, g["flank_deg"], g["height"], 0.5),
+                                   span, n, dx=0.5)
     if case.family == "sinusoid":
         return fam.profile_seabed(lambda x: fam.sinusoid_elevation(x, x0, g["amplitude"], g["wavelength"],
                                                                    int(g["periods"])), span, n)
@@ -261,32 +263,47 @@ def _warnings(case: BatteryCase, b, s_prof, metrics) -> List[str]:
     return w
 
 
-def target_failures(row: Mapping[str, object]) -> List[str]:
-    """The targets a case's row misses (empty: met): no contact, at most L
-    too close, max |err| ≤ bound + 0.5 m, stern plane saturated ≤ 5 % after
-    settling, on the altitude cases max |err| ≤ 0.05 h_d + 0.3 m."""
-    if row.get("status") != "ok":
-        return [f"run {row.get('status')}: {row.get('reason', '')}"]
-    f = []
-    err, below = row.get("max_abs_altitude_error_m"), row.get("max_error_below_m") or 0.0
+#: the targets, in the order a verdict names them
+TARGETS = ("completed", "contact", "too_close", "error", "saturation")
+
+
+def error_limit(row: Mapping[str, object]) -> float:
+    """The max |err| target (m): bound + 0.5 m; on the altitude cases
+    0.05 h_d + 0.3 m above the bound instead (0 on their gentle hills)."""
+    if row.get("altitude_case"):
+        return float(row["bound_m"]) + ALT_SLOPE * float(row["h_d_m"]) + ALT_OFFSET_M
+    return float(row["bound_m"]) + ERROR_MARGIN_M
+
+
+def target_checks(row: Mapping[str, object]) -> Dict[str, Optional[str]]:
+    """Each target (:data:`TARGETS`) of a followable case's row: ``None`` when
+    met, else what was measured. ``completed``: the run ended ok at the goal
+    and settled; ``contact``: no seabed contact; ``too_close``: at most L
+    below h_d; ``error``: max |err| after settling within :func:`error_limit`;
+    ``saturation``: stern plane saturated at most 5 % after settling."""
+    out: Dict[str, Optional[str]] = dict.fromkeys(TARGETS)
+    err = row.get("max_abs_altitude_error_m")
+    if row.get("status") != "ok" or not row.get("reached_goal") or err is None:
+        out["completed"] = (f"run {row.get('status')}: {row.get('reason', '')}" if row.get("status") != "ok"
+                            else "goal not reached" if not row.get("reached_goal") else "never settled")
+        if row.get("status") != "ok" or err is None:
+            return out
     if row.get("collided"):
-        f.append("seabed contact")
-    if not row.get("reached_goal"):
-        f.append("goal not reached")
-    if err is None:
-        return f + ["never settled"]
+        out["contact"] = f"seabed contact (min clearance {row.get('min_clearance_m', float('nan')):.2f} m)"
+    below = row.get("max_error_below_m") or 0.0
     if below > row["too_close_limit_m"] + 1e-9:
-        f.append(f"{below:.2f} m too close > {row['too_close_limit_m']:g} m")
-    if err > row["bound_m"] + ERROR_MARGIN_M:
-        f.append(f"max err {err:.2f} m > bound {row['bound_m']:.2f} + {ERROR_MARGIN_M:g} m")
+        out["too_close"] = f"{below:.2f} m too close > {row['too_close_limit_m']:g} m"
+    if err > error_limit(row) + 1e-9:
+        out["error"] = f"max err {err:.2f} m > {error_limit(row):.2f} m (bound {row['bound_m']:.2f} m)"
     sat = row.get("stern_plane_saturation_fraction_settled") or 0.0
     if sat > SATURATION_LIMIT:
-        f.append(f"stern plane saturated {100 * sat:.0f} % > {100 * SATURATION_LIMIT:.0f} %")
-    if row.get("altitude_case"):
-        lim = ALT_SLOPE * float(row["h_d_m"]) + ALT_OFFSET_M
-        if err > lim:
-            f.append(f"max err {err:.2f} m > 0.05·h_d + 0.3 = {lim:.2f} m")
-    return f
+        out["saturation"] = f"stern plane saturated {100 * sat:.1f} % > {100 * SATURATION_LIMIT:.0f} %"
+    return out
+
+
+def target_failures(row: Mapping[str, object]) -> List[str]:
+    """What :func:`target_checks` finds missed, in :data:`TARGETS` order."""
+    return [m for m in target_checks(row).values() if m]
 
 
 def run_case(case: BatteryCase, base: Mapping[str, Mapping[str, object]], schedule) -> Dict[str, object]:

@@ -9,7 +9,8 @@ kinks on grid nodes where the family has kinks (ridges, steps, canyon walls),
 so the bilinear grid holds exactly the slopes and heights the family claims:
 
 ``ridge_elevation``
-    a sharp triangular ridge, flank angle φ, height H, foot at ``x0``.
+    a sharp triangular ridge, flank angle φ, height H (to half a cell's rise, so
+    that the crest is a node), foot at ``x0``.
 ``sinusoid_elevation``
     ``A (1 − cos(2π (x − x0) / λ))`` over n periods: peak-to-peak 2A,
     steepest slope ``atan(2π A / λ)``.
@@ -41,10 +42,13 @@ __all__ = ["BASE_DEPTH", "ridge_elevation", "sinusoid_elevation", "step_elevatio
 BASE_DEPTH = 100.0
 
 
-def ridge_elevation(x, x0: float, flank_deg: float, height: float) -> np.ndarray:
-    """A triangular ridge: rises at ``flank_deg`` from ``x0`` to ``height``, falls back as steeply."""
+def ridge_elevation(x, x0: float, flank_deg: float, height: float, node: float = 0.0) -> np.ndarray:
+    """A triangular ridge: rises at ``flank_deg`` from ``x0`` to ``height``, falls back as steeply.
+    With ``node`` (the grid spacing, m) the flank's run is a whole number of
+    cells, so the crest is a node: the height then differs from ``height`` by
+    at most ``tan(flank) · node / 2``."""
     t = math.tan(math.radians(flank_deg))
-    half = height / t
+    half = height / t if node <= 0.0 else max(1, round(height / t / node)) * node
     x = np.asarray(x, float)
     return np.clip(np.minimum(t * (x - x0), t * (x0 + 2.0 * half - x)), 0.0, None)
 
