@@ -198,6 +198,9 @@ def cases(set_name: str = "all", names: Optional[List[str]] = None) -> List[Batt
         unknown = sorted(set(names) - {c.name for c in CASES})
         if unknown:
             raise ValueError(f"unknown battery case {unknown[0]!r}")
+        other = sorted(set(names) - {c.name for c in out})
+        if other:
+            raise ValueError(f"battery case {other[0]!r} is not in the {set_name} set")
         out = [c for c in out if c.name in names]
     return out
 

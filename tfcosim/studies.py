@@ -404,7 +404,6 @@ def _argv_from_args(args) -> List[str]:
 def main(args) -> int:
     from .run import ensure_built, default_ssp_path
     ssp = Path(args.ssp) if getattr(args, "ssp", None) else None
-    ensure_built(ssp or default_ssp_path())
     argv = _argv_from_args(args)
     ctx = StudyContext(out=Path(args.out) if args.out else _default_out(args.name), fast=args.fast,
                        engine=args.engine, ssp=ssp, quiet=args.quiet, argv=list(argv),
@@ -419,6 +418,13 @@ def main(args) -> int:
     if args.name == "montecarlo" and ctx.parameter_sets:
         raise StudyError("--parameter-set does not apply to the montecarlo study (it flies the mission's "
                          "default method for both systems)")
+    if args.name == "battery":
+        from .battery import cases as battery_cases
+        try:
+            battery_cases(ctx.set_name, list(ctx.case_names) or None)
+        except ValueError as e:
+            raise StudyError(str(e)) from None
+    ensure_built(ssp or default_ssp_path())
     t0 = _time.perf_counter()
     result = run_study(args.name, ctx)
     wall = _time.perf_counter() - t0
