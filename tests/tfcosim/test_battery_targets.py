@@ -1,0 +1,101 @@
+"""The terrain-following targets on every followable case of the battery's
+validation set (tfcosim.battery), one test per case and target:
+
+* ``completed``: the run ends at the goal, settled;
+* ``contact``: no seabed contact;
+* ``too_close``: never more than 0.75 m below h_d (1.0 m at steps and on rough seabeds);
+* ``error``: max |err| after settling <= the case's physical bound + 0.5 m (the
+  altitude cases, h_d 3-30 m: <= bound + 0.05 h_d + 0.3 m);
+* ``saturation``: stern plane at its limit <= 5 % of the settled samples.
+
+A target not met today is a strict xfail whose reason is the number measured
+(``tfcosim study battery --set-name validation``, docs/battery.md), so an
+estimator that meets it shows up as an unexpected pass and this table has to
+be updated. The validation set runs once per module, in this process
+(about 30 s).
+"""
+from __future__ import annotations
+
+import pytest
+
+from tfcosim.battery import TARGETS, cases, target_checks
+from tfcosim.battery_report import load_mission, run_battery
+
+#: what the current estimator misses on the validation set: case -> target -> measured
+MEASURED = {
+    "v-ridge10": {"error": "max err 1.39 m > 0.61 m (bound 0.11 m)"},
+    "v-ridge20": {"error": "max err 3.67 m > 0.95 m (bound 0.45 m)",
+                "saturation": "stern plane saturated 5.3 % > 5 %"},
+    "v-ridge30": {"too_close": "0.86 m too close > 0.75 m",
+                "error": "max err 10.44 m > 1.83 m (bound 1.33 m)",
+                "saturation": "stern plane saturated 5.2 % > 5 %"},
+    "v-sin-a3-l30": {"too_close": "3.63 m too close > 0.75 m",
+                "error": "max err 7.28 m > 1.28 m (bound 0.78 m)",
+                "saturation": "stern plane saturated 30.5 % > 5 %"},
+    "v-sin-a1-l20": {"too_close": "1.31 m too close > 0.75 m",
+                "error": "max err 1.87 m > 0.58 m (bound 0.08 m)",
+                "saturation": "stern plane saturated 11.9 % > 5 %"},
+    "v-step+2": {"error": "max err 1.72 m > 1.36 m (bound 0.86 m)"},
+    "v-step-4": {"too_close": "1.66 m too close > 1 m",
+                "error": "max err 3.54 m > 3.21 m (bound 2.71 m)",
+                "saturation": "stern plane saturated 6.8 % > 5 %"},
+    "v-step+5": {"too_close": "1.44 m too close > 1 m",
+                "saturation": "stern plane saturated 5.8 % > 5 %"},
+    "v-step-5": {"error": "max err 4.64 m > 4.21 m (bound 3.71 m)"},
+    "v-canyon-d8-w25-x30": {"error": "max err 0.65 m > 0.55 m (bound 0.05 m)"},
+    "v-canyon-d15-w45-x60": {"too_close": "4.02 m too close > 0.75 m",
+                "error": "max err 9.27 m > 4.66 m (bound 4.16 m)",
+                "saturation": "stern plane saturated 9.0 % > 5 %"},
+    "v-trench-d6-w20-x90": {"too_close": "0.97 m too close > 0.75 m",
+                "error": "max err 1.60 m > 0.61 m (bound 0.11 m)"},
+    "v-rough-0.5": {"error": "max err 0.94 m > 0.51 m (bound 0.01 m)"},
+    "v-rough-0.3": {"error": "max err 1.18 m > 0.52 m (bound 0.02 m)"},
+    "v-hd30": {"error": "max err 2.61 m > 1.80 m (bound 0.00 m)",
+                "saturation": "stern plane saturated 11.7 % > 5 %"},
+    "v-u0.5": {"too_close": "2.32 m too close > 0.75 m",
+                "error": "max err 4.24 m > 2.87 m (bound 2.37 m)",
+                "saturation": "stern plane saturated 64.9 % > 5 %"},
+    "v-u2.5": {"error": "max err 0.57 m > 0.50 m (bound 0.00 m)"},
+    "v-u4": {"error": "max err 0.94 m > 0.50 m (bound 0.00 m)"},
+    "v-turn60": {"error": "max err 0.51 m > 0.50 m (bound 0.00 m)"},
+    "v-noise-u2-0": {"error": "max err 0.59 m > 0.50 m (bound 0.00 m)"},
+    "v-noise-u2-1": {"error": "max err 0.72 m > 0.50 m (bound 0.00 m)"},
+    "v-noise-u3-0": {"error": "max err 1.02 m > 0.50 m (bound 0.00 m)"},
+    "v-noise-u3-1": {"error": "max err 0.73 m > 0.50 m (bound 0.00 m)"},
+    "v-spikes": {"error": "max err 5.03 m > 0.50 m (bound 0.00 m)",
+                "saturation": "stern plane saturated 26.8 % > 5 %"},
+    "v-spikes-step+3": {"error": "max err 5.18 m > 2.21 m (bound 1.71 m)",
+                "saturation": "stern plane saturated 37.6 % > 5 %"},
+}
+
+VALIDATION = [c.name for c in cases("validation")]
+
+
+def _params():
+    out = []
+    for name in VALIDATION:
+        for target in TARGETS:
+            why = MEASURED.get(name, {}).get(target)
+            marks = [pytest.mark.xfail(strict=True, reason=f"measured: {why}")] if why else []
+            out.append(pytest.param(name, target, marks=marks, id=f"{name}-{target}"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def rows(sources_archive, tmp_path_factory):
+    base, schedule = load_mission(sources_archive, work=tmp_path_factory.mktemp("battery"))
+    return {r["case"]: r for r in run_battery(cases("validation"), base, schedule, workers=0, quiet=True)}
+
+
+def test_measured_names_exist():
+    assert set(MEASURED) <= set(VALIDATION)
+    assert all(set(v) <= set(TARGETS) for v in MEASURED.values())
+
+
+@pytest.mark.parametrize("case,target", _params())
+def test_validation_target(rows, case, target):
+    row = rows[case]
+    assert row["status"] == "ok", row.get("reason")
+    if not row["followable"]:
+        pytest.skip(f"not followable: bound {row['bound_m']:.2f} m > h_d/2")
+    assert target_checks(row)[target] is None, target_checks(row)[target]
