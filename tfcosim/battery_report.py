@@ -17,7 +17,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from .battery import ERROR_MARGIN_M, SETS, BatteryCase, cases as select_cases, run_case
+from .battery import SETS, BatteryCase, cases as select_cases, error_limit, run_case
 from .results import atomic_write, write_json
 from .tables import StudyError, command_line, markdown_table, write_table
 
@@ -102,19 +102,20 @@ def distribution(rows: Sequence[Mapping[str, object]]) -> Dict[str, object]:
                       ("max_error_below_m", "too_close"), ("stern_plane_saturation_fraction_settled", "sat")):
         vals = [r.get(key) for r in fol]
         out[name] = {"median": _pct(vals, 50), "p95": _pct(vals, 95), "worst": _pct(vals, 100)}
-    out["min_clearance_worst_m"] = _pct([r.get("min_clearance_m") for r in rows], 0)
+    out["min_clearance_fraction_worst"] = _pct([r["min_clearance_m"] / r["h_d_m"] for r in rows
+                                                if r.get("min_clearance_m") is not None], 0)
     return out
 
 
 def _dist_md(dists: Mapping[str, Mapping[str, object]]) -> str:
     lines = ["| set | cases | followable | pass | max err median / p95 / worst (m) | gap median / p95 / worst (m) "
-             "| too close worst (m) | sat worst | min clearance (m) |", "|" + "---|" * 9]
+             "| too close worst (m) | sat worst | min clearance / h_d |", "|" + "---|" * 9]
     f = lambda v: "n/a" if v is None else f"{v:.2f}"            # noqa: E731
     for name, d in dists.items():
         me, gp = d["max_err"], d["gap"]
         lines.append(f"| {name} | {d['cases']} | {d['followable']} | {d['pass']} | {f(me['median'])} / "
                      f"{f(me['p95'])} / {f(me['worst'])} | {f(gp['median'])} / {f(gp['p95'])} / {f(gp['worst'])} | "
-                     f"{f(d['too_close']['worst'])} | {f(d['sat']['worst'])} | {f(d['min_clearance_worst_m'])} |")
+                     f"{f(d['too_close']['worst'])} | {f(d['sat']['worst'])} | {f(d['min_clearance_fraction_worst'])} |")
     return "\n".join(lines) + "\n"
 
 
@@ -133,17 +134,19 @@ def plot_battery(path: Path, rows: Sequence[Mapping[str, object]]) -> Path:
                          else np.nan for r in rs], float)
         floor = 0.01
         ax.bar(x, np.maximum(bnd, floor), color="0.8", label="bound")
-        ax.plot(x, np.maximum(bnd, floor) + ERROR_MARGIN_M, "_", color="k", ms=10, label="bound + 0.5 m")
+        lim = np.array([error_limit(r) if r.get("bound_m") is not None else np.nan for r in rs], float)
+        ax.plot(x, lim, "_", color="k", ms=10, mew=1.5, label="target: bound + 0.5 m (altitude cases 0.05 h_d + 0.3 m)")
         ok = np.array([r.get("verdict") == "pass" for r in rs])
         ax.plot(x[ok], np.maximum(ours, floor)[ok], "o", color="tab:green", label="ours, targets met")
         bad = fl & ~ok
         ax.plot(x[bad], np.maximum(ours, floor)[bad], "o", color="tab:red", label="ours, target missed")
         ax.plot(x[~fl], np.maximum(ours, floor)[~fl], "x", color="tab:gray", label="ours, not followable")
         ax.set_yscale("log")
+        ax.set_ylim(floor * 0.8, 100.0)          # room for the legend above the points
         ax.set_xticks(x)
         ax.set_xticklabels([r["case"] for r in rs], rotation=70, ha="right", fontsize=7)
         ax.set_ylabel("max |altitude error| (m)")
-        ax.set_title(f"{s} set: max |err| after settling vs the physical bound")
+        ax.set_title(f"{s} set: max |err| after settling vs the physical bound (bars at 0.01 m: bound 0)")
         ax.grid(True, axis="y", which="both", alpha=0.3)
         ax.legend(fontsize=7, ncol=5, loc="upper left")
     fig.tight_layout()
