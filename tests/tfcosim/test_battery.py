@@ -125,3 +125,15 @@ def test_bad_input_is_one_line_exit_2(argv, msg, capsys, tmp_path):
     err = capsys.readouterr().err
     assert code == 2 and msg in err.strip().splitlines()[-1]          # one line (argparse: after its usage)
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_full_battery_from_the_command_line(ssp_path, tmp_path):
+    out = tmp_path / "all"
+    assert cli.main(["study", "battery", "--quiet", "--workers", "2", "--ssp", str(ssp_path), "--out", str(out)]) == 0
+    with open(out / "battery.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["case"] for r in rows] == [c.name for c in CASES]
+    assert all(r["status"] == "ok" and math.isfinite(float(r["bound_m"])) for r in rows)
+    summ = json.loads((out / "summary.json").read_text())
+    assert set(summ["distributions"]) == {"tuning", "validation"} and not summ["failed"]
