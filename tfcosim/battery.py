@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
@@ -81,6 +81,12 @@ class BatteryCase:
     def too_close(self) -> float:
         """The case's too-close limit L (m)."""
         return TOO_CLOSE_STEP_M if self.family in ("step", "rough") else TOO_CLOSE_M
+
+    @property
+    def random_faults(self) -> bool:
+        """The sounders draw random numbers (noise, dropout, spikes): a seed matters."""
+        f = dict(self.faults)
+        return any(f.get(k, 0.0) > 0.0 for k in ("noise_std", "dropout_prob", "spike_prob"))
 
     @property
     def goal(self) -> Tuple[float, float]:
@@ -189,8 +195,14 @@ def _catalogue() -> List[BatteryCase]:
 CASES: Tuple[BatteryCase, ...] = tuple(_catalogue())
 
 
-def cases(set_name: str = "all", names: Optional[List[str]] = None) -> List[BatteryCase]:
-    """The cases of ``set_name`` (tuning, validation, all), optionally only ``names``."""
+def cases(set_name: str = "all", names: Optional[List[str]] = None, seeds: int = 1) -> List[BatteryCase]:
+    """The cases of ``set_name`` (tuning, validation, all), optionally only
+    ``names``. With ``seeds`` > 1 every case with random sounder faults
+    (noise, dropout, spikes) is flown with that many seeds: the case itself
+    and ``<name>/s<j>`` with seed ``1000 · seed + j`` (j = 1 … seeds − 1), so
+    the two sets' seeds stay disjoint."""
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ValueError(f"--seeds {seeds!r}: must be a positive integer")
     if set_name not in SETS + ("all",):
         raise ValueError(f"--set-name {set_name!r}: choose tuning, validation or all")
     out = [c for c in CASES if set_name == "all" or c.set == set_name]
@@ -202,6 +214,9 @@ def cases(set_name: str = "all", names: Optional[List[str]] = None) -> List[Batt
         if other:
             raise ValueError(f"battery case {other[0]!r} is not in the {set_name} set")
         out = [c for c in out if c.name in names]
+    if seeds > 1:
+        out = [r for c in out for r in ([c] + [replace(c, name=f"{c.name}/s{j}", seed=1000 * c.seed + j)
+                                              for j in range(1, seeds)] if c.random_faults else [c])]
     return out
 
 

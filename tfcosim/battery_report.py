@@ -185,7 +185,7 @@ def run_battery_study(ctx) -> Dict[str, object]:
     except ImportError:  # pragma: no cover
         raise StudyError("the battery's bound needs scipy; pip install 'tfcosim[studies]'") from None
     try:
-        todo = select_cases(ctx.set_name, list(ctx.case_names) or None)
+        todo = select_cases(ctx.set_name, list(ctx.case_names) or None, ctx.seeds)
     except ValueError as e:
         raise StudyError(str(e)) from None
     ctx.out.mkdir(parents=True, exist_ok=True)

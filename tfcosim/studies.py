@@ -366,6 +366,9 @@ def add_arguments(parser) -> None:
                     help="which cases of the battery (default all)")
     bt.add_argument("--case", action="append", default=[], metavar="NAME",
                     help="only this battery case (repeatable; names as in battery.md)")
+    bt.add_argument("--seeds", type=int, default=1,
+                    help="fly every battery case with noisy, dropping or spiking beams with this many seeds "
+                         "(default 1)")
 
 
 def _default_out(name: str) -> Path:
@@ -388,6 +391,8 @@ def _argv_from_args(args) -> List[str]:
         out += ["--ssp", str(args.ssp)]
     if args.name == "battery":
         out += ["--set-name", args.set_name, "--workers", str(args.workers)]
+        if args.seeds != 1:
+            out += ["--seeds", str(args.seeds)]
         for c in args.case:
             out += ["--case", c]
     if args.name == "montecarlo":
@@ -410,9 +415,11 @@ def main(args) -> int:
                        runs=args.runs, seed=args.seed, scheduler=args.scheduler, workers=args.workers,
                        retry_failed=args.retry_failed, baseline=not args.no_baseline,
                        parameter_sets=tuple(getattr(args, "parameter_set", None) or ()),
-                       set_name=getattr(args, "set_name", "all"), case_names=tuple(getattr(args, "case", ()) or ()))
-    if args.name != "battery" and (getattr(args, "set_name", "all") != "all" or getattr(args, "case", None)):
-        raise StudyError("--set-name and --case apply to the battery study only")
+                       set_name=getattr(args, "set_name", "all"), case_names=tuple(getattr(args, "case", ()) or ()),
+                       seeds=getattr(args, "seeds", 1))
+    if args.name != "battery" and (getattr(args, "set_name", "all") != "all" or getattr(args, "case", None)
+                                   or getattr(args, "seeds", 1) != 1):
+        raise StudyError("--set-name, --case and --seeds apply to the battery study only")
     if args.name != "montecarlo" and (args.runs is not None or args.scheduler):
         raise StudyError("--runs and --scheduler apply to the montecarlo study only")
     if args.name == "montecarlo" and ctx.parameter_sets:
@@ -421,7 +428,7 @@ def main(args) -> int:
     if args.name == "battery":
         from .battery import cases as battery_cases
         try:
-            battery_cases(ctx.set_name, list(ctx.case_names) or None)
+            battery_cases(ctx.set_name, list(ctx.case_names) or None, ctx.seeds)
         except ValueError as e:
             raise StudyError(str(e)) from None
     ensure_built(ssp or default_ssp_path())

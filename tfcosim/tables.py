@@ -46,6 +46,7 @@ class StudyContext:
     # battery: which set (tuning, validation, all) and which cases (empty: all of the set)
     set_name: str = "all"
     case_names: Sequence[str] = ()
+    seeds: int = 1
 
     def say(self, msg: str) -> None:
         if not self.quiet:

@@ -114,6 +114,7 @@ def test_target_checks_name_what_was_missed():
     (["study", "battery", "--case", "nope"], "unknown battery case 'nope'"),
     (["study", "battery", "--set-name", "tuning", "--case", "v-flat-u3"], "not in the tuning set"),
     (["study", "speeds", "--set-name", "tuning"], "apply to the battery study only"),
+    (["study", "battery", "--seeds", "0"], "must be a positive integer"),
     (["study", "battery", "--set-name", "other"], "invalid choice"),
 ])
 def test_bad_input_is_one_line_exit_2(argv, msg, capsys, tmp_path):
@@ -137,3 +138,15 @@ def test_full_battery_from_the_command_line(ssp_path, tmp_path):
     assert all(r["status"] == "ok" and math.isfinite(float(r["bound_m"])) for r in rows)
     summ = json.loads((out / "summary.json").read_text())
     assert set(summ["distributions"]) == {"tuning", "validation"} and not summ["failed"]
+
+
+def test_seeds_repeat_the_faulted_cases_with_disjoint_seeds():
+    many = cases("all", seeds=5)
+    faulted = [c for c in CASES if c.random_faults]
+    assert len(many) == len(CASES) + 4 * len(faulted) and len({c.name for c in many}) == len(many)
+    tun = {c.seed for c in many if c.set == "tuning"}
+    val = {c.seed for c in many if c.set == "validation"}
+    assert not tun & val
+    assert [c for c in cases("validation", ["v-stuck3"], seeds=5)] == cases("validation", ["v-stuck3"])
+    with pytest.raises(ValueError):
+        cases("all", seeds=0)
