@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from components.seabed import families as fam
+from tfcosim_physics.seabed import families as fam
 
 L = 400.0
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from tfcosim import cli
-from tfcosim.battery import CASES, LEAD_IN_M, cases, seabed_of, target_checks
-from tfcosim.battery_report import run_battery_study
-from tfcosim.tables import StudyContext
+from tfcosim.studies.battery import CASES, LEAD_IN_M, cases, seabed_of, target_checks
+from tfcosim.studies.battery_report import run_battery_study
+from tfcosim.studies.tables import StudyContext
 
 
 def _key(c):

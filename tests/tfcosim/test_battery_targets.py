@@ -1,5 +1,5 @@
 """The terrain-following targets on every followable case of the battery's
-validation set (tfcosim.battery), one test per case and target:
+validation set (tfcosim.studies.battery), one test per case and target:
 
 * ``completed``: the run ends at the goal, settled;
 * ``contact``: no seabed contact;
@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import pytest
 
-from tfcosim.battery import TARGETS, cases, target_checks
-from tfcosim.battery_report import load_mission, run_battery
+from tfcosim.studies.battery import TARGETS, cases, target_checks
+from tfcosim.studies.battery_report import load_mission, run_battery
 
 #: what the current estimator misses on the validation set: case -> target -> measured
 MEASURED = {

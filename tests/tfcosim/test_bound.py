@@ -1,5 +1,5 @@
-"""The battery's physical bound (tfcosim.bound) against closed forms, and the
-vehicle's vertical limits (components.vehicle_limits) against the equations
+"""The battery's physical bound (tfcosim.studies.bound) against closed forms, and the
+vehicle's vertical limits (components.vehicle.limits) against the equations
 of motion integrated by the vehicle itself."""
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from components.vehicle import AuvDynamics, VehicleInitial, VehicleParams
-from components.vehicle_limits import pitch_hold_limit, steady_pitch_rate, vertical_limits
-from tfcosim.bound import error_bound, track_profile
+from tfcosim_physics.vehicle import AuvDynamics, VehicleInitial, VehicleParams
+from tfcosim_physics.vehicle.limits import pitch_hold_limit, steady_pitch_rate, vertical_limits
+from tfcosim.studies.bound import error_bound, track_profile
 
 DS = 0.5
 S = np.arange(0.0, 400.0, DS)
