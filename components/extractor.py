@@ -143,6 +143,10 @@ class ExtractorParams:
     outlier_confirm_closer: int = param(2, "1",
                                         "as outlier_confirm, for a return closer than predicted (a possible "
                                         "obstacle)", "docs/reliability.md")
+    obstacle_confirm: int = param(2, "1",
+                                  "estimator: a return closer than the fit counts for the climb envelope once this "
+                                  "many closer returns of the last 4 pings (any beam) agree with it in position "
+                                  "(0 = at once)", "docs/conventions.md D20: a spike is not seen twice")
     method: int = param(METHOD_PAPER, "1",
                         "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
                         "points (components/seabed_estimator.py)", "docs/conventions.md D18")
@@ -199,6 +203,9 @@ class ExtractorParams:
         if isinstance(self.outlier_confirm_closer, bool) or not isinstance(self.outlier_confirm_closer, int) \
                 or self.outlier_confirm_closer < 1:
             raise ParameterError("outlier_confirm_closer", self.outlier_confirm_closer, "must be an integer >= 1")
+        if isinstance(self.obstacle_confirm, bool) or not isinstance(self.obstacle_confirm, int) \
+                or self.obstacle_confirm < 0:
+            raise ParameterError("obstacle_confirm", self.obstacle_confirm, "must be an integer >= 0")
         if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
@@ -461,7 +468,7 @@ class TerrainExtractor:
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = est.hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
-        idx = est.gate(hits, t)
+        idx = est.gate(hits, t, x, y)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)

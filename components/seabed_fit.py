@@ -28,6 +28,7 @@ if cython.compiled:
 else:
     from math import atan, cos, exp, sin, sqrt, tan
 
+from .obstacle_check import ObstacleCheck
 from .robust import CONFIRM_PINGS, GRAZING
 from .seabed_estimator import (CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_CLIMB_LEFT,
                                MIN_POINTS, PLAUSIBLE_DEPTH, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE,
@@ -83,6 +84,7 @@ class SeabedEstimator:
     _m: cython.Py_ssize_t
     _ping: cython.Py_ssize_t
     _rejected: list         # per beam: [(ping, X, Y, Z), ...] of its recently rejected returns
+    _obstacles: object      # closer returns held back from the envelope until confirmed (E3b)
     _fit: object            # the last SeabedFit, or None
     _rejected_outliers: cython.Py_ssize_t
     _restarts: cython.Py_ssize_t
@@ -112,6 +114,7 @@ class SeabedEstimator:
         self._base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
         self._climb = p.preview_climb_deg * math.pi / 180.0
+        self._obstacles = ObstacleCheck(p.obstacle_confirm)
         self._A = array("d", bytes(8 * 6 * _N))
         self._P = array("d", bytes(8 * 4 * _N))
         self.reset()
@@ -123,6 +126,7 @@ class SeabedEstimator:
         self._m = 0
         self._fit = None
         self._rejected = [[], [], []]
+        self._obstacles.reset()
         self._ping = 0
         self._rejected_outliers = 0
         self._restarts = 0
@@ -206,9 +210,11 @@ class SeabedEstimator:
                    phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
                    s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
                    dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t)
-    def gate(self, hits, t: cython.double) -> list:
-        """Accept or reject each new hit ``(i, X, Y, Z, phi)`` against the
-        last fit (E3); stores the accepted ones and returns their beam indices."""
+    def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0) -> list:
+        """Accept or reject each new hit ``(i, X, Y, Z, phi)`` of the vehicle
+        at ``(x, y)`` against the last fit (E3); stores the accepted ones and
+        returns their beam indices; a rejected closer one counts for the
+        envelope once confirmed (E3b)."""
         base: cython.double = self._base
         p = self._p
         slope_k: cython.double = p.outlier_slope
@@ -247,14 +253,16 @@ class SeabedEstimator:
                     self._forget_near(X, Y, Z, b, den, base)
             if ok:
                 accepted.append(i)
+                self._obstacles.accepted(ping, i)
                 self._rejected[i] = []
                 self._store(A, X, Y, Z, t, True)
             else:
                 self._rejected_outliers += 1
                 history.append((ping, X, Y, Z))
                 self._rejected[i] = history
-                if Z < zp:   # closer than the fit: a possible obstacle, kept for the envelope only
-                    self._store(A, X, Y, Z, t, False)
+                if Z < zp:   # closer than the fit: a possible obstacle, for the envelope once confirmed
+                    for q in self._obstacles.observe(ping, i, X, Y, Z, x, y, base):
+                        self._store(A, q[0], q[1], q[2], t, False)
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,

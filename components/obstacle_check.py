@@ -1,0 +1,83 @@
+"""Confirmation of a possible obstacle by its geometry across pings and beams
+(the seabed estimator's gate, ``components.seabed_fit``; equation E3b in
+``components.seabed_estimator``).
+
+A return the gate (E3) rejects as *closer* than the fit is either a real
+obstacle (a step, a pinnacle, a flank the fit lags behind) or a multipath
+spike. A real obstacle is solid: the next pings of the same beam hit it
+again (the ray sweeps over its surface as the vehicle moves and pitches, so
+the hits need not be near each other), and the other beams see it where it
+is when they pass over it. A spike is one range drawn at random along one
+ray: the next ray of that beam passes it and returns from the seabed behind
+it, which the gate accepts. So a closer return is held back from the climb
+envelope (E4) until ``need`` earlier held-back returns of the last
+:data:`components.robust.CONFIRM_PINGS` pings agree with it, where a held
+return h agrees when
+
+* it is of the same beam and no return of that beam was accepted since
+  (the beam has kept seeing something closer than the fitted seabed), or
+* it is of any beam and lies within ``tol + travel_h`` of the new return
+  (3-D distance; ``tol`` the gate's threshold in metres of range,
+  ``travel_h`` how far the vehicle moved since h was taken).        (E3b)
+
+Then the new return and the agreeing ones not yet passed on go to the
+envelope. With ``need = 2`` a real obstacle binds the envelope one second
+(two pings at 2 Hz) after it is first seen. A spike passes only when the
+same beam gives two more closer spikes before its next accepted return, or
+two spikes land within ``tol + travel`` of it: at 5 % spikes per ping and
+beam (half of them closer) about (0.025)^2 per spike.
+``need = 0`` passes every closer return on at once.
+"""
+from __future__ import annotations
+
+import math
+
+from .robust import CONFIRM_PINGS
+
+__all__ = ["ObstacleCheck"]
+
+
+class ObstacleCheck:
+    """Held-back closer returns ``[ping, beam, X, Y, Z, x_vehicle, y_vehicle,
+    passed]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
+    and, per beam, the ping of its last accepted return."""
+
+    def __init__(self, need: int):
+        self.need = int(need)
+        self.reset()
+
+    def reset(self) -> None:
+        self._held: list = []
+        self._accepted = [-1, -1, -1]
+
+    def accepted(self, ping: int, beam: int) -> None:
+        """Beam ``beam`` returned from the fitted seabed at ping ``ping``."""
+        self._accepted[beam] = ping
+
+    def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
+                tol: float) -> list:
+        """A closer return ``(X, Y, Z)`` of beam ``beam`` at ping ``ping``,
+        taken from the vehicle at ``(xv, yv)``; returns the points
+        ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b)."""
+        if self.need <= 0:
+            return [(X, Y, Z)]
+        held = [h for h in self._held if ping - h[0] <= CONFIRM_PINGS]
+        since = self._accepted[beam]
+        agree = []
+        for h in held:
+            if h[1] == beam and h[0] > since:
+                agree.append(h)
+            elif math.sqrt((X - h[2]) ** 2 + (Y - h[3]) ** 2 + (Z - h[4]) ** 2) \
+                    <= tol + math.hypot(xv - h[5], yv - h[6]):
+                agree.append(h)
+        out = []
+        passed = len(agree) >= self.need
+        if passed:
+            out.append((X, Y, Z))
+            for h in agree:
+                if not h[7]:
+                    h[7] = True
+                    out.append((h[2], h[3], h[4]))
+        held.append([ping, beam, X, Y, Z, xv, yv, passed])
+        self._held = held
+        return out
