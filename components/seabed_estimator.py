@@ -49,7 +49,12 @@ valid after the vehicle moved); it is rejected when its *range* residual
 (``phi_i = alpha_i - theta``, ``b = a1`` the fitted depth slope; the
 extrapolation is how far the point lies beyond the fitted span along
 track). A rejected return closer than the fit (a possible obstacle) is kept
-for the climb envelope (E4) at once, but not for the fit. A rejected return
+for the climb envelope (E4), not for the fit, once its geometry across
+pings and beams confirms it (E3b, :mod:`components.obstacle_check`): with
+``obstacle_confirm = 2`` the same beam keeps returning short on the next two
+pings, or two returns of any beam lie within the gate's threshold plus the
+distance travelled of it. A multipath spike is one random range of one
+ray, which the next ray passes. A rejected return
 is accepted after all when ``outlier_confirm``
 (closer returns: ``outlier_confirm_closer``) rejected returns of the same beam
 in the last 4 pings agree with it: a real change of the seabed repeats, a
