@@ -54,7 +54,7 @@ class Case(NamedTuple):
 # ---------------------------------------------------------------- seabeds
 def ridge(angle_deg: float, height: float = 15.0, x0: float = LEAD_IN_M + 100.0):
     """A ridge with straight flanks at ``angle_deg`` and a sharp crest (1 m corners)."""
-    from components.seabed.profile import Profile2D, ProfileCorner
+    from tfcosim_physics.seabed.profile import Profile2D, ProfileCorner
     k = math.tan(math.radians(angle_deg))
     flank = height / k
     corners = (ProfileCorner(x0, -k, 1.0), ProfileCorner(x0 + flank, 2 * k, 1.0),
@@ -64,7 +64,7 @@ def ridge(angle_deg: float, height: float = 15.0, x0: float = LEAD_IN_M + 100.0)
 
 def steps(rise: float, x_up: float = LEAD_IN_M + 150.0, x_down: float = LEAD_IN_M + 350.0):
     """A plateau: a step up of ``rise`` metres, then down again (0.3 m tanh half-width)."""
-    from components.seabed.profile import Profile2D, ProfileStep
+    from tfcosim_physics.seabed.profile import Profile2D, ProfileStep
     return Profile2D(BASE_DEPTH_M, (), (ProfileStep(x_up, rise, 0.3), ProfileStep(x_down, -rise, 0.3)), (),
                      name=f"step{rise:g}")
 
@@ -72,7 +72,7 @@ def steps(rise: float, x_up: float = LEAD_IN_M + 150.0, x_down: float = LEAD_IN_
 def sinusoid(amplitude: float, wavelength: float, x0: float = LEAD_IN_M + 50.0, length: float = 800.0):
     """``depth = base - amplitude sin(2 pi (x - x0) / wavelength)`` beyond ``x0``,
     on a grid of 0.25 m along x."""
-    from components.seabed.grid import GridSeabed
+    from tfcosim_physics.seabed.grid import GridSeabed
     x = np.arange(-50.0, length + 50.0 + 1e-9, 0.25)
     y = np.array([-60.0, 0.0, 60.0])
     d = BASE_DEPTH_M - amplitude * np.where(x > x0, np.sin(2 * np.pi * (x - x0) / wavelength), 0.0)
@@ -82,8 +82,8 @@ def sinusoid(amplitude: float, wavelength: float, x0: float = LEAD_IN_M + 50.0, 
 def rough_table3(rms: float, seed: int, corr: float = 5.0, spacing: float = 1.0):
     """Table 3 plus Gaussian-correlated random roughness of RMS ``rms`` (m)
     and correlation length ``corr`` (m) on a grid of ``spacing`` metres."""
-    from components.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed
-    from components.seabed.grid import GridSeabed
+    from tfcosim_physics.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH, GaussianSeabed
+    from tfcosim_physics.seabed.grid import GridSeabed
     ax = np.arange(-460.0, 460.0 + 1e-9, spacing)
     X, Y = np.meshgrid(ax, ax, indexing="ij")
     smooth = GaussianSeabed(TABLE3_BASE_DEPTH, TABLE3).depth_array(X, Y)
@@ -97,12 +97,12 @@ def rough_table3(rms: float, seed: int, corr: float = 5.0, spacing: float = 1.0)
 
 def pinnacle(height: float = 5.0, sigma: float = 6.0, x0: float = LEAD_IN_M + 150.0):
     """A flat seabed with one Gaussian pinnacle on the track."""
-    from components.seabed.analytic import GaussianFeature, GaussianSeabed
+    from tfcosim_physics.seabed.analytic import GaussianFeature, GaussianSeabed
     return GaussianSeabed(BASE_DEPTH_M, (GaussianFeature("P", x0, 0.0, height, sigma),), name="pinnacle")
 
 
 def table3():
-    from components.seabed import load_seabed
+    from tfcosim_physics.seabed import load_seabed
     return load_seabed("table3")
 
 
@@ -157,7 +157,7 @@ def _base_params(sets: tuple) -> str:
     import tempfile
     from pathlib import Path
     from tfcosim import ssp
-    from tfcosim.reference import params_from_description
+    from tfcosim.engines.reference_loop import params_from_description
     src = Path(ssp.SOURCE_DIR)
     with tempfile.TemporaryDirectory() as tmp:
         fmus = {}
@@ -183,10 +183,10 @@ def run_case(case: Case, seed: int = 0, overrides: Mapping[str, object] | None =
     with the mission's parameters plus ``overrides`` (``"component.name"``);
     returns the :func:`tfcosim.evaluate.summarize` metrics plus ``sat``
     (stern plane saturated after settling) and ``case``/``seed``."""
-    from components.sounders import SounderArray, SounderParams
-    from components.vehicle import VehicleParams
-    from tfcosim.evaluate import SETTLE_BAND_M, saturation_fraction, summarize
-    from tfcosim.reference import build_system, reference_blocks, reference_schedule
+    from tfcosim_physics.sounders import SounderArray, SounderParams
+    from tfcosim_physics.vehicle import VehicleParams
+    from tfcosim.mission.evaluate import SETTLE_BAND_M, saturation_fraction, summarize
+    from tfcosim.engines.reference_loop import build_system, reference_blocks, reference_schedule
     import dataclasses
     p = mission_params(sets)
     seabed = _cached(case.name, case.seabed)
@@ -209,7 +209,7 @@ def run_case(case: Case, seed: int = 0, overrides: Mapping[str, object] | None =
                                                                 if k in names}), seabed), seabed=seabed)
     sched = reference_schedule()
     stop = math.ceil(1.1 * math.hypot(gx - sx, gy - sy) / case.speed / 0.02) * 0.02
-    from tfcosim.reference import columns
+    from tfcosim.engines.reference_loop import columns
     cols = columns()
     ix, iy, iz, ids = (cols.index(c) for c in ("vehicle.x", "vehicle.y", "vehicle.z", "controller.delta_s"))
     rows = []

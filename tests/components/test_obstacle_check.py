@@ -1,5 +1,5 @@
 """Confirmation of a closer return before it counts for the climb envelope
-(E3b, components/obstacle_check.py), on its own and in the estimator.
+(E3b, components/extractor/obstacle_check.py), on its own and in the estimator.
 
 A spike is one random range of one ping; a real obstacle is seen again by
 the next pings of the same beam and, where it is, by the other beams.
@@ -10,11 +10,11 @@ import math
 
 import pytest
 
-from components.extractor import ExtractorParams, TerrainExtractor
-from components.obstacle_check import ObstacleCheck
-from components.robust import CONFIRM_PINGS
-from components.seabed import PlaneSeabed
-from components.sounders import SounderArray, SounderParams
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.extractor.obstacle_check import ObstacleCheck
+from tfcosim_physics.extractor.robust import CONFIRM_PINGS
+from tfcosim_physics.seabed import PlaneSeabed
+from tfcosim_physics.sounders import SounderArray, SounderParams
 
 from test_seabed_estimator import DT, EST, H_D, StepSeabed, straight
 

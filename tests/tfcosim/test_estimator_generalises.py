@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.estimator_cases import VALIDATION, VALIDATION_SEEDS, run_case
+from tfcosim_benchmarks.estimator_cases import VALIDATION, VALIDATION_SEEDS, run_case
 
 CASES = {c.name: c for c in VALIDATION}
 CI_SEEDS = list(VALIDATION_SEEDS[:4])
