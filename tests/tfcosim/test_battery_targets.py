@@ -9,7 +9,8 @@ validation set (tfcosim.studies.battery), one test per case and target:
 * ``saturation``: stern plane at its limit <= 5 % of the settled samples.
 
 A target not met today is a strict xfail whose reason is the number measured
-(``tfcosim study battery --set-name validation``, docs/battery.md), so an
+(``tfcosim study battery --set-name validation``, docs/battery.md; ``python
+tests/tfcosim/test_battery_targets.py`` rewrites the table), so an
 estimator that meets it shows up as an unexpected pass and this table has to
 be updated. The validation set runs once per module, in this process
 (about 30 s).
@@ -32,10 +33,10 @@ MEASURED = {
     "v-sin-a3-l30": {"too_close": "3.63 m too close > 0.75 m",
                 "error": "max err 7.28 m > 1.28 m (bound 0.78 m)",
                 "saturation": "stern plane saturated 30.5 % > 5 %"},
-    "v-sin-a1-l20": {"too_close": "1.31 m too close > 0.75 m",
+    "v-sin-a1-l20": {"too_close": "1.68 m too close > 0.75 m",
                 "error": "max err 1.87 m > 0.58 m (bound 0.08 m)",
-                "saturation": "stern plane saturated 11.9 % > 5 %"},
-    "v-step+2": {"error": "max err 1.72 m > 1.36 m (bound 0.86 m)"},
+                "saturation": "stern plane saturated 10.7 % > 5 %"},
+    "v-step+2": {"too_close": "1.05 m too close > 1 m"},
     "v-step-4": {"too_close": "1.66 m too close > 1 m",
                 "error": "max err 3.54 m > 3.21 m (bound 2.71 m)",
                 "saturation": "stern plane saturated 6.8 % > 5 %"},
@@ -62,10 +63,7 @@ MEASURED = {
     "v-noise-u2-1": {"error": "max err 0.72 m > 0.50 m (bound 0.00 m)"},
     "v-noise-u3-0": {"error": "max err 1.02 m > 0.50 m (bound 0.00 m)"},
     "v-noise-u3-1": {"error": "max err 0.73 m > 0.50 m (bound 0.00 m)"},
-    "v-spikes": {"error": "max err 5.03 m > 0.50 m (bound 0.00 m)",
-                "saturation": "stern plane saturated 26.8 % > 5 %"},
-    "v-spikes-step+3": {"error": "max err 5.18 m > 2.21 m (bound 1.71 m)",
-                "saturation": "stern plane saturated 37.6 % > 5 %"},
+    "v-spikes": {"error": "max err 0.71 m > 0.50 m (bound 0.00 m)"},
 }
 
 VALIDATION = [c.name for c in cases("validation")]
@@ -99,3 +97,24 @@ def test_validation_target(rows, case, target):
     if not row["followable"]:
         pytest.skip(f"not followable: bound {row['bound_m']:.2f} m > h_d/2")
     assert target_checks(row)[target] is None, target_checks(row)[target]
+
+
+if __name__ == "__main__":      # rewrite MEASURED from a run of the validation set
+    import sys
+    import tempfile
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from helpers import pack_sources
+    tmp = Path(tempfile.mkdtemp())
+    (tmp / "work").mkdir()
+    base, schedule = load_mission(pack_sources(tmp), work=tmp / "work")
+    lines = ["MEASURED = {"]
+    for r in run_battery(cases("validation"), base, schedule, workers=2, quiet=True):
+        missed = {k: v for k, v in target_checks(r).items() if v} if r.get("followable", True) else {}
+        if missed:
+            lines.append(f'    "{r["case"]}": {{' + ",\n                ".join(f'"{k}": "{v}"' for k, v in missed.items()) + "},")
+    me = Path(__file__)
+    s = me.read_text()
+    a = s.index("MEASURED = {")
+    b = s.index("\n}\n", a) + 3
+    me.write_text(s[:a] + "\n".join(lines) + "\n}\n" + s[b:])
