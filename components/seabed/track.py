@@ -1,6 +1,6 @@
 """The seabed along a planned straight track: its elevation slope and the
 stretches where it climbs more steeply than a limit (the vehicle's climb
-limit, :mod:`components.vehicle.authority`).
+limit, :mod:`components.vehicle.limits`).
 
 The slope is taken over :data:`SLOPE_BASELINE_M` (about the hull's length:
 a rise shorter than the vehicle is a step, whose height not slope matters).

@@ -2,7 +2,7 @@
 floor and the start (bad input, one line each), and the warnings that follow
 from the vehicle's limits and the known seabed along the planned track.
 
-The physical limits are computed in :mod:`components.vehicle.authority` and :mod:`components.seabed.track`
+The physical limits are computed in :mod:`components.vehicle.limits` and :mod:`components.seabed.track`
 from the vehicle's own coefficients; this module reads them off the run's effective
 parameters and words them.
 """
@@ -130,14 +130,14 @@ def _planned_warnings(params: Params, seabed, h_d: float) -> List[str]:
     climbs faster than the vehicle can climb."""
     from tfcosim_physics.controller import ControllerParams
     from tfcosim_physics.seabed.track import SLOPE_BASELINE_M, steep_climbs
-    from tfcosim_physics.vehicle.authority import stern_plane_pitch_limit
+    from tfcosim_physics.vehicle.limits import pitch_hold_limit
     out: List[str] = []
     vp = vehicle_params(params)
     u = number(params.get(("controller", "u_ref"), ControllerParams.u_ref), "controller.u_ref")
     theta_max = number(params.get(("controller", "theta_max"), ControllerParams.theta_max), "controller.theta_max")
     if u <= 0:
         return out
-    hold = stern_plane_pitch_limit(u, vp)
+    hold = pitch_hold_limit(vp, u)
     if hold < theta_max:
         out.append(f"at {u:g} m/s the stern plane holds at most {math.degrees(hold):.1f}° of pitch "
                    f"(full deflection {math.degrees(vp.delta_s_max):g}° against the restoring moment), "

@@ -8,7 +8,7 @@ and the vehicle settled; ``unsafe`` (4) the true clearance fell below the
 floor (``--min-clearance``, default h_d / 2) without a contact; ``failed``
 (3) never settled into the band; ``collided`` (3) stays what
 :mod:`tfcosim.mission.run` decides. Metrics, not physics: the physical limits are in
-:mod:`components.vehicle.authority` and :mod:`components.seabed.track`.
+:mod:`components.vehicle.limits` and :mod:`components.seabed.track`.
 """
 from __future__ import annotations
 

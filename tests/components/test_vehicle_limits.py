@@ -1,4 +1,4 @@
-"""The vehicle's physical limits (components/vehicle/authority.py) and the
+"""The vehicle's physical limits (components/vehicle/limits.py) and the
 seabed along a track (components/seabed/track.py) against hand calculations: the stern plane's pitch authority from the Table 2
 coefficients, and the seabed climbs along a track on seabeds whose slope is
 known in closed form."""
@@ -7,7 +7,15 @@ import math
 import pytest
 
 from tfcosim_physics.seabed.track import SLOPE_BASELINE_M, steep_climbs, track_slopes
-from tfcosim_physics.vehicle.authority import climb_limit, stern_plane_pitch_limit
+from tfcosim_physics.vehicle.limits import pitch_hold_limit, vertical_limits
+
+
+def stern_plane_pitch_limit(u, vp):
+    return pitch_hold_limit(vp, u)
+
+
+def climb_limit(u, vp, theta_max):
+    return vertical_limits(vp, u, theta_max).gamma_max
 from tfcosim_physics.seabed.base import Seabed
 from tfcosim_physics.vehicle import VehicleParams
 
