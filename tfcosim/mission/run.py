@@ -16,6 +16,7 @@ import math
 import shutil
 import tempfile
 import time as _time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
@@ -63,10 +64,9 @@ def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
         return _run_mission(cfg, out_dir)
 
 
-def _terrain_geometry(cfg: RunConfig, seabed, params, from_file: bool):
-    """Start, goal and the parameters they set (``--start``/``--goal``/``--terrain``)."""
-    start = parse_xy(cfg.start, "--start") if cfg.start is not None else None
-    goal = parse_xy(cfg.goal, "--goal") if cfg.goal is not None else None
+def _terrain_geometry(cfg: RunConfig, seabed, params, from_file: bool, start=None, goal=None):
+    """Start, goal and the parameters they set (``--start``/``--goal``, parsed,
+    or None; ``--terrain``)."""
     bounds = getattr(seabed, "bounds", None)
     if from_file and bounds is not None:
         x0, x1, y0, y1 = bounds
@@ -103,208 +103,293 @@ def _goal_tolerance() -> float:
     return GOAL_TOLERANCE_M
 
 
-def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
-    from .. import ssp as sspmod
-    from tfcosim_physics.seabed import load_seabed
-    from .evaluate import summarize_columns, HULL_RADIUS_M
-    from .verdict import flown_warnings, judge
+@dataclass
+class _Mission:
+    """What the steps of :func:`_run_mission` hand on to each other."""
 
+    cfg: RunConfig
+    out_dir: Path
+    tmp: Path
+    engine: object = None
+    scen: object = None
+    ssp_path: Optional[Path] = None
+    start_xy: Optional[tuple] = None
+    goal_xy: Optional[tuple] = None
+    psets: list = field(default_factory=list)
+    desc: object = None
+    ov: dict = field(default_factory=dict)
+    steps: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    seabed: object = None
+    terrain: str = ""
+    stop: float = 0.0
+    h_d: float = 0.0
+    floor: float = 0.0
+    warnings: list = field(default_factory=list)
+    goal: tuple = ()
+    sink: Optional[ResultSink] = None
+    plotter: object = None
+
+
+def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
+    """The mission as a pipeline: resolve the options and the build, set up the
+    system and its terrain, plan (geometry, stop time, pre-flight checks),
+    fly the engine into the result sink, evaluate, write, plot."""
+    m = _Mission(cfg, Path(out_dir) if out_dir else new_run_dir(), Path(tempfile.mkdtemp(prefix="tfcosim_ssp_")))
+    try:
+        _resolve(m)
+        if cfg.plots:      # imports matplotlib while the mission runs; without plots nothing of it is loaded
+            from ..plots.worker import start_worker
+            m.plotter = start_worker()
+        _set_up_system(m)
+        _load_terrain(m)
+        _plan(m)
+        outcome, wall = _fly(m)
+        summ = _evaluate(m, outcome, wall)
+        if not _write_results(m, outcome, summ):
+            return RunResult(m.out_dir, summ, outcome)
+        if summ["plots"] == "pending":
+            _draw(m, outcome, summ)
+        return RunResult(m.out_dir, summ, outcome)
+    finally:
+        if m.plotter is not None:
+            m.plotter.close()
+        if m.sink is not None and m.sink.stream is not None and not m.sink.stream.closed:
+            m.sink.stream.discard()
+        shutil.rmtree(m.tmp, ignore_errors=True)
+
+
+def _resolve(m: _Mission) -> None:
+    """Options that need no system (engine, coupling, scenario, output folder,
+    start and goal syntax), then the build (the SSP, built if missing)."""
+    cfg = m.cfg
     if cfg.engine not in ENGINES:
         raise RunError(f"--engine {cfg.engine!r}: choose one of {', '.join(ENGINES)}")
-    engine = get_engine(cfg.engine)
+    m.engine = get_engine(cfg.engine)
     from ..cosim.algorithms import ALGORITHMS     # the master's couplings (here, not at import: tests/tfcosim/test_startup.py)
     if cfg.coupling not in ALGORITHMS:
         raise RunError(f"--coupling {cfg.coupling!r}: choose one of {', '.join(ALGORITHMS)}")
     try:
-        scen = scenarios.get(cfg.scenario)
+        m.scen = scenarios.get(cfg.scenario)
     except ValueError as e:
         raise RunError(str(e)) from None
-    out_dir = Path(out_dir) if out_dir else new_run_dir()
-    check_out(out_dir, cfg.overwrite)
-    if cfg.start is not None:
-        parse_xy(cfg.start, "--start")
-    if cfg.goal is not None:
-        parse_xy(cfg.goal, "--goal")
-    ssp_path = Path(cfg.ssp) if cfg.ssp else default_ssp_path()
-    ssp_path = ensure_built(ssp_path, quiet=not cfg.progress)
-    psets = list(scen.parameter_sets) + list(cfg.parameter_sets)
-    tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
-    stream_sink = None
-    plotter = None
-    if cfg.plots:          # imports matplotlib while the mission runs; without plots nothing of it is loaded
-        from ..plots.worker import start_worker
-        plotter = start_worker()
+    check_out(m.out_dir, cfg.overwrite)
+    m.start_xy = parse_xy(cfg.start, "--start") if cfg.start is not None else None
+    m.goal_xy = parse_xy(cfg.goal, "--goal") if cfg.goal is not None else None
+    m.ssp_path = ensure_built(Path(cfg.ssp) if cfg.ssp else default_ssp_path(), quiet=not cfg.progress)
+    m.psets = list(m.scen.parameter_sets) + list(cfg.parameter_sets)
+
+
+def _set_up_system(m: _Mission) -> None:
+    """The SSP read with the scenario's parameter sets, the overrides checked
+    against its components, the rates as component steps."""
+    from .. import ssp as sspmod
+    m.desc = sspmod.read_ssp(m.ssp_path, m.psets or None, extract_dir=m.tmp)
+    m.ov = overrides(m.cfg)
+    names = {c.name for c in m.desc.components}
+    for (comp, var) in m.ov:
+        if comp not in names:
+            raise RunError(f"--set {comp}.{var}: unknown component {comp!r} "
+                           f"(components: {', '.join(sorted(names))})")
+    cs = rate_to_step(m.cfg.control_rate, "--control-rate")
+    ss = rate_to_step(m.cfg.sonar_rate, "--sonar-rate")
+    if cs is not None:
+        m.steps["controller"] = cs
+    if ss is not None:
+        m.steps["sounders"] = m.steps["extractor"] = ss
+    m.params = dict(m.desc.parameters)
+    m.params.update(m.ov)
+
+
+def _load_terrain(m: _Mission) -> None:
+    """The seabed the sounders fly over (the evaluation uses the same model)."""
+    from tfcosim_physics.seabed import load_seabed
+    m.terrain = str(m.params.get(("sounders", "terrain"), "table3"))
+    sounder_res = m.tmp / "_sounder_resources"
     try:
-        desc = sspmod.read_ssp(ssp_path, psets or None, extract_dir=tmp)
-        ov = overrides(cfg)
-        names = {c.name for c in desc.components}
-        for (comp, var) in ov:
-            if comp not in names:
-                raise RunError(f"--set {comp}.{var}: unknown component {comp!r} "
-                               f"(components: {', '.join(sorted(names))})")
-        steps = {}
-        cs = rate_to_step(cfg.control_rate, "--control-rate")
-        ss = rate_to_step(cfg.sonar_rate, "--sonar-rate")
-        if cs is not None:
-            steps["controller"] = cs
-        if ss is not None:
-            steps["sounders"] = ss
-            steps["extractor"] = ss
-        params = dict(desc.parameters)
-        params.update(ov)
+        # the FMU's shipped terrain files, unpacked only when the terrain names a file
+        m.seabed = load_seabed(m.terrain, search_dirs=_Deferred(lambda: fmu_resource_dirs(m.desc, "sounders",
+                                                                                           sounder_res)))
+    except ValueError as e:   # SeabedError: name the FMU's resources, not our temporary copy
+        msg = str(e).replace(str(sounder_res / "resources"), "<SounderArray.fmu>/resources")
+        raise RunError(f"--terrain {msg}" if m.cfg.terrain is not None and not msg.startswith("terrain")
+                       else msg) from None
 
-        terrain = str(params.get(("sounders", "terrain"), "table3"))
-        sounder_res = tmp / "_sounder_resources"
-        try:
-            # the FMU's shipped terrain files, unpacked only when the terrain names a file
-            seabed = load_seabed(terrain, search_dirs=_Deferred(lambda: fmu_resource_dirs(desc, "sounders",
-                                                                                        sounder_res)))
-        except ValueError as e:   # SeabedError: name the FMU's resources, not our temporary copy
-            msg = str(e).replace(str(sounder_res / "resources"), "<SounderArray.fmu>/resources")
-            raise RunError(f"--terrain {msg}" if cfg.terrain is not None and not msg.startswith("terrain")
-                           else msg) from None
-        geometry = _terrain_geometry(cfg, seabed, params, from_file=cfg.terrain is not None and is_file_spec(terrain))
-        for k, v in geometry.items():
-            if k not in cfg.sets:          # an explicit --set wins
-                ov[k] = v
-                params[k] = v
-        stop = stop_time(cfg, params, desc.stop_time)
-        h_d, floor, warnings = _preflight(cfg, params, ov, seabed)
-        goal = scenarios.goal_of(params, scen)
 
-        bar = None
-        if cfg.progress and cfg.engine in ("libcosim", "ecos"):   # the fmpy master shows its own
-            try:
-                from tqdm import tqdm
-                bar = tqdm(total=round(stop / BASE_STEP), unit="step", delay=2.0, leave=False,
-                           desc=f"co-simulation ({cfg.engine})", mininterval=0.5)
-            except ImportError:  # pragma: no cover
-                bar = None
+def _plan(m: _Mission) -> None:
+    """Start, goal and heading from the terrain and the options (an explicit
+    ``--set`` wins), the stop time, the pre-flight checks and warnings."""
+    cfg = m.cfg
+    geometry = _terrain_geometry(cfg, m.seabed, m.params,
+                                 from_file=cfg.terrain is not None and is_file_spec(m.terrain),
+                                 start=m.start_xy, goal=m.goal_xy)
+    for k, v in geometry.items():
+        if k not in cfg.sets:
+            m.ov[k] = m.params[k] = v
+    m.stop = stop_time(cfg, m.params, m.desc.stop_time)
+    m.h_d, m.floor, m.warnings = _preflight(cfg, m.params, m.ov, m.seabed)
+    m.goal = scenarios.goal_of(m.params, m.scen)
 
-        monitor = mission_monitor(seabed, goal, cfg.stop_on_contact, BASE_STEP, cfg.on_progress, bar)
 
-        created = make_out_dir(out_dir, RunError)
-        if cfg.overwrite:
-            clear_old_results(out_dir)
-        keep = None if cfg.keep_columns is None else list(cfg.keep_columns) + list(EVAL_COLUMNS)
-        stream_sink = ResultSink(out_dir, seabed, keep)
-        wall0 = _time.perf_counter()
-        try:
-            # every engine opens results.csv before it loads the FMUs and streams its rows into it
-            outcome = engine.run(desc, ov, steps, stop, coupling=cfg.coupling, monitor=monitor,
-                                 sink=stream_sink, progress=cfg.progress, out_dir=out_dir)
-        except BaseException:
-            if stream_sink.stream is not None:
-                stream_sink.stream.discard()
-            remove_if_empty(created)
-            raise
-        finally:
-            if bar is not None:
-                bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
-                bar.refresh()
-                bar.close()
-        wall = _time.perf_counter() - wall0
-        if outcome.status == "failed" and (stream_sink.stream is None or not stream_sink.stream.rows):
-            # rejected before the first step (an FMU refused a parameter or
-            # its initial inputs): bad input, nothing to write
-            if stream_sink.stream is not None:
-                stream_sink.stream.discard()
-            remove_if_empty(created)
-            raise SetupError(outcome.reason)
-        if stream_sink.stream is None:      # interrupted before the first row
-            stream_sink.open(outcome.columns)
-        time_, data = stream_sink.result()
-        outcome.time, outcome.data = time_, data
-        # the metrics (NaN altitude rows, outside a gridded terrain, are left out and counted)
-        summ = summarize_columns(time_, data, h_d, goal, _delta_s_max(params))
-        status, reason = outcome.status, outcome.reason
-        if summ.get("collided") and status in ("ok", "stopped"):   # a contact is never a success
-            k = int(np.argmax(data["altitude_true"] < HULL_RADIUS_M))
-            reason = (f"seabed contact at t={time_[k]:g} s (altitude {data['altitude_true'][k]:.2f} m); "
-                      f"kept flying: {summ['contact_events']} contact(s), min clearance "
-                      f"{summ['min_clearance_m']:.2f} m")
-            status = "collided"
-        complete = bool(summ.get("reached_goal")) or cfg.stop_time is None   # the whole mission was flown
-        status, reason = judge(status, reason, time_, data, summ, h_d, floor, complete)
-        outcome.status, outcome.reason = status, reason
-        summ["warnings"] = warnings + flown_warnings(time_, data, summ, h_d, floor, complete)
-        summ["min_clearance_floor_m"] = floor
-        summ["min_clearance_fraction"] = (summ["min_clearance_m"] / h_d
-                                          if summ.get("min_clearance_m") is not None else None)
-        summ.update({
-            "status": status, "reason": reason, "t_end_s": outcome.t_end,
-            "wall_time_s": wall, "engine": cfg.engine, "coupling": cfg.coupling,
-            "scenario": cfg.scenario, "parameter_sets": psets, "terrain": terrain,
-            "start_xy_m": [float(params.get(("vehicle", "x0"), math.nan)),
-                           float(params.get(("vehicle", "y0"), math.nan))],
-            "goal_xy_m": list(goal), "stop_on_contact": cfg.stop_on_contact,
-            "h_d_m": h_d, "stop_time_s": stop,
-            "real_time_factor": (outcome.t_end / wall) if wall > 0 else None,
-            "steps_s": {c.name: (steps.get(c.name) or c.step_size or desc.base_step or BASE_STEP)
-                        for c in desc.components},
-            "overrides": {f"{c}.{v}": (val if isinstance(val, (int, float, bool)) else str(val))
-                          for (c, v), val in ov.items()},
-            "ssp": str(ssp_path),
-            "signal": outcome.signum,
-            "speed_mps": _float_or_none(params.get(("controller", "u_ref"))),
-            "build": build_info(ssp_path),
-        })
-        origin = getattr(seabed, "geographic_origin", None)
-        if origin is not None:
-            summ["terrain_frame"] = {"origin_lat_lon_deg": list(origin),
-                                     "projection": "local equirectangular on WGS 84 about the grid centre "
-                                                   "(x north, y east, m)"}
-        info = getattr(outcome, "engine_info", None)
-        if info:   # external engines: their own transfer rule and rates, not our --coupling
-            summ["engine_info"] = info
-            summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
-        summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
-        def interrupted(e, where):
-            """A signal after the simulation: the results are complete; record it.
-            The run's own status stays when it is not ok (collided, failed)."""
-            signum = getattr(e, "signum", None) or 2
-            summ["plots"] = "interrupted" if summ["plots"] == "pending" else summ["plots"]
-            summ["signal"] = outcome.signum = signum
-            note = interrupt_reason(signum, f"{where} (results complete)")
-            if outcome.status == "ok":
-                summ["status"] = outcome.status = "interrupted"
-                outcome.reason = summ["reason"] = note
-            else:
-                outcome.reason = summ["reason"] = f"{outcome.reason}; {note}"
-            summ["interrupted_after_run"] = True
+def _progress_bar(m: _Mission):
+    """A progress bar for the external engines (the fmpy master shows its own)."""
+    if not (m.cfg.progress and m.cfg.engine in ("libcosim", "ecos")):
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=round(m.stop / BASE_STEP), unit="step", delay=2.0, leave=False,
+                desc=f"co-simulation ({m.cfg.engine})", mininterval=0.5)
 
-        try:
-            with signals(hold=True):   # a signal now waits until both files are complete
-                stream_sink.stream.commit()
-                stream_sink = None
-                write_json(out_dir / "summary.json", summ)
-        except KeyboardInterrupt as e:   # held during the writes, raised after them
-            interrupted(e, "while the results were written")
-            with signals(hold=True):
-                write_json(out_dir / "summary.json", summ)
-            return RunResult(out_dir, summ, outcome)
-        if summ["plots"] == "pending":
-            from ..plots import plot_run   # looked up here: tests wrap it
-            try:
-                with signals():
-                    t0 = _time.perf_counter()
-                    plot_run(out_dir, time_, data, seabed, h_d, summ, worker=plotter)
-                    summ["plot_time_s"] = _time.perf_counter() - t0
-                summ["plots"] = "written"
-            except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM, SIGHUP while plotting: results are complete
-                interrupted(e, "while plotting")
-            except Exception as e:  # noqa: BLE001 - a plot must never lose a result
-                summ["plots"] = "failed"
-                summ["plot_error"] = str(e)
-            with signals(hold=True):
-                write_json(out_dir / "summary.json", summ)
-        return RunResult(out_dir, summ, outcome)
+
+def _fly(m: _Mission):
+    """The engine run into the result sink, watched by the mission monitor
+    (goal, contact). Returns (outcome, wall time of the simulation)."""
+    cfg = m.cfg
+    bar = _progress_bar(m)
+    monitor = mission_monitor(m.seabed, m.goal, cfg.stop_on_contact, BASE_STEP, cfg.on_progress, bar)
+    created = make_out_dir(m.out_dir, RunError)
+    if cfg.overwrite:
+        clear_old_results(m.out_dir)
+    keep = None if cfg.keep_columns is None else list(cfg.keep_columns) + list(EVAL_COLUMNS)
+    m.sink = ResultSink(m.out_dir, m.seabed, keep)
+    wall0 = _time.perf_counter()
+    try:
+        # every engine opens results.csv before it loads the FMUs and streams its rows into it
+        outcome = m.engine.run(m.desc, m.ov, m.steps, m.stop, coupling=cfg.coupling, monitor=monitor,
+                               sink=m.sink, progress=cfg.progress, out_dir=m.out_dir)
+    except BaseException:
+        if m.sink.stream is not None:
+            m.sink.stream.discard()
+        remove_if_empty(created)
+        raise
     finally:
-        if plotter is not None:
-            plotter.close()
-        if stream_sink is not None and stream_sink.stream is not None and not stream_sink.stream.closed:
-            stream_sink.stream.discard()
-        shutil.rmtree(tmp, ignore_errors=True)
+        if bar is not None:
+            bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
+            bar.refresh()
+            bar.close()
+    wall = _time.perf_counter() - wall0
+    if outcome.status == "failed" and (m.sink.stream is None or not m.sink.stream.rows):
+        # rejected before the first step (an FMU refused a parameter or
+        # its initial inputs): bad input, nothing to write
+        if m.sink.stream is not None:
+            m.sink.stream.discard()
+        remove_if_empty(created)
+        raise SetupError(outcome.reason)
+    if m.sink.stream is None:      # interrupted before the first row
+        m.sink.open(outcome.columns)
+    outcome.time, outcome.data = m.sink.result()
+    return outcome, wall
+
+
+def _evaluate(m: _Mission, outcome, wall: float) -> dict:
+    """The metrics on the true altitude, the verdict (a contact is never a
+    success; the clearance floor; a mission that never settled) and the
+    other summary.json keys."""
+    from .evaluate import HULL_RADIUS_M, summarize_columns
+    from .verdict import flown_warnings, judge
+    cfg, params, time_, data = m.cfg, m.params, outcome.time, outcome.data
+    # the metrics (NaN altitude rows, outside a gridded terrain, are left out and counted)
+    summ = summarize_columns(time_, data, m.h_d, m.goal, _delta_s_max(params))
+    status, reason = outcome.status, outcome.reason
+    if summ.get("collided") and status in ("ok", "stopped"):   # a contact is never a success
+        k = int(np.argmax(data["altitude_true"] < HULL_RADIUS_M))
+        reason = (f"seabed contact at t={time_[k]:g} s (altitude {data['altitude_true'][k]:.2f} m); "
+                  f"kept flying: {summ['contact_events']} contact(s), min clearance "
+                  f"{summ['min_clearance_m']:.2f} m")
+        status = "collided"
+    complete = bool(summ.get("reached_goal")) or cfg.stop_time is None   # the whole mission was flown
+    status, reason = judge(status, reason, time_, data, summ, m.h_d, m.floor, complete)
+    outcome.status, outcome.reason = status, reason
+    summ["warnings"] = m.warnings + flown_warnings(time_, data, summ, m.h_d, m.floor, complete)
+    summ["min_clearance_floor_m"] = m.floor
+    summ["min_clearance_fraction"] = (summ["min_clearance_m"] / m.h_d
+                                      if summ.get("min_clearance_m") is not None else None)
+    summ.update(_run_keys(m, outcome, wall, status, reason))
+    origin = getattr(m.seabed, "geographic_origin", None)
+    if origin is not None:
+        summ["terrain_frame"] = {"origin_lat_lon_deg": list(origin),
+                                 "projection": "local equirectangular on WGS 84 about the grid centre "
+                                               "(x north, y east, m)"}
+    info = getattr(outcome, "engine_info", None)
+    if info:   # external engines: their own transfer rule and rates, not our --coupling
+        summ["engine_info"] = info
+        summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
+    summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
+    return summ
+
+
+def _run_keys(m: _Mission, outcome, wall: float, status: str, reason: str) -> dict:
+    """The summary keys that describe the run rather than measure it."""
+    cfg, params = m.cfg, m.params
+    return {
+        "status": status, "reason": reason, "t_end_s": outcome.t_end,
+        "wall_time_s": wall, "engine": cfg.engine, "coupling": cfg.coupling,
+        "scenario": cfg.scenario, "parameter_sets": m.psets, "terrain": m.terrain,
+        "start_xy_m": [float(params.get(("vehicle", "x0"), math.nan)),
+                       float(params.get(("vehicle", "y0"), math.nan))],
+        "goal_xy_m": list(m.goal), "stop_on_contact": cfg.stop_on_contact,
+        "h_d_m": m.h_d, "stop_time_s": m.stop,
+        "real_time_factor": (outcome.t_end / wall) if wall > 0 else None,
+        "steps_s": {c.name: (m.steps.get(c.name) or c.step_size or m.desc.base_step or BASE_STEP)
+                    for c in m.desc.components},
+        "overrides": {f"{c}.{v}": (val if isinstance(val, (int, float, bool)) else str(val))
+                      for (c, v), val in m.ov.items()},
+        "ssp": str(m.ssp_path),
+        "signal": outcome.signum,
+        "speed_mps": _float_or_none(params.get(("controller", "u_ref"))),
+        "build": build_info(m.ssp_path),
+    }
+
+
+def _late_signal(summ: dict, outcome, e: BaseException, where: str) -> None:
+    """A signal after the simulation: the results are complete; record it.
+    The run's own status stays when it is not ok (collided, failed)."""
+    signum = getattr(e, "signum", None) or 2
+    summ["plots"] = "interrupted" if summ["plots"] == "pending" else summ["plots"]
+    summ["signal"] = outcome.signum = signum
+    note = interrupt_reason(signum, f"{where} (results complete)")
+    if outcome.status == "ok":
+        summ["status"] = outcome.status = "interrupted"
+        outcome.reason = summ["reason"] = note
+    else:
+        outcome.reason = summ["reason"] = f"{outcome.reason}; {note}"
+    summ["interrupted_after_run"] = True
+
+
+def _write_results(m: _Mission, outcome, summ: dict) -> bool:
+    """results.csv committed and summary.json written, both whole (a signal
+    waits until they are); False when a signal came meanwhile (no plots then)."""
+    try:
+        with signals(hold=True):
+            m.sink.stream.commit()
+            m.sink = None
+            write_json(m.out_dir / "summary.json", summ)
+    except KeyboardInterrupt as e:   # held during the writes, raised after them
+        _late_signal(summ, outcome, e, "while the results were written")
+        with signals(hold=True):
+            write_json(m.out_dir / "summary.json", summ)
+        return False
+    return True
+
+
+def _draw(m: _Mission, outcome, summ: dict) -> None:
+    """The run's figures (a plot never loses a result), then summary.json again."""
+    from ..plots import plot_run   # looked up here: tests wrap it
+    try:
+        with signals():
+            t0 = _time.perf_counter()
+            plot_run(m.out_dir, outcome.time, outcome.data, m.seabed, m.h_d, summ, worker=m.plotter)
+            summ["plot_time_s"] = _time.perf_counter() - t0
+        summ["plots"] = "written"
+    except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM, SIGHUP while plotting: results are complete
+        _late_signal(summ, outcome, e, "while plotting")
+    except Exception as e:  # noqa: BLE001 - a plot must never lose a result
+        summ["plots"] = "failed"
+        summ["plot_error"] = str(e)
+    with signals(hold=True):
+        write_json(m.out_dir / "summary.json", summ)
 
 
 def _preflight(cfg: RunConfig, params, ov, seabed):
