@@ -157,23 +157,11 @@ class Seabed:
 
         Notes
         -----
-        Ray march with provably safe steps, then a bracketed Newton
-        refinement. From a point with ``f < 0`` and slope ``g = f'(s)`` a
-        step is safe when the bounds cannot reach zero inside it: the
-        Lipschitz bound ``f' <= ez + L·c`` (``L`` = :attr:`max_slope`,
-        ``c`` the horizontal part of the direction) and the curvature bound
-        ``f(s+Δ) <= f + gΔ + ½Mc²Δ²`` (``M`` = :meth:`curvature_bound`). Near
-        a transversal hit the curvature step converges quadratically. When
-        the safe step is shorter than :attr:`ray_spacing` the march probes
-        ahead (a Newton step, over-shot by 10 %, at most ``ray_spacing``),
-        so only stretches shorter than ``ray_spacing`` are ever left
-        unchecked: a ray can pass through the seabed there only by less
-        than ``M·c²·ray_spacing²/8`` (a graze). A sign change gives a
-        bracket which safeguarded Newton/bisection refines.
+        The closed-form cases here (origin on or below the seabed, vertical
+        ray, ``f`` never increasing); everything else :meth:`_march`.
         """
-        dg = self.depth_and_gradient
         if origin is None:
-            origin = dg(x, y)
+            origin = self.depth_and_gradient(x, y)
         d, gx, gy = origin
         f = z - d
         if f >= 0.0:
@@ -187,6 +175,27 @@ class Seabed:
         lam = ez + self.max_slope * ch     # upper bound of f'(s)
         if not lam > 0.0:                  # f can never increase
             return None
+        return self._march(x, y, z, ex, ey, ez, s_max, f, gx, gy, ch, lam)
+
+    def _march(self, x, y, z, ex, ey, ez, s_max, f, gx, gy, ch, lam) -> float | None:
+        """March a slanted ray from ``s = 0`` (where ``f < 0``, gradient
+        ``(gx, gy)``) to the first sign change of ``f``, refined by
+        :meth:`_refine`; ``None`` when ``s_max`` comes first.
+
+        From a point with ``f < 0`` and slope ``g = f'(s)`` a step is safe
+        when the bounds cannot reach zero inside it: the Lipschitz bound
+        ``f' <= lam = ez + L·ch`` (``L`` = :attr:`max_slope`, ``ch`` the
+        horizontal part of the direction) and the curvature bound
+        ``f(s+Δ) <= f + gΔ + ½M·ch²Δ²`` (``M`` = :meth:`curvature_bound`).
+        Near a transversal hit the curvature step converges quadratically.
+        When the safe step is shorter than :attr:`ray_spacing` the march
+        probes ahead (a Newton step, over-shot by 10 %, at most
+        ``ray_spacing``), so only stretches shorter than ``ray_spacing`` are
+        ever left unchecked: a ray can pass through the seabed there only by
+        less than ``M·ch²·ray_spacing²/8`` (a graze). One loop, no helper
+        calls per step: it runs for every beam of every ping.
+        """
+        dg = self.depth_and_gradient
         spacing = self.ray_spacing
         local = self._local_curvature
         m_glob = self.max_curvature
