@@ -129,8 +129,23 @@ def read_esri_ascii(path, values: str = "elevation") -> GridData:
     error.
     """
     check_values(path, values)
-    text = read_text(path, "ESRI ASCII grid")
-    lines = text.splitlines()
+    lines = read_text(path, "ESRI ASCII grid").splitlines()
+    header, first_data_line = _esri_header(path, lines)
+    nrows, ncols, east0, north0, d_east, d_north, nodata = _esri_geometry(path, header)
+    grid = _esri_values(path, lines[first_data_line:], nrows, ncols, nodata)
+    depth = grid[::-1, :]                       # rows south -> north
+    if values == "elevation":
+        depth = -depth
+    check_sign(depth, str(path), values, f"append '#depth' to the file name: {Path(path).name}#depth",
+               f"drop the '#depth' suffix of {Path(path).name}")
+    north = north0 + d_north * np.arange(nrows)
+    east = east0 + d_east * np.arange(ncols)
+    return GridData(north, east, depth, Path(path).stem, str(path))
+
+
+def _esri_header(path, lines) -> Tuple[dict, int]:
+    """The header's ``key value`` pairs (keys lower-cased) and the index of
+    the first data line (the first line that opens with a number)."""
     header: dict[str, str] = {}
     n = 0
     for n, line in enumerate(lines):
@@ -144,37 +159,52 @@ def read_esri_ascii(path, values: str = "elevation") -> GridData:
         header[parts[0].lower()] = parts[1]
     else:
         n = len(lines)
+    return header, n
 
-    def num(key, conv=float):
-        if key not in header:
-            raise SeabedError(f"{path}: ESRI ASCII header lacks '{key}'")
-        try:
-            return conv(header[key])
-        except ValueError:
-            raise SeabedError(f"{path}: ESRI ASCII header {key}={header[key]!r} "
-                              "is not a number") from None
 
-    ncols = num("ncols", int)
-    nrows = num("nrows", int)
+def _header_number(path, header: dict, key: str, conv=float):
+    """``conv`` of a header value; :class:`SeabedError` if missing or not a number."""
+    if key not in header:
+        raise SeabedError(f"{path}: ESRI ASCII header lacks '{key}'")
+    try:
+        return conv(header[key])
+    except ValueError:
+        raise SeabedError(f"{path}: ESRI ASCII header {key}={header[key]!r} "
+                          "is not a number") from None
+
+
+def _esri_geometry(path, header: dict):
+    """``(nrows, ncols, east0, north0, d_east, d_north, nodata)`` of the
+    header: the size, the lower-left cell centre (m; the format's x is east,
+    its y north), the cell sizes (m) and the NODATA value (or None)."""
+    ncols = _header_number(path, header, "ncols", int)
+    nrows = _header_number(path, header, "nrows", int)
     if "cellsize" in header:
-        dxe = dyn = num("cellsize")
+        d_east = d_north = _header_number(path, header, "cellsize")
     elif "dx" in header and "dy" in header:
-        dxe, dyn = num("dx"), num("dy")
+        d_east, d_north = _header_number(path, header, "dx"), _header_number(path, header, "dy")
     else:
         raise SeabedError(f"{path}: ESRI ASCII header lacks 'cellsize'")
-    if not (dxe > 0 and dyn > 0):
+    if not (d_east > 0 and d_north > 0):
         raise SeabedError(f"{path}: ESRI ASCII cell size must be > 0")
     if "xllcenter" in header:
-        e0 = num("xllcenter")
+        east0 = _header_number(path, header, "xllcenter")
     else:
-        e0 = num("xllcorner") + 0.5 * dxe
+        east0 = _header_number(path, header, "xllcorner") + 0.5 * d_east
     if "yllcenter" in header:
-        n0 = num("yllcenter")
+        north0 = _header_number(path, header, "yllcenter")
     else:
-        n0 = num("yllcorner") + 0.5 * dyn
-    nodata = num("nodata_value") if "nodata_value" in header else None
+        north0 = _header_number(path, header, "yllcorner") + 0.5 * d_north
+    nodata = _header_number(path, header, "nodata_value") if "nodata_value" in header else None
+    return nrows, ncols, east0, north0, d_east, d_north, nodata
+
+
+def _esri_values(path, data_lines, nrows: int, ncols: int, nodata) -> np.ndarray:
+    """The values as an ``(nrows, ncols)`` array in file order (north row
+    first), NODATA as NaN; :class:`SeabedError` if not numeric or not
+    ``nrows × ncols`` values."""
     try:
-        data = np.array(" ".join(lines[n:]).split(), dtype=float)
+        data = np.array(" ".join(data_lines).split(), dtype=float)
     except ValueError as exc:
         raise SeabedError(f"{path}: ESRI ASCII data is not numeric ({exc})") from None
     if data.size != nrows * ncols:
@@ -183,14 +213,7 @@ def read_esri_ascii(path, values: str = "elevation") -> GridData:
     grid = data.reshape(nrows, ncols)
     if nodata is not None:
         grid[grid == nodata] = np.nan
-    depth = grid[::-1, :]                       # rows south -> north
-    if values == "elevation":
-        depth = -depth
-    check_sign(depth, str(path), values, f"append '#depth' to the file name: {Path(path).name}#depth",
-                f"drop the '#depth' suffix of {Path(path).name}")
-    north = n0 + dyn * np.arange(nrows)
-    east = e0 + dxe * np.arange(ncols)
-    return GridData(north, east, depth, Path(path).stem, str(path))
+    return grid
 
 
 def read_bag(path) -> GridData:
