@@ -49,6 +49,16 @@ def max_differences(a: RunOutcome, b: RunOutcome, alt_a=None, alt_b=None) -> Dic
     return out
 
 
+#: each compared run -> the runs it is compared with (when both ran)
+REFERENCES = {"libcosim": ["master-jacobi", "master-gauss-seidel"],
+              "libcosim-osp": ["master-jacobi", "libcosim"],
+              "ecos": ["ecos-emulation", "master-jacobi", "master-gauss-seidel"],
+              "ecos-structure": ["ecos"], "ecos-fmi3": ["ecos", "ecos-structure"],
+              "ecos-emulation": ["master-jacobi"],
+              "fmpy-ssp": ["master-jacobi-single-rate", "master-gauss-seidel"],
+              "master-jacobi": ["master-gauss-seidel"]}
+
+
 def compare_engines(ssp_path, scenario: str = "table3", stop: Optional[float] = None,
                     engines: Sequence[str] = ("libcosim", "libcosim-osp", "ecos", "ecos-emulation",
                                               "fmpy-ssp"),
@@ -69,62 +79,20 @@ def compare_engines(ssp_path, scenario: str = "table3", stop: Optional[float] = 
         if stop is None:
             stop = scen.full_stop_s
         params = dict(desc.parameters)
-        runs: Dict[str, RunOutcome] = {}
-        alts: Dict[str, np.ndarray] = {}
         result: Dict[str, Any] = {"scenario": scenario, "stop_time_s": stop, "runs": {}, "differences": {}}
-        ours = get_engine("fmpy")
-        for coupling in ("gauss-seidel", "jacobi"):
-            runs[f"master-{coupling}"] = ours.run(desc, None, None, stop, coupling=coupling)
-        single = {c.name: desc.base_step for c in desc.components}
-        runs["master-jacobi-single-rate"] = ours.run(desc, None, single, stop, coupling="jacobi")
+        runs = _run_our_master(desc, stop)
         for e in engines:
             try:
-                if e == "libcosim":
-                    o = run_libcosim(desc, None, None, stop, out_dir=tmp / e)
-                elif e == "libcosim-osp":
-                    o = run_libcosim(desc, None, None, stop, out_dir=tmp / e, system="osp")
-                elif e == "ecos":
-                    o = run_ecos(desc, None, None, stop, out_dir=tmp / e)
-                elif e == "ecos-structure":
-                    o = run_ecos(desc, None, None, stop, out_dir=tmp / e, system="structure")
-                elif e == "ecos-emulation":
-                    o = emulate_ecos(desc, None, None, stop)
-                elif e == "ecos-fmi3":
-                    fmus = {c.name: Path(fmi3_dir) / f"{c.model_name}.fmu" for c in desc.components}
-                    o = run_ecos(desc, None, None, stop, out_dir=tmp / e, fmus=fmus)
-                elif e == "fmpy-ssp":
-                    o = run_fmpy_ssp(ssp_path, desc, stop)
-                else:
-                    raise EngineError(f"unknown engine {e!r}")
+                o = _run_engine(e, ssp_path, desc, stop, tmp, fmi3_dir)
             except EngineError as exc:
                 result["runs"][e] = {"status": "cannot run", "reason": str(exc)}
                 continue
             runs[e] = o
+        alts: Dict[str, np.ndarray] = {}
         for name, o in runs.items():
             alts[name] = _altitude(desc, params, o) if len(o.time) else np.zeros(0)
-            info = getattr(o, "engine_info", {})
-            result["runs"][name] = {
-                "status": o.status, "reason": o.reason, "rows": int(len(o.time)),
-                "wall_time_s": round(o.wall_time_s, 3),
-                "wall_per_step_us": info.get("wall_per_step_us",
-                                             o.wall_time_s / max(len(o.time) - 1, 1) * 1e6),
-                "system": info.get("system"), "rate_issues": info.get("rate_issues", [])}
-            ok = np.isfinite(alts[name])
-            if ok.any():
-                from ..mission.evaluate import summarize
-                goal = scenarios.goal_of(params, scen)
-                summ = summarize(o.time[ok], alts[name][ok], scenarios.h_d_of(params, scen),
-                                 o.data["vehicle.x"][ok], o.data["vehicle.y"][ok], goal)
-                result["runs"][name]["summary"] = {k: summ.get(k) for k in (
-                    "max_abs_altitude_error_m", "rms_altitude_error_m", "min_clearance_m", "settle_time_s")}
-        refs = {"libcosim": ["master-jacobi", "master-gauss-seidel"],
-                "libcosim-osp": ["master-jacobi", "libcosim"],
-                "ecos": ["ecos-emulation", "master-jacobi", "master-gauss-seidel"],
-                "ecos-structure": ["ecos"], "ecos-fmi3": ["ecos", "ecos-structure"],
-                "ecos-emulation": ["master-jacobi"],
-                "fmpy-ssp": ["master-jacobi-single-rate", "master-gauss-seidel"],
-                "master-jacobi": ["master-gauss-seidel"]}
-        for name, against in refs.items():
+            result["runs"][name] = _run_record(o, alts[name], params, scen)
+        for name, against in REFERENCES.items():
             for ref in against:
                 if name in runs and ref in runs:
                     result["differences"][f"{name} vs {ref}"] = max_differences(
@@ -132,6 +100,61 @@ def compare_engines(ssp_path, scenario: str = "table3", stop: Optional[float] = 
         return result
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _run_our_master(desc, stop: float) -> Dict[str, RunOutcome]:
+    """Our master with gauss-seidel, with jacobi, and with jacobi at one rate
+    (every component at the base step)."""
+    ours = get_engine("fmpy")
+    runs: Dict[str, RunOutcome] = {}
+    for coupling in ("gauss-seidel", "jacobi"):
+        runs[f"master-{coupling}"] = ours.run(desc, None, None, stop, coupling=coupling)
+    single = {c.name: desc.base_step for c in desc.components}
+    runs["master-jacobi-single-rate"] = ours.run(desc, None, single, stop, coupling="jacobi")
+    return runs
+
+
+def _run_engine(e: str, ssp_path, desc, stop: float, tmp: Path, fmi3_dir) -> RunOutcome:
+    """One other engine's run (``tmp / e``: its working folder); :class:`EngineError`
+    when it cannot run here or ``e`` is unknown."""
+    if e == "libcosim":
+        return run_libcosim(desc, None, None, stop, out_dir=tmp / e)
+    if e == "libcosim-osp":
+        return run_libcosim(desc, None, None, stop, out_dir=tmp / e, system="osp")
+    if e == "ecos":
+        return run_ecos(desc, None, None, stop, out_dir=tmp / e)
+    if e == "ecos-structure":
+        return run_ecos(desc, None, None, stop, out_dir=tmp / e, system="structure")
+    if e == "ecos-emulation":
+        return emulate_ecos(desc, None, None, stop)
+    if e == "ecos-fmi3":
+        fmus = {c.name: Path(fmi3_dir) / f"{c.model_name}.fmu" for c in desc.components}
+        return run_ecos(desc, None, None, stop, out_dir=tmp / e, fmus=fmus)
+    if e == "fmpy-ssp":
+        return run_fmpy_ssp(ssp_path, desc, stop)
+    raise EngineError(f"unknown engine {e!r}")
+
+
+def _run_record(o: RunOutcome, alt: np.ndarray, params, scen) -> Dict[str, Any]:
+    """A run's entry of the result: status, rows, wall times, the engine's
+    system and rate issues, and (when it has true altitudes) its summary."""
+    info = getattr(o, "engine_info", {})
+    rec: Dict[str, Any] = {
+        "status": o.status, "reason": o.reason, "rows": int(len(o.time)),
+        "wall_time_s": round(o.wall_time_s, 3),
+        "wall_per_step_us": info.get("wall_per_step_us",
+                                     o.wall_time_s / max(len(o.time) - 1, 1) * 1e6),
+        "system": info.get("system"), "rate_issues": info.get("rate_issues", [])}
+    ok = np.isfinite(alt)
+    if ok.any():
+        from ..mission import scenarios
+        from ..mission.evaluate import summarize
+        goal = scenarios.goal_of(params, scen)
+        summ = summarize(o.time[ok], alt[ok], scenarios.h_d_of(params, scen),
+                         o.data["vehicle.x"][ok], o.data["vehicle.y"][ok], goal)
+        rec["summary"] = {k: summ.get(k) for k in (
+            "max_abs_altitude_error_m", "rms_altitude_error_m", "min_clearance_m", "settle_time_s")}
+    return rec
 
 
 def add_arguments(c: argparse.ArgumentParser) -> None:
