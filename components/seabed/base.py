@@ -193,9 +193,10 @@ class Seabed:
         ``ray_spacing``), so only stretches shorter than ``ray_spacing`` are
         ever left unchecked: a ray can pass through the seabed there only by
         less than ``M·ch²·ray_spacing²/8`` (a graze). One loop, no helper
-        calls per step: it runs for every beam of every ping.
+        calls or module lookups per step: it runs for every beam of every ping.
         """
         dg = self.depth_and_gradient
+        inf, sqrt = math.inf, math.sqrt
         spacing = self.ray_spacing
         local = self._local_curvature
         m_glob = self.max_curvature
@@ -209,7 +210,7 @@ class Seabed:
                 m = self.curvature_bound(x + s * ex, x + (s + window) * ex,
                                          y + s * ey, y + (s + window) * ey)
             else:
-                window = math.inf
+                window = inf
                 m = m_glob
             a = m * half_c2
             step = -f / lam
@@ -217,8 +218,8 @@ class Seabed:
                 if g <= 0.0:
                     return None
                 step = max(step, -f / g)
-            elif a < math.inf:
-                disc = math.sqrt(g * g - 4.0 * a * f)
+            elif a < inf:
+                disc = sqrt(g * g - 4.0 * a * f)
                 sc = (-2.0 * f) / (g + disc) if g > 0.0 else (disc - g) / (2.0 * a)
                 if sc > step:
                     step = sc
