@@ -1,9 +1,10 @@
 """The benchmark harness (``tfcosim bench`` / ``python -m benchmarks``) in
 ``--tiny`` mode: every section runs, every engine gets a row with either a
-time for a verified trajectory or the reason it could not run, every ratio
-is the one its medians give, and the report shows every figure. The
-plausibility checks are shown to reject broken trajectories. No timing is
-asserted."""
+time for a verified trajectory or the reason it could not run, and the
+report shows every figure. The plausibility checks are shown to reject
+broken trajectories. No timing is asserted: the arithmetic on the times
+(medians, ratios, targets) is checked on fixed times in
+``test_benchmark_arithmetic.py``."""
 import argparse
 import json
 import math
@@ -34,7 +35,7 @@ def test_tiny_benchmark_has_a_row_per_engine(tiny):
         if r.get("median_s") is not None:
             assert r["verified"], f"{key}: {r['verification']}"
             assert len(r["wall_s"]) == 1 and r["median_s"] == r["wall_s"][0] == r["min_s"]
-            assert r["rtf_median"] == pytest.approx(res["mission"]["stop_time_s"] / r["median_s"])
+            assert r["t_end_s"] == pytest.approx(res["mission"]["stop_time_s"]), key
         else:
             assert isinstance(r["unavailable"], str) and r["unavailable"], key
     for key in ("reference", "fmpy-master", "fmpy-master-jacobi", "reference-single", "fmpy-master-single",
@@ -50,44 +51,26 @@ def test_every_section_is_there_or_says_why_not(tiny):
     for section in SECTIONS:
         assert section in tiny, section
     assert "us_per_tick" in tiny["micro"]["per_tick"]["fmpy-master"]
-    assert tiny["batch"]["setup_fresh"]["median_s"] > 0
+    batch = tiny["batch"]
+    assert batch["setup_fresh"]["n"] == batch["repeats"] == 2
+    assert batch["reuse_reproduces_fresh_run"] == {"max_abs_difference": 0.0, "identical": True}
     assert abs(sum(tiny["profile"]["bins_fraction"].values()) - 1.0) < 1e-9
     csv = tiny["csv"]
     assert csv["rows"] == tiny["mission"]["base_steps"] + 1 and csv["bytes"] > csv["rows"] * csv["columns"] * 5
     comp = tiny["components"]
-    assert "unavailable" in comp or all(r["us_per_call"] > 0 and r["python_us_per_call"] > 0
-                                        for r in comp["rows"].values())
+    if "unavailable" not in comp:     # 4 s: 200 vehicle steps, 201 control updates, 9 pings
+        calls = {k: r["calls"] for k, r in comp["rows"].items()}
+        assert calls["vehicle.step"] == 200 and calls["controller.update"] == 201 and calls["sounders.measure"] == 9
     assert sorted(tiny["targets"]) == sorted(TARGETS)
 
 
-def test_ratios_are_the_ratios_of_the_medians(tiny):
-    rows = {r["key"]: r for r in tiny["rows"]}
-    ref = rows["reference"]["median_s"]
-    for key, r in rows.items():
-        if r.get("median_s") is not None:
-            assert r["ratio_to_reference"] == pytest.approx(r["median_s"] / ref), key
-    single = rows["reference-single"]["median_s"]
-    assert rows["fmpy-master-single"]["ratio_to_physics"] == pytest.approx(rows["fmpy-master-single"]["median_s"] / single)
-    py = rows["reference-python"]["median_s"]
-    assert rows["fmpy-master-python"]["physics_row"] == "reference-python"
-    assert rows["fmpy-master-python"]["ratio_to_physics"] == pytest.approx(rows["fmpy-master-python"]["median_s"] / py)
-    assert tiny["targets"]["physics_python_over_compiled"]["measured"] == pytest.approx(py / ref)
-    t = tiny["targets"]
-    assert t["master_over_reference"]["measured"] == pytest.approx(rows["fmpy-master"]["median_s"] / ref)
-    assert t["master_over_reference"]["met"] is None            # tiny runs are not judged
-    p = tiny["process"]
-    prow = p["rows"]
+def test_tiny_targets_are_not_judged_and_every_timed_process_was_checked(tiny):
+    assert all(t["met"] is None for t in tiny["targets"].values())     # set-up dominates a tiny run
+    prow = tiny["process"]["rows"]
     assert prow["ours"]["verified"] and prow["ours-plots"]["verified"]
-    assert p["plots_ratio"] == pytest.approx(prow["ours-plots"]["median_s"] / prow["ours"]["median_s"])
-    assert p["import_time_s"] == pytest.approx(prow["import-run"]["median_s"] - prow["python"]["median_s"])
     for eng in ("libcosim", "ecos"):
         bare = prow[f"{eng}-bare"]
-        if bare.get("median_s") is not None:
-            assert bare["verified"]
-            assert p[f"{eng}_bare_over_ours"] == pytest.approx(bare["median_s"] / prow["ours"]["median_s"])
-            assert t[f"process_{eng}_bare_over_ours"]["measured"] == p[f"{eng}_bare_over_ours"]
-        else:
-            assert bare["unavailable"]
+        assert bare["verified"] if bare.get("median_s") is not None else bare["unavailable"], eng
 
 
 def test_the_report_shows_every_figure(tiny):
@@ -123,10 +106,10 @@ def test_a_whole_process_with_a_wrong_trajectory_gets_no_time(tmp_path):
     res = run_processes(tmp_path / "x.ssp", 120.0, 1, tmp_path, ref, (-400.0, -400.0), lambda e: None,
                         warmup=False, cmds={"libcosim-bare": good, "ecos-bare": still})
     rows = res["rows"]
-    assert rows["libcosim-bare"]["verified"] and rows["libcosim-bare"]["median_s"] > 0
+    assert rows["libcosim-bare"]["verified"] and rows["libcosim-bare"]["median_s"] == rows["libcosim-bare"]["wall_s"][0]
     assert rows["ecos-bare"]["verified"] is False and "vehicle.x" in rows["ecos-bare"]["verification"]
     assert "median_s" not in rows["ecos-bare"] and res["ecos_bare_over_ours"] is None
-    assert rows["libcosim-bare"]["median_cpu_s"] > 0 and res["plots_ratio_paired"] is None
+    assert len(rows["libcosim-bare"]["cpu_s"]) == 1 and res["plots_ratio_paired"] is None
     assert set(res["load_avg"]) == {"before", "after"}
 
 

@@ -26,8 +26,10 @@ def _as_from_a_terminal():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _tfcosim(args, tmpdir, **kw):
+def _tfcosim(args, tmpdir, hash_seed=None, **kw):
     env = dict(os.environ, TMPDIR=str(tmpdir))
+    if hash_seed is not None:
+        env["PYTHONHASHSEED"] = hash_seed
     return subprocess.Popen([sys.executable, "-m", "tfcosim", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_as_from_a_terminal, **kw)
 
@@ -120,12 +122,15 @@ def test_signal_while_plotting_a_collided_run_keeps_collided(ssp_path, tmp_path)
 
 
 def test_same_ssp_parameters_and_seed_give_byte_identical_results(ssp_path, tmp_path):
+    """Three separate processes; the two with the same sounder seed hash
+    strings differently (PYTHONHASHSEED), so no set or dict order of str
+    keys can hide in the numbers."""
     runs = []
-    for name, seed in (("a", "1"), ("b", "1"), ("c", "2")):
+    for name, seed, hash_seed in (("a", "1", "1"), ("b", "1", "977"), ("c", "2", "1")):
         out = tmp_path / name
         args = ["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "60", "--no-plots",
                 "--quiet", *FAULTS[:-1], f"sounders.seed={seed}", "--set", "sounders.spike_prob=0.1"]
-        runs.append((out, _tfcosim(args, tmp_path)))
+        runs.append((out, _tfcosim(args, tmp_path, hash_seed)))
     for out, p in runs:
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tfcosim_physics.seabed import (
-    PROFILE2D_LENGTH, PROFILE2D_SEGMENTS, TABLE3, TABLE3_BASE_DEPTH, FlatSeabed, GaussianFeature,
-    GaussianSeabed, GridSeabed, PlaneSeabed, Profile2D, Seabed, SeabedError, SeabedOutOfBounds, load_seabed,
+    PROFILE2D_LENGTH, PROFILE2D_SEGMENTS, TABLE3, TABLE3_BASE_DEPTH, GaussianFeature,
+    GaussianSeabed, GridSeabed, PlaneSeabed, SeabedError, SeabedOutOfBounds, load_seabed,
     save_esri_ascii)
 
 
@@ -497,13 +497,24 @@ def test_netcdf_errors(tmp_path):
 # load_seabed
 # ---------------------------------------------------------------------------
 def test_load_seabed_builtins():
-    assert isinstance(load_seabed("table3"), GaussianSeabed)
-    assert isinstance(load_seabed(" Profile2D "), Profile2D)
+    """Each built-in name gives its seabed, judged by its depths: Table 3
+    against eq 23 written out from the paper's columns, the profile by its
+    documented flat start (100 m) and end (94 m) and its independence of y,
+    the flat seabed at 100 m everywhere."""
+    table3 = load_seabed("table3")
+    for x, y in [(-400.0, -400.0), (0.0, 0.0), (200.0, 200.0), (-150.0, 320.0), (390.0, -10.0)]:
+        assert table3.depth(x, y) == pytest.approx(_table3_depth_reference(x, y), abs=1e-12), (x, y)
+    profile = load_seabed(" Profile2D ")            # case and spaces do not matter
+    assert profile.depth(25.0, 0.0) == pytest.approx(100.0, abs=1e-9)
+    assert profile.depth(1100.0, 0.0) == pytest.approx(94.0, abs=1e-6)
+    for x in (310.0, 555.0, 787.5):
+        assert profile.depth(x, -250.0) == profile.depth(x, 0.0) == profile.depth(x, 333.0)
+        assert abs(profile.depth(x, 0.0) - table3.depth(x, 0.0)) > 0.1     # not Table 3 by another name
     flat = load_seabed("flat")
-    assert isinstance(flat, FlatSeabed) and flat.depth(123.0, -4.0) == 100.0
+    assert [flat.depth(x, y) for x, y in [(123.0, -4.0), (-1e4, 2e4), (0.0, 0.0)]] == [100.0] * 3
     for name in ("table3", "profile2d", "flat"):
         sb = load_seabed(name)
-        assert isinstance(sb, Seabed) and sb.name == name and sb.bounds is None
+        assert sb.name == name and sb.bounds is None
 
 
 def test_load_seabed_unknown_name_lists_what_was_tried(tmp_path):

@@ -284,18 +284,50 @@ def _track(arr, n=300):
     return out
 
 
+def _seeded_track(p, sb, n=300):
+    """The readings of :func:`_track` built here from the documented
+    measurement model: the noise-free ranges (of a noise-free array), and
+    per ping ``u = rng.random(9)``, ``n = rng.standard_normal(3)`` from
+    ``PCG64(seed)``, drawn whatever the beams hit."""
+    geometry = SounderArray(dataclasses.replace(p, noise_std=0.0, dropout_prob=0.0, spike_prob=0.0), sb)
+    rng = np.random.Generator(np.random.PCG64(p.seed))
+    out = []
+    for k in range(n):
+        x, y, z, theta, psi = 1.0 * k, 0.5 * k, 88.0 - 0.01 * k, 0.05 * math.sin(k), 0.3
+        true = geometry.true_ranges(x, y, z, theta, psi)
+        u, g = rng.random(9), rng.standard_normal(3)
+        d, v = [0.0] * 3, [False] * 3
+        for i, s in enumerate(true):
+            if s is None or not p.range_min <= s <= p.range_max or u[i] < p.dropout_prob:
+                continue
+            r = s + p.noise_std * float(g[i])
+            if u[3 + i] < p.spike_prob:
+                r += p.spike_range * (2.0 * float(u[6 + i]) - 1.0)
+            d[i], v[i] = min(max(r, p.range_min), p.range_max), True
+        depth = sb.depth(x, y)
+        out.append(SounderReading(*d, *v, depth - z, depth))
+    return out
+
+
 def test_same_seed_same_sequence_different_seed_different():
+    """A seed fixes the whole sequence: the readings equal the ones built
+    independently from the documented draw order, for two seeds (which
+    differ), and again after ``reset``."""
     sb = load_seabed("table3")
     p = SounderParams(noise_std=0.3, dropout_prob=0.2, spike_prob=0.05, seed=7)
     a = _track(SounderArray(p, sb))
-    b = _track(SounderArray(p, sb))
-    c = _track(SounderArray(dataclasses.replace(p, seed=8), sb))
-    assert a == b
-    assert a != c
+    want = _seeded_track(p, sb)
+    assert a == want
+    q = dataclasses.replace(p, seed=8)
+    c = _track(SounderArray(q, sb))
+    assert c == _seeded_track(q, sb) and a != c
+    # the beams hit and some dropped out: the draws were used
+    valid = [r.valid1 + r.valid2 + r.valid3 for r in a]
+    assert 0.6 < sum(valid) / (3 * len(a)) < 0.95
     arr = SounderArray(p, sb)
-    first = _track(arr, 50)
+    _track(arr, 50)
     arr.reset()
-    assert _track(arr, 50) == first
+    assert _track(arr, 50) == want[:50]
 
 
 def test_random_draws_do_not_depend_on_which_beams_hit():

@@ -1,5 +1,8 @@
 """Reproducible archives, the GUID policy, shipped terrain files and the
 generated documentation."""
+import os
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -9,7 +12,7 @@ from fmpy import extract, read_model_description
 from tfcosim_physics.seabed import load_seabed
 from fmu_harness import Fmu
 from tfcosim.build.builder import (
-    FMU_MODULES, BuildError, archive_files, build_fmu, build_fmus, guid_members, wrapper_class)
+    FMU_MODULES, BuildError, archive_files, build_fmu, guid_members, wrapper_class)
 from tfcosim.build.fmudoc import update_fmus_doc, variables_markdown
 from tfcosim.build.modeldesc import fmu_guid
 
@@ -17,7 +20,13 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_two_builds_are_byte_identical(fmu_paths, tmp_path):
-    again = build_fmus(tmp_path / "again")
+    """The second build runs in another interpreter that hashes strings
+    differently (so no set or dict order of str keys can reach the bytes)."""
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    code = "import sys; from tfcosim.build.builder import build_fmus; build_fmus(sys.argv[1])"
+    subprocess.run([sys.executable, "-c", code, str(tmp_path / "again")], check=True, capture_output=True,
+                   timeout=300, env=dict(os.environ, PYTHONHASHSEED=seed))
+    again = {name: tmp_path / "again" / f"{name}.fmu" for name in FMU_MODULES}
     for name, path in fmu_paths.items():
         a, b = zipfile.ZipFile(path), zipfile.ZipFile(again[name])
         assert a.read("modelDescription.xml") == b.read("modelDescription.xml")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import subprocess
 import sys
 import zipfile
@@ -175,9 +176,20 @@ def test_generator_matches_committed_files(tmp_path):
         assert (out / rel).read_bytes() == (SSP_DIR / rel).read_bytes(), rel
 
 
-def test_generator_is_deterministic():
-    gen = _load_generator()
-    assert gen.generated_files() == gen.generated_files()
+def _generate(out, hash_seed):
+    env = dict(os.environ, PYTHONHASHSEED=hash_seed)
+    subprocess.run([sys.executable, str(SSP_DIR / "generate.py"), "--out", str(out)],
+                   check=True, capture_output=True, env=env)
+    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_generator_is_deterministic(tmp_path):
+    """Two interpreters with different string hashing (set and dict orders of
+    str keys differ) write the same bytes."""
+    a, b = _generate(tmp_path / "a", "1"), _generate(tmp_path / "b", "4242")
+    assert sorted(a) == sorted(b) and a
+    for rel, data in a.items():
+        assert data == b[rel], rel
 
 
 def test_generator_mission_numbers():
