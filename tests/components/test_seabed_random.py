@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import math
+import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -49,11 +52,21 @@ def test_features_inside_documented_ranges(seed):
 
 
 def test_same_seed_same_seabed_other_seed_other_seabed():
-    a, b, c = random_gaussian_seabed(42), random_gaussian_seabed(42), random_gaussian_seabed(43)
-    assert a.features == b.features
-    assert a.features != c.features
+    """Same seed, same seabed bit for bit, also built by another interpreter
+    that hashes strings differently; another seed, another seabed."""
+    a, c = random_gaussian_seabed(42), random_gaussian_seabed(43)
     x = np.linspace(-400, 400, 50)
-    np.testing.assert_array_equal(a.depth_array(x, x), b.depth_array(x, x))
+    code = ("import sys, numpy as np; from tfcosim_physics.seabed import load_seabed\n"
+            "x = np.linspace(-400, 400, 50); sb = load_seabed('random7:42')\n"
+            "sys.stdout.write(repr([tuple(f) for f in sb.features]) + '\\n' + sb.depth_array(x, x).tobytes().hex())\n")
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       env=dict(os.environ, PYTHONHASHSEED=seed))
+    assert r.returncode == 0, r.stderr
+    features, depths = r.stdout.split("\n")
+    assert features == repr([tuple(f) for f in a.features])
+    assert bytes.fromhex(depths) == a.depth_array(x, x).tobytes()
+    assert a.features != c.features
     assert np.max(np.abs(a.depth_array(x, x) - c.depth_array(x, x))) > 0.1
 
 

@@ -55,11 +55,11 @@ def _independent(csv_path, h_d=10.0):
     }
 
 
-def _check_study(out: Path, n_cases: int):
+def _check_study(out: Path, n_cases: int, fast: bool = True):
     for f in ("metrics.csv", "metrics.md", "study.json"):
         assert (out / f).is_file(), f
     study = json.loads((out / "study.json").read_text())
-    assert study["fast"] is True and study["command"].startswith("tfcosim study ")
+    assert study["fast"] is fast and study["command"].startswith("tfcosim study ")
     assert study["figures"]
     for fig in study["figures"]:
         p = out / fig
@@ -285,13 +285,14 @@ def test_fmu_builds_random_seabed(ssp_path, tmp_path):
 # full studies (the numbers in docs/results.md)
 # ---------------------------------------------------------------------------
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["speeds", "angles", "table3", "baseline", "rates"])
-def test_full_study(ssp_path, tmp_path, name):
+@pytest.mark.parametrize("name, n_cases", [("speeds", 3), ("angles", 4), ("table3", 3), ("baseline", 12),
+                                           ("rates", 30)])
+def test_full_study(ssp_path, tmp_path, name, n_cases):
+    """The full studies: every table metric equals the one recomputed from
+    its case's results.csv (as in fast mode), not only finite."""
     out = tmp_path / name
     assert cli.main(["study", name, "--quiet", "--ssp", str(ssp_path), "--out", str(out)]) == 0
-    rows = read_table(out / "metrics.csv")
-    assert rows and all(r["status"] == "ok" for r in rows)
-    assert all(math.isfinite(r["max_abs_altitude_error_m"]) and math.isfinite(r["min_clearance_m"]) for r in rows)
+    _check_study(out, n_cases, fast=False)
 
 
 def test_track_panels_draw_the_seabed_under_the_longest_run(tmp_path, monkeypatch):
