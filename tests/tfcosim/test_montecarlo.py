@@ -79,6 +79,37 @@ def test_plan_is_prefix_stable_and_pairs_the_systems():
             plan(bad)
 
 
+def test_system_summary_of_hand_made_rows():
+    """The per-system figures of summary.json from five rows worked out by
+    hand (numpy's linear percentiles): a failed row counts as a run, never
+    in a distribution; a NaN is left out of its distribution."""
+    from tfcosim.studies.montecarlo import system_summary
+    rows = [
+        {"status": "ok", "reached_goal": True, "collided": False, "contact_events": 0, "lost_bottom_lock_events": 0,
+         "max_abs_altitude_error_m": 1.0, "min_clearance_m": 9.0, "max_error_below_m": 0.5},
+        {"status": "ok", "reached_goal": True, "collided": True, "contact_events": 3, "lost_bottom_lock_events": 2,
+         "max_abs_altitude_error_m": 0.2, "min_clearance_m": 4.0, "max_error_below_m": 0.1},
+        {"status": "ok", "reached_goal": False, "collided": False, "contact_events": 0, "lost_bottom_lock_events": 5,
+         "max_abs_altitude_error_m": 0.6, "min_clearance_m": 7.5, "max_error_below_m": float("nan")},
+        {"status": "ok", "reached_goal": True, "collided": False, "contact_events": 0, "lost_bottom_lock_events": 0,
+         "max_abs_altitude_error_m": 0.4, "min_clearance_m": 3.0, "max_error_below_m": 0.3},
+        {"status": "failed", "reached_goal": True, "max_abs_altitude_error_m": 99.0, "min_clearance_m": -1.0},
+    ]
+    s = system_summary(rows)
+    assert (s["runs"], s["ok"], s["failed"]) == (5, 4, 1)
+    assert s["success"] == 2 and s["success_rate"] == pytest.approx(0.4)     # rows 1 and 4
+    assert (s["reached_goal"], s["contact_runs"], s["contact_events"]) == (3, 1, 3)
+    assert (s["lock_loss_runs"], s["lock_loss_events"]) == (2, 7)
+    # errors 0.2 0.4 0.6 1.0: median 0.5, p95 at rank 2.85 = 0.6 + 0.85 * 0.4, max 1.0
+    assert s["max_abs_err_median_m"] == pytest.approx(0.5)
+    assert s["max_abs_err_p95_m"] == pytest.approx(0.94)
+    assert s["max_abs_err_max_m"] == 1.0
+    # clearances 3.0 4.0 7.5 9.0: min 3.0, p5 at rank 0.15 = 3.15; below h_d / 2 = 5 m: two runs
+    assert s["min_clearance_min_m"] == 3.0 and s["min_clearance_p5_m"] == pytest.approx(3.15)
+    assert s["runs_below_half_h_d"] == 2
+    assert s["max_below_median_m"] == pytest.approx(0.3) and s["max_below_max_m"] == 0.5   # 0.1 0.3 0.5
+
+
 # ---------------------------------------------------------------------------
 # runs in this process: reuse, metrics, traces
 # ---------------------------------------------------------------------------
@@ -313,6 +344,15 @@ def test_full_montecarlo(ssp_path, tmp_path):
                      "--out", str(out)]) == 0
     summ = json.loads((out / "summary.json").read_text())
     assert summ["failed_runs"] == 0
-    assert summ["systems"]["three-sounder"]["runs"] == 200
-    assert all(r["reached_goal"] for r in read_table(out / "montecarlo.csv") if r["system"] == "three-sounder")
+    table = read_table(out / "montecarlo.csv")
+    ts = [r for r in table if r["system"] == "three-sounder"]
+    s = summ["systems"]["three-sounder"]
+    assert s["runs"] == len(ts) == 200 and len(table) == 400
+    assert len({r["max_abs_altitude_error_m"] for r in ts}) > 190          # 200 different missions
+    assert all(r["reached_goal"] for r in ts)
+    # the summary's distribution is the table's, computed here again
+    err = sorted(r["max_abs_altitude_error_m"] for r in ts)
+    assert s["max_abs_err_max_m"] == pytest.approx(err[-1])
+    assert s["max_abs_err_median_m"] == pytest.approx(float(np.median(err)))
+    assert s["contact_runs"] == sum(bool(r["collided"]) for r in ts)
     assert GOAL == (400.0, 400.0)

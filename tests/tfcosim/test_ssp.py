@@ -367,10 +367,15 @@ def test_read_directory_and_bare_ssd_agree(archive, tmp_path):
         assert d.extract_dir == tmp_path / "x"
 
 
-def test_read_into_temporary_dir(archive):
+def test_read_into_temporary_dir(archive, fmus):
+    """Without ``extract_dir`` the package is unpacked into a new temporary
+    folder: every component's FMU is there with the bytes that were packed."""
+    import tempfile
     desc = ssp.read_ssp(archive)
     try:
-        assert desc.component_path("vehicle").is_file()
+        assert Path(desc.extract_dir).parent == Path(tempfile.gettempdir())
+        for comp, fmu in fmus.items():
+            assert desc.component_path(comp).read_bytes() == fmu.read_bytes(), comp
     finally:
         import shutil
         shutil.rmtree(desc.extract_dir)
