@@ -1,4 +1,5 @@
 """FMI 3.0 builds of the four FMUs (tfcosim.build.fmi3, optional extra ``fmi3``)."""
+import os
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -65,7 +66,13 @@ def test_same_table_two_emitters(fmus3, built):
 
 
 def test_fmi3_build_is_reproducible(fmus3, tmp_path):
-    again = fmi3.build_fmus3(tmp_path)
+    """The second build runs in another interpreter that hashes strings
+    differently: the same bytes."""
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    code = "import sys; from tfcosim.build.fmi3 import build_fmus3; build_fmus3(sys.argv[1])"
+    subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=True, capture_output=True, timeout=300,
+                   env=dict(os.environ, PYTHONHASHSEED=seed))
+    again = {mi: tmp_path / f"{mi}.fmu" for mi in FMU_MODULES}
     for mi in FMU_MODULES:
         assert again[mi].read_bytes() == fmus3[mi].read_bytes(), mi
 

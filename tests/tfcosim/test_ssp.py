@@ -6,6 +6,7 @@ place, which is all the SSP layer looks at.
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import os
 import subprocess
@@ -215,9 +216,18 @@ def test_generator_seabed_matches_component_model():
 # Packing
 # --------------------------------------------------------------------------
 def test_pack_is_deterministic_and_sorted(tmp_path, fmus):
+    """The same bytes from another interpreter (other string hashing) given
+    the parameter sets in the other order."""
     a = ssp.pack_ssp(SSD, fmus, SSV_FILES, tmp_path / "a.ssp")
-    b = ssp.pack_ssp(SSD, fmus, list(reversed(SSV_FILES)), tmp_path / "b.ssp")
-    assert a.read_bytes() == b.read_bytes()
+    code = ("import json, sys; from pathlib import Path; from tfcosim import ssp\n"
+            "fmus, ssv = json.loads(sys.argv[2]), json.loads(sys.argv[3])\n"
+            "ssp.pack_ssp(Path(sys.argv[1]), {k: Path(v) for k, v in fmus.items()}, [Path(v) for v in ssv],"
+            " Path(sys.argv[4]))\n")
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    subprocess.run([sys.executable, "-c", code, str(SSD), json.dumps({k: str(v) for k, v in fmus.items()}),
+                    json.dumps([str(v) for v in reversed(SSV_FILES)]), str(tmp_path / "b.ssp")],
+                   check=True, capture_output=True, timeout=120, env=dict(os.environ, PYTHONHASHSEED=seed))
+    assert a.read_bytes() == (tmp_path / "b.ssp").read_bytes()
     with zipfile.ZipFile(a) as zf:
         names = zf.namelist()
         assert names == sorted(names)
