@@ -176,3 +176,23 @@ def test_whole_process_figures_from_fixed_times(tmp_path, monkeypatch):
     assert res["plots_ratio_paired"] == pytest.approx(1.5)              # rounds: 3/2, 6/4, 3.3/3
     assert res["plots_cpu_ratio"] == pytest.approx(2.5 / 1.5)
     assert res["import_time_s"] == pytest.approx(0.5 - 0.15)
+
+
+# --------------------------------------------------------------- per-tick cost of a master
+def test_per_tick_cost_is_the_slope_between_two_run_lengths(monkeypatch):
+    """A run of n ticks that costs 0.5 s of set-up plus 20 µs a tick (one
+    sample 0.1 s slower, as under load): the best of the repeats at each
+    length, and 20 µs a tick from their slope; the set-up cancels out."""
+    from tfcosim_benchmarks import micro
+    clock, runs = _Clock(), []
+
+    def run_ticks(n):
+        runs.append(n)
+        clock.now += 0.5 + 20e-6 * n + (0.1 if len(runs) == 2 else 0.0)
+
+    monkeypatch.setattr(micro, "time", clock)
+    res = micro._slope_us(run_ticks, 1000, 6000, repeats=3)
+    assert runs == [1000] * 4 + [6000] * 3                  # one untimed run first
+    assert res["us_per_tick"] == pytest.approx(20.0)
+    assert res["wall_short_s"] == pytest.approx(0.52) and res["wall_long_s"] == pytest.approx(0.62)
+    assert (res["ticks_short"], res["ticks_long"]) == (1000, 6000)
