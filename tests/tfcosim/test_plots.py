@@ -150,7 +150,12 @@ def test_a_failed_figure_is_reported_and_a_dead_worker_is_replaced_by_this_proce
         paths = w.draw(tmp_path, job)                            # drawn here instead
     finally:
         w.close()
-    assert all(p.stat().st_size > 10_000 for p in paths.values())
+    ref = tmp_path / "ref"                                       # what this process draws without a worker
+    ref.mkdir()
+    plots.plot_run(ref, t, data, seabed, 10.0, SUMMARY)
+    assert sorted(p.name for p in paths.values()) == ["profile.png", "timeseries.png", "track.png"]
+    for p in paths.values():
+        assert np.array_equal(_pixels(p), _pixels(ref / p.name)), p.name
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
