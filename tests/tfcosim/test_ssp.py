@@ -6,7 +6,9 @@ place, which is all the SSP layer looks at.
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
+import os
 import subprocess
 import sys
 import zipfile
@@ -175,9 +177,20 @@ def test_generator_matches_committed_files(tmp_path):
         assert (out / rel).read_bytes() == (SSP_DIR / rel).read_bytes(), rel
 
 
-def test_generator_is_deterministic():
-    gen = _load_generator()
-    assert gen.generated_files() == gen.generated_files()
+def _generate(out, hash_seed):
+    env = dict(os.environ, PYTHONHASHSEED=hash_seed)
+    subprocess.run([sys.executable, str(SSP_DIR / "generate.py"), "--out", str(out)],
+                   check=True, capture_output=True, env=env)
+    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_generator_is_deterministic(tmp_path):
+    """Two interpreters with different string hashing (set and dict orders of
+    str keys differ) write the same bytes."""
+    a, b = _generate(tmp_path / "a", "1"), _generate(tmp_path / "b", "4242")
+    assert sorted(a) == sorted(b) and a
+    for rel, data in a.items():
+        assert data == b[rel], rel
 
 
 def test_generator_mission_numbers():
@@ -203,9 +216,18 @@ def test_generator_seabed_matches_component_model():
 # Packing
 # --------------------------------------------------------------------------
 def test_pack_is_deterministic_and_sorted(tmp_path, fmus):
+    """The same bytes from another interpreter (other string hashing) given
+    the parameter sets in the other order."""
     a = ssp.pack_ssp(SSD, fmus, SSV_FILES, tmp_path / "a.ssp")
-    b = ssp.pack_ssp(SSD, fmus, list(reversed(SSV_FILES)), tmp_path / "b.ssp")
-    assert a.read_bytes() == b.read_bytes()
+    code = ("import json, sys; from pathlib import Path; from tfcosim import ssp\n"
+            "fmus, ssv = json.loads(sys.argv[2]), json.loads(sys.argv[3])\n"
+            "ssp.pack_ssp(Path(sys.argv[1]), {k: Path(v) for k, v in fmus.items()}, [Path(v) for v in ssv],"
+            " Path(sys.argv[4]))\n")
+    seed = "2" if os.environ.get("PYTHONHASHSEED") == "1" else "1"
+    subprocess.run([sys.executable, "-c", code, str(SSD), json.dumps({k: str(v) for k, v in fmus.items()}),
+                    json.dumps([str(v) for v in reversed(SSV_FILES)]), str(tmp_path / "b.ssp")],
+                   check=True, capture_output=True, timeout=120, env=dict(os.environ, PYTHONHASHSEED=seed))
+    assert a.read_bytes() == (tmp_path / "b.ssp").read_bytes()
     with zipfile.ZipFile(a) as zf:
         names = zf.namelist()
         assert names == sorted(names)
@@ -356,10 +378,15 @@ def test_read_directory_and_bare_ssd_agree(archive, tmp_path):
         assert d.extract_dir == tmp_path / "x"
 
 
-def test_read_into_temporary_dir(archive):
+def test_read_into_temporary_dir(archive, fmus):
+    """Without ``extract_dir`` the package is unpacked into a new temporary
+    folder: every component's FMU is there with the bytes that were packed."""
+    import tempfile
     desc = ssp.read_ssp(archive)
     try:
-        assert desc.component_path("vehicle").is_file()
+        assert Path(desc.extract_dir).parent == Path(tempfile.gettempdir())
+        for comp, fmu in fmus.items():
+            assert desc.component_path(comp).read_bytes() == fmu.read_bytes(), comp
     finally:
         import shutil
         shutil.rmtree(desc.extract_dir)
