@@ -12,8 +12,18 @@ reading of a beam is the slant range to the *first* intersection of that ray
 with the seabed (:meth:`components.seabed.Seabed.ray_intersect`), so the
 vertical altitude is ``h = d·sin(α − θ)`` over flat ground.
 
+A beam may be a cone of full angle ``beam_width_deg`` (per beam
+``beam_width_deg_1..3``): its first return is then the shortest range to the
+seabed inside the cone (:mod:`components.sounders.cone`). With
+``latency_s > 0`` the reading is delivered late: the reading output at a
+communication point is the ping made ``latency_s`` plus the two-way travel
+time of the longest return earlier, from the pose interpolated at that time
+(:mod:`components._posehistory`); the output ``age`` says how much earlier.
+Ranges are the travel time converted with an assumed sound speed,
+``sound_speed_scale`` times the true one.
+
 Measurement model, per ping and in this order for each beam: geometric hit
-→ validity window ``[range_min, range_max]`` → dropout → Gaussian noise →
+(scaled by ``sound_speed_scale``) → validity window ``[range_min, range_max]`` → dropout → Gaussian noise →
 multipath spike → clipping into the window → stuck-beam override. All
 random numbers come from one ``numpy.random.Generator(PCG64(seed))`` and
 every ping draws the same numbers in the same order (see
@@ -30,15 +40,24 @@ from typing import NamedTuple
 import numpy as np
 
 from .._params import ParameterError, check_finite, check_range, param
+from .._posehistory import PoseHistory
 from ..seabed import Seabed
+from .cone import ConeBeam
 
 __all__ = ["SounderParams", "SounderReading", "SounderArray", "beam_direction",
-           "VERTICAL_SNAP"]
+           "VERTICAL_SNAP", "LATENCY_MAX", "PING_TIME_TOLERANCE"]
 
 #: |cos(α − θ)| below which a beam is treated as exactly vertical (the
 #: horizontal offset is then < 1e-10 m over 100 m).
 VERTICAL_SNAP = 1e-12
 _FMI_INT_MAX = 2 ** 31 - 1
+#: Longest processing latency accepted (s): the pose history covers 16 samples,
+#: 8 s at the 2 Hz ping rate.
+LATENCY_MAX = 2.0
+#: The ping time of a late reading is iterated until the two-way travel time
+#: it implies changes by less than this (s; 0.2 mm of travel at 2 m/s).
+PING_TIME_TOLERANCE = 1e-4
+_WIDTH_NAMES = ("beam_width_deg_1", "beam_width_deg_2", "beam_width_deg_3")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,6 +88,25 @@ class SounderParams:
                                "fault model; order of a water-column multipath")
     stuck_beam: int = param(0, "", "beam that freezes at its first valid reading "
                             "(0 = none, 1..3)", "fault model (0 = off)")
+    beam_width_deg: float = param(0.0, "deg", "full cone angle of every beam (0 = a ray); the "
+                                  "return is the shortest range inside the cone",
+                                  "single-beam echo sounders: 5-20 deg (Lurton 2010, 8.2); "
+                                  "project default: ideal ray (0)")
+    beam_width_deg_1: float = param(-1.0, "deg", "full cone angle of the forward beam "
+                                    "(negative = beam_width_deg)", "as beam_width_deg")
+    beam_width_deg_2: float = param(-1.0, "deg", "full cone angle of the middle beam "
+                                    "(negative = beam_width_deg)", "as beam_width_deg")
+    beam_width_deg_3: float = param(-1.0, "deg", "full cone angle of the backward beam "
+                                    "(negative = beam_width_deg)", "as beam_width_deg")
+    latency_s: float = param(0.0, "s", "processing delay from the echo to the delivered "
+                             "reading; > 0 also adds the two-way travel time (0 = an "
+                             "instantaneous reading)", "altimeters: 0.05-0.3 s; project "
+                             "default: ideal sensor (0)")
+    sound_speed: float = param(1500.0, "m/s", "true speed of sound, for the two-way travel "
+                               "time", "sea water, 1450-1550 m/s (Medwin & Clay 1998)")
+    sound_speed_scale: float = param(1.0, "1", "assumed / true speed of sound: reported "
+                                     "ranges are the true ones times this",
+                                     "project default: the sound speed is known (1)")
 
     def __post_init__(self):
         for name in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
@@ -90,6 +128,21 @@ class SounderParams:
         if self.spike_range < 0:
             raise ParameterError("spike_range", self.spike_range, "must be >= 0")
         _check_int("stuck_beam", self.stuck_beam, 0, 3)
+        check_range("beam_width_deg", self.beam_width_deg, 0.0, 90.0, False, True)
+        for name in _WIDTH_NAMES:
+            value = getattr(self, name)
+            check_finite(name, value)
+            if value >= 90.0:
+                raise ParameterError(name, value, "must be < 90 (negative = beam_width_deg)")
+        check_range("latency_s", self.latency_s, 0.0, LATENCY_MAX, False, False)
+        check_range("sound_speed", self.sound_speed, 0.0, math.inf)
+        check_range("sound_speed_scale", self.sound_speed_scale, 0.0, math.inf)
+
+    @property
+    def beam_widths_rad(self) -> tuple[float, float, float]:
+        """Each beam's full cone angle (rad); 0 for a ray."""
+        return tuple(math.radians(self.beam_width_deg if w < 0 else w)
+                     for w in (getattr(self, n) for n in _WIDTH_NAMES))
 
     @property
     def alphas_rad(self) -> tuple[float, float, float]:
@@ -121,6 +174,7 @@ class SounderReading(NamedTuple):
     valid3: bool
     h_true: float        #: seabed depth under the vehicle minus z (m)
     seabed_depth: float  #: seabed depth under the vehicle (m, positive down)
+    age: float = 0.0     #: time from the ping to this reading (s): latency + two-way travel
 
 
 def beam_direction(alpha: float, theta: float, psi: float) -> tuple[float, float, float]:
@@ -172,12 +226,28 @@ class SounderArray:
         self.params = params
         self.seabed = seabed
         self._alphas = params.alphas_rad
+        self._cones = tuple(ConeBeam(w) if w > 0.0 else None for w in params.beam_widths_rad)
+        self._delayed = params.latency_s > 0.0
+        self._scale = params.sound_speed_scale
+        self._poses = PoseHistory()
         self.reset()
 
     def reset(self) -> None:
-        """Restore the generator to its seed and forget a stuck reading."""
+        """Restore the generator to its seed, forget a stuck reading and the
+        pose history of the latency model."""
         self._rng = np.random.Generator(np.random.PCG64(self.params.seed))
         self._stuck_value: float | None = None
+        self._poses.clear()
+        self._clock = 0.0
+        self._travel = 0.0     # two-way travel time of the last ping's longest return (s)
+
+    def _first_return(self, i: int, x, y, z, theta, psi, r_max, origin):
+        """Beam ``i``'s first return (m, true range): the ray's or the cone's."""
+        ex, ey, ez = beam_direction(self._alphas[i], theta, psi)
+        cone = self._cones[i]
+        if cone is None:
+            return self.seabed.ray_intersect(x, y, z, ex, ey, ez, r_max, origin)
+        return cone.first_return(self.seabed, x, y, z, (ex, ey, ez), psi, r_max, origin)
 
     def true_ranges(self, x: float, y: float, z: float, theta: float, psi: float
                     ) -> tuple[float | None, float | None, float | None]:
@@ -192,14 +262,11 @@ class SounderArray:
         if origin[0] - z <= 0.0:
             return 0.0, 0.0, 0.0
         r_max = self.params.range_max
-        out = []
-        for alpha in self._alphas:
-            ex, ey, ez = beam_direction(alpha, theta, psi)
-            out.append(sb.ray_intersect(x, y, z, ex, ey, ez, r_max, origin))
+        out = [self._first_return(i, x, y, z, theta, psi, r_max, origin) for i in range(3)]
         return out[0], out[1], out[2]
 
-    def measure(self, x: float, y: float, z: float, theta: float, psi: float
-                ) -> SounderReading:
+    def measure(self, x: float, y: float, z: float, theta: float, psi: float,
+                dt: float = 0.0) -> SounderReading:
         """One ping of the three sounders.
 
         Parameters
@@ -208,6 +275,10 @@ class SounderArray:
             Vehicle position (m, NED): north, east, depth.
         theta, psi : float
             Pitch and heading (rad).
+        dt : float
+            Time since the previous call (s; 0 on the first): the clock of
+            the pose history that a late reading (``latency_s > 0``) is
+            measured from.
 
         Returns
         -------
@@ -240,15 +311,16 @@ class SounderArray:
         h_true = seabed_depth - z
         r_min = p.range_min
         r_max = p.range_max
-        d = [0.0, 0.0, 0.0]
-        v = [False, False, False]
-        if h_true > 0.0:
-            for i, alpha in enumerate(self._alphas):
-                ex, ey, ez = beam_direction(alpha, theta, psi)
-                s = sb.ray_intersect(x, y, z, ex, ey, ez, r_max, origin)
-                if s is not None and r_min <= s <= r_max:
-                    d[i] = s
-                    v[i] = True
+        age = 0.0
+        if self._delayed:
+            self._clock += dt
+            self._poses.add(self._clock, (x, y, z, theta, psi))
+            d, v, age = self._late_ranges(r_min, r_max)
+        else:
+            d = [0.0, 0.0, 0.0]
+            v = [False, False, False]
+            if h_true > 0.0:
+                self._ranges(d, v, x, y, z, theta, psi, origin)
         if p.stochastic:
             u = self._rng.random(9)
             n = self._rng.standard_normal(3)
@@ -271,4 +343,47 @@ class SounderArray:
             elif v[k]:
                 self._stuck_value = d[k]
         return SounderReading(float(d[0]), float(d[1]), float(d[2]),
-                              v[0], v[1], v[2], float(h_true), float(seabed_depth))
+                              v[0], v[1], v[2], float(h_true), float(seabed_depth), age)
+
+    def _ranges(self, d, v, x, y, z, theta, psi, origin) -> float:
+        """The geometric readings of one pose into ``d``, ``v`` (reported
+        ranges: true ones times ``sound_speed_scale``, inside the window);
+        returns the longest true range with a return (m, 0 without)."""
+        p = self.params
+        scale = self._scale
+        r_min, r_max = p.range_min, p.range_max
+        longest = 0.0
+        for i in range(3):
+            s = self._first_return(i, x, y, z, theta, psi, r_max / scale, origin)
+            if s is not None:
+                s_rep = s * scale
+                if r_min <= s_rep <= r_max:
+                    d[i] = s_rep
+                    v[i] = True
+                    if s > longest:
+                        longest = s
+        return longest
+
+    def _late_ranges(self, r_min: float, r_max: float):
+        """The reading delivered now: the ping made ``latency_s`` plus the
+        two-way travel time of its longest return before the current time,
+        at the pose of that time. The travel time depends on the ranges, so
+        the ping time is iterated from the last ping's travel time until it
+        changes by less than :data:`PING_TIME_TOLERANCE`."""
+        p = self.params
+        travel = self._travel
+        for _ in range(4):
+            t_ping = self._clock - p.latency_s - travel
+            xp, yp, zp, thp, psp = self._poses.at(t_ping)
+            d = [0.0, 0.0, 0.0]
+            v = [False, False, False]
+            origin = self.seabed.depth_and_gradient(xp, yp)
+            longest = 0.0
+            if origin[0] - zp > 0.0:
+                longest = self._ranges(d, v, xp, yp, zp, thp, psp, origin)
+            new = 2.0 * longest / p.sound_speed
+            if abs(new - travel) <= PING_TIME_TOLERANCE:
+                break
+            travel = new
+        self._travel = travel
+        return d, v, self._clock - t_ping
