@@ -1,6 +1,8 @@
 """FMU wrapper ``AuvDynamics``: the 5-DOF vehicle of ``components.vehicle``.
 
-Inputs are the actuator commands, outputs the state. The outputs do not
+Inputs are the actuator commands, outputs the state (``u, v, w`` through the
+water, ``x, y, z`` over the ground when a current is set) and the navigation
+solution ``x_nav, y_nav, psi_nav`` (truth plus drift). The outputs do not
 depend directly on the inputs (the inputs act through the integration), so
 ``ModelStructure/Outputs`` declares ``dependencies=""`` and the vehicle breaks
 every algebraic loop of the coupled system. A communication step longer than
@@ -36,6 +38,14 @@ _OUTPUTS = {
     "w": (REAL, "m/s", "heave velocity (body frame, positive down)", _NONE, _NONE),
     "q": (REAL, "rad/s", "pitch rate (body frame)", _NONE, _NONE),
     "r": (REAL, "rad/s", "yaw rate (body frame)", _NONE, _NONE),
+    "x_nav": (REAL, "m", "navigation north position: x plus the dead-reckoning drift", _NONE, ("x0",)),
+    "y_nav": (REAL, "m", "navigation east position: y plus the dead-reckoning drift", _NONE, ("y0",)),
+    "psi_nav": (REAL, "rad", "navigation heading: psi plus the heading bias", _NONE,
+                ("psi0", "nav_heading_bias_deg")),
+    "chi_nav": (REAL, "rad", "navigation course over the ground (DVL ground velocity along the "
+                "navigation heading)", _NONE, ("psi0", "u0", "nav_heading_bias_deg", "nav_drift_fraction",
+                                               "nav_seed", "current_speed", "current_dir_deg",
+                                               "current_shear", "z0")),
 }
 
 
@@ -45,7 +55,7 @@ class AuvDynamics(TableSlave):
                    "of at most dt_internal")
     DEFAULT_STEP = 0.02
     CAN_GET_AND_SET_FMU_STATE = True
-    CAN_SERIALIZE_FMU_STATE = True    # the state is ten floats (JSON)
+    CAN_SERIALIZE_FMU_STATE = True    # ten floats and the navigation's error and generator (JSON)
     OUTPUT_TYPE = vehicle.VehicleOutputs
     VARIABLES = variable_table(
         inputs=(
@@ -54,12 +64,15 @@ class AuvDynamics(TableSlave):
             input_var("tau_u", "N", "surge thrust"),
         ),
         outputs=outputs_from(vehicle.VehicleOutputs, _OUTPUTS),
-        parameters=parameters_from(vehicle.VehicleParams, vehicle.VehicleInitial),
+        parameters=parameters_from(vehicle.VehicleParams, vehicle.VehicleInitial,
+                                   vehicle.CurrentParams, vehicle.NavigationParams),
     )
 
     def _build(self, p):
         return vehicle.AuvDynamics(dataclass_from(vehicle.VehicleParams, p),
-                                   dataclass_from(vehicle.VehicleInitial, p))
+                                   dataclass_from(vehicle.VehicleInitial, p),
+                                   dataclass_from(vehicle.CurrentParams, p),
+                                   dataclass_from(vehicle.NavigationParams, p))
 
     def _initial_outputs(self, component, delta_s, delta_r, tau_u):
         return component.outputs()
@@ -68,10 +81,8 @@ class AuvDynamics(TableSlave):
         return component.step(h, delta_s, delta_r, tau_u)
 
     def _component_state(self, component):
-        return list(component.state)
+        return component.snapshot()
 
     def _restore_component_state(self, component, state):
-        if len(state) != len(vehicle.STATE_NAMES):
-            raise ValueError(f"vehicle state must have {len(vehicle.STATE_NAMES)} entries")
-        component.state = tuple(float(s) for s in state)
+        component.restore(state)
         return component

@@ -43,7 +43,7 @@ _DEPTH = ("z_d", "z", "theta", "q", "u", "w", "z_d_rate")
 _OUTPUTS = {
     "delta_s": (REAL, "rad", "stern-plane command (eq 21) after saturation to +-delta_s_max", _DEPTH),
     "delta_r": (REAL, "rad", "rudder command (line-of-sight heading loop) after saturation",
-                ("x", "y", "psi", "r", "u")),
+                ("x", "y", "psi", "r", "u", "chi")),
     "tau_u": (REAL, "N", "surge thrust command (speed loop) after saturation", ("u", "w", "q")),
     "theta_d": (REAL, "rad", "virtual pitch command alpha_1 after saturation to +-theta_max",
                 ("z_d", "z", "u", "z_d_rate")),
@@ -73,6 +73,7 @@ class BacksteppingController(TableSlave):
             input_var("psi", "rad", "yaw angle, clockwise from north"),
             input_var("r", "rad/s", "yaw rate"),
             input_var("z_d_rate", "m/s", "rate of the depth command (feed-forward; 0 if unconnected)"),
+            input_var("chi", "rad", "course over the ground, clockwise from north (used with course_hold = 1)"),
         ),
         outputs=outputs_from(controller.ControllerOutput, _OUTPUTS),
         parameters=parameters_from(controller.ControllerParams, vehicle.VehicleParams),
@@ -82,11 +83,11 @@ class BacksteppingController(TableSlave):
         return controller.BacksteppingController(dataclass_from(controller.ControllerParams, p),
                                                  dataclass_from(vehicle.VehicleParams, p))
 
-    def _initial_outputs(self, component, z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate):
-        return component.update(z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate=z_d_rate, dt=0.0)
+    def _initial_outputs(self, component, z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate, chi):
+        return component.update(z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate=z_d_rate, dt=0.0, chi=chi)
 
-    def _step(self, component, t, h, z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate):
-        return component.update(z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate=z_d_rate, dt=h)
+    def _step(self, component, t, h, z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate, chi):
+        return component.update(z_d, z, theta, q, u, w, x, y, psi, r, z_d_rate=z_d_rate, dt=h, chi=chi)
 
     def _shared_state(self, component):
         return (component.params, component.vehicle)

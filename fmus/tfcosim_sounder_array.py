@@ -43,6 +43,8 @@ _OUTPUTS = {
     "h_true": (REAL, "m", "true vertical altitude above the seabed (evaluation only)", ("x", "y", "z")),
     "seabed_depth": (REAL, "m", "seabed depth under the vehicle, positive down (evaluation only)",
                      ("x", "y")),
+    "age": (REAL, "s", "time from the ping to this reading: latency_s plus the two-way travel time "
+            "(0 with latency_s = 0)", _POSE),
 }
 
 DEFAULT_TERRAIN = "table3"
@@ -93,7 +95,7 @@ class SounderArray(TableSlave):
         return component.measure(x, y, z, theta, psi)
 
     def _step(self, component, t, h, x, y, z, theta, psi):
-        return component.measure(x, y, z, theta, psi)
+        return component.measure(x, y, z, theta, psi, dt=h)
 
     def _shared_state(self, component):
         return (component.params, component.seabed)   # immutable; a grid seabed can be large

@@ -38,7 +38,7 @@ _H = _BEAMS + ("theta",)
 _SLOPE = _H + ("z",)
 #: the estimator (method 1) places hits in the world frame and fits around the
 #: vehicle's position and heading: everything it derives depends on x, y, psi too
-_FIT = _SLOPE + ("x", "y", "psi")
+_FIT = _SLOPE + ("x", "y", "psi", "age")
 _CMD = _FIT + ("u",)
 
 _OUTPUTS = {
@@ -88,6 +88,8 @@ class TerrainExtractor(TableSlave):
             input_var("x", "m", "vehicle north position (estimator: hits in the world frame)"),
             input_var("y", "m", "vehicle east position (estimator)"),
             input_var("psi", "rad", "heading, clockwise from north (estimator)"),
+            input_var("age", "s", "time from the ping to the reading (late readings: the estimator places "
+                      "the hits with the pose of the ping time); 0 if unconnected"),
         ),
         outputs=outputs_from(extractor.ExtractorOutput, _OUTPUTS),
         parameters=parameters_from(extractor.ExtractorParams),
@@ -96,11 +98,13 @@ class TerrainExtractor(TableSlave):
     def _build(self, p):
         return extractor.TerrainExtractor(dataclass_from(extractor.ExtractorParams, p))
 
-    def _initial_outputs(self, component, d1, d2, d3, valid1, valid2, valid3, z, theta, u, x, y, psi):
-        return component.update(d1, d2, d3, valid1, valid2, valid3, z, theta, u, dt=0.0, x=x, y=y, psi=psi)
+    def _initial_outputs(self, component, d1, d2, d3, valid1, valid2, valid3, z, theta, u, x, y, psi, age):
+        return component.update(d1, d2, d3, valid1, valid2, valid3, z, theta, u, dt=0.0, x=x, y=y, psi=psi,
+                                age=age)
 
-    def _step(self, component, t, h, d1, d2, d3, valid1, valid2, valid3, z, theta, u, x, y, psi):
-        return component.update(d1, d2, d3, valid1, valid2, valid3, z, theta, u, dt=h, x=x, y=y, psi=psi)
+    def _step(self, component, t, h, d1, d2, d3, valid1, valid2, valid3, z, theta, u, x, y, psi, age):
+        return component.update(d1, d2, d3, valid1, valid2, valid3, z, theta, u, dt=h, x=x, y=y, psi=psi,
+                                age=age)
 
     def _shared_state(self, component):
         return (component.params,)

@@ -99,6 +99,14 @@ PAPER_EXTRACTOR = (("method", 0), ("T", 0.5), ("preview", 0), ("outlier_gate", 0
 PAPER_CONTROLLER = (("c1", 1.5), ("c2", 5.0), ("c3", 2.5), ("p2", 3.0), ("theta_max", math.radians(25.0)),
                     ("feedforward", 0), ("zd_extrapolate", 0), ("tau_zd", 0.0), ("pullout_curvature_gain", 0.0))
 
+#: The water and sensor conditions of the sets ``water10`` / ``water20``: processing
+#: latency (s), navigation drift (fraction of distance), current (m/s) and its
+#: direction (deg, towards, from north: 45 deg off the north-east Table 3 track).
+WATER_LATENCY = 0.15
+WATER_NAV_DRIFT = 0.005
+WATER_CURRENT = 0.5
+WATER_CURRENT_DIR = 90.0
+
 
 #: Schedule: vehicle and controller at 50 Hz, sonar and extractor at 2 Hz (docs/architecture.md)
 BASE_STEP = 0.02
@@ -176,19 +184,26 @@ COMPONENTS: Tuple[Component, ...] = (
         _c("delta_s delta_r", "input", "Real", "rad") + _c("tau_u", "input", "Real", "N")
         + _c("x y z", "output", "Real", "m") + _c("theta psi", "output", "Real", "rad")
         + _c("u v w", "output", "Real", "m/s") + _c("q r", "output", "Real", "rad/s")
+        + _c("x_nav y_nav", "output", "Real", "m") + _c("psi_nav chi_nav", "output", "Real", "rad")
         + _c("x0 y0 z0", "parameter", "Real", "m") + _c("theta0 psi0", "parameter", "Real", "rad")
-        + _c("u0", "parameter", "Real", "m/s"))),
+        + _c("u0", "parameter", "Real", "m/s")
+        + _c("current_speed", "parameter", "Real", "m/s") + _c("current_dir_deg", "parameter", "Real", "deg")
+        + _c("current_shear", "parameter", "Real", "1/s") + _c("nav_drift_fraction", "parameter", "Real", "1")
+        + _c("nav_heading_bias_deg", "parameter", "Real", "deg") + _c("nav_seed", "parameter", "Integer"))),
     Component("sounders", "SounderArray", "three single-beam echo sounders", tuple(
         _c("x y z", "input", "Real", "m") + _c("theta psi", "input", "Real", "rad")
         + _c("d1 d2 d3", "output", "Real", "m") + _c("valid1 valid2 valid3", "output", "Boolean")
-        + _c("h_true seabed_depth", "output", "Real", "m")
+        + _c("h_true seabed_depth", "output", "Real", "m") + _c("age", "output", "Real", "s")
         + _c("terrain", "parameter", "String")
-        + _c("alpha1_deg alpha3_deg", "parameter", "Real", "deg"))),
+        + _c("alpha1_deg alpha3_deg", "parameter", "Real", "deg")
+        + _c("beam_width_deg", "parameter", "Real", "deg") + _c("latency_s", "parameter", "Real", "s")
+        + _c("sound_speed_scale", "parameter", "Real", "1"))),
     Component("extractor", "TerrainExtractor", "slope-based depth command (eq 6-9)", tuple(
         _c("d1 d2 d3", "input", "Real", "m") + _c("valid1 valid2 valid3", "input", "Boolean")
         + _c("z", "input", "Real", "m") + _c("theta", "input", "Real", "rad")
         + _c("u", "input", "Real", "m/s")
         + _c("x y", "input", "Real", "m") + _c("psi", "input", "Real", "rad")
+        + _c("age", "input", "Real", "s")
         + _c("h", "output", "Real", "m") + _c("k_ab k_bc k_ac", "output", "Real", "1")
         + _c("delta_h", "output", "Real", "m") + _c("feature_case", "output", "Integer")
         + _c("h_e z_d", "output", "Real", "m") + _c("bottom_lock", "output", "Boolean")
@@ -202,12 +217,14 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("preview_climb_deg", "parameter", "Real", "deg")
         + _c("preview_horizon fit_margin", "parameter", "Real", "m")
         + _c("preview_curvature_gain", "parameter", "Real", "s/m2")
-        + _c("outlier_gate", "parameter", "Real", "1"))),
+        + _c("outlier_gate", "parameter", "Real", "1")
+        + _c("beam_width_deg", "parameter", "Real", "deg"))),
     Component("controller", "BacksteppingController", "back-stepping depth control (eq 21)", tuple(
         _c("z_d z", "input", "Real", "m") + _c("theta", "input", "Real", "rad")
         + _c("q", "input", "Real", "rad/s") + _c("u w", "input", "Real", "m/s")
         + _c("x y", "input", "Real", "m") + _c("psi", "input", "Real", "rad")
         + _c("r", "input", "Real", "rad/s") + _c("z_d_rate", "input", "Real", "m/s")
+        + _c("chi", "input", "Real", "rad")
         + _c("delta_s delta_r", "output", "Real", "rad") + _c("tau_u", "output", "Real", "N")
         + _c("theta_d", "output", "Real", "rad") + _c("z_e", "output", "Real", "m")
         + _c("u_ref", "parameter", "Real", "m/s") + _c("x_goal y_goal", "parameter", "Real", "m")
@@ -215,7 +232,8 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("theta_max", "parameter", "Real", "rad") + _c("p2", "parameter", "Real", "1")
         + _c("zd_extrapolate feedforward", "parameter", "Integer")
         + _c("tau_zd", "parameter", "Real", "s")
-        + _c("pullout_curvature_gain", "parameter", "Real", "s/m2"))),
+        + _c("pullout_curvature_gain", "parameter", "Real", "s/m2")
+        + _c("course_hold", "parameter", "Integer"))),
 )
 
 
@@ -223,13 +241,21 @@ def _links(src: str, dst: str, names: str) -> List[Tuple[str, str, str, str]]:
     return [(src, n, dst, n) for n in names.split()]
 
 
+def _nav_links(dst: str) -> List[Tuple[str, str, str, str]]:
+    """What a real vehicle takes from its navigation solution, not the truth: the
+    estimator's world-frame hits and the guidance (the sounders keep the true pose)."""
+    return [("vehicle", f"{n}_nav", dst, n) for n in ("x", "y", "psi")]
+
+
 #: (start element, start connector, end element, end connector), output -> input
 CONNECTIONS: Tuple[Tuple[str, str, str, str], ...] = tuple(
     _links("vehicle", "sounders", "x y z theta psi")
-    + _links("sounders", "extractor", "d1 d2 d3 valid1 valid2 valid3")
-    + _links("vehicle", "extractor", "z theta u x y psi")
+    + _links("sounders", "extractor", "d1 d2 d3 valid1 valid2 valid3 age")
+    + _links("vehicle", "extractor", "z theta u")
+    + _nav_links("extractor")
     + _links("extractor", "controller", "z_d z_d_rate")
-    + _links("vehicle", "controller", "z theta q u w x y psi r")
+    + _links("vehicle", "controller", "z theta q u w r")
+    + _nav_links("controller") + [("vehicle", "chi_nav", "controller", "chi")]
     + _links("controller", "vehicle", "delta_s delta_r tau_u")
 )
 
@@ -284,6 +310,16 @@ def alternative_sets() -> List[ParameterSet]:
         "baseline: a single downward altimeter (extractor mode 1) instead of three sounders, "
         "with the same processing as the run it is applied to (the seabed estimator by default)",
         (("extractor.mode", 1),)))
+    for width in (10.0, 20.0):
+        sets.append(ParameterSet(
+            f"water{width:g}",
+            f"water and sensors as they are: {width:g} deg beams, {WATER_LATENCY:g} s latency, "
+            f"{100 * WATER_NAV_DRIFT:g} % navigation drift (seed 0), a {WATER_CURRENT:g} m/s current at "
+            "45 deg to the Table 3 track (towards east), course held over the ground",
+            (("sounders.beam_width_deg", width), ("extractor.beam_width_deg", width),
+             ("sounders.latency_s", WATER_LATENCY),
+             ("vehicle.nav_drift_fraction", WATER_NAV_DRIFT), ("vehicle.current_speed", WATER_CURRENT),
+             ("vehicle.current_dir_deg", WATER_CURRENT_DIR), ("controller.course_hold", 1))))
     sets.append(ParameterSet(
         "paper",
         "the paper's literal method and gains: slope extractor eq 6-9 (T = 0.5 s), eq 21 with "

@@ -54,7 +54,7 @@ class Law:
                  "pull_2k", "m5", "m3_m1", "M_q", "M_qq", "g2_coef", "M_ds", "ds_max", "xg", "yg",
                  "goal_r", "k_psi", "r_max", "m6_kr", "m1_m2", "N_r", "N_rr", "N_dr", "dr_max",
                  "m1_ku", "u_ref", "X_u", "X_uu", "m3", "tau_max", "w_zd", "extrapolate",
-                 "extrapolate_max", "held", "age", "ref", "output") if not cython.compiled else ()
+                 "extrapolate_max", "held", "age", "ref", "output", "course") if not cython.compiled else ()
     c1: cython.double
     c2: cython.double
     neg_c3: cython.double
@@ -95,6 +95,7 @@ class Law:
     age: cython.double       # s since they last changed
     ref: object              # prefilter (z_r, z_r', z_c, z_c') after the last call, or None
     output: object
+    course: cython.bint      # steer the course over the ground (input chi), not the heading
 
     def __init__(self, p, v, output):
         # depth law (eq 10-21)
@@ -128,6 +129,7 @@ class Law:
         self.extrapolate = bool(p.zd_extrapolate)
         self.extrapolate_max = p.extrapolate_max
         self.output = output
+        self.course = bool(p.course_hold)
         self.reset()
 
     def reset(self) -> None:
@@ -227,10 +229,11 @@ class Law:
     def update(self, z_d: cython.double, z: cython.double, theta: cython.double, q: cython.double,
                u: cython.double, w: cython.double, x: cython.double, y: cython.double,
                psi: cython.double, r: cython.double, v_sway: cython.double = 0.0,
-               z_d_rate: cython.double = 0.0, *, dt: cython.double = 0.02):
+               z_d_rate: cython.double = 0.0, *, dt: cython.double = 0.02, chi: cython.double = 0.0):
         """All commands for the current measurements (SI, rad), as ``output``;
         ``dt`` (s) is the time since the previous call (used by
-        ``zd_extrapolate`` and the ``tau_zd`` prefilter)."""
+        ``zd_extrapolate`` and the ``tau_zd`` prefilter); ``chi`` (rad) is the
+        course over the ground, steered instead of ``psi`` with ``course_hold``."""
         # one finiteness test of the sum; only when it fails (a non-finite input, or
         # finite inputs that overflow) are the inputs looked at one by one
         if not isfinite(z_d + z + theta + q + u + w + x + y + psi + r + z_d_rate + dt):
@@ -254,12 +257,14 @@ class Law:
         lim: cython.double = self.ds_max
         ds = lim if ds > lim else (-lim if ds < -lim else ds)
 
-        # heading: line of sight to the goal, model-based yaw-rate loop
+        # heading: line of sight to the goal, model-based yaw-rate loop; with course_hold
+        # the course over the ground is steered to it (the crab angle against a current)
         dx: cython.double = self.xg - x
         dy: cython.double = self.yg - y
         e_psi: cython.double
+        steered: cython.double = chi if self.course else psi
         if math.hypot(dx, dy) > self.goal_r:
-            e_psi = (atan2(dy, dx) - psi + _PI) % _TWO_PI - _PI     # wrap_angle, inlined
+            e_psi = (atan2(dy, dx) - steered + _PI) % _TWO_PI - _PI     # wrap_angle, inlined
         else:
             e_psi = 0.0
         r_d: cython.double = self.k_psi * e_psi

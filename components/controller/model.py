@@ -95,6 +95,9 @@ class ControllerParams:
     y_goal: float = param(400.0, "m", "goal east position", "paper §4.3")
     goal_radius: float = param(5.0, "m", "inside this distance the heading is held", "")
     k_psi: float = param(0.2, "1/s", "heading-error to yaw-rate gain", "line-of-sight guidance")
+    course_hold: int = param(0, "1", "1 = steer the course over the ground (input chi) to the goal, "
+                             "holding the track against a current; 0 = steer the heading (as without current)",
+                             "course control with the DVL's ground velocity (Fossen 2011, 10.3)")
     r_max: float = param(0.1, "rad/s", "yaw-rate command limit", "")
     k_r: float = param(1.0, "1/s", "yaw-rate loop bandwidth", "")
     k_u: float = param(0.5, "1/s", "surge-speed loop bandwidth", "")
@@ -107,6 +110,8 @@ class ControllerParams:
         for n in ("u_ref", "x_goal", "y_goal"):
             check_finite(n, getattr(self, n))
         check_finite("tau_zd", self.tau_zd)
+        if self.course_hold not in (0, 1):
+            raise ParameterError("course_hold", self.course_hold, "must be 0 or 1")
         check_finite("pullout_curvature_gain", self.pullout_curvature_gain)
         if self.pullout_curvature_gain < 0:
             raise ParameterError("pullout_curvature_gain", self.pullout_curvature_gain, "must be >= 0 (0 = off)")
@@ -148,7 +153,7 @@ class BacksteppingController:
     are this object's ``update``, ``depth_law``, ``reference_model``,
     ``effective_command`` and ``reset``, bound once (no extra call layer).
 
-    ``update(z_d, z, theta, q, u, w, x, y, psi, r, v_sway=0.0, z_d_rate=0.0, *, dt=0.02)``
+    ``update(z_d, z, theta, q, u, w, x, y, psi, r, v_sway=0.0, z_d_rate=0.0, *, dt=0.02, chi=0.0)``
     returns a :class:`ControllerOutput` for the current measurements (SI,
     rad); ``dt`` (s) is the time since the previous call (used by
     ``zd_extrapolate`` and the ``tau_zd`` prefilter). ``depth_law(z_d, z,

@@ -69,6 +69,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from .. import _compiled
+from .._posehistory import PoseHistory
 from .._params import ParameterError, check_finite, check_positive, check_range, param
 from .robust import GRAZING
 from .gate import OutlierGate, StuckBeamCheck
@@ -167,10 +168,14 @@ class ExtractorParams:
                              "pings while the vehicle's depth or pitch or another beam's range changes is "
                              "rejected as stuck (0 = no check)",
                              "docs/reliability.md: 3 s at 2 Hz")
+    beam_width_deg: float = param(0.0, "deg", "estimator: full cone angle of the sounders' beams; a "
+                                  "return is placed along the cone direction nearest the fitted seabed's "
+                                  "normal (0 = along the beam axis)", "same as the sounders")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
             check_range(n, getattr(self, n), 0.0, 180.0)
+        check_range("beam_width_deg", self.beam_width_deg, 0.0, 90.0, False, True)
         check_positive("h_d", self.h_d)
         check_finite("T", self.T)
         if self.T < 0:
@@ -351,6 +356,7 @@ class TerrainExtractor:
         self._last_z_d = None
         self._s = 0.0                       # dead-reckoned along-track position (m)
         self._t = 0.0                       # time since the first ping (s)
+        self._poses = PoseHistory()         # the navigation poses of the pings, for late readings
         self._est.reset()
         self._first = True
         self._memory.reset()
@@ -376,14 +382,17 @@ class TerrainExtractor:
 
     def update(self, d1: float, d2: float, d3: float, valid1: bool, valid2: bool,
                valid3: bool, z: float, theta: float, u: float, *, dt: float = 0.5,
-               x: float = 0.0, y: float = 0.0, psi: float = 0.0) -> ExtractorOutput:
+               x: float = 0.0, y: float = 0.0, psi: float = 0.0, age: float = 0.0) -> ExtractorOutput:
         """Process one ping; see the module docstring for the geometry.
 
         ``dt`` (s) is the time since the previous ping (0 on the first):
         the preview's along-track dead reckoning, the estimator's ages and
         the lost-lock climb use it. ``x``, ``y`` (m) and ``psi`` (rad) place
         the hits in the world frame for the estimator (``method = 1``); the
-        paper's method does not use them.
+        paper's method does not use them. ``age`` (s) is how long before now
+        the ranges were measured (a late reading): the estimator places its
+        hits with the pose of that time, interpolated between the poses of
+        the previous calls, and fits around the current pose.
         """
         # one finiteness test of the sum; the inputs one by one only when it fails
         if not math.isfinite(d1 + d2 + d3 + z + theta + u + dt + x + y + psi):
@@ -403,7 +412,11 @@ class TerrainExtractor:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
         if p.method == METHOD_ESTIMATOR:
-            return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
+            ping = (x, y, z, theta, psi)
+            self._poses.add(self._t, ping)
+            if age > 0.0:
+                ping = self._poses.at(self._t - age)
+            return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt, ping)
         return self._update_paper(d, idx, z, theta, u, dt)
 
     def _update_paper(self, d, idx, z, theta, u, dt):
@@ -453,15 +466,16 @@ class TerrainExtractor:
                 return (mem[0] - z) / den * math.sin(phi2)
         return h
 
-    def _update_estimator(self, d, idx, z, theta, u, x, y, psi, dt):
+    def _update_estimator(self, d, idx, z, theta, u, x, y, psi, dt, ping):
         """``method = 1``: command from the seabed fit of
-        :mod:`components.extractor.estimator` (eq E1-E4 there)."""
+        :mod:`components.extractor.estimator` (eq E1-E4 there); the hits are
+        placed with ``ping``, the pose ``(x, y, z, theta, psi)`` of the ping."""
         p, est, a = self.params, self._est, self._alpha
         t = self._t
         valid = [i in idx for i in range(3)]
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
-        hits = est.hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
+        hits = est.hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
         idx = est.gate(hits, t)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
@@ -486,6 +500,18 @@ class TerrainExtractor:
         self._last_z_d = z_d
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z_sb, -fit.a1, -2.0 * fit.a2)
+
+    def _return_angles(self, theta: float):
+        """The angles (as installation angles) the returns came from: the beam
+        axes for a ray; for a cone the direction inside it nearest the normal
+        of the last fit's seabed in the track plane (depression 90° + atan a1),
+        where the first echo of a locally plane seabed comes from."""
+        half = 0.5 * self.params.beam_width_deg * DEG
+        if half == 0.0:
+            return self._alpha
+        fit = self._est.fit
+        phi_n = 0.5 * math.pi + math.atan(fit.a1 if fit is not None else 0.0)
+        return tuple(ai + min(max(phi_n - (ai - theta), -half), half) for ai in self._alpha)
 
     def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
         """No altitude: hold the last command (the current depth if there is

@@ -45,7 +45,7 @@ class Coefficients:
     """Every coefficient of eq (2) for one parameter set
     (:class:`components.vehicle.VehicleParams`), bound once."""
 
-    __slots__ = _COEFFICIENTS if not cython.compiled else ()
+    __slots__ = _COEFFICIENTS + ("cn", "ce") if not cython.compiled else ()
     m1: cython.double
     m2: cython.double
     m3: cython.double
@@ -70,6 +70,8 @@ class Coefficients:
     BGW: cython.double
     m31: cython.double
     m12: cython.double
+    cn: cython.double    # the current (m/s, north and east) held over a step (eq C1 of
+    ce: cython.double    # components/vehicle/current.py); set_current before each step
 
     def __init__(self, p):
         self.m1, self.m2, self.m3 = p.m1, p.m2, p.m3         # lumped inertias of eq (2)
@@ -80,6 +82,12 @@ class Coefficients:
         self.WB = p.W - p.B                    # g1 m3 of the paper: (W - B) cos(theta) is a force
         self.BGW = p.z_g * p.W - p.z_b * p.B   # g2 m5 of the paper: (z_g W - z_b B) sin(theta) is a moment
         self.m31, self.m12 = p.m3 - p.m1, p.m1 - p.m2
+        self.cn, self.ce = 0.0, 0.0
+
+    def set_current(self, cn: cython.double, ce: cython.double) -> None:
+        """Hold the current (m/s, north and east) for the following steps."""
+        self.cn = cn
+        self.ce = ce
 
 
 # |x| is written as (x if x > 0.0 else -x): the same value as fabs, without a call
@@ -92,14 +100,15 @@ def derivatives(c: Coefficients, th: cython.double, ps: cython.double, u: cython
     """Time derivative of ``(x, y, z, theta, psi, u, v, w, q, r)`` (m/s, rad/s,
     m/s^2, rad/s^2) for the attitude and velocities, the saturated fin angles
     ``ds``, ``dr`` (rad) and the thrust ``tu`` (N). The position does not
-    enter the equations."""
+    enter the equations (the current ``c.cn``, ``c.ce`` is held over a step)."""
     cth: cython.double = cos(th)
     sth: cython.double = sin(th)
     cps: cython.double = cos(ps)
     sps: cython.double = sin(ps)
     uu: cython.double = u * u
-    return (u * cps * cth - v * sps + w * cps * sth,          # eq (1) x'
-            u * sps * cth + v * cps + w * sps * sth,          # eq (1) y'
+    # u, v, w are the velocities through the water; the current adds to x', y' (eq C1)
+    return (u * cps * cth - v * sps + w * cps * sth + c.cn,   # eq (1) x'
+            u * sps * cth + v * cps + w * sps * sth + c.ce,   # eq (1) y'
             -u * sth + w * cth,                               # eq (1) z' (z down, theta nose-up)
             q,                                                # eq (1) theta'
             r / cth,                                          # eq (1) psi'

@@ -36,6 +36,8 @@ from typing import NamedTuple, Tuple
 
 from .. import _compiled
 from .._params import ParameterError, check_finite, check_positive, fields_with_meta, param
+from .current import CurrentParams, UniformCurrent
+from .navigation import Navigation, NavigationParams
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 #: Half the hull diameter (m): with the body origin on the axis, the hull
@@ -45,6 +47,7 @@ _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever n
 HULL_RADIUS_M = 0.55
 
 __all__ = ["HULL_RADIUS_M", "VehicleParams", "VehicleInitial", "VehicleOutputs", "STATE_NAMES",
+           "CurrentParams", "NavigationParams",
            "make_derivatives", "derivatives", "rk4_step", "AuvDynamics", "DEG"]
 
 DEG = math.pi / 180.0
@@ -182,6 +185,8 @@ class VehicleInitial:
 
 
 class VehicleOutputs(NamedTuple):
+    """The state (``u, v, w`` through the water) and the navigation solution."""
+
     x: float
     y: float
     z: float
@@ -192,6 +197,10 @@ class VehicleOutputs(NamedTuple):
     w: float
     q: float
     r: float
+    x_nav: float = 0.0     #: navigation north position (m): x plus the drift
+    y_nav: float = 0.0     #: navigation east position (m)
+    psi_nav: float = 0.0   #: navigation heading (rad): psi plus the bias
+    chi_nav: float = 0.0   #: navigation course over the ground (rad)
 
 
 def make_derivatives(p: VehicleParams):
@@ -254,11 +263,16 @@ class AuvDynamics:
     ``step(dt, ...)`` integrates ``dt`` seconds in ``ceil(dt / dt_internal)``
     equal RK4 sub-steps; a ``dt`` shorter than ``dt_internal`` is one step of
     exactly ``dt``. Fin commands are clipped to their limits (rate-free
-    saturation).
+    saturation). ``current`` (a :class:`CurrentParams`, or any object with
+    ``velocity(x, y, z) -> (V_N, V_E)``) is sampled at the start of each
+    step and held over it (eq C1 of :mod:`components.vehicle.current`);
+    ``navigation`` sets the drift of the outputs ``x_nav``, ``y_nav``,
+    ``psi_nav`` (:mod:`components.vehicle.navigation`).
     """
 
     def __init__(self, params: VehicleParams = VehicleParams(),
-                 initial: VehicleInitial = VehicleInitial()):
+                 initial: VehicleInitial = VehicleInitial(),
+                 current=None, navigation: NavigationParams | None = None):
         self.params = params
         self.initial = initial
         self.state = initial.state()
@@ -267,6 +281,12 @@ class AuvDynamics:
         self._advance = eom.advance
         self._ds_max, self._dr_max = params.delta_s_max, params.delta_r_max
         self._sub = (None, 1, 0.0)   # (dt, n, h) of the last step size
+        if isinstance(current, CurrentParams):
+            current = UniformCurrent(current) if current.active else None
+        self._current = current
+        self.navigation = Navigation(navigation or NavigationParams(), initial.x0, initial.y0)
+        self._nav_on = self.navigation.params.active
+        self._nav = self._nav_outputs()
 
     @property
     def compiled(self) -> bool:
@@ -277,9 +297,41 @@ class AuvDynamics:
         if initial is not None:
             self.initial = initial
         self.state = self.initial.state()
+        self.navigation.reset(self.initial.x0, self.initial.y0)
+        self._nav = self._nav_outputs()
+
+    def _nav_outputs(self) -> tuple:
+        """``(x_nav, y_nav, psi_nav, chi_nav)`` after a step."""
+        x, y, z, th, ps, u, v, w = self.state[:8]
+        cth, sth, cps, sps = math.cos(th), math.sin(th), math.cos(ps), math.sin(ps)
+        cn, ce = self.current_at(x, y, z)
+        vn = u * cps * cth - v * sps + w * cps * sth + cn       # eq (1) with the current (C1)
+        ve = u * sps * cth + v * cps + w * sps * sth + ce
+        nav = self.navigation
+        if not self._nav_on:
+            return (x, y, ps, math.atan2(ve, vn))
+        x_nav, y_nav = nav.update(x, y)
+        return (x_nav, y_nav, nav.heading(ps), nav.course(vn, ve))
 
     def outputs(self) -> VehicleOutputs:
-        return VehicleOutputs(*self.state)
+        return _outputs(VehicleOutputs, self.state + self._nav)
+
+    def snapshot(self) -> list:
+        """The state, the navigation's error and generator, as JSON-able values."""
+        return [list(self.state), self.navigation.snapshot(), list(self._nav)]
+
+    def restore(self, snap) -> None:
+        """Continue from a :meth:`snapshot`."""
+        state, nav, nav_out = snap
+        if len(state) != len(STATE_NAMES):
+            raise ValueError(f"vehicle state must have {len(STATE_NAMES)} entries")
+        self.state = tuple(float(v) for v in state)
+        self.navigation.restore(nav)
+        self._nav = tuple(float(v) for v in nav_out)
+
+    def current_at(self, x: float, y: float, z: float) -> tuple[float, float]:
+        """The current (m/s, north and east) at a point; zero in still water."""
+        return (0.0, 0.0) if self._current is None else self._current.velocity(x, y, z)
 
     def step(self, dt: float, delta_s: float, delta_r: float, tau_u: float) -> VehicleOutputs:
         """Advance the state by ``dt`` seconds; returns the new outputs."""
@@ -293,8 +345,12 @@ class AuvDynamics:
         ds = lim if delta_s > lim else (-lim if delta_s < -lim else delta_s)
         lim = self._dr_max
         dr = lim if delta_r > lim else (-lim if delta_r < -lim else delta_r)
-        s = self.state = self._advance(self._coef, self.state, sub[1], sub[2], ds, dr, tau_u)
-        return _outputs(VehicleOutputs, s)
+        s = self.state
+        if self._current is not None:
+            self._coef.set_current(*self._current.velocity(s[0], s[1], s[2]))
+        s = self.state = self._advance(self._coef, s, sub[1], sub[2], ds, dr, tau_u)
+        nav = self._nav = self._nav_outputs()
+        return _outputs(VehicleOutputs, s + nav)
 
 
 _outputs = tuple.__new__

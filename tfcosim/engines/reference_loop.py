@@ -18,7 +18,8 @@ from tfcosim_physics.controller import BacksteppingController, ControllerOutput,
 from tfcosim_physics.extractor import ExtractorOutput, ExtractorParams, TerrainExtractor
 from tfcosim_physics.seabed import load_seabed
 from tfcosim_physics.sounders import SounderArray, SounderParams, SounderReading
-from tfcosim_physics.vehicle import AuvDynamics, VehicleInitial, VehicleOutputs, VehicleParams
+from tfcosim_physics.vehicle import (AuvDynamics, CurrentParams, NavigationParams, VehicleInitial,
+                                     VehicleOutputs, VehicleParams)
 
 from ..cosim.observers import CHUNK
 from ..cosim.schedule import BASE_STEP, Schedule, ScheduleError
@@ -68,14 +69,16 @@ def build_system(params: Mapping[str, Mapping[str, object]] | None = None) -> Sy
     if unknown:
         raise KeyError(f"unknown component(s): {sorted(unknown)}")
     vp_used, vi_used, s_used, e_used, c_used, cv_used = set(), set(), set(), set(), set(), set()
+    vw_used = set()
     pv, ps, pe, pc = (dict(params.get(c, {})) for c in COMPONENTS)
-    veh = AuvDynamics(_pick(VehicleParams, pv, vp_used), _pick(VehicleInitial, pv, vi_used))
+    veh = AuvDynamics(_pick(VehicleParams, pv, vp_used), _pick(VehicleInitial, pv, vi_used),
+                      _pick(CurrentParams, pv, vw_used), _pick(NavigationParams, pv, vw_used))
     terrain = str(ps.pop("terrain", "table3"))
     seabed = load_seabed(terrain)
     snd = SounderArray(_pick(SounderParams, ps, s_used), seabed)
     ext = TerrainExtractor(_pick(ExtractorParams, pe, e_used))
     ctl = BacksteppingController(_pick(ControllerParams, pc, c_used), _pick(VehicleParams, pc, cv_used))
-    for comp, given, used in (("vehicle", pv, vp_used | vi_used), ("sounders", ps, s_used),
+    for comp, given, used in (("vehicle", pv, vp_used | vi_used | vw_used), ("sounders", ps, s_used),
                               ("extractor", pe, e_used), ("controller", pc, c_used | cv_used)):
         extra = set(given) - used
         if extra:
@@ -94,9 +97,9 @@ class _Loop:
         self.yv = yv = veh.outputs()
         self.ys = ys = snd.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
         self.ye = ye = ext.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3, yv.z, yv.theta, yv.u,
-                                  dt=0.0, x=yv.x, y=yv.y, psi=yv.psi)
-        self.yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi, yv.r,
-                             z_d_rate=ye.z_d_rate)
+                                  dt=0.0, x=yv.x_nav, y=yv.y_nav, psi=yv.psi_nav, age=ys.age)
+        self.yc = ctl.update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x_nav, yv.y_nav, yv.psi_nav, yv.r,
+                             z_d_rate=ye.z_d_rate, chi=yv.chi_nav)
         # the two 50 Hz calls, bound once
         self._vehicle_step, self._controller_update = veh.step, ctl.update
 
@@ -106,17 +109,18 @@ class _Loop:
 
     def sounders(self, h: float) -> None:
         yv = self.yv
-        self.ys = self.sysm.sounders.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi)
+        self.ys = self.sysm.sounders.measure(yv.x, yv.y, yv.z, yv.theta, yv.psi, dt=h)
 
     def extractor(self, h: float) -> None:
         ys, yv = self.ys, self.yv
         self.ye = self.sysm.extractor.update(ys.d1, ys.d2, ys.d3, ys.valid1, ys.valid2, ys.valid3,
-                                             yv.z, yv.theta, yv.u, dt=h, x=yv.x, y=yv.y, psi=yv.psi)
+                                             yv.z, yv.theta, yv.u, dt=h, x=yv.x_nav, y=yv.y_nav,
+                                             psi=yv.psi_nav, age=ys.age)
 
     def controller(self, h: float) -> None:
         ye, yv = self.ye, self.yv
-        self.yc = self._controller_update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x, yv.y, yv.psi,
-                                          yv.r, z_d_rate=ye.z_d_rate, dt=h)
+        self.yc = self._controller_update(ye.z_d, yv.z, yv.theta, yv.q, yv.u, yv.w, yv.x_nav, yv.y_nav,
+                                          yv.psi_nav, yv.r, z_d_rate=ye.z_d_rate, dt=h, chi=yv.chi_nav)
 
 
 class InProcessGaussSeidel:
@@ -205,7 +209,7 @@ def params_from_description(desc, overrides=None) -> Dict[str, Dict[str, object]
         out[comp][var] = value
     # values given as text (from --set) take the type of the dataclass default
     types = {}
-    for comp, classes in (("vehicle", (VehicleParams, VehicleInitial)), ("sounders", (SounderParams,)),
+    for comp, classes in (("vehicle", (VehicleParams, VehicleInitial, CurrentParams, NavigationParams)), ("sounders", (SounderParams,)),
                           ("extractor", (ExtractorParams,)), ("controller", (ControllerParams, VehicleParams))):
         types[comp] = {f.name: type(f.default) for cls in classes for f in dataclasses.fields(cls)}
     for comp, vals in out.items():
