@@ -47,6 +47,9 @@ def test_vehicle_derivatives_and_rk4_bit_identical(both):
              rng.uniform(-4, 4), rng.uniform(-3, 3), rng.uniform(-1, 1), rng.uniform(-1, 1),
              rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5))
         ds, dr, tu = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-2000, 2000)
+        current = (rng.uniform(-1, 1), rng.uniform(-1, 1)) if rng.random() < 0.5 else (0.0, 0.0)
+        cp.set_current(*current)
+        cc.set_current(*current)
         assert c.derivatives(cc, *s[3:], ds, dr, tu) == py.derivatives(cp, *s[3:], ds, dr, tu)
         assert c.rk4(cc, s, 0.02, ds, dr, tu) == py.rk4(cp, s, 0.02, ds, dr, tu)
     s = (0.0, 0.0, 60.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0)
