@@ -34,10 +34,12 @@ def _links(src, dst, names):
 #: Written from the brief, independently of the generator's table.
 EXPECTED_CONNECTIONS = (
     _links("vehicle", "sounders", "x y z theta psi")
-    | _links("sounders", "extractor", "d1 d2 d3 valid1 valid2 valid3")
-    | _links("vehicle", "extractor", "z theta u x y psi")
+    | _links("sounders", "extractor", "d1 d2 d3 valid1 valid2 valid3 age")
+    | _links("vehicle", "extractor", "z theta u")
+    | {("vehicle", f"{n}_nav", dst, n) for dst in ("extractor", "controller") for n in ("x", "y", "psi")}
+    | {("vehicle", "chi_nav", "controller", "chi")}
     | _links("extractor", "controller", "z_d z_d_rate")
-    | _links("vehicle", "controller", "z theta q u w x y psi r")
+    | _links("vehicle", "controller", "z theta q u w r")
     | _links("controller", "vehicle", "delta_s delta_r tau_u"))
 
 
@@ -124,7 +126,7 @@ def test_expected_parameter_files_exist():
     expected = {f"default_{c}.ssv" for c in MODELS} | {
         "speed1.ssv", "speed2.ssv", "speed3.ssv", "angles_30_120.ssv", "angles_30_150.ssv",
         "angles_60_120.ssv", "angles_60_150.ssv", "profile2d.ssv", "baseline_altimeter.ssv",
-        "paper.ssv", "slope_preview.ssv"}
+        "paper.ssv", "slope_preview.ssv", "water10.ssv", "water20.ssv"}
     assert names == expected
 
 
@@ -286,7 +288,7 @@ def test_read_components_connections_schedule(archive, tmp_path):
     got = {(c.start_element, c.start_connector, c.end_element, c.end_connector)
            for c in desc.connections}
     assert got == EXPECTED_CONNECTIONS
-    assert len(desc.connections) == len(EXPECTED_CONNECTIONS) == 31
+    assert len(desc.connections) == len(EXPECTED_CONNECTIONS) == 33
     assert desc.extract_dir == tmp_path / "x"
     assert desc.warnings == []
 
@@ -294,13 +296,13 @@ def test_read_components_connections_schedule(archive, tmp_path):
 def test_read_connectors_cover_spec_interfaces(archive, tmp_path):
     desc = ssp.read_ssp(archive, extract_dir=tmp_path / "x")
     spec = {
-        "vehicle": ("x y z theta psi u v w q r", "delta_s delta_r tau_u"),
-        "sounders": ("d1 d2 d3 valid1 valid2 valid3 h_true seabed_depth", "x y z theta psi"),
+        "vehicle": ("x y z theta psi u v w q r x_nav y_nav psi_nav chi_nav", "delta_s delta_r tau_u"),
+        "sounders": ("d1 d2 d3 valid1 valid2 valid3 h_true seabed_depth age", "x y z theta psi"),
         "extractor": ("h k_ab k_bc k_ac delta_h feature_case h_e z_d bottom_lock z_d_rate "
                       "z_seabed seabed_slope seabed_curvature",
-                      "d1 d2 d3 valid1 valid2 valid3 z theta u x y psi"),
+                      "d1 d2 d3 valid1 valid2 valid3 z theta u x y psi age"),
         "controller": ("delta_s delta_r tau_u theta_d z_e",
-                       "z_d z theta q u w x y psi r z_d_rate"),
+                       "z_d z theta q u w x y psi r z_d_rate chi"),
     }
     for comp, (outs, ins) in spec.items():
         c = desc.component(comp)
@@ -757,7 +759,7 @@ def test_osp_linear_transformation(tmp_path):
     root = _osp_tree(out)
     assert len(root.findall(f"{OSP_IS}Functions/{OSP_IS}LinearTransformation")) == 1
     assert len(root.findall(f"{OSP_IS}Connections/{OSP_IS}SignalConnection")) == 2
-    assert len(root.findall(f"{OSP_IS}Connections/{OSP_IS}VariableConnection")) == 30
+    assert len(root.findall(f"{OSP_IS}Connections/{OSP_IS}VariableConnection")) == 32
     if importlib.util.find_spec("libcosimpy"):
         assert ssp.validate_osp_system_structure(out) == []
 

@@ -55,11 +55,15 @@ def parameters_markdown() -> str:
     from tfcosim_physics.controller import ControllerParams
     from tfcosim_physics.extractor import ExtractorParams
     from tfcosim_physics.sounders import SounderParams
-    from tfcosim_physics.vehicle import VehicleInitial, VehicleParams
+    from tfcosim_physics.vehicle import CurrentParams, NavigationParams, VehicleInitial, VehicleParams
 
     parts = [_HEADER]
     for title, cls in (("AuvDynamics: vehicle coefficients (`VehicleParams`)", VehicleParams),
                        ("AuvDynamics: initial state (`VehicleInitial`)", VehicleInitial),
+                       ("AuvDynamics: water current (`CurrentParams`, docs/navigation_and_currents.md)",
+                        CurrentParams),
+                       ("AuvDynamics: navigation drift (`NavigationParams`, docs/navigation_and_currents.md)",
+                        NavigationParams),
                        ("SounderArray (`SounderParams`)", SounderParams),
                        ("TerrainExtractor (`ExtractorParams`)", ExtractorParams),
                        ("BacksteppingController (`ControllerParams`; also takes every `VehicleParams` field)",
