@@ -99,13 +99,9 @@ PAPER_EXTRACTOR = (("method", 0), ("T", 0.5), ("preview", 0), ("outlier_gate", 0
 PAPER_CONTROLLER = (("c1", 1.5), ("c2", 5.0), ("c3", 2.5), ("p2", 3.0), ("theta_max", math.radians(25.0)),
                     ("feedforward", 0), ("zd_extrapolate", 0), ("tau_zd", 0.0), ("pullout_curvature_gain", 0.0))
 
-#: The water and sensor conditions of the sets ``water10`` / ``water20``: processing
-#: latency (s), navigation drift (fraction of distance), current (m/s) and its
-#: direction (deg, towards, from north: 45 deg off the north-east Table 3 track).
-WATER_LATENCY = 0.15
-WATER_NAV_DRIFT = 0.005
-WATER_CURRENT = 0.5
-WATER_CURRENT_DIR = 90.0
+#: Sets ``water10`` / ``water20``: latency (s), navigation drift (fraction of distance),
+#: current (m/s) and its direction (deg, towards, from north: 45 deg off the track).
+WATER_LATENCY, WATER_NAV_DRIFT, WATER_CURRENT, WATER_CURRENT_DIR = 0.15, 0.005, 0.5, 90.0
 
 
 #: Schedule: vehicle and controller at 50 Hz, sonar and extractor at 2 Hz (docs/architecture.md)
@@ -187,9 +183,10 @@ COMPONENTS: Tuple[Component, ...] = (
         + _c("x_nav y_nav", "output", "Real", "m") + _c("psi_nav chi_nav", "output", "Real", "rad")
         + _c("x0 y0 z0", "parameter", "Real", "m") + _c("theta0 psi0", "parameter", "Real", "rad")
         + _c("u0", "parameter", "Real", "m/s")
-        + _c("current_speed", "parameter", "Real", "m/s") + _c("current_dir_deg", "parameter", "Real", "deg")
+        + _c("current_speed", "parameter", "Real", "m/s") + _c("current_dir_deg nav_heading_bias_deg", "parameter",
+                                                               "Real", "deg")
         + _c("current_shear", "parameter", "Real", "1/s") + _c("nav_drift_fraction", "parameter", "Real", "1")
-        + _c("nav_heading_bias_deg", "parameter", "Real", "deg") + _c("nav_seed", "parameter", "Integer"))),
+        + _c("nav_seed", "parameter", "Integer"))),
     Component("sounders", "SounderArray", "three single-beam echo sounders", tuple(
         _c("x y z", "input", "Real", "m") + _c("theta psi", "input", "Real", "rad")
         + _c("d1 d2 d3", "output", "Real", "m") + _c("valid1 valid2 valid3", "output", "Boolean")

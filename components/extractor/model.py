@@ -72,6 +72,7 @@ from .. import _compiled
 from .._posehistory import PoseHistory
 from .._params import ParameterError, check_finite, check_positive, check_range, param
 from .robust import GRAZING
+from .returns import return_angles
 from .gate import OutlierGate, StuckBeamCheck
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
@@ -502,16 +503,13 @@ class TerrainExtractor:
                                z_sb, -fit.a1, -2.0 * fit.a2)
 
     def _return_angles(self, theta: float):
-        """The angles (as installation angles) the returns came from: the beam
-        axes for a ray; for a cone the direction inside it nearest the normal
-        of the last fit's seabed in the track plane (depression 90° + atan a1),
-        where the first echo of a locally plane seabed comes from."""
+        """The beam axes, or with ``beam_width_deg`` where the cones' returns
+        came from (:func:`components.extractor.returns.return_angles`)."""
         half = 0.5 * self.params.beam_width_deg * DEG
         if half == 0.0:
             return self._alpha
         fit = self._est.fit
-        phi_n = 0.5 * math.pi + math.atan(fit.a1 if fit is not None else 0.0)
-        return tuple(ai + min(max(phi_n - (ai - theta), -half), half) for ai in self._alpha)
+        return return_angles(self._alpha, theta, half, fit.a1 if fit is not None else 0.0)
 
     def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
         """No altitude: hold the last command (the current depth if there is
