@@ -16,7 +16,7 @@ __all__ = ["RUN_FILES", "check_out", "clear_old_results", "remove_if_empty", "In
 
 
 #: result files a run writes into its folder (removed by ``--overwrite``)
-RUN_FILES = ("results.csv", "summary.json", "track.png", "profile.png", "timeseries.png",
+RUN_FILES = ("results.csv", "summary.json", "track.png", "profile.png", "timeseries.png", "report.html",
              "engine.json", "OspSystemStructure.xml")
 
 

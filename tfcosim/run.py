@@ -251,6 +251,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             summ["engine_info"] = info
             summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
         summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
+        summ["report"] = "pending" if (cfg.report and len(time_) > 2) else "none"
         def interrupted(e, where):
             """A signal after the simulation: the results are complete; record it.
             The run's own status stays when it is not ok (collided, failed)."""
@@ -288,6 +289,22 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             except Exception as e:  # noqa: BLE001 - a plot must never lose a result
                 summ["plots"] = "failed"
                 summ["plot_error"] = str(e)
+            with signals(hold=True):
+                write_json(out_dir / "summary.json", summ)
+        if summ["report"] == "pending":
+            from .plots.report import write_report
+            try:
+                with signals():
+                    t0 = _time.perf_counter()
+                    summ["report"] = "written"       # what the page shows; recorded after it
+                    write_report(out_dir, time_, data, seabed, summ)
+                    summ["report_time_s"] = _time.perf_counter() - t0
+            except KeyboardInterrupt as e:
+                summ["report"] = "interrupted"
+                interrupted(e, "while writing the report")
+            except Exception as e:  # noqa: BLE001 - a report must never lose a result
+                summ["report"] = "failed"
+                summ["report_error"] = f"{type(e).__name__}: {e}"
             with signals(hold=True):
                 write_json(out_dir / "summary.json", summ)
         return RunResult(out_dir, summ, outcome)

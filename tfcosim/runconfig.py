@@ -64,6 +64,8 @@ class RunConfig:
     stop_on_contact: bool = True
     progress: bool = True
     plots: bool = True
+    #: write report.html (the interactive report, :mod:`tfcosim.plots.report`)
+    report: bool = True
     #: a grid file or a terrain name (sets ``sounders.terrain``); None: the SSP's
     terrain: Optional[str] = None
     #: start / goal (x north, y east) in metres, "X,Y" or a pair; None: the

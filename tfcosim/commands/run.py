@@ -48,6 +48,7 @@ def add_arguments(r) -> None:
     r.add_argument("--stop-on-contact", action="store_true",
                    help="stop at the first seabed contact (the default; kept for scripts)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--no-report", action="store_true", help="skip report.html (the interactive report)")
     r.add_argument("--quiet", action="store_true",
                    help="no progress bar; print only the output folder")
 
@@ -62,7 +63,7 @@ def main(args) -> int:
                     control_rate=args.control_rate, sonar_rate=args.sonar_rate,
                     coupling=args.coupling, engine=args.engine, stop_time=args.stop_time,
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
-                    progress=not args.quiet, plots=not args.no_plots, terrain=args.terrain,
+                    progress=not args.quiet, plots=not args.no_plots, report=not args.no_report, terrain=args.terrain,
                     start=args.start, goal=args.goal, overwrite=args.overwrite,
                     keep_columns=())
     res = run_mission(cfg, Path(args.out) if args.out else None)
