@@ -34,6 +34,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     "run": ("tfcosim.commands.run", "run a mission (default: the paper's Table 3 mission)"),
     "simulate": ("tfcosim.commands.simulate", "run any SSP 1.0 system of FMI 2.0 co-simulation FMUs"),
     "study": ("tfcosim.studies", "paper studies and sweeps"),
+    "report": ("tfcosim.commands.report", "one interactive HTML report for one or several run folders"),
 }
 #: entry-point group of subcommands from other packages (value: a module with
 #: ``add_arguments``, ``main`` and a one-line ``HELP``)

@@ -112,7 +112,8 @@ def timeseries_figure(runs: Sequence[RunView]) -> Dict[str, object]:
                  ("extractor.h", "measured altitude h (m)", "y", "#444444", dash, 1.0),
                  ("vehicle.theta", "pitch θ (deg)", "y3", "#2ca02c", None, _DEG),
                  ("controller.theta_d", "pitch command θ_d (deg)", "y3", "#444444", dash, _DEG),
-                 ("controller.delta_s", "stern plane δs (deg)", "y3", "#c71585", None, _DEG),
+                 ("controller.delta_s", "stern plane δs (deg)", "y3", "#c71585", {"dash": "dashdot", "width": 0.9},
+                  _DEG),
                  ("extractor.feature_case", "feature case (eq 9)", "y4", "#333333", None, 1.0)]
         for col, name, ax, color, d, scale in specs:
             v = r.col(col)
@@ -192,7 +193,7 @@ def _settled_range(runs: Sequence[RunView], error: bool) -> Optional[List[float]
 def _ts_layout(runs: Sequence[RunView], shapes) -> Dict[str, object]:
     cases = sorted(FEATURE_CASES)
     layout = {
-        "height": 900, "margin": {"l": 70, "r": 20, "t": 30, "b": 45}, "hovermode": "x unified",
+        "height": 900, "margin": {"l": 150, "r": 20, "t": 30, "b": 45}, "hovermode": "x unified",
         "hoversubplots": "axis", "shapes": shapes, "legend": {"orientation": "v", "x": 1.01, "y": 1},
         "xaxis": {"title": {"text": "time (s)"}, "anchor": "y4", "showspikes": True, "spikemode": "across"},
         "yaxis": {"domain": [0.73, 1.0], "title": {"text": "altitude (m)"}},
@@ -222,7 +223,7 @@ def plan_figure(runs: Sequence[RunView]) -> Dict[str, object]:
     layout = {"height": 720, "margin": {"l": 70, "r": 20, "t": 30, "b": 50}, "hovermode": "closest",
               "xaxis": {"title": {"text": "east y (m)"}},
               "yaxis": {"title": {"text": "north x (m)"}},
-              "legend": {"x": 1.08, "y": 1}}
+              "legend": {"x": 1.15, "y": 1}}
     if not thin:
         layout["yaxis"].update({"scaleanchor": "x", "scaleratio": 1})
     return {"data": data, "layout": layout}
