@@ -64,7 +64,7 @@ def test_signal_stops_cleanly_with_complete_partial_results(ssp_path, tmp_path, 
     out, tmpdir = tmp_path / "run", tmp_path / "tmp"
     tmpdir.mkdir()
     r = _signal_run(["run", "--ssp", str(ssp_path), "--out", str(out), "--stop-time", "3000", "--no-plots",
-                     "--quiet"], tmpdir, signame, 30.0)
+                     "--no-report", "--quiet"], tmpdir, signame, 30.0)
     assert r.returncode == code, r.stderr
     assert r.stderr.strip().count("\n") == 0 and f"interrupted by {who} at t=35 s" in r.stderr
     summary = json.loads((out / "summary.json").read_text())

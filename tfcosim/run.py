@@ -257,6 +257,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             The run's own status stays when it is not ok (collided, failed)."""
             signum = getattr(e, "signum", None) or 2
             summ["plots"] = "interrupted" if summ["plots"] == "pending" else summ["plots"]
+            summ["report"] = "interrupted" if summ["report"] == "pending" else summ["report"]
             summ["signal"] = outcome.signum = signum
             note = interrupt_reason(signum, f"{where} (results complete)")
             if outcome.status == "ok":
@@ -300,7 +301,7 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
                     write_report(out_dir, time_, data, seabed, summ)
                     summ["report_time_s"] = _time.perf_counter() - t0
             except KeyboardInterrupt as e:
-                summ["report"] = "interrupted"
+                summ["report"] = "pending"         # the page is not there: interrupted() records it
                 interrupted(e, "while writing the report")
             except Exception as e:  # noqa: BLE001 - a report must never lose a result
                 summ["report"] = "failed"

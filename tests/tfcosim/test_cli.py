@@ -117,7 +117,7 @@ def test_overwrite_replaces_an_earlier_run_and_leaves_no_old_plots(ssp_path, tmp
     assert r.returncode == 2 and "folder exists and is not empty" in _err(r)
     assert json.loads((out / "summary.json").read_text())["t_end_s"] == pytest.approx(10.0)   # untouched
     r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "4", "--out", str(out), "--quiet", "--no-plots",
-                "--overwrite")
+                "--no-report", "--overwrite")
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "results.csv", "summary.json"]
     assert json.loads((out / "summary.json").read_text())["t_end_s"] == pytest.approx(4.0)
