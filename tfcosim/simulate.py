@@ -187,6 +187,17 @@ def _release_host_components(desc) -> List[str]:
     return names
 
 
+def _write_report(out_dir: Path, outcome: RunOutcome, types, names, summary: Dict) -> None:
+    """``report.html``, then the summary saying whether it was written."""
+    from .plots.simreport import write_simulate_report
+    try:
+        summary["report"] = "written"
+        write_simulate_report(out_dir, outcome.time, outcome.data, types, names, summary)
+    except Exception as e:  # noqa: BLE001 - a report must never lose a result
+        summary["report"], summary["report_error"] = "failed", f"{type(e).__name__}: {e}"
+    write_json(out_dir / "summary.json", summary)
+
+
 def _positive(value, option: str) -> float:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise SimulateError(f"{option} {value!r}: must be a positive number of seconds")
@@ -198,7 +209,7 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
              order: Optional[Sequence[str]] = None, progress: bool = False,
-             release_host_components: bool = False) -> SimulateResult:
+             release_host_components: bool = False, report: bool = True) -> SimulateResult:
     """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
     into ``out_dir`` (default a new folder under ``runs/``).
 
@@ -212,6 +223,9 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     ``release_host_components`` (the command line sets it) lets an FMU that
     bundles a package named ``components`` import its own even though this
     process imported the project's (see :func:`_release_host_components`).
+    ``report``: also write ``report.html`` (every numeric output plotted,
+    :mod:`tfcosim.plots.simreport`); a report that fails is recorded in the
+    summary (``report``, ``report_error``), never loses the results.
     """
     from . import ssp as sspmod
 
@@ -272,8 +286,11 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             "warnings": list(master.warnings) + list(desc.warnings),
         }
         write_results_csv(out_dir / "results.csv", outcome, master.column_types)
+        summary["report"] = "pending" if report and len(outcome.time) > 1 else "none"
         write_json(out_dir / "summary.json", summary)
         created = None
+        if summary["report"] == "pending":
+            _write_report(out_dir, outcome, master.column_types, names, summary)
         return SimulateResult(out_dir, summary, outcome)
     except MasterError as e:
         raise SimulateError(str(e)) from None

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 DESCRIPTION = ("Run an SSP 1.0 system of FMI 2.0 co-simulation FMUs (any, not only "
-               "ours) with the multirate master; writes results.csv and summary.json.")
+               "ours) with the multirate master; writes results.csv, summary.json and report.html.")
 
 EXIT_RUN_FAILED = 3
 EXIT_INTERRUPTED = 130
@@ -27,6 +27,7 @@ def add_arguments(m) -> None:
     m.add_argument("--order", metavar="A,B,...", help="execution order of the components (default: data flow)")
     m.add_argument("--out", help="output folder (default: a new folder under runs/)")
     m.add_argument("--quiet", action="store_true", help="no progress bar, warnings or summary line")
+    m.add_argument("--no-report", action="store_true", help="skip report.html (every output plotted, interactive)")
 
 
 def main(args) -> int:
@@ -36,7 +37,7 @@ def main(args) -> int:
                    start_time=args.start_time, step=args.step, coupling=args.coupling,
                    sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
                    input_csv=Path(args.input) if args.input else None, order=order,
-                   progress=not args.quiet, release_host_components=True)
+                   progress=not args.quiet, release_host_components=True, report=not args.no_report)
     s, o = res.summary, res.outcome
     if not args.quiet:
         for w in s["warnings"]:

@@ -22,13 +22,25 @@ interactively).
 * :mod:`.common` — figure, title, decimation, atomic PNG write (RGB when
   every pixel is opaque).
 
+* :mod:`.report`, :mod:`.report_figures` — ``report.html``, the run's
+  interactive report (Plotly, self-contained: :mod:`.html`), also for several
+  runs overlaid (``tfcosim report``); :mod:`.index` — a study's
+  ``index.html``; :mod:`.simreport` — the report of ``tfcosim simulate``.
+
 Line plots are decimated to about :data:`MAX_POINTS` points per series
 (min/max of each bucket kept, so peaks survive); every file is written
-atomically. Importing this package does not import matplotlib.
+atomically. Importing this package does not import matplotlib, and its
+public names are imported on first use (``tfcosim simulate`` writes its
+report without importing the mission's modules).
 """
-from .common import DPI, MAX_POINTS, decimate, figure_title, new_figure, pyplot, save
-from .mission import FEATURE_CASES, plot_run, prepare_run, render_run
-from .worker import PlotWorker, start_worker
+from ..lazy import lazy_attributes
+
+_LAZY = {**dict.fromkeys(("DPI", "MAX_POINTS", "decimate", "figure_title", "new_figure", "pyplot", "save"),
+                         "common"),
+         **dict.fromkeys(("FEATURE_CASES", "plot_run", "prepare_run", "render_run"), "mission"),
+         **dict.fromkeys(("PlotWorker", "start_worker"), "worker")}
 
 __all__ = ["plot_run", "prepare_run", "render_run", "start_worker", "PlotWorker", "FEATURE_CASES",
            "figure_title", "decimate", "new_figure", "save", "pyplot", "MAX_POINTS", "DPI"]
+
+__getattr__, __dir__ = lazy_attributes(__name__, _LAZY, globals(), __all__)

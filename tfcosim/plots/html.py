@@ -26,11 +26,14 @@ from typing import Iterable, Mapping, Optional, Sequence
 import numpy as np
 
 __all__ = ["Page", "plotly_js", "array", "display_indices", "page", "write_page", "esc", "summary_table",
-           "BUCKETS", "PLOT_CONFIG"]
+           "BUCKETS", "PLOT_CONFIG", "COLORS"]
 
 #: pixel columns a figure is decimated to (a report's plots are at most about
 #: this wide; each bucket keeps its minimum and maximum, so about twice as many points)
 BUCKETS = 1600
+#: one colour per run (or signal), Plotly's default colour cycle
+COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+          "#bcbd22", "#17becf")
 #: Plotly's options for every figure: no logo, no link to an online editor,
 #: the plots follow the window width
 PLOT_CONFIG = {"displaylogo": False, "responsive": True, "scrollZoom": False, "showLink": False,

@@ -16,15 +16,12 @@ from typing import Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from ..evaluate import HULL_RADIUS_M, SETTLE_BAND_M
-from .html import array, display_indices
+from .html import COLORS, array, display_indices
 from .mission import FEATURE_CASES
 
 __all__ = ["RunView", "timeseries_figure", "plan_figure", "profile_figure", "worst_point", "COLORS",
            "PLAN_CELLS"]
 
-#: one colour per run when several are overlaid (Plotly's default colour cycle)
-COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-          "#bcbd22", "#17becf")
 #: seabed samples per side of the plan view's hill-shaded grid
 PLAN_CELLS = 200
 #: elevation colour scale of the plan view (deep water blue to shallow sand)
