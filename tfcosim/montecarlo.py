@@ -387,6 +387,10 @@ TABLE_COLUMNS = ["run_id", "index", "system", "mode", "terrain", "speed_mps", "n
                  "worker"]
 
 
+#: interval of the trace each run records for its view in index.html (s)
+TRACE_DT_S = 2.0
+
+
 def _success(r: Mapping[str, object]) -> bool:
     return r.get("status") == "ok" and bool(r.get("reached_goal")) and not r.get("collided")
 
@@ -468,6 +472,8 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
     summ["figures"] = [p.name for p in figs]
     summ.update(extra or {})
     write_json(out / "summary.json", summ)
+    from .plots.index import write_montecarlo_index
+    write_montecarlo_index(out, table, summ, figs, H_D_M)
     cols = [("runs", "runs"), ("ok", "ok"), ("failed", "failed"), ("success_rate", "success rate"),
             ("contact_runs", "runs with contact"), ("contact_events", "contacts"),
             ("lock_loss_runs", "runs with lock loss"), ("lock_loss_events", "lock losses"),
@@ -504,7 +510,7 @@ def run_montecarlo_study(ctx) -> Dict[str, object]:
     specs = plan(n, ctx.seed, fast=ctx.fast, baseline=ctx.baseline, engine=ctx.engine)
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
-                   retry_failed=ctx.retry_failed, quiet=ctx.quiet)
+                   retry_failed=ctx.retry_failed, quiet=ctx.quiet, trace_dt=TRACE_DT_S)
     return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=command_line(ctx),
                      extra={"executed": len(res["executed"]), "skipped": len(res["skipped"]),
                             "scheduler": ctx.scheduler or (f"LocalCluster({ctx.workers} processes)" if ctx.workers

@@ -172,9 +172,12 @@ def _finish(ctx: StudyContext, name: str, results: Sequence[CaseResult], label_c
         "study": name, "command": command_line(ctx), "fast": ctx.fast, "engine": ctx.engine,
         "ssp": str(ctx.ssp) if ctx.ssp else None, "created": datetime.now().isoformat(timespec="seconds"),
         "figures": [Path(p).name for p in figures], "rows": rows})
+    from .plots.index import write_study_index
+    write_study_index(ctx.out, name, rows, list(label_cols) + list(metric_cols or _METRIC_COLS), figures,
+                      command_line(ctx))
     if not ctx.quiet:
         print(md)
-        print(f"study {name}: table {ctx.out / 'metrics.csv'}")
+        print(f"study {name}: table {ctx.out / 'metrics.csv'}, page {ctx.out / 'index.html'}")
     return rows
 
 
