@@ -127,7 +127,6 @@ const F = JSON.parse(document.getElementById('tfcosim-figures').textContent);
 const cfg = JSON.parse(document.getElementById('tfcosim-config').textContent);
 window.tfcosimFigures = F;
 for (const [id, fig] of Object.entries(F)) { Plotly.newPlot(document.getElementById(id), fig.data, fig.layout, cfg); }
-document.body.setAttribute('data-rendered', Object.keys(F).length);
 })();
 """
 
@@ -153,7 +152,10 @@ def page(title: str, body_html: str, figures: Mapping[str, Mapping], extra_js: s
                  + f'\n<script type="application/json" id="tfcosim-figures">{_json_block(dict(figures))}</script>'
                  + f'\n<script type="application/json" id="tfcosim-config">{_json_block(PLOT_CONFIG)}</script>'
                  + (f"\n<script>{_BOOT_JS}</script>" if figures else "")
-                 + (f"\n<script>{extra_js}</script>" if extra_js else "") + "\n</body></html>\n")
+                 + (f"\n<script>{extra_js}</script>" if extra_js else "")
+                 # every script has run (a test waits for this)
+                 + f"\n<script>document.body.setAttribute('data-rendered', '{len(figures)}');</script>"
+                 + "\n</body></html>\n")
     return parts
 
 

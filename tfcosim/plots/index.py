@@ -54,7 +54,7 @@ def _cell(v, nd: int = 3) -> str:
 
 
 def table_html(rows: Sequence[Mapping[str, object]], cols: Sequence[Tuple[str, str]], out: Path,
-               link_col: str = "case") -> str:
+               link_col: str = "case", table_id: str = "cases") -> str:
     """A sortable table; the ``link_col`` cell links to ``<value>/report.html`` where it exists."""
     head = "".join(f"<th>{esc(h)}</th>" for _, h in cols)
     body = []
@@ -67,7 +67,7 @@ def table_html(rows: Sequence[Mapping[str, object]], cols: Sequence[Tuple[str, s
             else:
                 cells.append(_cell(v))
         body.append("<tr>" + "".join(cells) + "</tr>")
-    return f'<table class="sortable"><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table>'
+    return f'<table class="sortable" id="{table_id}"><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table>'
 
 
 def write_study_index(out: Path, name: str, rows: Sequence[Mapping[str, object]],
@@ -202,7 +202,7 @@ def write_montecarlo_index(out: Path, rows: Sequence[Mapping[str, object]], summ
              ("max_abs_err_p95_m", "max err p95 (m)"), ("max_abs_err_max_m", "max err max (m)"),
              ("min_clearance_min_m", "min clearance (m)")]
     body = [f"<h1>Study montecarlo: {len(rows)} runs</h1>", f'<div class="sub">{esc(summary.get("command", ""))}</div>',
-            "<h2>By system</h2>", table_html(srows, scols, out, link_col=""), "<h2>Distributions</h2>",
+            "<h2>By system</h2>", table_html(srows, scols, out, link_col="", table_id="systems"), "<h2>Distributions</h2>",
             '<div class="note">Each point is one mission (× a seabed contact); click one to show that mission '
             "below.</div>"]
     body += [f'<div id="{k}" class="plot"></div>' for k in figs]
@@ -237,4 +237,4 @@ def _runs_table(rows: Sequence[Mapping[str, object]], cols: Sequence[Tuple[str, 
             else:
                 cells.append(_cell(r.get(k)))
         body.append("<tr>" + "".join(cells) + "</tr>")
-    return f'<table class="sortable"><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table>'
+    return f'<table class="sortable" id="runs"><thead><tr>{head}</tr></thead><tbody>{"".join(body)}</tbody></table>'
