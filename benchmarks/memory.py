@@ -28,7 +28,7 @@ def measure(stop: float, ssp: str | None = None) -> dict:
     with tempfile.TemporaryDirectory(prefix="tfcosim-mem-") as tmp:
         out = Path(tmp) / "run"
         argv = [sys.executable, "-m", "tfcosim", "run", "--stop-time", f"{stop:g}", "--goal", FAR_GOAL,
-                "--no-plots", "--quiet", "--out", str(out)] + (["--ssp", ssp] if ssp else [])
+                "--no-plots", "--no-report", "--quiet", "--out", str(out)] + (["--ssp", ssp] if ssp else [])
         t0 = time.perf_counter()
         # a wrapper process per measurement: RUSAGE_CHILDREN then holds this run only
         r = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True)

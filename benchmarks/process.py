@@ -1,10 +1,10 @@
 """Whole-process figures of ``tfcosim bench``, each a separate Python process
 timed from outside, interleaved round robin so load changes hit all alike:
 
-``ours``           ``python -m tfcosim run --stop-time T --no-plots --quiet``
+``ours``           ``python -m tfcosim run --stop-time T --no-plots --no-report --quiet``
                    (the whole command: start-up, SSP read, FMU load, the
                    mission, results.csv, summary.json)
-``ours-plots``     the same with the plots (their cost: ``plots_ratio``)
+``ours-plots``     the same with the PNGs and report.html (their cost: ``plots_ratio``)
 ``libcosim-bare``  libcosimpy on the same SSP, ``simulate_until(T)``, no
                    recording (libcosim's best case)
 ``ecos-bare``      ecospy on the same SSP, ``step(n)``, final values only
@@ -85,7 +85,7 @@ def commands(ssp_path: Path, stop: float, work: Path) -> Dict[str, List[str]]:
     py = sys.executable
     run = [py, "-m", "tfcosim", "run", "--ssp", str(ssp_path), "--stop-time", f"{stop:g}", "--quiet", "--overwrite"]
     return {
-        "ours": run + ["--no-plots", "--out", str(work / "ours")],
+        "ours": run + ["--no-plots", "--no-report", "--out", str(work / "ours")],
         "ours-plots": run + ["--out", str(work / "ours-plots")],
         "libcosim-bare": [py, "-c", BARE_LIBCOSIM, str(ssp_path), f"{stop:g}"],
         "ecos-bare": [py, "-c", BARE_ECOS, str(ssp_path), f"{stop:g}"],

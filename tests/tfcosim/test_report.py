@@ -23,6 +23,15 @@ def figures_of(text: str) -> dict:
     return json.loads(m.group(1).replace("<\\/", "</"))
 
 
+def untyped(z) -> np.ndarray:
+    """A Plotly typed array (dtype, base64 bdata, shape), or a list, as numpy."""
+    import base64
+    if isinstance(z, list):
+        return np.array(z, dtype=float)
+    a = np.frombuffer(base64.b64decode(z["bdata"]), dtype={"f4": "<f4", "f8": "<f8"}[z["dtype"]])
+    return a.reshape([int(n) for n in z["shape"].split(",")]) if "shape" in z else a
+
+
 def mission(n=30001, spike_at=20000, spike=-3.0, h_d=10.0):
     """A Table 3-like mission: a descent from 40 m, then near h_d with one dip."""
     t = np.arange(n) * 0.02
@@ -90,24 +99,25 @@ def test_the_figures_hold_each_series_decimated_with_its_extremes(tmp_path):
                              ("stern plane δs (deg)", "controller.delta_s", 180 / np.pi)):
         v = data[col] * scale
         k = html.display_indices(n, v)
-        tr = ts[name]
-        assert len(tr["x"]) == len(tr["y"]) == len(k) < n
-        np.testing.assert_allclose(tr["x"], np.round(t[k], 3))
-        assert max(tr["y"]) == pytest.approx(v.max(), abs=1e-3) and min(tr["y"]) == pytest.approx(v.min(), abs=1e-3)
-    err = ts["altitude error (m)"]
-    assert min(err["y"]) == pytest.approx(data["altitude_true"][20000] - 10.0, abs=1e-3)   # the one-sample dip
+        tx, ty = untyped(ts[name]["x"]), untyped(ts[name]["y"])
+        assert len(tx) == len(ty) == len(k) < n
+        np.testing.assert_allclose(tx, t[k], rtol=1e-7)                      # float32
+        assert ty.max() == pytest.approx(v.max(), abs=1e-3) and ty.min() == pytest.approx(v.min(), abs=1e-3)
+    err = untyped(ts["altitude error (m)"]["y"])
+    assert err.min() == pytest.approx(data["altitude_true"][20000] - 10.0, abs=1e-3)   # the one-sample dip
     k = worst_point(RunView("r", t, data, summary, seabed))
     assert k == 20000                                     # the largest |error| after settling
     worst = [tr for tr in figs["plan"]["data"] if tr["name"].startswith("worst")][0]
     assert worst["x"] == [round(data["vehicle.y"][k], 2)] and worst["y"] == [round(data["vehicle.x"][k], 2)]
     sea, shade = [tr for tr in figs["plan"]["data"] if tr["type"] == "heatmap"]
-    assert np.array(sea["z"]).shape == np.array(shade["z"]).shape == (len(sea["y"]), len(sea["x"]))
-    assert 0.0 <= np.min(shade["z"]) and np.max(shade["z"]) <= 1.0
+    zs, zh = untyped(sea["z"]), untyped(shade["z"])
+    assert zs.shape == zh.shape == (len(sea["y"]), len(sea["x"]))
+    assert 0.0 <= zh.min() and zh.max() <= 1.0 and zh.std() > 0.05
     # the seabed heatmap: rows north (the plan's y), columns east, elevation = -depth
     j, i = 37, 101
-    assert sea["z"][j][i] == pytest.approx(-seabed.depth(sea["y"][j], sea["x"][i]), abs=0.02)
+    assert zs[j, i] == pytest.approx(-seabed.depth(sea["y"][j], sea["x"][i]), abs=0.01)   # axes to 1 cm
     prof = {tr.get("name"): tr for tr in figs["profile"]["data"]}
-    assert len(prof["vehicle −z (m)"]["x"]) == len(prof["vehicle −z (m)"]["y"])
+    assert len(untyped(prof["vehicle −z (m)"]["x"])) == len(untyped(prof["vehicle −z (m)"]["y"])) > 1000
     assert figs["timeseries"]["layout"]["yaxis2"]["range"][0] < -0.25 < 0.25 < figs["timeseries"]["layout"]["yaxis2"]["range"][1]
 
 

@@ -50,13 +50,14 @@ class Opened:
     """A page opened from disk, its console errors and the requests it tried to make off disk."""
 
     def __init__(self, ctx, path: Path):
-        self.errors, self.blocked = [], []
+        self.errors, self.blocked, self.hover_texts = [], [], []
         self.page = ctx.new_page()
+        self.page.set_default_timeout(180_000)      # a limit for a loaded machine, not a measurement
         self.page.route("**/*", self._route)
         self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         self.page.goto(Path(path).resolve().as_uri())
-        self.page.wait_for_function("document.body.getAttribute('data-rendered') !== null", timeout=60_000)
+        self.page.wait_for_function("document.body.getAttribute('data-rendered') !== null")
 
     def _route(self, route):
         if route.request.url.startswith("file:"):
@@ -73,7 +74,9 @@ def check_figures(op: Opened) -> dict:
     """Each figure: rendered with the JSON's traces; every line or marker trace with all its points."""
     res = op.page.evaluate("""() => Object.fromEntries(Object.entries(window.tfcosimFigures).map(([id, f]) => {
         const gd = document.getElementById(id);
-        return [id, {want: f.data.map(t => [t.type, (t.x || t.y || []).length]),
+        // the points in the page's JSON: a list, or a typed array (base64 of float32 or float64)
+        const len = v => !v ? 0 : v.bdata !== undefined ? atob(v.bdata).length / (v.dtype === 'f8' ? 8 : 4) : v.length;
+        return [id, {want: f.data.map(t => [t.type, len(t.x || t.y)]),
                      got: gd.data.length, calc: gd.calcdata.map(c => c.length),
                      svgTraces: gd.querySelectorAll('.scatterlayer .trace').length,
                      heatmaps: gd.querySelectorAll('.heatmaplayer image, .hm image').length}];
@@ -105,6 +108,8 @@ def hover_and_zoom(op: Opened, fid: str, point=None):
     page.wait_for_function(f"document.querySelector('#{fid} .hoverlayer').textContent.trim().length > 0")
     text = page.evaluate(f"document.querySelector('#{fid} .hoverlayer').textContent")
     assert re.search(r"\d", text), text
+    assert not re.search(r"\.\d{9}", text), text          # rounded for reading, not float32 digits (10.26300048828125)
+    op.hover_texts.append(text)
     before = page.evaluate(f"document.getElementById('{fid}')._fullLayout.xaxis.range.slice()")
     cy = box["y"] + box["height"] * 0.5
     page.mouse.move(box["x"] + box["width"] * 0.3, cy)

@@ -17,15 +17,16 @@ survives, and written with as many decimals as the quantity needs
 """
 from __future__ import annotations
 
+import base64
 import html as _html
 import json
 from functools import lru_cache
 from pathlib import Path
-from typing import Iterable, Mapping, Optional, Sequence
+from typing import Dict, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["Page", "plotly_js", "array", "display_indices", "page", "write_page", "esc", "summary_table",
+__all__ = ["Page", "plotly_js", "array", "typed", "display_indices", "page", "write_page", "esc", "summary_table",
            "BUCKETS", "PLOT_CONFIG", "COLORS"]
 
 #: pixel columns a figure is decimated to (a report's plots are at most about
@@ -80,6 +81,17 @@ def array(a, decimals: Optional[int] = None) -> list:
     if fin.all():
         return a.tolist()
     return np.where(fin, a, None).tolist()
+
+
+def typed(a) -> Dict[str, str]:
+    """A 1-D or 2-D array as Plotly's typed-array JSON (float32, base64):
+    about a third of the bytes of the numbers as text and no formatting
+    work (for grids, whose values need no more than float32's 7 digits)."""
+    a = np.ascontiguousarray(a, dtype="<f4")
+    out = {"dtype": "f4", "bdata": base64.b64encode(a.tobytes()).decode("ascii")}
+    if a.ndim > 1:
+        out["shape"] = ",".join(str(n) for n in a.shape)
+    return out
 
 
 def display_indices(n: int, *series, buckets: int = BUCKETS) -> np.ndarray:

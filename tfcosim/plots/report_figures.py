@@ -16,7 +16,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 from ..evaluate import HULL_RADIUS_M, SETTLE_BAND_M
-from .html import COLORS, array, display_indices
+from .html import COLORS, array, display_indices, typed
 from .mission import FEATURE_CASES
 
 __all__ = ["RunView", "timeseries_figure", "plan_figure", "profile_figure", "worst_point", "COLORS",
@@ -74,10 +74,12 @@ def worst_point(run: RunView) -> Optional[int]:
 
 
 def _line(x, y, name, color, axes="", dec=3, **kw) -> Dict[str, object]:
-    """A decimated line trace (the extremes of ``y`` in each pixel column kept)."""
+    """A decimated line trace (the extremes of ``y`` in each pixel column kept),
+    as float32 typed arrays (time and distance along track to well below a
+    millimetre or millisecond over a mission; NaN stays NaN, a gap)."""
     i = display_indices(len(y), y)
-    tr = {"type": "scatter", "mode": "lines", "name": name, "x": array(np.asarray(x)[i], 3),
-          "y": array(np.asarray(y)[i], dec), "line": {"color": color, "width": 1.3}}
+    tr = {"type": "scatter", "mode": "lines", "name": name, "x": typed(np.asarray(x)[i]),
+          "y": typed(np.round(np.asarray(y, dtype=float)[i], dec)), "line": {"color": color, "width": 1.3}}
     if axes:
         tr["xaxis"], tr["yaxis"] = "x", axes
     tr.update(kw)
@@ -243,10 +245,10 @@ def _seabed_traces(seabed, xs, ys, thin: bool) -> List[Dict[str, object]]:
         return []
     shade = _hillshade(E, gx[1] - gx[0], gy[1] - gy[0], exaggeration=1.0 if thin else 8.0)
     xe, yn = array(gy, 2), array(gx, 2)
-    return [{"type": "heatmap", "x": xe, "y": yn, "z": [array(row, 2) for row in E], "name": "seabed",
+    return [{"type": "heatmap", "x": xe, "y": yn, "z": typed(E), "name": "seabed",
              "colorscale": _SEABED_SCALE, "colorbar": {"title": {"text": "seabed elevation (m)"}, "x": 1.0},
              "hovertemplate": "east %{x:.1f} m<br>north %{y:.1f} m<br>seabed %{z:.2f} m<extra></extra>"},
-            {"type": "heatmap", "x": xe, "y": yn, "z": [array(row, 2) for row in shade], "name": "hill shade",
+            {"type": "heatmap", "x": xe, "y": yn, "z": typed(shade), "name": "hill shade",
              "colorscale": _SHADE_SCALE, "zmin": 0.0, "zmax": 1.0, "showscale": False, "hoverinfo": "skip"}]
 
 
