@@ -189,25 +189,27 @@ def check_chunk(rec: Recorder, k0: int, k1: int, guard: Optional[SigintGuard],
 
 
 class Progress:
-    """A tqdm bar over the ticks (shown after 2 s), or nothing without tqdm."""
+    """Progress over the ticks (shown after 2 s): a tqdm bar on a terminal,
+    plain lines in a log file (:func:`tfcosim.progress.make_bar`)."""
 
     def __init__(self, n_ticks: int, enabled: bool):
         self.bar = None
         if enabled:
-            try:
-                from tqdm import tqdm
-                self.bar = tqdm(total=n_ticks, unit="step", delay=2.0, leave=False,
-                                desc="co-simulation", mininterval=0.5)
-            except ImportError:  # pragma: no cover
-                self.bar = None
+            from .progress import make_bar
+            self.bar = make_bar(n_ticks, "co-simulation")
 
     def advance(self, n: int) -> None:
         if self.bar is not None:
             self.bar.update(n)
 
     def end_early(self) -> None:
-        """Ended before the stop time (e.g. goal reached): the bar ends at 100 %."""
-        if self.bar is not None:
+        """Ended before the stop time (e.g. goal reached): a terminal's bar ends
+        at 100 %; a log's last line says it ended early (its total stays)."""
+        if self.bar is None:
+            return
+        if hasattr(self.bar, "end_early"):
+            self.bar.end_early()
+        else:
             self.bar.total = self.bar.n
             self.bar.refresh()
 

@@ -43,6 +43,8 @@ SCENARIOS = {s.name: (None if not s.parameter_sets else
                       s.parameter_sets[0] if len(s.parameter_sets) == 1 else list(s.parameter_sets))
              for s in scenarios.SCENARIOS.values()}
 START_ALTITUDE_M = scenarios.START_ALTITUDE_M
+#: the components a mission SSP has (``tfcosim simulate`` runs any other)
+MISSION_COMPONENTS = ("vehicle", "sounders", "extractor", "controller")
 STOP_TIME_MARGIN = scenarios.STOP_TIME_MARGIN
 
 
@@ -134,8 +136,13 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         plotter = start_worker()
     try:
         desc = sspmod.read_ssp(ssp_path, psets or None, extract_dir=tmp)
-        ov = overrides(cfg)
         names = {c.name for c in desc.components}
+        missing = [c for c in MISSION_COMPONENTS if c not in names]
+        if missing:
+            raise RunError(f"--ssp {ssp_path}: not a terrain-following mission (no component "
+                           f"{', '.join(repr(c) for c in missing)}); any SSP runs with `tfcosim simulate "
+                           f"{ssp_path} --stop-time S`")
+        ov = overrides(cfg)
         for (comp, var) in ov:
             if comp not in names:
                 raise RunError(f"--set {comp}.{var}: unknown component {comp!r} "
@@ -162,8 +169,9 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             raise RunError(f"--terrain {msg}" if cfg.terrain is not None and not msg.startswith("terrain")
                            else msg) from None
         geometry = _terrain_geometry(cfg, seabed, params, from_file=cfg.terrain is not None and is_file_spec(terrain))
+        explicit = set(cfg.sets) | ({("vehicle", "psi0")} if cfg.heading is not None else set())
         for k, v in geometry.items():
-            if k not in cfg.sets:          # an explicit --set wins
+            if k not in explicit:          # an explicit --set or --heading wins
                 ov[k] = v
                 params[k] = v
         stop = stop_time(cfg, params, desc.stop_time)
@@ -172,12 +180,8 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
 
         bar = None
         if cfg.progress and cfg.engine in ("libcosim", "ecos"):   # the fmpy master shows its own
-            try:
-                from tqdm import tqdm
-                bar = tqdm(total=round(stop / BASE_STEP), unit="step", delay=2.0, leave=False,
-                           desc=f"co-simulation ({cfg.engine})", mininterval=0.5)
-            except ImportError:  # pragma: no cover
-                bar = None
+            from .progress import make_bar
+            bar = make_bar(round(stop / BASE_STEP), f"co-simulation ({cfg.engine})")
 
         monitor = mission_monitor(seabed, goal, cfg.stop_on_contact, BASE_STEP, cfg.on_progress, bar)
 
@@ -198,8 +202,11 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             raise
         finally:
             if bar is not None:
-                bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
-                bar.refresh()
+                if hasattr(bar, "end_early"):   # a log: the total stays, the last line says how it ended
+                    bar.end_early()
+                else:
+                    bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
+                    bar.refresh()
                 bar.close()
         wall = _time.perf_counter() - wall0
         if outcome.status == "failed" and (stream_sink.stream is None or not stream_sink.stream.rows):

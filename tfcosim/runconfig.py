@@ -72,6 +72,8 @@ class RunConfig:
     #: scenario's, or the grid's diagonal from 10 % to 90 % for a grid file
     start: Optional[object] = None
     goal: Optional[object] = None
+    #: start heading (deg clockwise from north, i.e. towards east at 90); None: towards the goal
+    heading: Optional[float] = None
     #: replace the results of an earlier run in ``out_dir`` (else a non-empty folder is refused)
     overwrite: bool = False
     #: result columns kept in memory for the caller (None: all); results.csv always has all
@@ -105,7 +107,7 @@ def rate_to_step(rate, option):
 
 def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
     """The parameter overrides ``(component, variable) -> value`` the options
-    give (speed, beam angles, terrain, ``--set``; ``--set`` wins)."""
+    give (speed, beam angles, terrain, heading, ``--set``; ``--set`` wins)."""
     ov: Dict[Tuple[str, str], object] = {}
     if cfg.speed is not None:
         if not (math.isfinite(cfg.speed) and cfg.speed > 0):
@@ -126,6 +128,10 @@ def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
         if is_file_spec(t) and Path(base).expanduser().is_file():
             t = str(Path(base).expanduser().resolve()) + t[len(base):]   # the FMU may run elsewhere
         ov[("sounders", "terrain")] = t
+    if cfg.heading is not None:
+        if not (isinstance(cfg.heading, (int, float)) and math.isfinite(cfg.heading)):
+            raise RunError(f"--heading {cfg.heading!r}: must be a finite angle in degrees (0 north, 90 east)")
+        ov[("vehicle", "psi0")] = math.radians(cfg.heading)
     ov.update(cfg.sets)
     return ov
 

@@ -39,6 +39,7 @@ def test_run_writes_csv_summary_and_plots(ssp_path, tmp_path):
     assert summary["min_clearance_m"] == pytest.approx(float(np.min(data["altitude_true"])), abs=1e-9)
     for png in ("track.png", "profile.png", "timeseries.png"):
         assert (out / png).stat().st_size > 10_000
+    assert summary["report"] == "written" and (out / "report.html").stat().st_size > 1_000_000
     # every key is documented in the README's summary.json table
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     table = readme[readme.index("`summary.json` keys"):readme.index("## Fly your own bathymetry")]
@@ -327,3 +328,76 @@ def test_the_cli_loads_only_the_subcommand_that_runs():
     assert r.returncode == 0 and "bench" in r.stdout and "benchmarks side by side" in r.stdout
     r = tfcosim("bench", "--skip", "nope")
     assert r.returncode == 2 and "tfcosim bench: --skip nope: choose from micro" in r.stderr
+
+
+# --------------------------------------------------------------------------- the report, heading, hints, logs
+def test_no_report_skips_it_and_tfcosim_report_refuses_bad_input_in_one_line(ssp_path, tmp_path):
+    out = tmp_path / "run"
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "4", "--out", str(out), "--quiet", "--no-plots",
+                "--no-report")
+    assert r.returncode == 0, r.stderr
+    assert not (out / "report.html").exists() and json.loads((out / "summary.json").read_text())["report"] == "none"
+    r = tfcosim("report", str(out), "--out", str(tmp_path / "one.html"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "one.html").stat().st_size > 1_000_000
+    assert "not a tfcosim run folder" in _err(tfcosim("report", str(tmp_path)))
+    assert "no such run folder" in _err(tfcosim("report", str(tmp_path / "missing")))
+    assert "is a folder" in _err(tfcosim("report", str(out), "--out", str(tmp_path)))
+
+
+def test_heading_sets_the_start_heading_and_a_bad_one_is_refused(ssp_path, tmp_path):
+    out = tmp_path / "run"
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "2", "--heading", "0", "--out", str(out), "--quiet",
+                "--no-plots", "--no-report")
+    assert r.returncode == 0, r.stderr
+    d = read_csv(out / "results.csv")
+    assert d["vehicle.psi"][0] == 0.0                           # north, not towards the goal (45 deg)
+    assert d["vehicle.x"][50] - d["vehicle.x"][0] > 1.5 and abs(d["vehicle.y"][50] - d["vehicle.y"][0]) < 0.2
+    assert json.loads((out / "summary.json").read_text())["overrides"]["vehicle.psi0"] == 0.0
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "2", "--heading", "90", "--start", "-300,-300",
+                "--out", str(tmp_path / "east"), "--quiet", "--no-plots", "--no-report")
+    assert r.returncode == 0, r.stderr
+    assert read_csv(tmp_path / "east" / "results.csv")["vehicle.psi"][0] == pytest.approx(np.pi / 2)
+    msg = _err(tfcosim("run", "--ssp", str(ssp_path), "--heading", "nan", "--out", str(tmp_path / "x")))
+    assert msg.startswith("tfcosim run: --heading nan") and not (tmp_path / "x").exists()
+
+
+def test_a_system_that_is_not_the_mission_points_at_simulate(ssp_path, tmp_path):
+    def rename(name, data):
+        return data.replace(b'"vehicle"', b'"boat"') if name.endswith(".ssd") else data
+    other = _corrupt(ssp_path, tmp_path, "other.ssp", rename)
+    msg = _err(tfcosim("run", "--ssp", str(other), "--out", str(tmp_path / "o")))
+    assert "not a terrain-following mission (no component 'vehicle')" in msg
+    assert f"tfcosim simulate {other} --stop-time S" in msg and not (tmp_path / "o").exists()
+
+
+def test_progress_in_a_log_is_plain_lines_with_a_fixed_total():
+    import io
+    from tfcosim.progress import LogProgress
+    now = [0.0]
+    log = io.StringIO()
+    bar = LogProgress(1000, "co-simulation", stream=log, clock=lambda: now[0], delay=2.0, interval=10.0)
+    for _ in range(90):                  # 90 updates of 10 steps, 0.5 s apart: 45 s
+        now[0] += 0.5
+        bar.update(10)
+    bar.end_early()
+    bar.close()
+    lines = log.getvalue().split("\n")
+    assert lines[-1] == "" and "\r" not in log.getvalue()
+    assert lines[0] == "co-simulation:   4% (40/1000 steps, 2 s)"      # the first after 2 s
+    assert [l.split("(")[1].split()[0] for l in lines[:-2]] == ["40/1000", "240/1000", "440/1000", "640/1000",
+                                                               "840/1000"]   # every 10 s, the total fixed
+    assert lines[-2] == "co-simulation: done, ended at 900 of the 1000 planned steps, 45.0 s"
+    quiet = io.StringIO()
+    short = LogProgress(1000, "x", stream=quiet, clock=lambda: 1.0)
+    short.update(1000)
+    short.close()
+    assert quiet.getvalue() == ""                                           # a short run prints nothing
+
+
+def test_a_run_logged_to_a_file_has_no_carriage_returns_and_its_summary_on_a_line(ssp_path, tmp_path):
+    out = tmp_path / "run"
+    r = tfcosim("run", "--ssp", str(ssp_path), "--stop-time", "10", "--out", str(out), "--no-plots", "--no-report")
+    assert r.returncode == 0, r.stderr
+    assert "\r" not in r.stderr and "\r" not in r.stdout
+    assert r.stdout.splitlines()[-1].startswith(f"{out}: ok | max|err|")

@@ -26,6 +26,8 @@ def add_arguments(r) -> None:
                                                    "default: the scenario's, or 10 %% along a grid's diagonal")
     r.add_argument("--goal", metavar="X,Y", help="goal (m; x north, y east); "
                                                   "default: the scenario's, or 90 %% along a grid's diagonal")
+    r.add_argument("--heading", type=float, metavar="DEG",
+                   help="start heading (deg clockwise from north: 0 north, 90 east); default: towards the goal")
     r.add_argument("--parameter-set", action="append",
                    help="extra SSV parameter set from the SSP (name) or a file; repeatable")
     r.add_argument("--speed", type=float, metavar="M/S", help="surge speed u0 = u_ref (m/s; default 2)")
@@ -64,7 +66,7 @@ def main(args) -> int:
                     coupling=args.coupling, engine=args.engine, stop_time=args.stop_time,
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
                     progress=not args.quiet, plots=not args.no_plots, report=not args.no_report, terrain=args.terrain,
-                    start=args.start, goal=args.goal, overwrite=args.overwrite,
+                    start=args.start, goal=args.goal, heading=args.heading, overwrite=args.overwrite,
                     keep_columns=())
     res = run_mission(cfg, Path(args.out) if args.out else None)
     s = res.summary
