@@ -18,7 +18,7 @@ from tfcosim import buildcache
 
 REPO = Path(__file__).resolve().parents[2]
 
-#: never needed by ``tfcosim run --no-plots`` (any engine)
+#: never needed by ``tfcosim run --no-plots --no-report`` (any engine)
 NEVER = ("matplotlib", "tfcosim.plots", "tfcosim.engines.compare", "tfcosim.engines.libcosim",
          "tfcosim.engines.ecos", "tfcosim.engines.ecos_emulator", "tfcosim.engines.fmpy_ssp",
          "tfcosim.engines.plan", "tfcosim.build", "tfcosim.studies", "tfcosim.montecarlo", "dask", "scipy",
@@ -56,12 +56,24 @@ def test_a_reference_run_without_plots_loads_neither_plots_nor_fmi(sources_archi
     mods = _modules_after(
         "from tfcosim.cli import main\n"
         f"rc = main(['run', '--engine', 'reference', '--ssp', {str(sources_archive)!r}, '--no-plots',"
-        f" '--quiet', '--stop-time', '2', '--out', {str(tmp_path / 'r')!r}])\n"
+        f" '--no-report', '--quiet', '--stop-time', '2', '--out', {str(tmp_path / 'r')!r}])\n"
         "assert rc == 0, rc\n")
     assert "tfcosim.engines.reference" in mods and "tfcosim.reference" in mods
     for name in NEVER + ("fmpy", "pythonfmu", "tfcosim.master", "tfcosim.fmuload", "tfcosim.engines.fmpy"):
         assert not _loaded(mods, name), name
     assert (tmp_path / "r" / "results.csv").is_file()
+
+
+def test_the_report_loads_neither_matplotlib_nor_plotlys_python_code(sources_archive, tmp_path):
+    """report.html embeds plotly.js read from the package's data; its figures are built with numpy."""
+    mods = _modules_after(
+        "from tfcosim.cli import main\n"
+        f"rc = main(['run', '--engine', 'reference', '--ssp', {str(sources_archive)!r}, '--no-plots',"
+        f" '--quiet', '--stop-time', '2', '--out', {str(tmp_path / 'r')!r}])\n"
+        "assert rc == 0, rc\n")
+    assert "tfcosim.plots.report" in mods and (tmp_path / "r" / "report.html").stat().st_size > 1_000_000
+    for name in ("matplotlib", "plotly", "PIL", "pandas"):
+        assert not _loaded(mods, name), name
 
 
 def test_an_fmu_run_without_plots_loads_only_its_engine(ssp_path, tmp_path):
@@ -71,7 +83,7 @@ def test_an_fmu_run_without_plots_loads_only_its_engine(ssp_path, tmp_path):
         "import importlib.util\n"
         "installed = importlib.util.find_spec('pythonfmu').origin\n"
         "from tfcosim.cli import main\n"
-        f"rc = main(['run', '--ssp', {str(ssp_path)!r}, '--no-plots', '--quiet', '--stop-time', '2',"
+        f"rc = main(['run', '--ssp', {str(ssp_path)!r}, '--no-plots', '--no-report', '--quiet', '--stop-time', '2',"
         f" '--out', {str(tmp_path / 'r')!r}])\n"
         "assert rc == 0, rc\n"
         "import pythonfmu\n"
