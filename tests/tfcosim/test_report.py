@@ -12,7 +12,7 @@ import re
 import numpy as np
 import pytest
 
-from components.seabed import load_seabed
+from tfcosim_physics.seabed import load_seabed
 from tfcosim.plots import html
 from tfcosim.plots.report import load_run, report_html, write_report, write_run_report
 from tfcosim.plots.report_figures import RunView, worst_point
@@ -132,7 +132,8 @@ def test_warnings_and_a_failed_status_are_shown(tmp_path):
 
 
 def test_a_comparison_overlays_the_runs_with_a_legend_group_each(tmp_path):
-    from tfcosim.results import write_csv, write_json
+    from tfcosim.util.csvfile import write_csv
+    from tfcosim.util.files import write_json
     dirs = []
     for i, h in enumerate((10.0, 12.0)):
         t, data, _, summary = mission(n=2001, h_d=h)

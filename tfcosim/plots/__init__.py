@@ -1,4 +1,4 @@
-"""PNG figures (matplotlib on the Agg canvas, never pyplot's GUI; never shown
+"""A run's PNG figures (matplotlib on the Agg canvas, never pyplot's GUI; never shown
 interactively).
 
 * :mod:`.mission` — the three figures of a run (``track.png``,
@@ -15,13 +15,11 @@ interactively).
     phase (the initial descent is shaded and runs off the scale; the
     settle time is marked), pitch θ with its command θ_d and the stern
     plane δs, and the terrain feature case with its legend.
-* :mod:`.study` — the paper studies' figures (``tfcosim study``).
 * :mod:`.worker` — a background process that imports matplotlib (and, with
   a processor to spare, lays the figures out) while the mission runs and
   draws the run's figures at its end.
 * :mod:`.common` — figure, title, decimation, atomic PNG write (RGB when
   every pixel is opaque).
-
 * :mod:`.report`, :mod:`.report_figures` — ``report.html``, the run's
   interactive report (Plotly, self-contained: :mod:`.html`), also for several
   runs overlaid (``tfcosim report``); :mod:`.index` — a study's
@@ -33,7 +31,7 @@ atomically. Importing this package does not import matplotlib, and its
 public names are imported on first use (``tfcosim simulate`` writes its
 report without importing the mission's modules).
 """
-from ..lazy import lazy_attributes
+from ..util.lazy import lazy_attributes
 
 _LAZY = {**dict.fromkeys(("DPI", "MAX_POINTS", "decimate", "figure_title", "new_figure", "pyplot", "save"),
                          "common"),

@@ -173,7 +173,7 @@ def page(title: str, body_html: str, figures: Mapping[str, Mapping], extra_js: s
 
 def write_page(path: Path, parts) -> Path:
     """Write a :class:`Page` (or a string) atomically (a temporary file renamed)."""
-    from ..results import atomic_write
+    from ..util.files import atomic_write
     path = Path(path)
     parts = [parts] if isinstance(parts, str) else parts
 

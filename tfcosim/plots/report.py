@@ -126,7 +126,7 @@ def write_report(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray]
 def load_run(run_dir: Path, label: Optional[str] = None, seabed_loader=None) -> RunView:
     """A run folder's ``results.csv`` and ``summary.json`` as a :class:`RunView`
     (its seabed loaded from the summary's ``terrain``; None if that fails)."""
-    from ..results import read_csv
+    from ..util.csvfile import read_csv
     run_dir = Path(run_dir)
     csv, sj = run_dir / "results.csv", run_dir / "summary.json"
     if not run_dir.is_dir():
@@ -146,7 +146,7 @@ def load_run(run_dir: Path, label: Optional[str] = None, seabed_loader=None) -> 
                           "tfcosim simulate writes its own report.html)")
     seabed = None
     try:
-        from components.seabed import load_seabed
+        from tfcosim_physics.seabed import load_seabed
         seabed = (seabed_loader or load_seabed)(str(summary.get("terrain", "table3")))
     except Exception:  # noqa: BLE001 - the report shows the track without the map
         seabed = None

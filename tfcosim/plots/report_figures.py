@@ -15,7 +15,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..evaluate import HULL_RADIUS_M, SETTLE_BAND_M
+from ..mission.evaluate import HULL_RADIUS_M, SETTLE_BAND_M
 from .html import COLORS, array, display_indices, typed
 from .mission import FEATURE_CASES
 
