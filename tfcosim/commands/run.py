@@ -34,6 +34,8 @@ def add_arguments(r) -> None:
                                                    "default: the scenario's, or 10 %% along a grid's diagonal")
     r.add_argument("--goal", metavar="X,Y", help="goal (m; x north, y east); "
                                                   "default: the scenario's, or 90 %% along a grid's diagonal")
+    r.add_argument("--heading", type=float, metavar="DEG",
+                   help="start heading (deg clockwise from north: 0 north, 90 east); default: towards the goal")
     r.add_argument("--parameter-set", action="append",
                    help="extra SSV parameter set from the SSP (name) or a file; repeatable")
     r.add_argument("--altitude", metavar="M",
@@ -62,6 +64,7 @@ def add_arguments(r) -> None:
     r.add_argument("--stop-on-contact", action="store_true",
                    help="stop at the first seabed contact (the default; kept for scripts)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--no-report", action="store_true", help="skip report.html (the interactive report)")
     r.add_argument("--quiet", action="store_true",
                    help="no progress bar; print only the output folder")
 
@@ -83,8 +86,8 @@ def main(args) -> int:
                     control_rate=args.control_rate, sonar_rate=args.sonar_rate,
                     coupling=args.coupling, engine=args.engine, stop_time=args.stop_time,
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
-                    progress=not args.quiet, plots=not args.no_plots, terrain=args.terrain,
-                    start=args.start, goal=args.goal, overwrite=args.overwrite,
+                    progress=not args.quiet, plots=not args.no_plots, report=not args.no_report, terrain=args.terrain,
+                    start=args.start, goal=args.goal, heading=args.heading, overwrite=args.overwrite,
                     keep_columns=(), altitude=args.altitude, min_clearance=args.min_clearance,
                     on_warning=warn)
     res = run_mission(cfg, Path(args.out) if args.out else None)

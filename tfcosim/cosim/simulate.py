@@ -161,6 +161,17 @@ def _new_out_dir(name: str) -> Path:
     return new_run_dir(f"simulate-{safe}")
 
 
+def _write_report(out_dir: Path, outcome: RunOutcome, types, names, summary: Dict) -> None:
+    """``report.html``, then the summary saying whether it was written."""
+    from ..plots.simreport import write_simulate_report
+    try:
+        summary["report"] = "written"
+        write_simulate_report(out_dir, outcome.time, outcome.data, types, names, summary)
+    except Exception as e:  # noqa: BLE001 - a report must never lose a result
+        summary["report"], summary["report_error"] = "failed", f"{type(e).__name__}: {e}"
+    write_json(out_dir / "summary.json", summary)
+
+
 def _positive(value, option: str) -> float:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise SimulateError(f"{option} {value!r}: must be a positive number of seconds")
@@ -171,7 +182,8 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
              start_time: Optional[float] = None, step: Optional[float] = None,
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
-             order: Optional[Sequence[str]] = None, progress: bool = False) -> SimulateResult:
+             order: Optional[Sequence[str]] = None, progress: bool = False,
+             report: bool = True) -> SimulateResult:
     """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
     into ``out_dir`` (default a new folder under ``runs/``).
 
@@ -181,6 +193,10 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     raises a ``ValueError`` subclass with one line, and leaves no folder or
     file behind. A failure during the run is reported in the result
     (``status`` failed) with the rows up to it written.
+
+    ``report``: also write ``report.html`` (every numeric output plotted,
+    :mod:`tfcosim.plots.simreport`); a report that fails is recorded in the
+    summary (``report``, ``report_error``), never loses the results.
     """
     from .. import ssp as sspmod
 
@@ -239,8 +255,11 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             "warnings": list(master.warnings) + list(desc.warnings),
         }
         write_results_csv(out_dir / "results.csv", outcome, master.column_types)
+        summary["report"] = "pending" if report and len(outcome.time) > 1 else "none"
         write_json(out_dir / "summary.json", summary)
         created = None
+        if summary["report"] == "pending":
+            _write_report(out_dir, outcome, master.column_types, names, summary)
         return SimulateResult(out_dir, summary, outcome)
     except MasterError as e:
         raise SimulateError(str(e)) from None

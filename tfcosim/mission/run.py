@@ -45,6 +45,8 @@ SCENARIOS = {s.name: (None if not s.parameter_sets else
                       s.parameter_sets[0] if len(s.parameter_sets) == 1 else list(s.parameter_sets))
              for s in scenarios.SCENARIOS.values()}
 START_ALTITUDE_M = scenarios.START_ALTITUDE_M
+#: the components a mission SSP has (``tfcosim simulate`` runs any other)
+MISSION_COMPONENTS = ("vehicle", "sounders", "extractor", "controller")
 STOP_TIME_MARGIN = scenarios.STOP_TIME_MARGIN
 
 
@@ -150,6 +152,8 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
             return RunResult(m.out_dir, summ, outcome)
         if summ["plots"] == "pending":
             _draw(m, outcome, summ)
+        if summ["report"] == "pending":
+            _write_report(m, outcome, summ)
         return RunResult(m.out_dir, summ, outcome)
     finally:
         if m.plotter is not None:
@@ -185,8 +189,13 @@ def _set_up_system(m: _Mission) -> None:
     against its components, the rates as component steps."""
     from .. import ssp as sspmod
     m.desc = sspmod.read_ssp(m.ssp_path, m.psets or None, extract_dir=m.tmp)
-    m.ov = overrides(m.cfg)
     names = {c.name for c in m.desc.components}
+    missing = [c for c in MISSION_COMPONENTS if c not in names]
+    if missing:
+        raise RunError(f"--ssp {m.ssp_path}: not a terrain-following mission (no component "
+                       f"{', '.join(repr(c) for c in missing)}); any SSP runs with `tfcosim simulate "
+                       f"{m.ssp_path} --stop-time S`")
+    m.ov = overrides(m.cfg)
     for (comp, var) in m.ov:
         if comp not in names:
             raise RunError(f"--set {comp}.{var}: unknown component {comp!r} "
@@ -223,8 +232,9 @@ def _plan(m: _Mission) -> None:
     geometry = _terrain_geometry(cfg, m.seabed, m.params,
                                  from_file=cfg.terrain is not None and is_file_spec(m.terrain),
                                  start=m.start_xy, goal=m.goal_xy)
+    explicit = set(cfg.sets) | ({("vehicle", "psi0")} if cfg.heading is not None else set())
     for k, v in geometry.items():
-        if k not in cfg.sets:
+        if k not in explicit:          # an explicit --set or --heading wins
             m.ov[k] = m.params[k] = v
     m.stop = stop_time(cfg, m.params, m.desc.stop_time)
     m.h_d, m.floor, m.warnings = _preflight(cfg, m.params, m.ov, m.seabed)
@@ -235,12 +245,8 @@ def _progress_bar(m: _Mission):
     """A progress bar for the external engines (the fmpy master shows its own)."""
     if not (m.cfg.progress and m.cfg.engine in ("libcosim", "ecos")):
         return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover
-        return None
-    return tqdm(total=round(m.stop / BASE_STEP), unit="step", delay=2.0, leave=False,
-                desc=f"co-simulation ({m.cfg.engine})", mininterval=0.5)
+    from ..util.progress import make_bar
+    return make_bar(round(m.stop / BASE_STEP), f"co-simulation ({m.cfg.engine})")
 
 
 def _fly(m: _Mission):
@@ -266,8 +272,11 @@ def _fly(m: _Mission):
         raise
     finally:
         if bar is not None:
-            bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
-            bar.refresh()
+            if hasattr(bar, "end_early"):   # a log: the total stays, the last line says how it ended
+                bar.end_early()
+            else:
+                bar.total = bar.n        # ended early (goal, contact): the bar ends at 100 %
+                bar.refresh()
             bar.close()
     wall = _time.perf_counter() - wall0
     if outcome.status == "failed" and (m.sink.stream is None or not m.sink.stream.rows):
@@ -317,6 +326,7 @@ def _evaluate(m: _Mission, outcome, wall: float) -> dict:
         summ["engine_info"] = info
         summ["coupling"] = info.get("rule", info.get("coupling", f"{cfg.engine} fixed-step"))
     summ["plots"] = "pending" if (cfg.plots and len(time_) > 2) else "none"
+    summ["report"] = "pending" if (cfg.report and len(time_) > 2) else "none"
     return summ
 
 
@@ -348,6 +358,7 @@ def _late_signal(summ: dict, outcome, e: BaseException, where: str) -> None:
     The run's own status stays when it is not ok (collided, failed)."""
     signum = getattr(e, "signum", None) or 2
     summ["plots"] = "interrupted" if summ["plots"] == "pending" else summ["plots"]
+    summ["report"] = "interrupted" if summ["report"] == "pending" else summ["report"]
     summ["signal"] = outcome.signum = signum
     note = interrupt_reason(signum, f"{where} (results complete)")
     if outcome.status == "ok":
@@ -388,6 +399,25 @@ def _draw(m: _Mission, outcome, summ: dict) -> None:
     except Exception as e:  # noqa: BLE001 - a plot must never lose a result
         summ["plots"] = "failed"
         summ["plot_error"] = str(e)
+    with signals(hold=True):
+        write_json(m.out_dir / "summary.json", summ)
+
+
+def _write_report(m: _Mission, outcome, summ: dict) -> None:
+    """``report.html`` (a report never loses a result), then summary.json again."""
+    from ..plots.report import write_report
+    try:
+        with signals():
+            t0 = _time.perf_counter()
+            summ["report"] = "written"       # what the page shows; recorded after it
+            write_report(m.out_dir, outcome.time, outcome.data, m.seabed, summ)
+            summ["report_time_s"] = _time.perf_counter() - t0
+    except KeyboardInterrupt as e:
+        summ["report"] = "pending"         # the page is not there: _late_signal records it
+        _late_signal(summ, outcome, e, "while writing the report")
+    except Exception as e:  # noqa: BLE001 - a report must never lose a result
+        summ["report"] = "failed"
+        summ["report_error"] = f"{type(e).__name__}: {e}"
     with signals(hold=True):
         write_json(m.out_dir / "summary.json", summ)
 

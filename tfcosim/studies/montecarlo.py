@@ -59,6 +59,10 @@ TABLE_COLUMNS = ["run_id", "index", "system", "mode", "terrain", "speed_mps", "n
                  "worker"]
 
 
+#: interval of the trace each run records for its view in index.html (s)
+TRACE_DT_S = 2.0
+
+
 def _success(r: Mapping[str, object]) -> bool:
     return r.get("status") == "ok" and bool(r.get("reached_goal")) and not r.get("collided")
 
@@ -119,6 +123,8 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
     summ["figures"] = [p.name for p in figs]
     summ.update(extra or {})
     write_json(out / "summary.json", summ)
+    from ..plots.index import write_montecarlo_index
+    write_montecarlo_index(out, table, summ, figs, H_D_M)
     md = _report(summ, command, failed)
     atomic_write(out / "montecarlo.md", lambda f: f.write(md))
     if not quiet:
@@ -197,7 +203,7 @@ def run_montecarlo_study(ctx) -> Dict[str, object]:
     specs = plan(n, ctx.seed, fast=ctx.fast, baseline=ctx.baseline, engine=ctx.engine)
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
-                   retry_failed=ctx.retry_failed, quiet=ctx.quiet)
+                   retry_failed=ctx.retry_failed, quiet=ctx.quiet, trace_dt=TRACE_DT_S)
     return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=command_line(ctx),
                      extra={"executed": len(res["executed"]), "skipped": len(res["skipped"]),
                             "scheduler": ctx.scheduler or (f"LocalCluster({ctx.workers} processes)" if ctx.workers
