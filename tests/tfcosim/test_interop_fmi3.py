@@ -35,8 +35,10 @@ def test_fmpy_validate_command_line(fmus3, model):
 
 
 def test_same_table_two_emitters(fmus3, built):
-    """Same names, value references, causalities, units, start values and
-    output dependencies as the FMI 2 modelDescription (one table)."""
+    """Same names, causalities, units, start values and output dependencies
+    as the FMI 2 modelDescription (one table); value references shifted by
+    one behind ``time`` = 0, as the Reference-FMUs number it (OMSimulator 3.0
+    cannot resolve a dependency on an input with value reference 0)."""
     t3 = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
     for mi, path in fmus3.items():
         r2, r3 = _md(built / "fmus" / f"{mi}.fmu"), _md(path)
@@ -46,21 +48,36 @@ def test_same_table_two_emitters(fmus3, built):
         v3 = []
         for el in r3.find("ModelVariables"):
             if el.get("causality") == "independent":
-                assert el.get("name") == "time" and el.get("valueReference") == str(len(v2))
+                assert el.get("name") == "time" and el.get("valueReference") == "0"
                 continue
             start = el.get("start")
             if el.tag == "String":
                 start = el.find("Start").get("value")
-            v3.append((el.get("name"), el.get("valueReference"), el.get("causality"), t3[el.tag],
+            v3.append((el.get("name"), str(int(el.get("valueReference")) - 1), el.get("causality"), t3[el.tag],
                        el.get("unit"), start))
         assert v3 == v2, mi
-        names = {sv.get("valueReference"): sv.get("name") for sv in r2.find("ModelVariables")}
+        names = {el.get("valueReference"): el.get("name") for el in r3.find("ModelVariables")}
         idx2 = {str(i + 1): sv.get("name") for i, sv in enumerate(r2.find("ModelVariables"))}
         deps2 = {idx2[u.get("index")]: sorted(idx2[i] for i in u.get("dependencies").split())
                  for u in r2.find("ModelStructure/Outputs")}
         deps3 = {names[o.get("valueReference")]: sorted(names[i] for i in o.get("dependencies").split())
                  for o in r3.find("ModelStructure").findall("Output")}
         assert deps3 == deps2, mi
+
+
+def test_time_is_value_reference_zero_and_no_dependency_on_it(fmus3):
+    """OMSimulator 3.0 builds its dependency graph from the value references
+    and cannot resolve index 0 when it is an input: ``time`` (the independent
+    variable) holds 0, as in the Reference-FMUs, and every dependency names a
+    variable that exists and is an input."""
+    for mi, path in fmus3.items():
+        r3 = _md(path)
+        by_vr = {el.get("valueReference"): el for el in r3.find("ModelVariables")}
+        assert by_vr["0"].get("name") == "time" and by_vr["0"].get("causality") == "independent", mi
+        assert len(by_vr) == len(r3.find("ModelVariables")), mi    # value references unique
+        for o in r3.find("ModelStructure"):
+            for d in o.get("dependencies").split():
+                assert d != "0" and by_vr[d].get("causality") in ("input", "parameter"), (mi, d)
 
 
 def test_fmi3_build_is_reproducible(fmus3, tmp_path):
