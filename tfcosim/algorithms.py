@@ -35,7 +35,7 @@ from .schedule import Schedule
 from .tickloop import CompiledTicks, NotCompilable, library
 from .values import OK_OR_WARNING
 
-__all__ = ["Plan", "GaussSeidel", "Jacobi", "ALGORITHMS"]
+__all__ = ["Plan", "GaussSeidel", "Jacobi", "ALGORITHMS", "finish_tick"]
 
 
 class Plan:
@@ -85,6 +85,21 @@ class GaussSeidel:
             return CompiledTicks(lib, self.cycle, self.t0, self.dt, stage, self.feed)
         except NotCompilable:
             return None
+
+    def rest_of_tick(self, n: int, after: Plan) -> None:
+        """Tick ``n`` from the plan after ``after`` on (``after`` completed its
+        step and asked to terminate): the later due components step, as in
+        :meth:`step`."""
+        n1 = n + 1
+        due = self.cycle[n1 % self.period]
+        for p in due[due.index(after) + 1:]:
+            t = self.t0 + (n1 - p.ratio) * self.dt
+            p.ports.push(p.fail, t)
+            p.t_arg.value = t
+            st = p.do_step()
+            if st > OK_OR_WARNING:
+                p.fail("fmi2DoStep", st, t)
+            p.ports.pull(p.fail, t + p.h)
 
     def step(self, n: int) -> None:
         n1 = n + 1
@@ -158,6 +173,32 @@ class Jacobi:
         """No C loop for this algorithm: its Python :meth:`step` runs."""
         return None
 
+    def rest_of_tick(self, n: int, after: Plan) -> None:
+        """Tick ``n`` from the plan after ``after`` on (``after`` completed its
+        step and asked to terminate): the later due components step, then the
+        gets and transfers of the tick, as in :meth:`step`."""
+        ns0, dns = self.ns0, self.dns
+        t = (ns0 + n * dns) / 1e9
+        due = self.due[n % self.period]
+        for p in due[due.index(after) + 1:]:
+            for call, label in zip(p.jsets, p.jset_labels):
+                st = call()
+                if st > OK_OR_WARNING:
+                    p.fail(label, st, t)
+            p.t_arg.value = t
+            p.h_arg.value = (ns0 + (n + p.ratio) * dns) / 1e9 - t
+            st = p.do_step()
+            if st > OK_OR_WARNING:
+                p.fail("fmi2DoStep", st, t)
+        n1 = n + 1
+        phase = n1 % self.period
+        for p in self.due[phase]:
+            p.ports.pull(p.fail, self.t0 + n1 * self.dt)
+        for Y, a, b, V in self.feed:
+            Y[a:b] = V[n]
+        for move in self.moves[phase]:
+            move()
+
     def step(self, n: int) -> None:
         ns0, dns = self.ns0, self.dns
         t = (ns0 + n * dns) / 1e9
@@ -184,3 +225,25 @@ class Jacobi:
 
 
 ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
+
+
+def finish_tick(algorithm, plan: Plan, n: int, step_start: float, last_successful) -> bool:
+    """After ``plan`` asked to terminate in tick ``n`` (its step from
+    ``step_start``): when the FMU completed that step (its last successful
+    time is the step's end) and the step ends with the tick, get its
+    outputs and finish the tick, so that the tick's end is a valid point to
+    record, as fmpy and OMSimulator record it. Returns whether it did; False
+    (nothing changed) otherwise, or when a call of the rest fails."""
+    from .errors import FmuCallError, TerminateRequest
+    t_end = step_start + plan.h
+    tick_end = algorithm.t0 + (n + 1) * algorithm.dt
+    tol = 1e-9 * max(1.0, abs(t_end))
+    if last_successful is None or not abs(last_successful - t_end) <= tol or not abs(tick_end - t_end) <= tol:
+        return False
+    try:
+        if isinstance(algorithm, GaussSeidel):
+            plan.ports.pull(plan.fail, t_end)
+        algorithm.rest_of_tick(n, plan)
+    except (FmuCallError, TerminateRequest):
+        return False
+    return True

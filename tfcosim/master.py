@@ -27,7 +27,8 @@ signals, monitors, progress, streaming to a sink) of :mod:`tfcosim.observers`.
 Real, Integer (with Enumeration), Boolean and String values are exchanged
 and recorded; input tables (:class:`InputTable`) feed unconnected inputs. A
 discarded step whose FMU reports ``fmi2Terminated`` (and no error message)
-ends the run with status ``terminated`` (docs/architecture.md).
+ends the run with status ``terminated``; when the FMU completed that step,
+its end is recorded as the last row (docs/architecture.md).
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .algorithms import ALGORITHMS, Plan
+from .algorithms import ALGORITHMS, Plan, finish_tick
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
 from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
@@ -388,6 +389,7 @@ class Master:
         wall0 = _time.perf_counter()
         status, reason, last_row = "ok", "", 0
         rec: Optional[Recorder] = None
+        algorithm = None
         k0 = n = 0
         guard = SigintGuard()   # a signal -> stop at the next chunk (see SigintGuard)
         bar = Progress(n_ticks, progress)
@@ -431,9 +433,13 @@ class Master:
                     bar.end_early()
                     break
         except TerminateRequest as e:
-            # rows up to the requesting component's step start are consistent
             last_row = self._flush_partial(rec, k0, n)
-            last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
+            if finish_tick(algorithm, plans[e.component], n, e.t, e.last_successful):
+                rec.row(0)                         # the FMU completed its step: the tick's end is valid
+                rec.flush(1)
+                last_row = n + 1
+            else:                                  # rows up to the requesting component's step start
+                last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
             status, reason = "terminated", str(e)
             stop = check_chunk(rec, min(k0, last_row), last_row, guard, monitors) if rec is not None else None
             if stop is not None:

@@ -757,3 +757,30 @@ def test_string_input_table_with_quoted_text(test_fmus, tmp_path, capsys):
     s = read_results_csv(out / "results.csv")["typed.s_out"]
     # steps from 0 and 0.1 see the first row; from 0.2 on the value after the step
     assert s[1:] == ['n1:"a, "b"",', 'n2:"a, "b"",', 'n3:"plain",', 'n4:"plain",']
+
+
+@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
+def test_c_fmu_completed_step_then_terminate_records_its_end_like_fmpy(cstair_fmu, test_fmus, tmp_path, capsys,
+                                                                       coupling):
+    """mode 2: the step to stop_at = 1 s completes, then the FMU asks to stop:
+    the row at 1 s is recorded (fmpy samples the last successful time), and
+    a component after it in the same tick still steps to 1 s."""
+    from fmpy import simulate_fmu
+    ssp = make_ssp(tmp_path / "c.ssp", [("stair", cstair_fmu, None, []),
+                                        ("clock", test_fmus["SimClock"], None, [("t_out", "output")])],
+                   base_step=0.1, stop=2.0)
+    out = tmp_path / "run"
+    code, _, err = _simulate(capsys, ssp, "--out", out, "--set", "stair.stop_at=1", "--set", "stair.mode=2",
+                             "--order", "stair,clock", "--coupling", coupling, "--quiet")
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "terminated" and summary["t_end"] == pytest.approx(1.0)
+    res = read_results_csv(out / "results.csv")
+    ref = simulate_fmu(str(cstair_fmu), stop_time=2.0, output_interval=0.1,
+                       start_values={"stop_at": 1.0, "mode": 2})
+    t_ref, keep = np.unique(ref["time"], return_index=True)
+    assert t_ref[-1] == pytest.approx(1.0)
+    np.testing.assert_allclose(_floats(res["time"]), t_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_floats(res["stair.y"]), ref["y"][keep], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal([int(v) for v in res["stair.counter"]], ref["counter"][keep])
+    np.testing.assert_allclose(_floats(res["clock.t_out"]), t_ref, atol=1e-12)

@@ -1,7 +1,9 @@
 /* Minimal FMI 2.0 co-simulation FMU for tfcosim's tests: counter and time
    outputs; at t >= stop_at the step is refused. mode 0: a terminate request
    (discard, fmi2Terminated true); mode 1: a plain discard with a message
-   (fmi2Terminated false). */
+   (fmi2Terminated false); mode 2: the step that reaches stop_at is completed
+   (time, counter and last successful time advance) and then ends with a
+   terminate request, as the Reference-FMUs' Stair does. */
 #include <stdlib.h>
 #include <string.h>
 #include "fmi2Functions.h"
@@ -81,6 +83,10 @@ fmi2Status fmi2CancelStep(fmi2Component c) { return fmi2Error; }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Inst* s = c;
+    if (s->mode == 2 && t + h >= s->stop_at - 1e-9) {   /* completes the step, then asks to stop */
+        s->time = t + h; s->last_ok = s->time; s->counter++; s->terminated = fmi2True;
+        return fmi2Discard;
+    }
     if (t + h > s->stop_at + 1e-9) {
         if (s->mode == 0) { s->terminated = fmi2True; return fmi2Discard; }
         s->cb.logger(s->cb.componentEnvironment, s->name, fmi2Discard, "logStatusDiscard",
