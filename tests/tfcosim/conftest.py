@@ -20,3 +20,10 @@ def reference_fmus3(tmp_path_factory):
     if reason:
         pytest.skip(reason)
     return build_reference_fmus(3, tmp_path_factory.mktemp("reference_fmus"))
+
+
+@pytest.fixture(scope="session")
+def small_fmus(tmp_path_factory):
+    """Lin, Ramp and LinEnum (sspkit.py), built once per session with pythonfmu."""
+    from tests.tfcosim.sspkit import build_small_fmus
+    return build_small_fmus(tmp_path_factory.mktemp("small_src"), tmp_path_factory.mktemp("small_fmus"))

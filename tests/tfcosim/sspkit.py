@@ -85,3 +85,98 @@ def write_ssp(path: Path, ssd_text: str, files: Mapping[str, Union[Path, bytes, 
             else:
                 z.writestr(name, what)
     return path
+
+
+# ---------------------------------------------------------------- small FMUs (pythonfmu)
+LIN = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+
+C, V = Fmi2Causality, Fmi2Variability
+
+
+class Lin(Fmi2Slave):
+    """After each step: y = k u + c; iy = 2 iu; by = not bu; ey = eu (an
+    Enumeration Mode low=1/mid=2/high=3 once patched)."""
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.1)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.k, self.c, self.u, self.y = 1.0, 0.0, 0.0, 0.0
+        self.iu, self.iy, self.bu, self.by, self.eu, self.ey = 0, 0, False, True, 1, 1
+        self.register_variable(Real("k", causality=C.parameter, variability=V.tunable))
+        self.register_variable(Real("c", causality=C.parameter, variability=V.tunable))
+        self.register_variable(Real("u", causality=C.input))
+        self.register_variable(Integer("iu", causality=C.input))
+        self.register_variable(Boolean("bu", causality=C.input))
+        self.register_variable(Integer("eu", causality=C.input))
+        self.register_variable(Real("y", causality=C.output))
+        self.register_variable(Integer("iy", causality=C.output))
+        self.register_variable(Boolean("by", causality=C.output))
+        self.register_variable(Integer("ey", causality=C.output))
+
+    def do_step(self, t, h):
+        self.y = self.k * self.u + self.c
+        self.iy, self.by, self.ey = 2 * self.iu, not self.bu, self.eu
+        return True
+'''
+
+RAMP = '''
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Integer, Real
+from pythonfmu.default_experiment import DefaultExperiment
+
+
+class Ramp(Fmi2Slave):
+    """After each step: t_out = the step's end time, n = steps taken, odd = n is odd."""
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.1)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.t_out, self.n, self.odd = 0.0, 0, False
+        self.register_variable(Real("t_out", causality=Fmi2Causality.output))
+        self.register_variable(Integer("n", causality=Fmi2Causality.output))
+        self.register_variable(Boolean("odd", causality=Fmi2Causality.output))
+
+    def do_step(self, t, h):
+        self.t_out, self.n = t + h, self.n + 1
+        self.odd = self.n % 2 == 1
+        return True
+'''
+
+MODE_TYPE = ('<TypeDefinitions><SimpleType name="Mode"><Enumeration>'
+             '<Item name="low" value="1"/><Item name="mid" value="2"/><Item name="high" value="3"/>'
+             '</Enumeration></SimpleType></TypeDefinitions>')
+
+
+def _patch_enumeration(fmu: Path, names) -> None:
+    """Turn the Integer variables ``names`` of an FMU into Enumerations of type Mode."""
+    import re
+    with zipfile.ZipFile(fmu) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    xml = members["modelDescription.xml"].decode()
+    for name in names:
+        xml = re.sub(rf'(<ScalarVariable[^>]*name="{name}"[^>]*>\s*)<Integer([^/]*)/>',
+                     rf'\1<Enumeration declaredType="Mode"\2/>', xml)
+    for anchor in ("<LogCategories", "<DefaultExperiment", "<ModelVariables"):
+        if anchor in xml:
+            xml = xml.replace(anchor, MODE_TYPE + anchor, 1)
+            break
+    members["modelDescription.xml"] = xml.encode()
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+
+
+def build_small_fmus(src: Path, out: Path) -> Dict[str, Path]:
+    """``{"Lin": ..., "Ramp": ..., "LinEnum": ...}``: the FMUs above (LinEnum:
+    Lin with eu and ey Enumerations of type Mode)."""
+    from pythonfmu import FmuBuilder
+    fmus = {}
+    for name, text in (("Lin", LIN), ("Ramp", RAMP)):
+        (src / f"{name.lower()}.py").write_text(text)
+        fmus[name] = Path(FmuBuilder.build_FMU(src / f"{name.lower()}.py", dest=out))
+    enum = out / "enum"
+    enum.mkdir()
+    fmus["LinEnum"] = Path(FmuBuilder.build_FMU(src / "lin.py", dest=enum))
+    _patch_enumeration(fmus["LinEnum"], ("eu", "ey"))
+    return fmus

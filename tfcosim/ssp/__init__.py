@@ -7,7 +7,7 @@ FMI libraries. One module per concern:
   :class:`ComponentDesc`, :class:`ConnectorDesc`, :class:`ConnectionDesc`),
   the namespaces, :class:`SspError`. No XML library.
 - :mod:`~tfcosim.ssp.schema`: :func:`validate_ssd`, :func:`validate_ssv`,
-  :func:`validate_ssm`, XSD validation against the official SSP 1.0 schemas
+  :func:`validate_ssm`, XSD validation against the official SSP 1.0 and 2.0 schemas
   shipped with ``pyssp-standard`` (:data:`SCHEMA_DIR`); one-line errors.
 - :mod:`~tfcosim.ssp.read`: :func:`read_ssp` reads any SSP 1.0 archive,
   unpacked directory or bare ``.ssd`` into a :class:`SystemDescription`

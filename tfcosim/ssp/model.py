@@ -1,4 +1,4 @@
-"""The SSP data model: what an SSP 1.0 package says, as plain data (no XML here).
+"""The SSP data model: what an SSP 1.0 or 2.0 package says, as plain data (no XML here).
 
 :func:`tfcosim.ssp.read.read_ssp` returns a :class:`SystemDescription`
 (components with their connectors, connections, typed parameter values,
@@ -19,7 +19,7 @@ __all__ = [
     "PathLike", "Source", "SSD_NS", "SSC_NS", "SSV_NS", "SSM_NS", "SSB_NS", "OSP_NS",
     "OSP_ANNOTATION_TYPE", "OSP_SYSTEM_STRUCTURE_NS", "FMU_MIME", "PARAMETER_SET_MIME",
     "PARAMETER_MAPPING_MIME", "SSD_NAME", "DEFAULT_PARAMETER_SET", "SOURCE_DIR", "SOURCE_SSD",
-    "PREFIXES", "VALUE_TYPES", "SOURCE_KINDS", "SINK_KINDS", "BASE_UNITS",
+    "PREFIXES", "VALUE_TYPES", "TYPE_FAMILY", "type_family", "SOURCE_KINDS", "SINK_KINDS", "BASE_UNITS",
     "SspError", "ConnectorDesc", "ComponentDesc", "ConnectionDesc", "SystemDescription",
 ]
 
@@ -48,7 +48,17 @@ SOURCE_SSD = "terrain_following.ssd"
 #: namespace -> the prefix SSP tools (and libcosim, literally) expect
 PREFIXES = {SSD_NS: "ssd", SSC_NS: "ssc", SSV_NS: "ssv", SSM_NS: "ssm", SSB_NS: "ssb",
             OSP_NS: "osp"}
-VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary",
+               # SSP 2.0 adds the sized types of FMI 3.0
+               "Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+#: SSP 2.0's sized types -> the SSP 1.0 type they are a kind of (the others map to themselves)
+TYPE_FAMILY = {"Float64": "Real", "Float32": "Real", **{t: "Integer" for t in VALUE_TYPES[8:]}}
+
+
+def type_family(type_: Optional[str]) -> Optional[str]:
+    """``Real`` for Real/Float64/Float32, ``Integer`` for Integer and the sized
+    integers, the type itself otherwise (None stays None)."""
+    return TYPE_FAMILY.get(type_, type_)
 #: connector kinds a connection may start at, and end at
 SOURCE_KINDS = ("output", "calculatedParameter")
 SINK_KINDS = ("input", "parameter")

@@ -18,7 +18,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 from lxml import etree
 
 from .model import (DEFAULT_PARAMETER_SET, PARAMETER_MAPPING_MIME, PARAMETER_SET_MIME, SSC_NS,
-                    SSD_NS, SSM_NS, SSV_NS, VALUE_TYPES, ComponentDesc, PathLike, SspError)
+                    SSD_NS, SSM_NS, SSV_NS, VALUE_TYPES, ComponentDesc, PathLike, SspError, type_family)
 from .package import Package
 from .schema import load_checked
 from .xmltools import PARSER, local_name, located, qname, resource_path, to_float
@@ -45,9 +45,10 @@ def parse_bool(text: str) -> bool:
 
 
 def typed_value(type_: str, text: str) -> Any:
-    if type_ == "Real":
+    family = type_family(type_)
+    if family == "Real":
         return float(text)
-    if type_ in ("Integer",):
+    if family == "Integer":
         return int(text)
     if type_ == "Boolean":
         return parse_bool(text)
@@ -70,15 +71,17 @@ def read_parameter_set(root, label: str) -> List[Param]:
             raise SspError(f"{located(label, pe)}: parameter {name!r} has no value")
         type_ = local_name(ve)
         text = ve.get("value")
+        if text is None:
+            raise SspError(f"{located(label, pe)}: parameter {name!r}: array values (ssv:Value) are not supported")
         try:
             value = typed_value(type_, text)
         except (TypeError, ValueError):
             raise SspError(f"{located(label, pe)}: parameter {name!r}: {text!r} is not a valid "
                            f"{type_} value") from None
-        if type_ == "Real" and not math.isfinite(value):
+        if type_family(type_) == "Real" and not math.isfinite(value):
             raise SspError(f"{located(label, pe)}: parameter {name!r}: {text!r} is not finite")
-        params.append(Param(name, type_, value, ve.get("unit") if type_ == "Real" else None,
-                             pe.sourceline))
+        params.append(Param(name, type_family(type_), value,
+                            ve.get("unit") if type_family(type_) == "Real" else None, pe.sourceline))
     return params
 
 
@@ -117,13 +120,14 @@ def check_type(comp: ComponentDesc, name: str, p: Param, where: str, units) -> A
         conn = comp.connector(name)
     except KeyError:
         return p.value
-    if conn.type is None or conn.type == p.type:
-        if conn.type == "Real" and p.unit and conn.unit and p.unit != conn.unit \
+    ctype = type_family(conn.type)
+    if ctype is None or ctype == p.type:
+        if ctype == "Real" and p.unit and conn.unit and p.unit != conn.unit \
                 and not same_unit(units, p.unit, conn.unit):
             raise SspError(f"{where}: parameter {comp.name}.{name} has unit {p.unit!r}, "
                            f"connector has unit {conn.unit!r}")
         return p.value
-    if conn.type == "Real" and p.type == "Integer":
+    if ctype == "Real" and p.type == "Integer":
         return float(p.value)
     raise SspError(f"{where}: parameter {comp.name}.{name} is {p.type}, "
                    f"connector is {conn.type}")
@@ -142,6 +146,8 @@ class Binder:
         self.units = units
         self.values: Dict[Tuple[str, str], Any] = {}
         self.sources: Dict[Tuple[str, str], str] = {}
+        #: schema deviations accepted in the files read (one line each)
+        self.warnings: List[str] = []
 
     def _resolve_system_name(self, name: str, where: str) -> Tuple[str, str]:
         best = None
@@ -197,8 +203,8 @@ class Binder:
                 rel = resource_path(me.get("source"), where)
                 data = self.package.read(rel, f"{where}: mapping source")
                 rlabel = self.package.label_for(rel)
-                mapping = read_mapping(
-                    load_checked(data, rlabel, SSM_NS, "ParameterMapping").getroot(), rlabel)
+                mapping = read_mapping(load_checked(data, rlabel, SSM_NS, "ParameterMapping", lenient=True,
+                                                    warnings=self.warnings).getroot(), rlabel)
             else:
                 inline = me.find(qname(SSM_NS, "ParameterMapping"))
                 mapping = read_mapping(inline, label) if inline is not None else {}
@@ -206,7 +212,8 @@ class Binder:
             rel = resource_path(el.get("source"), where)
             data = self.package.read(rel, f"{where}: source")
             rlabel = self.package.label_for(rel)
-            root = load_checked(data, rlabel, SSV_NS, "ParameterSet").getroot()
+            root = load_checked(data, rlabel, SSV_NS, "ParameterSet", lenient=True,
+                                warnings=self.warnings).getroot()
             self.apply(read_parameter_set(root, rlabel), rlabel, component, prefix, mapping)
             return
         pv = el.find(qname(SSD_NS, "ParameterValues"))

@@ -1,6 +1,6 @@
-"""Reading an SSP 1.0 package (archive, folder or bare ``.ssd``) into a SystemDescription.
+"""Reading an SSP 1.0 or 2.0 package (archive, folder or bare ``.ssd``) into a SystemDescription.
 
-:func:`read_ssp` validates the SSD against the SSP 1.0 schema, then reads,
+:func:`read_ssp` validates the SSD against the schema of its version, then reads,
 each in a function of its own: the units, the components (FMU sources,
 connectors, ``osp:StepSizeHint``), the experiment (start and stop time,
 ``osp:FixedStepAlgorithm`` base step), the connections (direction, types,
@@ -20,7 +20,7 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 from lxml import etree
 
 from .model import (FMU_MIME, OSP_ANNOTATION_TYPE, SINK_KINDS, SOURCE_KINDS, SSC_NS, SSD_NAME, SSD_NS,
-                    SSV_NS, VALUE_TYPES, BASE_UNITS, ComponentDesc, ConnectionDesc, ConnectorDesc, PathLike,
+                    SSV_NS, VALUE_TYPES, BASE_UNITS, ComponentDesc, type_family, ConnectionDesc, ConnectorDesc, PathLike,
                     SspError, SystemDescription)
 from .package import Package, open_package
 from .params import Binder, read_parameter_set, resolve_parameter_set, same_unit
@@ -59,7 +59,7 @@ def read_connectors(comp_el, comp_name: str, units: Units, label: str) -> List[C
         te = next((ch for ch in ce if isinstance(ch.tag, str)
                    and etree.QName(ch).namespace == SSC_NS and local_name(ch) in VALUE_TYPES), None)
         type_ = local_name(te) if te is not None else None
-        unit = te.get("unit") if (te is not None and type_ == "Real") else None
+        unit = te.get("unit") if (te is not None and type_family(type_) == "Real") else None
         if unit is not None and unit not in units:
             raise SspError(f"{where}: unit {unit!r} is not defined in ssd:Units")
         out.append(ConnectorDesc(name, ce.get("kind"), type_, unit))
@@ -69,7 +69,7 @@ def read_connectors(comp_el, comp_name: str, units: Units, label: str) -> List[C
 def read_ssp(path: PathLike,
              parameter_set: Union[None, PathLike, Sequence[PathLike]] = None,
              *, extract_dir: Optional[PathLike] = None) -> SystemDescription:
-    """Read an SSP 1.0 package into a :class:`SystemDescription`.
+    """Read an SSP 1.0 or 2.0 package into a :class:`SystemDescription`.
 
     ``path`` is a ``.ssp`` archive (unpacked into ``extract_dir``, or a new
     temporary directory the caller owns), an unpacked directory holding
@@ -90,15 +90,18 @@ def read_ssp(path: PathLike,
     """
     package = open_package(path, extract_dir)
     label = package.label_for(SSD_NAME) if package.kind == "archive" else str(package.ssd_file)
+    warnings: List[str] = []
     root = load_checked(package.ssd_file.read_bytes(), label, SSD_NS,
-                        "SystemStructureDescription").getroot()
+                        "SystemStructureDescription", lenient=True, warnings=warnings).getroot()
     units = read_units(root, label)
     system = root.find(qname(SSD_NS, "System"))
     components, comp_elements = _components(system, package, units, label)
     start_time, stop_time, base_step = _experiment(root, label)
     _check_step_ratios(components.values(), base_step, label)
-    connections, warnings = _connections(system, components, units, label)
+    connections, conn_warnings = _connections(system, components, units, label)
+    warnings += conn_warnings
     binder = _bind_parameters(system, comp_elements, components, package, units, label, parameter_set)
+    warnings += binder.warnings
     return SystemDescription(
         name=root.get("name"), components=list(components.values()), connections=connections,
         parameters=binder.values, base_step=base_step, start_time=start_time,
@@ -232,9 +235,9 @@ def _connection(ce, where: str, components: Dict[str, ComponentDesc], units: Uni
     else:
         raise SspError(f"{where}: connects kind {a.kind!r} to kind {b.kind!r} "
                        "(one end must be an output, the other an input)")
-    if a.type and b.type and a.type != b.type:
+    if a.type and b.type and type_family(a.type) != type_family(b.type):
         raise SspError(f"{where}: type {a.type} does not match {b.type}")
-    if a.type == "Real" and b.type == "Real" and a.unit and b.unit \
+    if type_family(a.type) == "Real" and type_family(b.type) == "Real" and a.unit and b.unit \
             and not same_unit(units, a.unit, b.unit):
         raise SspError(f"{where}: unit {a.unit!r} does not match {b.unit!r}")
     factor, offset = 1.0, 0.0
@@ -267,7 +270,8 @@ def _bind_parameters(system, comp_elements, components, package: Package, units:
         if found is None:
             continue
         data, set_label = found
-        set_root = load_checked(data, set_label, SSV_NS, "ParameterSet").getroot()
+        set_root = load_checked(data, set_label, SSV_NS, "ParameterSet", lenient=True,
+                                warnings=binder.warnings).getroot()
         binder.apply(read_parameter_set(set_root, set_label), set_label, None)
     return binder
 
