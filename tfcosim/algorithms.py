@@ -122,6 +122,13 @@ class GaussSeidel:
                     p.ports.pull(p.fail, t + p.h)
 
 
+def _moved_then(move, set_call):
+    def call():
+        move()
+        return set_call()
+    return call
+
+
 def _transfer_whole(Y, src, buf):
     return functools.partial(Y.take, src, None, buf)
 
@@ -151,7 +158,12 @@ class Jacobi:
                     continue
                 Y = exchange.Y[ARRAY[ty]]
                 buf = Y[src].copy()
-                sets.append(exchange.set_call(p.name, ty, lk, buf))
+                moved = exchange.transform_call(p.name, lk)
+                if moved is None:
+                    sets.append(exchange.set_call(p.name, ty, lk, buf))
+                else:                          # the transformed values of the transferred ones
+                    out = buf.copy()
+                    sets.append(_moved_then(moved(buf, out), exchange.set_call(p.name, ty, lk, out)))
                 labels.append(f"fmi2Set{ty}")
                 lcms = np.array([schedule.transfer_period(s, p.name) for s, sv, dv in lk])
                 for L in sorted(set(lcms.tolist())):

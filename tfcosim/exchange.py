@@ -52,6 +52,14 @@ def _gather(Y: np.ndarray, idx: np.ndarray, buf: np.ndarray):
     return take
 
 
+def _then(first, second):
+    """``first()`` then ``second()`` as one zero-argument call."""
+    def both():
+        first()
+        second()
+    return both
+
+
 class _Source:
     """Stands in for an output variable: an input-table column's value slot."""
 
@@ -99,8 +107,10 @@ class Exchange:
     Sets each component's ``out`` (storage type -> (offset, outputs)) and ``sources``.
     """
 
-    def __init__(self, order: Sequence[str], comps, links, input_table=None):
+    def __init__(self, order: Sequence[str], comps, links, input_table=None, transforms=None):
         self.order, self.comps = list(order), comps
+        #: (destination, input name) -> (factor, offset, value table or None), see wiring.resolve_connections
+        self.transforms = dict(transforms or {})
         outs = {name: {t: [v for v in comps[name].md.modelVariables
                            if v.causality == "output" and STORE[v.type] == t] for t in TYPES}
                 for name in self.order}
@@ -191,7 +201,13 @@ class Exchange:
             if not lk:
                 continue
             Y = self.Y[ARRAY[t]]
-            if t != "String" and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
+            moved = self.transform_call(c.name, lk)
+            if moved is not None:
+                raw = np.zeros(len(lk), Y.dtype)
+                buf = np.zeros(len(lk), Y.dtype)
+                gathers.append(_then(_gather(Y, idx, raw), moved(raw, buf)))
+                sets.append(self.set_call(c.name, t, lk, buf))
+            elif t != "String" and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx))):
                 # the sources are one contiguous run of the value array: set straight from it
                 vr = ctypes.cast((ctypes.c_uint * len(lk))(*[dv.valueReference for s, sv, dv in lk]),
                                  ctypes.POINTER(ctypes.c_uint))
@@ -205,6 +221,33 @@ class Exchange:
         p.gathers, p.sets, p.set_labels = tuple(gathers), tuple(sets), tuple(set_labels)
         p.gets, p.get_labels = tuple(gets), tuple(get_labels)
         return p
+
+    def transform_call(self, name: str, lk):
+        """None when no connection of ``lk`` (into component ``name``) has a
+        transformation, else ``make(raw, buf)``: a zero-argument call that
+        writes ``buf`` = the inputs' values after their connections'
+        transformations (``factor * raw + offset`` as arrays, in place; value
+        tables slot by slot) from the gathered values ``raw``."""
+        trs = [self.transforms.get((name, dv.name)) for s, sv, dv in lk]
+        if not any(trs):
+            return None
+        factor = np.array([tr[0] if tr else 1.0 for tr in trs])
+        offset = np.array([tr[1] if tr else 0.0 for tr in trs])
+        tables = tuple((j, tr[2]) for j, tr in enumerate(trs) if tr and tr[2] is not None)
+        linear = bool(np.any(factor != 1.0) or np.any(offset != 0.0))
+
+        def make(raw: np.ndarray, buf: np.ndarray):
+            def move():
+                if linear:
+                    np.multiply(raw, factor, out=buf)
+                    np.add(buf, offset, out=buf)
+                else:
+                    buf[:] = raw
+                for j, table in tables:
+                    x = int(raw[j])
+                    buf[j] = table.get(x, x)
+            return move
+        return make
 
     # --------------------------------------------------------- input tables
     def _by_array(self, items: List[Tuple[str, int, np.ndarray]], n_rows: int):

@@ -85,6 +85,9 @@ class Master:
         order derived from the declared dependencies.
     inputs : InputTable, optional
         Time-varying values for unconnected inputs.
+    strict_parameters : bool
+        False: a parameter of the description that names no variable of its
+        FMU is a warning (:attr:`warnings`), not an error.
 
     The base step is, in this order: ``base_step``; the description's
     (``osp:FixedStepAlgorithm``); the smallest component step
@@ -96,7 +99,8 @@ class Master:
     def __init__(self, desc, coupling: str = "gauss-seidel", base_step: Optional[float] = None,
                  step_sizes: Optional[Mapping[str, float]] = None,
                  parameters: Optional[Mapping[Tuple[str, str], object]] = None,
-                 order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None):
+                 order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None,
+                 strict_parameters: bool = True):
         if coupling not in COUPLINGS:
             raise MasterError(f"unknown coupling {coupling!r}; choose one of {', '.join(COUPLINGS)}")
         self.desc = desc
@@ -129,8 +133,9 @@ class Master:
             c.ratio, c.step = sched.ratios[name], sched.step(name)
         self.base_step, self.base_step_source = sched.base_step, sched.base_step_source
         self.capabilities = check_capabilities(comps)
-        self.links = resolve_connections(comps, desc)
-        self.param_values = resolve_parameters(comps, desc, parameters or {})
+        self.links, self.transforms = resolve_connections(comps, desc)
+        self._param_warnings = None if strict_parameters else self.warnings
+        self.param_values = resolve_parameters(comps, desc, parameters or {}, self._param_warnings)
         self.input_table = resolve_inputs(comps, self.links, inputs)
         self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order)
         #: the schedule, components in execution order
@@ -243,7 +248,8 @@ class Master:
 
     def set_parameters(self, parameters: Optional[Mapping[Tuple[str, str], object]] = None) -> None:
         """Replace the overrides applied (after the description's values) at the next run."""
-        self.param_values = resolve_parameters(self.comps, self.desc, parameters or {})
+        self.param_values = resolve_parameters(self.comps, self.desc, parameters or {},
+                                               None if self._param_warnings is None else [])
 
     def close(self) -> None:
         """Free instances kept alive by ``run(keep_instances=True)``."""
@@ -332,7 +338,7 @@ class Master:
         if self._bound is not None and self._bound[0] == handles:
             ex, plans = self._bound[1:]      # the same instances (kept and reset): the same calls
         else:
-            ex = Exchange(self._order, self.comps, self.links, self.input_table)
+            ex = Exchange(self._order, self.comps, self.links, self.input_table, self.transforms)
             plans = {name: Plan(self.comps[name], ex.bind(self.comps[name]), self._fail(self.comps[name]))
                      for name in self._order}
             self._bound, self._ticks = (handles, ex, plans), None

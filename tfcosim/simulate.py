@@ -27,6 +27,7 @@ import numpy as np
 
 from .master import COUPLINGS, InputTable, Master, MasterError, RunOutcome
 from .results import atomic_write, make_out_dir, new_run_dir, write_json
+from .sysports import add_output_columns, expand_columns, expand_sets, split_name, unfed_inputs
 
 __all__ = ["SimulateError", "SimulateResult", "simulate", "parse_sets", "read_input_csv",
            "write_results_csv", "read_results_csv"]
@@ -61,21 +62,15 @@ def parse_sets(items: Sequence[str]) -> Dict[Tuple[str, str], str]:
     return out
 
 
-def _split_column(name: str, components: Sequence[str]) -> Optional[Tuple[str, str]]:
-    """``Component.variable`` -> (component, variable); component names may
-    contain dots, so the longest known component prefix wins."""
-    best = None
-    for comp in components:
-        if name.startswith(comp + ".") and len(name) > len(comp) + 1:
-            if best is None or len(comp) > len(best):
-                best = comp
-    return (best, name[len(best) + 1:]) if best else None
+_split_column = split_name
 
 
-def read_input_csv(path: Path, components: Sequence[str]) -> InputTable:
+def read_input_csv(path: Path, components: Sequence[str], desc=None) -> InputTable:
     """Read an input table: a header ``time,Component.variable,...`` and one
     row per sample; values stay text until the master types them. A time
-    given twice is a step (the second row holds the value after it)."""
+    given twice is a step (the second row holds the value after it). With
+    ``desc``, a column may name a system input connector (``u``,
+    ``inner.u``): it feeds every component input behind it."""
     path = Path(path)
     label = f"--input {path}"
     try:
@@ -94,15 +89,11 @@ def read_input_csv(path: Path, components: Sequence[str]) -> InputTable:
         raise SimulateError(f"{label}: no input columns besides time")
     if len(rows) < 2:
         raise SimulateError(f"{label}: no rows")
-    keys = []
-    for h in header[1:]:
-        key = _split_column(h, components)
-        if key is None:
-            raise SimulateError(f"{label}: column {h!r} names no component "
-                                f"(expected Component.variable; components: {', '.join(components)})")
-        if key in keys:
-            raise SimulateError(f"{label}: column {h!r} given twice")
-        keys.append(key)
+    if len(set(header[1:])) != len(header) - 1:
+        twice = next(h for h in header[1:] if header[1:].count(h) > 1)
+        raise SimulateError(f"{label}: column {twice!r} given twice")
+    ports = desc if desc is not None else _NoPorts()
+    expand_columns(header[1:], {h: [] for h in header[1:]}, ports, components, label, SimulateError)
     times = []
     for i, r in enumerate(rows[1:], start=2):
         if len(r) != len(header):
@@ -119,8 +110,13 @@ def read_input_csv(path: Path, components: Sequence[str]) -> InputTable:
         if len(times) >= 2 and t == times[-1] == times[-2]:
             raise SimulateError(f"{label}: row {i}: time {r[0].strip()} appears more than twice")
         times.append(t)
-    columns = {key: [r[j + 1] for r in rows[1:]] for j, key in enumerate(keys)}   # Strings keep their spaces
+    by_name = {h: [r[j + 1] for r in rows[1:]] for j, h in enumerate(header[1:])}   # Strings keep their spaces
+    columns = expand_columns(header[1:], by_name, ports, components, label, SimulateError)
     return InputTable(time=np.array(times), columns=columns, source=label)
+
+
+class _NoPorts:
+    ports: Dict = {}
 
 
 def _fmt_value(x, type_: str) -> str:
@@ -187,6 +183,21 @@ def _release_host_components(desc) -> List[str]:
     return names
 
 
+def _header(path) -> List[str]:
+    """The column names of an input table (already read and checked)."""
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        return [h.strip() for h in next(csv.reader(f))[1:]]
+
+
+def _step_source(source: str, desc, step) -> str:
+    """Where the base step came from, naming the SSD annotation it was read from."""
+    if step is not None:
+        return "--step"
+    if source.startswith("system description") and getattr(desc, "base_step_source", None):
+        return f"system description ({desc.base_step_source})"
+    return source
+
+
 def _positive(value, option: str) -> float:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise SimulateError(f"{option} {value!r}: must be a positive number of seconds")
@@ -198,7 +209,7 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
              order: Optional[Sequence[str]] = None, progress: bool = False,
-             release_host_components: bool = False) -> SimulateResult:
+             release_host_components: bool = False, strict: bool = False) -> SimulateResult:
     """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
     into ``out_dir`` (default a new folder under ``runs/``).
 
@@ -212,6 +223,10 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     ``release_host_components`` (the command line sets it) lets an FMU that
     bundles a package named ``components`` import its own even though this
     process imported the project's (see :func:`_release_host_components`).
+
+    ``strict``: parameter names that match no variable, or that a set names
+    twice, are errors; by default they are warnings (``summary.json``
+    ``warnings``) and ignored, as the SSP standard says.
     """
     from . import ssp as sspmod
 
@@ -225,14 +240,12 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
     created = None
     try:
-        desc = sspmod.read_ssp(ssp, list(parameter_sets) or None, extract_dir=tmp)
+        desc = sspmod.read_ssp(ssp, list(parameter_sets) or None, extract_dir=tmp, strict=strict)
         names = [c.name for c in desc.components]
         if not names:
             raise SimulateError(f"SSP {ssp}: the system has no components")
-        for (comp, var) in (sets or {}):
-            if comp not in names:
-                raise SimulateError(f"--set {comp}.{var}: unknown component {comp!r} "
-                                    f"(components: {', '.join(names)})")
+        set_names = [f"{c}.{v}" for c, v in (sets or {})]
+        values = expand_sets(dict(zip(set_names, (sets or {}).values())), desc, names, SimulateError)
         t0 = desc.start_time if start_time is None else start_time
         if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
             raise SimulateError(f"--start-time {t0!r}: must be a finite number of seconds")
@@ -241,11 +254,12 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             raise SimulateError(f"SSP {ssp}: no stop time (DefaultExperiment stopTime); give --stop-time")
         if not (isinstance(t1, (int, float)) and math.isfinite(t1) and t1 > t0):
             raise SimulateError(f"--stop-time {t1!r}: must be a finite time after the start time {t0:g} s")
-        table = read_input_csv(Path(input_csv), names) if input_csv is not None else None
+        table = read_input_csv(Path(input_csv), names, desc) if input_csv is not None else None
+        table_names = _header(input_csv) if input_csv is not None else []
         if release_host_components:
             _release_host_components(desc)
-        master = Master(desc, coupling=coupling, base_step=step, parameters=dict(sets or {}),
-                        order=order, inputs=table)
+        master = Master(desc, coupling=coupling, base_step=step, parameters=values,
+                        order=order, inputs=table, strict_parameters=strict)
         n = (t1 - t0) / master.base_step
         if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
             raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
@@ -258,6 +272,9 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
         if outcome.status == "failed" and not len(outcome.time):
             # refused before the first step (parameters, initial inputs): bad input
             raise SimulateError(outcome.reason)
+        add_output_columns(outcome, master.column_types, desc)
+        schedule = master.schedule()
+        schedule["base_step_source"] = _step_source(master.base_step_source, desc, step)
         summary = {
             "ssp": str(ssp), "system": desc.name,
             "status": outcome.status, "reason": outcome.reason,
@@ -268,8 +285,12 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             "parameter_sets": list(parameter_sets),
             "sets": {f"{c}.{v}": str(x) for (c, v), x in (sets or {}).items()},
             "input": str(input_csv) if input_csv is not None else None,
-            "schedule": master.schedule(),
-            "warnings": list(master.warnings) + list(desc.warnings),
+            "schedule": schedule,
+            "system_ports": {n: {"kind": p.kind, "feeds": [f"{c}.{v}" for c, v, *_ in p.targets]}
+                             if p.source is None else {"kind": p.kind, "shows": f"{p.source[0]}.{p.source[1]}"}
+                             for n, p in desc.ports.items()},
+            "warnings": list(desc.warnings) + list(master.warnings)
+            + unfed_inputs(desc, table_names, set_names),
         }
         write_results_csv(out_dir / "results.csv", outcome, master.column_types)
         write_json(out_dir / "summary.json", summary)

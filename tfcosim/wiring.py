@@ -88,44 +88,87 @@ def unit_of(v):
     return None
 
 
-def resolve_connections(comps: Mapping[str, Component], desc) -> List[Link]:
-    links = []
+def resolve_connections(comps: Mapping[str, Component], desc) -> Tuple[List[Link], Dict]:
+    """The connections checked against the FMUs, and the transformations on
+    them: ``{(destination, input name): (factor, offset, {source value:
+    target value} or None)}`` for every connection that is not the identity
+    (enumeration mappings turned from item names to values)."""
+    links, transforms = [], {}
     seen_dst = {}
     for cn in desc.connections:
         where = f"connection {cn.start_element}.{cn.start_connector} -> {cn.end_element}.{cn.end_connector}"
-        if getattr(cn, "factor", 1.0) != 1.0 or getattr(cn, "offset", 0.0) != 0.0:
-            raise MasterError(f"{where}: linear transformations are not supported")
         sv = find_var(comps, cn.start_element, cn.start_connector, where)
         dv = find_var(comps, cn.end_element, cn.end_connector, where)
         if sv.causality != "output":
             raise MasterError(f"{where}: {cn.start_element}.{sv.name} is not an output ({sv.causality})")
         if dv.causality != "input":
             raise MasterError(f"{where}: {cn.end_element}.{dv.name} is not an input ({dv.causality})")
-        if sv.type != dv.type:
+        if sv.type != dv.type and {sv.type, dv.type} != {"Integer", "Enumeration"}:
             raise MasterError(f"{where}: type mismatch {sv.type} -> {dv.type}")
         if sv.type not in EXCHANGED_TYPES:
             raise MasterError(f"{where}: {sv.type} connections are not supported")
-        if sv.type == "Enumeration":
+        if sv.type == "Enumeration" and dv.type == "Enumeration":
             si, di = enum_items(sv), enum_items(dv)
-            if si and di and si != di:
+            if si and di and si != di and not getattr(cn, "mapping", None):
                 raise MasterError(f"{where}: enumeration {sv.declaredType.name} does not match "
                                   f"{dv.declaredType.name} (different items)")
+        tr = _transform(cn, sv, dv, where)
         su, du = unit_of(sv), unit_of(dv)
-        if su and du and su != du:
+        if su and du and su != du and tr is None:
             raise MasterError(f"{where}: unit mismatch {su!r} -> {du!r}")
         key = (cn.end_element, dv.name)
         if key in seen_dst:
             raise MasterError(f"{where}: input already connected from {seen_dst[key]}")
         seen_dst[key] = f"{cn.start_element}.{sv.name}"
         links.append(Link(cn.start_element, sv, cn.end_element, dv))
-    return links
+        if tr is not None:
+            transforms[key] = tr
+    return links, transforms
 
 
-def resolve_parameters(comps: Mapping[str, Component], desc, overrides) -> Dict:
+def _transform(cn, sv, dv, where: str):
+    """``(factor, offset, table)`` of a connection, or None for the identity.
+    A Real connection takes factor and offset (unit conversion and
+    LinearTransformation, composed by the reader); a Boolean, Integer or
+    Enumeration one a value table."""
+    factor, offset = float(getattr(cn, "factor", 1.0)), float(getattr(cn, "offset", 0.0))
+    mapping = getattr(cn, "mapping", None)
+    if (factor, offset) != (1.0, 0.0):
+        if sv.type != "Real":
+            raise MasterError(f"{where}: a linear transformation on a {sv.type} connection")
+        return factor, offset, None
+    if mapping is None:
+        return None
+    kind, pairs = mapping
+    want = {"Boolean": ("Boolean",), "Integer": ("Integer", "Enumeration"), "Enumeration": ("Enumeration",)}[kind]
+    if sv.type not in want or dv.type not in want:
+        raise MasterError(f"{where}: a {kind} mapping on a {sv.type} -> {dv.type} connection")
+    if kind == "Enumeration":
+        si, di = enum_items(sv), enum_items(dv)
+        table = {}
+        for a, b in pairs:
+            if a not in si or b not in di:
+                bad, items, tname = (a, si, sv) if a not in si else (b, di, dv)
+                raise MasterError(f"{where}: EnumerationMapping item {bad!r} is not an item of "
+                                  f"{tname.declaredType.name} ({', '.join(items)})")
+            table[si[a]] = di[b]
+        return 1.0, 0.0, table
+    return 1.0, 0.0, {int(a): int(b) for a, b in pairs}
+
+
+def resolve_parameters(comps: Mapping[str, Component], desc, overrides,
+                       warnings: Optional[List[str]] = None) -> Dict:
     """The description's parameter bindings, then ``overrides``, as
-    ``(component, variable) -> (ScalarVariable, typed value)``."""
+    ``(component, variable) -> (ScalarVariable, typed value)``. With
+    ``warnings``, a binding of the description that names no variable of
+    its FMU is left out with a warning there (the standard ignores such
+    names); an override always has to name one."""
     values = {}
-    for (comp, name), value in list(getattr(desc, "parameters", {}).items()) + list(overrides.items()):
+    bound = list(getattr(desc, "parameters", {}).items())
+    for i, ((comp, name), value) in enumerate(bound + list(overrides.items())):
+        if warnings is not None and i < len(bound) and comp in comps and name not in comps[comp].vars:
+            warnings.append(f"parameter {comp}.{name}: component {comp!r} has no variable {name!r} (ignored)")
+            continue
         v = find_var(comps, comp, name, f"parameter {comp}.{name}")
         if v.causality not in ("parameter", "input") or v.variability == "constant":
             raise MasterError(f"parameter {comp}.{name}: variable has causality {v.causality!r} "

@@ -695,10 +695,14 @@ def test_error_zip_slip(tmp_path):
     assert not (tmp_path / "evil.txt").exists()
 
 
-def test_error_nested_system(tmp_path):
+def test_an_empty_nested_system_is_read(tmp_path):
+    """A nested system (here an empty one) is flattened, not refused
+    (tests/tfcosim/test_ssp_hierarchy.py runs nested systems)."""
     text = _edit('    </ssd:Elements>',
                  '      <ssd:System name="sub"/>\n    </ssd:Elements>')
-    _assert_error(_make_archive(tmp_path, text), tmp_path, "System 'sub'", "not supported")
+    desc = ssp.read_ssp(_make_archive(tmp_path, text), extract_dir=tmp_path / "x")
+    assert [c.name for c in desc.components] == ["vehicle", "sounders", "extractor", "controller"]
+    assert len(desc.connections) == 31 and desc.ports == {}
 
 
 # --------------------------------------------------------------------------

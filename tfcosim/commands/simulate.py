@@ -16,8 +16,8 @@ def add_arguments(m) -> None:
     m.add_argument("ssp", help="SSP archive (.ssp), unpacked folder or .ssd file")
     m.add_argument("--stop-time", type=float, help="stop time (s); default the SSP's DefaultExperiment")
     m.add_argument("--start-time", type=float, help="start time (s); default the SSP's, else 0")
-    m.add_argument("--step", type=float, help="base step (s); default the SSP's osp:FixedStepAlgorithm, "
-                   "else the components' step sizes, else the FMUs' common default step")
+    m.add_argument("--step", type=float, help="base step (s); default the SSP's osp:FixedStepAlgorithm "
+                   "or oms:FixedStepMaster, else the components' step sizes, else the FMUs' common default step")
     m.add_argument("--coupling", default="gauss-seidel", help="gauss-seidel (default) or jacobi")
     m.add_argument("--set", action="append", metavar="Component.var=value",
                    help="parameter or input value (any type); repeatable")
@@ -26,6 +26,9 @@ def add_arguments(m) -> None:
     m.add_argument("--input", metavar="CSV", help="input table: time, then Component.variable columns")
     m.add_argument("--order", metavar="A,B,...", help="execution order of the components (default: data flow)")
     m.add_argument("--out", help="output folder (default: a new folder under runs/)")
+    m.add_argument("--strict", action="store_true",
+                   help="parameter names that match no variable, or given twice in a set, are errors "
+                   "(default: warnings, and ignored)")
     m.add_argument("--quiet", action="store_true", help="no progress bar, warnings or summary line")
 
 
@@ -36,7 +39,7 @@ def main(args) -> int:
                    start_time=args.start_time, step=args.step, coupling=args.coupling,
                    sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
                    input_csv=Path(args.input) if args.input else None, order=order,
-                   progress=not args.quiet, release_host_components=True)
+                   progress=not args.quiet, release_host_components=True, strict=args.strict)
     s, o = res.summary, res.outcome
     if not args.quiet:
         for w in s["warnings"]:

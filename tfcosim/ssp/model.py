@@ -20,7 +20,7 @@ __all__ = [
     "OSP_ANNOTATION_TYPE", "OSP_SYSTEM_STRUCTURE_NS", "FMU_MIME", "PARAMETER_SET_MIME",
     "PARAMETER_MAPPING_MIME", "SSD_NAME", "DEFAULT_PARAMETER_SET", "SOURCE_DIR", "SOURCE_SSD",
     "PREFIXES", "VALUE_TYPES", "TYPE_FAMILY", "type_family", "SOURCE_KINDS", "SINK_KINDS", "BASE_UNITS",
-    "SspError", "ConnectorDesc", "ComponentDesc", "ConnectionDesc", "SystemDescription",
+    "SspError", "ConnectorDesc", "ComponentDesc", "ConnectionDesc", "SystemPort", "SystemDescription",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -111,8 +111,27 @@ class ConnectionDesc:
     start_connector: str
     end_element: str
     end_connector: str
-    factor: float = 1.0            # ssc:LinearTransformation, y = factor * x + offset
+    factor: float = 1.0            # unit conversion, then ssc:LinearTransformation: y = factor * x + offset
     offset: float = 0.0
+    #: None, or (kind, ((source, target), ...)) of a Boolean / Integer / Enumeration (item names)
+    #: mapping transformation; values it does not list pass unchanged
+    mapping: Optional[tuple] = None
+
+
+@dataclasses.dataclass
+class SystemPort:
+    """A connector of a system (the top one or a nested one, by its
+    hierarchical name ``inner.u``): an input or parameter that nothing inside
+    the SSD drives, with the component variables it feeds (``targets``:
+    ``(component, variable, factor, offset, mapping)``), or an output with the
+    component output it shows (``source``, the same form)."""
+
+    name: str
+    kind: str
+    type: Optional[str]
+    unit: Optional[str] = None
+    targets: List[tuple] = dataclasses.field(default_factory=list)
+    source: Optional[tuple] = None
 
 
 @dataclasses.dataclass
@@ -134,9 +153,16 @@ class SystemDescription:
     units: Dict[str, Tuple[Tuple[int, ...], float, float]] = dataclasses.field(default_factory=dict)
     #: (component, variable) -> file or element the final value came from
     parameter_sources: Dict[Tuple[str, str], str] = dataclasses.field(default_factory=dict)
-    #: things read but not represented (e.g. connections to system connectors)
+    #: what was read with a caveat (schema deviations, parameters matching no connector, ...)
     warnings: List[str] = dataclasses.field(default_factory=list)
     description: Optional[str] = None
+    #: the connectors of the systems (hierarchical name -> SystemPort): undriven inputs and
+    #: parameters, and outputs
+    ports: Dict[str, SystemPort] = dataclasses.field(default_factory=dict)
+    #: (system connector's hierarchical name) -> value bound to it (already passed on to its targets)
+    port_values: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    #: where the base step came from: "osp:FixedStepAlgorithm", "oms:FixedStepMaster", ... or None
+    base_step_source: Optional[str] = None
 
     def component(self, name: str) -> ComponentDesc:
         for c in self.components:

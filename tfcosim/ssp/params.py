@@ -57,13 +57,17 @@ def typed_value(type_: str, text: str) -> Any:
     return text                      # String, Enumeration (item name)
 
 
-def read_parameter_set(root, label: str) -> List[Param]:
+def read_parameter_set(root, label: str, warnings: Optional[List[str]] = None) -> List[Param]:
+    """The parameters of an ``ssv:ParameterSet``. A name given twice is an
+    error, or with ``warnings`` a warning there (the later value wins)."""
     params = []
     seen = set()
     for pe in root.findall(f"{qname(SSV_NS, 'Parameters')}/{qname(SSV_NS, 'Parameter')}"):
         name = pe.get("name")
         if name in seen:
-            raise SspError(f"{located(label, pe)}: duplicate parameter {name!r}")
+            if warnings is None:
+                raise SspError(f"{located(label, pe)}: duplicate parameter {name!r}")
+            warnings.append(f"{located(label, pe)}: duplicate parameter {name!r} (the later value is used)")
         seen.add(name)
         ve = next((ch for ch in pe if isinstance(ch.tag, str)
                    and etree.QName(ch).namespace == SSV_NS and local_name(ch) in VALUE_TYPES), None)
@@ -133,38 +137,64 @@ def check_type(comp: ComponentDesc, name: str, p: Param, where: str, units) -> A
                    f"connector is {conn.type}")
 
 
-def same_unit(units, a: str, b: str) -> bool:
-    return a == b or (a in units and b in units and units[a] == units[b])
+def same_unit(units, a: str, b: str, dimension_only: bool = False) -> bool:
+    """Whether units ``a`` and ``b`` are the same (by name or definition), or
+    with ``dimension_only`` of the same dimension (convertible by factor and offset)."""
+    if a == b:
+        return True
+    if a not in units or b not in units:
+        return False
+    return units[a][0] == units[b][0] if dimension_only else units[a] == units[b]
 
 
 class Binder:
-    """Applies parameter bindings in order into one dict."""
+    """Applies parameter bindings in order into one dict, later ones
+    overriding: ``values`` for component variables, ``port_values`` for
+    system connectors (hierarchical names). ``strict``: a name that matches
+    no component or system connector, or a name given twice in one set, is
+    an error; otherwise a warning in ``warnings`` (the standard ignores
+    names that match nothing)."""
 
-    def __init__(self, components: Dict[str, ComponentDesc], package: Package, units):
+    def __init__(self, components: Dict[str, ComponentDesc], package: Package, units,
+                 sys_connectors: Optional[Dict[Tuple[str, str], Any]] = None, strict: bool = True):
         self.components = components
         self.package = package
         self.units = units
+        self.strict = strict
+        #: hierarchical name -> ConnectorDesc of every system connector
+        self.sys_connectors = {(f"{p}.{n}" if p else n): c for (p, n), c in (sys_connectors or {}).items()}
         self.values: Dict[Tuple[str, str], Any] = {}
         self.sources: Dict[Tuple[str, str], str] = {}
-        #: schema deviations accepted in the files read (one line each)
+        self.port_values: Dict[str, Any] = {}
+        #: schema deviations accepted and names ignored (one line each)
         self.warnings: List[str] = []
 
-    def _resolve_system_name(self, name: str, where: str) -> Tuple[str, str]:
+    def _resolve_system_name(self, name: str, where: str):
+        """``(component, variable)``, ``(None, system connector)``, or None (ignored, warned)."""
+        if name in self.sys_connectors:
+            return None, name
         best = None
         for cname in self.components:
             if name.startswith(cname + ".") and (best is None or len(cname) > len(best)):
                 best = cname
-        if best is None:
-            head = name.split(".", 1)[0] if "." in name else name
-            if "." not in name:
-                raise SspError(f"{where}: parameter {name!r} names no component (a system-level "
-                               "parameter set needs 'component.variable' names)")
-            raise SspError(f"{where}: parameter {name!r} is for unknown component {head!r} "
-                           f"(components: {', '.join(self.components)})")
-        return best, name[len(best) + 1:]
+        if best is not None:
+            return best, name[len(best) + 1:]
+        head = name.split(".", 1)[0] if "." in name else name
+        if "." not in name:
+            msg = (f"{where}: parameter {name!r} names no component (a system-level "
+                   "parameter set needs 'component.variable' names)")
+        else:
+            msg = (f"{where}: parameter {name!r} is for unknown component {head!r} "
+                   f"(components: {', '.join(self.components)})")
+        if self.strict:
+            raise SspError(msg)
+        self.warnings.append(msg + " (ignored)")
+        return None
 
     def apply(self, params: Sequence[Param], label: str, component: Optional[str],
-              prefix: str = "", mapping=None) -> None:
+              prefix: str = "", mapping=None, scope: str = "") -> None:
+        """Bind ``params``: to ``component`` (bare names), else relative to the
+        system at path ``scope`` (``component.variable`` or connector names)."""
         for p in params:
             where = f"{label}: line {p.line}" if p.line else label
             name = prefix + p.name
@@ -175,17 +205,26 @@ class Binder:
                 if transform is not None:
                     value_param = dataclasses.replace(p, value=transform(p.value))
             if component is None:
-                cname, var = self._resolve_system_name(name, where)
+                found = self._resolve_system_name(f"{scope}.{name}" if scope else name, where)
+                if found is None:
+                    continue
+                cname, var = found
             else:
                 cname, var = component, name
+            if cname is None:                                   # a system connector
+                conn = self.sys_connectors[var]
+                holder = ComponentDesc(var.rsplit(".", 1)[0] if "." in var else "(system)", "", "", None, [conn])
+                self.port_values[var] = check_type(holder, conn.name, value_param, where, self.units)
+                continue
             comp = self.components[cname]
             value = check_type(comp, var, value_param, where, self.units)
             self.values[(cname, var)] = value
             self.sources[(cname, var)] = label
 
-    def binding(self, el, label: str, component: Optional[str]) -> None:
-        scope = f"component {component!r}" if component else "system"
-        where = f"{located(label, el)}: {scope} ParameterBinding"
+    def binding(self, el, label: str, component: Optional[str], scope: str = "") -> None:
+        """One ``ssd:ParameterBinding`` of ``component``, or of the system at path ``scope``."""
+        what = f"component {component!r}" if component else (f"system {scope!r}" if scope else "system")
+        where = f"{located(label, el)}: {what} ParameterBinding"
         type_ = el.get("type", PARAMETER_SET_MIME)
         if type_ != PARAMETER_SET_MIME:
             raise SspError(f"{where}: type {type_!r} is not supported "
@@ -214,7 +253,8 @@ class Binder:
             rlabel = self.package.label_for(rel)
             root = load_checked(data, rlabel, SSV_NS, "ParameterSet", lenient=True,
                                 warnings=self.warnings).getroot()
-            self.apply(read_parameter_set(root, rlabel), rlabel, component, prefix, mapping)
+            self.apply(read_parameter_set(root, rlabel, None if self.strict else self.warnings), rlabel,
+                       component, prefix, mapping, scope)
             return
         pv = el.find(qname(SSD_NS, "ParameterValues"))
         if pv is None:
@@ -222,7 +262,8 @@ class Binder:
         inline = pv.find(qname(SSV_NS, "ParameterSet"))
         if inline is None:
             raise SspError(f"{where}: ParameterValues holds no ssv:ParameterSet")
-        self.apply(read_parameter_set(inline, label), label, component, prefix, mapping)
+        self.apply(read_parameter_set(inline, label, None if self.strict else self.warnings), label,
+                   component, prefix, mapping, scope)
 
 
 def resolve_parameter_set(spec: PathLike, package: Package) -> Optional[Tuple[bytes, str]]:

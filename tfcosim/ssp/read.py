@@ -22,6 +22,7 @@ from lxml import etree
 from .model import (FMU_MIME, OSP_ANNOTATION_TYPE, SINK_KINDS, SOURCE_KINDS, SSC_NS, SSD_NAME, SSD_NS,
                     SSV_NS, VALUE_TYPES, BASE_UNITS, ComponentDesc, type_family, ConnectionDesc, ConnectorDesc, PathLike,
                     SspError, SystemDescription)
+from .hierarchy import flatten, pass_port_values
 from .package import Package, open_package
 from .params import Binder, read_parameter_set, resolve_parameter_set, same_unit
 from .schema import load_checked
@@ -68,22 +69,30 @@ def read_connectors(comp_el, comp_name: str, units: Units, label: str) -> List[C
 
 def read_ssp(path: PathLike,
              parameter_set: Union[None, PathLike, Sequence[PathLike]] = None,
-             *, extract_dir: Optional[PathLike] = None) -> SystemDescription:
+             *, extract_dir: Optional[PathLike] = None, strict: bool = True) -> SystemDescription:
     """Read an SSP 1.0 or 2.0 package into a :class:`SystemDescription`.
 
     ``path`` is a ``.ssp`` archive (unpacked into ``extract_dir``, or a new
     temporary directory the caller owns), an unpacked directory holding
     ``SystemStructure.ssd``, or a bare ``.ssd`` file beside its
-    ``resources/``.
+    ``resources/``. Nested systems are flattened (:mod:`~tfcosim.ssp.hierarchy`):
+    components are named by their path (``inner.gain``).
 
-    Parameter values are collected in this order, later ones overriding:
-    component-level ``ssd:ParameterBindings`` (bare names), system-level
-    bindings (``component.variable`` names, or a ``prefix``), then each
+    Parameter values are collected in this order, later ones overriding
+    (outer bindings win, as the standard says): component-level
+    ``ssd:ParameterBindings`` (bare names), then each system's bindings,
+    inner systems first (names relative to that system:
+    ``component.variable``, a prefix, or a system connector), then each
     ``parameter_set``: the name of an ``.ssv`` in the package (with or
     without ``resources/`` and ``.ssv``, or its ``ParameterSet`` name) or a
-    filesystem path, holding system-level names. A sequence applies several
-    sets in order; ``"default"`` adds nothing (unless the package holds a
-    file of that name).
+    filesystem path, holding names relative to the top system. A sequence
+    applies several sets in order; ``"default"`` adds nothing (unless the
+    package holds a file of that name). A value bound to a system connector
+    is passed on to the component variables it is connected to.
+
+    ``strict=False``: a parameter name that matches no component or system
+    connector, or that a set names twice, is a warning
+    (:attr:`SystemDescription.warnings`) instead of an error.
 
     Raises :class:`SspError` (one line) for every malformed or inconsistent
     input.
@@ -95,86 +104,69 @@ def read_ssp(path: PathLike,
                         "SystemStructureDescription", lenient=True, warnings=warnings).getroot()
     units = read_units(root, label)
     system = root.find(qname(SSD_NS, "System"))
-    components, comp_elements = _components(system, package, units, label)
-    start_time, stop_time, base_step = _experiment(root, label)
+    flat = flatten(system, package, units, label, read_connectors)
+    components = flat.components
+    warnings += flat.warnings
+    start_time, stop_time, base_step, step_source = _experiment(root, system, label)
     _check_step_ratios(components.values(), base_step, label)
-    connections, conn_warnings = _connections(system, components, units, label)
-    warnings += conn_warnings
-    binder = _bind_parameters(system, comp_elements, components, package, units, label, parameter_set)
+    binder = _bind_parameters(flat, package, units, label, parameter_set, strict)
     warnings += binder.warnings
+    values = dict(binder.values)
+    pass_port_values(flat.ports, binder.port_values, values, binder.sources)
     return SystemDescription(
-        name=root.get("name"), components=list(components.values()), connections=connections,
-        parameters=binder.values, base_step=base_step, start_time=start_time,
+        name=root.get("name"), components=list(components.values()), connections=flat.connections,
+        parameters=values, base_step=base_step, start_time=start_time,
         stop_time=stop_time, extract_dir=package.root_dir, ssd_path=package.ssd_file,
         units=units, parameter_sources=binder.sources, warnings=warnings,
-        description=root.get("description"))
+        description=root.get("description"), ports=flat.ports, port_values=dict(binder.port_values),
+        base_step_source=step_source)
 
 
-def _components(system, package: Package, units: Units, label: str):
-    """``({name: ComponentDesc}, [(name, element)])`` of ``ssd:Elements`` (a flat
-    system of FMU components whose sources are in the package)."""
-    components: Dict[str, ComponentDesc] = {}
-    comp_elements = []
-    elements = system.find(qname(SSD_NS, "Elements"))
-    for el in (elements if elements is not None else []):
-        if not isinstance(el.tag, str):
-            continue
-        kind = local_name(el)
-        name = el.get("name")
-        if kind != "Component":
-            raise SspError(f"{located(label, el)}: {kind} {name!r} is not supported "
-                           "(only a flat system of FMU components)")
-        where = f"{located(label, el)}: component {name!r}"
-        if name in components:
-            raise SspError(f"{where}: duplicate component name")
-        type_ = el.get("type", FMU_MIME)
-        if type_ != FMU_MIME:
-            raise SspError(f"{where}: type {type_!r} is not supported (only {FMU_MIME})")
-        source = resource_path(el.get("source"), where)
-        if not package.exists(source):
-            raise SspError(f"{where}: source {el.get('source')!r} not found in "
-                           f"{package.kind} {package.label}")
-        step = None
-        for ch in annotation_children(el.find(qname(SSD_NS, "Annotations")), OSP_ANNOTATION_TYPE):
-            if local_name(ch) == "StepSizeHint":
-                step = to_positive(ch.get("value"), f"{where}: osp:StepSizeHint value")
-        components[name] = ComponentDesc(
-            name=name, source=source, type=type_, step_size=step,
-            connectors=read_connectors(el, name, units, label),
-            description=el.get("description"))
-        comp_elements.append((name, el))
-    return components, comp_elements
+#: the annotation type OMSimulator writes its master algorithm under
+OMS_ANNOTATION_TYPE = "org.openmodelica"
 
 
-def _experiment(root, label: str) -> Tuple[float, Optional[float], Optional[float]]:
-    """``(start time, stop time, base step)`` of ``ssd:DefaultExperiment`` (s);
-    the base step is the ``osp:FixedStepAlgorithm`` ``baseStepSize``."""
-    start_time, stop_time, base_step = 0.0, None, None
+def _experiment(root, system, label: str):
+    """``(start time, stop time, base step, where the step came from)`` of
+    ``ssd:DefaultExperiment`` (s) and the step annotations of the tools that
+    write one: OSP's ``osp:FixedStepAlgorithm baseStepSize`` in the
+    experiment, else OMSimulator's ``oms:FixedStepMaster stepSize`` in the top
+    system's (or the experiment's) ``org.openmodelica`` annotation. SSP 2.0
+    itself defines no step (its DefaultExperiment has start and stop time only)."""
+    start_time, stop_time, base_step, source = 0.0, None, None, None
     exp = root.find(qname(SSD_NS, "DefaultExperiment"))
-    if exp is None:
-        return start_time, stop_time, base_step
-    where = located(label, exp) + ": DefaultExperiment"
-    if exp.get("startTime") is not None:
-        start_time = to_float(exp.get("startTime"), f"{where} startTime")
-    if exp.get("stopTime") is not None:
-        stop_time = to_float(exp.get("stopTime"), f"{where} stopTime")
-    bad_stop = stop_time is not None and not (math.isfinite(stop_time)
-                                              and stop_time > start_time)
-    if not math.isfinite(start_time) or bad_stop:
-        raise SspError(f"{where}: startTime={exp.get('startTime')!r} "
-                       f"stopTime={exp.get('stopTime')!r} is not a finite, increasing interval")
-    for ch in annotation_children(exp.find(qname(SSD_NS, "Annotations")), OSP_ANNOTATION_TYPE):
-        if local_name(ch) != "Algorithm":
-            continue
-        for alg in ch:
-            if not isinstance(alg.tag, str):
+    if exp is not None:
+        where = located(label, exp) + ": DefaultExperiment"
+        if exp.get("startTime") is not None:
+            start_time = to_float(exp.get("startTime"), f"{where} startTime")
+        if exp.get("stopTime") is not None:
+            stop_time = to_float(exp.get("stopTime"), f"{where} stopTime")
+        bad_stop = stop_time is not None and not (math.isfinite(stop_time) and stop_time > start_time)
+        if not math.isfinite(start_time) or bad_stop:
+            raise SspError(f"{where}: startTime={exp.get('startTime')!r} "
+                           f"stopTime={exp.get('stopTime')!r} is not a finite, increasing interval")
+        for ch in annotation_children(exp.find(qname(SSD_NS, "Annotations")), OSP_ANNOTATION_TYPE):
+            if local_name(ch) != "Algorithm":
                 continue
-            if local_name(alg) != "FixedStepAlgorithm":
-                raise SspError(f"{located(label, alg)}: osp algorithm {local_name(alg)!r} "
-                               "is not supported (only FixedStepAlgorithm)")
-            base_step = to_positive(alg.get("baseStepSize"),
-                                    f"{located(label, alg)}: osp:FixedStepAlgorithm baseStepSize")
-    return start_time, stop_time, base_step
+            for alg in ch:
+                if not isinstance(alg.tag, str):
+                    continue
+                if local_name(alg) != "FixedStepAlgorithm":
+                    raise SspError(f"{located(label, alg)}: osp algorithm {local_name(alg)!r} "
+                                   "is not supported (only FixedStepAlgorithm)")
+                base_step = to_positive(alg.get("baseStepSize"),
+                                        f"{located(label, alg)}: osp:FixedStepAlgorithm baseStepSize")
+                source = "osp:FixedStepAlgorithm"
+    if base_step is None:
+        holders = [system] + ([exp] if exp is not None else [])
+        for holder in holders:
+            for ann in annotation_children(holder.find(qname(SSD_NS, "Annotations")), OMS_ANNOTATION_TYPE):
+                for el in ann.iter():
+                    if isinstance(el.tag, str) and local_name(el) == "FixedStepMaster" and base_step is None:
+                        base_step = to_positive(el.get("stepSize"),
+                                                f"{located(label, el)}: oms:FixedStepMaster stepSize")
+                        source = "oms:FixedStepMaster"
+    return start_time, stop_time, base_step, source
 
 
 def _check_step_ratios(components, base_step: Optional[float], label: str) -> None:
@@ -190,78 +182,19 @@ def _check_step_ratios(components, base_step: Optional[float], label: str) -> No
                            f"is not a whole multiple of the base step {base_step!r}")
 
 
-def _connections(system, components: Dict[str, ComponentDesc], units: Units, label: str):
-    """``([ConnectionDesc], warnings)`` of ``ssd:Connections``; connections to
-    system connectors are left out with a warning."""
-    warnings: List[str] = []
-    connections: List[ConnectionDesc] = []
-    driven: Dict[Tuple[str, str], str] = {}
-    conns_el = system.find(qname(SSD_NS, "Connections"))
-    for ce in (conns_el.findall(qname(SSD_NS, "Connection")) if conns_el is not None else []):
-        se, sc, ee, ec = (ce.get("startElement"), ce.get("startConnector"),
-                          ce.get("endElement"), ce.get("endConnector"))
-        text = f"{se or '(system)'}.{sc} -> {ee or '(system)'}.{ec}"
-        where = f"{located(label, ce)}: connection {text}"
-        if se is None or ee is None:
-            warnings.append(f"{where}: connection to a system connector ignored")
-            continue
-        conn = _connection(ce, where, components, units)
-        if (conn.end_element, conn.end_connector) in driven:
-            raise SspError(f"{where}: input {conn.end_element}.{conn.end_connector} is already "
-                           f"driven by {driven[(conn.end_element, conn.end_connector)]}")
-        driven[(conn.end_element, conn.end_connector)] = f"{conn.start_element}.{conn.start_connector}"
-        connections.append(conn)
-    return connections, warnings
-
-
-def _connection(ce, where: str, components: Dict[str, ComponentDesc], units: Units) -> ConnectionDesc:
-    """One connection between component connectors, turned to run from the
-    output to the input, with its types and units checked."""
-    se, sc, ee, ec = (ce.get("startElement"), ce.get("startConnector"),
-                      ce.get("endElement"), ce.get("endConnector"))
-    ends = []
-    for elem, conn in ((se, sc), (ee, ec)):
-        if elem not in components:
-            raise SspError(f"{where}: unknown component {elem!r}")
-        try:
-            ends.append(components[elem].connector(conn))
-        except KeyError:
-            raise SspError(f"{where}: component {elem!r} has no connector {conn!r}") from None
-    a, b = ends
-    if a.kind in SOURCE_KINDS + ("inout",) and b.kind in SINK_KINDS + ("inout",):
-        pass
-    elif b.kind in SOURCE_KINDS and a.kind in SINK_KINDS + ("inout",):
-        se, sc, ee, ec = ee, ec, se, sc
-    else:
-        raise SspError(f"{where}: connects kind {a.kind!r} to kind {b.kind!r} "
-                       "(one end must be an output, the other an input)")
-    if a.type and b.type and type_family(a.type) != type_family(b.type):
-        raise SspError(f"{where}: type {a.type} does not match {b.type}")
-    if type_family(a.type) == "Real" and type_family(b.type) == "Real" and a.unit and b.unit \
-            and not same_unit(units, a.unit, b.unit):
-        raise SspError(f"{where}: unit {a.unit!r} does not match {b.unit!r}")
-    factor, offset = 1.0, 0.0
-    for t in ce:
-        if not isinstance(t.tag, str) or etree.QName(t).namespace != SSC_NS:
-            continue
-        if local_name(t) != "LinearTransformation":
-            raise SspError(f"{where}: {local_name(t)} is not supported")
-        factor = to_float(t.get("factor", "1"), f"{where}: factor")
-        offset = to_float(t.get("offset", "0"), f"{where}: offset")
-    return ConnectionDesc(se, sc, ee, ec, factor, offset)
-
-
-def _bind_parameters(system, comp_elements, components, package: Package, units: Units, label: str,
-                     parameter_set) -> Binder:
-    """Parameter values in order, later ones overriding: component-level
-    bindings, system-level bindings, then each chosen parameter set."""
-    binder = Binder(components, package, units)
+def _bind_parameters(flat, package: Package, units: Units, label: str, parameter_set, strict: bool) -> Binder:
+    """Parameter values in order, later ones overriding: in each system,
+    inner systems first, the bindings of its components, then its own; then
+    each chosen parameter set (names relative to the top system)."""
+    binder = Binder(flat.components, package, units, flat.sys_connectors, strict)
     bindings = f"{qname(SSD_NS, 'ParameterBindings')}/{qname(SSD_NS, 'ParameterBinding')}"
-    for name, el in comp_elements:
-        for be in el.findall(bindings):
-            binder.binding(be, label, name)
-    for be in system.findall(bindings):
-        binder.binding(be, label, None)
+    for path, system in flat.systems:                     # inner systems before outer ones
+        for name, el, owner in flat.comp_elements:
+            if owner == path:
+                for be in el.findall(bindings):
+                    binder.binding(be, label, name)
+        for be in system.findall(bindings):
+            binder.binding(be, label, None, path)
     if parameter_set is None:
         return binder
     specs = [parameter_set] if isinstance(parameter_set, (str, os.PathLike)) else list(parameter_set)
@@ -272,7 +205,8 @@ def _bind_parameters(system, comp_elements, components, package: Package, units:
         data, set_label = found
         set_root = load_checked(data, set_label, SSV_NS, "ParameterSet", lenient=True,
                                 warnings=binder.warnings).getroot()
-        binder.apply(read_parameter_set(set_root, set_label), set_label, None)
+        binder.apply(read_parameter_set(set_root, set_label, None if strict else binder.warnings),
+                     set_label, None)
     return binder
 
 
