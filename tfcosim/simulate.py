@@ -1,11 +1,14 @@
-"""``tfcosim simulate SSP``: run any SSP 1.0 system of FMI 2.0 co-simulation FMUs.
+"""``tfcosim simulate SSP``: run any SSP 1.0 or 2.0 system of FMI 2.0 co-simulation FMUs.
 
 The same :class:`~tfcosim.master.Master` as ``tfcosim run``, with nothing
 mission-specific: the base step comes from ``--step``, the SSP
-(``osp:FixedStepAlgorithm``), the components' step sizes or the FMUs' common
-default step; parameters from the SSP, ``--parameter-set`` and ``--set``;
-time-varying inputs from ``--input CSV``. Writes ``results.csv`` (``time``,
-then every output of every component, every type) and ``summary.json``.
+(``osp:FixedStepAlgorithm``, ``oms:FixedStepMaster``), the components' step
+sizes or the FMUs' common default step; parameters from the SSP (every
+level of nested systems), ``--parameter-set`` and ``--set``; time-varying
+inputs from ``--input CSV`` (component inputs or system input connectors,
+:mod:`tfcosim.sysports`). Writes ``results.csv`` (``time``, then every
+output of every component, every type, then the systems' output
+connectors) and ``summary.json``.
 
 This module imports neither ``components`` nor the mission code: a
 third-party Python FMU may bundle a package of that name, and the host must

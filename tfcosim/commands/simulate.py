@@ -1,12 +1,12 @@
-"""``tfcosim simulate``: any SSP 1.0 system of FMI 2.0 co-simulation FMUs
+"""``tfcosim simulate``: any SSP 1.0 or 2.0 system of FMI 2.0 co-simulation FMUs
 through the multirate master (:mod:`tfcosim.simulate`)."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-DESCRIPTION = ("Run an SSP 1.0 system of FMI 2.0 co-simulation FMUs (any, not only "
-               "ours) with the multirate master; writes results.csv and summary.json.")
+DESCRIPTION = ("Run an SSP 1.0 or 2.0 system (nested systems too) of FMI 2.0 co-simulation FMUs "
+               "(any, not only ours) with the multirate master; writes results.csv and summary.json.")
 
 EXIT_RUN_FAILED = 3
 EXIT_INTERRUPTED = 130
