@@ -49,8 +49,12 @@ class Plan:
         self.gathers, self.sets, self.gets = ports.gathers, ports.sets, ports.gets
         #: fmi2DoStep(handle, t, h, fmi2True) with t and h in these two ctypes doubles
         self.t_arg, self.h_arg = ctypes.c_double(0.0), ctypes.c_double(c.step)
-        self.do_step = raw_call(c.fmu.dll.fmi2DoStep, ctypes.c_void_p(c.fmu.component), self.t_arg,
-                                self.h_arg, ctypes.c_int(1))
+        if getattr(c, "fmi3", False):
+            from .fmi3host import do_step_call
+            self.do_step = do_step_call(c, self.t_arg, self.h_arg)
+        else:
+            self.do_step = raw_call(c.fmu.dll.fmi2DoStep, ctypes.c_void_p(c.fmu.component), self.t_arg,
+                                    self.h_arg, ctypes.c_int(1))
         #: ``fail(label, status, t)`` raises the error of a failed call (with the FMU's message)
         self.fail = fail
         self.jsets, self.jset_labels = (), ()

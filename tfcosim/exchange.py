@@ -22,7 +22,8 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
-from .values import EXCHANGED_TYPES, NUMERIC_TYPES, OK_OR_WARNING, STORE, interpolate, string_getter, string_setter
+from .values import (EXCHANGED_TYPES, NUMERIC_TYPES, OK_OR_WARNING, STORE, family, interpolate, string_getter,
+                     string_setter)
 
 __all__ = ["Exchange", "Ports", "raw_call", "TYPES", "ARRAY"]
 
@@ -112,7 +113,7 @@ class Exchange:
         #: (destination, input name) -> (factor, offset, value table or None), see wiring.resolve_connections
         self.transforms = dict(transforms or {})
         outs = {name: {t: [v for v in comps[name].md.modelVariables
-                           if v.causality == "output" and STORE[v.type] == t] for t in TYPES}
+                           if v.causality == "output" and STORE.get(v.type) == t] for t in TYPES}
                 for name in self.order}
         pos = {"Real": 0, "Int": 0, "String": 0}
         self.out_index: Dict[Tuple[str, str], Tuple[str, int]] = {}
@@ -149,7 +150,7 @@ class Exchange:
         self.columns = [f"{name}.{v.name}" for name in self.order
                         for v in comps[name].md.modelVariables
                         if v.causality == "output" and v.type in EXCHANGED_TYPES]
-        self.column_types = {f"{name}.{v.name}": v.type for name in self.order
+        self.column_types = {f"{name}.{v.name}": family(v.type) for name in self.order
                              for v in comps[name].md.modelVariables
                              if v.causality == "output" and v.type in EXCHANGED_TYPES}
 
@@ -180,6 +181,9 @@ class Exchange:
 
     def bind(self, c) -> Ports:
         """Every get and set of component ``c`` (instantiated) as zero-argument calls."""
+        if c.fmi3:
+            from .fmi3host import bind
+            return bind(self, c)
         dll, handle = c.fmu.dll, ctypes.c_void_p(c.fmu.component)
         p = Ports()
         gets, get_labels = [], []

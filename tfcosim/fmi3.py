@@ -35,9 +35,9 @@ What pythonfmu3 (0.3.x) cannot do that we need, and what we do instead:
 * Its builder imports and instantiates the script to produce the XML and
   writes zip entries with the current time; we write the archive
   deterministically (sorted entries, fixed timestamps).
-* Our master is FMI 2 only; FMI 3 FMUs are checked here with fmpy
-  (validation, ``fmpy.simulate_fmu``, ``FMU3Slave``) but not run in the
-  co-simulation. See docs/interoperability.md.
+* Our master runs them (:mod:`tfcosim.fmi3host`), bit-equal to the FMI 2
+  builds; they are also checked with fmpy (validation,
+  ``fmpy.simulate_fmu``, ``FMU3Slave``) and Ecos. See docs/interoperability.md.
 """
 from __future__ import annotations
 

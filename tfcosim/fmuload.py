@@ -42,6 +42,8 @@ class Component:
     #: per storage type: (offset in the value array, output variables) -- see exchange.Exchange
     out: Dict[str, Tuple[int, list]] = field(default_factory=dict)
     sources: set = field(default_factory=set)   #: components feeding this one
+    fmi3: bool = False                          #: an FMI 3.0 FMU (tfcosim.fmi3host)
+    step_flags: object = None                   #: FMI 3: the out-arguments of the last fmi3DoStep
 
 
 def load_component(cd, desc, warnings: List[str]) -> Component:
@@ -58,17 +60,32 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
         raise MasterError(f"{cd.name}: cannot read FMU {path.name}: {e}") from None
     if md.coSimulation is None:
         raise MasterError(f"{cd.name}: {path.name} does not support co-simulation")
-    if str(md.fmiVersion) != "2.0":
+    if str(md.fmiVersion) not in ("2.0", "3.0"):
         raise MasterError(f"{cd.name}: {path.name} is an FMI {md.fmiVersion} FMU "
-                          "(only FMI 2.0 co-simulation FMUs are supported)")
-    if check_pythonfmu(cd.name, path, md):
+                          "(only FMI 2.0 and 3.0 co-simulation FMUs are supported)")
+    fmi3 = str(md.fmiVersion) == "3.0"
+    if not fmi3 and check_pythonfmu(cd.name, path, md):
         _import_host_pythonfmu()
     warnings += shadowed_packages(cd.name, path)
     for v in md.modelVariables:
-        if v.causality in ("input", "output") and v.type not in EXCHANGED_TYPES:
+        if v.causality not in ("input", "output"):
+            continue
+        if getattr(v, "dimensions", None):
+            raise MasterError(f"{cd.name}.{v.name}: array {v.causality}s are not supported")
+        if v.type not in EXCHANGED_TYPES:
+            if fmi3 and v.type == "Binary" and v.causality == "output":
+                warnings.append(f"{cd.name}.{v.name}: Binary outputs are not recorded")
+                continue
+            if fmi3 and v.type == "Binary":
+                continue                          # an input nothing may connect (wiring refuses it)
             raise MasterError(f"{cd.name}.{v.name}: {v.type} {v.causality}s are not supported "
                               f"(only {', '.join(EXCHANGED_TYPES)})")
-    return Component(cd.name, path, md, {v.name: v for v in md.modelVariables}, cd.step_size)
+    if not fmi3 and any(v.type not in ("Real", "Integer", "Boolean", "String", "Enumeration")
+                        for v in md.modelVariables if v.causality in ("input", "output")):
+        raise MasterError(f"{cd.name}: {path.name}: FMI 3 types in an FMI 2.0 FMU")
+    comp = Component(cd.name, path, md, {v.name: v for v in md.modelVariables}, cd.step_size)
+    comp.fmi3 = fmi3
+    return comp
 
 
 def fmu_default_step(c: Component) -> Optional[float]:

@@ -43,6 +43,7 @@ import numpy as np
 from .algorithms import ALGORITHMS, Plan, finish_tick
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
+from .fmi3host import enter_initialization, instantiate as instantiate3, set_value
 from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
                       load_component, register_instance, unpack, unregister_instance)
 from .observers import CHUNK, Monitor, Progress, Recorder, SigintGuard, check_chunk
@@ -202,9 +203,12 @@ class Master:
             if temporary:
                 self._unzipped.append(unzip)
             try:
-                c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
-                                  modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
-                c.fmu.instantiate(callbacks=cb, loggingOn=True)
+                if c.fmi3:
+                    c.fmu = instantiate3(c, unzip, name, self.log, records)
+                else:
+                    c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
+                                      modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
+                    c.fmu.instantiate(callbacks=cb, loggingOn=True)
             except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception (no binary, bad binary, NULL)
                 text = str(e).replace(str(unzip).rstrip("/\\") + "/", "").strip()
                 log = self._last_log(name)
@@ -276,6 +280,10 @@ class Master:
 
     def _check(self, c, fn: str, status: int, t: float):
         if status > OK_OR_WARNING:
+            if fn == "fmi2DoStep" and c.fmi3:
+                fn = "fmi3DoStep"
+                if status == _FMI2_DISCARD and c.step_flags.terminate:
+                    raise TerminateRequest(c.name, t, c.step_flags.last)
             if fn == "fmi2DoStep" and status == _FMI2_DISCARD:
                 self._raise_if_terminate_request(c, t)
             raise FmuCallError(c.name, fn, status, t, self._last_log(c.name))
@@ -306,19 +314,11 @@ class Master:
 
     def _apply_parameters(self):
         for (comp, name), (v, value) in self.param_values.items():
-            fmu = self.comps[comp].fmu
             try:
-                if v.type == "Real":
-                    fmu.setReal([v.valueReference], [value])
-                elif v.type in ("Integer", "Enumeration"):
-                    fmu.setInteger([v.valueReference], [value])
-                elif v.type == "Boolean":
-                    fmu.setBoolean([v.valueReference], [value])
-                else:
-                    fmu.setString([v.valueReference], [value])
+                set_value(self.comps[comp], v, value)
             except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
-                raise FmuCallError(comp, f"fmi2Set{STORE[v.type]}({name}={value!r})", getattr(e, "status", 3),
-                                   0.0, self._last_log(comp)) from None
+                raise FmuCallError(comp, f"fmi{3 if self.comps[comp].fmi3 else 2}Set{STORE[v.type]}({name}={value!r})",
+                                   getattr(e, "status", 3), 0.0, self._last_log(comp)) from None
 
     def _fail(self, c: Component):
         """``fail(label, status, t)`` for the calls of ``c``: raises its error."""
@@ -326,11 +326,12 @@ class Master:
 
     def _initialize(self, start_time: float, stop_time: float) -> Dict[str, Plan]:
         for name in self._order:
-            self.comps[name].fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+            if not self.comps[name].fmi3:
+                self.comps[name].fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         self._apply_parameters()
         for name in self._order:
             try:
-                self.comps[name].fmu.enterInitializationMode()
+                enter_initialization(self.comps[name], start_time, stop_time)
             except Exception as e:  # noqa: BLE001
                 raise FmuCallError(name, "fmi2EnterInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None

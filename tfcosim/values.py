@@ -12,18 +12,30 @@ import numpy as np
 
 from .errors import MasterError
 
-__all__ = ["EXCHANGED_TYPES", "NUMERIC_TYPES", "STORE", "OK_OR_WARNING", "InputTable", "enum_items",
+__all__ = ["EXCHANGED_TYPES", "NUMERIC_TYPES", "STORE", "FAMILY", "family", "OK_OR_WARNING", "InputTable", "enum_items",
            "as_type", "interpolate", "string_getter", "string_setter"]
 
 #: fmi2OK and fmi2Warning; a status above this is a failed call
 OK_OR_WARNING = 1
 #: numeric value arrays of the hot loop (Enumeration values travel as Integer)
 NUMERIC_TYPES = ("Real", "Boolean", "Integer")
-#: the FMI 2.0 scalar types the master exchanges and records
-EXCHANGED_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
-#: FMI type -> the value array (storage type) it travels in
+#: the FMI 3.0 scalar types -> the FMI 2.0 type they are a kind of
+FAMILY = {"Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer", "Int16": "Integer",
+          "UInt16": "Integer", "Int32": "Integer", "UInt32": "Integer", "Int64": "Integer", "UInt64": "Integer"}
+#: the scalar types the master exchanges and records (FMI 2.0, then FMI 3.0's own)
+EXCHANGED_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration") + tuple(FAMILY)
+#: FMI type -> the value array (storage type) it travels in; FMI 3's 64-bit and
+#: UInt32 integers travel as doubles (exact up to 2^53), see tfcosim.fmi3host
 STORE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
-         "String": "String"}
+         "String": "String", "Float64": "Real", "Float32": "Real", "Int8": "Integer", "UInt8": "Integer",
+         "Int16": "Integer", "UInt16": "Integer", "Int32": "Integer", "UInt32": "Real", "Int64": "Real",
+         "UInt64": "Real"}
+
+
+def family(type_: str) -> str:
+    """``Real`` for Real/Float64/Float32, ``Integer`` for Integer and FMI 3's
+    sized integers, the type itself otherwise."""
+    return FAMILY.get(type_, type_)
 
 
 @dataclass
@@ -56,7 +68,9 @@ def enum_items(var) -> Dict[str, int]:
 def as_type(value, type_: str, where: str, var=None):
     """``value`` (a number, bool or text) as a value of FMI type ``type_``;
     MasterError naming ``where`` and the value otherwise. An Enumeration takes
-    its integer value or an item name of ``var``'s declared type."""
+    its integer value or an item name of ``var``'s declared type; FMI 3's
+    sized types as their FMI 2 kind (:func:`family`)."""
+    type_ = family(type_)
     try:
         if type_ == "Real":
             if isinstance(value, bool) or (isinstance(value, str) and not value.strip()):

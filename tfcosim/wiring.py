@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import MasterError
 from .fmuload import Component, fmu_default_step
-from .values import EXCHANGED_TYPES, InputTable, as_type, enum_items
+from .values import EXCHANGED_TYPES, STORE, InputTable, as_type, enum_items, family
 
 __all__ = ["Link", "default_step", "check_capabilities", "find_var", "unit_of", "resolve_connections",
            "resolve_parameters", "resolve_inputs", "dataflow_order"]
@@ -103,10 +103,15 @@ def resolve_connections(comps: Mapping[str, Component], desc) -> Tuple[List[Link
             raise MasterError(f"{where}: {cn.start_element}.{sv.name} is not an output ({sv.causality})")
         if dv.causality != "input":
             raise MasterError(f"{where}: {cn.end_element}.{dv.name} is not an input ({dv.causality})")
-        if sv.type != dv.type and {sv.type, dv.type} != {"Integer", "Enumeration"}:
+        if sv.type not in EXCHANGED_TYPES or dv.type not in EXCHANGED_TYPES:
+            raise MasterError(f"{where}: {sv.type if sv.type not in EXCHANGED_TYPES else dv.type} "
+                              "connections are not supported")
+        fs, fd = family(sv.type), family(dv.type)
+        if fs != fd and {fs, fd} != {"Integer", "Enumeration"}:
             raise MasterError(f"{where}: type mismatch {sv.type} -> {dv.type}")
-        if sv.type not in EXCHANGED_TYPES:
-            raise MasterError(f"{where}: {sv.type} connections are not supported")
+        if STORE[sv.type] != STORE[dv.type]:
+            raise MasterError(f"{where}: {sv.type} -> {dv.type} connections are not supported "
+                              "(64-bit and UInt32 integers connect only to each other)")
         if sv.type == "Enumeration" and dv.type == "Enumeration":
             si, di = enum_items(sv), enum_items(dv)
             if si and di and si != di and not getattr(cn, "mapping", None):
@@ -134,14 +139,14 @@ def _transform(cn, sv, dv, where: str):
     factor, offset = float(getattr(cn, "factor", 1.0)), float(getattr(cn, "offset", 0.0))
     mapping = getattr(cn, "mapping", None)
     if (factor, offset) != (1.0, 0.0):
-        if sv.type != "Real":
+        if family(sv.type) != "Real":
             raise MasterError(f"{where}: a linear transformation on a {sv.type} connection")
         return factor, offset, None
     if mapping is None:
         return None
     kind, pairs = mapping
     want = {"Boolean": ("Boolean",), "Integer": ("Integer", "Enumeration"), "Enumeration": ("Enumeration",)}[kind]
-    if sv.type not in want or dv.type not in want:
+    if family(sv.type) not in want or family(dv.type) not in want:
         raise MasterError(f"{where}: a {kind} mapping on a {sv.type} -> {dv.type} connection")
     if kind == "Enumeration":
         si, di = enum_items(sv), enum_items(dv)
@@ -207,7 +212,7 @@ def resolve_inputs(comps: Mapping[str, Component], links: Sequence[Link], table:
                 typed.append(as_type(x, v.type, f"{where} row {k + 2}: value", v))
             except MasterError as e:
                 raise MasterError(str(e)) from None
-        if v.type == "Real":
+        if STORE[v.type] == "Real":
             arr = np.asarray(typed, float)
             if not np.isfinite(arr).all():
                 raise MasterError(f"{where}: non-finite value in row {int(np.flatnonzero(~np.isfinite(arr))[0]) + 2}")
@@ -215,7 +220,7 @@ def resolve_inputs(comps: Mapping[str, Component], links: Sequence[Link], table:
             arr = np.array([x.encode("utf-8") for x in typed], dtype=object)
         else:
             arr = np.asarray(typed, np.int32)
-        cols[(comp, name)] = (v, arr, v.type == "Real" and v.variability not in ("discrete", "tunable"))
+        cols[(comp, name)] = (v, arr, family(v.type) == "Real" and v.variability not in ("discrete", "tunable"))
     return t, cols
 
 

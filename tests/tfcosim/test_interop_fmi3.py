@@ -131,6 +131,26 @@ def test_fmi3_fmu_state(fmus3):
         f.freeInstance()
 
 
+def test_fmi3_system_runs_in_our_master_like_fmi2(fmus3, ssp_path, tmp_path):
+    """The whole system with the FMI 3 builds in place of the FMI 2 ones, in
+    our master (FMI 3 through tfcosim.fmi3host, the Python tick loop): the
+    same numbers, bit for bit, as the FMI 2 builds (the C tick loop)."""
+    import shutil
+    from tfcosim.master import Master
+    a = Master(ssp.read_ssp(ssp_path, extract_dir=tmp_path / "a")).run(2.0)
+    desc = ssp.read_ssp(ssp_path, extract_dir=tmp_path / "b")
+    for c in desc.components:
+        shutil.copyfile(fmus3[c.model_name], desc.component_path(c.name))
+    m = Master(desc)
+    assert all(c.fmi3 for c in m.comps.values())
+    b = m.run(2.0)
+    assert b.status == "ok", b.reason
+    assert m.tick_loop_used == "python"
+    assert b.columns == a.columns
+    for col in a.columns:
+        np.testing.assert_array_equal(b.data[col], a.data[col], err_msg=col)
+
+
 @pytest.mark.skipif(engines.engine_available("ecos") is not None,
                     reason=str(engines.engine_available("ecos")))
 def test_fmi3_system_runs_in_ecos_like_fmi2(fmus3, ssp_path, tmp_path):

@@ -39,3 +39,108 @@ def test_stair_terminate_request_records_t9_like_fmpy(reference_fmus2, tmp_path,
     assert t_ref[-1] == pytest.approx(9.0) and ref["counter"][-1] == 10
     np.testing.assert_allclose([float(t) for t in res["time"]], t_ref, rtol=0, atol=1e-9)
     np.testing.assert_array_equal([int(v) for v in res["m.counter"]], ref["counter"][keep])
+
+
+def _alone(capsys, tmp_path, fmu, *args):
+    """One FMU in an SSP, its default experiment's stop time and step; with fmpy's run of it."""
+    from fmpy import read_model_description, simulate_fmu
+    md = read_model_description(str(fmu))
+    stop, step = float(md.defaultExperiment.stopTime), md.defaultExperiment.stepSize
+    if step is None:                      # Feedthrough states none
+        step, args = 0.1, (*args, "--step", 0.1)
+    step = float(step)
+    stated = "--step" not in args
+    summary, res = _run(capsys, tmp_path, {fmu.stem: fmu}, fmu.stem, *args, stop=stop)
+    ref = simulate_fmu(str(fmu), stop_time=stop, output_interval=step)
+    return summary, res, ref, step, stated
+
+
+def _compare(res, ref):
+    t_ref, keep = np.unique(np.round(ref["time"], 9), return_index=True)
+    np.testing.assert_allclose([float(t) for t in res["time"]], t_ref, rtol=0, atol=1e-9)
+    compared = 0
+    for col in ref.dtype.names[1:]:
+        if ref[col].dtype.kind in "fiub":
+            np.testing.assert_array_equal([float(v) for v in res[f"m.{col}"]], ref[col][keep].astype(float),
+                                          err_msg=col)
+            compared += 1
+    assert compared, "no numeric output compared"
+
+
+@pytest.mark.parametrize("model", ["BouncingBall", "Dahlquist", "Feedthrough", "Stair", "VanDerPol", "Resource"])
+def test_fmi3_reference_fmus_equal_fmpys_fmi3_runs(reference_fmus3, tmp_path, capsys, model):
+    """Every numeric output bit for bit at every step of the FMU's default
+    experiment (the base step from the FMU's default step size)."""
+    summary, res, ref, step, stated = _alone(capsys, tmp_path, reference_fmus3[model])
+    assert summary["schedule"]["base_step_s"] == step
+    assert summary["schedule"]["base_step_source"] == ("FMUs' DefaultExperiment stepSize" if stated else "--step")
+    _compare(res, ref)
+
+
+@pytest.mark.parametrize("model", ["BouncingBall", "Dahlquist", "Feedthrough", "Stair", "VanDerPol", "Resource"])
+def test_fmi2_reference_fmus_equal_fmpys_runs(reference_fmus2, tmp_path, capsys, model):
+    _, res, ref, _, _ = _alone(capsys, tmp_path, reference_fmus2[model])
+    _compare(res, ref)
+
+
+def test_fmi3_feedthrough_inputs_of_every_scalar_type_like_fmpy(reference_fmus3, tmp_path, capsys):
+    """An input table with Float64 (linear), Float32, Int8, UInt16, Int32, Int64,
+    Boolean and Enumeration columns; the outputs equal fmpy's with the same table."""
+    from fmpy import simulate_fmu
+    fmu = reference_fmus3["Feedthrough"]
+    names = ["Float64_continuous_input", "Float32_discrete_input", "Int8_input", "UInt16_input", "Int32_input",
+             "Int64_input", "Boolean_input", "Enumeration_input"]
+    rows = [(0.0, 1.0, 0.5, -3, 7, 100, -5, 0, 1), (0.5, 2.0, 0.5, -3, 7, 100, -5, 0, 1),
+            (0.5, 2.0, -1.25, 4, 65000, -7, 123456789, 1, 2), (2.0, -1.0, -1.25, 4, 65000, -7, 123456789, 1, 2)]
+    table = tmp_path / "in.csv"
+    table.write_text("time," + ",".join(f"m.{n}" for n in names) + "\n"
+                     + "".join(",".join(str(v) for v in r) + "\n" for r in rows))
+    summary, res = _run(capsys, tmp_path, reference_fmus3, "Feedthrough", "--step", 0.1, "--input", table, stop=2.0)
+    dtype = [("time", float)] + list(zip(names, [np.float64, np.float32, np.int8, np.uint16, np.int32, np.int64,
+                                                 np.bool_, np.int64]))
+    signals = np.array(rows, dtype=dtype)
+    ref = simulate_fmu(str(fmu), stop_time=2.0, output_interval=0.1, input=signals)
+    t_ref, keep = np.unique(np.round(ref["time"], 9), return_index=True)
+    for n in names:
+        out = n.replace("_input", "_output").replace("continuous_output", "continuous_output")
+        np.testing.assert_array_equal([float(v) for v in res[f"m.{out}"]], ref[out][keep].astype(float), err_msg=out)
+
+
+def test_fmi2_and_fmi3_fmus_in_one_system(reference_fmus3, small_fmus, tmp_path, capsys):
+    """An FMI 2 pythonfmu ramp drives the FMI 3 Feedthrough (Float64, Int32 and
+    Boolean): gauss-seidel, so the outputs after the step from t_k are the
+    ramp's at t_(k+1): t_out, n = k + 1, odd."""
+    from tests.tfcosim.sspkit import connection
+    from tests.tfcosim.sspkit import connector
+    ramp = component("ramp", "Ramp", connector("t_out", "output") + connector("n", "output", "Integer")
+                     + connector("odd", "output", "Boolean"))
+    ft = component("m", "Feedthrough", connector("Float64_continuous_input", "input", "Float64")
+                   + connector("Int32_input", "input", "Int32") + connector("Boolean_input", "input", "Boolean"))
+    body = ("<ssd:Elements>" + ramp + ft + "</ssd:Elements>"
+            "<ssd:Connections>" + connection("ramp", "t_out", "m", "Float64_continuous_input")
+            + connection("ramp", "n", "m", "Int32_input") + connection("ramp", "odd", "m", "Boolean_input")
+            + "</ssd:Connections>")
+    ssp = write_ssp(tmp_path / "mixed.ssp", ssd(body, version="2.0", experiment='<ssd:DefaultExperiment stopTime="1"/>'),
+                    {"resources/Ramp.fmu": small_fmus["Ramp"], "resources/Feedthrough.fmu": reference_fmus3["Feedthrough"]})
+    out = tmp_path / "run"
+    assert main(["simulate", str(ssp), "--step", "0.1", "--out", str(out), "--quiet"]) == 0
+    res = read_results_csv(out / "results.csv")
+    t = np.array([float(v) for v in res["time"]])
+    np.testing.assert_allclose([float(v) for v in res["m.Float64_continuous_output"][1:]], t[1:], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal([int(v) for v in res["m.Int32_output"][1:]], np.arange(1, 11))
+    np.testing.assert_array_equal([int(v) for v in res["m.Boolean_output"][1:]], np.arange(1, 11) % 2)
+
+
+def test_an_integer_to_int64_connection_is_refused(reference_fmus3, small_fmus, tmp_path, capsys):
+    from tests.tfcosim.sspkit import connection
+    from tests.tfcosim.sspkit import connector
+    body = ("<ssd:Elements>" + component("ramp", "Ramp", connector("n", "output", "Integer"))
+            + component("m", "Feedthrough", connector("Int64_input", "input", "Integer")) + "</ssd:Elements>"
+            "<ssd:Connections>" + connection("ramp", "n", "m", "Int64_input") + "</ssd:Connections>")
+    ssp = write_ssp(tmp_path / "bad.ssp", ssd(body, experiment='<ssd:DefaultExperiment stopTime="1"/>'),
+                    {"resources/Ramp.fmu": small_fmus["Ramp"], "resources/Feedthrough.fmu": reference_fmus3["Feedthrough"]})
+    capsys.readouterr()
+    assert main(["simulate", str(ssp), "--step", "0.1", "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "Integer -> Int64 connections are not supported" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "r").exists()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-DESCRIPTION = ("Run an SSP 1.0 or 2.0 system (nested systems too) of FMI 2.0 co-simulation FMUs "
+DESCRIPTION = ("Run an SSP 1.0 or 2.0 system (nested systems too) of FMI 2.0 and 3.0 co-simulation FMUs "
                "(any, not only ours) with the multirate master; writes results.csv and summary.json.")
 
 EXIT_RUN_FAILED = 3
