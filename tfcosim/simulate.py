@@ -1,4 +1,4 @@
-"""``tfcosim simulate SSP``: run any SSP 1.0 or 2.0 system of FMI 2.0 co-simulation FMUs.
+"""``tfcosim simulate SSP``: run any SSP 1.0 or 2.0 system of FMI 2.0 and 3.0 co-simulation FMUs.
 
 The same :class:`~tfcosim.master.Master` as ``tfcosim run``, with nothing
 mission-specific: the base step comes from ``--step``, the SSP

@@ -1,4 +1,4 @@
-"""``tfcosim simulate``: any SSP 1.0 or 2.0 system of FMI 2.0 co-simulation FMUs
+"""``tfcosim simulate``: any SSP 1.0 or 2.0 system of FMI 2.0 and 3.0 co-simulation FMUs
 through the multirate master (:mod:`tfcosim.simulate`)."""
 from __future__ import annotations
 
