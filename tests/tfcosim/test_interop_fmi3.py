@@ -1,4 +1,4 @@
-"""FMI 3.0 builds of the four FMUs (tfcosim.fmi3, optional extra ``fmi3``)."""
+"""FMI 3.0 builds of the four FMUs (tfcosim.build.fmi3, optional extra ``fmi3``)."""
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -7,8 +7,9 @@ import zipfile
 import numpy as np
 import pytest
 
-from tfcosim import engines, fmi3, ssp
-from tfcosim.build import FMU_MODULES
+from tfcosim import engines, ssp
+from tfcosim.build import fmi3
+from tfcosim.build.builder import FMU_MODULES
 
 pytestmark = pytest.mark.skipif(fmi3.available() is not None, reason=str(fmi3.available()))
 
@@ -133,10 +134,10 @@ def test_fmi3_fmu_state(fmus3):
 
 def test_fmi3_system_runs_in_our_master_like_fmi2(fmus3, ssp_path, tmp_path):
     """The whole system with the FMI 3 builds in place of the FMI 2 ones, in
-    our master (FMI 3 through tfcosim.fmi3host, the Python tick loop): the
+    our master (FMI 3 through tfcosim.cosim.fmi3host, the Python tick loop): the
     same numbers, bit for bit, as the FMI 2 builds (the C tick loop)."""
     import shutil
-    from tfcosim.master import Master
+    from tfcosim.cosim.master import Master
     a = Master(ssp.read_ssp(ssp_path, extract_dir=tmp_path / "a")).run(2.0)
     desc = ssp.read_ssp(ssp_path, extract_dir=tmp_path / "b")
     for c in desc.components:

@@ -11,7 +11,7 @@ import pytest
 
 from tests.tfcosim.sspkit import component, ssd, write_ssp
 from tfcosim.cli import main
-from tfcosim.simulate import read_results_csv
+from tfcosim.cosim.simulate import read_results_csv
 
 
 def _run(capsys, tmp_path, fmus, name, *args, stop=10.0):

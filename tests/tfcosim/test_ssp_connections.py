@@ -17,7 +17,7 @@ import pytest
 
 from tests.tfcosim.sspkit import component, connection, connector, ssd, write_ssp
 from tfcosim.cli import main
-from tfcosim.simulate import read_results_csv
+from tfcosim.cosim.simulate import read_results_csv
 
 UNITS = ('<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>'
          '<ssc:Unit name="km"><ssc:BaseUnit m="1" factor="1000"/></ssc:Unit>'

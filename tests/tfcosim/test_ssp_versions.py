@@ -11,7 +11,7 @@ import pytest
 from tests.tfcosim.sspkit import component, connection, connector, ssd, write_ssp
 from tfcosim import ssp
 from tfcosim.cli import main
-from tfcosim.simulate import read_results_csv
+from tfcosim.cosim.simulate import read_results_csv
 
 EXPERIMENT = '<ssd:DefaultExperiment startTime="0" stopTime="1"/>'
 
