@@ -24,6 +24,6 @@ def reference_fmus3(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def small_fmus(tmp_path_factory):
-    """Lin, Ramp and LinEnum (sspkit.py), built once per session with pythonfmu."""
+    """Lin, Ramp, Gain and LinEnum (sspkit.py), built once per session with pythonfmu."""
     from tests.tfcosim.sspkit import build_small_fmus
     return build_small_fmus(tmp_path_factory.mktemp("small_src"), tmp_path_factory.mktemp("small_fmus"))

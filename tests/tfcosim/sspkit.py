@@ -143,6 +143,30 @@ class Ramp(Fmi2Slave):
         return True
 '''
 
+GAIN = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.default_experiment import DefaultExperiment
+
+C, V = Fmi2Causality, Fmi2Variability
+
+
+class Gain(Fmi2Slave):
+    """y = k u + c at every get, from the input as set (a direct feedthrough
+    at the communication point, as a Modelica export has it)."""
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=0.1)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.k, self.c, self.u = 1.0, 0.0, 0.0
+        self.register_variable(Real("k", causality=C.parameter, variability=V.tunable))
+        self.register_variable(Real("c", causality=C.parameter, variability=V.tunable))
+        self.register_variable(Real("u", causality=C.input))
+        self.register_variable(Real("y", causality=C.output, getter=lambda: self.k * self.u + self.c))
+
+    def do_step(self, t, h):
+        return True
+'''
+
 MODE_TYPE = ('<TypeDefinitions><SimpleType name="Mode"><Enumeration>'
              '<Item name="low" value="1"/><Item name="mid" value="2"/><Item name="high" value="3"/>'
              '</Enumeration></SimpleType></TypeDefinitions>')
@@ -168,11 +192,11 @@ def _patch_enumeration(fmu: Path, names) -> None:
 
 
 def build_small_fmus(src: Path, out: Path) -> Dict[str, Path]:
-    """``{"Lin": ..., "Ramp": ..., "LinEnum": ...}``: the FMUs above (LinEnum:
+    """``{"Lin": ..., "Ramp": ..., "Gain": ..., "LinEnum": ...}``: the FMUs above (LinEnum:
     Lin with eu and ey Enumerations of type Mode)."""
     from pythonfmu import FmuBuilder
     fmus = {}
-    for name, text in (("Lin", LIN), ("Ramp", RAMP)):
+    for name, text in (("Lin", LIN), ("Ramp", RAMP), ("Gain", GAIN)):
         (src / f"{name.lower()}.py").write_text(text)
         fmus[name] = Path(FmuBuilder.build_FMU(src / f"{name.lower()}.py", dest=out))
     enum = out / "enum"

@@ -43,6 +43,7 @@ import numpy as np
 from .algorithms import ALGORITHMS, Plan, finish_tick
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
+from .loops import make_algorithm
 from .fmi3host import enter_initialization, instantiate as instantiate3, set_value
 from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
                       load_component, register_instance, unpack, unregister_instance)
@@ -138,7 +139,9 @@ class Master:
         self._param_warnings = None if strict_parameters else self.warnings
         self.param_values = resolve_parameters(comps, desc, parameters or {}, self._param_warnings)
         self.input_table = resolve_inputs(comps, self.links, inputs)
-        self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order)
+        #: algebraic loops (components iterated together, tfcosim.cosim.loops); none with an order given
+        self.loops: List[List[str]] = []
+        self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order, self.loops)
         #: the schedule, components in execution order
         self.plan: Schedule = sched.reordered(self._order)
         self.exchange: Optional[Exchange] = None
@@ -405,8 +408,8 @@ class Master:
             plans = self._initialize(start_time, stop_time)
             if self.exchange.n_str and sink is not None:
                 raise MasterError("a results sink takes numeric outputs only; this system has String outputs")
-            algorithm = ALGORITHMS[self.coupling]([plans[c] for c in self._order], self.plan, self.exchange,
-                                                  start_time, n_ticks)
+            algorithm = make_algorithm(self.coupling, [plans[c] for c in self._order], self.plan, self.exchange,
+                                       start_time, n_ticks, self.loops)
             rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
             step, stage = algorithm.step, rec.stage
             ticks = algorithm.compiled(stage, self._ticks) if self.tick_loop == "c" else None

@@ -246,6 +246,7 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
         add_output_columns(outcome, master.column_types, desc)
         schedule = master.schedule()
         schedule["base_step_source"] = _step_source(master.base_step_source, desc, step)
+        schedule["loops"] = [list(loop) for loop in master.loops]
         summary = {
             "ssp": str(ssp), "system": desc.name,
             "status": outcome.status, "reason": outcome.reason,

@@ -225,7 +225,8 @@ def resolve_inputs(comps: Mapping[str, Component], links: Sequence[Link], table:
 
 
 def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnings: List[str],
-                   user_order: Optional[Sequence[str]] = None) -> Tuple[List[str], str]:
+                   user_order: Optional[Sequence[str]] = None,
+                   loops: Optional[List[List[str]]] = None) -> Tuple[List[str], str]:
     """Topological order over connections into inputs with direct feedthrough.
 
     An input that no output of its component depends on (ModelStructure
@@ -235,6 +236,12 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
     which FMI 2.0 co-simulation dependencies do not list) are appended to
     ``warnings``. ``user_order`` replaces the derived order (a warning names
     each connection it makes lag). Returns the order and where it came from.
+
+    A loop through direct feedthrough (an algebraic loop) is an error, or,
+    with ``loops`` given, each loop's components (in the order of
+    ``comps``) are appended to it and ordered together, where the
+    predecessors of any of them are done (:mod:`tfcosim.cosim.loops` then
+    iterates them at each communication point).
     """
     names = list(comps)
     feeds = {}
@@ -293,7 +300,49 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
                 if indeg[m] == 0:
                     ready.append(m)
     if len(order) != len(names):
-        loop = [n for n in names if n not in order]
-        raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
-                          "(state an order to break it)")
+        if loops is None:
+            loop = [n for n in names if n not in order]
+            raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
+                              "(state an order to break it)")
+        return _order_with_loops(names, edges, loops), "data flow (declared dependencies), algebraic loops iterated"
     return order, "data flow (declared dependencies)"
+
+
+def _order_with_loops(names: List[str], edges: Dict[str, set], loops: List[List[str]]) -> List[str]:
+    """Topological order of the strongly connected components (Tarjan's
+    algorithm); each component of more than one name is a loop."""
+    index: Dict[str, int] = {}
+    low: Dict[str, int] = {}
+    stack: List[str] = []
+    on: set = set()
+    sccs: List[List[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(edges[v], key=names.index):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            scc = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                scc.append(w)
+                if w == v:
+                    break
+            sccs.append(sorted(scc, key=names.index))
+
+    for v in names:
+        if v not in index:
+            visit(v)
+    order = []
+    for scc in reversed(sccs):                 # Tarjan finds them in reverse topological order
+        order += scc
+        if len(scc) > 1:
+            loops.append(scc)
+    return order
