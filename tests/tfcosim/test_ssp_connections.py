@@ -192,3 +192,21 @@ def test_the_base_step_and_where_it_came_from(tmp_path, small_fmus, where, args,
     assert summary["schedule"]["base_step_s"] == step
     assert summary["schedule"]["base_step_source"] == source
     np.testing.assert_allclose(np.diff(_f(res["time"])), step, rtol=1e-12)
+
+
+def test_what_osp_cannot_express_is_refused_not_dropped(tmp_path, small_fmus):
+    """libcosim's OspSystemStructure has linear transformations but no value
+    mappings and no system connectors: writing one for such a system is an
+    error, not a structure without them."""
+    from tfcosim import ssp
+    bmap = ('<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
+            '</ssc:BooleanMappingTransformation>')
+    osp_step = ('<ssd:DefaultExperiment stopTime="1"><ssd:Annotations><ssc:Annotation '
+                'type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/>'
+                '</osp:Algorithm></ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>')
+    path = _ssp(tmp_path, small_fmus, [RAMP, _lin(unit=None)], [connection("ramp", "odd", "lin", "bu", bmap)],
+                experiment=osp_step)
+    desc = ssp.read_ssp(path, extract_dir=tmp_path / "x")
+    with pytest.raises(ssp.SspError, match="a Boolean mapping has no OspSystemStructure form"):
+        ssp.write_osp_system_structure(desc, tmp_path / "osp" / "OspSystemStructure.xml", tmp_path)
+    assert not (tmp_path / "osp" / "OspSystemStructure.xml").exists()
