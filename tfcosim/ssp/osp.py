@@ -69,6 +69,14 @@ def write_osp_system_structure(desc: SystemDescription, out_path: PathLike,
     functions.
     """
     out = Path(out_path)
+    mapped = [c for c in desc.connections if getattr(c, "mapping", None)]
+    if mapped:
+        c = mapped[0]
+        raise SspError(f"connection {c.start_element}.{c.start_connector} -> {c.end_element}.{c.end_connector}: "
+                       f"a {c.mapping[0]} mapping has no OspSystemStructure form")
+    if getattr(desc, "ports", None):
+        raise SspError(f"system connector {next(iter(desc.ports))!r}: system connectors have no "
+                       "OspSystemStructure form")
     if desc.base_step is None:
         raise SspError(f"system {desc.name!r}: no base step size (osp:FixedStepAlgorithm) "
                        "to write as BaseStepSize")
@@ -107,14 +115,6 @@ def write_osp_system_structure(desc: SystemDescription, out_path: PathLike,
                 else:
                     text = str(value)
                 S(iv, kind, value=text)
-    mapped = [c for c in desc.connections if getattr(c, "mapping", None)]
-    if mapped:
-        c = mapped[0]
-        raise SspError(f"connection {c.start_element}.{c.start_connector} -> {c.end_element}.{c.end_connector}: "
-                       f"a {c.mapping[0]} mapping has no OspSystemStructure form")
-    if getattr(desc, "ports", None):
-        raise SspError(f"system connector {next(iter(desc.ports))!r}: system connectors have no "
-                       "OspSystemStructure form")
     transformed = [c for c in desc.connections if (c.factor, c.offset) != (1.0, 0.0)]
     if transformed:
         funcs = S(root, "Functions")
