@@ -49,6 +49,25 @@ def build_reference_fmus(version: int, out: Path) -> Dict[str, Path]:
     return {p.stem: p for p in sorted((build / "fmus").glob("*.fmu"))}
 
 
+def model_exchange_only(src: Path, dst: Path) -> Path:
+    """A copy of a Reference-FMU without its CoSimulation element (the
+    binaries implement both): an FMU that offers model exchange only."""
+    import re
+    with zipfile.ZipFile(src) as z:
+        files = {n: z.read(n) for n in z.namelist()}
+    xml = files["modelDescription.xml"].decode()
+    if "</CoSimulation>" in xml:
+        xml, n = re.subn(r"<CoSimulation.*?</CoSimulation>", "", xml, count=1, flags=re.S)
+    else:
+        xml, n = re.subn(r"<CoSimulation[^>]*/>", "", xml, count=1, flags=re.S)
+    assert n == 1 and "<ModelExchange" in xml, src
+    files["modelDescription.xml"] = xml.encode()
+    with zipfile.ZipFile(dst, "w") as z:
+        for name, data in files.items():
+            z.writestr(name, data)
+    return dst
+
+
 def ssd(body: str, name: str = "sys", version: str = "1.0", experiment: str = "") -> str:
     """An SSD document around ``body`` (the content of the top ssd:System)."""
     return (f'<?xml version="1.0" encoding="UTF-8"?>\n'

@@ -144,3 +144,59 @@ def test_an_integer_to_int64_connection_is_refused(reference_fmus3, small_fmus, 
     err = capsys.readouterr().err.strip()
     assert "Integer -> Int64 connections are not supported" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+# ---------------------------------------------------------------- model exchange
+def _me(fmus, model, tmp_path):
+    from tests.tfcosim.sspkit import model_exchange_only
+    return model_exchange_only(fmus[model], tmp_path / f"{model}.fmu")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", ["BouncingBall", "Dahlquist", "VanDerPol"])
+def test_model_exchange_fmus_integrated_like_fmpy(reference_fmus2, reference_fmus3, tmp_path, capsys, version,
+                                                  model):
+    """An ME-only FMU as a component: integrated by CVode step by step
+    (BouncingBall with its state events), bit-equal to fmpy's ME run sampled
+    at the same points (record_events=False: the grid only)."""
+    from fmpy import read_model_description, simulate_fmu
+    fmu = _me(reference_fmus2 if version == 2 else reference_fmus3, model, tmp_path)
+    md = read_model_description(str(fmu))
+    stop, step = float(md.defaultExperiment.stopTime), float(md.defaultExperiment.stepSize)
+    summary, res = _run(capsys, tmp_path, {model: fmu}, model, "--step", step, stop=stop)
+    assert summary["status"] == "ok"
+    ref = simulate_fmu(str(fmu), stop_time=stop, output_interval=step, record_events=False)
+    _compare(res, ref)
+
+
+def test_model_exchange_stair_ends_at_its_terminate_request(reference_fmus3, tmp_path, capsys):
+    """fmpy's ME loop stops before sampling the event at t = 9 s (its rows
+    end at 8.8 s, counter 9); the master records the state after the event,
+    t = 9 s with counter 10, as for the co-simulation FMU (and as fmpy's
+    co-simulation run records it)."""
+    from fmpy import simulate_fmu
+    fmu = _me(reference_fmus3, "Stair", tmp_path)
+    summary, res = _run(capsys, tmp_path, {"Stair": fmu}, "Stair", "--step", 0.2)
+    assert summary["status"] == "terminated" and summary["t_end"] == pytest.approx(9.0)
+    ref = simulate_fmu(str(fmu), stop_time=10.0, output_interval=0.2, record_events=False)
+    assert ref["time"][-1] == pytest.approx(8.8)
+    np.testing.assert_array_equal([int(v) for v in res["m.counter"][:-1]], ref["counter"])
+    assert res["m.counter"][-1] == "10"
+
+
+def test_a_model_exchange_fmu_beside_a_co_simulation_one(reference_fmus3, small_fmus, tmp_path, capsys):
+    """FMI 2 co-simulation ramp -> FMI 3 model-exchange Feedthrough (no
+    states): its output after the step from t_k is the ramp's t_(k+1)."""
+    from tests.tfcosim.sspkit import connection, connector
+    fmu = _me(reference_fmus3, "Feedthrough", tmp_path)
+    body = ("<ssd:Elements>" + component("ramp", "Ramp", connector("t_out", "output"))
+            + component("m", "Feedthrough", connector("Float64_continuous_input", "input"))
+            + "</ssd:Elements><ssd:Connections>" + connection("ramp", "t_out", "m", "Float64_continuous_input")
+            + "</ssd:Connections>")
+    ssp = write_ssp(tmp_path / "me.ssp", ssd(body, experiment='<ssd:DefaultExperiment stopTime="1"/>'),
+                    {"resources/Ramp.fmu": small_fmus["Ramp"], "resources/Feedthrough.fmu": fmu})
+    out = tmp_path / "run"
+    assert main(["simulate", str(ssp), "--step", "0.1", "--out", str(out), "--quiet"]) == 0
+    res = read_results_csv(out / "results.csv")
+    t = np.array([float(v) for v in res["time"]])
+    np.testing.assert_allclose([float(v) for v in res["m.Float64_continuous_output"][1:]], t[1:], rtol=0, atol=1e-12)

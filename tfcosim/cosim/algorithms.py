@@ -49,7 +49,10 @@ class Plan:
         self.gathers, self.sets, self.gets = ports.gathers, ports.sets, ports.gets
         #: fmi2DoStep(handle, t, h, fmi2True) with t and h in these two ctypes doubles
         self.t_arg, self.h_arg = ctypes.c_double(0.0), ctypes.c_double(c.step)
-        if getattr(c, "fmi3", False):
+        if getattr(c, "model_exchange", False):
+            from .mehost import do_step_call as me_step
+            self.do_step = me_step(c, self.t_arg, self.h_arg)
+        elif getattr(c, "fmi3", False):
             from .fmi3host import do_step_call
             self.do_step = do_step_call(c, self.t_arg, self.h_arg)
         else:

@@ -27,8 +27,8 @@ import numpy as np
 from .exchange import ARRAY, TYPES, Ports, _gather, _then
 from .values import OK_OR_WARNING, STORE
 
-__all__ = ["CTYPES", "is_fmi3", "instantiate", "enter_initialization", "set_value", "bind", "do_step_call",
-           "StepFlags"]
+__all__ = ["CTYPES", "is_fmi3", "instantiate", "enter_initialization", "exit_initialization", "set_value", "bind",
+           "do_step_call", "StepFlags"]
 
 #: FMI 3 type -> (ctypes element, fmi3Get/Set suffix)
 CTYPES = {"Float64": (ctypes.c_double, "Float64"), "Float32": (ctypes.c_float, "Float32"),
@@ -48,9 +48,12 @@ def is_fmi3(md) -> bool:
     return str(md.fmiVersion).startswith("3.")
 
 
-def instantiate(c, unzip: str, name: str, log: List[str], records: List[Tuple[str, int, str]]):
-    """``FMU3Slave`` of component ``c``, instantiated with a logger that records
-    its messages under the instance name (FMI 3's callback has none)."""
+def instantiate(c, unzip: str, name: str, log: List[str], records: List[Tuple[str, int, str]], callbacks):
+    """The instance of component ``c``: fmpy's ``FMU2Slave`` (with the FMI 2
+    ``callbacks``), ``FMU3Slave``, or a model-exchange instance
+    (:mod:`tfcosim.cosim.mehost`). FMI 3's logger records the messages under
+    the instance name (its callback has none)."""
+    from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
     def logger(env, status, category, message):
@@ -58,19 +61,38 @@ def instantiate(c, unzip: str, name: str, log: List[str], records: List[Tuple[st
         log.append(f"[{name}] {text}")
         records.append((name, int(status), text))
 
-    fmu = FMU3Slave(guid=c.md.guid, unzipDirectory=unzip, modelIdentifier=c.md.coSimulation.modelIdentifier,
-                    instanceName=name)
-    fmu.instantiate(loggingOn=True, logMessage=logger)
+    if c.model_exchange:
+        from .mehost import instantiate as instantiate_me
+        c.me = None
+        return instantiate_me(c, unzip, name, callbacks, logger)
+    cls = FMU3Slave if c.fmi3 else FMU2Slave
+    fmu = cls(guid=c.md.guid, unzipDirectory=unzip, modelIdentifier=c.md.coSimulation.modelIdentifier,
+              instanceName=name)
+    if c.fmi3:
+        fmu.instantiate(loggingOn=True, logMessage=logger)
+    else:
+        fmu.instantiate(callbacks=callbacks, loggingOn=True)
     return fmu
 
 
 def enter_initialization(c, start_time: float, stop_time: float) -> None:
-    """``setupExperiment`` + ``enterInitializationMode`` (FMI 2) or
-    ``enterInitializationMode(startTime, stopTime)`` (FMI 3)."""
+    """``enterInitializationMode`` (FMI 2, after ``setupExperiment``) or
+    ``enterInitializationMode(startTime, stopTime)`` (FMI 3); remembers the
+    experiment for a model-exchange component."""
+    c.experiment = (start_time, stop_time)
     if c.fmi3:
         c.fmu.enterInitializationMode(startTime=start_time, stopTime=stop_time)
     else:
         c.fmu.enterInitializationMode()
+
+
+def exit_initialization(c) -> None:
+    """``exitInitializationMode``; for a model-exchange component then its
+    event iteration, continuous-time mode and solver."""
+    c.fmu.exitInitializationMode()
+    if c.model_exchange:
+        from .mehost import after_initialization
+        after_initialization(c, *c.experiment)
 
 
 def set_value(c, v, value) -> None:

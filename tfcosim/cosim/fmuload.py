@@ -43,7 +43,12 @@ class Component:
     out: Dict[str, Tuple[int, list]] = field(default_factory=dict)
     sources: set = field(default_factory=set)   #: components feeding this one
     fmi3: bool = False                          #: an FMI 3.0 FMU (tfcosim.cosim.fmi3host)
-    step_flags: object = None                   #: FMI 3: the out-arguments of the last fmi3DoStep
+    model_exchange: bool = False                #: integrated by the master (tfcosim.cosim.mehost)
+    me: object = None                           #: model exchange: the integration state (MeStep)
+    step_flags: object = None                   #: FMI 3 / model exchange: what the last step reported
+    step_label: str = "fmi2DoStep"              #: how errors name the step call
+    step_error: str = ""                        #: model exchange: why the last step failed
+    experiment: tuple = (0.0, 0.0)              #: (start, stop) time of the run being initialised
 
 
 def load_component(cd, desc, warnings: List[str]) -> Component:
@@ -58,8 +63,8 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
         md = read_model_description(str(path), validate=False)
     except Exception as e:  # noqa: BLE001 - report any unreadable FMU in one line
         raise MasterError(f"{cd.name}: cannot read FMU {path.name}: {e}") from None
-    if md.coSimulation is None:
-        raise MasterError(f"{cd.name}: {path.name} does not support co-simulation")
+    if md.coSimulation is None and md.modelExchange is None:
+        raise MasterError(f"{cd.name}: {path.name} supports neither co-simulation nor model exchange")
     if str(md.fmiVersion) not in ("2.0", "3.0"):
         raise MasterError(f"{cd.name}: {path.name} is an FMI {md.fmiVersion} FMU "
                           "(only FMI 2.0 and 3.0 co-simulation FMUs are supported)")
@@ -85,6 +90,8 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
         raise MasterError(f"{cd.name}: {path.name}: FMI 3 types in an FMI 2.0 FMU")
     comp = Component(cd.name, path, md, {v.name: v for v in md.modelVariables}, cd.step_size)
     comp.fmi3 = fmi3
+    comp.model_exchange = md.coSimulation is None
+    comp.step_label = "model-exchange step" if comp.model_exchange else ("fmi3DoStep" if fmi3 else "fmi2DoStep")
     return comp
 
 

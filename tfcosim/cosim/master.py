@@ -44,7 +44,7 @@ from .algorithms import ALGORITHMS, Plan, finish_tick
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
 from .loops import make_algorithm
-from .fmi3host import enter_initialization, instantiate as instantiate3, set_value
+from .fmi3host import enter_initialization, exit_initialization, instantiate as instantiate3, set_value
 from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
                       load_component, register_instance, unpack, unregister_instance)
 from .observers import CHUNK, Monitor, Progress, Recorder, SigintGuard, check_chunk
@@ -167,7 +167,7 @@ class Master:
 
     # -------------------------------------------------------------- FMU life
     def _instantiate(self):
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+        from fmpy.fmi2 import (fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                                fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
         from fmpy import calloc, free
 
@@ -206,12 +206,7 @@ class Master:
             if temporary:
                 self._unzipped.append(unzip)
             try:
-                if c.fmi3:
-                    c.fmu = instantiate3(c, unzip, name, self.log, records)
-                else:
-                    c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
-                                      modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
-                    c.fmu.instantiate(callbacks=cb, loggingOn=True)
+                c.fmu = instantiate3(c, unzip, name, self.log, records, cb)
             except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception (no binary, bad binary, NULL)
                 text = str(e).replace(str(unzip).rstrip("/\\") + "/", "").strip()
                 log = self._last_log(name)
@@ -283,10 +278,12 @@ class Master:
 
     def _check(self, c, fn: str, status: int, t: float):
         if status > OK_OR_WARNING:
-            if fn == "fmi2DoStep" and c.fmi3:
-                fn = "fmi3DoStep"
+            if fn == "fmi2DoStep" and c.step_flags is not None:     # FMI 3, model exchange
+                fn = c.step_label
                 if status == _FMI2_DISCARD and c.step_flags.terminate:
                     raise TerminateRequest(c.name, t, c.step_flags.last)
+                if c.step_error:
+                    raise FmuCallError(c.name, fn, status, t, c.step_error)
             if fn == "fmi2DoStep" and status == _FMI2_DISCARD:
                 self._raise_if_terminate_request(c, t)
             raise FmuCallError(c.name, fn, status, t, self._last_log(c.name))
@@ -357,7 +354,7 @@ class Master:
             if c.sources <= done:
                 p.ports.push(p.fail, start_time)
             try:
-                c.fmu.exitInitializationMode()
+                exit_initialization(c)
             except Exception as e:  # noqa: BLE001
                 raise FmuCallError(name, "fmi2ExitInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None

@@ -48,8 +48,9 @@ def check_capabilities(comps: Mapping[str, Component]) -> Dict[str, Dict[str, bo
     capabilities = {}
     by_guid: Dict[str, List[str]] = {}
     for name, c in comps.items():
-        cs = c.md.coSimulation
-        flags = {"canHandleVariableCommunicationStepSize": bool(cs.canHandleVariableCommunicationStepSize),
+        cs = c.md.coSimulation or c.md.modelExchange      # model exchange: the master picks the steps
+        flags = {"canHandleVariableCommunicationStepSize": c.model_exchange
+                 or bool(cs.canHandleVariableCommunicationStepSize),
                  "canBeInstantiatedOnlyOncePerProcess": bool(cs.canBeInstantiatedOnlyOncePerProcess),
                  "canGetAndSetFMUstate": bool(cs.canGetAndSetFMUstate)}
         capabilities[name] = flags
