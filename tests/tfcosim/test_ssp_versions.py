@@ -91,3 +91,28 @@ def test_system_annotations_first_are_accepted_with_a_warning(tmp_path, small_fm
     res = read_results_csv(out / "results.csv")
     np.testing.assert_allclose([float(v) for v in res["lin.y"][1:]],
                                [2.5 * float(t) - 1.0 for t in res["time"][1:]], rtol=0, atol=1e-12)
+
+
+def test_a_parameter_set_file_is_checked_against_its_own_version(tmp_path, small_fmus):
+    """A standalone SSV chosen with --parameter-set: version="2.0" with a
+    Float64 value validates against the 2.0 schema and applies (y = 4 t - 1);
+    the same file declared 1.0 fails the 1.0 schema."""
+    def ssv(version):
+        return (f'<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet version="{version}" name="fast" '
+                'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"><ssv:Parameters>'
+                '<ssv:Parameter name="lin.k"><ssv:Float64 value="4"/></ssv:Parameter></ssv:Parameters>'
+                '</ssv:ParameterSet>\n')
+    assert ssp.validate_ssv(ssv("2.0").encode()) == []
+    assert "Float64" in ssp.validate_ssv(ssv("1.0").encode())[0]
+    path = write_ssp(tmp_path / "v2.ssp", _system("2.0"), _files(small_fmus))
+    good, bad = tmp_path / "fast.ssv", tmp_path / "old.ssv"
+    good.write_text(ssv("2.0"))
+    bad.write_text(ssv("1.0"))
+    out = tmp_path / "run"
+    assert main(["simulate", str(path), "--step", "0.1", "--parameter-set", str(good), "--out", str(out),
+                 "--quiet"]) == 0
+    res = read_results_csv(out / "results.csv")
+    np.testing.assert_allclose([float(v) for v in res["lin.y"][1:]], [4 * float(t) - 1 for t in res["time"][1:]],
+                               rtol=0, atol=1e-12)
+    with pytest.raises(ssp.SspError, match=r"old\.ssv: does not validate against the SSP 1\.0 schema: .*Float64"):
+        ssp.read_ssp(path, str(bad), extract_dir=tmp_path / "x")

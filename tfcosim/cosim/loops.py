@@ -48,7 +48,7 @@ class LoopSolver:
         self.members = list(members)
         self.plans = [plans[m] for m in self.members]
         self.rtol, self.atol, self.max_iterations = rtol, atol, max_iterations
-        self.watch = []                       # (value array, slot indices, names, previous, |change|)
+        self.watch = []                       # (value array, slot indices, names, previous, now, |change|, excess)
         for arr in ("Real", "Int"):
             idx, names = [], []
             for (comp, var), (a, i) in exchange.out_index.items():
@@ -58,24 +58,31 @@ class LoopSolver:
             if idx:
                 idx = np.array(idx, np.intp)
                 Y = exchange.Y[arr]
-                self.watch.append((Y, idx, names, np.zeros(len(idx), Y.dtype), np.zeros(len(idx))))
+                self.watch.append((Y, idx, names, np.zeros(len(idx), Y.dtype), np.zeros(len(idx), Y.dtype),
+                                   np.zeros(len(idx)), np.zeros(len(idx))))
         #: the most sweeps one communication point needed (for the summary)
         self.most_iterations = 0
 
     def solve(self, t: float) -> int:
         """Sweep until converged at time ``t``; returns the sweeps taken."""
         for n in range(1, self.max_iterations + 1):
-            for Y, idx, _names, prev, _d in self.watch:
+            for Y, idx, _names, prev, _now, _d, _e in self.watch:
                 Y.take(idx, None, prev)
             for p in self.plans:
                 p.ports.push(p.fail, t)
                 p.ports.pull(p.fail, t)
             worst, where = 0.0, ""
-            for Y, idx, names, prev, d in self.watch:
-                now = Y[idx]
+            for Y, idx, names, prev, now, d, excess in self.watch:      # preallocated, nothing new per sweep
+                Y.take(idx, None, now)
                 np.subtract(now, prev, out=d, casting="unsafe")
                 np.abs(d, out=d)
-                excess = d - (self.atol + self.rtol * np.abs(now)) if Y.dtype.kind == "f" else d
+                if Y.dtype.kind == "f":         # |change| - (atol + rtol |value|)
+                    np.abs(now, out=excess)
+                    np.multiply(excess, -self.rtol, out=excess)
+                    np.subtract(excess, self.atol, out=excess)
+                    np.add(excess, d, out=excess)
+                else:
+                    excess[:] = d
                 j = int(np.argmax(excess))
                 if excess[j] > 0 and d[j] > worst:
                     worst, where = float(d[j]), names[j]
