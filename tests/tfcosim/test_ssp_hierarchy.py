@@ -159,3 +159,20 @@ def test_an_input_driven_twice_through_a_system_is_an_error(tmp_path, small_fmus
     path = write_ssp(tmp_path / "twice.ssp", text, _files(small_fmus, ("Lin",)))
     with pytest.raises(ssp.SspError, match="input sub.u is already driven by drive"):
         ssp.read_ssp(path, extract_dir=tmp_path / "x")
+
+
+def test_set_names_a_nested_systems_input_connector(tmp_path, small_fmus, capsys):
+    """With the top connection removed, sub.u is an input nothing drives:
+    --set sub.u=3 feeds lin.u (y = 3). Driven, it cannot be set."""
+    head, tail = _top_input().rsplit("<ssd:Connections>", 1)
+    undriven = head + tail.split("</ssd:Connections>", 1)[1]
+    path = write_ssp(tmp_path / "s.ssp", undriven, _files(small_fmus, ("Lin",)))
+    code, out = _run(tmp_path, path, "--set", "sub.u=3")
+    assert code == 0
+    y = [float(v) for v in read_results_csv(out / "results.csv")["sub.lin.y"][1:]]
+    np.testing.assert_array_equal(y, [3.0] * 10)
+    path = write_ssp(tmp_path / "d.ssp", _top_input(), _files(small_fmus, ("Lin",)))
+    capsys.readouterr()
+    assert main(["simulate", str(path), "--step", "0.1", "--set", "sub.u=3", "--out", str(tmp_path / "r"),
+                 "--quiet"]) == 2
+    assert "system connector 'sub.u' is driven by a connection in the SSP" in capsys.readouterr().err

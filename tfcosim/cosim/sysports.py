@@ -59,6 +59,9 @@ def expand_sets(sets: Dict[str, object], desc, components: Sequence[str], error)
                 except ValueError:
                     raise error(f"--set {name}={value!r}: not a valid {port.type or 'value'}") from None
             continue
+        if name in getattr(desc, "system_connectors", ()):
+            raise error(f"--set {name}: system connector {name!r} is driven by a connection in the SSP "
+                        "(set what drives it)")
         key = split_name(name, components)
         if key is None:
             comp = name.split(".", 1)[0]

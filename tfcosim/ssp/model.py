@@ -164,6 +164,8 @@ class SystemDescription:
     ports: Dict[str, SystemPort] = dataclasses.field(default_factory=dict)
     #: (system connector's hierarchical name) -> value bound to it (already passed on to its targets)
     port_values: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    #: hierarchical names of every system connector (ports or not)
+    system_connectors: List[str] = dataclasses.field(default_factory=list)
     #: where the base step came from: "osp:FixedStepAlgorithm", "oms:FixedStepMaster", ... or None
     base_step_source: Optional[str] = None
 

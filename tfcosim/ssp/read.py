@@ -119,7 +119,8 @@ def read_ssp(path: PathLike,
         stop_time=stop_time, extract_dir=package.root_dir, ssd_path=package.ssd_file,
         units=units, parameter_sources=binder.sources, warnings=warnings,
         description=root.get("description"), ports=flat.ports, port_values=dict(binder.port_values),
-        base_step_source=step_source)
+        base_step_source=step_source,
+        system_connectors=[f"{p}.{n}" if p else n for p, n in flat.sys_connectors])
 
 
 #: the annotation type OMSimulator writes its master algorithm under
