@@ -70,6 +70,7 @@ from typing import NamedTuple
 
 from .. import _compiled
 from .._params import ParameterError, check_finite, check_positive, check_range, param
+from . import search as bottom_search
 from .robust import GRAZING
 from .gate import OutlierGate, StuckBeamCheck
 
@@ -144,6 +145,10 @@ class ExtractorParams:
     outlier_confirm_closer: int = param(2, "1",
                                         "as outlier_confirm, for a return closer than predicted (a possible "
                                         "obstacle)", "docs/reliability.md")
+    obstacle_confirm: int = param(2, "1",
+                                  "estimator: a return closer than the fit counts for the climb envelope once this "
+                                  "many closer returns of the last 4 pings (any beam) agree with it in position "
+                                  "(0 = at once)", "docs/conventions.md D20: a spike is not seen twice")
     method: int = param(METHOD_PAPER, "1",
                         "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
                         "points (components/extractor/estimator.py)", "docs/conventions.md D18")
@@ -162,6 +167,11 @@ class ExtractorParams:
                               "give a command (lost-lock behaviour instead)", "docs/conventions.md D18")
     fit_extrapolate: float = param(10.0, "m", "estimator: a fit whose points all lie more than this behind "
                                    "the vehicle does not give a command", "docs/conventions.md D18")
+    search_descent_rate: float = param(0.0, "m/s", "bottom search: descent rate while no beam has seen the "
+                                       "seabed since the start (bounded by components/extractor/search.py S1); 0 = off",
+                                       "project choice: dive rates of survey AUVs; mission 0.5")
+    search_range_max: float = param(100.0, "m", "bottom search: the sounders' range_max (the run copies it)",
+                                    "same as the sounders' range_max")
     stuck_pings: int = param(6, "1",
                              "with the outlier gate on, a beam whose range repeats exactly for this many "
                              "pings while the vehicle's depth or pitch or another beam's range changes is "
@@ -200,6 +210,9 @@ class ExtractorParams:
         if isinstance(self.outlier_confirm_closer, bool) or not isinstance(self.outlier_confirm_closer, int) \
                 or self.outlier_confirm_closer < 1:
             raise ParameterError("outlier_confirm_closer", self.outlier_confirm_closer, "must be an integer >= 1")
+        if isinstance(self.obstacle_confirm, bool) or not isinstance(self.obstacle_confirm, int) \
+                or self.obstacle_confirm < 0:
+            raise ParameterError("obstacle_confirm", self.obstacle_confirm, "must be an integer >= 0")
         if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
@@ -212,6 +225,10 @@ class ExtractorParams:
                 raise ParameterError(n, getattr(self, n), "must be >= 0")
         if self.fit_margin >= self.h_d:
             raise ParameterError("fit_margin", self.fit_margin, "must be < h_d")
+        for n in ("search_descent_rate", "search_range_max"):
+            check_finite(n, getattr(self, n))
+            if getattr(self, n) < 0:
+                raise ParameterError(n, getattr(self, n), "must be >= 0")
         if self.stuck_pings == 1:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be 0 (off) or >= 2")
         if not self.alpha1_deg < self.alpha2_deg < self.alpha3_deg:
@@ -345,6 +362,8 @@ class TerrainExtractor:
         self._memory = _compiled.load(_TOP, "extractor.memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
+        self._search = bottom_search.BottomSearch(p.search_descent_rate, p.search_range_max, p.h_d,
+                                                  p.preview_curvature_gain)
         self.reset()
 
     def reset(self) -> None:
@@ -356,6 +375,7 @@ class TerrainExtractor:
         self._memory.reset()
         self._gate.reset()
         self._stuck.reset()
+        self._search.reset()
 
     @property
     def rejected_outliers(self) -> int:
@@ -402,6 +422,7 @@ class TerrainExtractor:
         if p.mode == MODE_ALTIMETER:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
+        self._search.observe(bool(idx))
         if p.method == METHOD_ESTIMATOR:
             return self._update_estimator(d, idx, z, theta, u, x, y, psi, dt)
         return self._update_paper(d, idx, z, theta, u, dt)
@@ -437,6 +458,7 @@ class TerrainExtractor:
                 h_e = z - z_d
                 z_d_rate = -u * math.cos(theta) * self._tan_climb
         self._last_z_d = z_d
+        self._search.lock()
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z + h, k, 0.0)
 
@@ -462,7 +484,7 @@ class TerrainExtractor:
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = est.hit_points(d, [i in idx for i in range(3)], a, x, y, z, theta, psi)
-        idx = est.gate(hits, t)
+        idx = est.gate(hits, t, x, y)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
@@ -484,14 +506,20 @@ class TerrainExtractor:
         delta_h = z_sb - p.h_d - z_d
         h_e = z - z_d
         self._last_z_d = z_d
+        self._search.lock()
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z_sb, -fit.a1, -2.0 * fit.a2)
 
     def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
         """No altitude: hold the last command (the current depth if there is
         none), moving it up by lost_climb_rate times the time since the
-        previous ping ``dt``."""
+        previous ping ``dt``; before the first lock, with no returns,
+        search for the bottom instead (:mod:`components.extractor.search`)."""
         p = self.params
+        cmd = self._search.command(z, u, dt)
+        if cmd is not None:
+            self._last_z_d = cmd[0]
+            return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, cmd[0], False, cmd[1], 0.0, 0.0, 0.0)
         last = z if self._last_z_d is None else self._last_z_d
         z_d = min(last, z) - p.lost_climb_rate * dt
         self._last_z_d = z_d

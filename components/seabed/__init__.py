@@ -35,6 +35,9 @@ The package, one module per concern (each imports only those before it):
     (terrain string ``random7:<seed>``, the Monte Carlo study's seabeds):
     heights, widths and positions from :data:`RANDOM_RANGES`, ranges around
     Table 3's.
+``track``
+    :func:`steep_climbs`, :func:`track_slopes`: the seabed's slope along a
+    planned straight track, and where it climbs faster than a limit.
 ``registry``
     :func:`load_seabed` turns the SounderArray's ``terrain`` string into one
     of these (:data:`BUILTIN_SEABEDS`, :func:`parse_random_spec`).
