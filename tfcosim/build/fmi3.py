@@ -5,8 +5,12 @@ One description, two emitters: the variable table of each wrapper
 description of an FMU's interface. :mod:`tfcosim.build.modeldesc` writes the FMI
 2.0 ``modelDescription.xml`` from it; :func:`model_description_xml_fmi3`
 writes the FMI 3.0 one from the same table (Real -> Float64, Integer ->
-Int32, Boolean, String; same names, value references, units, start values,
-descriptions and output dependencies).
+Int32, Boolean, String; same names, units, start values, descriptions and
+output dependencies). The independent variable ``time`` has value reference
+0, as in the Modelica Reference-FMUs, and every table variable its FMI 2
+value reference + 1: OMSimulator 3.0 cannot resolve a dependency on value
+reference 0 when that is an input ("Output d1 has bad dependency on variable
+with index 0"), so no input may have it.
 
 The FMI 3 archive runs the *same* Python code as the FMI 2 one. Its
 ``resources/`` hold everything the FMI 2 FMU has (wrapper, base module,
@@ -31,9 +35,9 @@ What pythonfmu3 (0.3.x) cannot do that we need, and what we do instead:
 * Its builder imports and instantiates the script to produce the XML and
   writes zip entries with the current time; we write the archive
   deterministically (sorted entries, fixed timestamps).
-* Our master is FMI 2 only; FMI 3 FMUs are checked here with fmpy
-  (validation, ``fmpy.simulate_fmu``, ``FMU3Slave``) but not run in the
-  co-simulation. See docs/interoperability.md.
+* Our master runs them (:mod:`tfcosim.cosim.fmi3host`), bit-equal to the FMI 2
+  builds; they are also checked with fmpy (validation,
+  ``fmpy.simulate_fmu``, ``FMU3Slave``) and Ecos. See docs/interoperability.md.
 """
 from __future__ import annotations
 
@@ -55,6 +59,10 @@ PathLike = Union[str, os.PathLike]
 #: adapter module name inside the FMU: ``tfcosim3_<wrapper module>``
 ADAPTER_PREFIX = "tfcosim3_"
 _TOKEN_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:tfcosim:fmu-token:fmi3:v1")
+#: value reference of the independent variable ``time``
+TIME_VR = 0
+#: FMI 3 value reference = FMI 2 value reference (table position) + VR_OFFSET
+VR_OFFSET = 1
 _TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 _PLATFORMS = (("x86_64-linux", ".so"), ("x86_64-windows", ".dll"), ("x86_64-darwin", ".dylib"),
               ("aarch64-darwin", ".dylib"))
@@ -71,11 +79,12 @@ def available() -> Optional[str]:
 
 def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] = None) -> bytes:
     """FMI 3.0 ``modelDescription.xml`` of wrapper class ``cls`` from its
-    variable table (value reference = table position, as in FMI 2)."""
+    variable table: ``time`` is value reference 0, each table variable its
+    table position + :data:`VR_OFFSET` (its FMI 2 value reference + 1)."""
     import pythonfmu3
 
     table = cls.VARIABLES
-    vr_of = {v.name: i for i, v in enumerate(table)}
+    vr_of = {v.name: i + VR_OFFSET for i, v in enumerate(table)}
     parameters = [v.name for v in table if v.causality == "parameter"]
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0",
@@ -105,7 +114,16 @@ def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] =
     ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stepSize": repr(float(cls.DEFAULT_STEP))})
 
     mv = ET.SubElement(root, "ModelVariables")
-    for vr, v in enumerate(table):
+    # FMI 3.0 (and fmpy's validation) wants exactly one independent variable;
+    # value reference 0, as the Reference-FMUs have it
+    if "time" in vr_of:
+        raise ValueError(f"{cls.MODEL_IDENTIFIER}: a table variable is named 'time'")
+    ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(TIME_VR),
+                                  "description": "simulation time (independent variable)",
+                                  "causality": "independent", "variability": "continuous",
+                                  "unit": "s"})
+    for v in table:
+        vr = vr_of[v.name]
         attrs = {"name": v.name, "valueReference": str(vr), "description": v.description,
                  "causality": v.causality, "variability": v.variability}
         if v.causality == "output":
@@ -120,15 +138,6 @@ def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] =
                 ET.SubElement(el, "Start", {"value": str(v.start)})
             else:
                 el.set("start", start_literal(v.type, v.start))
-    # FMI 3.0 (and fmpy's validation) wants exactly one independent variable;
-    # it goes after the table so that every table variable keeps its FMI 2
-    # value reference
-    if "time" in vr_of:
-        raise ValueError(f"{cls.MODEL_IDENTIFIER}: a table variable is named 'time'")
-    ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(len(table)),
-                                  "description": "simulation time (independent variable)",
-                                  "causality": "independent", "variability": "continuous",
-                                  "unit": "s"})
     ms = ET.SubElement(root, "ModelStructure")
     outputs = [v for v in table if v.causality == "output"]
     for v in outputs:
@@ -145,17 +154,21 @@ def model_description_xml_fmi3(cls, token: str, generation_tool: Optional[str] =
 
 _ADAPTER = '''"""FMI 3.0 adapter (generated by tfcosim.build.fmi3): pythonfmu3's runtime finds
 the class below; it forwards every call to the FMI 2 wrapper
-{module}.{mi}, which holds the variable table and the component."""
+{module}.{mi}, which holds the variable table and the component. FMI 3
+value reference 0 is the independent variable "time"; every other one is
+the FMI 2 value reference + 1."""
 from pythonfmu3 import Fmi3Slave
 
 import {module} as _wrapper
 
 _Inner = _wrapper.{mi}
-#: value reference of the independent variable "time" (after the table)
-_TIME_VR = len(_Inner.VARIABLES)
 #: references parked before an exception crosses into the runtime, which then
 #: drops its own references to the instance, its class and its log queue
 _KEEPALIVE = []
+
+
+def _inner_vrs(vrs):
+    return [vr - 1 for vr in vrs]
 
 
 def _forward(name):
@@ -167,6 +180,28 @@ def _forward(name):
             raise
     call.__name__ = name
     return call
+
+
+def _forward_get(name):
+    def get(self, vrs):
+        try:
+            return getattr(self._inner, name)(_inner_vrs(vrs))
+        except BaseException:
+            _KEEPALIVE.append((self, self.log_queue, type(self)))
+            raise
+    get.__name__ = name
+    return get
+
+
+def _forward_set(name):
+    def put(self, vrs, values):
+        try:
+            return getattr(self._inner, name)(_inner_vrs(vrs), values)
+        except BaseException:
+            _KEEPALIVE.append((self, self.log_queue, type(self)))
+            raise
+    put.__name__ = name
+    return put
 
 
 class {mi}(Fmi3Slave):
@@ -190,20 +225,20 @@ class {mi}(Fmi3Slave):
     enter_initialization_mode = _forward("enter_initialization_mode")
     exit_initialization_mode = _forward("exit_initialization_mode")
     terminate = _forward("terminate")
-    def get_float64(self, vrs):
-        if _TIME_VR not in vrs:
-            return self._forward_get_real(vrs)
-        return [float(self._inner._time) if vr == _TIME_VR else self._forward_get_real([vr])[0]
-                for vr in vrs]
 
-    _forward_get_real = _forward("get_real")
-    set_float64 = _forward("set_real")
-    get_int32 = _forward("get_integer")
-    set_int32 = _forward("set_integer")
-    get_boolean = _forward("get_boolean")
-    set_boolean = _forward("set_boolean")
-    get_string = _forward("get_string")
-    set_string = _forward("set_string")
+    def get_float64(self, vrs):
+        if 0 not in vrs:
+            return self._get_real(vrs)
+        return [float(self._inner._time) if vr == 0 else self._get_real([vr])[0] for vr in vrs]
+
+    _get_real = _forward_get("get_real")
+    set_float64 = _forward_set("set_real")
+    get_int32 = _forward_get("get_integer")
+    set_int32 = _forward_set("set_integer")
+    get_boolean = _forward_get("get_boolean")
+    set_boolean = _forward_set("set_boolean")
+    get_string = _forward_get("get_string")
+    set_string = _forward_set("set_string")
     _get_fmu_state = _forward("_get_fmu_state")
     _set_fmu_state = _forward("_set_fmu_state")
 

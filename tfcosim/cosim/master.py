@@ -27,7 +27,8 @@ signals, monitors, progress, streaming to a sink) of :mod:`tfcosim.cosim.observe
 Real, Integer (with Enumeration), Boolean and String values are exchanged
 and recorded; input tables (:class:`InputTable`) feed unconnected inputs. A
 discarded step whose FMU reports ``fmi2Terminated`` (and no error message)
-ends the run with status ``terminated`` (docs/architecture.md).
+ends the run with status ``terminated``; when the FMU completed that step,
+its end is recorded as the last row (docs/architecture.md).
 """
 from __future__ import annotations
 
@@ -39,9 +40,11 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .algorithms import ALGORITHMS, Plan
+from .algorithms import ALGORITHMS, Plan, finish_tick
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
+from .loops import make_algorithm
+from .fmi3host import enter_initialization, exit_initialization, instantiate as instantiate3, set_value
 from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
                       load_component, register_instance, unpack, unregister_instance)
 from .observers import CHUNK, Monitor, Progress, Recorder, SigintGuard, check_chunk
@@ -84,6 +87,9 @@ class Master:
         order derived from the declared dependencies.
     inputs : InputTable, optional
         Time-varying values for unconnected inputs.
+    strict_parameters : bool
+        False: a parameter of the description that names no variable of its
+        FMU is a warning (:attr:`warnings`), not an error.
 
     The base step is, in this order: ``base_step``; the description's
     (``osp:FixedStepAlgorithm``); the smallest component step
@@ -95,7 +101,8 @@ class Master:
     def __init__(self, desc, coupling: str = "gauss-seidel", base_step: Optional[float] = None,
                  step_sizes: Optional[Mapping[str, float]] = None,
                  parameters: Optional[Mapping[Tuple[str, str], object]] = None,
-                 order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None):
+                 order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None,
+                 strict_parameters: bool = True):
         if coupling not in COUPLINGS:
             raise MasterError(f"unknown coupling {coupling!r}; choose one of {', '.join(COUPLINGS)}")
         self.desc = desc
@@ -128,10 +135,13 @@ class Master:
             c.ratio, c.step = sched.ratios[name], sched.step(name)
         self.base_step, self.base_step_source = sched.base_step, sched.base_step_source
         self.capabilities = check_capabilities(comps)
-        self.links = resolve_connections(comps, desc)
-        self.param_values = resolve_parameters(comps, desc, parameters or {})
+        self.links, self.transforms = resolve_connections(comps, desc)
+        self._param_warnings = None if strict_parameters else self.warnings
+        self.param_values = resolve_parameters(comps, desc, parameters or {}, self._param_warnings)
         self.input_table = resolve_inputs(comps, self.links, inputs)
-        self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order)
+        #: algebraic loops (components iterated together, tfcosim.cosim.loops); none with an order given
+        self.loops: List[List[str]] = []
+        self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order, self.loops)
         #: the schedule, components in execution order
         self.plan: Schedule = sched.reordered(self._order)
         self.exchange: Optional[Exchange] = None
@@ -157,7 +167,7 @@ class Master:
 
     # -------------------------------------------------------------- FMU life
     def _instantiate(self):
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
+        from fmpy.fmi2 import (fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                                fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
         from fmpy import calloc, free
 
@@ -196,9 +206,7 @@ class Master:
             if temporary:
                 self._unzipped.append(unzip)
             try:
-                c.fmu = FMU2Slave(guid=c.md.guid, unzipDirectory=unzip,
-                                  modelIdentifier=c.md.coSimulation.modelIdentifier, instanceName=name)
-                c.fmu.instantiate(callbacks=cb, loggingOn=True)
+                c.fmu = instantiate3(c, unzip, name, self.log, records, cb)
             except Exception as e:  # noqa: BLE001 - fmpy raises plain Exception (no binary, bad binary, NULL)
                 text = str(e).replace(str(unzip).rstrip("/\\") + "/", "").strip()
                 log = self._last_log(name)
@@ -242,7 +250,8 @@ class Master:
 
     def set_parameters(self, parameters: Optional[Mapping[Tuple[str, str], object]] = None) -> None:
         """Replace the overrides applied (after the description's values) at the next run."""
-        self.param_values = resolve_parameters(self.comps, self.desc, parameters or {})
+        self.param_values = resolve_parameters(self.comps, self.desc, parameters or {},
+                                               None if self._param_warnings is None else [])
 
     def close(self) -> None:
         """Free instances kept alive by ``run(keep_instances=True)``."""
@@ -269,6 +278,12 @@ class Master:
 
     def _check(self, c, fn: str, status: int, t: float):
         if status > OK_OR_WARNING:
+            if fn == "fmi2DoStep" and c.step_flags is not None:     # FMI 3, model exchange
+                fn = c.step_label
+                if status == _FMI2_DISCARD and c.step_flags.terminate:
+                    raise TerminateRequest(c.name, t, c.step_flags.last)
+                if c.step_error:
+                    raise FmuCallError(c.name, fn, status, t, c.step_error)
             if fn == "fmi2DoStep" and status == _FMI2_DISCARD:
                 self._raise_if_terminate_request(c, t)
             raise FmuCallError(c.name, fn, status, t, self._last_log(c.name))
@@ -299,19 +314,11 @@ class Master:
 
     def _apply_parameters(self):
         for (comp, name), (v, value) in self.param_values.items():
-            fmu = self.comps[comp].fmu
             try:
-                if v.type == "Real":
-                    fmu.setReal([v.valueReference], [value])
-                elif v.type in ("Integer", "Enumeration"):
-                    fmu.setInteger([v.valueReference], [value])
-                elif v.type == "Boolean":
-                    fmu.setBoolean([v.valueReference], [value])
-                else:
-                    fmu.setString([v.valueReference], [value])
+                set_value(self.comps[comp], v, value)
             except Exception as e:  # noqa: BLE001 - fmpy raises FMICallException
-                raise FmuCallError(comp, f"fmi2Set{STORE[v.type]}({name}={value!r})", getattr(e, "status", 3),
-                                   0.0, self._last_log(comp)) from None
+                raise FmuCallError(comp, f"fmi{3 if self.comps[comp].fmi3 else 2}Set{STORE[v.type]}({name}={value!r})",
+                                   getattr(e, "status", 3), 0.0, self._last_log(comp)) from None
 
     def _fail(self, c: Component):
         """``fail(label, status, t)`` for the calls of ``c``: raises its error."""
@@ -319,11 +326,12 @@ class Master:
 
     def _initialize(self, start_time: float, stop_time: float) -> Dict[str, Plan]:
         for name in self._order:
-            self.comps[name].fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+            if not self.comps[name].fmi3:
+                self.comps[name].fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         self._apply_parameters()
         for name in self._order:
             try:
-                self.comps[name].fmu.enterInitializationMode()
+                enter_initialization(self.comps[name], start_time, stop_time)
             except Exception as e:  # noqa: BLE001
                 raise FmuCallError(name, "fmi2EnterInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None
@@ -331,7 +339,7 @@ class Master:
         if self._bound is not None and self._bound[0] == handles:
             ex, plans = self._bound[1:]      # the same instances (kept and reset): the same calls
         else:
-            ex = Exchange(self._order, self.comps, self.links, self.input_table)
+            ex = Exchange(self._order, self.comps, self.links, self.input_table, self.transforms)
             plans = {name: Plan(self.comps[name], ex.bind(self.comps[name]), self._fail(self.comps[name]))
                      for name in self._order}
             self._bound, self._ticks = (handles, ex, plans), None
@@ -346,7 +354,7 @@ class Master:
             if c.sources <= done:
                 p.ports.push(p.fail, start_time)
             try:
-                c.fmu.exitInitializationMode()
+                exit_initialization(c)
             except Exception as e:  # noqa: BLE001
                 raise FmuCallError(name, "fmi2ExitInitializationMode", getattr(e, "status", 3), start_time,
                                    self._last_log(name)) from None
@@ -388,6 +396,7 @@ class Master:
         wall0 = _time.perf_counter()
         status, reason, last_row = "ok", "", 0
         rec: Optional[Recorder] = None
+        algorithm = None
         k0 = n = 0
         guard = SigintGuard()   # a signal -> stop at the next chunk (see SigintGuard)
         bar = Progress(n_ticks, progress)
@@ -396,8 +405,8 @@ class Master:
             plans = self._initialize(start_time, stop_time)
             if self.exchange.n_str and sink is not None:
                 raise MasterError("a results sink takes numeric outputs only; this system has String outputs")
-            algorithm = ALGORITHMS[self.coupling]([plans[c] for c in self._order], self.plan, self.exchange,
-                                                  start_time, n_ticks)
+            algorithm = make_algorithm(self.coupling, [plans[c] for c in self._order], self.plan, self.exchange,
+                                       start_time, n_ticks, self.loops)
             rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
             step, stage = algorithm.step, rec.stage
             ticks = algorithm.compiled(stage, self._ticks) if self.tick_loop == "c" else None
@@ -431,9 +440,13 @@ class Master:
                     bar.end_early()
                     break
         except TerminateRequest as e:
-            # rows up to the requesting component's step start are consistent
             last_row = self._flush_partial(rec, k0, n)
-            last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
+            if finish_tick(algorithm, plans[e.component], n, e.t, e.last_successful):
+                rec.row(0)                         # the FMU completed its step: the tick's end is valid
+                rec.flush(1)
+                last_row = n + 1
+            else:                                  # rows up to the requesting component's step start
+                last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
             status, reason = "terminated", str(e)
             stop = check_chunk(rec, min(k0, last_row), last_row, guard, monitors) if rec is not None else None
             if stop is not None:

@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import MasterError
 from .fmuload import Component, fmu_default_step
-from .values import EXCHANGED_TYPES, InputTable, as_type, enum_items
+from .values import EXCHANGED_TYPES, STORE, InputTable, as_type, enum_items, family
 
 __all__ = ["Link", "default_step", "check_capabilities", "find_var", "unit_of", "resolve_connections",
            "resolve_parameters", "resolve_inputs", "dataflow_order"]
@@ -48,8 +48,9 @@ def check_capabilities(comps: Mapping[str, Component]) -> Dict[str, Dict[str, bo
     capabilities = {}
     by_guid: Dict[str, List[str]] = {}
     for name, c in comps.items():
-        cs = c.md.coSimulation
-        flags = {"canHandleVariableCommunicationStepSize": bool(cs.canHandleVariableCommunicationStepSize),
+        cs = c.md.coSimulation or c.md.modelExchange      # model exchange: the master picks the steps
+        flags = {"canHandleVariableCommunicationStepSize": c.model_exchange
+                 or bool(cs.canHandleVariableCommunicationStepSize),
                  "canBeInstantiatedOnlyOncePerProcess": bool(cs.canBeInstantiatedOnlyOncePerProcess),
                  "canGetAndSetFMUstate": bool(cs.canGetAndSetFMUstate)}
         capabilities[name] = flags
@@ -88,44 +89,92 @@ def unit_of(v):
     return None
 
 
-def resolve_connections(comps: Mapping[str, Component], desc) -> List[Link]:
-    links = []
+def resolve_connections(comps: Mapping[str, Component], desc) -> Tuple[List[Link], Dict]:
+    """The connections checked against the FMUs, and the transformations on
+    them: ``{(destination, input name): (factor, offset, {source value:
+    target value} or None)}`` for every connection that is not the identity
+    (enumeration mappings turned from item names to values)."""
+    links, transforms = [], {}
     seen_dst = {}
     for cn in desc.connections:
         where = f"connection {cn.start_element}.{cn.start_connector} -> {cn.end_element}.{cn.end_connector}"
-        if getattr(cn, "factor", 1.0) != 1.0 or getattr(cn, "offset", 0.0) != 0.0:
-            raise MasterError(f"{where}: linear transformations are not supported")
         sv = find_var(comps, cn.start_element, cn.start_connector, where)
         dv = find_var(comps, cn.end_element, cn.end_connector, where)
         if sv.causality != "output":
             raise MasterError(f"{where}: {cn.start_element}.{sv.name} is not an output ({sv.causality})")
         if dv.causality != "input":
             raise MasterError(f"{where}: {cn.end_element}.{dv.name} is not an input ({dv.causality})")
-        if sv.type != dv.type:
+        if sv.type not in EXCHANGED_TYPES or dv.type not in EXCHANGED_TYPES:
+            raise MasterError(f"{where}: {sv.type if sv.type not in EXCHANGED_TYPES else dv.type} "
+                              "connections are not supported")
+        fs, fd = family(sv.type), family(dv.type)
+        if fs != fd and {fs, fd} != {"Integer", "Enumeration"}:
             raise MasterError(f"{where}: type mismatch {sv.type} -> {dv.type}")
-        if sv.type not in EXCHANGED_TYPES:
-            raise MasterError(f"{where}: {sv.type} connections are not supported")
-        if sv.type == "Enumeration":
+        if STORE[sv.type] != STORE[dv.type]:
+            raise MasterError(f"{where}: {sv.type} -> {dv.type} connections are not supported "
+                              "(64-bit and UInt32 integers connect only to each other)")
+        if sv.type == "Enumeration" and dv.type == "Enumeration":
             si, di = enum_items(sv), enum_items(dv)
-            if si and di and si != di:
+            if si and di and si != di and not getattr(cn, "mapping", None):
                 raise MasterError(f"{where}: enumeration {sv.declaredType.name} does not match "
                                   f"{dv.declaredType.name} (different items)")
+        tr = _transform(cn, sv, dv, where)
         su, du = unit_of(sv), unit_of(dv)
-        if su and du and su != du:
+        if su and du and su != du and tr is None:
             raise MasterError(f"{where}: unit mismatch {su!r} -> {du!r}")
         key = (cn.end_element, dv.name)
         if key in seen_dst:
             raise MasterError(f"{where}: input already connected from {seen_dst[key]}")
         seen_dst[key] = f"{cn.start_element}.{sv.name}"
         links.append(Link(cn.start_element, sv, cn.end_element, dv))
-    return links
+        if tr is not None:
+            transforms[key] = tr
+    return links, transforms
 
 
-def resolve_parameters(comps: Mapping[str, Component], desc, overrides) -> Dict:
+def _transform(cn, sv, dv, where: str):
+    """``(factor, offset, table)`` of a connection, or None for the identity.
+    A Real connection takes factor and offset (unit conversion and
+    LinearTransformation, composed by the reader); a Boolean, Integer or
+    Enumeration one a value table."""
+    factor, offset = float(getattr(cn, "factor", 1.0)), float(getattr(cn, "offset", 0.0))
+    mapping = getattr(cn, "mapping", None)
+    if (factor, offset) != (1.0, 0.0):
+        if family(sv.type) != "Real":
+            raise MasterError(f"{where}: a linear transformation on a {sv.type} connection")
+        return factor, offset, None
+    if mapping is None:
+        return None
+    kind, pairs = mapping
+    want = {"Boolean": ("Boolean",), "Integer": ("Integer", "Enumeration"), "Enumeration": ("Enumeration",)}[kind]
+    if family(sv.type) not in want or family(dv.type) not in want:
+        raise MasterError(f"{where}: a {kind} mapping on a {sv.type} -> {dv.type} connection")
+    if kind == "Enumeration":
+        si, di = enum_items(sv), enum_items(dv)
+        table = {}
+        for a, b in pairs:
+            if a not in si or b not in di:
+                bad, items, tname = (a, si, sv) if a not in si else (b, di, dv)
+                raise MasterError(f"{where}: EnumerationMapping item {bad!r} is not an item of "
+                                  f"{tname.declaredType.name} ({', '.join(items)})")
+            table[si[a]] = di[b]
+        return 1.0, 0.0, table
+    return 1.0, 0.0, {int(a): int(b) for a, b in pairs}
+
+
+def resolve_parameters(comps: Mapping[str, Component], desc, overrides,
+                       warnings: Optional[List[str]] = None) -> Dict:
     """The description's parameter bindings, then ``overrides``, as
-    ``(component, variable) -> (ScalarVariable, typed value)``."""
+    ``(component, variable) -> (ScalarVariable, typed value)``. With
+    ``warnings``, a binding of the description that names no variable of
+    its FMU is left out with a warning there (the standard ignores such
+    names); an override always has to name one."""
     values = {}
-    for (comp, name), value in list(getattr(desc, "parameters", {}).items()) + list(overrides.items()):
+    bound = list(getattr(desc, "parameters", {}).items())
+    for i, ((comp, name), value) in enumerate(bound + list(overrides.items())):
+        if warnings is not None and i < len(bound) and comp in comps and name not in comps[comp].vars:
+            warnings.append(f"parameter {comp}.{name}: component {comp!r} has no variable {name!r} (ignored)")
+            continue
         v = find_var(comps, comp, name, f"parameter {comp}.{name}")
         if v.causality not in ("parameter", "input") or v.variability == "constant":
             raise MasterError(f"parameter {comp}.{name}: variable has causality {v.causality!r} "
@@ -164,7 +213,7 @@ def resolve_inputs(comps: Mapping[str, Component], links: Sequence[Link], table:
                 typed.append(as_type(x, v.type, f"{where} row {k + 2}: value", v))
             except MasterError as e:
                 raise MasterError(str(e)) from None
-        if v.type == "Real":
+        if STORE[v.type] == "Real":
             arr = np.asarray(typed, float)
             if not np.isfinite(arr).all():
                 raise MasterError(f"{where}: non-finite value in row {int(np.flatnonzero(~np.isfinite(arr))[0]) + 2}")
@@ -172,12 +221,13 @@ def resolve_inputs(comps: Mapping[str, Component], links: Sequence[Link], table:
             arr = np.array([x.encode("utf-8") for x in typed], dtype=object)
         else:
             arr = np.asarray(typed, np.int32)
-        cols[(comp, name)] = (v, arr, v.type == "Real" and v.variability not in ("discrete", "tunable"))
+        cols[(comp, name)] = (v, arr, family(v.type) == "Real" and v.variability not in ("discrete", "tunable"))
     return t, cols
 
 
 def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnings: List[str],
-                   user_order: Optional[Sequence[str]] = None) -> Tuple[List[str], str]:
+                   user_order: Optional[Sequence[str]] = None,
+                   loops: Optional[List[List[str]]] = None) -> Tuple[List[str], str]:
     """Topological order over connections into inputs with direct feedthrough.
 
     An input that no output of its component depends on (ModelStructure
@@ -187,6 +237,12 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
     which FMI 2.0 co-simulation dependencies do not list) are appended to
     ``warnings``. ``user_order`` replaces the derived order (a warning names
     each connection it makes lag). Returns the order and where it came from.
+
+    A loop through direct feedthrough (an algebraic loop) is an error, or,
+    with ``loops`` given, each loop's components (in the order of
+    ``comps``) are appended to it and ordered together, where the
+    predecessors of any of them are done (:mod:`tfcosim.cosim.loops` then
+    iterates them at each communication point).
     """
     names = list(comps)
     feeds = {}
@@ -245,7 +301,49 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
                 if indeg[m] == 0:
                     ready.append(m)
     if len(order) != len(names):
-        loop = [n for n in names if n not in order]
-        raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
-                          "(state an order to break it)")
+        if loops is None:
+            loop = [n for n in names if n not in order]
+            raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
+                              "(state an order to break it)")
+        return _order_with_loops(names, edges, loops), "data flow (declared dependencies), algebraic loops iterated"
     return order, "data flow (declared dependencies)"
+
+
+def _order_with_loops(names: List[str], edges: Dict[str, set], loops: List[List[str]]) -> List[str]:
+    """Topological order of the strongly connected components (Tarjan's
+    algorithm); each component of more than one name is a loop."""
+    index: Dict[str, int] = {}
+    low: Dict[str, int] = {}
+    stack: List[str] = []
+    on: set = set()
+    sccs: List[List[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(edges[v], key=names.index):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            scc = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                scc.append(w)
+                if w == v:
+                    break
+            sccs.append(sorted(scc, key=names.index))
+
+    for v in names:
+        if v not in index:
+            visit(v)
+    order = []
+    for scc in reversed(sccs):                 # Tarjan finds them in reverse topological order
+        order += scc
+        if len(scc) > 1:
+            loops.append(scc)
+    return order

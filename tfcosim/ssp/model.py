@@ -1,4 +1,4 @@
-"""The SSP data model: what an SSP 1.0 package says, as plain data (no XML here).
+"""The SSP data model: what an SSP 1.0 or 2.0 package says, as plain data (no XML here).
 
 :func:`tfcosim.ssp.read.read_ssp` returns a :class:`SystemDescription`
 (components with their connectors, connections, typed parameter values,
@@ -22,8 +22,8 @@ __all__ = [
     "PathLike", "Source", "SSD_NS", "SSC_NS", "SSV_NS", "SSM_NS", "SSB_NS", "OSP_NS",
     "OSP_ANNOTATION_TYPE", "OSP_SYSTEM_STRUCTURE_NS", "FMU_MIME", "PARAMETER_SET_MIME",
     "PARAMETER_MAPPING_MIME", "SSD_NAME", "DEFAULT_PARAMETER_SET", "SOURCE_DIR", "SOURCE_SSD",
-    "PREFIXES", "VALUE_TYPES", "SOURCE_KINDS", "SINK_KINDS", "BASE_UNITS",
-    "SspError", "ConnectorDesc", "ComponentDesc", "ConnectionDesc", "SystemDescription",
+    "PREFIXES", "VALUE_TYPES", "TYPE_FAMILY", "type_family", "SOURCE_KINDS", "SINK_KINDS", "BASE_UNITS",
+    "SspError", "ConnectorDesc", "ComponentDesc", "ConnectionDesc", "SystemPort", "SystemDescription",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -51,7 +51,17 @@ SOURCE_SSD = "terrain_following.ssd"
 #: namespace -> the prefix SSP tools (and libcosim, literally) expect
 PREFIXES = {SSD_NS: "ssd", SSC_NS: "ssc", SSV_NS: "ssv", SSM_NS: "ssm", SSB_NS: "ssb",
             OSP_NS: "osp"}
-VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary",
+               # SSP 2.0 adds the sized types of FMI 3.0
+               "Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+#: SSP 2.0's sized types -> the SSP 1.0 type they are a kind of (the others map to themselves)
+TYPE_FAMILY = {"Float64": "Real", "Float32": "Real", **{t: "Integer" for t in VALUE_TYPES[8:]}}
+
+
+def type_family(type_: Optional[str]) -> Optional[str]:
+    """``Real`` for Real/Float64/Float32, ``Integer`` for Integer and the sized
+    integers, the type itself otherwise (None stays None)."""
+    return TYPE_FAMILY.get(type_, type_)
 #: connector kinds a connection may start at, and end at
 SOURCE_KINDS = ("output", "calculatedParameter")
 SINK_KINDS = ("input", "parameter")
@@ -104,8 +114,27 @@ class ConnectionDesc:
     start_connector: str
     end_element: str
     end_connector: str
-    factor: float = 1.0            # ssc:LinearTransformation, y = factor * x + offset
+    factor: float = 1.0            # unit conversion, then ssc:LinearTransformation: y = factor * x + offset
     offset: float = 0.0
+    #: None, or (kind, ((source, target), ...)) of a Boolean / Integer / Enumeration (item names)
+    #: mapping transformation; values it does not list pass unchanged
+    mapping: Optional[tuple] = None
+
+
+@dataclasses.dataclass
+class SystemPort:
+    """A connector of a system (the top one or a nested one, by its
+    hierarchical name ``inner.u``): an input or parameter that nothing inside
+    the SSD drives, with the component variables it feeds (``targets``:
+    ``(component, variable, factor, offset, mapping)``), or an output with the
+    component output it shows (``source``, the same form)."""
+
+    name: str
+    kind: str
+    type: Optional[str]
+    unit: Optional[str] = None
+    targets: List[tuple] = dataclasses.field(default_factory=list)
+    source: Optional[tuple] = None
 
 
 @dataclasses.dataclass
@@ -127,9 +156,18 @@ class SystemDescription:
     units: Dict[str, Tuple[Tuple[int, ...], float, float]] = dataclasses.field(default_factory=dict)
     #: (component, variable) -> file or element the final value came from
     parameter_sources: Dict[Tuple[str, str], str] = dataclasses.field(default_factory=dict)
-    #: things read but not represented (e.g. connections to system connectors)
+    #: what was read with a caveat (schema deviations, parameters matching no connector, ...)
     warnings: List[str] = dataclasses.field(default_factory=list)
     description: Optional[str] = None
+    #: the connectors of the systems (hierarchical name -> SystemPort): undriven inputs and
+    #: parameters, and outputs
+    ports: Dict[str, SystemPort] = dataclasses.field(default_factory=dict)
+    #: (system connector's hierarchical name) -> value bound to it (already passed on to its targets)
+    port_values: Dict[str, Any] = dataclasses.field(default_factory=dict)
+    #: hierarchical names of every system connector (ports or not)
+    system_connectors: List[str] = dataclasses.field(default_factory=list)
+    #: where the base step came from: "osp:FixedStepAlgorithm", "oms:FixedStepMaster", ... or None
+    base_step_source: Optional[str] = None
 
     def component(self, name: str) -> ComponentDesc:
         for c in self.components:
