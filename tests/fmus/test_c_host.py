@@ -213,14 +213,15 @@ def test_a_module_that_fails_to_import_reports_fatal_and_the_host_exits_normally
                                                                                  tmp_path):
     bad, md = _broken_copy(unzipped, tmp_path)
     good, _ = unzipped["AuvDynamics"]
-    r = run_host(c_host, spec(bad, md, "AuvDynamics")[0], spec(good, md, "AuvDynamics")[0])
+    good_spec, good_outs = spec(good, md, "AuvDynamics")
+    r = run_host(c_host, spec(bad, md, "AuvDynamics")[0], good_spec)
     assert r.returncode == 3, (r.stdout[-2000:], r.stderr)       # the host's own failure status
     fatal = [line for line in r.stdout.splitlines() if line.startswith("LOG fmu0 4 ")]
     assert fatal and "broken on purpose" in r.stdout
     # the launcher started the building environment's interpreter (venv included)
     assert f"prefix={sys.prefix}'" in r.stdout
     assert "INSTANTIATE-FAILED fmu0" in r.stdout
-    assert len(outputs(r.stdout, 1)) == STEPS * 10               # the second FMU still ran
+    assert len(outputs(r.stdout, 1)) == STEPS * len(good_outs)   # the second FMU still ran: every output, every step
     assert r.stdout.rstrip().endswith("DONE 3")
 
 

@@ -40,8 +40,10 @@ def main(args) -> int:
                    start_time=args.start_time, step=args.step, coupling=args.coupling,
                    sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
                    input_csv=Path(args.input) if args.input else None, order=order,
-                   progress=not args.quiet, strict=args.strict, report=not args.no_report)
+                   progress=not args.quiet, strict=args.strict)
     s, o = res.summary, res.outcome
+    if not args.no_report and len(o.time) > 1:
+        _write_report(res)
     if not args.quiet:
         for w in s["warnings"]:
             print(f"tfcosim simulate: warning: {w}", file=sys.stderr)
@@ -52,3 +54,18 @@ def main(args) -> int:
         return 0
     print(f"tfcosim simulate: {o.reason}; partial results in {res.out_dir}", file=sys.stderr)
     return EXIT_INTERRUPTED if o.status == "interrupted" else EXIT_RUN_FAILED
+
+
+def _write_report(res) -> None:
+    """``report.html`` (every numeric output plotted), then summary.json saying
+    whether it was written; a report that fails never loses the results."""
+    from ..plots.simreport import write_simulate_report
+    from ..util.files import write_json
+    s = res.summary
+    try:
+        s["report"] = "written"
+        write_simulate_report(res.out_dir, res.outcome.time, res.outcome.data, res.column_types,
+                              res.components, s)
+    except Exception as e:  # noqa: BLE001 - a report must never lose a result
+        s["report"], s["report_error"] = "failed", f"{type(e).__name__}: {e}"
+    write_json(res.out_dir / "summary.json", s)

@@ -46,6 +46,8 @@ class SimulateResult:
     out_dir: Path
     summary: Dict
     outcome: RunOutcome
+    components: List[str]            #: the components, in the system's order
+    column_types: Dict[str, str]     #: column -> FMI type
 
 
 def parse_sets(items: Sequence[str]) -> Dict[Tuple[str, str], str]:
@@ -160,17 +162,6 @@ def _new_out_dir(name: str) -> Path:
     return new_run_dir(f"simulate-{safe}")
 
 
-def _write_report(out_dir: Path, outcome: RunOutcome, types, names, summary: Dict) -> None:
-    """``report.html``, then the summary saying whether it was written."""
-    from ..plots.simreport import write_simulate_report
-    try:
-        summary["report"] = "written"
-        write_simulate_report(out_dir, outcome.time, outcome.data, types, names, summary)
-    except Exception as e:  # noqa: BLE001 - a report must never lose a result
-        summary["report"], summary["report_error"] = "failed", f"{type(e).__name__}: {e}"
-    write_json(out_dir / "summary.json", summary)
-
-
 def _header(path) -> List[str]:
     """The column names of an input table (already read and checked)."""
     with open(path, encoding="utf-8-sig", newline="") as f:
@@ -197,7 +188,7 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
              order: Optional[Sequence[str]] = None, progress: bool = False,
-             strict: bool = False, report: bool = True) -> SimulateResult:
+             strict: bool = False) -> SimulateResult:
     """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
     into ``out_dir`` (default a new folder under ``runs/``).
 
@@ -211,9 +202,6 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     ``strict``: parameter names that match no variable, or that a set names
     twice, are errors; by default they are warnings (``summary.json``
     ``warnings``) and ignored, as the SSP standard says.
-    ``report``: also write ``report.html`` (every numeric output plotted,
-    :mod:`tfcosim.plots.simreport`); a report that fails is recorded in the
-    summary (``report``, ``report_error``), never loses the results.
     """
     from .. import ssp as sspmod
 
@@ -279,12 +267,9 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             + unfed_inputs(desc, table_names, set_names),
         }
         write_results_csv(out_dir / "results.csv", outcome, master.column_types)
-        summary["report"] = "pending" if report and len(outcome.time) > 1 else "none"
         write_json(out_dir / "summary.json", summary)
         created = None
-        if summary["report"] == "pending":
-            _write_report(out_dir, outcome, master.column_types, names, summary)
-        return SimulateResult(out_dir, summary, outcome)
+        return SimulateResult(out_dir, summary, outcome, names, dict(master.column_types))
     except MasterError as e:
         raise SimulateError(str(e)) from None
     finally:

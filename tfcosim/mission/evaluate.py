@@ -103,6 +103,7 @@ def summarize(time: np.ndarray, alt_true: np.ndarray, h_d: float, x: np.ndarray,
         "reached_goal": bool(dist.size and np.min(dist) < GOAL_TOLERANCE_M),
         "final_goal_distance_m": float(dist[-1]) if dist.size else float("nan"),
         "sim_time_s": float(t[-1] - t[0]) if len(t) else 0.0,
+        "settle_band_m": SETTLE_BAND_M,
     })
     if not ok.all() and len(ok):
         out["rows_outside_terrain"] = int(np.count_nonzero(~ok))

@@ -15,7 +15,7 @@ from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-from ..mission.evaluate import HULL_RADIUS_M, SETTLE_BAND_M
+from tfcosim_physics.vehicle import HULL_RADIUS_M
 from .html import COLORS, array, display_indices, typed
 from .mission import FEATURE_CASES
 
@@ -51,6 +51,13 @@ class RunView:
     @property
     def h_d(self) -> float:
         return float(self.summary.get("h_d_m") or 10.0)
+
+    @property
+    def settle_band(self) -> Optional[float]:
+        """The half-width of the settle band the run was evaluated with (m;
+        None for a summary that does not state it)."""
+        v = self.summary.get("settle_band_m")
+        return None if v is None else float(v)
 
     @property
     def s_along(self) -> np.ndarray:
@@ -136,12 +143,15 @@ def timeseries_figure(runs: Sequence[RunView]) -> Dict[str, object]:
                                 "marker": {"symbol": "diamond", "size": 10, "color": _style(i, "#000000", many),
                                            "line": {"color": "white", "width": 1}}}, r, many))
         shapes += _time_shapes(r, single=not many)
-    h_ds = sorted({r.h_d for r in runs})
-    for h in h_ds:     # the settle band around h_d and around zero error
-        shapes.append(_band("y", h - SETTLE_BAND_M, h + SETTLE_BAND_M))
+    bands = {r.settle_band for r in runs if r.settle_band is not None}
+    band = max(bands) if bands else None       # the evaluation's settle band (summary.json)
+    for h in sorted({r.h_d for r in runs}):     # the settle band around h_d and around zero error
+        if band is not None:
+            shapes.append(_band("y", h - band, h + band))
         shapes.append({"type": "line", "xref": "x domain", "yref": "y", "x0": 0, "x1": 1, "y0": h, "y1": h,
                        "line": {"color": "#1f3fbf", "dash": "dash", "width": 1}})
-    shapes.append(_band("y2", -SETTLE_BAND_M, SETTLE_BAND_M))
+    if band is not None:
+        shapes.append(_band("y2", -band, band))
     layout = _ts_layout(runs, shapes)
     return {"data": data, "layout": layout}
 
