@@ -4,9 +4,8 @@ the wrapper's variable table ``VARIABLES`` (declared with the helpers of
 value reference), answers the get/set calls (the accessors of ``fmus/_access.py``)
 and steps the component. Its Real values are shared with the FMU's C launcher
 (``fmus/_share.py``), which then answers ``fmi2GetReal``/``fmi2SetReal`` in Step
-Mode without entering Python; the slave reads the inputs the launcher stored
-before it uses them and stores every Real output it computes into the shared
-values too.
+Mode without entering Python; the slave reads the inputs stored there and
+stores every Real output it computes there too.
 
 Status behaviour of the pythonfmu 0.7 runtime (``pythonfmu-export``, file
 ``src/pythonfmu/PySlaveInstance.cpp`` and ``fmi2.cpp`` of NTNU-IHB/PythonFMU):
@@ -30,9 +29,8 @@ Hence: invalid parameters (or inputs) at ``fmi2ExitInitializationMode`` give
 ``fmi2Fatal`` with an error-status log message naming the variable; a step
 that cannot be taken (non-finite input, bad step size, component error)
 gives ``fmi2Discard`` with an error-status log message naming the cause, and
-the instance keeps its state from before the step.
-
-No physics here: wrappers map variables to a component from ``components``.
+the instance keeps its state from before the step. No physics here: the
+wrappers map variables to a component of ``components/``.
 """
 from __future__ import annotations
 

@@ -29,10 +29,11 @@ else:
     from math import atan, cos, exp, sin, sqrt, tan
 
 from .obstacle_check import ObstacleCheck
+from .normal_equations import solve_e1
 from .robust import CONFIRM_PINGS, GRAZING
 from .estimator import (
     CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_CLIMB_LEFT, MIN_POINTS,
-    PLAUSIBLE_DEPTH, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE, SeabedFit)
+    PLAUSIBLE_DEPTH, S_SCALE, SeabedFit)
 
 __all__ = ["SeabedEstimator", "solve_e1", "COMPILED"]
 
@@ -266,9 +267,8 @@ class SeabedEstimator:
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
-                   s=cython.double, c=cython.double, z=cython.double, tf=cython.double, b1=cython.double,
-                   r=cython.double, ok=cython.bint, a0=cython.double, a1=cython.double, a2=cython.double,
-                   a3=cython.double)
+                   s=cython.double, c=cython.double, z=cython.double, tf=cython.double, ok=cython.bint,
+                   a0=cython.double, a1=cython.double, a2=cython.double, a3=cython.double)
     def update_fit(self, x: cython.double, y: cython.double, psi: cython.double, t: cython.double):
         """Fit eq (E1) around the vehicle at (x, y) heading psi at time t;
         ``None`` (and :attr:`fit` unchanged) when too few points support it."""
@@ -282,19 +282,8 @@ class SeabedEstimator:
         hi: cython.double = p.fit_ahead
         inv_tau: cython.double = self._inv_tau
         inv_cross2: cython.double = self._inv_cross2
-        huber: cython.double = self._huber
         n: cython.Py_ssize_t = self._n
-        j0: cython.Py_ssize_t = 0
-        hi_j: cython.Py_ssize_t = n
-        # the first stored point that can be as young as tmin (every point before it is
-        # older), among the newest CAPACITY: bisection (left) of the running maximum of T
-        while j0 < hi_j:
-            j = (j0 + hi_j) // 2
-            if A[_TMAX + j] < tmin:
-                j0 = j + 1
-            else:
-                hi_j = j
-        j0 = j0 if j0 > n - _CAP else n - _CAP
+        j0: cython.Py_ssize_t = self._first_young(A, n, tmin)
         m: cython.Py_ssize_t = n - j0 if n > j0 else 0
         k: cython.Py_ssize_t = 0
         smin: cython.double = _INF
@@ -302,7 +291,6 @@ class SeabedEstimator:
         zmin: cython.double = _INF
         zmax: cython.double = -_INF
         tnew: cython.double = -_INF
-        rmax: cython.double = 0.0
         self._j0 = j0
         self._m = m
         # the slice of the last fit_memory seconds: along / across track of every point
@@ -333,20 +321,7 @@ class SeabedEstimator:
         ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
         if not ok:                         # the points do not determine the fit (all weights ~0)
             return None
-        # one Huber reweighting (scale outlier_sigma) of the residuals; with all of them
-        # within HUBER_K outlier_sigma the weights, and the fit, stay
-        for i in range(m):
-            if P[_W + i] >= 0.0:
-                b1 = P[_S + i] * _INV_S
-                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i]))
-                P[_R + i] = r
-                rmax = r if r > rmax else rmax
-        if rmax > huber:
-            for i in range(m):
-                if P[_W + i] >= 0.0:
-                    r = P[_R + i]
-                    r = huber / (r if r > 1e-12 else 1e-12)
-                    P[_W + i] *= r if r < 1.0 else 1.0
+        if self._reweight(A, P, j0, m, a0, a1, a2, a3):
             ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
             if not ok:
                 return None
@@ -354,20 +329,68 @@ class SeabedEstimator:
         a2 = a2 / (S_SCALE * S_SCALE)
         if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
                 or not (zmin - PLAUSIBLE_DEPTH <= a0 and a0 <= zmax + PLAUSIBLE_DEPTH):
-            # the stored points contradict each other (e.g. a host that fed all-zero
-            # inputs before the first exchange): start again from this ping's hits
-            for j in range(n):
-                if A[_T + j] < t:
-                    A[_TF + j] = -_INF
-                    A[_T + j] = -_INF
-            self._fit = None
-            self._restarts += 1
+            self._restart(A, n, t)
             return None
         self._fx, self._fy, self._fc, self._fs = x, y, cp, sp
         self._f0, self._f1, self._f2, self._f3 = a0, a1, a2, a3
         self._fsmin, self._fsmax = smin, smax
         fit = self._fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
         return fit
+
+    @cython.locals(j=cython.Py_ssize_t, j0=cython.Py_ssize_t, hi=cython.Py_ssize_t)
+    @cython.cfunc
+    def _first_young(self, A: cython.double[::1], n: cython.Py_ssize_t, tmin: cython.double
+                     ) -> cython.Py_ssize_t:
+        """The first stored point that can be as young as ``tmin`` (every point
+        before it is older), among the newest CAPACITY: bisection (left) of the
+        running maximum of T."""
+        j0 = 0
+        hi = n
+        while j0 < hi:
+            j = (j0 + hi) // 2
+            if A[_TMAX + j] < tmin:
+                j0 = j + 1
+            else:
+                hi = j
+        return j0 if j0 > n - _CAP else n - _CAP
+
+    @cython.locals(i=cython.Py_ssize_t, b1=cython.double, r=cython.double, rmax=cython.double,
+                   huber=cython.double)
+    @cython.cfunc
+    def _reweight(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
+                  m: cython.Py_ssize_t, a0: cython.double, a1: cython.double, a2: cython.double,
+                  a3: cython.double) -> cython.bint:
+        """One Huber reweighting (scale outlier_sigma) of the first fit's
+        residuals; False when all of them lie within HUBER_K outlier_sigma (the
+        weights, and so the fit, stay)."""
+        huber = self._huber
+        rmax = 0.0
+        for i in range(m):
+            if P[_W + i] >= 0.0:
+                b1 = P[_S + i] * _INV_S
+                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i]))
+                P[_R + i] = r
+                rmax = r if r > rmax else rmax
+        if not rmax > huber:
+            return False
+        for i in range(m):
+            if P[_W + i] >= 0.0:
+                r = P[_R + i]
+                r = huber / (r if r > 1e-12 else 1e-12)
+                P[_W + i] *= r if r < 1.0 else 1.0
+        return True
+
+    @cython.locals(j=cython.Py_ssize_t)
+    @cython.cfunc
+    def _restart(self, A: cython.double[::1], n: cython.Py_ssize_t, t: cython.double):
+        """The stored points contradict each other (e.g. a host that fed all-zero
+        inputs before the first exchange): start again from this ping's hits."""
+        for j in range(n):
+            if A[_T + j] < t:
+                A[_TF + j] = -_INF
+                A[_T + j] = -_INF
+        self._fit = None
+        self._restarts += 1
 
     @cython.locals(i=cython.Py_ssize_t, w=cython.double, b1=cython.double, b2=cython.double,
                    c=cython.double, z=cython.double, wb=cython.double, m00=cython.double, m01=cython.double,
@@ -475,45 +498,3 @@ class SeabedEstimator:
         g: cython.double = self._climb - atan(-a1)
         g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
         return radius, radius * sin(g), radius * (1.0 - cos(g)), tan(g)
-
-
-@cython.locals(k=cython.double, f=cython.double, x0=cython.double, x1=cython.double, x2=cython.double,
-               x3=cython.double, a10=cython.double, a11=cython.double, a12=cython.double, a13=cython.double,
-               a20=cython.double, a21=cython.double, a22=cython.double, a23=cython.double, a30=cython.double,
-               a31=cython.double, a32=cython.double, a33=cython.double)
-@cython.ccall
-def solve_e1(a00: cython.double, a01: cython.double, a02: cython.double, a03: cython.double,
-             m11: cython.double, m12: cython.double, m13: cython.double, m22: cython.double,
-             m23: cython.double, m33: cython.double, b0: cython.double, b1: cython.double,
-             b2: cython.double, b3: cython.double
-             ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
-    """Coefficients ``(ok, x0, x1, x2, x3)`` of (E1) in the fit's scaled
-    coordinates from the normal equations ``M x = b`` of the weighted least
-    squares (``M`` symmetric, given by its upper triangle ``a00 .. a03, m11
-    .. m33``), with small ridge terms holding ``x2`` and ``x3`` at 0 (and
-    ``x1`` a little) when the points do not determine them: Gaussian
-    elimination, which needs no pivoting on a positive definite matrix,
-    written out; ``ok`` false (and x zero) on a non-positive pivot."""
-    k = a00 if a00 > 0.0 else 1.0
-    a10, a11, a12, a13 = a01, m11 + RIDGE_SLOPE * k, m12, m13
-    a20, a21, a22, a23 = a02, m12, m22 + RIDGE_CURVATURE * k, m23
-    a30, a31, a32, a33 = a03, m13, m23, m33 + RIDGE_CROSS * k
-    if a00 <= 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0
-    f = a10 / a00; a11 -= f * a01; a12 -= f * a02; a13 -= f * a03; b1 -= f * b0  # noqa: E702
-    f = a20 / a00; a21 -= f * a01; a22 -= f * a02; a23 -= f * a03; b2 -= f * b0  # noqa: E702
-    f = a30 / a00; a31 -= f * a01; a32 -= f * a02; a33 -= f * a03; b3 -= f * b0  # noqa: E702
-    if a11 <= 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0
-    f = a21 / a11; a22 -= f * a12; a23 -= f * a13; b2 -= f * b1  # noqa: E702
-    f = a31 / a11; a32 -= f * a12; a33 -= f * a13; b3 -= f * b1  # noqa: E702
-    if a22 <= 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0
-    f = a32 / a22; a33 -= f * a23; b3 -= f * b2  # noqa: E702
-    if a33 <= 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0
-    x3 = b3 / a33
-    x2 = (b2 - a23 * x3) / a22
-    x1 = (b1 - a12 * x2 - a13 * x3) / a11
-    x0 = (b0 - a01 * x1 - a02 * x2 - a03 * x3) / a00
-    return True, x0, x1, x2, x3
