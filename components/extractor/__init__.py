@@ -2,6 +2,7 @@
 
 ``model``      the TerrainExtractor component: the paper's slope method (eq 6-9) and the
                estimator behind one interface, the depth command z_d
+``paper``      the paper's eq (6)-(9) on one ping: hit points, altitude, slopes, command
 ``robust``     shared robust statistics and constants
 ``gate``       the outlier gate and the stuck-beam check of the paper method
 ``memory``     the paper method's hit memory (ring buffer, Theil-Sen line; compiled)
