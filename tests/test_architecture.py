@@ -100,4 +100,8 @@ def test_the_architecture_names_every_module():
         for p in (PKG / sub).glob("*.py"):
             if p.name not in ("__init__.py", "__main__.py") and (f"tfcosim/{sub}/", p.name) not in named:
                 missing.append(f"tfcosim/{sub}/{p.name}")
+    for pkg in ("controller", "extractor", "seabed", "sounders", "vehicle"):
+        for p in (REPO / "components" / pkg).glob("*.py"):
+            if p.name != "__init__.py" and (f"components/{pkg}/", p.name) not in named:
+                missing.append(f"components/{pkg}/{p.name}")
     assert not missing, missing
