@@ -732,7 +732,7 @@ def test_an_empty_nested_system_is_read(tmp_path):
                  '      <ssd:System name="sub"/>\n    </ssd:Elements>')
     desc = ssp.read_ssp(_make_archive(tmp_path, text), extract_dir=tmp_path / "x")
     assert [c.name for c in desc.components] == ["vehicle", "sounders", "extractor", "controller"]
-    assert len(desc.connections) == 31 and desc.ports == {}
+    assert len(desc.connections) == len(EXPECTED_CONNECTIONS) and desc.ports == {}
 
 
 # --------------------------------------------------------------------------

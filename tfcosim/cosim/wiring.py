@@ -245,12 +245,41 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
     iterates them at each communication point).
     """
     names = list(comps)
+    edges = _feedthrough_edges(comps, links, warnings)
+    if user_order is not None:
+        return _given_order(names, edges, user_order, warnings), "given"
+    indeg = {n: 0 for n in names}
+    for s in names:
+        for d in edges[s]:
+            indeg[d] += 1
+    order, ready = [], [n for n in names if indeg[n] == 0]
+    while ready:
+        n = ready.pop(0)
+        order.append(n)
+        for m in names:
+            if m in edges[n]:
+                indeg[m] -= 1
+                if indeg[m] == 0:
+                    ready.append(m)
+    if len(order) != len(names):
+        if loops is None:
+            loop = [n for n in names if n not in order]
+            raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
+                              "(state an order to break it)")
+        return _order_with_loops(names, edges, loops), "data flow (declared dependencies), algebraic loops iterated"
+    return order, "data flow (declared dependencies)"
+
+
+def _feedthrough_edges(comps: Mapping[str, Component], links: Sequence[Link],
+                       warnings: List[str]) -> Dict[str, set]:
+    """``source -> {destinations}`` for every connection into an input that
+    an output of its component depends on (the declared dependencies; none
+    declared: every input); odd declarations are appended to ``warnings``."""
+    names = list(comps)
     feeds = {}
     connected_in = {d: set() for d in names}
-    connected_out = {s: set() for s in names}
     for s, sv, d, dv in links:
         connected_in[d].add(dv.name)
-        connected_out[s].add(sv.name)
     for name, c in comps.items():
         direct = set()
         for out in c.md.outputs:
@@ -268,45 +297,33 @@ def dataflow_order(comps: Mapping[str, Component], links: Sequence[Link], warnin
                     f"(state one with tfcosim simulate --order)")
         feeds[name] = direct
     edges = {n: set() for n in names}
-    indeg = {n: 0 for n in names}
     for s, sv, d, dv in links:
-        if s != d and dv.name in feeds[d] and d not in edges[s]:
+        if s != d and dv.name in feeds[d]:
             edges[s].add(d)
-            indeg[d] += 1
-    if user_order is not None:
-        user_order = list(user_order)
-        unknown = [n for n in user_order if n not in comps]
-        if unknown:
-            raise MasterError(f"order: unknown component {unknown[0]!r} (components: {', '.join(names)})")
-        if sorted(user_order) != sorted(names):
-            missing = [n for n in names if n not in user_order]
-            twice = sorted({n for n in user_order if user_order.count(n) > 1})
-            raise MasterError("order: must name every component once ("
-                              + (f"missing {', '.join(missing)}" if missing else f"repeated {', '.join(twice)}")
-                              + ")")
-        pos = {n: i for i, n in enumerate(user_order)}
-        for s in names:
-            for d in sorted(edges[s]):
-                if pos[d] < pos[s]:
-                    warnings.append(f"order: {d} runs before {s} although it has a direct "
-                                         f"feedthrough from it (one step of delay in gauss-seidel)")
-        return user_order, "given"
-    order, ready = [], [n for n in names if indeg[n] == 0]
-    while ready:
-        n = ready.pop(0)
-        order.append(n)
-        for m in names:
-            if m in edges[n]:
-                indeg[m] -= 1
-                if indeg[m] == 0:
-                    ready.append(m)
-    if len(order) != len(names):
-        if loops is None:
-            loop = [n for n in names if n not in order]
-            raise MasterError(f"algebraic loop through direct feedthrough between {', '.join(loop)} "
-                              "(state an order to break it)")
-        return _order_with_loops(names, edges, loops), "data flow (declared dependencies), algebraic loops iterated"
-    return order, "data flow (declared dependencies)"
+    return edges
+
+
+def _given_order(names: List[str], edges: Dict[str, set], user_order: Sequence[str],
+                 warnings: List[str]) -> List[str]:
+    """The user's order, checked (every component once); a warning names each
+    connection with direct feedthrough that it makes lag."""
+    user_order = list(user_order)
+    unknown = [n for n in user_order if n not in names]
+    if unknown:
+        raise MasterError(f"order: unknown component {unknown[0]!r} (components: {', '.join(names)})")
+    if sorted(user_order) != sorted(names):
+        missing = [n for n in names if n not in user_order]
+        twice = sorted({n for n in user_order if user_order.count(n) > 1})
+        raise MasterError("order: must name every component once ("
+                          + (f"missing {', '.join(missing)}" if missing else f"repeated {', '.join(twice)}")
+                          + ")")
+    pos = {n: i for i, n in enumerate(user_order)}
+    for s in names:
+        for d in sorted(edges[s]):
+            if pos[d] < pos[s]:
+                warnings.append(f"order: {d} runs before {s} although it has a direct "
+                                f"feedthrough from it (one step of delay in gauss-seidel)")
+    return user_order
 
 
 def _order_with_loops(names: List[str], edges: Dict[str, set], loops: List[List[str]]) -> List[str]:

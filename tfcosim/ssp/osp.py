@@ -69,6 +69,29 @@ def write_osp_system_structure(desc: SystemDescription, out_path: PathLike,
     functions.
     """
     out = Path(out_path)
+    _check_expressible(desc)
+    root = etree.Element(qname(OSP_SYSTEM_STRUCTURE_NS, "OspSystemStructure"),
+                         nsmap={None: OSP_SYSTEM_STRUCTURE_NS})
+    root.set("version", "0.1")
+    _sub(root, "StartTime").text = _fmt_real(desc.start_time)
+    if desc.stop_time is not None:
+        _sub(root, "EndTime").text = _fmt_real(desc.stop_time)
+    _sub(root, "BaseStepSize").text = _fmt_real(desc.base_step)
+    _sub(root, "Algorithm").text = "fixedStep"
+    _simulators(root, desc, out, fmu_dir, check_exists)
+    _connections(root, desc)
+    data = b'<?xml version="1.0" encoding="UTF-8"?>\n' + etree.tostring(
+        root, encoding="UTF-8", pretty_print=True)
+    atomic_write(out, lambda fh: fh.write(data), mode="wb")
+    return out
+
+
+def _sub(parent, tag, **attrib):
+    return etree.SubElement(parent, qname(OSP_SYSTEM_STRUCTURE_NS, tag), **attrib)
+
+
+def _check_expressible(desc: SystemDescription) -> None:
+    """What OspSystemStructure cannot say is an error, never dropped."""
     mapped = [c for c in desc.connections if getattr(c, "mapping", None)]
     if mapped:
         c = mapped[0]
@@ -80,32 +103,25 @@ def write_osp_system_structure(desc: SystemDescription, out_path: PathLike,
     if desc.base_step is None:
         raise SspError(f"system {desc.name!r}: no base step size (osp:FixedStepAlgorithm) "
                        "to write as BaseStepSize")
-    def S(parent, tag, **attrib):
-        return etree.SubElement(parent, qname(OSP_SYSTEM_STRUCTURE_NS, tag), **attrib)
 
-    root = etree.Element(qname(OSP_SYSTEM_STRUCTURE_NS, "OspSystemStructure"),
-                         nsmap={None: OSP_SYSTEM_STRUCTURE_NS})
-    root.set("version", "0.1")
-    S(root, "StartTime").text = _fmt_real(desc.start_time)
-    if desc.stop_time is not None:
-        S(root, "EndTime").text = _fmt_real(desc.stop_time)
-    S(root, "BaseStepSize").text = _fmt_real(desc.base_step)
-    S(root, "Algorithm").text = "fixedStep"
-    sims = S(root, "Simulators")
+
+def _simulators(root, desc: SystemDescription, out: Path, fmu_dir, check_exists: bool) -> None:
+    """One ``Simulator`` per component: its FMU, step size and initial values."""
+    sims = _sub(root, "Simulators")
     for comp in desc.components:
         fmu = (Path(fmu_dir) / posixpath.basename(comp.source)) if fmu_dir is not None \
             else desc.component_path(comp.name)
         if check_exists and not fmu.is_file():
             raise SspError(f"component {comp.name!r}: FMU {fmu} not found")
-        sim = S(sims, "Simulator", name=comp.name, source=_uri_from(out.parent, fmu))
+        sim = _sub(sims, "Simulator", name=comp.name, source=_uri_from(out.parent, fmu))
         if comp.step_size is not None:
             sim.set("stepSize", _fmt_real(comp.step_size))
         params = desc.component_parameters(comp.name)
         if params:
-            ivs = S(sim, "InitialValues")
+            ivs = _sub(sim, "InitialValues")
             for var, value in params.items():
                 kind = _value_kind(comp, var, value)
-                iv = S(ivs, "InitialValue", variable=var)
+                iv = _sub(ivs, "InitialValue", variable=var)
                 if kind == "Real":
                     text = _fmt_real(value)
                 elif kind == "Boolean":
@@ -114,34 +130,36 @@ def write_osp_system_structure(desc: SystemDescription, out_path: PathLike,
                     text = str(int(value))
                 else:
                     text = str(value)
-                S(iv, kind, value=text)
+                _sub(iv, kind, value=text)
+
+
+def _connections(root, desc: SystemDescription) -> None:
+    """Plain connections, and those with a linear transformation through an
+    OSP ``LinearTransformation`` function."""
     transformed = [c for c in desc.connections if (c.factor, c.offset) != (1.0, 0.0)]
     if transformed:
-        funcs = S(root, "Functions")
+        funcs = _sub(root, "Functions")
         for i, c in enumerate(transformed):
-            S(funcs, "LinearTransformation", name=f"linear_transformation_{i}",
-              factor=_fmt_real(c.factor), offset=_fmt_real(c.offset))
-    if desc.connections:
-        conns = S(root, "Connections")
-        i = 0
-        for c in desc.connections:
-            if (c.factor, c.offset) == (1.0, 0.0):
-                vc = S(conns, "VariableConnection")
-                S(vc, "Variable", simulator=c.start_element, name=c.start_connector)
-                S(vc, "Variable", simulator=c.end_element, name=c.end_connector)
-            else:
-                fname = f"linear_transformation_{i}"
-                i += 1
-                sc = S(conns, "SignalConnection")
-                S(sc, "Variable", simulator=c.start_element, name=c.start_connector)
-                S(sc, "Signal", function=fname, name="in")
-                sc = S(conns, "SignalConnection")
-                S(sc, "Variable", simulator=c.end_element, name=c.end_connector)
-                S(sc, "Signal", function=fname, name="out")
-    data = b'<?xml version="1.0" encoding="UTF-8"?>\n' + etree.tostring(
-        root, encoding="UTF-8", pretty_print=True)
-    atomic_write(out, lambda fh: fh.write(data), mode="wb")
-    return out
+            _sub(funcs, "LinearTransformation", name=f"linear_transformation_{i}",
+                 factor=_fmt_real(c.factor), offset=_fmt_real(c.offset))
+    if not desc.connections:
+        return
+    conns = _sub(root, "Connections")
+    i = 0
+    for c in desc.connections:
+        if (c.factor, c.offset) == (1.0, 0.0):
+            vc = _sub(conns, "VariableConnection")
+            _sub(vc, "Variable", simulator=c.start_element, name=c.start_connector)
+            _sub(vc, "Variable", simulator=c.end_element, name=c.end_connector)
+            continue
+        fname = f"linear_transformation_{i}"
+        i += 1
+        sc = _sub(conns, "SignalConnection")
+        _sub(sc, "Variable", simulator=c.start_element, name=c.start_connector)
+        _sub(sc, "Signal", function=fname, name="in")
+        sc = _sub(conns, "SignalConnection")
+        _sub(sc, "Variable", simulator=c.end_element, name=c.end_connector)
+        _sub(sc, "Signal", function=fname, name="out")
 
 
 @functools.lru_cache(maxsize=None)
