@@ -43,7 +43,7 @@ _OUTPUTS = {
     "psi_nav": (REAL, "rad", "navigation heading: psi plus the heading bias", _NONE,
                 ("psi0", "nav_heading_bias_deg")),
     "chi_nav": (REAL, "rad", "navigation course over the ground (DVL ground velocity along the "
-                "navigation heading)", _NONE, ("psi0", "u0", "nav_heading_bias_deg", "nav_drift_fraction",
+                "navigation heading)", _NONE, ("psi0", "theta0", "u0", "nav_heading_bias_deg", "nav_drift_fraction",
                                                "nav_seed", "current_speed", "current_dir_deg",
                                                "current_shear", "z0")),
 }

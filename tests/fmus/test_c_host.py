@@ -303,10 +303,12 @@ def test_each_fmi3_fmu_runs_in_a_clean_c_host_like_the_fmi2_one_in_fmpy(c_host3,
                                                                        reference, name):
     d, md = unzipped3[name]
     assert Path(d, "binaries", "x86_64-linux", f"{name}.so").read_bytes() == launcher.compile_launcher(3)
-    # value references are the table positions in both builds
+    # the FMI 3 build's value references (time is 0) translated to the FMI 2 build's, by name
+    vr2 = {v.name: v.valueReference for v in unzipped[name][1].modelVariables}
+    to2 = {v.valueReference: vr2[v.name] for v in md.modelVariables if v.name in vr2}
     text = spec(d, md, name)[0]
     runs = 3 if name == "SounderArray" else 1
     for _ in range(runs):
         r = run_host(c_host3, text)
         assert (r.returncode, r.stderr) == (0, ""), r.stdout[-2000:]
-        assert_same(outputs(r.stdout, 0), reference(name))
+        assert_same({(k, to2[vr]): v for (k, vr), v in outputs(r.stdout, 0).items()}, reference(name))

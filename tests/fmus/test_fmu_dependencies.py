@@ -48,7 +48,9 @@ def _cases():
         # z_e depends on z_d_rate only through the command extrapolation
         "controller-paper": ("BacksteppingController", {}, ctl, ctl_p, {("z_d_rate", "z_e")}),
         "controller-extrapolate": ("BacksteppingController", {"zd_extrapolate": 1}, ctl, ctl_p, set()),
-        "sounders": ("SounderArray", {}, son, {k: son[k] + d for k, d in son_d.items()}, set()),
+        # age (the reading's delay) depends on the range only with latency_s > 0; here it is 0
+        "sounders": ("SounderArray", {}, son, {k: son[k] + d for k, d in son_d.items()},
+                     {(k, "age") for k in son_d}),
         "extractor-paper": ("TerrainExtractor", {}, ext, ext_p, None),
         "extractor-preview": ("TerrainExtractor", {"preview": 1}, ext, ext_p, None),
         "extractor-estimator": ("TerrainExtractor", {"method": 1, "preview": 1, "outlier_gate": 3.0},
@@ -115,7 +117,7 @@ def test_controller_dependencies_are_the_ones_derived_from_the_law(unzipped):
     deps = _declared(unzipped["BacksteppingController"][1])
     assert deps == {
         "delta_s": {"z_d", "z", "theta", "q", "u", "w", "z_d_rate"},
-        "delta_r": {"x", "y", "psi", "r", "u"},
+        "delta_r": {"x", "y", "psi", "r", "u", "chi"},     # chi: the course over the ground (course_hold)
         "tau_u": {"u", "w", "q"},
         "theta_d": {"z_d", "z", "u", "z_d_rate"},
         "z_e": {"z_d", "z", "z_d_rate"},
@@ -124,7 +126,8 @@ def test_controller_dependencies_are_the_ones_derived_from_the_law(unzipped):
 
 def test_vehicle_declares_no_feedthrough(unzipped):
     md = unzipped["AuvDynamics"][1]
-    assert len(md.outputs) == 10 and all(u.dependencies == [] for u in md.outputs)
+    from tfcosim_physics.vehicle import VehicleOutputs
+    assert len(md.outputs) == len(VehicleOutputs._fields) and all(u.dependencies == [] for u in md.outputs)
 
 
 def test_vehicle_outputs_do_not_depend_on_inputs_set_after_a_step(open_fmu):
@@ -150,6 +153,9 @@ def test_vehicle_initial_unknowns_depend_only_on_declared_knowns(open_fmu, unzip
     init_deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
     assert init_deps["x"] == {"x0"} and init_deps["w"] == set()
     f = open_fmu("AuvDynamics")
+    # a sheared current and a drifting navigation, so that every declared known acts
+    f.set(current_speed=0.5, current_dir_deg=30.0, current_shear=0.01, nav_drift_fraction=0.01,
+          nav_heading_bias_deg=1.0)
     ref = f.outputs()
     knowns = [v for v in md.modelVariables if v.causality in ("input", "parameter") and v.type == "Real"]
     for v in knowns:

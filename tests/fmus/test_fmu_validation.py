@@ -13,14 +13,14 @@ from tfcosim_physics._params import fields_with_meta
 from tfcosim_physics.controller import ControllerParams
 from tfcosim_physics.extractor import ExtractorParams
 from tfcosim_physics.sounders import SounderParams
-from tfcosim_physics.vehicle import VehicleInitial, VehicleParams
+from tfcosim_physics.vehicle import CurrentParams, NavigationParams, VehicleInitial, VehicleParams
 from tfcosim.build.builder import FMU_MODULES, validate_fmus, wrapper_class
 from tfcosim.build.modeldesc import check_model_description, unit_definition
 
 NAMES = tuple(FMU_MODULES)
 
 PARAMETER_CLASSES = {
-    "AuvDynamics": (VehicleParams, VehicleInitial),
+    "AuvDynamics": (VehicleParams, VehicleInitial, CurrentParams, NavigationParams),
     "SounderArray": (SounderParams,),
     "TerrainExtractor": (ExtractorParams,),
     "BacksteppingController": (ControllerParams, VehicleParams),

@@ -92,18 +92,18 @@ def main(args) -> int:
                     on_warning=warn)
     res = run_mission(cfg, Path(args.out) if args.out else None)
     s = res.summary
+    if not args.quiet:       # the flown ones (the planned ones came first, on stderr); stderr keeps the error
+        for w in s.get("warnings", [])[len(planned):]:
+            print(f"warning: {w}")
     if args.quiet:
         print(res.out_dir)
-    else:
+    else:       # the summary line last
         def f(v, fmt="{:.3f}"):
             return "n/a" if v is None else fmt.format(v)
         print(f"{res.out_dir}: {s['status']}"
               f" | max|err| {f(s['max_abs_altitude_error_m'])} m, rms {f(s['rms_altitude_error_m'])} m,"
               f" min clearance {f(s['min_clearance_m'])} m, collided {s['collided']},"
               f" goal {s['reached_goal']}, {s['sim_time_s']:.1f} s simulated in {s['wall_time_s']:.2f} s")
-    if not args.quiet:       # the flown ones (the planned ones came first, on stderr); stderr keeps the error
-        for w in s.get("warnings", [])[len(planned):]:
-            print(f"warning: {w}")
     if res.outcome.status == "interrupted" or s.get("interrupted_after_run"):
         print(f"tfcosim run: {res.outcome.reason}; partial results in {res.out_dir}", file=sys.stderr)
         return signal_exit_code(res.outcome.signum)
