@@ -7,23 +7,34 @@ depend directly on the inputs (the inputs act through the integration), so
 ``ModelStructure/Outputs`` declares ``dependencies=""`` and the vehicle breaks
 every algebraic loop of the coupled system. A communication step longer than
 ``dt_internal`` is integrated in equal RK4 sub-steps by the component.
+
+The String parameter ``current_file`` names a gridded current field (NetCDF,
+:mod:`components.vehicle.current_netcdf`; a relative name is looked up in the
+working directory, then in the FMU's ``resources/``), ``current_origin``
+("lat0,lon0" or "") the point a latitude/longitude grid is projected about
+(the seabed grid's origin). A step that takes the vehicle out of the field
+is refused with the place (fmi2Discard).
 """
 from __future__ import annotations
 
 import os
 
 if __package__:   # source tree: fmus.tfcosim_auv_dynamics
-    from ._base import (REAL, TableSlave, dataclass_from, input_var, outputs_from, parameters_from,
-                        variable_table)
+    from ._base import (REAL, STRING, TableSlave, dataclass_from, input_var, outputs_from, parameter_var,
+                        parameters_from, variable_table)
 else:             # inside the FMU: resources/ is on sys.path
-    from tfcosim_fmu_base import (prefer_bundled_components, REAL, TableSlave, dataclass_from,
-                                  input_var, outputs_from, parameters_from, variable_table)
+    from tfcosim_fmu_base import (prefer_bundled_components, REAL, STRING, TableSlave, dataclass_from,
+                                  input_var, outputs_from, parameter_var, parameters_from, variable_table)
     prefer_bundled_components(os.path.dirname(os.path.abspath(__file__)))
 
 if __package__:
     from tfcosim_physics import vehicle
+    from tfcosim_physics._params import ParameterError
+    from tfcosim_physics.vehicle.current_netcdf import load_current
 else:             # bundled under a name no other FMU uses (tfcosim.build)
     from tfcosim_components import vehicle
+    from tfcosim_components._params import ParameterError
+    from tfcosim_components.vehicle.current_netcdf import load_current
 
 _NONE = ()   # no direct feedthrough
 
@@ -65,13 +76,39 @@ class AuvDynamics(TableSlave):
         ),
         outputs=outputs_from(vehicle.VehicleOutputs, _OUTPUTS),
         parameters=parameters_from(vehicle.VehicleParams, vehicle.VehicleInitial,
-                                   vehicle.CurrentParams, vehicle.NavigationParams),
+                                   vehicle.CurrentParams, vehicle.NavigationParams) + (
+            parameter_var("current_file", "", "", "gridded current field (NetCDF u, v; eq C3), instead of "
+                          "current_speed/current_dir_deg/current_shear; '' none", type=STRING),
+            parameter_var("current_origin", "", "", "'lat0,lon0' (deg) a latitude/longitude current grid is "
+                          "projected about (the seabed grid's origin); '' its own centre", type=STRING),
+        ),
     )
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._fields = {}
+
+    def _current(self, p):
+        """The current: the grid of ``current_file`` (loaded once per instance), else eq (C2)'s."""
+        uniform = dataclass_from(vehicle.CurrentParams, p)
+        spec, origin = str(p["current_file"]).strip(), str(p["current_origin"])
+        if not spec:
+            return uniform
+        if uniform.active:
+            raise ParameterError("current_file", spec, "give either a current file or current_speed/"
+                                 "current_shear, not both")
+        if (spec, origin) not in self._fields:
+            dirs = tuple(d for d in (self.resources,) if d and os.path.isdir(d))
+            try:
+                self._fields[(spec, origin)] = load_current(spec, origin, search_dirs=dirs)
+            except (ValueError, OSError) as exc:
+                raise ParameterError("current_file", spec, str(exc)) from exc
+        return self._fields[(spec, origin)]
 
     def _build(self, p):
         return vehicle.AuvDynamics(dataclass_from(vehicle.VehicleParams, p),
                                    dataclass_from(vehicle.VehicleInitial, p),
-                                   dataclass_from(vehicle.CurrentParams, p),
+                                   self._current(p),
                                    dataclass_from(vehicle.NavigationParams, p))
 
     def _initial_outputs(self, component, delta_s, delta_r, tau_u):

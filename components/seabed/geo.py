@@ -18,7 +18,7 @@ __all__ = ["local_metric_axes"]
 _WGS84_A, _WGS84_E2 = 6378137.0, 6.69437999014e-3
 
 
-def local_metric_axes(lat, lon, source: str = "<array>"):
+def local_metric_axes(lat, lon, source: str = "<array>", origin=None):
     """Project geographic axes (degrees) to this project's local metric frame.
 
     Local equirectangular projection about the grid centre
@@ -31,7 +31,9 @@ def local_metric_axes(lat, lon, source: str = "<array>"):
     about ``tan(lat0) * (lat - lat0)``, e.g. 0.15 % at the north and south
     edges of a 0.1 deg tall grid at 60 deg N, 0.03 % at 20 deg N.
 
-    Returns ``(x, y, (lat0, lon0))``.
+    ``origin`` (``(lat0, lon0)``, degrees) projects about that point instead
+    of the grid centre: a second grid (a current field) in the frame of the
+    first (the seabed). Returns ``(x, y, (lat0, lon0))``.
     """
     la = np.asarray(lat, float)
     lo = np.asarray(lon, float)
@@ -41,8 +43,11 @@ def local_metric_axes(lat, lon, source: str = "<array>"):
     if lo.size and not (np.all(np.isfinite(lo)) and np.all((lo >= -180.0) & (lo <= 360.0))):
         raise SeabedError(f"{source}: longitude values {float(np.nanmin(lo)):g} .. {float(np.nanmax(lo)):g} "
                           "lie outside [-180, 360] degrees")
-    lat0 = 0.5 * (float(la.min()) + float(la.max()))
-    lon0 = 0.5 * (float(lo.min()) + float(lo.max()))
+    if origin is None:
+        lat0 = 0.5 * (float(la.min()) + float(la.max()))
+        lon0 = 0.5 * (float(lo.min()) + float(lo.max()))
+    else:
+        lat0, lon0 = float(origin[0]), float(origin[1])
     if abs(lat0) > 85.0:
         raise SeabedError(f"{source}: grid centre at latitude {lat0:g} deg: the local projection "
                           "is not usable within 5 deg of a pole")

@@ -30,6 +30,9 @@ def add_arguments(r) -> None:
     r.add_argument("--terrain", metavar="FILE|NAME",
                    help="seabed: table3, profile2d, flat, random<n>:<seed> or a grid file "
                         "(.asc, .nc, .bag; .asc#depth for depths); default: the scenario's")
+    r.add_argument("--current", metavar="FILE",
+                   help="gridded current field: a NetCDF file with u (eastward) and v (northward) in m/s "
+                        "on a metric or lat/lon grid, optionally with depth; interpolated in the vehicle")
     r.add_argument("--start", metavar="X,Y", help="start (m; x north, y east, in the terrain's frame); "
                                                    "default: the scenario's, or 10 %% along a grid's diagonal")
     r.add_argument("--goal", metavar="X,Y", help="goal (m; x north, y east); "
@@ -87,7 +90,8 @@ def main(args) -> int:
                     coupling=args.coupling, engine=args.engine, stop_time=args.stop_time,
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
                     progress=not args.quiet, plots=not args.no_plots, report=not args.no_report, terrain=args.terrain,
-                    start=args.start, goal=args.goal, heading=args.heading, overwrite=args.overwrite,
+                    current=args.current, start=args.start, goal=args.goal, heading=args.heading,
+                    overwrite=args.overwrite,
                     keep_columns=(), altitude=args.altitude, min_clearance=args.min_clearance,
                     on_warning=warn)
     res = run_mission(cfg, Path(args.out) if args.out else None)

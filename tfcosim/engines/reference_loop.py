@@ -71,8 +71,16 @@ def build_system(params: Mapping[str, Mapping[str, object]] | None = None) -> Sy
     vp_used, vi_used, s_used, e_used, c_used, cv_used = set(), set(), set(), set(), set(), set()
     vw_used = set()
     pv, ps, pe, pc = (dict(params.get(c, {})) for c in COMPONENTS)
+    current = _pick(CurrentParams, pv, vw_used)
+    current_file = str(pv.pop("current_file", "") or "").strip()
+    current_origin = str(pv.pop("current_origin", "") or "")
+    if current_file:
+        if current.active:
+            raise ValueError("vehicle.current_file and vehicle.current_speed/current_shear: give one")
+        from tfcosim_physics.vehicle.current_netcdf import load_current
+        current = load_current(current_file, current_origin)
     veh = AuvDynamics(_pick(VehicleParams, pv, vp_used), _pick(VehicleInitial, pv, vi_used),
-                      _pick(CurrentParams, pv, vw_used), _pick(NavigationParams, pv, vw_used))
+                      current, _pick(NavigationParams, pv, vw_used))
     terrain = str(ps.pop("terrain", "table3"))
     seabed = load_seabed(terrain)
     snd = SounderArray(_pick(SounderParams, ps, s_used), seabed)

@@ -15,7 +15,7 @@ from typing import Dict, List, Mapping, Optional, Tuple
 from .runconfig import RunError
 
 __all__ = ["number", "label", "desired_altitude", "clearance_floor", "check_start", "check_sounder_range",
-           "vehicle_params", "planned_warnings"]
+           "check_current", "vehicle_params", "planned_warnings"]
 
 Params = Mapping[Tuple[str, str], object]
 
@@ -103,6 +103,40 @@ def check_sounder_range(params: Params, h_d: float) -> None:
     if lo >= h_d:
         raise RunError(f"sounders.range_min={lo:g}: not below the desired altitude h_d = {h_d:g} m "
                        "(the sounders could not see the seabed there)")
+
+
+def check_current(params: Params, sets: Mapping, seabed, ov: dict):
+    """A gridded current (``vehicle.current_file``): readable, not combined
+    with the uniform current, projected in the seabed's frame (its
+    ``current_origin`` set to the seabed grid's origin, for a lat/lon seabed),
+    and covering the planned track. The grid is a rectangle, so the straight
+    track is inside when its start and goal are. Returns the field or None."""
+    spec = str(params.get(("vehicle", "current_file"), "") or "").strip()
+    if not spec:
+        return None
+    from tfcosim_physics.vehicle.current_netcdf import load_current
+    for var in ("current_speed", "current_shear"):
+        v = params.get(("vehicle", var), 0.0)
+        if number(v, label(sets, "vehicle", var, v)) != 0.0:
+            raise RunError(f"--current {spec} and {label(sets, 'vehicle', var, v)}: give one current")
+    key = ("vehicle", "current_origin")
+    origin = getattr(seabed, "geographic_origin", None)
+    if origin is not None and key not in sets:
+        ov[key] = params[key] = f"{float(origin[0])!r},{float(origin[1])!r}"
+    try:
+        field = load_current(spec, str(params.get(key, "") or ""))
+    except (ValueError, OSError) as e:
+        raise RunError(f"--current {e}" if not str(e).startswith(spec) else f"--current {e}") from None
+    start = (number(params.get(("vehicle", "x0"), 0.0), "vehicle.x0"),
+             number(params.get(("vehicle", "y0"), 0.0), "vehicle.y0"))
+    from tfcosim_physics.controller import ControllerParams
+    goal = (number(params.get(("controller", "x_goal"), ControllerParams.x_goal), "controller.x_goal"),
+            number(params.get(("controller", "y_goal"), ControllerParams.y_goal), "controller.y_goal"))
+    for what, (x, y) in (("start", start), ("goal", goal)):
+        if not field.contains(x, y):
+            raise RunError(f"--current {spec}: the planned track leaves the current grid: the {what} "
+                           f"x={x:g}, y={y:g} m is outside it ({field.describe()})")
+    return field
 
 
 def vehicle_params(params: Params):

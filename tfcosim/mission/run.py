@@ -432,6 +432,7 @@ def _preflight(cfg: RunConfig, params, ov, seabed):
     floor = preflight.clearance_floor(cfg.min_clearance, h_d)
     preflight.check_start(params, cfg.sets, seabed)
     preflight.check_sounder_range(params, h_d)
+    preflight.check_current(params, cfg.sets, seabed, ov)
     rng = params.get(("sounders", "range_max"))
     key = ("extractor", "search_range_max")
     if rng is not None and key not in cfg.sets and _float_or_none(params.get(key, 100.0)) != _float_or_none(rng):

@@ -86,6 +86,8 @@ class RunConfig:
     min_clearance: Optional[object] = None
     #: called with each warning found before the flight (one line), e.g. to print it
     on_warning: Optional[object] = None
+    #: a gridded current field (NetCDF ``u``, ``v``; sets ``vehicle.current_file``); None: the SSP's
+    current: Optional[str] = None
     #: called with the simulated time (s) after every checked chunk of rows (every engine:
     #: every 5 s of simulated time): progress displays, and tests that act at a simulated time
     on_progress: Optional[object] = None
@@ -143,6 +145,11 @@ def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
         if is_file_spec(t) and Path(base).expanduser().is_file():
             t = str(Path(base).expanduser().resolve()) + t[len(base):]   # the FMU may run elsewhere
         ov[("sounders", "terrain")] = t
+    if cfg.current is not None:
+        c = Path(str(cfg.current).strip()).expanduser()
+        if not str(cfg.current).strip() or not c.is_file():
+            raise RunError(f"--current {cfg.current!r}: file not found (a NetCDF file with u and v)")
+        ov[("vehicle", "current_file")] = str(c.resolve())       # the FMU may run elsewhere
     if cfg.heading is not None:
         if not (isinstance(cfg.heading, (int, float)) and math.isfinite(cfg.heading)):
             raise RunError(f"--heading {cfg.heading!r}: must be a finite angle in degrees (0 north, 90 east)")
