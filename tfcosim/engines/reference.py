@@ -46,5 +46,8 @@ class ReferenceEngine(Engine):
         except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM: keep the rows delivered so far
             signum = getattr(e, "signum", None) or signal.SIGINT
             status, reason = "interrupted", interrupt_reason(signum, rec.start + max(rec.last, 0) * dt)
+        except ValueError as e:          # a component refused its step (e.g. the vehicle left the current grid)
+            status = "failed"            # as an FMU's refused fmi2DoStep: the rows so far are kept
+            reason = f"step at t={rec.start + max(rec.last, 0) * dt:g} s failed: {e}"
         rec.flush()
         return rec.outcome(status, reason, _time.perf_counter() - wall0, signum)

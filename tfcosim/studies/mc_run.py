@@ -29,7 +29,7 @@ import numpy as np
 
 from ..mission import scenarios
 from ..util.files import atomic_write, write_json
-from .mc_plan import GOAL, H_D_M, START
+from .mc_plan import GOAL, H_D_M, START, ground_speed_bound
 from .tables import StudyError
 
 __all__ = ["RUN_COLUMNS", "TRACE_COLUMNS", "STOP_TIME_MARGIN", "mission_parameters", "stop_time",
@@ -60,7 +60,23 @@ def mission_parameters(spec: Mapping[str, object], seabed) -> Dict[Tuple[str, st
             ("extractor", "mode"): int(spec["mode"]),
             ("vehicle", "x0"): START[0], ("vehicle", "y0"): START[1], ("vehicle", "z0"): z0,
             ("vehicle", "psi0"): math.atan2(GOAL[1] - START[1], GOAL[0] - START[0]),
-            ("controller", "x_goal"): GOAL[0], ("controller", "y_goal"): GOAL[1]}
+            ("controller", "x_goal"): GOAL[0], ("controller", "y_goal"): GOAL[1],
+            **_water_parameters(spec)}
+
+
+def _water_parameters(spec: Mapping[str, object]) -> Dict[Tuple[str, str], object]:
+    """The ``--water`` draws as parameters (none for a plan without them): the
+    same beam cone for the sounders and the estimator, the course held over the ground."""
+    if "beam_width_deg" not in spec:
+        return {}
+    width = float(spec["beam_width_deg"])
+    return {("sounders", "beam_width_deg"): width, ("extractor", "beam_width_deg"): width,
+            ("sounders", "latency_s"): float(spec["latency_s"]),
+            ("vehicle", "nav_drift_fraction"): float(spec["nav_drift_fraction"]),
+            ("vehicle", "nav_seed"): int(spec["nav_seed"]),
+            ("vehicle", "current_speed"): float(spec["current_speed"]),
+            ("vehicle", "current_dir_deg"): float(spec["current_dir_deg"]),
+            ("controller", "course_hold"): 1}
 
 
 def stop_time(spec: Mapping[str, object], base_step: float) -> float:
@@ -69,7 +85,7 @@ def stop_time(spec: Mapping[str, object], base_step: float) -> float:
     if st is not None:
         return round(float(st) / base_step) * base_step
     dist = math.hypot(GOAL[0] - START[0], GOAL[1] - START[1])
-    return math.ceil(STOP_TIME_MARGIN * dist / float(spec["speed_mps"]) / base_step) * base_step
+    return math.ceil(STOP_TIME_MARGIN * dist / ground_speed_bound(spec) / base_step) * base_step
 
 
 def _goal_monitor(tolerance: float):

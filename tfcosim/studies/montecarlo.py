@@ -33,7 +33,7 @@ import numpy as np
 
 from ..util.files import atomic_write, write_json
 from .mc_plan import (FAST_START_ALTITUDE_M, FAST_STOP_TIME, GOAL, H_D_M, MC_ENGINES, MC_RANGES, START,
-                      START_ALTITUDE_M, SYSTEMS, expected_length, plan)
+                      START_ALTITUDE_M, SYSTEMS, WATER_RANGES, expected_length, plan)
 from .mc_run import (RUN_COLUMNS, STOP_TIME_MARGIN, TRACE_COLUMNS, mission_parameters, run_metrics, run_one,
                      run_plan, stop_time)
 from .tables import command_line, markdown_table, write_table
@@ -103,17 +103,24 @@ def aggregate(out: Path, specs: Sequence[Mapping[str, object]], rows: Mapping[st
               ) -> Dict[str, object]:
     """Write montecarlo.csv, summary.json, montecarlo.md and the plots."""
     out = Path(out)
+    water = any("beam_width_deg" in sp for sp in specs)
     table = _table(specs, rows)
     more = [c for c in (table[0].keys() if table else []) if c not in TABLE_COLUMNS]
     write_table(out / "montecarlo.csv", table, TABLE_COLUMNS + more)
     by_sys = {name: [r for r in table if r["system"] == name] for name in SYSTEMS}
     summ: Dict[str, object] = {"command": command, "runs_planned": len(specs), "runs_recorded": len(table),
                                "failed_runs": sum(r.get("status") != "ok" for r in table),
-                               "ranges": {k: list(v) for k, v in MC_RANGES.items()},
+                               "ranges": {k: list(v) for k, v in MC_RANGES.items()
+                                          if not (water and k == "speed_mps")},
                                "systems": {k: system_summary(v) for k, v in by_sys.items() if v}}
+    if water:
+        summ["water_ranges"] = {k: list(v) for k, v in WATER_RANGES.items()}
     paired = _paired(by_sys)
     if paired:
         summ["paired"] = paired
+    ratio = _median_ratio(summ["systems"])
+    if ratio is not None:
+        summ["max_err_median_ratio"] = ratio
     failed = [r for r in table if r.get("status") != "ok"]
     summ["failures"] = [{"run_id": r["run_id"], "reason": r.get("reason", "")} for r in failed]
     figs = []
@@ -162,9 +169,18 @@ def _paired(by_sys: Mapping[str, Sequence[Mapping[str, object]]]) -> Optional[Di
                                                      for i in both),
         "three_sounder_lower_max_error": sum((ts[i].get("max_abs_altitude_error_m") or math.inf)
                                              < (alt[i].get("max_abs_altitude_error_m") or math.inf) for i in both),
+        "max_error_ratio_median": _pct([(ts[i].get("max_abs_altitude_error_m") or math.nan)
+                                        / (alt[i].get("max_abs_altitude_error_m") or math.nan) for i in both], 50),
         "three_sounder_higher_min_clearance": sum((ts[i].get("min_clearance_m") or -math.inf)
                                                   > (alt[i].get("min_clearance_m") or -math.inf) for i in both),
     }
+
+
+def _median_ratio(systems: Mapping[str, Mapping[str, object]]) -> Optional[float]:
+    """The three sounders' median max |error| over the altimeter's (None without both)."""
+    ts, alt = systems.get("three-sounder", {}), systems.get("altimeter", {})
+    a, b = ts.get("max_abs_err_median_m"), alt.get("max_abs_err_median_m")
+    return (a / b) if (a is not None and b) else None
 
 
 #: the columns of montecarlo.md's table: (summary key, heading)
@@ -189,6 +205,14 @@ def _report(summ: Mapping[str, object], command: str, failed: Sequence[Mapping[s
                f"{p['altimeter_contact_three_sounder_none']}; the reverse: "
                f"{p['three_sounder_contact_altimeter_none']}; three sounders with the smaller max error: "
                f"{p['three_sounder_lower_max_error']}.\n")
+    if "max_err_median_ratio" in summ:
+        md += (f"\nMedian max |error|, three sounders over the altimeter: {summ['max_err_median_ratio']:.3f} "
+               "(the medians' ratio)"
+               + (f"; median of the paired ratios {summ['paired']['max_error_ratio_median']:.3f}"
+                  if summ.get("paired", {}).get("max_error_ratio_median") is not None else "") + ".\n")
+    if "water_ranges" in summ:
+        md += ("\nWater and sensors drawn per mission (uniform): "
+               + ", ".join(f"{k} {a:g}..{b:g}" for k, (a, b) in summ["water_ranges"].items()) + ".\n")
     if failed:
         md += "\nFailed runs:\n\n" + "".join(f"- `{r['run_id']}`: {r.get('reason', '')}\n" for r in failed)
     return md
@@ -197,10 +221,11 @@ def _report(summ: Mapping[str, object], command: str, failed: Sequence[Mapping[s
 def run_montecarlo_study(ctx) -> Dict[str, object]:
     """The study of the command line; ``ctx``: the study's options (a
     ``StudyContext``: out, fast, engine, ssp, quiet, argv, runs, seed,
-    scheduler, workers, retry_failed, baseline)."""
+    scheduler, workers, retry_failed, baseline, water)."""
     from ..mission.run import default_ssp_path, ensure_built
     n = ctx.runs if ctx.runs is not None else (4 if ctx.fast else 200)
-    specs = plan(n, ctx.seed, fast=ctx.fast, baseline=ctx.baseline, engine=ctx.engine)
+    specs = plan(n, ctx.seed, fast=ctx.fast, baseline=ctx.baseline, engine=ctx.engine,
+                 water=bool(getattr(ctx, "water", False)))
     ssp = ensure_built(Path(ctx.ssp) if ctx.ssp else default_ssp_path())
     res = run_plan(ctx.out, specs, ssp, scheduler=ctx.scheduler, workers=ctx.workers,
                    retry_failed=ctx.retry_failed, quiet=ctx.quiet, trace_dt=TRACE_DT_S)

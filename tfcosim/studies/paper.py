@@ -364,6 +364,9 @@ def add_arguments(parser) -> None:
     mc.add_argument("--retry-failed", action="store_true", help="rerun runs recorded as failed")
     mc.add_argument("--no-baseline", action="store_true",
                     help="skip the single-altimeter baseline on the same seeds")
+    mc.add_argument("--water", action="store_true",
+                    help="also draw per run the beams' cone (5-20 deg), latency (0-0.3 s), navigation drift "
+                         "(0.1-1 %%) and a current (0-1 m/s, any direction); 2 m/s, course held over the ground")
     bt = parser.add_argument_group("battery")
     bt.add_argument("--set-name", choices=("tuning", "validation", "all"), default="all",
                     help="which cases of the battery (default all)")
@@ -383,7 +386,7 @@ def _argv_from_args(args) -> List[str]:
     out = ["study", args.name]
     if args.out:
         out += ["--out", str(args.out)]
-    for flag in ("fast", "quiet", "retry_failed", "no_baseline"):
+    for flag in ("fast", "quiet", "retry_failed", "no_baseline", "water"):
         if getattr(args, flag, False):
             out.append("--" + flag.replace("_", "-"))
     if args.engine != "fmpy":
@@ -417,6 +420,7 @@ def main(args) -> int:
                        engine=args.engine, ssp=ssp, quiet=args.quiet, argv=list(argv),
                        runs=args.runs, seed=args.seed, scheduler=args.scheduler, workers=args.workers,
                        retry_failed=args.retry_failed, baseline=not args.no_baseline,
+                       water=bool(getattr(args, "water", False)),
                        parameter_sets=tuple(getattr(args, "parameter_set", None) or ()),
                        set_name=getattr(args, "set_name", "all"), case_names=tuple(getattr(args, "case", ()) or ()),
                        seeds=getattr(args, "seeds", 1))

@@ -42,6 +42,8 @@ class StudyContext:
     workers: int = 2
     retry_failed: bool = False
     baseline: bool = True
+    #: draw the beams' cone, latency, navigation drift and current per run (``--water``)
+    water: bool = False
     #: parameter sets applied to every case before its own (``--parameter-set``)
     parameter_sets: Sequence[str] = ()
     # battery: which set (tuning, validation, all) and which cases (empty: all of the set)
