@@ -166,9 +166,3 @@ class GridCurrent:
         r0 = v00 + tx * (v10 - v00)          # along x at y_j
         r1 = v01 + tx * (v11 - v01)          # along x at y_j+1
         return r0 + ty * (r1 - r0)
-
-    def speed_range(self) -> tuple[float, float]:
-        """Smallest and largest current speed at the nodes (m/s), for summaries."""
-        s = np.hypot(self.v_north, self.v_east)
-        s = s[np.isfinite(s)]
-        return float(s.min()), float(s.max())

@@ -126,7 +126,7 @@ def check_current(params: Params, sets: Mapping, seabed, ov: dict):
     try:
         field = load_current(spec, str(params.get(key, "") or ""))
     except (ValueError, OSError) as e:
-        raise RunError(f"--current {e}" if not str(e).startswith(spec) else f"--current {e}") from None
+        raise RunError(f"--current {e}") from None
     start = (number(params.get(("vehicle", "x0"), 0.0), "vehicle.x0"),
              number(params.get(("vehicle", "y0"), 0.0), "vehicle.y0"))
     from tfcosim_physics.controller import ControllerParams
