@@ -25,6 +25,9 @@ The package, one module per concern (each imports only those before it):
 ``readers``, ``netcdf``, ``geo``
     Grid files to arrays: ESRI ASCII (``.asc``) and BAG (``.bag``);
     NetCDF (``.nc``, COARDS/CF); latitude/longitude to a local metric frame.
+``nodata``
+    Grids with holes (NODATA): the cells with data, the first hole on a
+    track, the longest straight line inside the data, filling small holes.
 ``grid``
     ``GridSeabed``, a regular grid with bilinear interpolation and an exact
     ray cast (cell walk), built from those arrays.
@@ -45,7 +48,7 @@ The package, one module per concern (each imports only those before it):
 Everything public is importable from ``components.seabed`` itself. See
 ``docs/seabed_and_sounders.md`` for the ray cast and its guarantees.
 """
-from .base import RAY_TOLERANCE, Seabed, SeabedError, SeabedOutOfBounds
+from .base import RAY_TOLERANCE, Seabed, SeabedError, SeabedNoData, SeabedOutOfBounds
 from .analytic import (FLAT_DEPTH, TABLE3, TABLE3_BASE_DEPTH, FlatSeabed, GaussianFeature,
                        GaussianSeabed, PlaneSeabed)
 from .profile import (PROFILE2D_BASE_DEPTH, PROFILE2D_CORNERS, PROFILE2D_LENGTH, PROFILE2D_SEGMENTS,
@@ -53,12 +56,14 @@ from .profile import (PROFILE2D_BASE_DEPTH, PROFILE2D_CORNERS, PROFILE2D_LENGTH,
 from .geo import local_metric_axes
 from .readers import GridData
 from .grid import GridSeabed
+from .nodata import FillReport, first_nodata_on_segment, longest_valid_line
 from .writer import save_esri_ascii
 from .random_terrain import RANDOM_MAX_FEATURES, RANDOM_RANGES, RandomRanges, random_gaussian_seabed
 from .registry import BUILTIN_SEABEDS, load_seabed, parse_random_spec
 
 __all__ = [
-    "SeabedError", "SeabedOutOfBounds", "Seabed", "GaussianFeature",
+    "SeabedError", "SeabedOutOfBounds", "SeabedNoData", "FillReport", "first_nodata_on_segment",
+    "longest_valid_line", "Seabed", "GaussianFeature",
     "GaussianSeabed", "TABLE3", "TABLE3_BASE_DEPTH", "ProfileSegment",
     "ProfileCorner", "ProfileStep", "Profile2D", "PROFILE2D_LENGTH",
     "PROFILE2D_BASE_DEPTH", "PROFILE2D_SEGMENTS", "PROFILE2D_CORNERS",

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["SeabedError", "SeabedOutOfBounds", "Seabed", "RAY_TOLERANCE", "finite_number"]
+__all__ = ["SeabedError", "SeabedOutOfBounds", "SeabedNoData", "Seabed", "RAY_TOLERANCE", "finite_number"]
 
 
 class SeabedError(ValueError):
@@ -28,6 +28,11 @@ class SeabedError(ValueError):
 
 class SeabedOutOfBounds(SeabedError):
     """A point lies outside the horizontal extent of a gridded seabed."""
+
+
+class SeabedNoData(SeabedOutOfBounds):
+    """A point (of the vehicle or a beam) lies over a hole of a gridded seabed
+    (NODATA): outside the data as off its edge."""
 
 
 def finite_number(name: str, label: str, value) -> float:

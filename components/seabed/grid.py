@@ -13,8 +13,9 @@ import math
 
 import numpy as np
 
-from .base import Seabed, SeabedError, SeabedOutOfBounds
+from .base import Seabed, SeabedError, SeabedNoData, SeabedOutOfBounds
 from .netcdf import read_netcdf
+from .nodata import fill_holes, valid_cells
 from .readers import GridData, read_bag, read_esri_ascii
 
 __all__ = ["GridSeabed", "check_axis", "regular_grid"]
@@ -109,10 +110,16 @@ class GridSeabed(Seabed):
 
     def __init__(self, x, y, depth, name: str = "grid", source: str = "<array>"):
         xa, ya, d = regular_grid(x, y, depth, source)
-        bad = int(np.count_nonzero(~np.isfinite(d)))
-        if bad:
-            raise SeabedError(f"{source}: {bad} of {d.size} depth cells are NaN, "
-                              "NODATA or infinite")
+        bad = ~np.isfinite(d)
+        self.nodata_nodes = int(np.count_nonzero(bad))
+        self.valid_cells = None          # no NODATA: every cell has data
+        if self.nodata_nodes:
+            d[bad] = np.nan
+            self.valid_cells = valid_cells(d)
+            self.valid_cells.setflags(write=False)
+            if not self.valid_cells.any():
+                raise SeabedError(f"{source}: {self.nodata_nodes} of {d.size} depth cells are NaN, NODATA or "
+                                  "infinite: no grid cell has data at all four of its nodes")
         self.name = name
         self.source = source
         self.x = xa
@@ -138,11 +145,15 @@ class GridSeabed(Seabed):
         corner = np.maximum.reduce([
             np.hypot(gx[:, :-1], gy[:-1, :]), np.hypot(gx[:, 1:], gy[:-1, :]),
             np.hypot(gx[:, :-1], gy[1:, :]), np.hypot(gx[:, 1:], gy[1:, :])])
-        self.max_slope = float(corner.max()) * (1.0 + 1e-12)
+        self.max_slope = float(np.nanmax(corner) if self.nodata_nodes else corner.max()) * (1.0 + 1e-12)
         self.max_curvature = math.inf          # kinks across cell edges
 
+    #: what ``--fill-nodata`` filled (:class:`components.seabed.nodata.FillReport`), else None
+    nodata_fill = None
+
     def __reduce__(self):
-        return (type(self), (self.x, self.y, self.depth_grid, self.name, self.source))
+        return (type(self), (self.x, self.y, self.depth_grid, self.name, self.source),
+                {"geographic_origin": self.geographic_origin, "nodata_fill": self.nodata_fill})
 
     # -- evaluation ---------------------------------------------------------
     def _out_of_bounds(self, x, y) -> SeabedOutOfBounds:
@@ -150,6 +161,11 @@ class GridSeabed(Seabed):
         return SeabedOutOfBounds(
             f"point (x={x!r}, y={y!r}) m is outside the grid {self.name!r} "
             f"(x north {x0:g}..{x1:g} m, y east {y0:g}..{y1:g} m)")
+
+    def _no_data(self, x, y, beam: bool = False) -> SeabedNoData:
+        where = f"(x={x:.2f}, y={y:.2f}) m"
+        return SeabedNoData((f"NODATA (no survey data) at {where}" if beam else
+                             f"point {where} is over NODATA (no survey data)") + f" in the grid {self.name!r}")
 
     def _cell(self, x: float, y: float):
         fx = (x - self._x0) / self.dx
@@ -172,7 +188,10 @@ class GridSeabed(Seabed):
         d01 = mv[k + 1]
         d10 = mv[k + self.ny]
         d11 = mv[k + self.ny + 1]
-        return d00 + tx * (d10 - d00) + ty * (d01 - d00) + tx * ty * (d00 - d01 - d10 + d11)
+        r = d00 + tx * (d10 - d00) + ty * (d01 - d00) + tx * ty * (d00 - d01 - d10 + d11)
+        if r != r:
+            raise self._no_data(x, y)
+        return r
 
     def depth_and_gradient(self, x: float, y: float):
         i, j, tx, ty = self._cell(x, y)
@@ -185,6 +204,8 @@ class GridSeabed(Seabed):
         c11 = d00 - d01 - d10 + d11
         c10 = d10 - d00
         c01 = d01 - d00
+        if c11 != c11:
+            raise self._no_data(x, y)
         return (d00 + tx * c10 + ty * c01 + tx * ty * c11,
                 (c10 + ty * c11) / self.dx, (c01 + tx * c11) / self.dy)
 
@@ -197,6 +218,28 @@ class GridSeabed(Seabed):
         if not np.all(ok):
             k = np.argmin(ok.ravel())
             raise self._out_of_bounds(float(x.ravel()[k]), float(y.ravel()[k]))
+        out = self._bilinear(fx, fy)
+        if self.nodata_nodes:
+            nan = np.isnan(out)
+            if nan.any():
+                k = int(np.argmax(nan.ravel()))
+                raise self._no_data(float(x.ravel()[k]), float(y.ravel()[k]))
+        return out
+
+    def depth_or_nan(self, x, y) -> np.ndarray:
+        """:meth:`depth_array`, NaN outside the grid and over NODATA instead of an error (maps)."""
+        x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        fx = (x - self._x0) / self.dx
+        fy = (y - self._y0) / self.dy
+        ok = ((fx >= -1e-9) & (fx <= self._fxmax + 1e-9)
+              & (fy >= -1e-9) & (fy <= self._fymax + 1e-9))
+        return np.where(ok, self._bilinear(fx, fy), np.nan)
+
+    def covers(self, x, y) -> np.ndarray:
+        """True where :meth:`depth_array` has a value: inside the grid, not over NODATA."""
+        return np.isfinite(self.depth_or_nan(x, y))
+
+    def _bilinear(self, fx, fy) -> np.ndarray:
         i = np.clip(np.floor(fx).astype(np.intp), 0, self.nx - 2)
         j = np.clip(np.floor(fy).astype(np.intp), 0, self.ny - 2)
         tx = fx - i
@@ -244,7 +287,7 @@ class GridSeabed(Seabed):
             return None
         cell = min(self.dx, self.dy)
         s = 0.0
-        while True:
+        while self.valid_cells is None:    # with holes the skip could pass over one: walk every cell
             step = -f / lam
             if step < cell:
                 break
@@ -294,6 +337,8 @@ class GridSeabed(Seabed):
             c10 = d10 - d00
             c01 = d01 - d00
             c11 = d00 - d01 - d10 + d11
+            if c11 != c11:           # a cell without data before the first hit
+                raise self._no_data(x + s * ex, y + s * ey, beam=True)
             X = (x + s * ex - X0) / hx - i
             Y = (y + s * ey - Y0) / hy - j
             C = z + s * ez - (d00 + c10 * X + c01 * Y + c11 * X * Y)
@@ -314,9 +359,18 @@ class GridSeabed(Seabed):
 
     # -- file formats (the readers return arrays; the constructor checks them) ----
     @classmethod
-    def from_data(cls, data: GridData) -> "GridSeabed":
-        """A grid from what a reader returned (:class:`components.seabed.readers.GridData`)."""
-        grid = cls(data.north, data.east, data.depth, name=data.name, source=data.source)
+    def from_data(cls, data: GridData, fill_nodata_m: float | None = None) -> "GridSeabed":
+        """A grid from what a reader returned (:class:`components.seabed.readers.GridData`);
+        with ``fill_nodata_m`` its holes up to that width (m) interpolated
+        (:func:`components.seabed.nodata.fill_holes`, reported in :attr:`nodata_fill`)."""
+        report = None
+        depth = data.depth
+        if fill_nodata_m is not None:
+            xa, ya, depth = regular_grid(data.north, data.east, data.depth, data.source)
+            depth, report = fill_holes(xa, ya, depth, fill_nodata_m)
+            data = data._replace(north=xa, east=ya)
+        grid = cls(data.north, data.east, depth, name=data.name, source=data.source)
+        grid.nodata_fill = report
         if data.geographic_origin is not None:
             grid.geographic_origin = data.geographic_origin
         return grid

@@ -9,6 +9,7 @@ folders.
 """
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Iterable
@@ -18,7 +19,8 @@ from .base import Seabed, SeabedError
 from .grid import GridSeabed
 from .profile import Profile2D
 from .random_terrain import RANDOM_MAX_FEATURES, random_gaussian_seabed
-from .readers import VALUE_CONVENTIONS
+from .netcdf import read_netcdf
+from .readers import VALUE_CONVENTIONS, read_bag, read_esri_ascii
 
 __all__ = ["BUILTIN_SEABEDS", "parse_random_spec", "load_seabed"]
 
@@ -40,8 +42,8 @@ BUILTIN_SEABEDS = {"table3": _table3, "profile2d": _profile2d, "flat": _flat}
 
 #: grid formats that state their own sign convention: suffix -> (reader, why no '#' suffix)
 _SIGNED_FORMATS = {
-    ".nc": (GridSeabed.from_netcdf, "NetCDF files state their sign by variable name"),
-    ".bag": (GridSeabed.from_bag, "BAG elevations are positive up by definition"),
+    ".nc": (read_netcdf, "NetCDF files state their sign by variable name"),
+    ".bag": (read_bag, "BAG elevations are positive up by definition"),
 }
 
 
@@ -66,6 +68,30 @@ def parse_random_spec(spec: str) -> tuple[int, int] | None:
     return int(count), int(tail.strip())
 
 
+def _fragment(spec: str, key: str):
+    """``(path, values, fill)`` of ``path[#item,...]``: ``depth``/``elevation``
+    (None when not given) and ``fill=M`` (holes up to M m across filled; None)."""
+    if "#" not in key:
+        return key, None, None
+    key, frag = key.rsplit("#", 1)
+    values = fill = None
+    for item in (t.strip() for t in frag.split(",")):
+        name, eq, val = item.partition("=")
+        if not eq and name.lower() in VALUE_CONVENTIONS and values is None:
+            values = name.lower()
+        elif eq and name.strip().lower() == "fill" and fill is None:
+            try:
+                fill = float(val)
+            except ValueError:
+                fill = math.nan
+            if not (math.isfinite(fill) and fill > 0):
+                raise SeabedError(f"terrain {spec!r}: '#fill={val}' must be a width in metres > 0")
+        else:
+            raise SeabedError(f"terrain {spec!r}: suffix '#{frag}' must be '#depth' or '#elevation' "
+                              "and/or 'fill=M' (e.g. grid.asc#depth,fill=5)")
+    return key, values, fill
+
+
 def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Seabed:
     """Build the seabed named by a terrain string.
 
@@ -78,7 +104,10 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
         is the Monte Carlo study's) or a path to an ESRI ASCII grid
         (``.asc``) or a NetCDF grid (``.nc``). An ESRI path may end in
         ``#depth`` or ``#elevation`` to choose the sign convention of its
-        values (default ``#elevation``: depth = −value).
+        values (default ``#elevation``: depth = −value). Any grid path may
+        end in ``#fill=M`` (after the sign: ``#depth,fill=M``): NODATA holes
+        up to M metres across are interpolated
+        (:func:`components.seabed.nodata.fill_holes`).
     search_dirs : iterable of path-like
         Folders searched, in order, for a relative path not found relative
         to the current directory.
@@ -104,14 +133,9 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
     if not key:
         raise SeabedError("terrain is empty; use one of "
                           f"{', '.join(sorted(BUILTIN_SEABEDS))} or a .asc/.nc path")
-    values = "elevation"
-    fragment = "#" in key
-    if fragment:
-        key, frag = key.rsplit("#", 1)
-        if frag.lower() not in VALUE_CONVENTIONS:
-            raise SeabedError(f"terrain {spec!r}: suffix '#{frag}' must be "
-                              "'#depth' or '#elevation'")
-        values = frag.lower()
+    key, values, fill = _fragment(spec, key)
+    fragment = values is not None
+    values = values or "elevation"
     p = Path(key).expanduser()
     tried = [p] if p.is_absolute() else [Path.cwd() / p] + [Path(d) / p for d in search_dirs]
     found = next((c for c in tried if c.is_file()), None)
@@ -123,11 +147,11 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
                           f"{', '.join(sorted(BUILTIN_SEABEDS))}; tried "
                           f"{', '.join(str(c) for c in tried)}")
     if suffix == ".asc":
-        return GridSeabed.from_esri_ascii(found, values=values)
+        return GridSeabed.from_data(read_esri_ascii(found, values), fill)
     if suffix in _SIGNED_FORMATS:
         reader, sign = _SIGNED_FORMATS[suffix]
         if fragment:
             raise SeabedError(f"terrain {spec!r}: '#{values}' applies to .asc files; {sign}")
-        return reader(found)
+        return GridSeabed.from_data(reader(found), fill)
     raise SeabedError(f"terrain {spec!r}: unsupported file type {suffix or '(none)'!r}; "
                       "expected .asc (ESRI ASCII), .nc (NetCDF) or .bag (BAG)")

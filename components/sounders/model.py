@@ -41,7 +41,7 @@ import numpy as np
 
 from .._params import ParameterError, check_finite, check_range, param
 from .._posehistory import PoseHistory
-from ..seabed import Seabed
+from ..seabed import Seabed, SeabedNoData
 from .cone import ConeBeam
 
 __all__ = ["SounderParams", "SounderReading", "SounderArray", "beam_direction",
@@ -245,9 +245,13 @@ class SounderArray:
         """Beam ``i``'s first return (m, true range): the ray's or the cone's."""
         ex, ey, ez = beam_direction(self._alphas[i], theta, psi)
         cone = self._cones[i]
-        if cone is None:
-            return self.seabed.ray_intersect(x, y, z, ex, ey, ez, r_max, origin)
-        return cone.first_return(self.seabed, x, y, z, (ex, ey, ez), psi, r_max, origin)
+        try:
+            if cone is None:
+                return self.seabed.ray_intersect(x, y, z, ex, ey, ez, r_max, origin)
+            return cone.first_return(self.seabed, x, y, z, (ex, ey, ez), psi, r_max, origin)
+        except SeabedNoData as e:     # a hole in a survey: no reading is better than a made-up one
+            raise SeabedNoData(f"beam {i + 1} ({math.degrees(self._alphas[i]):g}°) from the vehicle at "
+                               f"(x={x:.2f}, y={y:.2f}) m reaches {e}") from None
 
     def true_ranges(self, x: float, y: float, z: float, theta: float, psi: float
                     ) -> tuple[float | None, float | None, float | None]:

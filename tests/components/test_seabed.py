@@ -301,13 +301,25 @@ def test_grid_out_of_bounds_names_point_and_extent():
         grid.gradient(float("nan"), 350.0)
 
 
-def test_grid_nan_cells_error_names_source_and_count():
+def test_grid_nan_and_inf_cells_are_nodata_and_an_all_nodata_grid_is_refused():
     x = np.arange(4.0)
     y = np.arange(3.0)
     d = np.ones((4, 3))
     d[1, 1] = np.nan
     d[2, 0] = np.inf
-    with pytest.raises(SeabedError, match=r"bathy\.asc: 2 of 12 depth cells"):
+    g = GridSeabed(x, y, d, source="bathy.asc")
+    assert g.nodata_nodes == 2 and np.isnan(g.depth_grid[2, 0])
+    assert g.valid_cells.tolist() == [[False, False], [False, False], [False, True]]   # cells touching (1,1) or (2,0)
+    assert g.depth(3.0, 2.0) == 1.0
+    with pytest.raises(SeabedOutOfBounds, match=r"\(x=1.50, y=0.50\) m is over NODATA"):
+        g.depth(1.5, 0.5)
+    with pytest.raises(SeabedOutOfBounds, match="over NODATA"):
+        g.depth_array([2.5, 0.5], [1.5, 0.5])
+    assert np.isnan(g.depth_or_nan([0.5, 9.0], [0.5, 0.5])).all()
+    assert g.covers([2.5, 0.5, 9.0], [1.5, 0.5, 0.5]).tolist() == [True, False, False]
+    d[:] = np.nan
+    d[0, 0] = 1.0
+    with pytest.raises(SeabedError, match=r"bathy\.asc: 11 of 12 depth cells.*no grid cell has data"):
         GridSeabed(x, y, d, source="bathy.asc")
 
 
@@ -381,11 +393,17 @@ def test_esri_rectangular_cells_round_trip(tmp_path):
     assert (g.dx, g.dy) == (4.0, 1.0)
 
 
-def test_esri_nodata_is_an_error(tmp_path):
+def test_esri_nodata_value_becomes_nodata(tmp_path):
     p = tmp_path / "holes.asc"
+    p.write_text("ncols 4\nnrows 2\nxllcenter 0\nyllcenter 0\ncellsize 1\n"
+                 "NODATA_value -9999\n-1 -2 -3 -9999\n-4 -2 -6 -7\n")
+    g = GridSeabed.from_esri_ascii(p)
+    assert g.nodata_nodes == 1 and np.isnan(g.depth_grid[1, 3])      # north row, east column
+    assert g.valid_cells.tolist() == [[True, True, False]]
+    assert g.depth(0.5, 0.5) == pytest.approx(0.25 * (4 + 2 + 1 + 2))
     p.write_text("ncols 2\nnrows 2\nxllcenter 0\nyllcenter 0\ncellsize 1\n"
                  "NODATA_value -9999\n-1 -9999\n-9999 -2\n")
-    with pytest.raises(SeabedError, match=r"holes\.asc: 2 of 4 depth cells"):
+    with pytest.raises(SeabedError, match=r"holes\.asc: 2 of 4 depth cells.*no grid cell has data"):
         GridSeabed.from_esri_ascii(p)
 
 
@@ -489,8 +507,8 @@ def test_netcdf_errors(tmp_path):
     d[0, 0] = -32767.0
     _write_nc(p, {"north": np.arange(3.0), "east": np.arange(2.0)}, "depth", d,
               ("north", "east"), attrs={"missing_value": -32767.0})
-    with pytest.raises(SeabedError, match=r"fill\.nc: 1 of 6 depth cells"):
-        GridSeabed.from_netcdf(p)
+    g = GridSeabed.from_netcdf(p)               # the missing value is NODATA, not a depth
+    assert g.nodata_nodes == 1 and np.isnan(g.depth_grid[0, 0]) and g.depth(2.0, 1.0) == 10.0
 
 
 # ---------------------------------------------------------------------------

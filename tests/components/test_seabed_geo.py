@@ -155,8 +155,8 @@ def test_bag_grid_geometry_sign_and_no_data(tmp_path):
     elev2[1, 2] = 1.0e6                    # BAG no-data
     q = tmp_path / "holes.bag"
     write_bag(q, elev2, 0.0, 0.0, 1000.0, 600.0)
-    with pytest.raises(SeabedError, match=r"holes\.bag: 1 of 24 depth cells are NaN"):
-        load_seabed(str(q))
+    h = load_seabed(str(q))                    # BAG no-data: a hole, not a depth of -1e6 m
+    assert h.nodata_nodes == 1 and np.isnan(h.depth_grid[1, 2]) and h.valid_cells.sum() == 15 - 4
 
 
 @pytest.mark.parametrize("kind, needle", [

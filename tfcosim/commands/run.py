@@ -31,9 +31,13 @@ def add_arguments(r) -> None:
                    help="seabed: table3, profile2d, flat, random<n>:<seed> or a grid file "
                         "(.asc, .nc, .bag; .asc#depth for depths); default: the scenario's")
     r.add_argument("--start", metavar="X,Y", help="start (m; x north, y east, in the terrain's frame); "
-                                                   "default: the scenario's, or 10 %% along a grid's diagonal")
+                                                   "default: the scenario's, or 10 %% along a grid's diagonal (a grid "
+                                                   "with NODATA: along the longest straight line inside the data)")
     r.add_argument("--goal", metavar="X,Y", help="goal (m; x north, y east); "
                                                   "default: the scenario's, or 90 %% along a grid's diagonal")
+    r.add_argument("--fill-nodata", metavar="M",
+                   help="interpolate the grid file's NODATA holes up to M metres across (harmonic "
+                        "interpolation; summary.json 'nodata' says which); default: none, a hole is no data")
     r.add_argument("--heading", type=float, metavar="DEG",
                    help="start heading (deg clockwise from north: 0 north, 90 east); default: towards the goal")
     r.add_argument("--parameter-set", action="append",
@@ -88,6 +92,7 @@ def main(args) -> int:
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
                     progress=not args.quiet, plots=not args.no_plots, report=not args.no_report, terrain=args.terrain,
                     start=args.start, goal=args.goal, heading=args.heading, overwrite=args.overwrite,
+                    fill_nodata=args.fill_nodata,
                     keep_columns=(), altitude=args.altitude, min_clearance=args.min_clearance,
                     on_warning=warn)
     res = run_mission(cfg, Path(args.out) if args.out else None)

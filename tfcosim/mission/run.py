@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-from . import scenarios
+from . import holes, scenarios
 from ..build.cache import build_info, build_key, default_ssp_path, ensure_built
 from ..util.cache import cache_dir
 from ..engines.registry import RUN_ENGINES, get_engine
@@ -70,8 +70,12 @@ def _terrain_geometry(cfg: RunConfig, seabed, params, from_file: bool, start=Non
     """Start, goal and the parameters they set (``--start``/``--goal``, parsed,
     or None; ``--terrain``)."""
     bounds = getattr(seabed, "bounds", None)
+    given = (start is not None, goal is not None)
     if from_file and bounds is not None:
         x0, x1, y0, y1 = bounds
+        if holes.has_holes(seabed) and not all(given):     # where there is data
+            track = holes.default_track(seabed)
+            start, goal = start or track[0], goal or track[1]
         if start is None:
             start = (x0 + 0.1 * (x1 - x0), y0 + 0.1 * (y1 - y0))
         if goal is None:
@@ -88,6 +92,8 @@ def _terrain_geometry(cfg: RunConfig, seabed, params, from_file: bool, start=Non
             if not (x0 <= px <= x1 and y0 <= py <= y1):
                 raise RunError(f"{opt} {px:g},{py:g}: outside the terrain grid (x north {x0:g} .. {x1:g} m, "
                                f"y east {y0:g} .. {y1:g} m)")
+        if holes.has_holes(seabed):
+            holes.check_track(seabed, start, goal, given)
     if math.hypot(goal[0] - start[0], goal[1] - start[1]) < 2 * _goal_tolerance():
         raise RunError(f"--goal {goal[0]:g},{goal[1]:g}: less than {2 * _goal_tolerance():g} m from the start "
                        f"{start[0]:g},{start[1]:g}; nothing to fly")
@@ -237,7 +243,11 @@ def _plan(m: _Mission) -> None:
         if k not in explicit:          # an explicit --set or --heading wins
             m.ov[k] = m.params[k] = v
     m.stop = stop_time(cfg, m.params, m.desc.stop_time)
+    filled = holes.fill_warning(m.seabed)          # made-up depths: said first
+    if filled and cfg.on_warning is not None:
+        cfg.on_warning(filled)
     m.h_d, m.floor, m.warnings = _preflight(cfg, m.params, m.ov, m.seabed)
+    m.warnings[:0] = [filled] if filled else []
     m.goal = scenarios.goal_of(m.params, m.scen)
 
 
@@ -316,6 +326,8 @@ def _evaluate(m: _Mission, outcome, wall: float) -> dict:
     summ["min_clearance_fraction"] = (summ["min_clearance_m"] / m.h_d
                                       if summ.get("min_clearance_m") is not None else None)
     summ.update(_run_keys(m, outcome, wall, status, reason))
+    if holes.nodata_summary(m.seabed) is not None:
+        summ["nodata"] = holes.nodata_summary(m.seabed)
     origin = getattr(m.seabed, "geographic_origin", None)
     if origin is not None:
         summ["terrain_frame"] = {"origin_lat_lon_deg": list(origin),

@@ -69,8 +69,11 @@ class RunConfig:
     report: bool = True
     #: a grid file or a terrain name (sets ``sounders.terrain``); None: the SSP's
     terrain: Optional[str] = None
+    #: interpolate the grid file's NODATA holes up to this width (m; ``#fill=M`` on the terrain string)
+    fill_nodata: Optional[object] = None
     #: start / goal (x north, y east) in metres, "X,Y" or a pair; None: the
     #: scenario's, or the grid's diagonal from 10 % to 90 % for a grid file
+    #: (for a grid with NODATA: 10 % to 90 % of the longest straight line inside the data)
     start: Optional[object] = None
     goal: Optional[object] = None
     #: start heading (deg clockwise from north, i.e. towards east at 90); None: towards the goal
@@ -143,12 +146,31 @@ def overrides(cfg: RunConfig) -> Dict[Tuple[str, str], object]:
         if is_file_spec(t) and Path(base).expanduser().is_file():
             t = str(Path(base).expanduser().resolve()) + t[len(base):]   # the FMU may run elsewhere
         ov[("sounders", "terrain")] = t
+    if cfg.fill_nodata is not None:
+        ov[("sounders", "terrain")] = _with_fill(cfg, ov.get(("sounders", "terrain")))
     if cfg.heading is not None:
         if not (isinstance(cfg.heading, (int, float)) and math.isfinite(cfg.heading)):
             raise RunError(f"--heading {cfg.heading!r}: must be a finite angle in degrees (0 north, 90 east)")
         ov[("vehicle", "psi0")] = math.radians(cfg.heading)
     ov.update(cfg.sets)
     return ov
+
+
+def _with_fill(cfg: RunConfig, terrain: Optional[str]) -> str:
+    """The terrain string with ``fill=M`` added to its ``#`` suffix (``--fill-nodata M``)."""
+    from .preflight import number
+    m = number(cfg.fill_nodata, f"--fill-nodata {cfg.fill_nodata}")
+    if not m > 0:
+        raise RunError(f"--fill-nodata {cfg.fill_nodata}: must be a width in metres > 0")
+    if terrain is None or not is_file_spec(terrain):
+        raise RunError(f"--fill-nodata {cfg.fill_nodata}: applies to a grid file (--terrain FILE), "
+                       f"not to {terrain or 'the scenario terrain'!r}")
+    if "#" in terrain:
+        base, frag = terrain.rsplit("#", 1)
+        if "fill=" in frag.lower():
+            raise RunError(f"--fill-nodata {cfg.fill_nodata} and --terrain {cfg.terrain}: both give fill=; choose one")
+        return f"{base}#{frag},fill={m:g}"
+    return f"{terrain}#fill={m:g}"
 
 
 def _as_float(v):

@@ -87,16 +87,17 @@ class ResultSink:
 
 def altitude(seabed, x, y, z) -> np.ndarray:
     """True altitude (m) at every sample; NaN where the vehicle is outside a
-    gridded seabed (the run then stops with the SounderArray's error, but the
+    gridded seabed or over a hole in it (the run then stops with the SounderArray's error, but the
     vehicle may have left the grid up to one sonar period earlier)."""
     from tfcosim_physics.seabed import SeabedOutOfBounds
     from .evaluate import altitude_true
     x, y, z = (np.asarray(a, float) for a in (x, y, z))
     try:
         return altitude_true(seabed, x, y, z)
-    except SeabedOutOfBounds:
+    except SeabedOutOfBounds:      # off the grid, or over one of its holes (NODATA)
         x0, x1, y0, y1 = seabed.bounds
-        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        inside = (seabed.covers(x, y) if hasattr(seabed, "covers") else
+                  (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1))
         out = np.full(x.shape, np.nan)
         if inside.any():
             out[inside] = altitude_true(seabed, x[inside], y[inside], z[inside])

@@ -84,7 +84,7 @@ def prepare_run(time: np.ndarray, data: Mapping[str, np.ndarray], seabed, h_d: f
             x0, x1, y0, y1 = max(x0, b[0]), min(x1, b[1]), max(y0, b[2]), min(y1, b[3])
         X, Y = np.meshgrid(np.linspace(x0, x1, PLAN_GRID), np.linspace(y0, y1, PLAN_GRID), indexing="ij")
         try:
-            D = seabed.depth_array(X.ravel(), Y.ravel()).reshape(X.shape)
+            D = getattr(seabed, "depth_or_nan", seabed.depth_array)(X.ravel(), Y.ravel()).reshape(X.shape)  # holes: NaN
         except Exception:  # noqa: BLE001 - a grid may not cover every pixel
             D = None
         job["plan"] = {"extent": (float(x0), float(x1), float(y0), float(y1)), "depth": D}

@@ -250,7 +250,8 @@ def _seabed_traces(seabed, xs, ys, thin: bool) -> List[Dict[str, object]]:
     gx, gy = np.linspace(x0, x1, PLAN_CELLS), np.linspace(y0, y1, PLAN_CELLS)
     X, Y = np.meshgrid(gx, gy, indexing="ij")
     try:
-        E = -np.asarray(seabed.depth_array(X.ravel(), Y.ravel()), dtype=float).reshape(X.shape)
+        E = -np.asarray(getattr(seabed, "depth_or_nan", seabed.depth_array)(X.ravel(), Y.ravel()),  # holes: NaN
+                        dtype=float).reshape(X.shape)
     except Exception:  # noqa: BLE001 - a grid may not cover every cell: no map rather than no report
         return []
     shade = _hillshade(E, gx[1] - gx[0], gy[1] - gy[0], exaggeration=1.0 if thin else 8.0)
