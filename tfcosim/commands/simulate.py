@@ -35,12 +35,14 @@ def add_arguments(m) -> None:
 
 def main(args) -> int:
     from ..cosim.simulate import parse_sets, simulate
+    from ..mission.outdir import signal_exit_code, signals
     order = [n.strip() for n in args.order.split(",")] if args.order else None
-    res = simulate(Path(args.ssp), Path(args.out) if args.out else None, stop_time=args.stop_time,
-                   start_time=args.start_time, step=args.step, coupling=args.coupling,
-                   sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
-                   input_csv=Path(args.input) if args.input else None, order=order,
-                   progress=not args.quiet, strict=args.strict)
+    with signals():     # SIGTERM/SIGHUP before the run as Ctrl-C; during it the master stops at the next chunk
+        res = simulate(Path(args.ssp), Path(args.out) if args.out else None, stop_time=args.stop_time,
+                       start_time=args.start_time, step=args.step, coupling=args.coupling,
+                       sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
+                       input_csv=Path(args.input) if args.input else None, order=order,
+                       progress=not args.quiet, strict=args.strict)
     s, o = res.summary, res.outcome
     if not args.no_report and len(o.time) > 1:
         _write_report(res)
@@ -50,22 +52,35 @@ def main(args) -> int:
         print(f"{res.out_dir}: {s['status']}" + (f" ({o.reason})" if o.status == "terminated" else "")
               + f" | {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.2f} s,"
               f" {len(o.columns)} outputs, base step {s['schedule']['base_step_s']:g} s")
-    if o.status in ("ok", "terminated"):
+    if o.status in ("ok", "terminated") and not s.get("interrupted_after_run"):
         return 0
     print(f"tfcosim simulate: {o.reason}; partial results in {res.out_dir}", file=sys.stderr)
-    return EXIT_INTERRUPTED if o.status == "interrupted" else EXIT_RUN_FAILED
+    if o.status == "interrupted" or s.get("interrupted_after_run"):
+        return signal_exit_code(o.signum)      # 130 SIGINT, 143 SIGTERM, 129 SIGHUP
+    return EXIT_RUN_FAILED
 
 
 def _write_report(res) -> None:
     """``report.html`` (every numeric output plotted), then summary.json saying
     whether it was written; a report that fails never loses the results."""
+    from ..mission.outdir import interrupt_reason, signals
     from ..plots.simreport import write_simulate_report
     from ..util.files import write_json
-    s = res.summary
+    s, o = res.summary, res.outcome
     try:
-        s["report"] = "written"
-        write_simulate_report(res.out_dir, res.outcome.time, res.outcome.data, res.column_types,
-                              res.components, s)
+        with signals():
+            s["report"] = "written"
+            write_simulate_report(res.out_dir, o.time, o.data, res.column_types, res.components, s)
+    except KeyboardInterrupt as e:    # the results are complete: say so, keep them
+        o.signum = s["signal"] = getattr(e, "signum", None) or 2
+        s["report"], s["interrupted_after_run"] = "interrupted", True
+        note = interrupt_reason(o.signum, "while writing the report (results complete)")
+        if o.status in ("ok", "terminated"):
+            s["status"] = o.status = "interrupted"
+            s["reason"] = o.reason = note
+        else:
+            s["reason"] = o.reason = f"{o.reason}; {note}"
     except Exception as e:  # noqa: BLE001 - a report must never lose a result
         s["report"], s["report_error"] = "failed", f"{type(e).__name__}: {e}"
-    write_json(res.out_dir / "summary.json", s)
+    with signals(hold=True):
+        write_json(res.out_dir / "summary.json", s)

@@ -33,6 +33,9 @@ from ..util.errors import BadInput
 from ..util.files import atomic_write, make_out_dir, new_run_dir, write_json
 from .sysports import add_output_columns, expand_columns, expand_sets, split_name, unfed_inputs
 
+#: more base steps than this is refused (10^9 steps at 50 Hz are 230 days)
+MAX_BASE_STEPS = 10 ** 9
+
 __all__ = ["SimulateError", "SimulateResult", "simulate", "parse_sets", "read_input_csv",
            "write_results_csv", "read_results_csv"]
 
@@ -183,12 +186,35 @@ def _positive(value, option: str) -> float:
     return float(value)
 
 
+def _write_held(out_dir: Path, outcome: RunOutcome, summary: dict, types: Dict[str, str]) -> None:
+    """results.csv and summary.json, whole: a signal meanwhile waits for them
+    (a second one raises at once), then is recorded in summary.json."""
+    from .observers import SigintGuard
+    guard = SigintGuard()
+    try:
+        write_results_csv(out_dir / "results.csv", outcome, types)
+        write_json(out_dir / "summary.json", summary)
+    finally:
+        guard.restore()
+    if guard.hit:
+        note = guard.reason(outcome.t_end).replace(f" at t={outcome.t_end:g} s", "")
+        note += " while the results were written (results complete)"
+        summary["interrupted_after_run"], summary["signal"] = True, guard.signum
+        outcome.signum = guard.signum
+        if outcome.status in ("ok", "terminated"):
+            summary["status"] = outcome.status = "interrupted"
+            summary["reason"] = outcome.reason = note
+        else:
+            summary["reason"] = outcome.reason = f"{outcome.reason}; {note}"
+        write_json(out_dir / "summary.json", summary)
+
+
 def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[float] = None,
              start_time: Optional[float] = None, step: Optional[float] = None,
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
              order: Optional[Sequence[str]] = None, progress: bool = False,
-             strict: bool = False) -> SimulateResult:
+             strict: bool = False, observers: Sequence = ()) -> SimulateResult:
     """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
     into ``out_dir`` (default a new folder under ``runs/``).
 
@@ -201,7 +227,13 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
 
     ``strict``: parameter names that match no variable, or that a set names
     twice, are errors; by default they are warnings (``summary.json``
-    ``warnings``) and ignored, as the SSP standard says.
+    ``warnings``) and ignored, as the SSP standard says. ``observers``: the
+    master's (called every chunk with the rows so far, e.g. a test's hook).
+
+    SIGINT, SIGTERM and SIGHUP during the run stop it at the next chunk
+    (status ``interrupted``, the rows so far written); while the files are
+    written they wait until both are whole (``interrupted_after_run``).
+    More than :data:`MAX_BASE_STEPS` base steps is refused.
     """
     from .. import ssp as sspmod
 
@@ -234,13 +266,21 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
         master = Master(desc, coupling=coupling, base_step=step, parameters=values,
                         order=order, inputs=table, strict_parameters=strict)
         n = (t1 - t0) / master.base_step
+        if n > MAX_BASE_STEPS:
+            raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s in base steps of {master.base_step:g} s is "
+                                f"{n:.3g} steps, more than {MAX_BASE_STEPS:.0e}; give a larger --step or a "
+                                "shorter --stop-time")
         if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
             raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
                                 f"({master.base_step:g} s)")
         out_dir = Path(out_dir) if out_dir else _new_out_dir(desc.name or ssp.stem)
         created = make_out_dir(out_dir, SimulateError)
         wall0 = _time.perf_counter()
-        outcome = master.run(t1, start_time=t0, progress=progress)
+        try:
+            outcome = master.run(t1, start_time=t0, progress=progress, observers=observers)
+        except MemoryError as e:       # the rows are held in memory: too many for this machine
+            raise SimulateError(f"--stop-time {t1:g}: {n:.3g} base steps of every output do not fit in memory "
+                                f"({e}); give a larger --step or a shorter --stop-time") from None
         wall = _time.perf_counter() - wall0
         if outcome.status == "failed" and not len(outcome.time):
             # refused before the first step (parameters, initial inputs): bad input
@@ -266,8 +306,8 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             "warnings": list(desc.warnings) + list(master.warnings)
             + unfed_inputs(desc, table_names, set_names),
         }
-        write_results_csv(out_dir / "results.csv", outcome, master.column_types)
-        write_json(out_dir / "summary.json", summary)
+        summary["signal"] = outcome.signum
+        _write_held(out_dir, outcome, summary, master.column_types)
         created = None
         return SimulateResult(out_dir, summary, outcome, names, dict(master.column_types))
     except MasterError as e:
