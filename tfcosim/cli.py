@@ -42,6 +42,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     "simulate": ("tfcosim.commands.simulate", "run any SSP 1.0 system of FMI 2.0 co-simulation FMUs"),
     "study": ("tfcosim.studies.paper", "paper studies and sweeps"),
     "report": ("tfcosim.commands.report", "one interactive HTML report for one or several run folders"),
+    "cache": ("tfcosim.commands.cache", "list the per-user build cache, or prune it to a size bound"),
 }
 #: entry-point group of subcommands from other packages (value: a module with
 #: ``add_arguments``, ``main`` and a one-line ``HELP``)

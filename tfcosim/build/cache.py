@@ -160,8 +160,13 @@ def default_ssp_path() -> Path:
 
 
 def ensure_built(ssp_path: Path, quiet: bool = True) -> Path:
-    """Build the FMUs and the SSP if ``ssp_path`` is the default and missing."""
+    """Build the FMUs and the SSP if ``ssp_path`` is the default and missing;
+    after a new build, prune the cache to its size bound
+    (:func:`tfcosim.build.prune.auto_prune`)."""
     if ssp_path.exists():
+        if ssp_path.parent.parent == cache_dir():
+            from .prune import touch
+            touch(ssp_path.parent)             # last use of a cached build
         return ssp_path
     if ssp_path.resolve() != default_ssp_path().resolve():
         raise BuildInputError(f"--ssp {ssp_path}: no such file")
@@ -174,6 +179,8 @@ def ensure_built(ssp_path: Path, quiet: bool = True) -> Path:
     except OSError as e:
         raise BuildInputError(f"cannot build into {ssp_path.parent} ({e.strerror or e}); "
                        "set TFCOSIM_CACHE to a writable folder") from None
+    from .prune import auto_prune
+    auto_prune()
     return ssp_path
 
 

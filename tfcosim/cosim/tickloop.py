@@ -146,6 +146,8 @@ def library() -> Optional[ctypes.CDLL]:
             try:
                 if not path.is_file():
                     _compile(path)
+                else:
+                    os.utime(path.parent)      # last use (the cache's prune keeps recent entries)
                 _LIBRARY = _load(str(path))
             except (OSError, RuntimeError):
                 pass

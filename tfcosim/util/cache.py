@@ -59,6 +59,7 @@ def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
     root = cache_dir() / UNPACKED_DIR
     final = root / f"{stem}-{fmu_digest(data)}"
     if (final / "modelDescription.xml").is_file():
+        _used(final, fmu_path)
         return final
     try:
         root.mkdir(parents=True, exist_ok=True)
@@ -80,6 +81,18 @@ def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return final
+
+
+def _used(unpacked: Path, fmu_path: Path) -> None:
+    """Last use of the unpacked folder, and of the cached build the FMU came
+    from, is now (their modification times: ``tfcosim cache prune`` removes
+    the least recently used entries first)."""
+    build = fmu_path.resolve().parent.parent
+    for p in (unpacked, build) if build.parent == cache_dir().resolve() else (unpacked,):
+        try:
+            os.utime(p)
+        except OSError:
+            pass
 
 
 def _compile_sources(folder: Path, named: Path) -> None:
