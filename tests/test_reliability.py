@@ -3,7 +3,8 @@
 ONE parametrised test, :func:`test_bad_input`, runs every case of
 :data:`CASES` and checks what a user of an industrial tool expects:
 
-* ``cli``: ``python -m tfcosim run ...`` in a subprocess exits with the
+* ``cli``: ``python -m tfcosim run ...`` (or another subcommand: ``simulate``,
+  ``report``, ``cache``) in a subprocess exits with the
   documented status (2 = bad input detected before anything ran, 3 = the run
   failed and wrote partial results, 4 = unsafe), prints exactly one line on stderr
   (after the one-line warnings found before the flight, if any) that
@@ -121,6 +122,24 @@ class Files:
             save_esri_ascii(p, ax, ax, np.where(gx + gy < -770.0, 70.0, 30.0))
         return p
 
+    def hole_grid(self) -> Path:
+        """A flat 70 m ESRI grid (depths) 200 m x 200 m at 5 m around the Table 3
+        start, with no data north of x = -335 m (NODATA nodes from x = -330 m)."""
+        p = self.path("holes.asc")
+        if not p.exists():
+            import numpy as np
+            from tfcosim_physics.seabed import save_esri_ascii
+            ax = np.arange(-450.0, -249.0, 5.0)
+            d = np.full((ax.size, ax.size), 70.0)
+            d[ax >= -330.0, :] = np.nan
+            save_esri_ascii(p, ax, ax, d, values="depth")
+        return p
+
+    def not_a_mission_ssp(self) -> Path:
+        """The built SSP with its component ``vehicle`` renamed ``auv`` (a valid
+        system, but not the terrain-following mission)."""
+        return self.ssp_variant("not_a_mission", ssd=lambda t: t.replace('"vehicle"', '"auv"'))
+
     def asc(self, name, header, rows) -> Path:
         return self.write(name, "\n".join(header + [" ".join(map(str, r)) for r in rows]) + "\n")
 
@@ -172,6 +191,15 @@ GRID_HEADER = ["ncols 4", "nrows 4", "xllcorner -450", "yllcorner -450", "cellsi
 def _cli(*args, ssp=None, stop=STOP):
     """A CLI case: ``setup(files) -> (ssp path or None, extra args, stop time)``."""
     return lambda f: (ssp(f) if ssp else None, [a(f) if callable(a) else a for a in args], stop)
+
+
+def _cmd(command, *args):
+    """A CLI case of another subcommand: ``tfcosim COMMAND ARGS`` exactly (``{out}``
+    in an argument: the case's output path, which must not exist afterwards)."""
+    def setup(f):
+        return command, [a(f) if callable(a) else a for a in args]
+    setup.command = command
+    return setup
 
 
 CASES = [
@@ -352,11 +380,26 @@ CASES = [
     Case("terrain_wrong_shape", "cli", "ESRI grid declares 4 x 4 cells, holds 12",
          _cli("--set", lambda f: "sounders.terrain=" + str(f.asc("shape.asc", GRID_HEADER, [[-50] * 4] * 3))),
          ("shape.asc", "declares 4 x 4 = 16 values but holds 12"), 2),
-    Case("terrain_nan_cells", "cli", "ESRI grid with NODATA cells",
+    Case("terrain_no_cell_with_data", "cli", "ESRI grid in which every cell has a NODATA node",
          _cli("--set", lambda f: "sounders.terrain=" + str(f.asc(
              "nodata.asc", GRID_HEADER + ["NODATA_value -9999"],
-             [[-50, -50, -50, -50], [-50, -9999, -50, -50], [-50, -50, -9999, -50], [-50] * 4]))),
-         ("nodata.asc", "2 of 16 depth cells are NaN"), 2),
+             [[-50, -50, -50, -50], [-50, -9999, -9999, -50], [-50, -9999, -9999, -50], [-50] * 4]))),
+         ("nodata.asc", "4 of 16 depth cells are NaN", "no grid cell has data at all four of its nodes"), 2),
+    Case("track_crosses_nodata", "cli", "`--start`/`--goal` whose straight track crosses a survey's NODATA",
+         _cli("--terrain", lambda f: f"{f.hole_grid()}#depth", "--start", "-440,-350", "--goal", "-300,-350"),
+         ("--start -440,-350 to --goal -300,-350: the track enters NODATA 105.0 m from the start",
+          "first cell without data centred at x=-332.5, y=-347.5 m", "the longest straight line inside the data"), 2),
+    Case("start_over_nodata", "cli", "`--start` in a survey's NODATA",
+         _cli("--terrain", lambda f: f"{f.hole_grid()}#depth", "--start", "-300,-350", "--goal", "-440,-350"),
+         ("--start -300,-350 to --goal -440,-350: the track starts over NODATA",), 2),
+    Case("fill_nodata_zero", "cli", "`--fill-nodata 0`",
+         _cli("--terrain", lambda f: f"{f.hole_grid()}#depth", "--fill-nodata", "0"),
+         ("--fill-nodata 0: must be a width in metres > 0",), 2),
+    Case("fill_nodata_builtin_terrain", "cli", "`--fill-nodata 5` on the built-in Table 3 seabed",
+         _cli("--fill-nodata", "5"), ("--fill-nodata 5: applies to a grid file (--terrain FILE)",), 2),
+    Case("terrain_fill_suffix_negative", "cli", "`--terrain grid.asc#depth,fill=-1`",
+         _cli("--terrain", lambda f: f"{f.hole_grid()}#depth,fill=-1"),
+         ("#depth,fill=-1", "'#fill=-1' must be a width in metres > 0"), 2),
     Case("terrain_non_monotonic_axis", "cli", "NetCDF grid whose x axis goes 0, 10, 5, 30",
          _cli("--set", lambda f: f"sounders.terrain={f.non_monotonic_nc()}"),
          ("non_monotonic.nc", "x (north) axis is not strictly monotonic"), 2),
@@ -370,6 +413,11 @@ CASES = [
     Case("seabed_contact_keep_flying", "cli", "the same with `--keep-flying`: flies on, still a failure",
          _cli("--keep-flying", "--set", lambda f: f"sounders.terrain={f.wall_grid()}", stop="30"),
          ("seabed contact at t=8.96 s", "kept flying:", "contact(s)", "partial results in"), 3),
+    Case("beam_reaches_nodata", "cli", "the forward beam reaches a survey's NODATA (the track itself has data)",
+         _cli("--terrain", lambda f: f"{f.hole_grid()}#depth", "--start", "-440,-350", "--goal", "-338,-350",
+              stop="70"),
+         ("sounders: fmi2DoStep returned discard at t=", "beam 1 (30°) from the vehicle at (x=",
+          "reaches NODATA (no survey data) at (x=-335.00, y=-350.00) m in the grid 'holes'", "partial results in"), 3),
     Case("clearance_below_floor", "cli", "a start 3.9 m above the seabed, below the 5 m floor: unsafe",
          _cli("--set", "vehicle.z0=96", stop="20"),
          ("unsafe: true clearance below the 5.00 m floor (--min-clearance) from t=0.0 s", "results in"), 4),
@@ -413,6 +461,26 @@ CASES = [
          ("--start 'abc'", "expected X,Y in metres (x north, y east)"), 2),
     Case("goal_three_numbers", "cli", "`--goal 1,2,3`", _cli("--goal", "1,2,3"),
          ("--goal '1,2,3'", "expected X,Y"), 2),
+    Case("heading_nan", "cli", "`--heading nan`", _cli("--heading", "nan"),
+         ("--heading nan", "must be a finite angle in degrees (0 north, 90 east)"), 2),
+    Case("ssp_not_a_mission", "cli", "`--ssp` names a valid SSP that is not the mission (no `vehicle`)",
+         _cli(ssp=lambda f: f.not_a_mission_ssp()),
+         ("not_a_mission.ssp: not a terrain-following mission (no component 'vehicle')", "tfcosim simulate"), 2),
+    # ---- the other subcommands
+    Case("simulate_too_many_steps", "cli", "`tfcosim simulate SSP --step 1e-12 --stop-time 1e9` (1e21 steps)",
+         _cmd("simulate", lambda f: str(f.ssp), "--step", "1e-12", "--stop-time", "1e9", "--out", "{out}"),
+         ("--stop-time 1e+09", "1e+21 steps, more than 1e+09", "give a larger --step or a shorter --stop-time"), 2),
+    Case("report_no_run_folder", "cli", "`tfcosim report` of a folder that does not exist",
+         _cmd("report", lambda f: str(f.path("no_such_run")), "--out", "{out}"), ("no_such_run: no such run folder",), 2),
+    Case("report_not_a_run_folder", "cli", "`tfcosim report` of a folder without results.csv",
+         _cmd("report", lambda f: str(f.earlier_run()), "--out", "{out}"),
+         ("earlier_run: no results.csv (not a tfcosim run folder)",), 2),
+    Case("report_out_is_a_folder", "cli", "`tfcosim report RUN --out FOLDER`",
+         _cmd("report", lambda f: str(f.earlier_run()), "--out", lambda f: str(f.root)),
+         ("is a folder; give a file name",), 2),
+    Case("cache_max_size_malformed", "cli", "`tfcosim cache prune --max-size lots`",
+         _cmd("cache", "prune", "--max-size", "lots"),
+         ("--max-size 'lots': expected a size such as 2G, 500M or 800000 (bytes)",), 2),
     # ---- Python API
     Case("api_step_size_zero", "api", "`Master(desc, step_sizes={'sounders': 0.0})`",
          lambda c: c.master(step_sizes={"sounders": 0.0}),
@@ -507,12 +575,17 @@ def _leftovers(tmpdir: Path):
 
 
 def _run_cli(case: Case, files: Files, work: Path, ssp: Path):
-    ssp_arg, extra, stop = case.setup(files)
     d = work / case.id
     tmpdir, out = d / "tmp", d / "out"
     tmpdir.mkdir(parents=True)
-    argv = [sys.executable, "-m", "tfcosim", "run", "--ssp", str(ssp_arg or ssp), "--out", str(out),
-            "--stop-time", stop, "--quiet", "--no-plots", *extra]
+    setup = case.setup(files)
+    if len(setup) == 2:                    # another subcommand (_cmd)
+        command, extra = setup
+        argv = [sys.executable, "-m", "tfcosim", command, *(a.replace("{out}", str(out)) for a in extra)]
+    else:
+        ssp_arg, extra, stop = setup
+        argv = [sys.executable, "-m", "tfcosim", "run", "--ssp", str(ssp_arg or ssp), "--out", str(out),
+                "--stop-time", stop, "--quiet", "--no-plots", *extra]
     env = dict(os.environ, TMPDIR=str(tmpdir), PYTHONDONTWRITEBYTECODE="1")
     r = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=d, timeout=300)
     return r, out, tmpdir
@@ -685,7 +758,7 @@ def test_bad_input(case, request):
         # the warnings found before the flight come first, one line each; then the one error line
         warnings = [line for line in r.stderr.splitlines() if line.startswith("tfcosim run: warning: ")]
         msg = _one_line("\n".join(line for line in r.stderr.splitlines() if line not in warnings))
-        assert msg.startswith("tfcosim run: "), msg
+        assert msg.startswith(f"tfcosim {_command(case)}: "), msg
         assert r.returncode == case.code, (r.returncode, msg)
         assert _leftovers(tmpdir) == [], "temporary files left behind"
         if case.code == 2:
@@ -725,16 +798,23 @@ def test_bad_input(case, request):
         assert fragment in msg, f"{fragment!r} not in {msg!r}"
 
 
+def _command(case: Case) -> str:
+    """The subcommand of a CLI case (``run`` unless it is a :func:`_cmd` case)."""
+    return getattr(case.setup, "command", "run")
+
+
 # --------------------------------------------------------------------------- the table in the docs
 def catalogue_markdown() -> str:
     """The table of docs/reliability.md, from :data:`CASES`."""
     surface = {"cli": "CLI", "api": "Python API", "fmu": "FMU (fmpy)"}
+    surface = dict(surface, **{f"cli {c}": f"CLI `{c}`" for c in ("simulate", "report", "cache")})
     rows = ["| # | case | surface | bad input | result | message contains |", "|---:|---|---|---|---|---|"]
     for i, c in enumerate(CASES, 1):
         result = {"cli": lambda: f"exit {c.code}", "api": lambda: f"`{c.code}`",
                   "fmu": lambda: f"fmi2{c.code.capitalize()}"}[c.surface]()
         msg = " … ".join(f"`{e}`" for e in c.expect).replace("|", "\\|")
-        rows.append(f"| {i} | `{c.id}` | {surface[c.surface]} | {c.what.replace('|', chr(92) + '|')} | "
+        kind = c.surface if _command(c) == "run" else f"cli {_command(c)}"
+        rows.append(f"| {i} | `{c.id}` | {surface[kind]} | {c.what.replace('|', chr(92) + '|')} | "
                     f"{result} | {msg} |")
     return "\n".join(rows) + "\n"
 

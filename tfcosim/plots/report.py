@@ -15,6 +15,7 @@ from typing import List, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ..util.errors import BadInput
 from .common import figure_title
 from .html import esc, page, write_page
 from .report_figures import COLORS, RunView, plan_figure, profile_figure, timeseries_figure
@@ -42,8 +43,8 @@ METRICS = (("status", "status", "{}"), ("reason", "reason", "{}"),
 _PNGS = ("track.png", "profile.png", "timeseries.png")
 
 
-class ReportError(ValueError):
-    """A run folder that cannot be reported (one line naming it)."""
+class ReportError(BadInput):
+    """A run folder that cannot be reported (one line naming it; bad input, exit 2)."""
 
 
 def _fmt(v, f: str) -> str:
