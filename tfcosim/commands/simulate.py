@@ -29,6 +29,9 @@ def add_arguments(m) -> None:
     m.add_argument("--strict", action="store_true",
                    help="parameter names that match no variable, or given twice in a set, are errors "
                    "(default: warnings, and ignored)")
+    m.add_argument("--record", default="outputs", metavar="outputs|all",
+                   help="outputs (default): every output; all: also every input, parameter and local, "
+                   "as the FMUs report them at the communication points")
     m.add_argument("--quiet", action="store_true", help="no progress bar, warnings or summary line")
     m.add_argument("--no-report", action="store_true", help="skip report.html (every output plotted, interactive)")
 
@@ -40,7 +43,7 @@ def main(args) -> int:
                    start_time=args.start_time, step=args.step, coupling=args.coupling,
                    sets=parse_sets(args.set), parameter_sets=list(args.parameter_set or []),
                    input_csv=Path(args.input) if args.input else None, order=order,
-                   progress=not args.quiet, strict=args.strict)
+                   progress=not args.quiet, strict=args.strict, record=args.record)
     s, o = res.summary, res.outcome
     if not args.no_report and len(o.time) > 1:
         _write_report(res)
@@ -49,7 +52,7 @@ def main(args) -> int:
             print(f"tfcosim simulate: warning: {w}", file=sys.stderr)
         print(f"{res.out_dir}: {s['status']}" + (f" ({o.reason})" if o.status == "terminated" else "")
               + f" | {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.2f} s,"
-              f" {len(o.columns)} outputs, base step {s['schedule']['base_step_s']:g} s")
+              f" {len(o.columns)} {'columns' if args.record == 'all' else 'outputs'}, base step {s['schedule']['base_step_s']:g} s")
     if o.status in ("ok", "terminated"):
         return 0
     print(f"tfcosim simulate: {o.reason}; partial results in {res.out_dir}", file=sys.stderr)

@@ -22,7 +22,8 @@ from typing import Dict, List, Sequence, Tuple
 
 import numpy as np
 
-from .values import (EXCHANGED_TYPES, NUMERIC_TYPES, OK_OR_WARNING, STORE, family, interpolate, string_getter,
+from .record import recorded_variables
+from .values import (NUMERIC_TYPES, OK_OR_WARNING, STORE, family, interpolate, string_getter,
                      string_setter)
 
 __all__ = ["Exchange", "Ports", "raw_call", "TYPES", "ARRAY"]
@@ -108,23 +109,31 @@ class Exchange:
     Sets each component's ``out`` (storage type -> (offset, outputs)) and ``sources``.
     """
 
-    def __init__(self, order: Sequence[str], comps, links, input_table=None, transforms=None):
+    def __init__(self, order: Sequence[str], comps, links, input_table=None, transforms=None,
+                 record: str = "outputs"):
         self.order, self.comps = list(order), comps
         #: (destination, input name) -> (factor, offset, value table or None), see wiring.resolve_connections
         self.transforms = dict(transforms or {})
-        outs = {name: {t: [v for v in comps[name].md.modelVariables
-                           if v.causality == "output" and STORE.get(v.type) == t] for t in TYPES}
+        recorded = {name: recorded_variables(comps[name].md, record) for name in self.order}
+        outs = {name: {t: [v for v in recorded[name] if STORE.get(v.type) == t] for t in TYPES}
                 for name in self.order}
         pos = {"Real": 0, "Int": 0, "String": 0}
+        #: (component, output) -> (value array, slot); ``record="all"``'s other variables are not sources
         self.out_index: Dict[Tuple[str, str], Tuple[str, int]] = {}
+        guard = []                            # record columns the non-finite guard watches: the outputs
         for t in TYPES:                       # Booleans of all components, then Integers
             arr = ARRAY[t]
             for name in self.order:
                 vs = outs[name][t]
                 comps[name].out[t] = (pos[arr], vs)
                 for i, v in enumerate(vs):
-                    self.out_index[(name, v.name)] = (arr, pos[arr] + i)
+                    if v.causality == "output":
+                        self.out_index[(name, v.name)] = (arr, pos[arr] + i)
+                    if t != "String":
+                        guard.append(v.causality == "output")
                 pos[arr] += len(vs)
+        #: None (every record column is an output), else the record columns that are outputs
+        self.guard_columns = None if all(guard) else np.flatnonzero(guard)
         #: number of outputs per value array (the slots after them are input-table columns)
         self.n_out = dict(pos)
         self.n_real, self.n_int, self.n_str = pos["Real"], pos["Int"], pos["String"]
@@ -147,12 +156,10 @@ class Exchange:
                             for v in outs[name][t]]
         self.str_columns = [f"{name}.{v.name}" for name in self.order for v in outs[name]["String"]]
         #: canonical column order: components in data-flow order, outputs in modelDescription order
-        self.columns = [f"{name}.{v.name}" for name in self.order
-                        for v in comps[name].md.modelVariables
-                        if v.causality == "output" and v.type in EXCHANGED_TYPES]
-        self.column_types = {f"{name}.{v.name}": family(v.type) for name in self.order
-                             for v in comps[name].md.modelVariables
-                             if v.causality == "output" and v.type in EXCHANGED_TYPES}
+        self.columns = [f"{name}.{v.name}" for name in self.order for v in recorded[name]]
+        self.column_types = {f"{name}.{v.name}": family(v.type) for name in self.order for v in recorded[name]}
+        #: column -> the variable's causality (output, or with record="all" input, parameter, ...)
+        self.column_causality = {f"{name}.{v.name}": v.causality for name in self.order for v in recorded[name]}
 
     # ---------------------------------------------------------------- calls
     def _pointer(self, arr: str, t: str, offset: int):

@@ -15,7 +15,7 @@ from ..util.cache import unpacked_fmu
 from .errors import MasterError
 from .values import EXCHANGED_TYPES
 
-__all__ = ["Component", "load_component", "fmu_default_step", "check_pythonfmu", "shadowed_packages",
+__all__ = ["Component", "load_component", "fmi2_callbacks", "fmu_default_step", "check_pythonfmu", "shadowed_packages",
            "is_tfcosim_fmu", "unpack", "forget_modules_from", "register_instance", "unregister_instance", "guid_alive",
            "fmus_were_loaded", "live_instances"]
 
@@ -93,6 +93,36 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
     comp.model_exchange = md.coSimulation is None
     comp.step_label = "model-exchange step" if comp.model_exchange else ("fmi3DoStep" if fmi3 else "fmi2DoStep")
     return comp
+
+
+def fmi2_callbacks(log: List[str], records: List[Tuple[str, int, str]]):
+    """The FMI 2 callback functions of the instances: the logger appends
+    ``[instance] text`` to ``log`` and ``(instance, status, text)`` to
+    ``records`` (printf formatting by fmpy's logger proxy where it loads)."""
+    import ctypes
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    def logger(env, instance, status, category, message):
+        try:
+            text = message.decode("utf-8", "replace") if message else ""
+            inst = instance.decode("utf-8", "replace") if instance else "?"
+        except Exception:  # noqa: BLE001
+            text, inst = str(message), "?"
+        log.append(f"[{inst}] {text}")
+        records.append((inst, int(status), text))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    try:
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(cb))
+    except Exception:  # noqa: BLE001 - plain messages without printf formatting
+        pass
+    return cb
 
 
 def fmu_default_step(c: Component) -> Optional[float]:

@@ -45,8 +45,9 @@ from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
 from .loops import make_algorithm
 from .fmi3host import enter_initialization, exit_initialization, instantiate as instantiate3, set_value
-from .fmuload import (Component, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
+from .fmuload import (Component, fmi2_callbacks, forget_modules_from, fmus_were_loaded, guid_alive, live_instances,
                       load_component, register_instance, unpack, unregister_instance)
+from .record import RECORDS, unrecordable
 from .observers import CHUNK, Monitor, Progress, Recorder, SigintGuard, check_chunk
 from .schedule import Schedule
 from .values import OK_OR_WARNING, STORE, InputTable, as_type, interpolate
@@ -90,6 +91,9 @@ class Master:
     strict_parameters : bool
         False: a parameter of the description that names no variable of its
         FMU is a warning (:attr:`warnings`), not an error.
+    record : {"outputs", "all"}
+        What the rows hold: every output, or also every input, parameter
+        and local, read at the communication points (:mod:`tfcosim.cosim.record`).
 
     The base step is, in this order: ``base_step``; the description's
     (``osp:FixedStepAlgorithm``); the smallest component step
@@ -102,9 +106,14 @@ class Master:
                  step_sizes: Optional[Mapping[str, float]] = None,
                  parameters: Optional[Mapping[Tuple[str, str], object]] = None,
                  order: Optional[Sequence[str]] = None, inputs: Optional[InputTable] = None,
-                 strict_parameters: bool = True):
+                 strict_parameters: bool = True, record: str = "outputs"):
         if coupling not in COUPLINGS:
             raise MasterError(f"unknown coupling {coupling!r}; choose one of {', '.join(COUPLINGS)}")
+        if record not in RECORDS:
+            raise MasterError(f"unknown record {record!r}; choose one of {', '.join(RECORDS)}")
+        self.record = record
+        #: the component whose terminate request ended the last run, if one did
+        self.terminate_requested_by: Optional[str] = None
         self.desc = desc
         self.coupling = coupling
         #: "c": gauss-seidel ticks run in C when they can (tfcosim/cosim/tickloop.py); "python": never
@@ -127,6 +136,8 @@ class Master:
             if cd.name in comps:
                 raise MasterError(f"duplicate component name {cd.name!r}")
             comps[cd.name] = load_component(cd, desc, self.warnings)
+            if record == "all":
+                self.warnings += unrecordable(cd.name, comps[cd.name].md)
         self.comps = comps
         sched = Schedule.build({name: c.step_decl for name, c in comps.items()}, base_step,
                                getattr(desc, "base_step", None), step_sizes or {},
@@ -147,6 +158,8 @@ class Master:
         self.exchange: Optional[Exchange] = None
         self.columns: List[str] = []
         self.column_types: Dict[str, str] = {}
+        #: column -> causality of its variable
+        self.column_causality: Dict[str, str] = {}
 
     @property
     def order(self) -> List[str]:
@@ -167,35 +180,11 @@ class Master:
 
     # -------------------------------------------------------------- FMU life
     def _instantiate(self):
-        from fmpy.fmi2 import (fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
-                               fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
-        from fmpy import calloc, free
-
         if self._reset_ready:
             self._reset_ready = False
             return                      # instances kept alive and reset by the previous run
-        log = self.log
         records = self._log_records
-
-        def logger(env, instance, status, category, message):
-            try:
-                text = message.decode("utf-8", "replace") if message else ""
-                inst = instance.decode("utf-8", "replace") if instance else "?"
-            except Exception:  # noqa: BLE001
-                text, inst = str(message), "?"
-            log.append(f"[{inst}] {text}")
-            records.append((inst, int(status), text))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:  # noqa: BLE001 - plain messages without printf formatting
-            pass
-        self._callbacks = cb
+        self._callbacks = cb = fmi2_callbacks(self.log, records)
         self._unzipped = []
         for name in self._order:
             c = self.comps[name]
@@ -281,6 +270,7 @@ class Master:
             if fn == "fmi2DoStep" and c.step_flags is not None:     # FMI 3, model exchange
                 fn = c.step_label
                 if status == _FMI2_DISCARD and c.step_flags.terminate:
+                    self.terminate_requested_by = c.name
                     raise TerminateRequest(c.name, t, c.step_flags.last)
                 if c.step_error:
                     raise FmuCallError(c.name, fn, status, t, c.step_error)
@@ -310,6 +300,7 @@ class Master:
                 last.value = float("nan")
         except Exception:  # noqa: BLE001
             pass
+        self.terminate_requested_by = c.name
         raise TerminateRequest(c.name, t, last.value)
 
     def _apply_parameters(self):
@@ -325,6 +316,7 @@ class Master:
         return functools.partial(self._check, c)
 
     def _initialize(self, start_time: float, stop_time: float) -> Dict[str, Plan]:
+        self.terminate_requested_by = None
         for name in self._order:
             if not self.comps[name].fmi3:
                 self.comps[name].fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
@@ -339,12 +331,12 @@ class Master:
         if self._bound is not None and self._bound[0] == handles:
             ex, plans = self._bound[1:]      # the same instances (kept and reset): the same calls
         else:
-            ex = Exchange(self._order, self.comps, self.links, self.input_table, self.transforms)
+            ex = Exchange(self._order, self.comps, self.links, self.input_table, self.transforms, self.record)
             plans = {name: Plan(self.comps[name], ex.bind(self.comps[name]), self._fail(self.comps[name]))
                      for name in self._order}
             self._bound, self._ticks = (handles, ex, plans), None
         self.exchange = ex
-        self.columns, self.column_types = ex.columns, ex.column_types
+        self.columns, self.column_types, self.column_causality = ex.columns, ex.column_types, ex.column_causality
         if self.input_table is not None:     # inputs at the start time, as before an event
             for Y, a, b, V in ex.table_values(np.array([start_time]), after_event=False):
                 Y[a:b] = V[0]

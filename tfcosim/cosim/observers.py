@@ -88,6 +88,8 @@ class Recorder:
 
     def __init__(self, exchange, n_ticks: int, start_time: float, base_step: float, streaming: bool):
         self.columns: List[str] = exchange.rec_columns
+        #: None, or the columns the non-finite guard watches (the outputs; see Exchange.guard_columns)
+        self.guard = getattr(exchange, "guard_columns", None)
         self.str_columns: List[str] = exchange.str_columns
         self.t0, self.dt = start_time, base_step
         nr, ni, ns = exchange.n_real, exchange.n_int, exchange.n_str
@@ -158,10 +160,15 @@ class Recorder:
 
 
 def _non_finite(rec: Recorder, k0: int, k1: int) -> Optional[Stop]:
+    """The first non-finite output in rows ``k0..k1`` (other recorded
+    variables, e.g. a parameter set to infinity, may be non-finite)."""
     block = rec.rec[k0 - rec.off:k1 - rec.off + 1]
+    if rec.guard is not None:
+        block = block[:, rec.guard]
     if np.isfinite(block).all():
         return None
     bad_r, bad_c = np.argwhere(~np.isfinite(block))[0]
+    bad_c = rec.guard[bad_c] if rec.guard is not None else bad_c
     row = k0 + int(bad_r)
     t = rec.t0 + row * rec.dt
     return max(row - 1, 0), "failed", f"non-finite value in {rec.columns[int(bad_c)]} at t={t:g} s"

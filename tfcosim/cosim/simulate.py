@@ -8,7 +8,8 @@ level of nested systems), ``--parameter-set`` and ``--set``; time-varying
 inputs from ``--input CSV`` (component inputs or system input connectors,
 :mod:`tfcosim.cosim.sysports`). Writes ``results.csv`` (``time``, then every
 output of every component, every type, then the systems' output
-connectors) and ``summary.json``.
+connectors; with ``record="all"`` every input, parameter and local as well)
+and ``summary.json`` (with the capabilities and features used per FMU).
 
 This module imports neither ``components`` nor the mission code: a
 third-party Python FMU may bundle a package of that name, and the host must
@@ -29,6 +30,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .master import COUPLINGS, InputTable, Master, MasterError, RunOutcome
+from .record import RECORDS, capabilities_used
 from ..util.errors import BadInput
 from ..util.files import atomic_write, make_out_dir, new_run_dir, write_json
 from .sysports import add_output_columns, expand_columns, expand_sets, split_name, unfed_inputs
@@ -183,12 +185,42 @@ def _positive(value, option: str) -> float:
     return float(value)
 
 
+def _summary(ssp: Path, desc, master: Master, outcome: RunOutcome, step, times, parameter_sets, sets,
+             input_csv, unfed: List[str]) -> Dict:
+    """``summary.json`` of a run: outcome, columns with their types and
+    causalities, the schedule and tick loop, the system's ports, what each
+    FMU declares and which features the run used of it, and the warnings."""
+    t0, t1, wall = times
+    schedule = master.schedule()
+    schedule["base_step_source"] = _step_source(master.base_step_source, desc, step)
+    schedule["loops"] = [list(loop) for loop in master.loops]
+    ports = {n: {"kind": p.kind, "feeds": [f"{c}.{v}" for c, v, *_ in p.targets]}
+             if p.source is None else {"kind": p.kind, "shows": f"{p.source[0]}.{p.source[1]}"}
+             for n, p in desc.ports.items()}
+    return {
+        "ssp": str(ssp), "system": desc.name,
+        "status": outcome.status, "reason": outcome.reason,
+        "start_time": t0, "stop_time": t1, "t_end": outcome.t_end,
+        "sim_time_s": outcome.t_end - t0, "wall_time_s": wall,
+        "rows": int(len(outcome.time)), "record": master.record, "columns": list(outcome.columns),
+        "column_types": {c: master.column_types[c] for c in outcome.columns},
+        "column_causality": {c: master.column_causality.get(c, "output") for c in outcome.columns},
+        "parameter_sets": list(parameter_sets),
+        "sets": {f"{c}.{v}": str(x) for (c, v), x in (sets or {}).items()},
+        "input": str(input_csv) if input_csv is not None else None,
+        "schedule": schedule, "tick_loop": master.tick_loop_used,
+        "system_ports": ports,
+        "fmus": capabilities_used(master),
+        "warnings": list(desc.warnings) + list(master.warnings) + unfed,
+    }
+
+
 def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[float] = None,
              start_time: Optional[float] = None, step: Optional[float] = None,
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
              order: Optional[Sequence[str]] = None, progress: bool = False,
-             strict: bool = False) -> SimulateResult:
+             strict: bool = False, record: str = "outputs") -> SimulateResult:
     """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
     into ``out_dir`` (default a new folder under ``runs/``).
 
@@ -202,6 +234,10 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     ``strict``: parameter names that match no variable, or that a set names
     twice, are errors; by default they are warnings (``summary.json``
     ``warnings``) and ignored, as the SSP standard says.
+
+    ``record``: ``"outputs"`` (every output), or ``"all"``: every input,
+    parameter and local too, as the FMUs report them at the communication
+    points (:mod:`tfcosim.cosim.record`).
     """
     from .. import ssp as sspmod
 
@@ -212,6 +248,8 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
         raise SimulateError(f"--coupling {coupling!r}: choose one of {', '.join(COUPLINGS)}")
     if step is not None:
         _positive(step, "--step")
+    if record not in RECORDS:
+        raise SimulateError(f"--record {record!r}: choose one of {', '.join(RECORDS)}")
     tmp = Path(tempfile.mkdtemp(prefix="tfcosim_ssp_"))
     created = None
     try:
@@ -232,7 +270,7 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
         table = read_input_csv(Path(input_csv), names, desc) if input_csv is not None else None
         table_names = _header(input_csv) if input_csv is not None else []
         master = Master(desc, coupling=coupling, base_step=step, parameters=values,
-                        order=order, inputs=table, strict_parameters=strict)
+                        order=order, inputs=table, strict_parameters=strict, record=record)
         n = (t1 - t0) / master.base_step
         if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
             raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
@@ -246,26 +284,8 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             # refused before the first step (parameters, initial inputs): bad input
             raise SimulateError(outcome.reason)
         add_output_columns(outcome, master.column_types, desc)
-        schedule = master.schedule()
-        schedule["base_step_source"] = _step_source(master.base_step_source, desc, step)
-        schedule["loops"] = [list(loop) for loop in master.loops]
-        summary = {
-            "ssp": str(ssp), "system": desc.name,
-            "status": outcome.status, "reason": outcome.reason,
-            "start_time": t0, "stop_time": t1, "t_end": outcome.t_end,
-            "sim_time_s": outcome.t_end - t0, "wall_time_s": wall,
-            "rows": int(len(outcome.time)), "columns": list(outcome.columns),
-            "column_types": {c: master.column_types[c] for c in outcome.columns},
-            "parameter_sets": list(parameter_sets),
-            "sets": {f"{c}.{v}": str(x) for (c, v), x in (sets or {}).items()},
-            "input": str(input_csv) if input_csv is not None else None,
-            "schedule": schedule,
-            "system_ports": {n: {"kind": p.kind, "feeds": [f"{c}.{v}" for c, v, *_ in p.targets]}
-                             if p.source is None else {"kind": p.kind, "shows": f"{p.source[0]}.{p.source[1]}"}
-                             for n, p in desc.ports.items()},
-            "warnings": list(desc.warnings) + list(master.warnings)
-            + unfed_inputs(desc, table_names, set_names),
-        }
+        summary = _summary(ssp, desc, master, outcome, step, (t0, t1, wall), parameter_sets, sets, input_csv,
+                           unfed_inputs(desc, table_names, set_names))
         write_results_csv(out_dir / "results.csv", outcome, master.column_types)
         write_json(out_dir / "summary.json", summary)
         created = None

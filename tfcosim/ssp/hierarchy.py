@@ -77,6 +77,8 @@ class Flat:
         self.connections: List[ConnectionDesc] = []
         self.ports: Dict[str, SystemPort] = {}
         self.warnings: List[str] = []
+        #: the driven ends (nodes) whose own connection converts units
+        self.converted: set = set()
 
 
 def _role(node, conn, inside: bool) -> set:
@@ -184,10 +186,18 @@ def _edge(flat: Flat, ce, path: str, children, units, label: str, edges) -> None
         raise SspError(f"{where}: connects kind {ca.kind!r} to kind {cb.kind!r} "
                        "(one end must be an output, the other an input)")
     transform = _transform(ce, cs, cd, units, where)
+    if _converts(ce, cs, cd):
+        flat.converted.add(dst)
     if dst in edges:
         prev = edges[dst][0]
         raise SspError(f"{where}: input {join(dst[1], dst[2])} is already driven by {join(prev[1], prev[2])}")
     edges[dst] = (src, transform, where)
+
+
+def _converts(ce, cs, cd) -> bool:
+    """Whether a connection converts units (Real ends of different units, not suppressed)."""
+    return (type_family(cs.type) == type_family(cd.type) == "Real" and bool(cs.unit and cd.unit)
+            and cs.unit != cd.unit and ce.get("suppressUnitConversion", "false") not in ("true", "1"))
 
 
 def _transform(ce, cs, cd, units, where: str) -> Transform:
@@ -248,11 +258,23 @@ def _trace(edges, node, where: str):
     return node, transform, last_where
 
 
+def _chain_converts(edges, node, converted: set) -> bool:
+    """Whether a connection of the chain driving ``node`` converts units."""
+    seen = set()
+    while node in edges and node not in seen:
+        if node in converted:
+            return True
+        seen.add(node)
+        node = edges[node][0]
+    return False
+
+
 def _resolve(flat: Flat, edges) -> None:
     for dst in [d for d in edges if d[0] == "c"]:
         src, (f, o, m), where = _trace(edges, dst, "")
         if src[0] == "c":
-            flat.connections.append(ConnectionDesc(src[1], src[2], dst[1], dst[2], f, o, m))
+            flat.connections.append(ConnectionDesc(src[1], src[2], dst[1], dst[2], f, o, m,
+                                                   _chain_converts(edges, dst, flat.converted)))
             continue
         port = _port(flat, src)
         port.targets.append((dst[1], dst[2], f, o, m))

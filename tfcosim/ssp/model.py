@@ -119,6 +119,8 @@ class ConnectionDesc:
     #: None, or (kind, ((source, target), ...)) of a Boolean / Integer / Enumeration (item names)
     #: mapping transformation; values it does not list pass unchanged
     mapping: Optional[tuple] = None
+    #: a connection on the way converts units (its factor and offset include the conversion)
+    unit_conversion: bool = False
 
 
 @dataclasses.dataclass
