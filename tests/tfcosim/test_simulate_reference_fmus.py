@@ -1,6 +1,14 @@
 """``tfcosim simulate`` on the Modelica Reference-FMUs (built from a source
 checkout, see sspkit.py), each in an SSP written here, against
-``fmpy.simulate_fmu`` on the same FMU."""
+``fmpy.simulate_fmu`` on the same FMU.
+
+No package on PyPI or Debian ships the Reference-FMUs, prebuilt or as
+sources (checked: fmpy 0.3.32's wheel, whose only sdist is 0.0.9, has none
+and downloads them from GitHub at run time; nor do ecospy 0.7.2, libcosimpy
+0.0.6, fmu-manipulation-toolbox 2.0 or OMSimulator's PyPI sdist; ``apt-cache
+search fmu`` finds no FMU package). These tests therefore need
+``REFERENCE_FMUS_SRC`` set to a checkout of ``modelica/Reference-FMUs``
+(CMake and a C compiler build them) and are skipped without it, in CI too."""
 from __future__ import annotations
 
 import json
@@ -200,3 +208,31 @@ def test_a_model_exchange_fmu_beside_a_co_simulation_one(reference_fmus3, small_
     res = read_results_csv(out / "results.csv")
     t = np.array([float(v) for v in res["time"]])
     np.testing.assert_allclose([float(v) for v in res["m.Float64_continuous_output"][1:]], t[1:], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", ["BouncingBall", "Dahlquist", "Stair", "VanDerPol"])
+def test_record_all_equals_fmpys_recording_of_every_variable(reference_fmus2, reference_fmus3, tmp_path, capsys,
+                                                             version, model):
+    """``--record all``: every parameter, local, input and output, bit for bit
+    as fmpy records them when asked for every variable (it reads them with
+    the same get functions after each step); the summary's flags are the
+    modelDescription's."""
+    from fmpy import read_model_description, simulate_fmu
+    fmu = (reference_fmus2 if version == 2 else reference_fmus3)[model]
+    md = read_model_description(str(fmu))
+    stop, step = float(md.defaultExperiment.stopTime), float(md.defaultExperiment.stepSize)
+    summary, res = _run(capsys, tmp_path, {model: fmu}, model, "--record", "all", stop=stop)
+    names = [v.name for v in md.modelVariables if v.causality not in ("independent",) and not v.dimensions]
+    assert list(res)[1:] == [f"m.{n}" for n in names]
+    assert summary["column_causality"] == {f"m.{v.name}": v.causality for v in md.modelVariables if v.name in names}
+    if model != "Stair":                  # Stair has one output only
+        assert {"parameter", "output"} <= set(summary["column_causality"].values())
+    ref = simulate_fmu(str(fmu), stop_time=stop, output_interval=step, output=names)
+    _compare(res, ref)
+    caps = summary["fmus"]["m"]
+    assert caps["fmi_version"] == f"{version}.0" and caps["interface"] == "co-simulation"
+    assert caps["canGetAndSetFMUstate"] == md.coSimulation.canGetAndSetFMUstate
+    assert caps["canHandleVariableCommunicationStepSize"] == md.coSimulation.canHandleVariableCommunicationStepSize
+    assert caps["needsExecutionTool"] == md.coSimulation.needsExecutionTool
+    assert ("terminate request" in caps["features"]) == (model == "Stair")
