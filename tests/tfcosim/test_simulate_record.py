@@ -179,3 +179,17 @@ def test_features_used_per_fmu(tmp_path, small_fmus, acc_fmu):
     t = _f(res["time"])
     np.testing.assert_allclose(_f(res["acc.y"])[-1], sum(3.0 * 1000 * t[1:] * H), rtol=1e-12)
     assert summary["tick_loop"] == "python"             # transformations step in Python
+
+
+def test_the_non_finite_guard_watches_the_outputs_only(tmp_path, acc_fmu, capsys):
+    """k = 1e308, u = 2: acc (a local) and y = acc overflow to infinity in
+    the first step; the run fails at the row before, naming the output y."""
+    path = _ssp(tmp_path, {"Acc": acc_fmu}, [component("acc", "Acc")])
+    (tmp_path / "u.csv").write_text("time,acc.u\n0,2\n1,2\n")
+    out = tmp_path / "run"
+    code = main(["simulate", str(path), "--out", str(out), "--quiet", "--no-report", "--step", str(H),
+                 "--input", str(tmp_path / "u.csv"), "--set", "acc.k=1e308", "--record", "all"])
+    assert code == 3
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["rows"] == 1
+    assert summary["reason"] == "non-finite value in acc.y at t=0.1 s"
