@@ -193,3 +193,11 @@ def test_the_non_finite_guard_watches_the_outputs_only(tmp_path, acc_fmu, capsys
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["rows"] == 1
     assert summary["reason"] == "non-finite value in acc.y at t=0.1 s"
+
+
+def test_an_unknown_record_choice_is_bad_input(tmp_path, acc_fmu, capsys):
+    path = _ssp(tmp_path, {"Acc": acc_fmu}, [component("acc", "Acc")])
+    capsys.readouterr()
+    assert main(["simulate", str(path), "--out", str(tmp_path / "r"), "--step", str(H), "--record", "every"]) == 2
+    assert capsys.readouterr().err.strip() == "tfcosim simulate: --record 'every': choose one of outputs, all"
+    assert not (tmp_path / "r").exists()
