@@ -236,3 +236,23 @@ def test_record_all_equals_fmpys_recording_of_every_variable(reference_fmus2, re
     assert caps["canHandleVariableCommunicationStepSize"] == md.coSimulation.canHandleVariableCommunicationStepSize
     assert caps["needsExecutionTool"] == md.coSimulation.needsExecutionTool
     assert ("terminate request" in caps["features"]) == (model == "Stair")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", ["BouncingBall", "VanDerPol"])
+def test_record_all_of_a_model_exchange_fmu_equals_fmpys(reference_fmus2, reference_fmus3, tmp_path, capsys,
+                                                         version, model):
+    """The same for an ME-only FMU integrated by the master: parameters,
+    states, derivatives and outputs bit for bit as fmpy's ME run records them."""
+    from fmpy import read_model_description, simulate_fmu
+    fmu = _me(reference_fmus2 if version == 2 else reference_fmus3, model, tmp_path)
+    md = read_model_description(str(fmu))
+    stop, step = float(md.defaultExperiment.stopTime), float(md.defaultExperiment.stepSize)
+    summary, res = _run(capsys, tmp_path, {model: fmu}, model, "--record", "all", "--step", step, stop=stop)
+    names = [v.name for v in md.modelVariables if v.causality != "independent" and not v.dimensions]
+    assert list(res)[1:] == [f"m.{n}" for n in names]
+    ref = simulate_fmu(str(fmu), stop_time=stop, output_interval=step, record_events=False, output=names)
+    _compare(res, ref)
+    caps = summary["fmus"]["m"]
+    assert caps["interface"] == "model exchange" and caps["features"] == ["model-exchange integration (CVode)"]
+    assert caps["needsCompletedIntegratorStep"] == md.modelExchange.needsCompletedIntegratorStep
