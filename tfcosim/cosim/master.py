@@ -41,6 +41,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from .algorithms import ALGORITHMS, Plan, finish_tick
+from .chunks import Run, flush_partial, run_chunks
 from .errors import FmuCallError, MasterError, RunOutcome, TerminateRequest
 from .exchange import Exchange
 from .loops import make_algorithm
@@ -66,6 +67,8 @@ _INSTANCE_PREFIX = re.compile(r"^\w+ instance '[^']*': ")
 #: fmi2StatusKind values
 _FMI2_LAST_SUCCESSFUL_TIME, _FMI2_TERMINATED = 2, 3
 _FMI2_DISCARD, _FMI2_ERROR = 2, 3
+
+
 
 
 class Master:
@@ -383,107 +386,84 @@ class Master:
         only the rows of the last window.
         """
         n_ticks = self.plan.ticks(stop_time, start_time)
-        dt = self.base_step
-        monitors = tuple(m for m in (monitor, *observers) if m is not None)
+        r = Run(start_time, stop_time, n_ticks, self.base_step,
+                 tuple(m for m in (monitor, *observers) if m is not None), sink,
+                 SigintGuard(),    # a signal -> stop at the next chunk (see SigintGuard)
+                 Progress(n_ticks, progress))
         wall0 = _time.perf_counter()
-        status, reason, last_row = "ok", "", 0
-        rec: Optional[Recorder] = None
-        algorithm = None
-        k0 = n = 0
-        guard = SigintGuard()   # a signal -> stop at the next chunk (see SigintGuard)
-        bar = Progress(n_ticks, progress)
         try:
-            self._instantiate()
-            plans = self._initialize(start_time, stop_time)
-            if self.exchange.n_str and sink is not None:
-                raise MasterError("a results sink takes numeric outputs only; this system has String outputs")
-            algorithm = make_algorithm(self.coupling, [plans[c] for c in self._order], self.plan, self.exchange,
-                                       start_time, n_ticks, self.loops)
-            rec = Recorder(self.exchange, n_ticks, start_time, dt, streaming=sink is not None)
-            step, stage = algorithm.step, rec.stage
-            ticks = algorithm.compiled(stage, self._ticks) if self.tick_loop == "c" else None
-            self._ticks = ticks if ticks is not None else self._ticks
-            self.tick_loop_used = "c" if ticks is not None else "python"
-            while k0 < n_ticks:
-                k1 = min(k0 + CHUNK, n_ticks)
-                if ticks is not None:
-                    try:
-                        ticks.run(k0, k1)          # the same ticks in C, rows staged
-                    finally:
-                        n = ticks.at               # a failed call's tick, as in the loop below
-                else:
-                    for n in range(k0, k1):
-                        step(n)
-                        for rows, Y in stage:      # the recorder's row (Recorder.row, inlined)
-                            rows[n - k0] = Y
-                n = k1
-                rec.flush(k1 - k0)
-                last_row = k1
-                stop = check_chunk(rec, k0, k1, guard, monitors)
-                bar.advance(k1 - k0)
-                k0 = k1
-                if stop is not None:
-                    last_row, status, reason = stop
-                if sink is not None:
-                    rec.deliver(sink, last_row)
-                    if stop is None:
-                        rec.move_on(last_row)
-                if stop is not None:
-                    bar.end_early()
-                    break
+            self._set_up_run(r)
+            run_chunks(r)
         except TerminateRequest as e:
-            last_row = self._flush_partial(rec, k0, n)
-            if finish_tick(algorithm, plans[e.component], n, e.t, e.last_successful):
-                rec.row(0)                         # the FMU completed its step: the tick's end is valid
-                rec.flush(1)
-                last_row = n + 1
-            else:                                  # rows up to the requesting component's step start
-                last_row = min(last_row, max(0, int(round((e.t - start_time) / dt))))
-            status, reason = "terminated", str(e)
-            stop = check_chunk(rec, min(k0, last_row), last_row, guard, monitors) if rec is not None else None
-            if stop is not None:
-                last_row, status, reason = stop
+            self._terminated(r, e)
         except KeyboardInterrupt:
-            last_row = self._flush_partial(rec, k0, n)
-            status, reason = "interrupted", guard.reason(start_time + last_row * dt)
+            r.last_row = flush_partial(r.rec, r.k0, r.n)
+            r.status, r.reason = "interrupted", r.guard.reason(start_time + r.last_row * r.dt)
         except FmuCallError as e:
-            last_row = self._flush_partial(rec, k0, n)
-            status, reason = "failed", str(e)
-            if guard.hit or "KeyboardInterrupt" in reason:   # a Ctrl-C that landed inside an FMU
-                status, reason = "interrupted", guard.reason(start_time + last_row * dt)
+            r.last_row = flush_partial(r.rec, r.k0, r.n)
+            r.status, r.reason = "failed", str(e)
+            if r.guard.hit or "KeyboardInterrupt" in r.reason:   # a Ctrl-C that landed inside an FMU
+                r.status, r.reason = "interrupted", r.guard.reason(start_time + r.last_row * r.dt)
         finally:
-            bar.close()
-            guard.restore()
-            if keep_instances and status in ("ok", "stopped", "terminated") and rec is not None:
-                for c in self.comps.values():
-                    try:
-                        c.fmu.terminate()
-                    except Exception:  # noqa: BLE001
-                        pass
-                self._reset_all()
-            else:
-                self._reset_ready = False
-                self._free()
-        if sink is not None and rec is not None and rec.delivered < last_row:
-            rec.deliver(sink, last_row)   # rows before a failure
-        wall = _time.perf_counter() - wall0
-        if rec is None:
-            if status == "ok":
+            r.bar.close()
+            r.guard.restore()
+            self._after_run(r, keep_instances)
+        if sink is not None and r.rec is not None and r.rec.delivered < r.last_row:
+            r.rec.deliver(sink, r.last_row)   # rows before a failure
+        return self._outcome(r, _time.perf_counter() - wall0)
+
+    def _set_up_run(self, r: Run) -> None:
+        """Instantiate, initialise, the coupling algorithm, the recorder and
+        (when it can be built) the C tick loop."""
+        self._instantiate()
+        r.plans = self._initialize(r.start_time, r.stop_time)
+        if self.exchange.n_str and r.sink is not None:
+            raise MasterError("a results sink takes numeric outputs only; this system has String outputs")
+        r.algorithm = make_algorithm(self.coupling, [r.plans[c] for c in self._order], self.plan, self.exchange,
+                                     r.start_time, r.n_ticks, self.loops)
+        r.rec = Recorder(self.exchange, r.n_ticks, r.start_time, r.dt, streaming=r.sink is not None)
+        ticks = r.algorithm.compiled(r.rec.stage, self._ticks) if self.tick_loop == "c" else None
+        self._ticks = ticks if ticks is not None else self._ticks
+        r.ticks = ticks
+        self.tick_loop_used = "c" if ticks is not None else "python"
+
+    def _terminated(self, r: Run, e: TerminateRequest) -> None:
+        """An FMU asked to terminate: the rows up to its last valid point."""
+        rec = r.rec
+        r.last_row = flush_partial(rec, r.k0, r.n)
+        if finish_tick(r.algorithm, r.plans[e.component], r.n, e.t, e.last_successful):
+            rec.row(0)                         # the FMU completed its step: the tick's end is valid
+            rec.flush(1)
+            r.last_row = r.n + 1
+        else:                                  # rows up to the requesting component's step start
+            r.last_row = min(r.last_row, max(0, int(round((e.t - r.start_time) / r.dt))))
+        r.status, r.reason = "terminated", str(e)
+        stop = check_chunk(rec, min(r.k0, r.last_row), r.last_row, r.guard, r.monitors) if rec is not None else None
+        if stop is not None:
+            r.last_row, r.status, r.reason = stop
+
+    def _after_run(self, r: Run, keep_instances: bool) -> None:
+        """Every instance freed, or, with ``keep_instances`` after a run that
+        ended well, terminated and reset for the next run."""
+        if keep_instances and r.status in ("ok", "stopped", "terminated") and r.rec is not None:
+            for c in self.comps.values():
+                try:
+                    c.fmu.terminate()
+                except Exception:  # noqa: BLE001
+                    pass
+            self._reset_all()
+        else:
+            self._reset_ready = False
+            self._free()
+
+    def _outcome(self, r: Run, wall: float) -> RunOutcome:
+        if r.rec is None:
+            if r.status == "ok":
                 raise RuntimeError("no result")  # pragma: no cover
             time, data = np.zeros(0), {}
         else:
-            time, data = rec.time(last_row), rec.data(last_row, self.columns)
-        return RunOutcome(time=time, data=data, status=status, reason=reason,
-                          t_end=start_time + last_row * dt if rec is not None else start_time,
+            time, data = r.rec.time(r.last_row), r.rec.data(r.last_row, self.columns)
+        return RunOutcome(time=time, data=data, status=r.status, reason=r.reason,
+                          t_end=r.start_time + r.last_row * r.dt if r.rec is not None else r.start_time,
                           wall_time_s=wall, columns=list(self.columns),
-                          signum=guard.signum if status == "interrupted" else None)
-
-    @staticmethod
-    def _flush_partial(rec: Optional[Recorder], k0: int, n: int) -> int:
-        """After an exception in tick ``n`` of the chunk from ``k0``: record
-        the rows of the ticks that completed; returns the last row."""
-        if rec is None:
-            return 0
-        if n > k0 and rec.staged_from == k0 + 1:
-            rec.flush(n - k0)
-        return rec.staged_from - 1
+                          signum=r.guard.signum if r.status == "interrupted" else None)
