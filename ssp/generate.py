@@ -32,15 +32,15 @@ from typing import Dict, Iterable, List, NamedTuple, Optional, Sequence, Tuple
 
 from lxml import etree
 
-HERE = Path(__file__).resolve().parent
+try:                  # imported as a module of the installed package (tfcosim_ssp_sources.generate)
+    from .ssp_xml import (FMU_MIME, OSP_ANNOTATION_TYPE, OSP_NS, SSC_NS, SSD_NS, SSM_NS, SSV_NS, UNITS, fmt_real,
+                          q, serialize, unit_element, value_type)
+except ImportError:   # run as a script, or loaded from its path: the module beside it
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from ssp_xml import (FMU_MIME, OSP_ANNOTATION_TYPE, OSP_NS, SSC_NS, SSD_NS, SSM_NS, SSV_NS, UNITS, fmt_real,
+                         q, serialize, unit_element, value_type)
 
-SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
-SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
-SSM_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
-OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
-OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
-FMU_MIME = "application/x-fmu-sharedlibrary"
+HERE = Path(__file__).resolve().parent
 
 SYSTEM_NAME = "terrain_following"
 SSD_FILE = "terrain_following.ssd"
@@ -129,25 +129,6 @@ def mission_values() -> Dict[str, float]:
         "psi0": math.atan2(dy, dx),
         "stop_time": float(math.ceil(math.hypot(dx, dy) / MISSION_SPEED)),
     }
-
-
-# --------------------------------------------------------------------------
-# Units: name -> (BaseUnit exponents, factor)
-# --------------------------------------------------------------------------
-UNITS: Dict[str, Tuple[Dict[str, int], Optional[float]]] = {
-    "1": ({}, None),
-    "m": ({"m": 1}, None),
-    "s": ({"s": 1}, None),
-    "rad": ({"rad": 1}, None),
-    "deg": ({"rad": 1}, math.pi / 180.0),
-    "m/s": ({"m": 1, "s": -1}, None),
-    "rad/s": ({"rad": 1, "s": -1}, None),
-    "N": ({"kg": 1, "m": 1, "s": -2}, None),
-    "1/m": ({"m": -1}, None),
-    "1/s": ({"s": -1}, None),
-    "s/m2": ({"m": -2, "s": 1}, None),
-}
-_BASE_UNIT_ORDER = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
 # --------------------------------------------------------------------------
@@ -339,20 +320,6 @@ def _qualified(extractor, controller):
 # --------------------------------------------------------------------------
 # XML writing
 # --------------------------------------------------------------------------
-def fmt_real(value: float) -> str:
-    """Shortest round-trip text of a float; integral values without '.0'."""
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"non-finite value {value!r}")
-    if value == int(value) and abs(value) < 1e15:
-        return str(int(value))
-    return repr(value)
-
-
-def _q(ns: str, tag: str) -> str:
-    return f"{{{ns}}}{tag}"
-
-
 def _connector_unit(component: str, name: str) -> Optional[str]:
     for comp in COMPONENTS:
         if comp.name == component:
@@ -362,105 +329,75 @@ def _connector_unit(component: str, name: str) -> Optional[str]:
     raise KeyError(f"{component}.{name} has no connector")
 
 
-def _unit_element(parent, name: str) -> None:
-    exps, factor = UNITS[name]
-    unit = etree.SubElement(parent, _q(SSC_NS, "Unit"), name=name)
-    base = etree.SubElement(unit, _q(SSC_NS, "BaseUnit"))
-    for key in _BASE_UNIT_ORDER:
-        if exps.get(key):
-            base.set(key, str(exps[key]))
-    if factor is not None:
-        base.set("factor", repr(factor))
-
-
-def _serialize(root) -> bytes:
-    tree = etree.ElementTree(root)
-    root.addprevious(etree.Comment(HEADER))
-    body = etree.tostring(tree, encoding="UTF-8", pretty_print=True)
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + body
-
-
 def build_ssd() -> bytes:
     mv = mission_values()
     root = etree.Element(
-        _q(SSD_NS, "SystemStructureDescription"),
+        q(SSD_NS, "SystemStructureDescription"),
         nsmap={"ssd": SSD_NS, "ssc": SSC_NS, "ssv": SSV_NS, "ssm": SSM_NS, "osp": OSP_NS})
     root.set("version", "1.0")
     root.set("name", SYSTEM_NAME)
     root.set("description", "Terrain-following AUV with three single-beam echo sounders")
     root.set("generationTool", GENERATOR)
-    system = etree.SubElement(root, _q(SSD_NS, "System"), name=SYSTEM_NAME)
-    elements = etree.SubElement(system, _q(SSD_NS, "Elements"))
+    system = etree.SubElement(root, q(SSD_NS, "System"), name=SYSTEM_NAME)
+    elements = etree.SubElement(system, q(SSD_NS, "Elements"))
     used_units = set()
     for comp in COMPONENTS:
-        el = etree.SubElement(elements, _q(SSD_NS, "Component"))
+        el = etree.SubElement(elements, q(SSD_NS, "Component"))
         el.set("name", comp.name)
         el.set("type", FMU_MIME)
         el.set("source", comp.source)
         el.set("description", comp.description)
-        connectors = etree.SubElement(el, _q(SSD_NS, "Connectors"))
+        connectors = etree.SubElement(el, q(SSD_NS, "Connectors"))
         for c in comp.connectors:
-            ce = etree.SubElement(connectors, _q(SSD_NS, "Connector"), name=c.name, kind=c.kind)
-            te = etree.SubElement(ce, _q(SSC_NS, c.type))
+            ce = etree.SubElement(connectors, q(SSD_NS, "Connector"), name=c.name, kind=c.kind)
+            te = etree.SubElement(ce, q(SSC_NS, c.type))
             if c.unit is not None:
                 te.set("unit", c.unit)
                 used_units.add(c.unit)
-        bindings = etree.SubElement(el, _q(SSD_NS, "ParameterBindings"))
-        etree.SubElement(bindings, _q(SSD_NS, "ParameterBinding"),
+        bindings = etree.SubElement(el, q(SSD_NS, "ParameterBindings"))
+        etree.SubElement(bindings, q(SSD_NS, "ParameterBinding"),
                          source=f"resources/default_{comp.name}.ssv")
-        annotations = etree.SubElement(el, _q(SSD_NS, "Annotations"))
-        annotation = etree.SubElement(annotations, _q(SSC_NS, "Annotation"),
+        annotations = etree.SubElement(el, q(SSD_NS, "Annotations"))
+        annotation = etree.SubElement(annotations, q(SSC_NS, "Annotation"),
                                       type=OSP_ANNOTATION_TYPE)
-        etree.SubElement(annotation, _q(OSP_NS, "StepSizeHint"),
+        etree.SubElement(annotation, q(OSP_NS, "StepSizeHint"),
                          value=fmt_real(STEP_SIZES[comp.name]))
-    connections = etree.SubElement(system, _q(SSD_NS, "Connections"))
+    connections = etree.SubElement(system, q(SSD_NS, "Connections"))
     for se, sc, ee, ec in CONNECTIONS:
-        etree.SubElement(connections, _q(SSD_NS, "Connection"), startElement=se,
+        etree.SubElement(connections, q(SSD_NS, "Connection"), startElement=se,
                          startConnector=sc, endElement=ee, endConnector=ec)
-    units = etree.SubElement(root, _q(SSD_NS, "Units"))
+    units = etree.SubElement(root, q(SSD_NS, "Units"))
     assert used_units <= set(UNITS), used_units - set(UNITS)
     for name in UNITS:          # all of them: readers of the SSD see the whole table
-        _unit_element(units, name)
-    experiment = etree.SubElement(root, _q(SSD_NS, "DefaultExperiment"))
+        unit_element(units, name)
+    experiment = etree.SubElement(root, q(SSD_NS, "DefaultExperiment"))
     experiment.set("startTime", "0")
     experiment.set("stopTime", fmt_real(mv["stop_time"]))
-    annotations = etree.SubElement(experiment, _q(SSD_NS, "Annotations"))
-    annotation = etree.SubElement(annotations, _q(SSC_NS, "Annotation"), type=OSP_ANNOTATION_TYPE)
-    algorithm = etree.SubElement(annotation, _q(OSP_NS, "Algorithm"))
-    etree.SubElement(algorithm, _q(OSP_NS, "FixedStepAlgorithm"), baseStepSize=fmt_real(BASE_STEP))
-    return _serialize(root)
-
-
-def _value_type(value: object) -> str:
-    if isinstance(value, bool):
-        return "Boolean"
-    if isinstance(value, int):
-        return "Integer"
-    if isinstance(value, float):
-        return "Real"
-    if isinstance(value, str):
-        return "String"
-    raise TypeError(f"unsupported parameter value {value!r}")
+    annotations = etree.SubElement(experiment, q(SSD_NS, "Annotations"))
+    annotation = etree.SubElement(annotations, q(SSC_NS, "Annotation"), type=OSP_ANNOTATION_TYPE)
+    algorithm = etree.SubElement(annotation, q(OSP_NS, "Algorithm"))
+    etree.SubElement(algorithm, q(OSP_NS, "FixedStepAlgorithm"), baseStepSize=fmt_real(BASE_STEP))
+    return serialize(root, HEADER)
 
 
 def build_ssv(name: str, description: str,
               values: Sequence[Tuple[str, object]], component: Optional[str] = None) -> bytes:
     """One SSV file; ``component`` given: bare names of that component."""
-    root = etree.Element(_q(SSV_NS, "ParameterSet"), nsmap={"ssv": SSV_NS, "ssc": SSC_NS})
+    root = etree.Element(q(SSV_NS, "ParameterSet"), nsmap={"ssv": SSV_NS, "ssc": SSC_NS})
     root.set("version", "1.0")
     root.set("name", name)
     root.set("description", description)
     root.set("generationTool", GENERATOR)
-    params = etree.SubElement(root, _q(SSV_NS, "Parameters"))
+    params = etree.SubElement(root, q(SSV_NS, "Parameters"))
     used_units = set()
     for pname, value in values:
         if component is None:
             comp, _, var = pname.partition(".")
         else:
             comp, var = component, pname
-        pe = etree.SubElement(params, _q(SSV_NS, "Parameter"), name=pname)
-        vtype = _value_type(value)
-        ve = etree.SubElement(pe, _q(SSV_NS, vtype))
+        pe = etree.SubElement(params, q(SSV_NS, "Parameter"), name=pname)
+        vtype = value_type(value)
+        ve = etree.SubElement(pe, q(SSV_NS, vtype))
         if vtype == "Real":
             ve.set("value", fmt_real(value))
             unit = _connector_unit(comp, var)
@@ -472,11 +409,11 @@ def build_ssv(name: str, description: str,
         else:
             ve.set("value", str(value))
     if used_units:
-        units = etree.SubElement(root, _q(SSV_NS, "Units"))
+        units = etree.SubElement(root, q(SSV_NS, "Units"))
         for uname in UNITS:
             if uname in used_units:
-                _unit_element(units, uname)
-    return _serialize(root)
+                unit_element(units, uname)
+    return serialize(root, HEADER)
 
 
 def generated_files() -> Dict[str, bytes]:

@@ -241,6 +241,33 @@ def _summary(ssp: Path, desc, master: Master, outcome: RunOutcome, step, times, 
     }
 
 
+def _times(ssp: Path, desc, start_time, stop_time) -> Tuple[float, float]:
+    """The start and stop times: the options, else the SSD's default experiment."""
+    t0 = desc.start_time if start_time is None else start_time
+    if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
+        raise SimulateError(f"--start-time {t0!r}: must be a finite number of seconds")
+    t1 = stop_time if stop_time is not None else desc.stop_time
+    if t1 is None:
+        raise SimulateError(f"SSP {ssp}: no stop time (DefaultExperiment stopTime); give --stop-time")
+    if not (isinstance(t1, (int, float)) and math.isfinite(t1) and t1 > t0):
+        raise SimulateError(f"--stop-time {t1!r}: must be a finite time after the start time {t0:g} s")
+    return t0, t1
+
+
+def _base_steps(t0: float, t1: float, base_step: float) -> float:
+    """The number of base steps from t0 to t1: a whole number, at most
+    :data:`MAX_BASE_STEPS`."""
+    n = (t1 - t0) / base_step
+    if n > MAX_BASE_STEPS:
+        raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s in base steps of {base_step:g} s is "
+                            f"{n:.3g} steps, more than {MAX_BASE_STEPS:.0e}; give a larger --step or a "
+                            "shorter --stop-time")
+    if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
+        raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
+                            f"({base_step:g} s)")
+    return n
+
+
 def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[float] = None,
              start_time: Optional[float] = None, step: Optional[float] = None,
              coupling: str = "gauss-seidel", sets: Optional[Dict[Tuple[str, str], object]] = None,
@@ -291,26 +318,12 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
             raise SimulateError(f"SSP {ssp}: the system has no components")
         set_names = [f"{c}.{v}" for c, v in (sets or {})]
         values = expand_sets(dict(zip(set_names, (sets or {}).values())), desc, names, SimulateError)
-        t0 = desc.start_time if start_time is None else start_time
-        if not (isinstance(t0, (int, float)) and math.isfinite(t0)):
-            raise SimulateError(f"--start-time {t0!r}: must be a finite number of seconds")
-        t1 = stop_time if stop_time is not None else desc.stop_time
-        if t1 is None:
-            raise SimulateError(f"SSP {ssp}: no stop time (DefaultExperiment stopTime); give --stop-time")
-        if not (isinstance(t1, (int, float)) and math.isfinite(t1) and t1 > t0):
-            raise SimulateError(f"--stop-time {t1!r}: must be a finite time after the start time {t0:g} s")
+        t0, t1 = _times(ssp, desc, start_time, stop_time)
         table = read_input_csv(Path(input_csv), names, desc) if input_csv is not None else None
         table_names = _header(input_csv) if input_csv is not None else []
         master = Master(desc, coupling=coupling, base_step=step, parameters=values,
                         order=order, inputs=table, strict_parameters=strict, record=record)
-        n = (t1 - t0) / master.base_step
-        if n > MAX_BASE_STEPS:
-            raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s in base steps of {master.base_step:g} s is "
-                                f"{n:.3g} steps, more than {MAX_BASE_STEPS:.0e}; give a larger --step or a "
-                                "shorter --stop-time")
-        if abs(n - round(n)) > 1e-9 * max(1.0, abs(n)):
-            raise SimulateError(f"--stop-time {t1:g}: {t1 - t0:g} s is not a whole number of base steps "
-                                f"({master.base_step:g} s)")
+        n = _base_steps(t0, t1, master.base_step)
         out_dir = Path(out_dir) if out_dir else _new_out_dir(desc.name or ssp.stem)
         created = make_out_dir(out_dir, SimulateError)
         wall0 = _time.perf_counter()
