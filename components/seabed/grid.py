@@ -17,7 +17,7 @@ from .base import Seabed, SeabedError, SeabedOutOfBounds
 from .netcdf import read_netcdf
 from .readers import GridData, read_bag, read_esri_ascii
 
-__all__ = ["GridSeabed", "check_axis", "regular_grid"]
+__all__ = ["GridSeabed", "check_axis", "regular_grid", "grid_max_slope", "count_finite"]
 
 _AXIS_RTOL = 1e-6
 
@@ -52,13 +52,21 @@ def check_axis(values, label: str, source: str) -> tuple[np.ndarray, bool]:
     return a, flipped
 
 
-def regular_grid(x, y, depth, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def regular_grid(x, y, depth, source: str, owned: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(x, y, depth)`` with both axes checked (:func:`check_axis`) and
-    increasing, and ``depth`` (shape ``(len(x), len(y))``) flipped with them."""
+    increasing, and ``depth`` (shape ``(len(x), len(y))``) flipped with them.
+
+    ``depth`` is copied to float64, except with ``owned`` (an array a reader
+    made and hands over): then a float32 or float64 array is kept as it is (a
+    view, flipped); a float32 survey grid so takes half the memory and no
+    value changes (every float32 converts to double exactly)."""
     xa, fx = check_axis(x, "x (north)", source)
     ya, fy = check_axis(y, "y (east)", source)
     try:
-        d = np.array(depth, dtype=float)
+        if owned and isinstance(depth, np.ndarray) and depth.dtype in (np.float32, np.float64):
+            d = depth
+        else:
+            d = np.array(depth, dtype=float)
     except (TypeError, ValueError) as exc:
         raise SeabedError(f"{source}: depth values are not numeric ({exc})") from None
     if d.shape != (xa.size, ya.size):
@@ -107,9 +115,9 @@ class GridSeabed(Seabed):
     #: latitude/longitude (:func:`components.seabed.geo.local_metric_axes`), else None
     geographic_origin = None
 
-    def __init__(self, x, y, depth, name: str = "grid", source: str = "<array>"):
-        xa, ya, d = regular_grid(x, y, depth, source)
-        bad = int(np.count_nonzero(~np.isfinite(d)))
+    def __init__(self, x, y, depth, name: str = "grid", source: str = "<array>", *, owned: bool = False):
+        xa, ya, d = regular_grid(x, y, depth, source, owned)
+        bad = d.size - count_finite(d)
         if bad:
             raise SeabedError(f"{source}: {bad} of {d.size} depth cells are NaN, "
                               "NODATA or infinite")
@@ -121,7 +129,17 @@ class GridSeabed(Seabed):
         self.depth_grid.setflags(write=False)
         self._setup()
 
-    def _setup(self) -> None:
+    @classmethod
+    def from_checked(cls, x, y, depth, max_slope: float, name: str, source: str) -> "GridSeabed":
+        """A grid from the parts of one already built and checked (the shared
+        grids of :mod:`components.seabed.shared`): no check, no copy, the
+        maximum slope as computed then."""
+        grid = cls.__new__(cls)
+        grid.name, grid.source, grid.x, grid.y, grid.depth_grid = name, source, x, y, depth
+        grid._setup(max_slope)
+        return grid
+
+    def _setup(self, max_slope: float | None = None) -> None:
         xa, ya, d = self.x, self.y, self.depth_grid
         self.nx, self.ny = d.shape
         self.dx = float((xa[-1] - xa[0]) / (self.nx - 1))
@@ -131,18 +149,13 @@ class GridSeabed(Seabed):
         self._fxmax = float(self.nx - 1)
         self._fymax = float(self.ny - 1)
         self.bounds = (float(xa[0]), float(xa[-1]), float(ya[0]), float(ya[-1]))
+        # a float32 grid's cells are read as Python floats (doubles, exactly)
         self._mv = memoryview(np.ascontiguousarray(d).ravel())
-        # |∇| of a bilinear patch is the norm of an affine map: largest at a corner
-        gx = np.diff(d, axis=0) / self.dx        # (nx-1, ny)
-        gy = np.diff(d, axis=1) / self.dy        # (nx, ny-1)
-        corner = np.maximum.reduce([
-            np.hypot(gx[:, :-1], gy[:-1, :]), np.hypot(gx[:, 1:], gy[:-1, :]),
-            np.hypot(gx[:, :-1], gy[1:, :]), np.hypot(gx[:, 1:], gy[1:, :])])
-        self.max_slope = float(corner.max()) * (1.0 + 1e-12)
+        self.max_slope = grid_max_slope(d, self.dx, self.dy) if max_slope is None else max_slope
         self.max_curvature = math.inf          # kinks across cell edges
 
     def __reduce__(self):
-        return (type(self), (self.x, self.y, self.depth_grid, self.name, self.source))
+        return (_rebuild, (type(self), self.x, self.y, self.depth_grid, self.name, self.source))
 
     # -- evaluation ---------------------------------------------------------
     def _out_of_bounds(self, x, y) -> SeabedOutOfBounds:
@@ -202,10 +215,10 @@ class GridSeabed(Seabed):
         tx = fx - i
         ty = fy - j
         d = self.depth_grid
-        d00 = d[i, j]
-        d01 = d[i, j + 1]
-        d10 = d[i + 1, j]
-        d11 = d[i + 1, j + 1]
+        d00 = np.asarray(d[i, j], dtype=float)        # float32 cells in double, as the ray cast reads them
+        d01 = np.asarray(d[i, j + 1], dtype=float)
+        d10 = np.asarray(d[i + 1, j], dtype=float)
+        d11 = np.asarray(d[i + 1, j + 1], dtype=float)
         return d00 + tx * (d10 - d00) + ty * (d01 - d00) + tx * ty * (d00 - d01 - d10 + d11)
 
     # -- ray cast: Lipschitz skip, then exact walk through the cells -------
@@ -316,7 +329,7 @@ class GridSeabed(Seabed):
     @classmethod
     def from_data(cls, data: GridData) -> "GridSeabed":
         """A grid from what a reader returned (:class:`components.seabed.readers.GridData`)."""
-        grid = cls(data.north, data.east, data.depth, name=data.name, source=data.source)
+        grid = cls(data.north, data.east, data.depth, name=data.name, source=data.source, owned=True)
         if data.geographic_origin is not None:
             grid.geographic_origin = data.geographic_origin
         return grid
@@ -340,6 +353,79 @@ class GridSeabed(Seabed):
         """Load a Bathymetric Attributed Grid (BAG, HDF5); see
         :func:`components.seabed.readers.read_bag`."""
         return cls.from_data(read_bag(path))
+
+
+#: rows of cells per block of the maximum-slope scan (bounds its temporaries)
+_SLOPE_BLOCK_ROWS = 256
+#: relative margin of the slope screen: far above its rounding (float32: ~1e-6, float64: ~1e-15)
+_SCREEN_MARGIN = {np.dtype(np.float32): 1e-4, np.dtype(np.float64): 1e-9}
+#: below this squared slope the screen's float32 squares may be subnormal (inexact): scanned exactly
+_SCREEN_MIN = 1e-30
+
+
+def grid_max_slope(d: np.ndarray, dx: float, dy: float) -> float:
+    """The largest |∇depth| over the bilinear patches (times 1 + 1e-12).
+
+    |∇| of a bilinear patch is the norm of an affine map: largest at a
+    corner, ``hypot`` of a north and an east difference quotient in double.
+    A cheap screen in the grid's own type (the larger squared quotient of
+    each direction, summed) finds, block of rows by block, the cells within
+    a relative margin of the largest; only those get the exact four corner
+    ``hypot`` s. The margin is far wider than the screen's rounding, so the
+    cell with the largest exact value is always among them and the result is
+    the same to the last bit as the whole-grid float64 scan.
+    """
+    nx = d.shape[0]
+    margin = _SCREEN_MARGIN.get(d.dtype, None)
+    best, best_s2 = -math.inf, -math.inf
+    for i0 in range(0, nx - 1, _SLOPE_BLOCK_ROWS):
+        b = d[i0:min(i0 + _SLOPE_BLOCK_ROWS, nx - 1) + 1]
+        if margin is None:
+            best = max(best, _exact_corners(np.asarray(b, dtype=float), dx, dy, None))
+            continue
+        gx2 = np.square(np.diff(b, axis=0) * b.dtype.type(1.0 / dx))
+        gy2 = np.square(np.diff(b, axis=1) * b.dtype.type(1.0 / dy))
+        s2 = np.maximum(gx2[:, :-1], gx2[:, 1:])
+        s2 += np.maximum(gy2[:-1, :], gy2[1:, :])
+        top = float(s2.max())
+        if not (math.isfinite(top) and top > _SCREEN_MIN):   # flat, subnormal or overflowing: exactly
+            best = max(best, _exact_corners(np.asarray(b, dtype=float), dx, dy, None))
+            continue
+        if top < best_s2 * (1.0 - margin):             # no cell here can beat one already seen
+            continue
+        best_s2 = max(best_s2, top)
+        cells = np.nonzero(s2 >= top * (1.0 - margin))
+        best = max(best, _exact_corners(b, dx, dy, cells))
+    return best * (1.0 + 1e-12)
+
+
+def _exact_corners(b: np.ndarray, dx: float, dy: float, cells) -> float:
+    """The largest of the four corner slopes ``hypot(gx, gy)`` (in double) of
+    the cells ``cells`` (row, column index arrays; None: all) of block ``b``."""
+    if cells is None:
+        gx = np.diff(b, axis=0) / dx        # (rows, ny)
+        gy = np.diff(b, axis=1) / dy        # (rows + 1, ny - 1)
+        return float(np.maximum.reduce([
+            np.hypot(gx[:, :-1], gy[:-1, :]), np.hypot(gx[:, 1:], gy[:-1, :]),
+            np.hypot(gx[:, :-1], gy[1:, :]), np.hypot(gx[:, 1:], gy[1:, :])]).max())
+    i, j = cells
+    d00, d01 = b[i, j].astype(float), b[i, j + 1].astype(float)
+    d10, d11 = b[i + 1, j].astype(float), b[i + 1, j + 1].astype(float)
+    gx_l, gx_r = (d10 - d00) / dx, (d11 - d01) / dx
+    gy_b, gy_t = (d01 - d00) / dy, (d11 - d10) / dy
+    return float(np.maximum.reduce([np.hypot(gx_l, gy_b), np.hypot(gx_r, gy_b),
+                                    np.hypot(gx_l, gy_t), np.hypot(gx_r, gy_t)]).max())
+
+
+def count_finite(d: np.ndarray) -> int:
+    """Number of finite cells, in blocks of rows (no whole-grid mask)."""
+    step = max(1, (1 << 22) // max(1, d.shape[1]))
+    return sum(int(np.count_nonzero(np.isfinite(d[i:i + step]))) for i in range(0, d.shape[0], step))
+
+
+def _rebuild(cls, x, y, depth, name, source):
+    """Unpickle a grid keeping its depths' type (float32 stays float32)."""
+    return cls(x, y, depth, name=name, source=source, owned=True)
 
 
 def _first_root(A: float, B: float, C: float, length: float) -> float | None:

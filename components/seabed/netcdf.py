@@ -82,7 +82,7 @@ def read_netcdf(path, variable: str | None = None) -> GridData:
             data = data.T
         positive = _positive(var, variable, path)
         if positive == "up":
-            data = -data
+            np.negative(data, out=data)      # the reader's own array: negated in place
         check_sign(data, str(path), "elevation" if positive == "up" else "depth",
                    f"give {variable!r} the attribute positive=\"down\" or name it 'depth'",
                    f"give {variable!r} the attribute positive=\"up\" or name it 'elevation'")
@@ -179,11 +179,23 @@ def _data_variable(f, variable, path) -> str:
 
 def _values(var) -> np.ndarray:
     """The variable's values: ``_FillValue``/``missing_value`` cells NaN,
-    ``scale_factor`` and ``add_offset`` applied."""
-    data = np.array(var[...], dtype=float)
+    ``scale_factor`` and ``add_offset`` applied.
+
+    A float32 variable without scale or offset stays float32 (half the
+    memory of doubles; every float32 is a double exactly, so no depth
+    changes); anything else is read as float64."""
+    raw = var[...]
+    scaled = "scale_factor" in var.attrs or "add_offset" in var.attrs
+    keep32 = isinstance(raw, np.ndarray) and raw.dtype == np.float32 and not scaled
+    data = raw if keep32 else np.array(raw, dtype=float)
     for attr in ("_FillValue", "missing_value"):
         if attr in var.attrs:
-            data[data == _number_attr(var, attr)] = np.nan
+            fill = _number_attr(var, attr)
+            if keep32:     # as in double: only a fill value that is a float32 can match a cell
+                if float(np.float32(fill)) == fill:
+                    data[data == np.float32(fill)] = np.nan
+                continue
+            data[data == fill] = np.nan
     if "scale_factor" in var.attrs:
         data = data * _number_attr(var, "scale_factor")
     if "add_offset" in var.attrs:

@@ -47,11 +47,13 @@ def check_values(path, values: str) -> None:
 def check_sign(depth, source: str, marked_as: str, how_to_mark: str, how_to_unmark: str) -> None:
     """Refuse a grid whose values, read with the sign they are marked with,
     put most of the seabed above the sea surface."""
-    d = np.asarray(depth, float)
-    fin = d[np.isfinite(d)]
+    d = np.asarray(depth)
+    if d.dtype not in (np.float32, np.float64):
+        d = d.astype(float)
+    fin = d[np.isfinite(d)]          # a copy in the grid's own type (float32 stays float32)
     if not fin.size:
         return
-    med = float(np.median(fin))
+    med = _median(fin)
     if med < 0.0:
         n = int(np.count_nonzero(fin < 0.0))
         if marked_as == "elevation":
@@ -61,6 +63,18 @@ def check_sign(depth, source: str, marked_as: str, how_to_mark: str, how_to_unma
         raise SeabedError(f"{source}: read as depths (positive down), {n} of {fin.size} cells put the "
                           f"seabed above the sea surface (median {med:g} m): the values look like "
                           f"elevations; mark them as elevations ({how_to_unmark})")
+
+
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of the values as doubles, to the last bit, partitioning
+    ``values`` in place (no float64 copy of a float32 grid): the middle value,
+    or the mean in double of the two middle values."""
+    n = values.size
+    k = n // 2
+    values.partition(k if n % 2 else [k - 1, k])
+    if n % 2:
+        return float(values[k])
+    return float(np.mean(np.array([values[k - 1], values[k]], dtype=float)))
 
 
 def read_text(path, what: str) -> str:
@@ -230,7 +244,8 @@ def read_bag(path) -> GridData:
     with open_hdf5(path, "BAG", "h5py") as f:
         if "BAG_root/elevation" not in f:
             raise SeabedError(f"{path}: not a BAG file (no BAG_root/elevation dataset)")
-        elev = np.array(f["BAG_root/elevation"][...], dtype=float)
+        raw = f["BAG_root/elevation"][...]      # float32 (the BAG standard's type) stays float32
+        elev = raw if isinstance(raw, np.ndarray) and raw.dtype == np.float32 else np.array(raw, dtype=float)
         if elev.ndim != 2:
             raise SeabedError(f"{path}: BAG_root/elevation has {elev.ndim} dimensions, expected 2")
         meta = f["BAG_root/metadata"][...] if "BAG_root/metadata" in f else None
@@ -246,8 +261,8 @@ def read_bag(path) -> GridData:
     if max(abs(e0), abs(e1)) <= 180.0 and max(abs(n0), abs(n1)) <= 90.0 and abs(e1 - e0) < 1.0:
         raise SeabedError(f"{path}: BAG corner points {corners} look like degrees; only BAGs in a "
                           "projected (metric) coordinate system are supported")
-    elev[elev >= 1.0e6 - 1.0] = np.nan       # BAG no-data value
-    depth = -elev
+    elev[elev >= 1.0e6 - 1.0] = np.nan       # BAG no-data value (999999 is a float32: the same cells)
+    depth = np.negative(elev, out=elev)
     check_sign(depth, str(path), "elevation", "BAG elevations are positive up by definition; "
                "the file was written with the wrong sign", "")
     north = np.linspace(n0, n1, nrows)

@@ -5,7 +5,7 @@ command line and the studies call: a built-in name (:data:`BUILTIN_SEABEDS`),
 a seeded random seabed (:func:`parse_random_spec`) or a path to an ESRI
 ASCII (``.asc``, optionally ``#depth`` / ``#elevation``), NetCDF (``.nc``)
 or BAG (``.bag``) grid, searched in the current directory and the given
-folders.
+folders. A grid file is read once per process (:mod:`components.seabed.shared`).
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from .grid import GridSeabed
 from .profile import Profile2D
 from .random_terrain import RANDOM_MAX_FEATURES, random_gaussian_seabed
 from .readers import VALUE_CONVENTIONS
+from .shared import shared_grid
 
 __all__ = ["BUILTIN_SEABEDS", "parse_random_spec", "load_seabed"]
 
@@ -123,11 +124,11 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
                           f"{', '.join(sorted(BUILTIN_SEABEDS))}; tried "
                           f"{', '.join(str(c) for c in tried)}")
     if suffix == ".asc":
-        return GridSeabed.from_esri_ascii(found, values=values)
+        return shared_grid(found, (values,), lambda: GridSeabed.from_esri_ascii(found, values=values), GridSeabed)
     if suffix in _SIGNED_FORMATS:
         reader, sign = _SIGNED_FORMATS[suffix]
         if fragment:
             raise SeabedError(f"terrain {spec!r}: '#{values}' applies to .asc files; {sign}")
-        return reader(found)
+        return shared_grid(found, (), lambda: reader(found), GridSeabed)
     raise SeabedError(f"terrain {spec!r}: unsupported file type {suffix or '(none)'!r}; "
                       "expected .asc (ESRI ASCII), .nc (NetCDF) or .bag (BAG)")
