@@ -1,6 +1,6 @@
 """The text report of ``tfcosim bench``: every figure of the JSON result side
 by side (mission rows with their ratios, micro-benchmark, components,
-batch, profile, results.csv, whole processes, targets)."""
+batch, profile, results.csv, whole processes, the start-up breakdown, targets)."""
 from __future__ import annotations
 
 from typing import Dict, List
@@ -45,6 +45,10 @@ def _format_extra(res: Dict) -> List[str]:
                      f"in processor time {_f(p.get('plots_cpu_ratio'), '{:.2f}')}; load average before "
                      f"{_f((load.get('before') or [None])[0], '{:.2f}')}, after "
                      f"{_f((load.get('after') or [None])[0], '{:.2f}')}")
+    s = _section(L, res, "startup", "start-up breakdown")
+    if s:
+        from .startup import format_startup
+        L.extend(format_startup(s))
     return L
 
 

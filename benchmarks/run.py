@@ -65,7 +65,7 @@ TARGETS = {
     "montecarlo_400_min_fmpy": ("Monte Carlo 200 + 200 missions on 2 workers, through the FMUs (min)", "<=", 4.0),
 }
 #: sections besides the mission rows (each can be left out with --skip)
-SECTIONS = ("micro", "components", "batch", "profile", "csv", "process")
+SECTIONS = ("micro", "components", "batch", "profile", "csv", "process", "startup")
 EXIT_OURS_FAILED = 3
 #: one line for `tfcosim --help` (this module is the `bench` subcommand, registered in
 #: pyproject.toml under the entry-point group tfcosim.commands)
@@ -353,6 +353,15 @@ def run_benchmark(args) -> Dict:
                                                engine_available, log=lambda m: _log(args, m), warmup=not tiny)
             except Exception as x:  # noqa: BLE001
                 res["process"] = {"unavailable": _err(x)}
+        if "startup" not in skip:
+            from .process import PROCESS_STOP, TINY_PROCESS_STOP
+            from .startup import run_startup
+            sstop = TINY_PROCESS_STOP if tiny else PROCESS_STOP
+            _log(args, f"bench: start-up and shutdown of tfcosim run, {sstop:g} s simulated")
+            try:
+                res["startup"] = run_startup(sstop, runs, str(snapshot), warmup=not tiny)
+            except Exception as x:  # noqa: BLE001
+                res["startup"] = {"unavailable": _err(x)}
         res["targets"] = _targets(by_key, stop, tiny, res.get("process"), res.get("batch"), res.get("montecarlo"))
         res["machine_load_at_end"] = machine_info()["load_average_1_5_15"]
     finally:

@@ -13,7 +13,9 @@ exec to exit: the interpreter's start, the imports, the build check, the
 SSP read and validation, the terrain, the FMUs' load and instantiation and
 initialisation, the simulation, and after the last step the FMUs' release,
 the evaluation, results.csv and summary.json, and the interpreter's exit.
-The wrappers cost a few microseconds each.
+The wrappers cost a few microseconds each. The processes write and use
+bytecode caches (``PYTHONDONTWRITEBYTECODE`` is dropped from their
+environment), as an installed package has them.
 """
 from __future__ import annotations
 
@@ -134,7 +136,10 @@ def run_once(stop: float, work: Path, ssp: Optional[str] = None) -> Dict[str, fl
             p.unlink()
     argv = ["run", "--stop-time", f"{stop:g}", "--no-plots", "--no-report", "--quiet", "--overwrite",
             "--out", str(out)] + (["--ssp", ssp] if ssp else [])
-    env = dict(os.environ, TFCOSIM_STARTUP_MARKS=str(marks_file))
+    # bytecode cached as an installed package has it (as benchmarks.process does: with
+    # PYTHONDONTWRITEBYTECODE set every module would be compiled from source in every run)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["TFCOSIM_STARTUP_MARKS"] = str(marks_file)
     t_exec = time.monotonic()
     r = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True, text=True, env=env)
     t_exit = time.monotonic()
