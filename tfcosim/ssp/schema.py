@@ -6,7 +6,8 @@ namespace URIs). :func:`validate_ssd`, :func:`validate_ssv`,
 :func:`validate_ssm` return a list of one-line errors (empty when valid);
 :func:`load_checked` parses and validates in one step and raises
 :class:`~tfcosim.ssp.model.SspError` with the first error, naming the
-version, which is how the reader and the packer take their input. With
+version, which is how the reader and the packer take their input (bytes that
+validated cleanly before are not checked again: :mod:`~tfcosim.ssp.memo`). With
 ``lenient=True`` (the reader) it accepts, with a warning saying what
 deviates, the deviations of :data:`TOLERATED` that widely used exporters
 write. Each schema set is compiled once per process, on first use.
@@ -152,9 +153,16 @@ def load_checked(data: bytes, label: str, root_ns: str, root_tag: str, *, lenien
     """Parse and validate; :class:`SspError` with the first error (and how
     many more), naming the SSP version validated against. ``lenient``: a
     document that validates once the :data:`TOLERATED` deviations are
-    repaired is accepted (repaired), each deviation appended to ``warnings``."""
+    repaired is accepted (repaired), each deviation appended to ``warnings``.
+    Bytes that validated cleanly before against the same schemas are not
+    checked again (:mod:`~tfcosim.ssp.memo`)."""
+    from .memo import remember_valid, validated_before
     tree = parse_xml(data, label)
+    if validated_before(data, root_ns, root_tag):     # these very bytes, these schemas: valid
+        return tree
     errors = schema_errors(tree, root_ns, root_tag)
+    if not errors:
+        remember_valid(data, root_ns, root_tag)
     if errors and lenient and tree.getroot().tag == f"{{{root_ns}}}{root_tag}":
         fixed = etree.ElementTree(etree.fromstring(data, PARSER))
         notes = [n for repair in TOLERATED for n in repair(fixed)]
