@@ -127,8 +127,10 @@ def summarize_phases(runs: List[Dict[str, float]]) -> Dict[str, Dict[str, float]
                 "max_s": max(r[k] for r in runs)} for k in keys}
 
 
-def run_once(stop: float, work: Path, ssp: Optional[str] = None) -> Dict[str, float]:
-    """One probed ``tfcosim run`` process; its phases (:func:`phases`)."""
+def run_once(stop: float, work: Path, ssp: Optional[str] = None, tree: Optional[str] = None) -> Dict[str, float]:
+    """One probed ``tfcosim run`` process; its phases (:func:`phases`).
+    ``tree``: a source tree (e.g. an export of an earlier commit) put first
+    on the path, whose ``tfcosim`` then runs instead of the installed one."""
     out = work / "run"
     marks_file = work / "marks.json"
     for p in (marks_file,):
@@ -140,6 +142,8 @@ def run_once(stop: float, work: Path, ssp: Optional[str] = None) -> Dict[str, fl
     # PYTHONDONTWRITEBYTECODE set every module would be compiled from source in every run)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     env["TFCOSIM_STARTUP_MARKS"] = str(marks_file)
+    if tree:
+        env["PYTHONPATH"] = os.pathsep.join([tree] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     t_exec = time.monotonic()
     r = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True, text=True, env=env)
     t_exit = time.monotonic()
@@ -159,6 +163,28 @@ def run_startup(stop: float = 120.0, runs: int = 5, ssp: Optional[str] = None, w
         per_run = [run_once(stop, work, ssp) for _ in range(runs)]
         load1 = os.getloadavg()
     return {"stop_time_s": stop, "runs": runs, "phases": summarize_phases(per_run), "per_run": per_run,
+            "load_avg": {"before": list(load0), "after": list(load1)}}
+
+
+def compare(tree: str, stop: float = 120.0, pairs: int = 7, ssp: Optional[str] = None) -> Dict:
+    """Alternating pairs of probed runs, ``tree`` (before) then this one
+    (after); per phase the median over the pairs of after − before, and of the
+    totals' ratio, with the load average (a load change between pairs moves
+    both runs of a pair alike)."""
+    with tempfile.TemporaryDirectory(prefix="tfcosim-startup-") as tmp:
+        work = Path(tmp)
+        run_once(stop, work, ssp, tree)
+        run_once(stop, work, ssp)
+        load0 = os.getloadavg()
+        before, after = [], []
+        for _ in range(pairs):
+            before.append(run_once(stop, work, ssp, tree))
+            after.append(run_once(stop, work, ssp))
+        load1 = os.getloadavg()
+    diff = {k: statistics.median(a[k] - b[k] for a, b in zip(after, before)) for k in before[0]}
+    ratio = statistics.median(a["total"] / b["total"] for a, b in zip(after, before))
+    return {"pairs": pairs, "before": summarize_phases(before), "after": summarize_phases(after),
+            "median_difference_s": diff, "median_total_ratio": ratio,
             "load_avg": {"before": list(load0), "after": list(load1)}}
 
 
@@ -187,7 +213,21 @@ def main(argv=None) -> int:
     p.add_argument("--stop-time", type=float, default=120.0)
     p.add_argument("--ssp")
     p.add_argument("--json", help="also write the result here")
+    p.add_argument("--against", metavar="TREE",
+                   help="a source tree (e.g. `git archive` of an earlier commit) to compare with, "
+                        "in alternating pairs (--runs pairs)")
     a = p.parse_args(argv)
+    if a.against:
+        c = compare(a.against, a.stop_time, a.runs, a.ssp)
+        print(f"{c['pairs']} alternating pairs, load average {c['load_avg']['before'][0]:.1f} -> "
+              f"{c['load_avg']['after'][0]:.1f}; per phase: median before, median after, median of after - before (ms)")
+        for name in [n for n, _, _ in PHASES] + ["other", "total", "to_first_step", "after_last_step"]:
+            print(f"  {name:<42} {1e3 * c['before'][name]['median_s']:8.1f} {1e3 * c['after'][name]['median_s']:8.1f}"
+                  f" {1e3 * c['median_difference_s'][name]:+8.1f}")
+        print(f"  total after / before, median of the pairs: {c['median_total_ratio']:.3f}")
+        if a.json:
+            Path(a.json).write_text(json.dumps(c, indent=1) + "\n")
+        return 0
     s = run_startup(a.stop_time, a.runs, a.ssp)
     print("\n".join(format_startup(s)))
     if a.json:
