@@ -46,16 +46,23 @@ def check_values(path, values: str) -> None:
 
 def check_sign(depth, source: str, marked_as: str, how_to_mark: str, how_to_unmark: str) -> None:
     """Refuse a grid whose values, read with the sign they are marked with,
-    put most of the seabed above the sea surface."""
+    put most of the seabed above the sea surface (median of the finite
+    cells below zero).
+
+    The median is below zero only if at least half the finite cells are
+    (``ceil(n / 2)`` of ``n``), so the cells are first counted in blocks of
+    rows, with no copy; only a grid with that many negative cells has its
+    median computed (from a copy of its finite cells)."""
     d = np.asarray(depth)
     if d.dtype not in (np.float32, np.float64):
         d = d.astype(float)
-    fin = d[np.isfinite(d)]          # a copy in the grid's own type (float32 stays float32)
-    if not fin.size:
+    n_fin, n_neg = _count_finite_negative(d)
+    if not n_fin or n_neg < (n_fin + 1) // 2:
         return
+    fin = d[np.isfinite(d)]          # a copy in the grid's own type (float32 stays float32)
     med = _median(fin)
     if med < 0.0:
-        n = int(np.count_nonzero(fin < 0.0))
+        n = n_neg
         if marked_as == "elevation":
             raise SeabedError(f"{source}: read as elevations (positive up), {n} of {fin.size} cells put the "
                               f"seabed above the sea surface (median {-med:+g} m): the values look like "
@@ -63,6 +70,19 @@ def check_sign(depth, source: str, marked_as: str, how_to_mark: str, how_to_unma
         raise SeabedError(f"{source}: read as depths (positive down), {n} of {fin.size} cells put the "
                           f"seabed above the sea surface (median {med:g} m): the values look like "
                           f"elevations; mark them as elevations ({how_to_unmark})")
+
+
+def _count_finite_negative(d: np.ndarray) -> Tuple[int, int]:
+    """(finite cells, finite cells below zero), counted in blocks of rows."""
+    flat = d.reshape(d.shape[0], -1) if d.ndim > 1 else d.reshape(1, -1)
+    step = max(1, (1 << 22) // max(1, flat.shape[1]))
+    n_fin = n_neg = 0
+    for i in range(0, flat.shape[0], step):
+        b = flat[i:i + step]
+        fin = np.isfinite(b)
+        n_fin += int(np.count_nonzero(fin))
+        n_neg += int(np.count_nonzero((b < 0.0) & fin))
+    return n_fin, n_neg
 
 
 def _median(values: np.ndarray) -> float:

@@ -130,6 +130,26 @@ def test_the_sign_checks_median_is_numpys_in_double(n):
     assert _median(v.copy()) == float(np.median(v.astype(float)))
 
 
+@pytest.mark.parametrize("negative", [0, 1, 4, 5, 6, 10])
+def test_the_sign_check_refuses_exactly_the_grids_whose_median_is_below_zero(negative):
+    """The count of negative cells decides only when the median cannot be below
+    zero; at and around half the cells the median decides, as before."""
+    from tfcosim_physics.seabed.readers import check_sign
+    for n in (10, 11):
+        d = np.full((1, n), 30.0, np.float32)
+        d[0, :negative] = -20.0
+        d[0, n - 1] = np.nan if negative < n - 1 else d[0, n - 1]    # a NaN is not counted
+        fin = d[np.isfinite(d)].astype(float)
+        old = float(np.median(fin)) < 0.0
+        try:
+            check_sign(d, "g", "depth", "", "")
+            refused = False
+        except SeabedError as exc:
+            refused = True
+            assert f"{np.count_nonzero(fin < 0)} of {fin.size} cells" in str(exc)
+        assert refused == old, (n, negative)
+
+
 def test_a_float32_elevation_grid_that_looks_like_depths_is_refused_as_before(tmp_path):
     north, east, d32 = _rough(20, 16)
     _write(tmp_path / "e.nc", north, east, d32, np.float32, {"positive": "up"})
