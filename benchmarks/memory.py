@@ -7,7 +7,8 @@ everywhere), without plots, and reports the child's peak resident set size
 (``getrusage(RUSAGE_CHILDREN).ru_maxrss``, one child per measurement), the
 wall time and the size of ``results.csv``. Each stop time runs in its own
 child, so the peaks do not mix. Not part of ``tfcosim bench`` (a 10 000 s
-mission takes 2-5 minutes); the numbers are in docs/performance.md.
+mission takes 2-5 minutes); the numbers are in docs/performance.md. The
+bench's ``grid`` section runs :func:`grid_section` on one grid.
 """
 from __future__ import annotations
 
@@ -68,14 +69,23 @@ def per_cell(peak_mib: float, base_mib: float, cells: int) -> dict:
             "bytes_per_cell": round(peak / cells, 2), "target_bytes": limit, "met": peak <= limit}
 
 
-def measure_grid(n: int, tmp: Path, baseline_mib: float) -> dict:
+def measure_grid(n: int, tmp: Path, baseline_mib: float, stop: float = GRID_STOP, ssp: str | None = None) -> dict:
     """A mission over an ``n × n`` float32 grid (written to ``tmp``) and its load time."""
     from .gridfile import write_grid
     path = str(write_grid(tmp / f"grid{n}.nc", n))
-    m = measure(GRID_STOP, terrain=path, goal=None)
+    m = measure(stop, ssp, terrain=path, goal=None)
     m.update(n=n, cells=n * n, file_mib=round(Path(path).stat().st_size / 2 ** 20, 1),
              load_s=round(load_time(path), 3), **per_cell(m["peak_rss_mib"], baseline_mib, n * n))
     return m
+
+
+def grid_section(n: int, stop: float = GRID_STOP, ssp: str | None = None) -> dict:
+    """``tfcosim bench``'s memory per grid cell: a baseline run over the
+    built-in seabed and one over an ``n × n`` float32 grid, ``stop`` s each."""
+    base = measure(stop, ssp, goal=None)
+    with tempfile.TemporaryDirectory(prefix="tfcosim-grid-") as tmp:
+        m = measure_grid(n, Path(tmp), base["peak_rss_mib"], stop, ssp)
+    return {"stop_time_s": stop, "baseline_peak_rss_mib": base["peak_rss_mib"], **m}
 
 
 def main_grid(sizes) -> int:

@@ -45,6 +45,13 @@ def _format_extra(res: Dict) -> List[str]:
                      f"in processor time {_f(p.get('plots_cpu_ratio'), '{:.2f}')}; load average before "
                      f"{_f((load.get('before') or [None])[0], '{:.2f}')}, after "
                      f"{_f((load.get('after') or [None])[0], '{:.2f}')}")
+    g = _section(L, res, "grid", "memory per grid cell")
+    if g:
+        L.append(f"memory per grid cell: {g['n']} x {g['n']} float32 grid ({g['file_mib']} MiB), "
+                 f"{g['stop_time_s']:g} s simulated: peak RSS {g['peak_rss_mib']} MiB (built-in seabed "
+                 f"{g['baseline_peak_rss_mib']} MiB), {g['bytes_per_cell_over_baseline']} B per cell over it, "
+                 f"{g['bytes_per_cell']} in all; load {g['load_s']} s; <= 0.3 GB + 16 B per cell: "
+                 f"{'met' if g['met'] else 'not met'}")
     s = _section(L, res, "startup", "start-up breakdown")
     if s:
         from .startup import format_startup

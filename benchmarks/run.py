@@ -65,7 +65,7 @@ TARGETS = {
     "montecarlo_400_min_fmpy": ("Monte Carlo 200 + 200 missions on 2 workers, through the FMUs (min)", "<=", 4.0),
 }
 #: sections besides the mission rows (each can be left out with --skip)
-SECTIONS = ("micro", "components", "batch", "profile", "csv", "process", "startup")
+SECTIONS = ("micro", "components", "batch", "profile", "csv", "process", "startup", "grid")
 EXIT_OURS_FAILED = 3
 #: one line for `tfcosim --help` (this module is the `bench` subcommand, registered in
 #: pyproject.toml under the entry-point group tfcosim.commands)
@@ -362,6 +362,14 @@ def run_benchmark(args) -> Dict:
                 res["startup"] = run_startup(sstop, runs, str(snapshot), warmup=not tiny)
             except Exception as x:  # noqa: BLE001
                 res["startup"] = {"unavailable": _err(x)}
+        if "grid" not in skip:
+            from .memory import grid_section
+            n_grid, gstop = (300, TINY_STOP) if tiny else (3000, 300.0)
+            _log(args, f"bench: memory per grid cell, {n_grid} x {n_grid} float32 grid, {gstop:g} s simulated")
+            try:
+                res["grid"] = grid_section(n_grid, gstop, str(snapshot))
+            except Exception as x:  # noqa: BLE001
+                res["grid"] = {"unavailable": _err(x)}
         res["targets"] = _targets(by_key, stop, tiny, res.get("process"), res.get("batch"), res.get("montecarlo"))
         res["machine_load_at_end"] = machine_info()["load_average_1_5_15"]
     finally:

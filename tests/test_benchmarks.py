@@ -131,3 +131,15 @@ def test_component_micro_benchmark_replays_the_schedule():
     calls = {k: r["calls"] for k, r in res["rows"].items()}
     assert calls["vehicle.step"] == 200 and calls["controller.update"] == 201
     assert calls["sounders.measure"] == calls["extractor.update"] == calls["extractor.update[method=0]"] == 9
+
+
+def test_the_startup_and_grid_sections_ran(tiny):
+    from tfcosim_benchmarks.startup import PHASES
+    s = tiny["startup"]
+    assert s["runs"] == 1 and {name for name, _, _ in PHASES} <= set(s["phases"])
+    p = s["per_run"][0]
+    assert sum(p[name] for name, _, _ in PHASES) + p["other"] == pytest.approx(p["total"])
+    g = tiny["grid"]
+    assert g["cells"] == g["n"] ** 2 and g["t_end_s"] == pytest.approx(g["stop_time_s"])
+    assert g["peak_rss_mib"] > g["baseline_peak_rss_mib"] > 0      # the grid run also loads h5py
+    assert "memory per grid cell" in format_report(tiny) and "exec to the first step" in format_report(tiny)
