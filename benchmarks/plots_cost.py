@@ -2,8 +2,8 @@
 
 Whole ``tfcosim run`` processes of the default mission in alternating pairs
 (the order flips every pair, so a load change hits both alike): with the
-plots (the PNGs, and ``report.html`` unless ``--no-report`` is given here)
-against ``--no-plots`` with the same report choice. Prints, over the pairs,
+PNGs against ``--no-plots``, both writing ``report.html`` unless
+``--no-report`` is given here. Prints, over the pairs,
 the median, 95th percentile and worst of the ratio of wall-clock times and of
 processor time (user + system of the process and its children, the plot
 worker included), with the load average before and after. The processes
