@@ -5,7 +5,7 @@ command line and the studies call: a built-in name (:data:`BUILTIN_SEABEDS`),
 a seeded random seabed (:func:`parse_random_spec`) or a path to an ESRI
 ASCII (``.asc``, optionally ``#depth`` / ``#elevation``), NetCDF (``.nc``)
 or BAG (``.bag``) grid, searched in the current directory and the given
-folders.
+folders. A grid file is read once per process (:mod:`components.seabed.shared`).
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ from .profile import Profile2D
 from .random_terrain import RANDOM_MAX_FEATURES, random_gaussian_seabed
 from .netcdf import read_netcdf
 from .readers import VALUE_CONVENTIONS, read_bag, read_esri_ascii
+from .shared import shared_grid
 
 __all__ = ["BUILTIN_SEABEDS", "parse_random_spec", "load_seabed"]
 
@@ -147,11 +148,12 @@ def load_seabed(spec: str, search_dirs: Iterable[str | os.PathLike] = ()) -> Sea
                           f"{', '.join(sorted(BUILTIN_SEABEDS))}; tried "
                           f"{', '.join(str(c) for c in tried)}")
     if suffix == ".asc":
-        return GridSeabed.from_data(read_esri_ascii(found, values), fill)
+        return shared_grid(found, (values, fill),
+                           lambda: GridSeabed.from_data(read_esri_ascii(found, values), fill), GridSeabed)
     if suffix in _SIGNED_FORMATS:
         reader, sign = _SIGNED_FORMATS[suffix]
         if fragment:
             raise SeabedError(f"terrain {spec!r}: '#{values}' applies to .asc files; {sign}")
-        return GridSeabed.from_data(reader(found), fill)
+        return shared_grid(found, (fill,), lambda: GridSeabed.from_data(reader(found), fill), GridSeabed)
     raise SeabedError(f"terrain {spec!r}: unsupported file type {suffix or '(none)'!r}; "
                       "expected .asc (ESRI ASCII), .nc (NetCDF) or .bag (BAG)")
