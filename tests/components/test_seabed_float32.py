@@ -120,8 +120,8 @@ def test_fill_values_match_the_same_cells_as_in_double(tmp_path):
     assert g.depth_grid[3, 4] == np.float32(0.1)
     d[5, 6] = -9999.0
     _write(tmp_path / "fill.nc", north, east, d, np.float32, {"_FillValue": np.float32(-9999.0)})
-    with pytest.raises(SeabedError, match=r"1 of 320 depth cells are NaN"):
-        GridSeabed.from_netcdf(tmp_path / "fill.nc")
+    g = GridSeabed.from_netcdf(tmp_path / "fill.nc")      # the float32 fill value marks exactly that cell a hole
+    assert g.nodata_nodes == 1 and np.isnan(g.depth_grid[5, 6]) and g.depth_grid.dtype == np.float32
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 1000, 1001])
