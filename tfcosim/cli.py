@@ -39,7 +39,7 @@ COMMANDS: Dict[str, Tuple[str, str]] = {
     "build": ("tfcosim.commands.build", "build the four FMUs and build/terrain_following.ssp"),
     "validate": ("tfcosim.commands.validate", "run fmpy's validation on the built FMUs"),
     "run": ("tfcosim.commands.run", "run a mission (default: the paper's Table 3 mission)"),
-    "simulate": ("tfcosim.commands.simulate", "run any SSP 1.0 system of FMI 2.0 co-simulation FMUs"),
+    "simulate": ("tfcosim.commands.simulate", "run any SSP 1.0/2.0 system of FMI 2.0/3.0 FMUs (co-simulation or model exchange)"),
     "study": ("tfcosim.studies.paper", "paper studies and sweeps"),
     "report": ("tfcosim.commands.report", "one interactive HTML report for one or several run folders"),
     "cache": ("tfcosim.commands.cache", "list the per-user build cache, or prune it to a size bound"),

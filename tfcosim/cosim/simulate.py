@@ -274,8 +274,8 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
              parameter_sets: Sequence[str] = (), input_csv: Optional[Path] = None,
              order: Optional[Sequence[str]] = None, progress: bool = False,
              strict: bool = False, observers: Sequence = (), record: str = "outputs") -> SimulateResult:
-    """Run an SSP 1.0 system and write ``results.csv`` and ``summary.json``
-    into ``out_dir`` (default a new folder under ``runs/``).
+    """Run an SSP system (1.0 or 2.0) and write ``results.csv`` and
+    ``summary.json`` into ``out_dir`` (default a new folder under ``runs/``).
 
     Bad input (a missing or malformed SSP, an unknown variable, a value of
     the wrong type, no base step, a step that is not a multiple of the base,
@@ -289,10 +289,9 @@ def simulate(ssp: Path, out_dir: Optional[Path] = None, *, stop_time: Optional[f
     ``warnings``) and ignored, as the SSP standard says. ``observers``: the
     master's (called every chunk with the rows so far, e.g. a test's hook).
 
-    SIGINT, SIGTERM and SIGHUP during the run stop it at the next chunk
-    (status ``interrupted``, the rows so far written); while the files are
-    written they wait until both are whole (``interrupted_after_run``).
-    More than :data:`MAX_BASE_STEPS` base steps is refused.
+    SIGINT, SIGTERM and SIGHUP stop the run at the next chunk (``interrupted``,
+    the rows so far written); while the files are written they wait until
+    both are whole. More than :data:`MAX_BASE_STEPS` base steps is refused.
 
     ``record``: ``"outputs"`` (every output), or ``"all"``: every input,
     parameter and local too, as the FMUs report them at the communication
