@@ -65,7 +65,7 @@ def test_a_float32_grid_stays_float32_and_equals_its_float64_twin(tmp_path, monk
     assert twin.depth_grid.dtype == np.float64
     assert g.max_slope == _old_max_slope(d64, twin.dx, twin.dy) == twin.max_slope
     # the block scan of the slope equals the whole-grid scan whatever the block size
-    import tfcosim_physics.seabed.grid as gridmod
+    import tfcosim_physics.seabed.slope as gridmod
     monkeypatch.setattr(gridmod, "_SLOPE_BLOCK_ROWS", 7)
     assert gridmod.grid_max_slope(d32, twin.dx, twin.dy) == g.max_slope
     rng = np.random.default_rng(11)
