@@ -139,7 +139,8 @@ def test_parameters_are_the_dataclass_fields(fmu_paths, name):
     params = [sv for sv in root.findall("./ModelVariables/ScalarVariable")
               if sv.get("causality") == "parameter"]
     fields = [f for cls in PARAMETER_CLASSES[name] for f in fields_with_meta(cls)]
-    extra = ["terrain"] if name == "SounderArray" else []
+    strings = {"SounderArray": {"terrain": "table3"}, "AuvDynamics": {"current_file": "", "current_origin": ""}}
+    extra = list(strings.get(name, {}))     # String parameters after the fields, with their defaults
     assert [sv.get("name") for sv in params] == [f.name for f in fields] + extra
     for sv, f in zip(params, fields):
         typ = sv[0]
@@ -151,7 +152,6 @@ def test_parameters_are_the_dataclass_fields(fmu_paths, name):
         elif isinstance(f.default, float):
             assert typ.tag == "Real" and float(typ.get("start")) == f.default
             assert typ.get("unit") == f.metadata["unit"]
-    if extra:
-        terrain = params[-1][0]
-        assert terrain.tag == "String" and terrain.get("start") == "table3"
+    for sv in params[len(fields):]:
+        assert sv[0].tag == "String" and sv[0].get("start") == strings[name][sv.get("name")]
 
