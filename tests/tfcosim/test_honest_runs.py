@@ -129,3 +129,21 @@ def test_an_internal_error_exits_70(monkeypatch, capsys):
     assert cli.main(["run"]) == 70
     assert capsys.readouterr().err.strip() == ("tfcosim run: internal error: RuntimeError: a bug "
                                                "(set TFCOSIM_TRACEBACK=1 for the traceback)")
+
+
+def test_start_altitude_sets_the_start_depth_above_the_seabed(sources_archive, tmp_path):
+    """--start-altitude M: z0 = the seabed depth at the start − M (Table 3's seabed
+    evaluated independently from its Gaussian features); bad values are one line, exit 2."""
+    import math as _m
+    from tfcosim_physics.seabed.analytic import TABLE3, TABLE3_BASE_DEPTH
+    r, s = run(sources_archive, tmp_path / "a", "--no-report", "--stop-time", "1", "--start-altitude", "25")
+    assert r.returncode == 0, r.stderr
+    x0, y0 = s["start_xy_m"]
+    depth = TABLE3_BASE_DEPTH - sum(f.height * _m.exp(-((x0 - f.x) ** 2 + (y0 - f.y) ** 2) / (2 * f.sigma ** 2))
+                                    for f in TABLE3)
+    assert s["overrides"]["vehicle.z0"] == pytest.approx(depth - 25.0, abs=1e-9)
+    assert s["min_clearance_m"] == pytest.approx(25.0, abs=0.5)       # one second later, still about there
+    for bad, needle in (("-3", "must be a positive number"), ("500", "above the sea surface")):
+        r, s = run(sources_archive, tmp_path / f"b{bad}", "--stop-time", "1", "--start-altitude", bad)
+        assert r.returncode == 2 and needle in r.stderr and r.stderr.count("\n") == 1, r.stderr
+        assert s is None and not (tmp_path / f"b{bad}").exists()

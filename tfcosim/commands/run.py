@@ -41,6 +41,9 @@ def add_arguments(r) -> None:
     r.add_argument("--fill-nodata", metavar="M",
                    help="interpolate the grid file's NODATA holes up to M metres across (harmonic "
                         "interpolation; summary.json 'nodata' says which); default: none, a hole is no data")
+    r.add_argument("--start-altitude", type=float, metavar="M",
+                   help="start this high above the seabed at the start (default 40 m, or half the depth "
+                        "in water shallower than 80 m)")
     r.add_argument("--heading", type=float, metavar="DEG",
                    help="start heading (deg clockwise from north: 0 north, 90 east); default: towards the goal")
     r.add_argument("--parameter-set", action="append",
@@ -95,6 +98,7 @@ def main(args) -> int:
                     sets=parse_set(args.set), stop_on_contact=not args.keep_flying,
                     progress=not args.quiet, plots=not args.no_plots, report=not args.no_report, terrain=args.terrain,
                     current=args.current, start=args.start, goal=args.goal, heading=args.heading,
+                    start_altitude=args.start_altitude,
                     overwrite=args.overwrite, fill_nodata=args.fill_nodata,
                     keep_columns=(), altitude=args.altitude, min_clearance=args.min_clearance,
                     on_warning=warn)

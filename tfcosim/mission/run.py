@@ -242,6 +242,8 @@ def _plan(m: _Mission) -> None:
     for k, v in geometry.items():
         if k not in explicit:          # an explicit --set or --heading wins
             m.ov[k] = m.params[k] = v
+    if cfg.start_altitude is not None:
+        _start_altitude(m)
     m.stop = stop_time(cfg, m.params, m.desc.stop_time)
     filled = holes.fill_warning(m.seabed)          # made-up depths: said first
     if filled and cfg.on_warning is not None:
@@ -249,6 +251,23 @@ def _plan(m: _Mission) -> None:
     m.h_d, m.floor, m.warnings = _preflight(cfg, m.params, m.ov, m.seabed)
     m.warnings[:0] = [filled] if filled else []
     m.goal = scenarios.goal_of(m.params, m.scen)
+
+
+def _start_altitude(m: _Mission) -> None:
+    """``--start-altitude M``: the start depth that many metres above the seabed
+    at the start (an explicit ``--set vehicle.z0`` is refused beside it)."""
+    cfg = m.cfg
+    a = cfg.start_altitude
+    if not (isinstance(a, (int, float)) and math.isfinite(a) and a > 0):
+        raise RunError(f"--start-altitude {a!r}: must be a positive number of metres")
+    if ("vehicle", "z0") in cfg.sets:
+        raise RunError("--start-altitude and --set vehicle.z0: give one")
+    x0, y0 = float(m.params[("vehicle", "x0")]), float(m.params[("vehicle", "y0")])
+    depth = float(m.seabed.depth(x0, y0))
+    if a > depth:
+        raise RunError(f"--start-altitude {a:g}: the seabed is {depth:.2f} m deep at the start "
+                       f"(x={x0:g}, y={y0:g}): the start would be above the sea surface")
+    m.ov[("vehicle", "z0")] = m.params[("vehicle", "z0")] = depth - a
 
 
 def _progress_bar(m: _Mission):

@@ -78,6 +78,8 @@ class RunConfig:
     goal: Optional[object] = None
     #: start heading (deg clockwise from north, i.e. towards east at 90); None: towards the goal
     heading: Optional[float] = None
+    #: start altitude above the seabed at the start (m); None: the mission's (40 m, or half the depth)
+    start_altitude: Optional[float] = None
     #: replace the results of an earlier run in ``out_dir`` (else a non-empty folder is refused)
     overwrite: bool = False
     #: result columns kept in memory for the caller (None: all); results.csv always has all
