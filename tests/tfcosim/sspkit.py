@@ -191,23 +191,29 @@ MODE_TYPE = ('<TypeDefinitions><SimpleType name="Mode"><Enumeration>'
              '</Enumeration></SimpleType></TypeDefinitions>')
 
 
-def _patch_enumeration(fmu: Path, names) -> None:
-    """Turn the Integer variables ``names`` of an FMU into Enumerations of type Mode."""
-    import re
+def patch_model_description(fmu: Path, edit) -> None:
+    """Rewrite modelDescription.xml inside an FMU with ``edit(text) -> text``."""
     with zipfile.ZipFile(fmu) as z:
         members = {n: z.read(n) for n in z.namelist()}
-    xml = members["modelDescription.xml"].decode()
-    for name in names:
-        xml = re.sub(rf'(<ScalarVariable[^>]*name="{name}"[^>]*>\s*)<Integer([^/]*)/>',
-                     rf'\1<Enumeration declaredType="Mode"\2/>', xml)
-    for anchor in ("<LogCategories", "<DefaultExperiment", "<ModelVariables"):
-        if anchor in xml:
-            xml = xml.replace(anchor, MODE_TYPE + anchor, 1)
-            break
-    members["modelDescription.xml"] = xml.encode()
+    members["modelDescription.xml"] = edit(members["modelDescription.xml"].decode()).encode()
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for n, data in members.items():
             z.writestr(n, data)
+
+
+def patch_enumeration(fmu: Path, names) -> None:
+    """Turn the Integer variables ``names`` of an FMU into Enumerations of type Mode."""
+    import re
+
+    def edit(xml: str) -> str:
+        for name in names:
+            xml = re.sub(rf'(<ScalarVariable[^>]*name="{name}"[^>]*>\s*)<Integer([^/]*)/>',
+                         rf'\1<Enumeration declaredType="Mode"\2/>', xml)
+        for anchor in ("<LogCategories", "<DefaultExperiment", "<ModelVariables"):
+            if anchor in xml:
+                return xml.replace(anchor, MODE_TYPE + anchor, 1)
+        raise AssertionError(f"{fmu.name}: no place for TypeDefinitions")
+    patch_model_description(fmu, edit)
 
 
 def build_small_fmus(src: Path, out: Path) -> Dict[str, Path]:
@@ -221,5 +227,5 @@ def build_small_fmus(src: Path, out: Path) -> Dict[str, Path]:
     enum = out / "enum"
     enum.mkdir()
     fmus["LinEnum"] = Path(FmuBuilder.build_FMU(src / "lin.py", dest=enum))
-    _patch_enumeration(fmus["LinEnum"], ("eu", "ey"))
+    patch_enumeration(fmus["LinEnum"], ("eu", "ey"))
     return fmus

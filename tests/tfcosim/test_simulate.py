@@ -26,6 +26,8 @@ import pytest
 from tfcosim.cli import main
 from tfcosim.cosim.simulate import read_results_csv
 
+from sspkit import patch_enumeration, patch_model_description
+
 REPO = Path(__file__).resolve().parents[2]
 
 # ---------------------------------------------------------------- test FMUs
@@ -163,35 +165,9 @@ BUNDLED = textwrap.dedent('''
             return True
 ''')
 
-ENUM_TYPE = ('<TypeDefinitions><SimpleType name="Mode"><Enumeration>'
-             '<Item name="low" value="1"/><Item name="mid" value="2"/><Item name="high" value="3"/>'
-             '</Enumeration></SimpleType></TypeDefinitions>')
-
-
-def _patch_model_description(fmu: Path, edit) -> None:
-    """Rewrite modelDescription.xml inside an FMU with ``edit(text) -> text``."""
-    with zipfile.ZipFile(fmu) as z:
-        members = {n: z.read(n) for n in z.namelist()}
-    members["modelDescription.xml"] = edit(members["modelDescription.xml"].decode()).encode()
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
-        for n, data in members.items():
-            z.writestr(n, data)
-
-
 def _var_index(xml: str, name: str) -> int:
     names = re.findall(r'<ScalarVariable[^>]*name="([^"]+)"', xml)
     return names.index(name) + 1
-
-
-def _enumerate_ports(xml: str) -> str:
-    """e_in and e_out become Enumerations of type Mode."""
-    for name in ("e_in", "e_out"):
-        xml = re.sub(rf'(<ScalarVariable[^>]*name="{name}"[^>]*>\s*)<Integer([^/]*)/>',
-                     rf'\1<Enumeration declaredType="Mode"\2/>', xml)
-    for anchor in ("<LogCategories", "<DefaultExperiment", "<ModelVariables"):
-        if anchor in xml:
-            return xml.replace(anchor, ENUM_TYPE + anchor, 1)
-    raise AssertionError("no place for TypeDefinitions")
 
 
 def _declare_y_on_k(xml: str) -> str:
@@ -231,8 +207,8 @@ def test_fmus(tmp_path_factory):
         sys.modules.update(saved)
     for fmu in fmus.values():
         assert any(n.startswith("binaries/") for n in zipfile.ZipFile(fmu).namelist()), fmu
-    _patch_model_description(fmus["SimTyped"], _enumerate_ports)
-    _patch_model_description(fmus["SimLagger"], _declare_y_on_k)
+    patch_enumeration(fmus["SimTyped"], ("e_in", "e_out"))     # e_in and e_out: Enumerations of type Mode
+    patch_model_description(fmus["SimLagger"], _declare_y_on_k)
     # capability variants: fixed step only; one instance per process
     fixed = out / "fixed"
     fixed.mkdir()
