@@ -112,7 +112,9 @@ S_SCALE = 10.0
 INV_S_SCALE = 1.0 / S_SCALE
 #: A fit steeper than the extractor's slope_max, more curved than this (1/m) or
 #: with a depth under the vehicle more than PLAUSIBLE_DEPTH (m) outside the
-#: depths of its points is implausible: the memory is cleared.
+#: depths of its points — plus what the fitted slope and curvature carry over
+#: the gap between the points and the vehicle (points all behind it, as at high
+#: altitude nose-down) — is implausible: the memory is cleared.
 CURVATURE_MAX = 0.2
 PLAUSIBLE_DEPTH = 2.0
 #: Allowance (in outlier_sigma) of a fitted point in the envelope (E4).

@@ -268,7 +268,8 @@ class SeabedEstimator:
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
                    s=cython.double, c=cython.double, z=cython.double, tf=cython.double, ok=cython.bint,
-                   a0=cython.double, a1=cython.double, a2=cython.double, a3=cython.double)
+                   a0=cython.double, a1=cython.double, a2=cython.double, a3=cython.double,
+                   gap=cython.double, reach=cython.double)
     def update_fit(self, x: cython.double, y: cython.double, psi: cython.double, t: cython.double):
         """Fit eq (E1) around the vehicle at (x, y) heading psi at time t;
         ``None`` (and :attr:`fit` unchanged) when too few points support it."""
@@ -327,8 +328,12 @@ class SeabedEstimator:
                 return None
         a1 = a1 / S_SCALE
         a2 = a2 / (S_SCALE * S_SCALE)
+        # the depth under the vehicle may lie beyond its points' depths by what the
+        # fitted slope and curvature carry it over the gap between them and the vehicle
+        gap = smin if smin > 0.0 else (-smax if smax < 0.0 else 0.0)
+        reach = PLAUSIBLE_DEPTH + gap * (abs(a1) + abs(a2) * gap)
         if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
-                or not (zmin - PLAUSIBLE_DEPTH <= a0 and a0 <= zmax + PLAUSIBLE_DEPTH):
+                or not (zmin - reach <= a0 and a0 <= zmax + reach):
             self._restart(A, n, t)
             return None
         self._fx, self._fy, self._fc, self._fs = x, y, cp, sp

@@ -53,15 +53,17 @@ class StepSeabed(Seabed):
         return self.d0 - 0.5 * self.rise * (1 + t), -0.5 * self.rise * (1 - t * t) / self.w, 0.0
 
 
-def fly(seabed, poses, params=None, sounder=None, drop=()):
+def fly(seabed, poses, params=None, sounder=None, drop=(), drop_beams=()):
     """Ping at each pose ``(x, y, z, theta, psi)`` every DT; ``drop`` = ping
-    indices without any return. Returns the outputs and the extractor."""
+    indices without any return, ``drop_beams`` = beams (0, 1, 2) that never
+    return. Returns the outputs and the extractor."""
     ext = TerrainExtractor(ExtractorParams(**(params or EST)))
     snd = SounderArray(sounder or SounderParams(), seabed)
     outs = []
     for k, (x, y, z, th, psi) in enumerate(poses):
         r = snd.measure(x, y, z, th, psi)
         v = (False, False, False) if k in drop else (r.valid1, r.valid2, r.valid3)
+        v = tuple(ok and i not in drop_beams for i, ok in enumerate(v))
         outs.append(ext.update(r.d1, r.d2, r.d3, *v, z, th, 2.0, dt=DT if k else 0.0, x=x, y=y, psi=psi))
     return outs, ext
 
@@ -293,6 +295,22 @@ def test_contradicting_memory_is_cleared():
         if k >= 10:   # the 90 m too shallow hits are gone from the fit within a few pings
             assert o.bottom_lock and o.z_seabed == pytest.approx(100.0, abs=1e-6)
     assert ext._est.rejected_outliers + ext._est.restarts > 0
+
+
+def test_points_all_behind_on_a_consistent_slope_are_extrapolated_not_cleared():
+    # h_d = 30 m nose-down over a 15 deg down slope: the slanted beams hit beyond the
+    # fit window, the middle beam (tilted back by the pitch) 30 tan(15 deg) = 8 m and
+    # more behind; their plane, carried over that gap, is the seabed under the vehicle
+    slope = math.tan(math.radians(15.0))
+    sb = PlaneSeabed(100.0, slope, 0.0)
+    th = -math.radians(15.0)
+    # the altitude varies a little, else the constant range would be taken for a stuck beam
+    poses = [(x, 0.0, 100.0 + slope * x - 30.0 - 0.3 * math.sin(x / 7.0), th, 0.0)
+             for x in np.arange(-100.0, -40.0, 1.0)]
+    outs, ext = fly(sb, poses, params={**EST, "h_d": 30.0}, drop_beams=(0, 2))
+    assert ext._est.restarts == 0
+    for o, (x, _, z, _, _) in zip(outs[20:], poses[20:]):
+        assert o.bottom_lock and o.z_seabed == pytest.approx(100.0 + slope * x, abs=1e-6)
 
 
 def test_altimeter_mode_fits_the_one_beam_history():
