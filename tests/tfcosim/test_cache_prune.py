@@ -88,6 +88,18 @@ def test_two_prunes_at_once_remove_each_entry_once(cache):
     assert current.is_dir() and (root / "build-cccccccccccccccc").is_dir()
 
 
+def test_a_removal_in_progress_is_left_to_its_prune_and_a_cut_short_one_is_removed(tmp_path):
+    # a rename keeps the entry's old time: the owner's process, alive or gone, tells them apart
+    now = time.time()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    alive = _entry(tmp_path / f".build-dddddddddddddddd.{os.getppid()}.deleting", 100, 2 * DAY, now)
+    cut = _entry(tmp_path / f".build-eeeeeeeeeeeeeeee.{dead.pid}.deleting", 100, 2 * DAY, now)
+    removed, kept = cp.prune(0, root=tmp_path, now=now)
+    assert [e.path for e in removed] == [cut] and not cut.exists()
+    assert alive.exists() and alive in [e.path for e in kept]
+
+
 @pytest.mark.parametrize("text, n", [("2G", 2 * 1024 ** 3), ("500M", 500 * 1024 ** 2), ("1.5kb", 1536),
                                      ("800000", 800000)])
 def test_sizes(text, n):

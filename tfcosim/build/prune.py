@@ -151,13 +151,35 @@ def prune(max_size: int = DEFAULT_MAX_SIZE, root: Optional[Path] = None, dry_run
         stale_tmp = e.kind == "temporary" and now - e.last_use > STALE_TMP_S
         if not stale_tmp and (total <= max_size or e.kind == "temporary"):
             continue
-        if e.in_use or now - e.last_use < GRACE_S:
+        if e.in_use or now - e.last_use < GRACE_S or _removal_in_progress(e.path):
             continue
         if dry_run or _remove(e.path):
             removed.append(e)
             total -= e.size
     kept = [e for e in ents if e not in removed]
     return removed, kept
+
+
+_GRAVE = re.compile(r"^\..+\.(\d+)\.deleting$")
+
+
+def _removal_in_progress(path: Path) -> bool:
+    """An entry another prune renamed out of the way and is deleting right now
+    (its process is alive): the rename keeps the entry's old time, so only the
+    owner's process tells a removal in progress from one that was cut short."""
+    m = _GRAVE.match(path.name)
+    if m is None:
+        return False
+    pid = int(m.group(1))
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:                  # alive, another user's
+        return True
+    return True
 
 
 def _remove(path: Path) -> bool:
