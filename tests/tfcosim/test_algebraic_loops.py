@@ -3,7 +3,9 @@ each communication point (tfcosim/cosim/loops.py), against closed forms.
 
 Two Gain FMUs (sspkit.py: y = k u + c at every get) feed each other:
 a.u = b.y, b.u = a.y. The loop's solution: a.y = (k_a c_b + c_a) / (1 - k_a k_b),
-b.y = k_b a.y + c_b; the iteration converges when |k_a k_b| < 1.
+b.y = k_b a.y + c_b; the sweeps converge when |k_a k_b| < 1, Newton's
+method solves the others; with k_a k_b = 1 there is no solution (or no
+unique one).
 """
 from __future__ import annotations
 
@@ -32,7 +34,8 @@ def _loop(tmp_path, fmus, ka, ca, kb, cb):
     return write_ssp(tmp_path / "loop.ssp", text, {"resources/Gain.fmu": fmus["Gain"]})
 
 
-@pytest.mark.parametrize("ka, ca, kb, cb", [(0.5, 1.0, 0.5, 0.0), (-0.8, 2.0, 0.9, -1.0), (0.1, 3.0, 2.0, 1.0)])
+@pytest.mark.parametrize("ka, ca, kb, cb", [(0.5, 1.0, 0.5, 0.0), (-0.8, 2.0, 0.9, -1.0), (0.1, 3.0, 2.0, 1.0),
+                                           (2.0, 1.0, 1.0, 0.0), (-1.0, 2.0, 1.0, 1.0), (-3.0, 1.0, 2.0, 0.5)])
 def test_a_loop_of_two_gains_converges_to_its_solution(tmp_path, small_fmus, ka, ca, kb, cb):
     out = tmp_path / "run"
     assert main(["simulate", str(_loop(tmp_path, small_fmus, ka, ca, kb, cb)), "--step", "0.1",
@@ -48,17 +51,18 @@ def test_a_loop_of_two_gains_converges_to_its_solution(tmp_path, small_fmus, ka,
     assert summary["schedule"]["order_source"].endswith("algebraic loops iterated")
 
 
-def test_a_diverging_loop_is_a_clear_failure(tmp_path, small_fmus, capsys):
-    """|k_a k_b| = 2: the sweeps diverge at the start time, before any
-    step: bad input (one line, exit 2, no folder), naming the loop."""
+def test_a_loop_without_a_solution_is_a_clear_failure(tmp_path, small_fmus, capsys):
+    """k_a k_b = 1 with a.y = b.y + 1, b.y = a.y: no solution; the sweeps do
+    not converge and Newton's Jacobian is singular, at the start time, before
+    any step: bad input (one line, exit 2, no folder), naming the loop."""
     out = tmp_path / "run"
     capsys.readouterr()
-    code = main(["simulate", str(_loop(tmp_path, small_fmus, 2.0, 1.0, 1.0, 0.0)), "--step", "0.1",
+    code = main(["simulate", str(_loop(tmp_path, small_fmus, 1.0, 1.0, 1.0, 0.0)), "--step", "0.1",
                  "--out", str(out), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert code == 2, err
     assert len(err.splitlines()) == 1 and not out.exists()
-    assert "algebraic loop between a, b did not converge at t=0 s" in err and "after 100 iterations" in err
+    assert "algebraic loop between a, b did not converge at t=0 s" in err
 
 
 def test_an_order_still_breaks_the_loop_by_hand(tmp_path, small_fmus, capsys):
