@@ -39,8 +39,7 @@ def test_fmpy_validate_command_line(fmus3, model):
 def test_same_table_two_emitters(fmus3, built):
     """Same names, causalities, units, start values and output dependencies
     as the FMI 2 modelDescription (one table); value references shifted by
-    one behind ``time`` = 0, as the Reference-FMUs number it (OMSimulator 3.0
-    cannot resolve a dependency on an input with value reference 0)."""
+    fmi3.VR_OFFSET behind ``time``."""
     t3 = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
     for mi, path in fmus3.items():
         r2, r3 = _md(built / "fmus" / f"{mi}.fmu"), _md(path)
@@ -50,13 +49,13 @@ def test_same_table_two_emitters(fmus3, built):
         v3 = []
         for el in r3.find("ModelVariables"):
             if el.get("causality") == "independent":
-                assert el.get("name") == "time" and el.get("valueReference") == "0"
+                assert el.get("name") == "time" and el.get("valueReference") == str(fmi3.TIME_VR)
                 continue
             start = el.get("start")
             if el.tag == "String":
                 start = el.find("Start").get("value")
-            v3.append((el.get("name"), str(int(el.get("valueReference")) - 1), el.get("causality"), t3[el.tag],
-                       el.get("unit"), start))
+            vr2 = str(int(el.get("valueReference")) - fmi3.VR_OFFSET)
+            v3.append((el.get("name"), vr2, el.get("causality"), t3[el.tag], el.get("unit"), start))
         assert v3 == v2, mi
         names = {el.get("valueReference"): el.get("name") for el in r3.find("ModelVariables")}
         idx2 = {str(i + 1): sv.get("name") for i, sv in enumerate(r2.find("ModelVariables"))}
@@ -67,19 +66,25 @@ def test_same_table_two_emitters(fmus3, built):
         assert deps3 == deps2, mi
 
 
-def test_time_is_value_reference_zero_and_no_dependency_on_it(fmus3):
-    """OMSimulator 3.0 builds its dependency graph from the value references
-    and cannot resolve index 0 when it is an input: ``time`` (the independent
-    variable) holds 0, as in the Reference-FMUs, and every dependency names a
-    variable that exists and is an input."""
+def test_value_references_are_positions_so_both_dependency_readings_agree(fmus3):
+    """FMI 3 dependencies are value references; OMSimulator reads them as
+    1-based positions in ModelVariables (FMI 2's indices). Every variable's
+    value reference is its position, ``time`` (the independent variable)
+    first: both readings name the same variable, and it is an input or a
+    parameter. (With ``time`` = 0 first, as the Reference-FMUs number it,
+    each dependency would land on the variable before the one named.)"""
     for mi, path in fmus3.items():
-        r3 = _md(path)
-        by_vr = {el.get("valueReference"): el for el in r3.find("ModelVariables")}
-        assert by_vr["0"].get("name") == "time" and by_vr["0"].get("causality") == "independent", mi
-        assert len(by_vr) == len(r3.find("ModelVariables")), mi    # value references unique
-        for o in r3.find("ModelStructure"):
+        variables = list(_md(path).find("ModelVariables"))
+        assert [el.get("valueReference") for el in variables] == [str(p) for p in range(1, len(variables) + 1)], mi
+        assert variables[0].get("name") == "time" and variables[0].get("causality") == "independent", mi
+        by_vr = {el.get("valueReference"): el for el in variables}
+        structure = list(_md(path).find("ModelStructure"))
+        assert structure, mi
+        for o in structure:
+            assert by_vr[o.get("valueReference")].get("causality") == "output", mi
             for d in o.get("dependencies").split():
-                assert d != "0" and by_vr[d].get("causality") in ("input", "parameter"), (mi, d)
+                assert variables[int(d) - 1] is by_vr[d], (mi, d)
+                assert by_vr[d].get("causality") in ("input", "parameter"), (mi, d)
 
 
 def test_fmi3_build_is_reproducible(fmus3, tmp_path):
