@@ -12,6 +12,7 @@ import pytest
 
 from tests.tfcosim.omsimkit import (omsimulator_unavailable, read_omsimulator_csv, run_omsimulator,
                                     ssp_for_omsimulator)
+from tests.tfcosim.sspkit import component, ssd, write_ssp
 from tfcosim.build import fmi3
 from tfcosim.build.builder import FMU_MODULES
 from tfcosim.cli import main
@@ -98,3 +99,25 @@ def test_fmi3_system_in_omsimulator_equals_the_fmi2_one(fmus3, ssp_path, tmp_pat
     oms = read_omsimulator_csv(result, PREFIX)
     for k in ours:
         _assert_close(oms[k], ours[k], k)
+
+
+@pytest.mark.parametrize("version", [2, pytest.param(3, marks=pytest.mark.xfail(strict=True, reason=(
+    "OMSimulator ignores fmi3DoStep's terminateSimulation: it steps on, the next step fails "
+    "('counter cannot be incremented for values >= 10') and its CSV goes on to t = 10 s")))])
+def test_stair_terminate_request_records_t9_in_omsimulator_and_ours(request, tmp_path, version):
+    """The Reference-FMU Stair (co-simulation, 0.2 s steps) asks to stop when
+    its counter reaches 10 at t = 9 s: OMSimulator's rows end there, as ours
+    do (``tfcosim simulate``), the same counter at every point."""
+    fmu = request.getfixturevalue(f"reference_fmus{version}")["Stair"]
+    result, errors, log = run_omsimulator(fmu, tmp_path / "oms", stop=10.0, step=0.2, extra=("--mode=cs",))
+    assert result is not None, log
+    oms = read_omsimulator_csv(result)
+    path = write_ssp(tmp_path / "stair.ssp", ssd(f"<ssd:Elements>{component('m', 'Stair')}</ssd:Elements>",
+                                                 experiment='<ssd:DefaultExperiment stopTime="10"/>'),
+                     {"resources/Stair.fmu": fmu})
+    out = tmp_path / "ours"
+    assert main(["simulate", str(path), "--step", "0.2", "--out", str(out), "--quiet", "--no-report"]) == 0
+    ours = read_results_csv(out / "results.csv")
+    assert oms["time"][-1] == pytest.approx(9.0) and oms["counter"][-1] == 10, log
+    np.testing.assert_allclose(oms["time"], [float(t) for t in ours["time"]], rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(oms["counter"], [int(v) for v in ours["m.counter"]])
