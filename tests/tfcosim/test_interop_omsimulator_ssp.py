@@ -115,6 +115,32 @@ def test_omsimulator_does_not_convert_units(tmp_path, fmus):
     np.testing.assert_allclose(oms["lin.y"][1:], _after_steps(t, lambda s: s), rtol=0, atol=1e-12)
 
 
+def test_omsimulator_ignores_boolean_and_integer_mappings(tmp_path, fmus):
+    """ramp.odd -> lin.bu through a BooleanMapping that inverts, ramp.n ->
+    lin.iu through an IntegerMapping 1 -> 10, 2 -> 20 (other values pass):
+    ours maps (iy = 2 map(n), by = not not odd); OMSimulator copies the
+    values (iy = 2 n, by = not odd), without a word."""
+    lin = component("lin", "Lin", connector("iu", "input", "Integer") + connector("bu", "input", "Boolean")
+                    + connector("iy", "output", "Integer") + connector("by", "output", "Boolean"))
+    ramp = component("ramp", "Ramp", connector("n", "output", "Integer") + connector("odd", "output", "Boolean"))
+    bmap = ('<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" target="false"/>'
+            '<ssc:MapEntry source="false" target="true"/></ssc:BooleanMappingTransformation>')
+    imap = ('<ssc:IntegerMappingTransformation><ssc:MapEntry source="1" target="10"/>'
+            '<ssc:MapEntry source="2" target="20"/></ssc:IntegerMappingTransformation>')
+    body = (f"<ssd:Elements>{ramp}{lin}</ssd:Elements><ssd:Connections>"
+            + connection("ramp", "odd", "lin", "bu", bmap) + connection("ramp", "n", "lin", "iu", imap)
+            + "</ssd:Connections>" + OMS_ANNOTATION.format(step=STEP))
+    path = write_ssp(tmp_path / "maps.ssp", ssd(body, experiment=EXPERIMENT),
+                     {f"resources/{n}.fmu": fmus[n] for n in ("Lin", "Ramp")})
+    oms, ours = _both(tmp_path, path)
+    n = np.arange(10)                               # ramp's n (and odd) as of t_k, k = 0 .. 9
+    mapped = np.where(n == 1, 10, np.where(n == 2, 20, n))
+    np.testing.assert_array_equal(ours["lin.iy"][1:], 2 * mapped)
+    np.testing.assert_array_equal(ours["lin.by"][1:], n % 2 == 1)
+    np.testing.assert_array_equal(oms["lin.iy"][1:], 2 * n)
+    np.testing.assert_array_equal(oms["lin.by"][1:], n % 2 == 0)
+
+
 def test_an_algebraic_loop_is_solved_by_both(tmp_path, fmus):
     """Two Gains feeding each other (y = k u + c at every get; a: k 0.5,
     c 1; b: k 0.5, c 0): a.y = (k_a c_b + c_a) / (1 - k_a k_b) = 4/3,
