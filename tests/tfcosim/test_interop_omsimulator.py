@@ -39,16 +39,20 @@ def _assert_close(got, want, label):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * scale, err_msg=label)
 
 
+@pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("model", list(FMU_MODULES))
-def test_each_fmi3_fmu_runs_alone_in_omsimulator_like_in_fmpy(fmus3, tmp_path, model):
-    """``OMSimulator X.fmu`` (FMI 3, start values as built, 0.02 s steps for
-    5 s): every output at every communication point equals fmpy's."""
+def test_each_fmu_runs_alone_in_omsimulator_like_in_fmpy(request, tmp_path, model, version):
+    """``OMSimulator X.fmu`` (the FMI 2 and the FMI 3 build, start values as
+    built, 0.02 s steps for 5 s): every output at every communication point
+    equals fmpy's."""
     from fmpy import read_model_description, simulate_fmu
-    result, errors, log = run_omsimulator(fmus3[model], tmp_path, stop=5.0, step=0.02)
+    fmu = (request.getfixturevalue("built") / "fmus" / f"{model}.fmu" if version == 2
+           else request.getfixturevalue("fmus3")[model])
+    result, errors, log = run_omsimulator(fmu, tmp_path, stop=5.0, step=0.02)
     assert errors == [] and result is not None, log
     oms = read_omsimulator_csv(result)
-    outputs = [v.name for v in read_model_description(str(fmus3[model])).modelVariables if v.causality == "output"]
-    ref = simulate_fmu(str(fmus3[model]), stop_time=5.0, step_size=0.02, output_interval=0.02, output=outputs)
+    outputs = [v.name for v in read_model_description(str(fmu)).modelVariables if v.causality == "output"]
+    ref = simulate_fmu(str(fmu), stop_time=5.0, step_size=0.02, output_interval=0.02, output=outputs)
     assert len(oms["time"]) == len(ref) == 251
     _assert_close(oms["time"], ref["time"], "time")
     for name in outputs:
