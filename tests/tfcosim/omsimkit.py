@@ -72,23 +72,26 @@ def run_omsimulator(model: Path, workdir: Path, stop: float, step: Optional[floa
     return (result if result.is_file() else None), errors, log
 
 
-def read_omsimulator_csv(path: Path, prefix: str = "") -> Dict[str, np.ndarray]:
+def read_omsimulator_csv(path: Path, prefix: str = "", row: str = "first") -> Dict[str, np.ndarray]:
     """Columns of an OMSimulator result CSV by name (``prefix`` stripped), one
-    row per time: the first one written. OMSimulator writes each
-    communication point twice (identical rows) and the stop time four times,
-    the last two after a further update of the inputs; the first row is what
-    the components output after their step. A name that appears twice (an
-    FMU's own ``time`` beside the master's) keeps its first column."""
+    row per time. OMSimulator writes each communication point twice: after
+    the components' step (their inputs as the step used them) and after it
+    updated the inputs (inputs and system connectors take the new values);
+    the stop time four times, the last two after a further update. ``row``
+    "first" is what the components output after their step (what a master's
+    results hold), "last" the values after the last update. A name that
+    appears twice (an FMU's own ``time`` beside the master's) keeps its
+    first column."""
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
     head = [h.strip().strip('"') for h in rows[0]]
     data = np.array([[float(x) for x in r] for r in rows[1:]])
     t = data[:, 0]
-    first = np.r_[True, t[1:] != t[:-1]]
+    keep = np.r_[True, t[1:] != t[:-1]] if row == "first" else np.r_[t[1:] != t[:-1], True]
     cols: Dict[str, np.ndarray] = {}
     for i, h in enumerate(head):
         name = h[len(prefix):] if prefix and h.startswith(prefix) else h
-        cols.setdefault(name, data[first, i])
+        cols.setdefault(name, data[keep, i])
     return cols
 
 

@@ -37,10 +37,10 @@ def fmus(small_fmus, tmp_path_factory):
         pytest.skip(launcher.unavailable())
     out = tmp_path_factory.mktemp("launched")
     paths = {}
-    for name in ("Lin", "Ramp", "Gain"):
+    for name in ("Lin", "Ramp", "Gain", "LinEnum"):
         with zipfile.ZipFile(small_fmus[name]) as z:
             files = {n: z.read(n) for n in z.namelist()}
-        files, used = launcher.apply(name, files)
+        files, used = launcher.apply(small_fmus[name].stem, files)      # LinEnum is Lin's build
         assert used
         paths[name] = out / f"{name}.fmu"
         with zipfile.ZipFile(paths[name], "w", zipfile.ZIP_DEFLATED) as z:
@@ -71,11 +71,11 @@ def _ramp_lin(tmp_path, fmus, t_unit="m", transformation="", version="1.0", real
     return write_ssp(tmp_path / "s.ssp", text, {f"resources/{n}.fmu": fmus[n] for n in ("Lin", "Ramp")})
 
 
-def _both(tmp_path, path, coupling="jacobi"):
+def _both(tmp_path, path, coupling="jacobi", errors_expected=(), row="first"):
     """(OMSimulator's columns, ours with ``coupling``), names without the top system."""
     result, errors, log = run_omsimulator(path, tmp_path / "oms", stop=1.0)
-    assert errors == [] and result is not None, log
-    oms = read_omsimulator_csv(result, "sys.sys.")
+    assert errors == list(errors_expected) and result is not None, log
+    oms = read_omsimulator_csv(result, "sys.sys.", row=row)
     out = tmp_path / "ours"
     assert main(["simulate", str(path), "--coupling", coupling, "--out", str(out), "--quiet", "--no-report"]) == 0
     ours = {k: np.array([float(v) for v in col]) for k, col in read_results_csv(out / "results.csv").items()}
@@ -139,6 +139,65 @@ def test_omsimulator_ignores_boolean_and_integer_mappings(tmp_path, fmus):
     np.testing.assert_array_equal(ours["lin.by"][1:], n % 2 == 1)
     np.testing.assert_array_equal(oms["lin.iy"][1:], 2 * n)
     np.testing.assert_array_equal(oms["lin.by"][1:], n % 2 == 0)
+
+
+def _lin_with(params, connectors=""):
+    return component("lin", "Lin", connector("u", "input") + connector("y", "output") + connectors,
+                     _inline(params))
+
+
+def test_omsimulator_drops_a_parameter_set_with_an_unknown_name(tmp_path, fmus):
+    """k = 2, c = -1 and a name that matches no variable: ours warns and
+    applies k and c (y = 2 t_k - 1); OMSimulator logs an error line, applies
+    neither (y = t_k, the FMU's k = 1, c = 0) and goes on."""
+    lin = _lin_with(_real("k", 2) + _real("c", -1) + _real("nosuch", 5))
+    body = (f'<ssd:Elements>{component("ramp", "Ramp", connector("t_out", "output"))}{lin}</ssd:Elements>'
+            "<ssd:Connections>" + connection("ramp", "t_out", "lin", "u") + "</ssd:Connections>"
+            + OMS_ANNOTATION.format(step=STEP))
+    path = write_ssp(tmp_path / "unknown.ssp", ssd(body, experiment=EXPERIMENT),
+                     {f"resources/{n}.fmu": fmus[n] for n in ("Lin", "Ramp")})
+    oms, ours = _both(tmp_path, path, errors_expected=[
+        'error:   [setReal] Unknown signal "sys.sys.lin.nosuch"',
+        "error:   [setResourcesHelper1] Failed to set start value for nosuch"])
+    t = oms["time"]
+    np.testing.assert_allclose(ours["lin.y"][1:], _after_steps(t, lambda s: s), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(oms["lin.y"][1:], t[:-1], rtol=0, atol=1e-12)
+
+
+def test_system_connectors_in_both(tmp_path, fmus):
+    """A top-system input connector ``drive`` bound to 0.25 feeds lin.u; an
+    output connector ``result`` shows lin.y. Both tools: u = 0.25, y = 2 u -
+    1 after the first step, ``result`` = y (OMSimulator: in the row after
+    its input update)."""
+    body = ('<ssd:Connectors>' + connector("drive", "input") + connector("result", "output") + '</ssd:Connectors>'
+            + _inline(_real("drive", 0.25)) + f"<ssd:Elements>{_lin_with(_real('k', 2) + _real('c', -1))}"
+            "</ssd:Elements><ssd:Connections>" + connection(None, "drive", "lin", "u")
+            + connection("lin", "y", None, "result") + "</ssd:Connections>" + OMS_ANNOTATION.format(step=STEP))
+    path = write_ssp(tmp_path / "ports.ssp", ssd(body, experiment=EXPERIMENT), {"resources/Lin.fmu": fmus["Lin"]})
+    oms, ours = _both(tmp_path, path, row="last")
+    for cols in (oms, ours):
+        np.testing.assert_allclose(cols["lin.y"][1:], -0.5, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(cols["result"], cols["lin.y"])
+    np.testing.assert_allclose(oms["drive"], 0.25, rtol=0, atol=1e-12)
+
+
+def test_an_integer_output_drives_an_enumeration_input_in_both(tmp_path, fmus):
+    """ramp.n (Integer) -> lin.eu (Enumeration Mode); lin's ey = eu after a
+    step: ey = n(t_k) = k in both."""
+    enum = '<ssc:Enumeration name="Mode"/>'
+    lin = component("lin", "LinEnum", f'<ssd:Connector name="eu" kind="input">{enum}</ssd:Connector>'
+                    f'<ssd:Connector name="ey" kind="output">{enum}</ssd:Connector>')
+    modes = ('<ssd:Enumerations><ssc:Enumeration name="Mode"><ssc:Item name="low" value="1"/>'
+             '<ssc:Item name="mid" value="2"/><ssc:Item name="high" value="3"/></ssc:Enumeration></ssd:Enumerations>')
+    body = (f'<ssd:Elements>{component("ramp", "Ramp", connector("n", "output", "Integer"))}{lin}</ssd:Elements>'
+            "<ssd:Connections>" + connection("ramp", "n", "lin", "eu") + "</ssd:Connections>"
+            + OMS_ANNOTATION.format(step=STEP))
+    text = ssd(body, experiment=EXPERIMENT).replace("</ssd:System>", "</ssd:System>" + modes, 1)
+    path = write_ssp(tmp_path / "enum.ssp", text, {"resources/LinEnum.fmu": fmus["LinEnum"],
+                                                   "resources/Ramp.fmu": fmus["Ramp"]})
+    oms, ours = _both(tmp_path, path)
+    for cols in (oms, ours):
+        np.testing.assert_array_equal(cols["lin.ey"][1:], np.arange(10))
 
 
 def test_an_algebraic_loop_is_solved_by_both(tmp_path, fmus):
