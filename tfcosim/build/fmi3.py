@@ -11,9 +11,10 @@ position in ``ModelVariables``: the independent variable ``time`` comes
 first with value reference 1, each table variable has its FMI 2 value
 reference + 2. FMI 3 dependencies are value references; OMSimulator reads
 them as 1-based positions (the FMI 2 meaning of the indices), so with this
-layout both readings name the same variable (with the Reference-FMUs'
-``time`` = 0 layout OMSimulator would attach every dependency to the
-variable before the one named, and reject a dependency on value reference 0).
+layout both readings name the same variable. (With ``time`` = 0 first, as
+the Reference-FMUs number it, each dependency lands on the variable before
+the one named; with FMI 2's value references kept, a dependency on value
+reference 0 is rejected.)
 
 The FMI 3 archive runs the *same* Python code as the FMI 2 one. Its
 ``resources/`` hold everything the FMI 2 FMU has (wrapper, base module,
