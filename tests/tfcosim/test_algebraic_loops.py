@@ -76,3 +76,17 @@ def test_an_order_still_breaks_the_loop_by_hand(tmp_path, small_fmus, capsys):
     assert any("order: a runs before b" in w for w in summary["warnings"])
     ya = float(read_results_csv(out / "results.csv")["a.y"][1])
     assert abs(ya - 4.0 / 3.0) > 1e-3
+
+
+def test_with_jacobi_the_loop_lags_a_step_and_the_summary_says_so(tmp_path, small_fmus):
+    """jacobi: each reads the other's output of the previous step (no
+    iteration): the values approach the loop's solution over the steps
+    instead of holding it at each; a warning and the summary say so."""
+    out = tmp_path / "run"
+    assert main(["simulate", str(_loop(tmp_path, small_fmus, 0.5, 1.0, 0.5, 0.0)), "--step", "0.1",
+                 "--coupling", "jacobi", "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["schedule"]["order_source"].endswith("algebraic loops lag a step")
+    assert any("with jacobi coupling its connections lag one step" in w for w in summary["warnings"])
+    ya = [float(v) for v in read_results_csv(out / "results.csv")["a.y"]]
+    assert abs(ya[-1] - 4.0 / 3.0) < 1e-3 and any(abs(v - 4.0 / 3.0) > 1e-3 for v in ya)

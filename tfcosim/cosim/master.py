@@ -156,6 +156,11 @@ class Master:
         #: algebraic loops (components iterated together, tfcosim.cosim.loops); none with an order given
         self.loops: List[List[str]] = []
         self._order, self.order_source = dataflow_order(comps, self.links, self.warnings, order, self.loops)
+        if self.loops and self.coupling == "jacobi":       # every connection lags a step: nothing to iterate
+            self.order_source = self.order_source.replace("algebraic loops iterated", "algebraic loops lag a step")
+            self.warnings.extend(f"algebraic loop between {', '.join(loop)}: with jacobi coupling its connections "
+                                 "lag one step and the loop is not solved (gauss-seidel iterates it)"
+                                 for loop in self.loops)
         #: the schedule, components in execution order
         self.plan: Schedule = sched.reordered(self._order)
         self.exchange: Optional[Exchange] = None
