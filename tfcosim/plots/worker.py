@@ -12,9 +12,13 @@ short mission). It draws the time series in a forked copy of itself while
 it draws the other two figures, so the figures take about half the time on
 two processors.
 
-Protocol: the parent passes its ``sys.path`` (JSON, the one argument) and
-writes ``(out_dir, job)`` pickles to the worker's stdin; the worker answers each job with
-``("ok", {name: path})`` or ``("error", message)`` on its stdout. The worker
+The worker is forked from the run (:class:`tfcosim.plots.forkproc.ForkedProcess`:
+numpy and tfcosim are imported already, which saves a new interpreter's
+start and those imports) where the run has a single thread, else it is a
+new interpreter. Protocol: the parent (for a new interpreter, passing its
+``sys.path`` as JSON, the one argument) writes ``(out_dir, job)`` pickles to
+the worker's input; the worker answers each job with ``("ok", {name:
+path})`` or ``("error", message)`` on its output. The worker
 ignores SIGINT and SIGHUP (the parent handles them and ends the worker), a
 SIGTERM ends it cleanly (a PNG being written is removed, as every PNG is
 written to a temporary file and renamed), and it exits when its stdin
@@ -97,8 +101,16 @@ class PlotWorker:
 
 
 def start_worker() -> Optional[PlotWorker]:
-    """Start a worker (it begins importing matplotlib at once); ``None`` if it
-    cannot be started (the run then draws in its own process)."""
+    """Start a worker (it begins importing matplotlib at once): forked from
+    this process where it has a single thread, else a new interpreter;
+    ``None`` if it cannot be started (the run then draws in its own process)."""
+    from ..util.csvworker import can_fork
+    if can_fork():
+        from .forkproc import ForkedProcess
+        try:
+            return PlotWorker(ForkedProcess(_serve_forked))
+        except OSError:
+            pass
     try:
         proc = subprocess.Popen([sys.executable, "-c", _BOOT, json.dumps(list(sys.path))], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, close_fds=True)
@@ -218,12 +230,32 @@ def _render_split(out_dir: Path, job: Mapping[str, object], layouts: Dict[tuple,
     return paths
 
 
-def serve() -> None:
-    """The worker's loop (runs in the child process)."""
-    out = os.fdopen(os.dup(1), "wb")   # the protocol's channel; stray prints go to stderr
-    os.dup2(2, 1)
+def _serve_forked(inp, out) -> None:
+    """The forked worker: the signals as a new interpreter's worker sets them
+    (:data:`_BOOT`), then :func:`serve` on the pipes."""
+    import gc
+    gc.freeze()    # the run's objects: never collected here, so the collector leaves their pages shared
+
+    def stop(*a):
+        raise SystemExit(0)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, stop)
+    signal.pthread_sigmask(signal.SIG_SETMASK, set())
     sys.stdout = sys.stderr
-    inp = sys.stdin.buffer    # nothing read from it yet: a waiting job shows on its descriptor
+    serve(inp, out)
+
+
+def serve(inp=None, out=None) -> None:
+    """The worker's loop (runs in the child process): jobs from ``inp``,
+    answers to ``out`` (binary files; default: this process's stdin and
+    stdout, stray prints then go to stderr)."""
+    if out is None:
+        out = os.fdopen(os.dup(1), "wb")   # the protocol's channel; stray prints go to stderr
+        os.dup2(2, 1)
+        sys.stdout = sys.stderr
+    if inp is None:
+        inp = sys.stdin.buffer    # nothing read from it yet: a waiting job shows on its descriptor
     before = _cpu_times()
     _warm_up()
     spare = _idle_processors(before, _cpu_times(), os.cpu_count() or 1)

@@ -33,7 +33,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-__all__ = ["CsvWorker", "can_fork"]
+__all__ = ["CsvWorker", "can_fork", "close_inherited"]
 
 _SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
 _EXIT_PARENT_GONE = 254
@@ -61,7 +61,7 @@ class CsvWorker:
         if pid == 0:                                           # the child: never returns
             code = _EXIT_FAILED
             try:
-                _close_inherited((r, fd))
+                close_inherited((r, fd))
                 code = _serve(r, fd, tmp_path, ncols, format_rows)
             finally:
                 os._exit(code)
@@ -143,7 +143,7 @@ def _restore_signals(mask) -> None:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
-def _close_inherited(keep) -> None:
+def close_inherited(keep) -> None:
     """Close every descriptor above stderr but ``keep`` (the parent's pipes and
     sockets must not stay open in the child)."""
     lo = 3
