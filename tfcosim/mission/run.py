@@ -49,6 +49,8 @@ START_ALTITUDE_M = scenarios.START_ALTITUDE_M
 #: the components a mission SSP has (``tfcosim simulate`` runs any other)
 MISSION_COMPONENTS = ("vehicle", "sounders", "extractor", "controller")
 STOP_TIME_MARGIN = scenarios.STOP_TIME_MARGIN
+#: the PNGs of a run with plots (:data:`tfcosim.plots.mission.FIGURES`), linked from report.html
+_PNGS = ("track.png", "profile.png", "timeseries.png")
 
 
 def run_mission(cfg: RunConfig, out_dir: Optional[Path] = None) -> RunResult:
@@ -112,8 +114,11 @@ def _run_mission(cfg: RunConfig, out_dir: Optional[Path]) -> RunResult:
         summ = _evaluate(m, outcome, wall)
         if not _write_results(m, outcome, summ):
             return RunResult(m.out_dir, summ, outcome)
-        if summ["plots"] == "pending":
-            _draw(m, outcome, summ)
+        if summ["plots"] == "pending":    # report.html is written while the worker draws the PNGs
+            _draw(m, outcome, summ, (lambda: _write_report(m, outcome, summ, _PNGS))
+                  if summ["report"] == "pending" else None)
+            if summ["plots"] == "failed" and summ["report"] == "written":
+                _write_report(m, outcome, summ)     # again, without the links to PNGs that are not there
         if summ["report"] == "pending":
             _write_report(m, outcome, summ)
         return RunResult(m.out_dir, summ, outcome)
@@ -355,13 +360,15 @@ def _write_results(m: _Mission, outcome, summ: dict) -> bool:
     return True
 
 
-def _draw(m: _Mission, outcome, summ: dict) -> None:
-    """The run's figures (a plot never loses a result), then summary.json again."""
+def _draw(m: _Mission, outcome, summ: dict, meanwhile=None) -> None:
+    """The run's figures (a plot never loses a result), then summary.json
+    again; ``meanwhile()`` is run while the worker draws (``plot_run``)."""
     from ..plots import plot_run   # looked up here: tests wrap it
     try:
         with signals():
             t0 = _time.perf_counter()
-            plot_run(m.out_dir, outcome.time, outcome.data, m.seabed, m.h_d, summ, worker=m.plotter)
+            plot_run(m.out_dir, outcome.time, outcome.data, m.seabed, m.h_d, summ, worker=m.plotter,
+                     meanwhile=meanwhile)
             summ["plot_time_s"] = _time.perf_counter() - t0
         summ["plots"] = "written"
     except KeyboardInterrupt as e:   # Ctrl-C, SIGTERM, SIGHUP while plotting: results are complete
@@ -373,14 +380,15 @@ def _draw(m: _Mission, outcome, summ: dict) -> None:
         write_json(m.out_dir / "summary.json", summ)
 
 
-def _write_report(m: _Mission, outcome, summ: dict) -> None:
-    """``report.html`` (a report never loses a result), then summary.json again."""
+def _write_report(m: _Mission, outcome, summ: dict, pngs=None) -> None:
+    """``report.html`` (a report never loses a result), then summary.json
+    again; ``pngs``: the figures it links to (default: those written)."""
     from ..plots.report import write_report
     try:
         with signals():
             t0 = _time.perf_counter()
             summ["report"] = "written"       # what the page shows; recorded after it
-            write_report(m.out_dir, outcome.time, outcome.data, m.seabed, summ)
+            write_report(m.out_dir, outcome.time, outcome.data, m.seabed, summ, pngs)
             summ["report_time_s"] = _time.perf_counter() - t0
     except KeyboardInterrupt as e:
         summ["report"] = "pending"         # the page is not there: _late_signal records it

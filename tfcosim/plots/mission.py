@@ -102,14 +102,19 @@ def prepare_run(time: np.ndarray, data: Mapping[str, np.ndarray], seabed, h_d: f
 
 
 def plot_run(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], seabed, h_d: float,
-             summary: Mapping, worker=None) -> Dict[str, Path]:
+             summary: Mapping, worker=None, meanwhile=None) -> Dict[str, Path]:
     """Write ``track.png``, ``profile.png`` and ``timeseries.png``; returns the
     paths. ``worker``: a :class:`tfcosim.plots.worker.PlotWorker` to draw in
-    (matplotlib already imported there), else drawn in this process."""
+    (matplotlib already imported there), else drawn in this process.
+    ``meanwhile()``: other work of this process, done while the worker draws
+    (without a worker: after the figures)."""
     job = prepare_run(time, data, seabed, h_d, summary)
     if worker is not None:
-        return worker.draw(out_dir, job)
-    return render_run(out_dir, job)
+        return worker.draw(out_dir, job, meanwhile)
+    paths = render_run(out_dir, job)
+    if meanwhile is not None:
+        meanwhile()
+    return paths
 
 
 def render_run(out_dir: Path, job: Mapping[str, object],

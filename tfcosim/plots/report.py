@@ -116,11 +116,14 @@ def report_html(runs: Sequence[RunView], pngs: Sequence[str] = ()) -> str:
 
 
 def write_report(out_dir: Path, time: np.ndarray, data: Mapping[str, np.ndarray], seabed,
-                 summary: Mapping) -> Path:
-    """Write ``report.html`` of the run in ``out_dir`` (what ``tfcosim run`` calls)."""
+                 summary: Mapping, pngs: Optional[Sequence[str]] = None) -> Path:
+    """Write ``report.html`` of the run in ``out_dir`` (what ``tfcosim run``
+    calls), with links to ``pngs`` (default: the run's PNGs that exist;
+    ``tfcosim run`` writes the page while the PNGs are drawn and names them)."""
     out_dir = Path(out_dir)
     run = RunView(out_dir.name, np.asarray(time, float), data, summary, seabed)
-    pngs = [p for p in _PNGS if (out_dir / p).exists()]
+    if pngs is None:
+        pngs = [p for p in _PNGS if (out_dir / p).exists()]
     return write_page(out_dir / REPORT_NAME, report_html([run], pngs))
 
 

@@ -59,19 +59,29 @@ class PlotWorker:
         #: a job was sent and not answered: the worker may be writing a PNG
         self.busy = False
 
-    def draw(self, out_dir: Path, job: Mapping[str, object]) -> Dict[str, Path]:
+    def draw(self, out_dir: Path, job: Mapping[str, object], meanwhile=None) -> Dict[str, Path]:
         """Draw a :func:`tfcosim.plots.mission.prepare_run` job into
-        ``out_dir`` in the worker (in this process if the worker is gone)."""
+        ``out_dir`` in the worker (in this process if the worker is gone).
+        ``meanwhile()``, if given, is called once the job is sent, so this
+        process works while the worker draws (after the figures if it draws
+        them itself)."""
+        sent = False
         try:
             self.busy = True
             pickle.dump((str(out_dir), dict(job)), self.proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
             self.proc.stdin.flush()
+            sent = True
+            if meanwhile is not None:
+                meanwhile()
             status, value = pickle.load(self.proc.stdout)
             self.busy = False
         except (OSError, EOFError, pickle.UnpicklingError):   # the worker died: draw here
             self.close()
             from .mission import render_run
-            return render_run(out_dir, job)
+            paths = render_run(out_dir, job)
+            if meanwhile is not None and not sent:
+                meanwhile()
+            return paths
         if status != "ok":
             raise RuntimeError(value)
         return {k: Path(v) for k, v in value.items()}
