@@ -5,6 +5,10 @@ timed from outside, interleaved round robin so load changes hit all alike:
                    (the whole command: start-up, SSP read, FMU load, the
                    mission, results.csv, summary.json)
 ``ours-plots``     the same with the PNGs and report.html (their cost: ``plots_ratio``)
+``mission``        ``tfcosim run --no-plots --quiet``: the default mission (Table 3),
+                   report.html written (``mission_stop``: cut short, for ``--tiny``)
+``mission-plots``  the same with the PNGs: ``plots_ratio_mission_paired``, the
+                   plots' cost on the default mission, pair by pair
 ``libcosim-bare``  libcosimpy on the same SSP, ``simulate_until(T)``, no
                    recording (libcosim's best case)
 ``ecos-bare``      ecospy on the same SSP, ``step(n)``, final values only
@@ -13,7 +17,9 @@ timed from outside, interleaved round robin so load changes hit all alike:
                    ``--version`` included) and ``tfcosim.mission.run`` imported
 ``python``         ``python -c pass`` (the interpreter's own start-up)
 
-Import time = median(import-run) - median(python). The plots' cost is also
+Import time = median(import-run) - median(python). The ratios against
+libcosim and Ecos are also given pair by pair (``*_paired``: the median over
+the rounds of bare / ours in the same round). The plots' cost is also
 given pair by pair (``plots_ratio_paired``: the median over the rounds of
 ours-plots / ours in the same round, so a load change between rounds does not
 move it) and in processor time (``plots_cpu_ratio``: user + system seconds of
@@ -80,13 +86,18 @@ sim.free()
 """
 
 
-def commands(ssp_path: Path, stop: float, work: Path) -> Dict[str, List[str]]:
-    """The command of every row (module docstring)."""
+def commands(ssp_path: Path, stop: float, work: Path, mission_stop: Optional[float] = None) -> Dict[str, List[str]]:
+    """The command of every row (module docstring); ``mission_stop``: the
+    default mission's rows end there (None: at the mission's own end)."""
     py = sys.executable
+    mission = [py, "-m", "tfcosim", "run", "--ssp", str(ssp_path), "--quiet", "--overwrite"]
+    mission += ["--stop-time", f"{mission_stop:g}"] if mission_stop else []
     run = [py, "-m", "tfcosim", "run", "--ssp", str(ssp_path), "--stop-time", f"{stop:g}", "--quiet", "--overwrite"]
     return {
         "ours": run + ["--no-plots", "--no-report", "--out", str(work / "ours")],
         "ours-plots": run + ["--out", str(work / "ours-plots")],
+        "mission": mission + ["--no-plots", "--out", str(work / "mission")],
+        "mission-plots": mission + ["--out", str(work / "mission-plots")],
         "libcosim-bare": [py, "-c", BARE_LIBCOSIM, str(ssp_path), f"{stop:g}"],
         "ecos-bare": [py, "-c", BARE_ECOS, str(ssp_path), f"{stop:g}"],
         "import-run": [py, "-c", STARTUP_RUN],
@@ -113,15 +124,16 @@ class _Trial:
 
 def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final: Dict[str, float],
                   start_xy, available: Callable[[str], Optional[str]], log=lambda msg: None,
-                  timeout: float = 600.0, warmup: bool = True, cmds: Optional[Dict[str, List[str]]] = None) -> Dict:
+                  timeout: float = 600.0, warmup: bool = True, cmds: Optional[Dict[str, List[str]]] = None,
+                  mission_stop: Optional[float] = None) -> Dict:
     """Every row ``runs`` times, round robin after one untimed warm-up round
     (which also fills the FMUs' unpack caches and the interpreter's
     bytecode caches; ``warmup=False``: none). ``available(engine)``: None
     or why ``libcosim`` / ``ecos`` cannot run (their rows are then left out
     with the reason). ``cmds``: the rows' commands (default
-    :func:`commands`)."""
+    :func:`commands`, the default mission's rows ending at ``mission_stop``)."""
     work.mkdir(parents=True, exist_ok=True)
-    cmds = cmds if cmds is not None else commands(ssp_path, stop, work)
+    cmds = cmds if cmds is not None else commands(ssp_path, stop, work, mission_stop)
     rows: Dict[str, Dict] = {k: {"command": " ".join(v[:3]) + (" ..." if len(v) > 3 else ""), "wall_s": [],
                                  "cpu_s": []} for k, v in cmds.items()}
     by_round: Dict[str, Dict[int, float]] = {k: {} for k in cmds}
@@ -178,11 +190,16 @@ def run_processes(ssp_path: Path, stop: float, runs: int, work: Path, ref_final:
 
     def ratio(a, b):
         return med[a] / med[b] if (med.get(a) and med.get(b)) else None
+    def paired(a, b):
+        return paired_ratio(by_round.get(a, {}), by_round.get(b, {}))
     out = {"stop_time_s": stop, "runs": runs, "rows": rows,
            "libcosim_bare_over_ours": ratio("libcosim-bare", "ours"),
            "ecos_bare_over_ours": ratio("ecos-bare", "ours"),
+           "libcosim_bare_over_ours_paired": paired("libcosim-bare", "ours"),
+           "ecos_bare_over_ours_paired": paired("ecos-bare", "ours"),
            "plots_ratio": ratio("ours-plots", "ours"),
-           "plots_ratio_paired": paired_ratio(by_round.get("ours-plots", {}), by_round.get("ours", {})),
+           "plots_ratio_paired": paired("ours-plots", "ours"),
+           "plots_ratio_mission_paired": paired("mission-plots", "mission"),
            "plots_cpu_ratio": (cpu["ours-plots"] / cpu["ours"]) if (cpu.get("ours-plots") and cpu.get("ours"))
            else None,
            "load_avg": {"before": list(load0), "after": list(os.getloadavg())},

@@ -1,6 +1,7 @@
 """The text report of ``tfcosim bench``: every figure of the JSON result side
 by side (mission rows with their ratios, micro-benchmark, components,
-batch, profile, results.csv, whole processes, the start-up breakdown, targets)."""
+batch, profile, results.csv, whole processes, the start-up breakdown, the
+headline figures side by side, targets)."""
 from __future__ import annotations
 
 from typing import Dict, List
@@ -180,6 +181,10 @@ def format_report(res: Dict) -> str:
         for row in p["top_by_tottime"][:8]:
             L.append(f"  {row['tottime_s']:7.3f} s {row['ncalls']:>8}  [{row['bin']}] {row['function']}")
     L += _format_extra(res)
+    if res.get("side_by_side"):
+        from .sidebyside import format_side_by_side
+        L.append("")
+        L.extend(format_side_by_side(res["side_by_side"]))
     t = res.get("targets")
     if t:
         L.append("")

@@ -55,9 +55,10 @@ TARGETS = {
     "ecos_over_master": ("Ecos / fmpy-master", ">=", 3.0),
     "cofmupy_over_master": ("CoFmuPy / fmpy-master", ">=", 3.0),
     "master_real_time_factor": ("Table 3 through the FMUs, simulated s per wall s", ">=", 500.0),
-    "process_libcosim_bare_over_ours": ("whole process: libcosim bare run / tfcosim run --no-plots", ">=", 3.0),
-    "process_ecos_bare_over_ours": ("whole process: Ecos bare run / tfcosim run --no-plots", ">=", 3.0),
-    "plots_ratio": ("whole process: tfcosim run with plots / without", "<=", 1.3),
+    "process_libcosim_bare_over_ours": ("whole process: libcosim bare run / tfcosim run --no-plots, pair by pair",
+                                        ">=", 4.0),
+    "process_ecos_bare_over_ours": ("whole process: Ecos bare run / tfcosim run --no-plots, pair by pair", ">=", 3.0),
+    "plots_ratio": ("whole process, default mission: tfcosim run with plots / without, pair by pair", "<=", 1.3),
     "import_time_s": ("import of tfcosim run (s, over a bare interpreter)", "<=", 0.3),
     "setup_reuse_ms": ("Monte Carlo set-up of a reused run (ms, one-tick run with the instances kept)", "<=", 5.0),
     "montecarlo_400_min_reference": ("Monte Carlo 200 + 200 missions on 2 workers, --engine reference (min, "
@@ -350,7 +351,8 @@ def run_benchmark(args) -> Dict:
                 t_, d_, _ = run_reference(ctx.params, pstop)
                 pref = {k: float(d_[k][-1]) for k in ("vehicle.x", "vehicle.y", "vehicle.z")}
                 res["process"] = run_processes(snapshot, pstop, runs, work / "process", pref, (x0, y0),
-                                               engine_available, log=lambda m: _log(args, m), warmup=not tiny)
+                                               engine_available, log=lambda m: _log(args, m), warmup=not tiny,
+                                               mission_stop=TINY_PROCESS_STOP if tiny else None)
             except Exception as x:  # noqa: BLE001
                 res["process"] = {"unavailable": _err(x)}
         if "startup" not in skip:
@@ -371,6 +373,8 @@ def run_benchmark(args) -> Dict:
             except Exception as x:  # noqa: BLE001
                 res["grid"] = {"unavailable": _err(x)}
         res["targets"] = _targets(by_key, stop, tiny, res.get("process"), res.get("batch"), res.get("montecarlo"))
+        from .sidebyside import side_by_side
+        res["side_by_side"] = side_by_side(res)
         res["machine_load_at_end"] = machine_info()["load_average_1_5_15"]
     finally:
         for e in engines:
@@ -454,11 +458,11 @@ def _targets(by_key, stop, tiny=False, process=None, batch=None, montecarlo=None
 
     def pmin(key):
         return (prow.get(key) or {}).get("min_s")
-    put("process_libcosim_bare_over_ours", p.get("libcosim_bare_over_ours"), _ratio(pmin("libcosim-bare"), pmin("ours")),
-        {"unavailable": (prow.get("libcosim-bare") or {}).get("unavailable")})
-    put("process_ecos_bare_over_ours", p.get("ecos_bare_over_ours"), _ratio(pmin("ecos-bare"), pmin("ours")),
+    put("process_libcosim_bare_over_ours", p.get("libcosim_bare_over_ours_paired"),
+        _ratio(pmin("libcosim-bare"), pmin("ours")), {"unavailable": (prow.get("libcosim-bare") or {}).get("unavailable")})
+    put("process_ecos_bare_over_ours", p.get("ecos_bare_over_ours_paired"), _ratio(pmin("ecos-bare"), pmin("ours")),
         {"unavailable": (prow.get("ecos-bare") or {}).get("unavailable")})
-    put("plots_ratio", p.get("plots_ratio"), _ratio(pmin("ours-plots"), pmin("ours")))
+    put("plots_ratio", p.get("plots_ratio_mission_paired"), _ratio(pmin("mission-plots"), pmin("mission")))
     imp_min = (pmin("import-run") - pmin("python")) if (pmin("import-run") and pmin("python")) else None
     put("import_time_s", p.get("import_time_s"), imp_min)
     reuse = (batch or {}).get("setup_reuse") or {}

@@ -139,6 +139,8 @@ PROCESS_TIMES = {
     "ecos-bare": ((10.0, 9.0), (1.0, 1.0), (1.0, 1.0), (1.0, 1.0)),       # ends where it started
     "import-run": ((1.0, 1.0), (0.5, 0.5), (0.4, 0.4), (0.6, 0.6)),        # median 0.5
     "python": ((1.0, 1.0), (0.1, 0.1), (0.2, 0.2), (0.15, 0.15)),          # median 0.15
+    "mission": ((10.0, 9.0), (4.0, 3.0), (5.0, 3.5), (6.0, 4.0)),
+    "mission-plots": ((10.0, 9.0), (6.0, 5.0), (6.0, 5.0), (6.6, 5.5)),    # rounds: 1.5, 1.2, 1.1
 }
 
 
@@ -171,6 +173,9 @@ def test_whole_process_figures_from_fixed_times(tmp_path, monkeypatch):
     assert (rows["ours"]["median_s"], rows["ours"]["min_s"], rows["ours"]["median_cpu_s"]) == (3.0, 2.0, 1.5)
     assert rows["ecos-bare"]["verified"] is False and "median_s" not in rows["ecos-bare"]
     assert res["libcosim_bare_over_ours"] == pytest.approx(10.0 / 3.0)
+    assert res["libcosim_bare_over_ours_paired"] == pytest.approx(10.0 / 3.0)    # rounds: 9/2, 12/4, 10/3
+    assert res["ecos_bare_over_ours_paired"] is None                           # never verified
+    assert res["plots_ratio_mission_paired"] == pytest.approx(1.2)
     assert res["ecos_bare_over_ours"] is None
     assert res["plots_ratio"] == pytest.approx(3.3 / 3.0)               # medians: 1.1
     assert res["plots_ratio_paired"] == pytest.approx(1.5)              # rounds: 3/2, 6/4, 3.3/3
@@ -196,3 +201,40 @@ def test_per_tick_cost_is_the_slope_between_two_run_lengths(monkeypatch):
     assert res["us_per_tick"] == pytest.approx(20.0)
     assert res["wall_short_s"] == pytest.approx(0.52) and res["wall_long_s"] == pytest.approx(0.62)
     assert (res["ticks_short"], res["ticks_long"]) == (1000, 6000)
+
+
+# --------------------------------------------------------------- the headline figures side by side
+def test_the_headline_figures_come_from_their_sections():
+    from tfcosim_benchmarks.sidebyside import format_side_by_side, side_by_side
+    res = {"mission": {"stop_time_s": 500.0},
+           "rows": [{"key": "reference", "verified": True, "median_s": 0.6, "phases_median_s": {"process_cpu_s": 0.5}},
+                    {"key": "fmpy-master", "verified": True, "median_s": 1.0}],      # no processor time: wall
+           "process": {"stop_time_s": 120.0, "libcosim_bare_over_ours_paired": 2.5, "ecos_bare_over_ours_paired": 1.6,
+                       "plots_ratio_mission_paired": 1.7, "plots_ratio_paired": 2.2, "plots_cpu_ratio": 2.1,
+                       "load_avg": {"before": [3.0, 2.0, 1.0]}},
+           "startup": {"phases": {"imports": {"median_s": 0.2}, "simulation": {"median_s": 0.3},
+                                  "interpreter start": {"median_s": 0.05}, "FMUs initialised": {"median_s": 0.03},
+                                  "terrain load": {"median_s": 0.01}, "other": {"median_s": 0.5},
+                                  "total": {"median_s": 0.9}, "to_first_step": {"median_s": 0.55},
+                                  "after_last_step": {"median_s": 0.05}}},
+           "montecarlo": {"reference": {"cpu_per_mission_s": 0.72, "simulated_s": 600.0},
+                          "fmpy": {"unavailable": "RuntimeError: no FMUs"}},
+           "grid": {"unavailable": "OSError: disk full"}}
+    d = side_by_side(res)
+    assert (d["process"]["libcosim_over_ours"], d["process"]["ecos_over_ours"]) == (2.5, 1.6)
+    assert d["process"]["plots_mission"] == 1.7 and d["process"]["why"] is None
+    # the four largest named phases, largest first ("other" and the totals are not phases)
+    assert d["startup"]["largest"] == [("simulation", 0.3), ("imports", 0.2), ("interpreter start", 0.05),
+                                       ("FMUs initialised", 0.03)]
+    assert d["startup"]["to_first_step"] == 0.55 and d["startup"]["total"] == 0.9
+    # one reference mission of 600 s simulated: 0.5 s of processor time per 500 s -> 0.6 s; 0.72 / 0.6 = 1.2
+    mc = d["montecarlo"]["reference"]
+    assert mc["one_mission_s"] == pytest.approx(0.6) and mc["ratio"] == pytest.approx(1.2)
+    assert d["montecarlo"]["fmpy"] == {"why": "RuntimeError: no FMUs"}
+    assert d["grid"]["why"] == "OSError: disk full"
+    text = "\n".join(format_side_by_side(d))
+    for needle in ("libcosim 2.50x", "Ecos 1.60x", "default mission 1.70x", "exec to the first step 0.550 s",
+                   "1.20x one mission of the reference row", "fmpy: RuntimeError: no FMUs",
+                   "memory per grid cell: OSError: disk full"):
+        assert needle in text, needle
+    assert side_by_side({})["process"]["why"] == "not run"
