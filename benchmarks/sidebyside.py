@@ -77,7 +77,7 @@ def _f(v, fmt="{:.2f}") -> str:
 
 def format_side_by_side(d: Dict) -> List[str]:
     """The figures of :func:`side_by_side` as text lines."""
-    L = ["side by side (median of pairs where paired; details in the sections below):"]
+    L = ["side by side (median of pairs where paired; details in the sections above):"]
     p = d["process"]
     if p["why"]:
         L.append(f"  whole processes: {p['why']}")
