@@ -49,29 +49,31 @@ class Component:
     step_label: str = "fmi2DoStep"              #: how errors name the step call
     step_error: str = ""                        #: model exchange: why the last step failed
     experiment: tuple = (0.0, 0.0)              #: (start, stop) time of the run being initialised
+    members: frozenset = frozenset()            #: the FMU archive's member names (read at set-up)
 
 
 def load_component(cd, desc, warnings: List[str]) -> Component:
     """Read and check component ``cd`` of ``desc``: the FMU exists, is an
     FMI 2.0 co-simulation FMU, would not crash the host, and has only
     exchangeable input/output types. Appends set-up warnings."""
-    from fmpy import read_model_description
+    from .fmufacts import read_fmu
     path = Path(desc.component_path(cd.name))
     if not path.is_file():
         raise MasterError(f"{cd.name}: FMU {cd.source} is missing")
     try:
-        md = read_model_description(str(path), validate=False)
+        facts = read_fmu(path)       # the archive read once; parsed once per FMU content (cached)
     except Exception as e:  # noqa: BLE001 - report any unreadable FMU in one line
         raise MasterError(f"{cd.name}: cannot read FMU {path.name}: {e}") from None
+    md = facts.md
     if md.coSimulation is None and md.modelExchange is None:
         raise MasterError(f"{cd.name}: {path.name} supports neither co-simulation nor model exchange")
     if str(md.fmiVersion) not in ("2.0", "3.0"):
         raise MasterError(f"{cd.name}: {path.name} is an FMI {md.fmiVersion} FMU "
                           "(only FMI 2.0 and 3.0 co-simulation FMUs are supported)")
     fmi3 = str(md.fmiVersion) == "3.0"
-    if not fmi3 and check_pythonfmu(cd.name, path, md):
+    if not fmi3 and check_pythonfmu(cd.name, path, md, facts):
         _import_host_pythonfmu()
-    warnings += shadowed_packages(cd.name, path)
+    warnings += shadowed_packages(cd.name, path, facts.names)
     for v in md.modelVariables:
         if v.causality not in ("input", "output"):
             continue
@@ -89,6 +91,7 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
                         for v in md.modelVariables if v.causality in ("input", "output")):
         raise MasterError(f"{cd.name}: {path.name}: FMI 3 types in an FMI 2.0 FMU")
     comp = Component(cd.name, path, md, {v.name: v for v in md.modelVariables}, cd.step_size)
+    comp.members = facts.names
     comp.fmi3 = fmi3
     comp.model_exchange = md.coSimulation is None
     comp.step_label = "model-exchange step" if comp.model_exchange else ("fmi3DoStep" if fmi3 else "fmi2DoStep")
@@ -136,23 +139,30 @@ def fmu_default_step(c: Component) -> Optional[float]:
     return h if h is not None and math.isfinite(h) and h > 0 else None
 
 
-def check_pythonfmu(comp: str, path: Path, md) -> bool:
+def check_pythonfmu(comp: str, path: Path, md, facts=None) -> bool:
     """Refuse a pythonfmu FMU whose wrapper module is missing: the pythonfmu
     0.7 runtime crashes the host process (SIGSEGV in fmi2Instantiate) when
     ``resources/slavemodule.txt`` is missing or empty or names a module that
     is not in ``resources/`` (an import error *inside* the module is reported
     properly, as a failed fmi2Instantiate). Returns whether ``path`` is a
-    pythonfmu FMU."""
+    pythonfmu FMU. ``facts``: the archive as already read
+    (:class:`tfcosim.cosim.fmufacts.FmuFacts`), else it is opened here."""
     import zipfile
-    try:
-        with zipfile.ZipFile(path) as z:
-            names = set(z.namelist())
-            marker = "resources/slavemodule.txt"
-            if marker not in names and "pythonfmu" not in (md.generationTool or "").lower():
-                return False
-            lines = z.read(marker).decode("utf-8", "replace").split() if marker in names else []
-    except (OSError, zipfile.BadZipFile) as e:
-        raise MasterError(f"{comp}: cannot read FMU {path.name}: {e}") from None
+    marker = "resources/slavemodule.txt"
+    if facts is not None:
+        names = facts.names
+        if marker not in names and "pythonfmu" not in (md.generationTool or "").lower():
+            return False
+        lines = (facts.slavemodule or "").split()
+    else:
+        try:
+            with zipfile.ZipFile(path) as z:
+                names = set(z.namelist())
+                if marker not in names and "pythonfmu" not in (md.generationTool or "").lower():
+                    return False
+                lines = z.read(marker).decode("utf-8", "replace").split() if marker in names else []
+        except (OSError, zipfile.BadZipFile) as e:
+            raise MasterError(f"{comp}: cannot read FMU {path.name}: {e}") from None
     if not lines:
         raise MasterError(f"{comp}: {path.name} is a pythonfmu FMU without a module name in {marker}")
     module = lines[0]
@@ -198,7 +208,7 @@ def unpack(c: Component) -> Tuple[str, bool]:
     bytecode kept, never deleted by the host); any other FMU, or ours when
     the cache is not writable, is extracted into a new temporary folder,
     which the caller deletes after freeing the instance."""
-    if is_tfcosim_fmu(c.fmu_path):
+    if (TFCOSIM_MARKER in c.members) if c.members else is_tfcosim_fmu(c.fmu_path):
         d = unpacked_fmu(c.fmu_path)
         if d is not None:
             return str(d), False
@@ -237,19 +247,20 @@ def forget_modules_from(dirs) -> None:
             sys.modules.pop(name, None)
 
 
-def shadowed_packages(comp: str, path: Path) -> List[str]:
+def shadowed_packages(comp: str, path: Path, names=None) -> List[str]:
     """Warnings for Python packages an FMU bundles in ``resources/`` under a
     name this process has already imported from elsewhere (the host's own
     packages, not another FMU's): the FMU would get the host's module. The
     pythonfmu runtime package itself is the same API everywhere and is
-    skipped."""
+    skipped. ``names``: the archive's member names, if already read."""
     import sys
     import zipfile
-    try:
-        with zipfile.ZipFile(path) as z:
-            names = z.namelist()
-    except (OSError, zipfile.BadZipFile):
-        return []
+    if names is None:
+        try:
+            with zipfile.ZipFile(path) as z:
+                names = z.namelist()
+        except (OSError, zipfile.BadZipFile):
+            return []
     tops = set()
     for n in names:
         parts = n.split("/")

@@ -46,7 +46,9 @@ def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
     the folder is renamed; a process that loses the race to a parallel one
     (another run, another dask worker) removes its copy and uses the
     winner's. A folder under its final name is complete, and it is only
-    read afterwards: nothing deletes it when an instance is freed.
+    read afterwards (but for the parsed model description that the first
+    load adds, atomically: :mod:`tfcosim.cosim.fmufacts`): nothing deletes
+    it when an instance is freed.
     """
     import shutil
     import tempfile
