@@ -6,6 +6,8 @@ With Cython installed those modules import the real ``cython`` module (whose
 decorators and types do nothing either when the code is not compiled); this
 stand-in only lets them run where Cython is missing. Compiled, they import
 nothing: Cython resolves ``cython`` at compile time.
+:mod:`components.extractor.normal_equations`, which is never compiled,
+always uses this stand-in (importing Cython costs 15-25 ms).
 """
 compiled = False          # running as Python source
 int = int                 # noqa: A001 - cython.int: a C int when compiled

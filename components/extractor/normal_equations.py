@@ -5,10 +5,10 @@ points do not determine (:mod:`components.extractor.estimator`). Plain
 Python in Cython's pure-Python mode, called twice per ping by
 :mod:`components.extractor.fit`: the same IEEE double operations in the same
 order wherever it runs."""
-try:
-    import cython
-except ImportError:               # no Cython here: the same code as plain Python
-    from .. import _cython_shim as cython
+# Always the stand-in: this module runs as Python source (it is not one of
+# components._compiled.COMPILED_MODULES), where Cython's own module would only
+# give the same no-op decorators, and importing it costs a run 15-25 ms.
+from .. import _cython_shim as cython
 
 from .estimator import RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE
 
