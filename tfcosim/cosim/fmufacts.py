@@ -7,12 +7,13 @@ Reading them costs a run about 20-40 ms (four FMUs): the archive was opened
 four times per FMU (the description, the pythonfmu check, our-FMU check,
 the bundled packages), and fmpy's first ``read_model_description`` imports
 its validation module and compiles its regular expressions. Now the file
-is read once and opened once, and where the FMU has an unpacked copy in the
-cache (:func:`tfcosim.util.cache.unpacked_fmu`, named by a digest of the
-FMU's bytes) the facts are kept beside it as a pickle named by fmpy's
-version (``facts-fmpy<version>.pickle``, written atomically): a later run
-of the same bytes unpickles them (a few ms) instead of parsing. A pickle
-that cannot be read is ignored and the FMU parsed again.
+is read once and opened once, and the facts are kept in the FMU's unpacked
+copy in the cache (:func:`tfcosim.util.cache.unpacked_fmu`, named by a
+digest of the FMU's bytes) as a pickle named by fmpy's version
+(``facts-fmpy<version>.pickle``), written into the copy before it gets its
+final name (:func:`keep_in`), so the copy never changes afterwards: a later
+run of the same bytes unpickles them (a few ms) instead of parsing. A
+pickle that cannot be read is ignored and the FMU parsed.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ from typing import FrozenSet, NamedTuple, Optional
 
 from ..util.cache import UNPACKED_DIR, cache_dir, fmu_digest
 
-__all__ = ["FmuFacts", "read_fmu", "facts_path", "SLAVE_MODULE"]
+__all__ = ["FmuFacts", "read_fmu", "keep_in", "facts_path", "SLAVE_MODULE"]
 
 #: pythonfmu's file naming the FMU's Python module
 SLAVE_MODULE = "resources/slavemodule.txt"
@@ -37,12 +38,16 @@ class FmuFacts(NamedTuple):
     slavemodule: Optional[str]       #: the text of resources/slavemodule.txt, None without it
 
 
+def _name() -> str:
+    import fmpy
+    return f"facts-fmpy{fmpy.__version__}.pickle"
+
+
 def facts_path(fmu_path: Path, digest: str) -> Path:
     """Where the facts of an FMU with these bytes are kept: in its unpacked
     copy's folder (:func:`tfcosim.util.cache.unpacked_fmu` names it)."""
-    import fmpy
     stem = "".join(ch if ch.isalnum() or ch in "_-" else "_" for ch in Path(fmu_path).stem)[:60] or "fmu"
-    return cache_dir() / UNPACKED_DIR / f"{stem}-{digest}" / f"facts-fmpy{fmpy.__version__}.pickle"
+    return cache_dir() / UNPACKED_DIR / f"{stem}-{digest}" / _name()
 
 
 def read_fmu(path: Path) -> FmuFacts:
@@ -57,10 +62,7 @@ def read_fmu(path: Path) -> FmuFacts:
             return facts
     except Exception:  # noqa: BLE001 - missing, half written by an old version, unreadable: parse
         pass
-    facts = _parse(data)
-    if keep.parent.is_dir():
-        _keep(keep, facts)
-    return facts
+    return _parse(data)
 
 
 def _parse(data: bytes) -> FmuFacts:
@@ -72,15 +74,15 @@ def _parse(data: bytes) -> FmuFacts:
     return FmuFacts(md, names, text)
 
 
-def _keep(path: Path, facts: FmuFacts) -> None:
-    """Write the pickle atomically (a temporary file renamed); never an error."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+def keep_in(folder: Path, facts: FmuFacts) -> None:
+    """Write ``facts`` into ``folder``, a new unpacked copy not yet under its
+    final name (``unpacked_fmu``'s ``prepare``); never an error (a full disk:
+    the next run parses)."""
     try:
-        with open(tmp, "wb") as f:
+        with open(Path(folder) / _name(), "wb") as f:
             pickle.dump(facts, f, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except Exception:  # noqa: BLE001 - a read-only cache, a full disk: parsed again next time
+    except Exception:  # noqa: BLE001
         try:
-            os.unlink(tmp)
+            os.unlink(Path(folder) / _name())
         except OSError:
             pass

@@ -50,6 +50,7 @@ class Component:
     step_error: str = ""                        #: model exchange: why the last step failed
     experiment: tuple = (0.0, 0.0)              #: (start, stop) time of the run being initialised
     members: frozenset = frozenset()            #: the FMU archive's member names (read at set-up)
+    facts: object = None                        #: what was read from the FMU file (fmufacts.FmuFacts)
 
 
 def load_component(cd, desc, warnings: List[str]) -> Component:
@@ -91,7 +92,7 @@ def load_component(cd, desc, warnings: List[str]) -> Component:
                         for v in md.modelVariables if v.causality in ("input", "output")):
         raise MasterError(f"{cd.name}: {path.name}: FMI 3 types in an FMI 2.0 FMU")
     comp = Component(cd.name, path, md, {v.name: v for v in md.modelVariables}, cd.step_size)
-    comp.members = facts.names
+    comp.members, comp.facts = facts.names, facts
     comp.fmi3 = fmi3
     comp.model_exchange = md.coSimulation is None
     comp.step_label = "model-exchange step" if comp.model_exchange else ("fmi3DoStep" if fmi3 else "fmi2DoStep")
@@ -209,7 +210,9 @@ def unpack(c: Component) -> Tuple[str, bool]:
     the cache is not writable, is extracted into a new temporary folder,
     which the caller deletes after freeing the instance."""
     if (TFCOSIM_MARKER in c.members) if c.members else is_tfcosim_fmu(c.fmu_path):
-        d = unpacked_fmu(c.fmu_path)
+        from .fmufacts import keep_in
+        keep = (lambda folder: keep_in(folder, c.facts)) if c.facts is not None else None
+        d = unpacked_fmu(c.fmu_path, keep)      # a new copy gets the parsed description
         if d is not None:
             return str(d), False
     from fmpy import extract

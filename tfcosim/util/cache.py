@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 __all__ = ["cache_dir", "UNPACKED_DIR", "fmu_digest", "unpacked_fmu"]
 
@@ -35,10 +35,12 @@ def fmu_digest(data: bytes) -> str:
     return hashlib.blake2b(data, digest_size=10).hexdigest()
 
 
-def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
+def unpacked_fmu(fmu_path: Path, prepare: Optional[Callable[[Path], None]] = None) -> Optional[Path]:
     """The FMU ``fmu_path`` unpacked in the cache (``<cache>/unpacked/<stem>-<digest>/``),
     made at the first call for these bytes; None when the cache cannot be
-    written (the caller then unpacks a temporary copy).
+    written (the caller then unpacks a temporary copy). ``prepare(folder)``
+    adds files to a new copy before it gets its final name (the parsed
+    model description, :mod:`tfcosim.cosim.fmufacts`).
 
     Made atomically: the archive is unpacked into a temporary folder beside
     the final one, its Python sources compiled (``compileall``: the
@@ -46,9 +48,7 @@ def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
     the folder is renamed; a process that loses the race to a parallel one
     (another run, another dask worker) removes its copy and uses the
     winner's. A folder under its final name is complete, and it is only
-    read afterwards (but for the parsed model description that the first
-    load adds, atomically: :mod:`tfcosim.cosim.fmufacts`): nothing deletes
-    it when an instance is freed.
+    read afterwards: nothing deletes it when an instance is freed.
     """
     import shutil
     import tempfile
@@ -72,6 +72,8 @@ def unpacked_fmu(fmu_path: Path) -> Optional[Path]:
         from fmpy import extract
         extract(str(fmu_path), tmp)
         _compile_sources(tmp / "resources", final / "resources")
+        if prepare is not None:
+            prepare(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)      # mkdtemp made it 0700; an ordinary folder like the builds

@@ -28,8 +28,11 @@ __all__ = ["format_rows", "write_csv", "read_csv", "CsvStream"]
 _FMT = "%.17g"
 #: rows formatted at a time by :func:`write_csv`
 _CHUNK_ROWS = 8192
-#: rows of a block of :class:`CsvStream` (40 s simulated at 50 Hz)
-_STREAM_ROWS = 2048
+#: rows of a block of :class:`CsvStream` (10 s simulated at 50 Hz, two of a run's chunks):
+#: the rows still to format when the run ends are at most one block, which the
+#: run waits for; per row a block of 500 costs what one of 2048 does (9.7 against
+#: 9.9 µs a row of the Table 3 mission), and its tail is a quarter
+_STREAM_ROWS = 500
 _fmt = _FMT.__mod__
 
 
