@@ -76,6 +76,7 @@ from .robust import GRAZING
 from .paper import altitude, depth_command, select_slope, slopes, track_hits
 from .returns import return_angles
 from .gate import OutlierGate, StuckBeamCheck
+from .guidance import FreeWater
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -152,6 +153,16 @@ class ExtractorParams:
                                   "estimator: a return closer than the fit counts for the climb envelope once this "
                                   "many closer returns of the last 4 pings (any beam) agree with it in position "
                                   "(0 = at once)", "docs/conventions.md D20: a spike is not seen twice")
+    pitchover: int = param(0, "1",
+                           "estimator: 1 = the pitch-over envelope over the free water the beams prove (E5, "
+                           "components/extractor/guidance.py), 0 = off", "docs/conventions.md D22")
+    pitchover_curvature_gain: float = param(0.015, "s/m2",
+                                            "estimator's pitch-over envelope: path curvature per m/s of speed "
+                                            "of the arc the command bends down on (radius 1 / (gain u))",
+                                            "docs/conventions.md D22")
+    pitchover_allowance: float = param(0.3, "m",
+                                       "estimator's pitch-over envelope: how far above h_d the path may pass "
+                                       "over the seabed the free water proves", "docs/conventions.md D22")
     method: int = param(METHOD_PAPER, "1",
                         "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
                         "points (components/extractor/estimator.py)", "docs/conventions.md D18")
@@ -203,6 +214,12 @@ class ExtractorParams:
         check_range("preview_climb_deg", self.preview_climb_deg, 0.0, 90.0)
         check_positive("preview_horizon", self.preview_horizon)
         check_positive("preview_curvature_gain", self.preview_curvature_gain)
+        if self.pitchover not in (0, 1):
+            raise ParameterError("pitchover", self.pitchover, "must be 0 (off) or 1 (on)")
+        check_positive("pitchover_curvature_gain", self.pitchover_curvature_gain)
+        check_finite("pitchover_allowance", self.pitchover_allowance)
+        if self.pitchover_allowance < 0:
+            raise ParameterError("pitchover_allowance", self.pitchover_allowance, "must be >= 0")
         check_finite("preview_margin", self.preview_margin)
         if not 0.0 <= self.preview_margin < self.h_d:
             raise ParameterError("preview_margin", self.preview_margin, "must lie in [0, h_d)")
@@ -273,6 +290,7 @@ class TerrainExtractor:
         self._memory = _compiled.load(_TOP, "extractor.memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
+        self._free = FreeWater(p)
         self._search = bottom_search.BottomSearch(p.search_descent_rate, p.search_range_max, p.h_d,
                                                   p.preview_curvature_gain)
         self.reset()
@@ -288,6 +306,7 @@ class TerrainExtractor:
         self._gate.reset()
         self._stuck.reset()
         self._search.reset()
+        self._free.reset()
 
     @property
     def rejected_outliers(self) -> int:
@@ -405,6 +424,8 @@ class TerrainExtractor:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = est.hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
         idx = est.gate(hits, t, ping[0], ping[1])
+        if p.pitchover:
+            self._free.store(ping[0], ping[1], ping[2], hits, idx, t, ping[4])
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
@@ -416,6 +437,8 @@ class TerrainExtractor:
         v_track = u * math.cos(theta)              # along-track speed
         z_d = z_sb - p.h_d - p.fit_margin
         z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
+        if p.pitchover:                            # (E5)
+            z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1, dt)
         if p.preview:
             env = est.envelope(t, u, fit.a1)       # (E4)
             if env is not None:
@@ -423,6 +446,8 @@ class TerrainExtractor:
                 if z_env < z_d:
                     z_d = z_env
                     z_d_rate = v_track * (fit.a1 - env[1])
+        if p.pitchover:
+            self._free.remember(z_d, z_d_rate / v_track if v_track > 0.1 else None)
         delta_h = z_sb - p.h_d - z_d
         h_e = z - z_d
         self._last_z_d = z_d
@@ -445,6 +470,7 @@ class TerrainExtractor:
         previous ping ``dt``; before the first lock, with no returns,
         search for the bottom instead (:mod:`components.extractor.search`)."""
         p = self.params
+        self._free.remember(None, None)
         cmd = self._search.command(z, u, dt)
         if cmd is not None:
             self._last_z_d = cmd[0]
