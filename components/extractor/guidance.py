@@ -113,9 +113,6 @@ class FreeWater:
         if env is None:
             return z_d, z_d_rate
         z_dive = env[0] - p.h_d - p.pitchover_allowance
-        import os
-        if os.environ.get("DBG"):
-            print(f"DIVE x={x:.1f} zfit={z_d:.2f} zdive={z_dive:.2f} tan={tangent:.3f} a1={a1:.3f} gp={env[1]:.3f} n={self._n}")
         if z_dive <= z_d:
             return z_d, z_d_rate
         us = u if u > 0.1 else 0.1

@@ -163,6 +163,10 @@ class ExtractorParams:
     pitchover_allowance: float = param(0.3, "m",
                                        "estimator's pitch-over envelope: how far above h_d the path may pass "
                                        "over the seabed the free water proves", "docs/conventions.md D22")
+    curvature_lead: float = param(0.0, "s",
+                                  "estimator: the command rate is the fitted seabed's slope this long ahead "
+                                  "along the path, u cos(theta) (a1 + 2 a2 u cos(theta) lead) (0 = the slope "
+                                  "under the vehicle)", "docs/conventions.md D22: the controller's prefilter tau_zd")
     method: int = param(METHOD_PAPER, "1",
                         "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
                         "points (components/extractor/estimator.py)", "docs/conventions.md D18")
@@ -220,6 +224,9 @@ class ExtractorParams:
         check_finite("pitchover_allowance", self.pitchover_allowance)
         if self.pitchover_allowance < 0:
             raise ParameterError("pitchover_allowance", self.pitchover_allowance, "must be >= 0")
+        check_finite("curvature_lead", self.curvature_lead)
+        if self.curvature_lead < 0:
+            raise ParameterError("curvature_lead", self.curvature_lead, "must be >= 0")
         check_finite("preview_margin", self.preview_margin)
         if not 0.0 <= self.preview_margin < self.h_d:
             raise ParameterError("preview_margin", self.preview_margin, "must lie in [0, h_d)")
@@ -437,6 +444,8 @@ class TerrainExtractor:
         v_track = u * math.cos(theta)              # along-track speed
         z_d = z_sb - p.h_d - p.fit_margin
         z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
+        if p.curvature_lead > 0.0:                 # (E6): the fitted curvature fed forward
+            z_d_rate += v_track * 2.0 * fit.a2 * v_track * p.curvature_lead
         if p.pitchover:                            # (E5)
             z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1, dt)
         if p.preview:

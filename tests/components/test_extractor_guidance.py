@@ -1,0 +1,176 @@
+"""The pitch-over envelope over the free water the beams prove (E5,
+components/extractor/guidance.py) and the curvature lead of the command
+rate (E6), against closed forms."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
+from tfcosim_physics.extractor.guidance import FreeWater, MIN_DIVE_LEFT, dive_profile
+from tfcosim_physics._params import ParameterError
+
+P = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, pitchover=1,
+                    pitchover_curvature_gain=0.015, pitchover_allowance=0.3)
+SHORTEN = P.outlier_gate * P.outlier_sigma + P.outlier_margin       # 2.5 m
+
+
+def g_of(s, radius, gam):
+    """The descent below the tangent of (E5): arc of ``radius`` through ``gam``, then a line."""
+    s_arc, g_arc, tg = dive_profile(radius, gam)
+    return radius - math.sqrt(radius ** 2 - s ** 2) if s < s_arc else g_arc + (s - s_arc) * tg
+
+
+def one_ray(z0, angle, d, t=0.0):
+    """A FreeWater holding one accepted ray from (0, 0, z0), heading north,
+    ``angle`` below the horizontal, range ``d``."""
+    fw = FreeWater(P)
+    hit = (0, d * math.cos(angle), 0.0, z0 + d * math.sin(angle), angle)
+    fw.store(0.0, 0.0, z0, [hit], [0], t, 0.0)
+    return fw
+
+
+@pytest.mark.parametrize("a1", [-0.27, 0.0, 0.2])
+@pytest.mark.parametrize("angle_deg", [5.0, 15.0, 40.0])
+def test_envelope_of_one_ray_is_its_maximum_over_the_shortened_ray(a1, angle_deg):
+    u, z0, d = 2.0, 80.0, 60.0
+    ang = math.radians(angle_deg)
+    fw = one_ray(z0, ang, d)
+    best, gp = fw.envelope(0.0, 0.0, 0.0, 0.0, u, a1)
+    radius = 1.0 / (P.pitchover_curvature_gain * u)
+    gam = max(math.radians(P.preview_climb_deg) - math.atan(a1), MIN_DIVE_LEFT)
+    s_end = (d - SHORTEN) * math.cos(ang)                 # the ray claims no rock: shortened
+    s = np.linspace(0.0, s_end, 200001)
+    k = math.tan(ang)
+    vals = [z0 + k * si - a1 * si - g_of(si, radius, gam) for si in s]
+    i = int(np.argmax(vals))
+    assert best == pytest.approx(vals[i], abs=1e-6)
+    slope = k - a1                                          # g'(s*) = k - a1 at an interior maximum
+    if 0.0 < slope < math.tan(gam):
+        s_star = radius * slope / math.sqrt(1.0 + slope ** 2)
+        assert s[i] == pytest.approx(s_star, abs=1e-3)
+        assert gp == pytest.approx(slope, rel=1e-9)
+
+
+def test_crest_grazing_ray_closed_form():
+    # on the near flank of a ridge of flank angle phi, nose-up at phi, the forward beam
+    # (30 deg below the body) grazes the crest and descends at 30 - phi = phi beyond:
+    # F = z_v + R (sqrt(1 + (2 tan phi)^2) - 1) above the tangent of the near flank
+    u, phi, z_v = 2.0, math.radians(15.0), 80.0
+    fw = one_ray(z_v, math.radians(30.0) - phi, 80.0)
+    a1 = -math.tan(phi)
+    best, gp = fw.envelope(0.0, 0.0, 0.0, 0.0, u, a1)
+    radius = 1.0 / (P.pitchover_curvature_gain * u)
+    t = 2.0 * math.tan(phi)
+    assert best == pytest.approx(z_v + radius * (math.sqrt(1.0 + t * t) - 1.0), rel=1e-12)
+    assert gp == pytest.approx(t, rel=1e-12)
+
+
+def test_rays_behind_across_or_old_do_not_count():
+    fw = one_ray(80.0, math.radians(20.0), 30.0, t=0.0)
+    assert fw.envelope(40.0, 0.0, 0.0, 1.0, 2.0, 0.0) is None        # the vehicle past its end
+    assert fw.envelope(0.0, 5.0, 0.0, 1.0, 2.0, 0.0) is None         # 5 m across the track
+    assert fw.envelope(0.0, 0.0, 0.0, P.fit_memory + 1.0, 2.0, 0.0) is None   # older than fit_memory
+    assert fw.envelope(0.0, 0.0, 0.0, 1.0, 2.0, 0.0) is not None
+
+
+def test_a_rejected_ray_counts_only_when_the_next_return_confirms_it():
+    ang = math.radians(15.0)
+
+    def hit(x, z, d):
+        return (0, x + d * math.cos(ang), 0.0, z + d * math.sin(ang), ang)
+    # a lone long return (rejected by the gate), then the beam back on the near seabed: not kept
+    fw = FreeWater(P)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], [], 0.0, 0.0)
+    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 20.0)], [0], 0.5, 0.0)
+    env = fw.envelope(1.0, 0.0, 0.0, 0.5, 2.0, 0.0)
+    short = FreeWater(P)                                     # only the accepted short ray
+    short.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 20.0)], [0], 0.5, 0.0)
+    assert env == short.envelope(1.0, 0.0, 0.0, 0.5, 2.0, 0.0)
+    assert fw._n == 1
+    # two far returns that end within the gate threshold plus the distance travelled: both kept
+    fw = FreeWater(P)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], [], 0.0, 0.0)
+    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 69.5)], [], 0.5, 0.0)
+    assert fw._n == 2
+
+
+def test_successive_commands_trace_the_arc_then_the_ray():
+    """Fly the command itself: each ping the vehicle is where the last command
+    was; the commands bend down with curvature 1/R from the near-flank slope
+    until they run parallel to the ray, h_d + allowance above it."""
+    u, phi, dt = 2.0, math.radians(15.0), 0.5
+    radius = 1.0 / (P.pitchover_curvature_gain * u)
+    fw = one_ray(80.0, math.radians(30.0) - phi, 120.0)
+    k = math.tan(math.radians(30.0) - phi)
+    a1 = -math.tan(phi)
+    x, z = 0.0, 80.0                # the vehicle, on its command, where the ray starts
+    xs, zs, bound = [], [], []
+    for n in range(60):
+        z_nom = z + a1 * u * dt if n else z             # the near flank's command, slope a1
+        zc, rate = fw.pitch_over(z_nom, u * a1, x, 0.0, 0.0, 0.0, u, u, a1, dt)
+        fw.remember(zc, rate / u)
+        xs.append(x)
+        zs.append(zc)
+        bound.append(zc > z_nom)
+        x += u * dt
+        z = zc
+    zs, xs = np.array(zs), np.array(xs)
+    ray = 80.0 + k * xs
+    assert not bound[0] and sum(bound) > 40                 # the envelope takes over, then holds
+    # curvature of the command path while the envelope binds (from its second ping: the
+    # arc begins between two pings) never beyond 1/R; second differences, step u dt
+    h = u * dt
+    sl = np.diff(zs) / h
+    curv = np.abs(np.diff(sl)) / h / (1.0 + sl[1:] ** 2) ** 1.5
+    on = np.array(bound)
+    inside = on[:-2] & on[1:-1] & on[2:]
+    assert curv[inside].max() <= 1.0 / radius * 1.05
+    assert curv[inside].max() >= 1.0 / radius * 0.9           # it does bend at the arc's curvature
+    # it ends parallel to the ray, h_d + allowance above it (the ray is the shallowest seabed)
+    assert sl[-1] == pytest.approx(k, abs=1e-6)
+    assert zs[-1] == pytest.approx(ray[-1] - P.h_d - P.pitchover_allowance, abs=1e-6)
+    # the arc (convex in depth) lies below its tangent line: never more than h_d + allowance
+    # above the shallowest seabed the ray allows
+    assert np.all(zs[on] >= ray[on] - P.h_d - P.pitchover_allowance - 1e-9)
+
+
+@pytest.mark.parametrize("kw", [{"pitchover": 2}, {"pitchover_curvature_gain": 0.0},
+                                {"pitchover_allowance": -0.1}, {"curvature_lead": -1.0},
+                                {"curvature_lead": math.nan}])
+def test_bad_parameters(kw):
+    with pytest.raises(ParameterError):
+        ExtractorParams(**kw)
+
+
+def test_curvature_lead_feeds_the_fitted_curvature_forward():
+    """E6: the rate is the fitted slope ``lead`` seconds ahead along the path,
+    ``v (a1 + 2 a2 v lead)``, on a seabed of constant curvature."""
+    from tfcosim_physics.seabed import Seabed
+    from tfcosim_physics.sounders import SounderArray, SounderParams
+
+    class Parabola(Seabed):
+        name = "parabola"
+        max_slope = 1.0
+        max_curvature = 0.008
+
+        def depth_and_gradient(self, x, y):
+            return 100.0 + 0.004 * (x - 60.0) ** 2, 0.008 * (x - 60.0), 0.0
+    u, lead = 2.0, 1.0
+    outs = {}
+    for L in (0.0, lead):
+        ext = TerrainExtractor(ExtractorParams(method=1, outlier_gate=3.0, curvature_lead=L))
+        snd = SounderArray(SounderParams(), Parabola())
+        for n in range(40):
+            x = n * u * 0.5
+            z = 100.0 + 0.004 * (x - 60.0) ** 2 - 10.0
+            r = snd.measure(x, 0.0, z, 0.0, 0.0)
+            out = ext.update(r.d1, r.d2, r.d3, r.valid1, r.valid2, r.valid3, z, 0.0, u,
+                             dt=0.5 if n else 0.0, x=x, psi=0.0)
+        outs[L] = (out, ext._est.fit)
+    (o0, f0), (o1, f1) = outs[0.0], outs[lead]
+    assert f0.a2 == f1.a2 and f0.a2 == pytest.approx(0.004, rel=0.2)
+    assert o1.z_d_rate - o0.z_d_rate == pytest.approx(u * 2.0 * f0.a2 * u * lead, rel=1e-9)
+    assert o1.z_d == o0.z_d                                  # the depth command itself is unchanged
