@@ -52,7 +52,8 @@ from __future__ import annotations
 import math
 from array import array
 
-__all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "dive_profile"]
+__all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "CONFIRM_NOISE",
+           "dive_profile"]
 
 #: Rays kept (the forward beam's of the last 48 s at 2 Hz; ``fit_memory`` selects fewer).
 RAY_CAPACITY = 96
@@ -60,6 +61,8 @@ RAY_CAPACITY = 96
 RAY_CROSS = 1.0
 #: Rays shorter than this horizontally (m) are not kept (the middle beam, level).
 RAY_MIN_LENGTH = 1.0
+#: Depth allowance (in outlier_sigma) between two returns that confirm each other.
+CONFIRM_NOISE = 2.0
 #: Smallest dive angle (rad) the envelope allows beyond the current path slope.
 MIN_DIVE_LEFT = math.radians(5.0)
 
@@ -81,6 +84,8 @@ class FreeWater:
         p = self._p = params
         self._climb = math.radians(p.preview_climb_deg)
         self._shorten = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        self._slope_max = p.slope_max
+        self._noise = CONFIRM_NOISE * p.outlier_sigma
         # ray table: origin (x, y, z), end (x, y, z), ping time; flat, one row per field
         self._R = array("d", bytes(8 * 7 * RAY_CAPACITY))
         self.reset()
@@ -125,37 +130,47 @@ class FreeWater:
         self._z_dive = z_dive
         return z_dive, v * (tangent + (mid if mid < env[1] else env[1]))
 
-    def store(self, x: float, y: float, z: float, hits, accepted, t: float, psi: float) -> None:
+    def store(self, x: float, y: float, z: float, hits, t: float, psi: float) -> None:
         """Keep the rays of this ping from the pose ``(x, y, z)`` (heading
-        ``psi``) to its hits ``(i, X, Y, Z, phi)``: a ray whose beam index is
-        in ``accepted`` (the gate's) at once; a rejected one once the same
-        beam's return of the next ping ends within the gate threshold plus
-        the distance travelled of it (a real surface is seen again where it
-        is, a multipath spike is not), or one of the previous ping ends so
-        near it. Rays are shortened by the gate threshold."""
+        ``psi``) to its hits ``(i, X, Y, Z, phi)``, each once the same beam's
+        return of the next ping ends within the gate threshold plus the
+        distance travelled of it: a real surface is seen again where it is, a
+        multipath spike (one random range of one ray) is not: the two ends lie
+        within the gate threshold plus the distance travelled horizontally and
+        on a seabed no steeper than ``slope_max`` between them (within
+        :data:`CONFIRM_NOISE` sigma of range noise); a confirmed ray
+        counts no further along track than the next return, which a long one
+        would pass through. This holds for the returns the gate rejected as
+        farther than the fit (the crest's grazing ray) as for those it
+        accepted, which may be long by up to its threshold. Rays are
+        shortened by the gate threshold."""
         cp, sp = math.cos(psi), math.sin(psi)
         pend = self._pending
+        seen = [False, False, False]
         for hit in hits:
             i, X, Y, Z, _ = hit
-            dx, dy, dz = X - x, Y - y, Z - z
-            if dx * cp + dy * sp < RAY_MIN_LENGTH:
-                continue
+            seen[i] = True
             old = pend[i]
             pend[i] = None
             if old is not None:
                 ox, oy, oz, oX, oY, oZ, ot = old
                 moved = math.sqrt((x - ox) ** 2 + (y - oy) ** 2 + (z - oz) ** 2)
-                near = math.sqrt((X - oX) ** 2 + (Y - oY) ** 2 + (Z - oZ) ** 2) <= self._shorten + moved
-            else:
-                near = False
-            if near:
-                self._keep(*old)                  # the previous ping's rejected ray, confirmed by this one
-            if i in accepted or near:
-                self._keep(x, y, z, X, Y, Z, t)
-            else:
+                apart = math.sqrt((X - oX) ** 2 + (Y - oY) ** 2)
+                if apart <= self._shorten + moved and abs(Z - oZ) <= self._slope_max * apart + self._noise:
+                    # the previous ping's ray, confirmed by this one; beyond this return (along
+                    # its horizontal direction) it is not: a long return passes through the
+                    # surface this one found, so it is cut there
+                    hx, hy = oX - ox, oY - oy
+                    h2 = hx * hx + hy * hy
+                    f = ((X - ox) * hx + (Y - oy) * hy) / h2 if h2 > 0.0 else 1.0
+                    f = f if f < 1.0 else 1.0
+                    if f > 0.0:
+                        self._keep(ox, oy, oz, ox + f * hx, oy + f * hy, oz + f * (oZ - oz), ot)
+            dx, dy = X - x, Y - y
+            if dx * cp + dy * sp >= RAY_MIN_LENGTH:
                 pend[i] = (x, y, z, X, Y, Z, t)
-        for i in range(3):                       # a beam without a return this ping drops its pending ray
-            if pend[i] is not None and pend[i][6] < t:
+        for i in range(3):                       # a beam without a return this ping drops its ray
+            if not seen[i]:
                 pend[i] = None
 
     def _keep(self, x, y, z, X, Y, Z, t) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
-from tfcosim_physics.extractor.guidance import FreeWater, MIN_DIVE_LEFT, dive_profile
+from tfcosim_physics.extractor.guidance import FreeWater, MIN_DIVE_LEFT, RAY_CAPACITY, dive_profile
 from tfcosim_physics._params import ParameterError
 
 P = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, pitchover=1,
@@ -24,11 +24,14 @@ def g_of(s, radius, gam):
 
 
 def one_ray(z0, angle, d, t=0.0):
-    """A FreeWater holding one accepted ray from (0, 0, z0), heading north,
-    ``angle`` below the horizontal, range ``d``."""
+    """A FreeWater holding one ray from (0, 0, z0), heading north, ``angle``
+    below the horizontal, range ``d``: the same return twice (the second
+    confirms the first and waits for its own confirmation)."""
     fw = FreeWater(P)
     hit = (0, d * math.cos(angle), 0.0, z0 + d * math.sin(angle), angle)
-    fw.store(0.0, 0.0, z0, [hit], [0], t, 0.0)
+    fw.store(0.0, 0.0, z0, [hit], t, 0.0)
+    fw.store(0.0, 0.0, z0, [hit], t, 0.0)
+    assert fw._n == 1
     return fw
 
 
@@ -76,25 +79,33 @@ def test_rays_behind_across_or_old_do_not_count():
     assert fw.envelope(0.0, 0.0, 0.0, 1.0, 2.0, 0.0) is not None
 
 
-def test_a_rejected_ray_counts_only_when_the_next_return_confirms_it():
+def test_a_ray_counts_only_when_the_next_return_confirms_it():
     ang = math.radians(15.0)
 
-    def hit(x, z, d):
-        return (0, x + d * math.cos(ang), 0.0, z + d * math.sin(ang), ang)
-    # a lone long return (rejected by the gate), then the beam back on the near seabed: not kept
+    def hit(x, z, d, a=ang):
+        return (0, x + d * math.cos(a), 0.0, z + d * math.sin(a), a)
+    # a lone long return (a multipath spike), then the beam back on the near seabed: not kept
     fw = FreeWater(P)
-    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], [], 0.0, 0.0)
-    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 20.0)], [0], 0.5, 0.0)
-    env = fw.envelope(1.0, 0.0, 0.0, 0.5, 2.0, 0.0)
-    short = FreeWater(P)                                     # only the accepted short ray
-    short.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 20.0)], [0], 0.5, 0.0)
-    assert env == short.envelope(1.0, 0.0, 0.0, 0.5, 2.0, 0.0)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], 0.0, 0.0)
+    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 20.0)], 0.5, 0.0)
+    assert fw._n == 0 and fw.envelope(1.0, 0.0, 0.0, 0.5, 2.0, 0.0) is None
+    # two far returns 1 m apart on a level surface (the plain beyond a crest): the first is kept
+    fw.store(2.0, 0.0, 80.0, [hit(2.0, 80.0, 70.0)], 1.0, 0.0)
+    fw.store(3.0, 0.0, 80.0, [hit(3.0, 80.0, 70.0)], 1.5, 0.0)
     assert fw._n == 1
-    # two far returns that end within the gate threshold plus the distance travelled: both kept
+    # a long return of a steep beam: its end 3 m deeper than the next return 1 m on,
+    # a seabed steeper than slope_max between them (within 2 sigma): not confirmed
+    steep = math.radians(78.0)
     fw = FreeWater(P)
-    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], [], 0.0, 0.0)
-    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 69.5)], [], 0.5, 0.0)
-    assert fw._n == 2
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 10.0 / math.sin(steep) + 3.0, steep)], 0.0, 0.0)
+    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 10.0 / math.sin(steep), steep)], 0.5, 0.0)
+    assert fw._n == 0
+    # a return confirmed by a shorter next one counts no further along track than that one
+    fw = FreeWater(P)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 30.0)], 0.0, 0.0)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 28.0)], 0.5, 0.0)
+    kept_end = fw._R[3 * RAY_CAPACITY]                       # end x of the kept ray
+    assert kept_end == pytest.approx((28.0 - SHORTEN) * math.cos(ang), rel=1e-12)
 
 
 def test_successive_commands_trace_the_arc_then_the_ray():
