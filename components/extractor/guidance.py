@@ -123,8 +123,11 @@ class FreeWater:
         us = u if u > 0.1 else 0.1
         radius = 1.0 / (p.pitchover_curvature_gain * us)
         step = v * dt if v * dt < 0.5 * radius else 0.5 * radius
-        # the arc's slope (relative to the tangent) half a ping and one ping ahead
-        mid = 0.5 * step / math.sqrt(radius * radius - 0.25 * step * step)
+        # the arc's slope (relative to the tangent) half a ping plus curvature_lead (E6)
+        # ahead, and one ping ahead
+        lead = 0.5 * step + v * p.curvature_lead
+        lead = lead if lead < 0.5 * radius else 0.5 * radius
+        mid = lead / math.sqrt(radius * radius - lead * lead)
         end = step / math.sqrt(radius * radius - step * step)
         self._next = tangent + (end if end < env[1] else env[1])
         self._z_dive = z_dive
