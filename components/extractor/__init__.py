@@ -8,6 +8,7 @@
 ``memory``     the paper method's hit memory (ring buffer, Theil-Sen line; compiled)
 ``estimator``  the seabed estimator's method and its named constants
 ``fit``        the estimator's per-ping work: memory, gate, fit, envelope (compiled)
+``guidance``   the estimator's pitch-over envelope over the free water the beams prove (E5)
 
 The package exports the names of :mod:`.model`."""
 from .model import (ExtractorParams, ExtractorOutput, TerrainExtractor, select_slope, track_hits, altitude, slopes,

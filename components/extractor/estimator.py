@@ -82,6 +82,11 @@ a ping visits only the points of the last ``fit_memory`` seconds (one slice
 of the table, found by bisection): the cost of one ping does not grow with
 the length of the mission, and nothing is allocated per point.
 
+The guidance over the seabed ahead (D22) adds the mirror of (E4) for the
+pitch-over, an envelope over the free water the beams prove (E5,
+:mod:`components.extractor.guidance`), and the fitted curvature fed forward
+in the command rate, ``z_d_rate = v (a1 + 2 a2 v curvature_lead)`` (E6).
+
 This module states the method, its constants and the record of one fit
 (:class:`SeabedFit`); the code that runs per ping is
 :class:`components.extractor.fit.SeabedEstimator` (compiled when a copy for its

@@ -17,31 +17,38 @@ arc of radius ``R = 1 / (pitchover_curvature_gain u)`` comes within
 ``pitchover_allowance`` of h_d over every point that is certainly seabed
 or deeper:
 
-    z_dive = max_r max_{s in ray r} (z_r(s) − a1 s − g(s)) − h_d − e        (E5)
+    z_dive = max_r max_{s in ray r} (z_r(s) − p s − g(s)) − h_d − e        (E5)
 
-``z_r(s)`` the depth of ray r at ``s`` metres ahead along the current track
-(rays of accepted returns, shortened by the gate's threshold so that a long
-return the gate let through claims no rock), ``a1`` the fitted depth slope
-(the command's path), ``e = pitchover_allowance``, and ``g(s)`` the descent
-below the path's tangent of an arc of radius R that turns down until the
-path dives at ``preview_climb_deg``, then a straight line:
+``z_r(s)`` the depth of ray r at ``s`` metres ahead along the current track,
+``p`` the depth slope of the command's path (the previous command's),
+``e = pitchover_allowance``, and ``g(s)`` the descent below the path's
+tangent of an arc of radius R that turns down until the path dives at
+``preview_climb_deg``, then a straight line:
 
     g(s) = R − sqrt(R² − s²)                              for s < R sin(γ)
     g(s) = R (1 − cos γ) + (s − R sin γ) tan γ            beyond
 
-(γ the dive angle left, ``preview_climb_deg − atan(a1)``, at least 5°).
+(γ the dive angle left, ``preview_climb_deg − atan(p)``, at least 5°).
 Since every constraint is a *lower* bound of the seabed depth (the seabed is
 below the ray), the envelope asks for the least descent that is certainly
 needed: where the seabed beyond the crest is deeper than the ray (a cliff),
-the vehicle is higher than it could be, never lower. ``z_r(s) − a1 s −
+the vehicle is higher than it could be, never lower. ``z_r(s) − p s −
 g(s)`` is concave along a ray (linear minus convex), so its maximum over the
-ray is at ``g'(s) = k − a1`` (``k`` the ray's depth slope) or at an end:
+ray is at ``g'(s) = k − p`` (``k`` the ray's depth slope) or at an end:
 closed form, one evaluation per stored ray.
 
-The command rate while the envelope binds is ``v (a1 + g'(s*))`` (``s*``
-where it binds, ``v`` the along-track speed): the rate of a path on the arc.
+The arc's tangent is the previous command's slope, and while the envelope
+binds the next tangent is the arc's own slope one ping on: the commands of
+successive pings trace the arc (with the fitted slope as the tangent they
+would slide parallel to the ray instead of bending). The rate given with
+the command is the arc's slope half a ping plus ``curvature_lead`` seconds
+ahead (as E6 for the fitted seabed), never past the slope where it binds.
 
-Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
+Which rays count: a ray is kept once the same beam's next return ends near
+it (:meth:`FreeWater.store`), cut at that return along track and shortened
+by the gate's threshold ``outlier_gate outlier_sigma + outlier_margin``,
+so that a multipath spike, or a long return the gate let through, claims
+no rock. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
 allocated once; a ray is used while it is younger than ``fit_memory`` and
 within :data:`RAY_CROSS` of the current track (the part of it that is).
 Only rays that point ahead (the forward beam, the middle beam when
@@ -194,7 +201,8 @@ class FreeWater:
 
     def envelope(self, x: float, y: float, psi: float, t: float, u: float, a1: float):
         """Eq (E5) for the vehicle at ``(x, y)`` heading ``psi`` at time ``t``,
-        speed ``u``, fitted depth slope ``a1``: ``(z_dive + h_d + e, g'(s*))``,
+        speed ``u``, the path's depth slope ``a1`` (the arc's tangent, ``p``
+        of E5): ``(z_dive + h_d + e, g'(s*))``,
         the envelope's seabed-equivalent depth and the arc's slope where it
         binds, or ``None`` when no stored ray lies ahead."""
         p = self._p
