@@ -59,8 +59,8 @@ from __future__ import annotations
 import math
 from array import array
 
-__all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "CONFIRM_NOISE",
-           "dive_profile"]
+__all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "CONFIRM_NOISE", "CONFIRM_RAYS",
+           "SPAN_MARGIN", "dive_profile", "lead_curvature"]
 
 #: Rays kept (the forward beam's of the last 48 s at 2 Hz; ``fit_memory`` selects fewer).
 RAY_CAPACITY = 96
@@ -68,10 +68,26 @@ RAY_CAPACITY = 96
 RAY_CROSS = 1.0
 #: Rays shorter than this horizontally (m) are not kept (the middle beam, level).
 RAY_MIN_LENGTH = 1.0
+#: A return the gate rejected counts for free water only when it ends this far (m) beyond the
+#: fit's points: a multipath spike (the sounders' spike_range, 10 m) of the forward beam lands nearer.
+SPAN_MARGIN = 10.0
+#: A ray is kept once this many later returns of its beam agree with it, each with the one before.
+CONFIRM_RAYS = 2
 #: Depth allowance (in outlier_sigma) between two returns that confirm each other.
 CONFIRM_NOISE = 2.0
 #: Smallest dive angle (rad) the envelope allows beyond the current path slope.
 MIN_DIVE_LEFT = math.radians(5.0)
+
+
+def lead_curvature(a2: float, u: float, p) -> float:
+    """The seabed curvature (1/m) the command rate feeds forward (E6): the
+    fitted ``2 a2``, at most the path curvature the envelopes assume the
+    vehicle flies, ``pitchover_curvature_gain u``; a seabed curved more
+    cannot be followed, and under range noise the fitted curvature is mostly
+    noise."""
+    k = p.pitchover_curvature_gain * (u if u > 0.1 else 0.1)
+    c = 2.0 * a2
+    return k if c > k else (-k if c < -k else c)
 
 
 def dive_profile(radius: float, gamma: float):
@@ -99,7 +115,7 @@ class FreeWater:
 
     def reset(self) -> None:
         self._n = 0          # rays stored so far (the ring's write position is n % capacity)
-        self._pending = [None, None, None]   # per beam: the last ping's rejected ray, awaiting confirmation
+        self._pending = [[], [], []]   # per beam: the last pings' agreeing rays, awaiting confirmation
         self._slope = None   # depth slope of the last command along track (None: none yet)
         self._next = None    # the arc's slope at the next ping while the envelope binds
         self._z_dive = None  # the envelope's command of this ping when it binds
@@ -118,7 +134,8 @@ class FreeWater:
         envelope (E5) where that is deeper. The arc's tangent is the slope of
         the last command (``a1`` when there is none), so that the commands of
         successive pings trace the arc; while it binds the rate is that of
-        the arc half a ping ahead, never past the slope where it binds."""
+        the arc half a ping plus ``curvature_lead`` ahead, never past the
+        slope where it binds."""
         p = self._p
         tangent = a1 if self._slope is None else self._slope
         env = self.envelope(x, y, psi, t, u, tangent)
@@ -140,48 +157,70 @@ class FreeWater:
         self._z_dive = z_dive
         return z_dive, v * (tangent + (mid if mid < env[1] else env[1]))
 
-    def store(self, x: float, y: float, z: float, hits, t: float, psi: float) -> None:
-        """Keep the rays of this ping from the pose ``(x, y, z)`` (heading
-        ``psi``) to its hits ``(i, X, Y, Z, phi)``, each once the same beam's
-        return of the next ping ends within the gate threshold plus the
-        distance travelled of it: a real surface is seen again where it is, a
-        multipath spike (one random range of one ray) is not: the two ends lie
-        within the gate threshold plus the distance travelled horizontally and
-        on a seabed no steeper than ``slope_max`` between them (within
-        :data:`CONFIRM_NOISE` sigma of range noise); a confirmed ray
-        counts no further along track than the next return, which a long one
-        would pass through. This holds for the returns the gate rejected as
-        farther than the fit (the crest's grazing ray) as for those it
-        accepted, which may be long by up to its threshold. Rays are
-        shortened by the gate threshold."""
+    def store(self, x: float, y: float, z: float, hits, accepted, t: float, psi: float, fit=None) -> None:
+        """Take the rays of this ping from the pose ``(x, y, z)`` (heading
+        ``psi``) to its hits ``(i, X, Y, Z, phi)``; keep a ray once the same
+        beam's returns of the next :data:`CONFIRM_RAYS` pings each end near
+        the one before (:meth:`_near`): a real surface is seen again where it
+        is, a multipath spike (one random range of one ray, independent from
+        ping to ping) mostly is not. A kept ray counts no further along track
+        than the later returns, which a long one would pass through, and is
+        shortened by the gate threshold. A return the gate rejected
+        (``accepted``: the beams it took) counts only when it ended more than
+        :data:`SPAN_MARGIN` beyond the points of the fit it was judged
+        against (``fit``, the gate's
+        :class:`components.extractor.estimator.SeabedFit`): the crest's
+        grazing ray, which returns from some 75 m; nearer, a return the fit
+        contradicts is taken for a spike until the gate accepts the change
+        (spikes that agree by chance, two or three in a row, do happen: one
+        mission in eight at 5 % per ping and beam)."""
         cp, sp = math.cos(psi), math.sin(psi)
-        pend = self._pending
         seen = [False, False, False]
         for hit in hits:
             i, X, Y, Z, _ = hit
             seen[i] = True
-            old = pend[i]
-            pend[i] = None
-            if old is not None:
-                ox, oy, oz, oX, oY, oZ, ot = old
-                moved = math.sqrt((x - ox) ** 2 + (y - oy) ** 2 + (z - oz) ** 2)
-                apart = math.sqrt((X - oX) ** 2 + (Y - oY) ** 2)
-                if apart <= self._shorten + moved and abs(Z - oZ) <= self._slope_max * apart + self._noise:
-                    # the previous ping's ray, confirmed by this one; beyond this return (along
-                    # its horizontal direction) it is not: a long return passes through the
-                    # surface this one found, so it is cut there
-                    hx, hy = oX - ox, oY - oy
-                    h2 = hx * hx + hy * hy
-                    f = ((X - ox) * hx + (Y - oy) * hy) / h2 if h2 > 0.0 else 1.0
-                    f = f if f < 1.0 else 1.0
-                    if f > 0.0:
-                        self._keep(ox, oy, oz, ox + f * hx, oy + f * hy, oz + f * (oZ - oz), ot)
-            dx, dy = X - x, Y - y
-            if dx * cp + dy * sp >= RAY_MIN_LENGTH:
-                pend[i] = (x, y, z, X, Y, Z, t)
-        for i in range(3):                       # a beam without a return this ping drops its ray
+            chain = self._pending[i]
+            new = (x, y, z, X, Y, Z, t)
+            if i not in accepted and fit is not None and \
+                    (X - fit.x0) * fit.cpsi + (Y - fit.y0) * fit.spsi <= fit.s_max + SPAN_MARGIN:
+                chain.clear()                     # contradicts the fit where it has points
+                continue
+            if chain and not self._near(chain[-1], new):
+                chain.clear()                     # the chain of agreeing returns is broken
+            if len(chain) == CONFIRM_RAYS:        # the oldest is confirmed by all the later ones
+                self._keep_cut(chain[0], chain[1:] + [new])
+                del chain[0]
+            if (X - x) * cp + (Y - y) * sp >= RAY_MIN_LENGTH:
+                chain.append(new)
+            else:
+                chain.clear()
+        for i in range(3):                       # a beam without a return this ping breaks its chain
             if not seen[i]:
-                pend[i] = None
+                self._pending[i].clear()
+
+    def _near(self, old, new) -> bool:
+        """Two successive returns of one beam agree: their ends lie within the
+        gate threshold plus the distance travelled of each other
+        horizontally, on a seabed no steeper than ``slope_max`` between them
+        (within :data:`CONFIRM_NOISE` sigma of range noise)."""
+        ox, oy, oz, oX, oY, oZ, _ = old
+        x, y, z, X, Y, Z, _ = new
+        moved = math.sqrt((x - ox) ** 2 + (y - oy) ** 2 + (z - oz) ** 2)
+        apart = math.sqrt((X - oX) ** 2 + (Y - oY) ** 2)
+        return apart <= self._shorten + moved and abs(Z - oZ) <= self._slope_max * apart + self._noise
+
+    def _keep_cut(self, ray, later) -> None:
+        """Keep ``ray`` up to the along-track position of the nearest of the
+        ``later`` returns' ends (along its horizontal direction)."""
+        ox, oy, oz, oX, oY, oZ, ot = ray
+        hx, hy = oX - ox, oY - oy
+        h2 = hx * hx + hy * hy
+        f = 1.0
+        for q in later:
+            g = ((q[3] - ox) * hx + (q[4] - oy) * hy) / h2 if h2 > 0.0 else 1.0
+            f = g if g < f else f
+        if f > 0.0:
+            self._keep(ox, oy, oz, ox + f * hx, oy + f * hy, oz + f * (oZ - oz), ot)
 
     def _keep(self, x, y, z, X, Y, Z, t) -> None:
         """Store one ray from (x, y, z) to (X, Y, Z), shortened by the gate threshold."""

@@ -76,7 +76,7 @@ from .robust import GRAZING
 from .paper import altitude, depth_command, select_slope, slopes, track_hits
 from .returns import return_angles
 from .gate import OutlierGate, StuckBeamCheck
-from .guidance import FreeWater
+from .guidance import FreeWater, lead_curvature
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -430,9 +430,10 @@ class TerrainExtractor:
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = est.hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
+        prev = est.fit                             # the fit the gate judges against
         idx = est.gate(hits, t, ping[0], ping[1])
         if p.pitchover:
-            self._free.store(ping[0], ping[1], ping[2], hits, t, ping[4])
+            self._free.store(ping[0], ping[1], ping[2], hits, idx, t, ping[4], prev)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
@@ -444,8 +445,8 @@ class TerrainExtractor:
         v_track = u * math.cos(theta)              # along-track speed
         z_d = z_sb - p.h_d - p.fit_margin
         z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
-        if p.curvature_lead > 0.0:                 # (E6): the fitted curvature fed forward
-            z_d_rate += v_track * 2.0 * fit.a2 * v_track * p.curvature_lead
+        if p.curvature_lead > 0.0:                 # (E6): the fitted curvature fed forward, at most the
+            z_d_rate += v_track * v_track * p.curvature_lead * lead_curvature(fit.a2, u, p)   # flyable one
         if p.pitchover:                            # (E5)
             z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1, dt)
         if p.preview:

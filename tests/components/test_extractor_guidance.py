@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
-from tfcosim_physics.extractor.guidance import FreeWater, MIN_DIVE_LEFT, RAY_CAPACITY, dive_profile
+from tfcosim_physics.extractor.guidance import (CONFIRM_RAYS, FreeWater, MIN_DIVE_LEFT, RAY_CAPACITY,
+                                                 SPAN_MARGIN, dive_profile, lead_curvature)
 from tfcosim_physics._params import ParameterError
 
 P = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, pitchover=1,
@@ -25,12 +26,12 @@ def g_of(s, radius, gam):
 
 def one_ray(z0, angle, d, t=0.0):
     """A FreeWater holding one ray from (0, 0, z0), heading north, ``angle``
-    below the horizontal, range ``d``: the same return twice (the second
-    confirms the first and waits for its own confirmation)."""
+    below the horizontal, range ``d``: the same accepted return CONFIRM_RAYS + 1
+    times (the later ones confirm the first and wait for their own confirmation)."""
     fw = FreeWater(P)
     hit = (0, d * math.cos(angle), 0.0, z0 + d * math.sin(angle), angle)
-    fw.store(0.0, 0.0, z0, [hit], t, 0.0)
-    fw.store(0.0, 0.0, z0, [hit], t, 0.0)
+    for _ in range(CONFIRM_RAYS + 1):
+        fw.store(0.0, 0.0, z0, [hit], [0], t, 0.0)
     assert fw._n == 1
     return fw
 
@@ -79,33 +80,56 @@ def test_rays_behind_across_or_old_do_not_count():
     assert fw.envelope(0.0, 0.0, 0.0, 1.0, 2.0, 0.0) is not None
 
 
-def test_a_ray_counts_only_when_the_next_return_confirms_it():
+def test_a_ray_counts_only_when_the_next_returns_confirm_it():
     ang = math.radians(15.0)
 
     def hit(x, z, d, a=ang):
         return (0, x + d * math.cos(a), 0.0, z + d * math.sin(a), a)
     # a lone long return (a multipath spike), then the beam back on the near seabed: not kept
     fw = FreeWater(P)
-    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], 0.0, 0.0)
-    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 20.0)], 0.5, 0.0)
-    assert fw._n == 0 and fw.envelope(1.0, 0.0, 0.0, 0.5, 2.0, 0.0) is None
-    # two far returns 1 m apart on a level surface (the plain beyond a crest): the first is kept
-    fw.store(2.0, 0.0, 80.0, [hit(2.0, 80.0, 70.0)], 1.0, 0.0)
-    fw.store(3.0, 0.0, 80.0, [hit(3.0, 80.0, 70.0)], 1.5, 0.0)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 70.0)], [0], 0.0, 0.0)
+    for k in range(1, 4):
+        fw.store(k, 0.0, 80.0, [hit(k, 80.0, 20.0)], [0], 0.5 * k, 0.0)
+    assert fw._n == 1                       # only the first near return, confirmed by the next two
+    assert fw._R[3 * RAY_CAPACITY] == pytest.approx(1.0 + (20.0 - SHORTEN) * math.cos(ang), rel=1e-12)
+    # far returns on a level surface (the plain beyond a crest), CONFIRM_RAYS + 1 in a row: the first kept
+    fw = FreeWater(P)
+    for k in range(CONFIRM_RAYS + 1):
+        fw.store(k, 0.0, 80.0, [hit(k, 80.0, 70.0)], [0], 0.5 * k, 0.0)
     assert fw._n == 1
-    # a long return of a steep beam: its end 3 m deeper than the next return 1 m on,
-    # a seabed steeper than slope_max between them (within 2 sigma): not confirmed
+    # a long return of a steep beam: its end 3 m deeper than the next return 1 m on, a seabed
+    # steeper than slope_max between them (within 2 sigma): the chain breaks
     steep = math.radians(78.0)
     fw = FreeWater(P)
-    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 10.0 / math.sin(steep) + 3.0, steep)], 0.0, 0.0)
-    fw.store(1.0, 0.0, 80.0, [hit(1.0, 80.0, 10.0 / math.sin(steep), steep)], 0.5, 0.0)
+    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 10.0 / math.sin(steep) + 3.0, steep)], [0], 0.0, 0.0)
+    for k in range(1, 3):
+        fw.store(k, 0.0, 80.0, [hit(k, 80.0, 10.0 / math.sin(steep), steep)], [0], 0.5 * k, 0.0)
     assert fw._n == 0
-    # a return confirmed by a shorter next one counts no further along track than that one
+    # a return confirmed by shorter later ones counts no further along track than the nearest
     fw = FreeWater(P)
-    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 30.0)], 0.0, 0.0)
-    fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, 28.0)], 0.5, 0.0)
-    kept_end = fw._R[3 * RAY_CAPACITY]                       # end x of the kept ray
-    assert kept_end == pytest.approx((28.0 - SHORTEN) * math.cos(ang), rel=1e-12)
+    for k, d in enumerate((30.0, 28.0, 29.0)):
+        fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, d)], [0], 0.5 * k, 0.0)
+    assert fw._n == 1
+    assert fw._R[3 * RAY_CAPACITY] == pytest.approx((28.0 - SHORTEN) * math.cos(ang), rel=1e-12)
+
+
+def test_a_return_the_gate_rejected_counts_only_far_beyond_the_fit():
+    """Rejected by the gate and ending within SPAN_MARGIN of the fit's points: a
+    spike until the gate takes it (three agreeing spikes in a row do happen);
+    far beyond them (the crest's grazing ray): kept once confirmed."""
+    from tfcosim_physics.extractor.estimator import SeabedFit
+    ang = math.radians(15.0)
+    fit = SeabedFit(0.0, 0.0, 1.0, 0.0, 90.0, 0.0, 0.0, 0.0, -15.0, 18.0, 30, 0.0)
+
+    def run(d):
+        fw = FreeWater(P)
+        for k in range(CONFIRM_RAYS + 1):
+            h = (0, k + d * math.cos(ang), 0.0, 80.0 + d * math.sin(ang), ang)
+            fw.store(k, 0.0, 80.0, [h], [], 0.5 * k, 0.0, fit)
+        return fw._n
+    assert run(25.0) == 0                   # ends 24 m ahead: within 18 + SPAN_MARGIN
+    assert run(75.0) == 1                   # ends 72 m ahead
+    assert 18.0 + SPAN_MARGIN < 75.0 * math.cos(ang)
 
 
 def test_successive_commands_trace_the_arc_then_the_ray():
@@ -183,5 +207,13 @@ def test_curvature_lead_feeds_the_fitted_curvature_forward():
         outs[L] = (out, ext._est.fit)
     (o0, f0), (o1, f1) = outs[0.0], outs[lead]
     assert f0.a2 == f1.a2 and f0.a2 == pytest.approx(0.004, rel=0.2)
+    assert 2.0 * f0.a2 < P.pitchover_curvature_gain * u        # inside the flyable curvature: not clipped
     assert o1.z_d_rate - o0.z_d_rate == pytest.approx(u * 2.0 * f0.a2 * u * lead, rel=1e-9)
     assert o1.z_d == o0.z_d                                  # the depth command itself is unchanged
+
+
+def test_the_fed_forward_curvature_is_at_most_the_flyable_one():
+    k = P.pitchover_curvature_gain * 2.0
+    assert lead_curvature(0.004, 2.0, P) == pytest.approx(0.008)
+    assert lead_curvature(0.5, 2.0, P) == pytest.approx(k)
+    assert lead_curvature(-0.5, 2.0, P) == pytest.approx(-k)
