@@ -44,11 +44,19 @@ would slide parallel to the ray instead of bending). The rate given with
 the command is the arc's slope half a ping plus ``curvature_lead`` seconds
 ahead (as E6 for the fitted seabed), never past the slope where it binds.
 
-Which rays count: a ray is kept once the same beam's next return ends near
-it (:meth:`FreeWater.store`), cut at that return along track and shortened
-by the gate's threshold ``outlier_gate outlier_sigma + outlier_margin``,
-so that a multipath spike, or a long return the gate let through, claims
-no rock. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
+Which rays count (:meth:`FreeWater.store`): a ray is kept once the same
+beam's next :data:`CONFIRM_RAYS` returns each end near the one before, cut
+at them along track and shortened by the gate's threshold ``outlier_gate
+outlier_sigma + outlier_margin``; a return the gate rejected counts only
+when it ends more than :data:`SPAN_MARGIN` beyond the fit's points. So a
+multipath spike, or a long return the gate let through, claims no rock.
+
+The curvature lead (E6, in the extractor's command): the command rate is the
+fitted seabed's slope ``curvature_lead`` seconds ahead along the path,
+``v (a1 + κ v curvature_lead)``, with κ the fitted curvature ``2 a2``
+clipped to the flyable ``± pitchover_curvature_gain u``
+(:func:`lead_curvature`); it takes out part of the controller's lag (its
+command prefilter ``tau_zd``) where the seabed curves. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
 allocated once; a ray is used while it is younger than ``fit_memory`` and
 within :data:`RAY_CROSS` of the current track (the part of it that is).
 Only rays that point ahead (the forward beam, the middle beam when
