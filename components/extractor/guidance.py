@@ -53,10 +53,8 @@ multipath spike, or a long return the gate let through, claims no rock.
 
 The curvature lead (E6, in the extractor's command): the command rate is the
 fitted seabed's slope ``curvature_lead`` seconds ahead along the path,
-``v (a1 + κ v curvature_lead)``, with κ the fitted curvature ``2 a2``
-clipped to the flyable ``± pitchover_curvature_gain u``
-(:func:`lead_curvature`); it takes out part of the controller's lag (its
-command prefilter ``tau_zd``) where the seabed curves. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
+``v (a1 + 2 a2 v curvature_lead)``; it takes out part of the controller's
+lag (its command prefilter ``tau_zd``) where the seabed curves. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
 allocated once; a ray is used while it is younger than ``fit_memory`` and
 within :data:`RAY_CROSS` of the current track (the part of it that is).
 Only rays that point ahead (the forward beam, the middle beam when
@@ -68,7 +66,7 @@ import math
 from array import array
 
 __all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "CONFIRM_NOISE", "CONFIRM_RAYS",
-           "SPAN_MARGIN", "dive_profile", "lead_curvature"]
+           "SPAN_MARGIN", "dive_profile"]
 
 #: Rays kept (the forward beam's of the last 48 s at 2 Hz; ``fit_memory`` selects fewer).
 RAY_CAPACITY = 96
@@ -85,17 +83,6 @@ CONFIRM_RAYS = 2
 CONFIRM_NOISE = 2.0
 #: Smallest dive angle (rad) the envelope allows beyond the current path slope.
 MIN_DIVE_LEFT = math.radians(5.0)
-
-
-def lead_curvature(a2: float, u: float, p) -> float:
-    """The seabed curvature (1/m) the command rate feeds forward (E6): the
-    fitted ``2 a2``, at most the path curvature the envelopes assume the
-    vehicle flies, ``pitchover_curvature_gain u``; a seabed curved more
-    cannot be followed, and under range noise the fitted curvature is mostly
-    noise."""
-    k = p.pitchover_curvature_gain * (u if u > 0.1 else 0.1)
-    c = 2.0 * a2
-    return k if c > k else (-k if c < -k else c)
 
 
 def dive_profile(radius: float, gamma: float):

@@ -76,7 +76,7 @@ from .robust import GRAZING
 from .paper import altitude, depth_command, select_slope, slopes, track_hits
 from .returns import return_angles
 from .gate import OutlierGate, StuckBeamCheck
-from .guidance import FreeWater, lead_curvature
+from .guidance import FreeWater
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -445,8 +445,8 @@ class TerrainExtractor:
         v_track = u * math.cos(theta)              # along-track speed
         z_d = z_sb - p.h_d - p.fit_margin
         z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
-        if p.curvature_lead > 0.0:                 # (E6): the fitted curvature fed forward, at most the
-            z_d_rate += v_track * v_track * p.curvature_lead * lead_curvature(fit.a2, u, p)   # flyable one
+        if p.curvature_lead > 0.0:                 # (E6): the fitted curvature fed forward
+            z_d_rate += v_track * 2.0 * fit.a2 * v_track * p.curvature_lead
         if p.pitchover:                            # (E5)
             z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1, dt)
         if p.preview:

@@ -10,7 +10,7 @@ import pytest
 
 from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
 from tfcosim_physics.extractor.guidance import (CONFIRM_RAYS, FreeWater, MIN_DIVE_LEFT, RAY_CAPACITY,
-                                                 SPAN_MARGIN, dive_profile, lead_curvature)
+                                                 SPAN_MARGIN, dive_profile)
 from tfcosim_physics._params import ParameterError
 
 P = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, pitchover=1,
@@ -207,13 +207,6 @@ def test_curvature_lead_feeds_the_fitted_curvature_forward():
         outs[L] = (out, ext._est.fit)
     (o0, f0), (o1, f1) = outs[0.0], outs[lead]
     assert f0.a2 == f1.a2 and f0.a2 == pytest.approx(0.004, rel=0.2)
-    assert 2.0 * f0.a2 < P.pitchover_curvature_gain * u        # inside the flyable curvature: not clipped
     assert o1.z_d_rate - o0.z_d_rate == pytest.approx(u * 2.0 * f0.a2 * u * lead, rel=1e-9)
     assert o1.z_d == o0.z_d                                  # the depth command itself is unchanged
 
-
-def test_the_fed_forward_curvature_is_at_most_the_flyable_one():
-    k = P.pitchover_curvature_gain * 2.0
-    assert lead_curvature(0.004, 2.0, P) == pytest.approx(0.008)
-    assert lead_curvature(0.5, 2.0, P) == pytest.approx(k)
-    assert lead_curvature(-0.5, 2.0, P) == pytest.approx(-k)
