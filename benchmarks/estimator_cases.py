@@ -240,7 +240,8 @@ def distribution(values: Sequence[float]) -> tuple:
 
 def evaluate(cases: Sequence[Case], seeds: Sequence[int], overrides=None, out=sys.stdout) -> List[Dict]:
     """Every case (seeded cases over ``seeds``, others once); prints one
-    line per case: max |err|, too close, sat as median / p95 / worst."""
+    line per case: max |err|, too close, sat as median / p95 / worst (and the
+    seeds of the worst error and of the closest pass)."""
     rows = []
     for case in cases:
         t0 = time.time()
@@ -250,8 +251,10 @@ def evaluate(cases: Sequence[Case], seeds: Sequence[int], overrides=None, out=sy
         below = distribution([r["max_error_below_m"] or 0.0 for r in res])
         sat = distribution([r["sat"] for r in res])
         coll = sum(bool(r["collided"]) for r in res)
-        print(f"{case.name:16s} n={len(res):3d} err {err[0]:5.2f} {err[1]:5.2f} {err[2]:5.2f} | "
-              f"close {below[0]:5.2f} {below[1]:5.2f} {below[2]:5.2f} | sat% {100*sat[0]:5.1f} "
+        worst = max(res, key=lambda r: r["max_abs_altitude_error_m"])["seed"]
+        closest = max(res, key=lambda r: r["max_error_below_m"] or 0.0)["seed"]
+        print(f"{case.name:16s} n={len(res):3d} err {err[0]:5.2f} {err[1]:5.2f} {err[2]:5.2f} (seed {worst}) | "
+              f"close {below[0]:5.2f} {below[1]:5.2f} {below[2]:5.2f} (seed {closest}) | sat% {100*sat[0]:5.1f} "
               f"{100*sat[1]:5.1f} {100*sat[2]:5.1f} | contact {coll} | {time.time() - t0:5.0f}s",
               file=out, flush=True)
     return rows

@@ -29,7 +29,7 @@ else:
     from math import atan, cos, exp, sin, sqrt, tan
 
 from .obstacle_check import ObstacleCheck
-from .normal_equations import solve_e1
+from .normal_equations import leverage, solve_e1
 from .robust import CONFIRM_PINGS, GRAZING
 from .estimator import (
     CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_CLIMB_LEFT, MIN_POINTS,
@@ -80,6 +80,7 @@ class SeabedEstimator:
     _p: object              # the extractor's parameters
     _A: object              # the point table, array('d') of 6 rows x _N
     _P: object              # the work table, array('d') of 4 rows x _N
+    _M: object              # normal matrix (upper triangle) of the last fit, then of the one being made
     _n: cython.Py_ssize_t   # stored points (columns in use)
     _j0: cython.Py_ssize_t  # first column and length of the last update_fit's slice
     _m: cython.Py_ssize_t
@@ -93,6 +94,7 @@ class SeabedEstimator:
     _inv_cross2: cython.double
     _huber: cython.double
     _base: cython.double
+    _ksig: cython.double
     _noise: cython.double
     _climb: cython.double
     # the last fit's frame, coefficients and span (valid while _fit is not None)
@@ -113,11 +115,13 @@ class SeabedEstimator:
         self._inv_cross2 = 1.0 / (p.fit_cross * p.fit_cross)
         self._huber = HUBER_K * p.outlier_sigma
         self._base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        self._ksig = p.outlier_gate * p.outlier_sigma
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
         self._climb = p.preview_climb_deg * math.pi / 180.0
         self._obstacles = ObstacleCheck(p.obstacle_confirm)
         self._A = array("d", bytes(8 * 6 * _N))
         self._P = array("d", bytes(8 * 4 * _N))
+        self._M = array("d", bytes(8 * 20))
         self.reset()
 
     def reset(self) -> None:
@@ -210,7 +214,8 @@ class SeabedEstimator:
     @cython.locals(i=cython.Py_ssize_t, X=cython.double, Y=cython.double, Z=cython.double,
                    phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
                    s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
-                   dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t)
+                   dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t,
+                   b1=cython.double, lev=cython.double)
     def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0) -> list:
         """Accept or reject each new hit ``(i, X, Y, Z, phi)`` of the vehicle
         at ``(x, y)`` against the last fit (E3); stores the accepted ones and
@@ -223,6 +228,9 @@ class SeabedEstimator:
         confirm_closer: cython.Py_ssize_t = p.outlier_confirm_closer
         judge: cython.bint = self._fit is not None and self._p.outlier_gate > 0.0
         A: cython.double[::1] = self._A
+        M: cython.double[::1] = self._M
+        ksig: cython.double = self._ksig
+        margin: cython.double = base - ksig
         self._ping += 1
         ping: cython.Py_ssize_t = self._ping
         accepted = []
@@ -240,7 +248,11 @@ class SeabedEstimator:
                 den = sin(phi) - b * cos(phi)
                 den = den if den > _GRAZING else _GRAZING
                 extra = s - self._fsmax if s > self._fsmax else (self._fsmin - s if s < self._fsmin else 0.0)
-                ok = abs(Z - zp) / den <= base + slope_k * extra          # (E3)
+                # the fit's own depth variance at the hit, sigma^2 q (q = B^T M^-1 B, E3)
+                b1 = s * _INV_S
+                lev = leverage(M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8], M[9],
+                             1.0, b1, b1 * b1, -dx * self._fs + dy * self._fc)
+                ok = abs(Z - zp) / den <= ksig * sqrt(1.0 + lev / (den * den)) + margin + slope_k * extra  # (E3)
             history = [h for h in self._rejected[i] if ping - h[0] <= _CONFIRM_PINGS]
             if not ok:
                 agree = 0
@@ -332,6 +344,9 @@ class SeabedEstimator:
             self._restart(A, n, t)
             return None
         self._fx, self._fy, self._fc, self._fs = x, y, cp, sp
+        M: cython.double[::1] = self._M
+        for i in range(10):
+            M[i] = M[10 + i]
         self._f0, self._f1, self._f2, self._f3 = a0, a1, a2, a3
         self._fsmin, self._fsmax = smin, smax
         fit = self._fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
@@ -433,6 +448,9 @@ class SeabedEstimator:
             wb = c * w
             m33 += wb * c
             r3 += wb * z
+        M: cython.double[::1] = self._M
+        M[10], M[11], M[12], M[13], M[14] = m00, m01, m02, m03, m11
+        M[15], M[16], M[17], M[18], M[19] = m12, m13, m22, m23, m33
         return solve_e1(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, r0, r1, r2, r3)
 
     @cython.locals(radius=cython.double, s_arc=cython.double, tg=cython.double, s=cython.double,

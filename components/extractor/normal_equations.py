@@ -12,7 +12,7 @@ except ImportError:               # no Cython here: the same code as plain Pytho
 
 from .estimator import RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE
 
-__all__ = ["solve_e1"]
+__all__ = ["solve_e1", "leverage"]
 
 
 @cython.locals(k=cython.double, f=cython.double, x0=cython.double, x1=cython.double, x2=cython.double,
@@ -55,3 +55,20 @@ def solve_e1(a00: cython.double, a01: cython.double, a02: cython.double, a03: cy
     x1 = (b1 - a12 * x2 - a13 * x3) / a11
     x0 = (b0 - a01 * x1 - a02 * x2 - a03 * x3) / a00
     return True, x0, x1, x2, x3
+
+
+@cython.locals(ok=cython.bint, x0=cython.double, x1=cython.double, x2=cython.double, x3=cython.double)
+@cython.ccall
+def leverage(a00: cython.double, a01: cython.double, a02: cython.double, a03: cython.double,
+             m11: cython.double, m12: cython.double, m13: cython.double, m22: cython.double,
+             m23: cython.double, m33: cython.double, b0: cython.double, b1: cython.double,
+             b2: cython.double, b3: cython.double) -> cython.double:
+    """``q = B^T M^-1 B`` for the basis vector ``B = (b0, b1, b2, b3)`` of a
+    position and the normal matrix ``M`` of :func:`solve_e1` (with its ridge
+    terms): the fit's depth variance there is ``sigma^2 q`` for points of
+    depth noise ``sigma`` and weight 1 (a weight is a precision relative to
+    that). Infinite when ``M`` is not positive definite."""
+    ok, x0, x1, x2, x3 = solve_e1(a00, a01, a02, a03, m11, m12, m13, m22, m23, m33, b0, b1, b2, b3)
+    if not ok:
+        return float("inf")
+    return b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3

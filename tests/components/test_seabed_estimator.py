@@ -151,15 +151,16 @@ def test_pings_without_returns_are_bridged_then_lost():
 
 def test_climb_envelope_starts_before_a_step():
     # level flight at 10 m towards a 6 m step at x = 0: the fit starts rising as the
-    # forward beam's hits climb the face; once the beam sees the top (about 7 m
-    # before the step at this altitude) the climb envelope (E4) binds as well
+    # forward beam's hits climb the face (the gate takes them in: the fit's own
+    # uncertainty 20 m ahead widens it, E3); once the beam sees the top (about
+    # 7 m before the step at this altitude) the climb envelope (E4) binds as well
     sb = StepSeabed(rise=6.0)
     poses = straight(60, x0=-40.0)
     outs, _ = fly(sb, poses)
     flat_cmd = sb.d0 - H_D - 0.15
     by_x = {round(x): o for (x, *_), o in zip(poses, outs)}
     assert all(by_x[x].delta_h == pytest.approx(0.15) for x in range(-20, -7))     # fit only
-    assert all(by_x[x].delta_h > 0.2 for x in range(-6, 2))                          # envelope binds
+    assert all(by_x[x].delta_h > 0.165 for x in range(-6, 2))                        # envelope binds
     zd = [by_x[x].z_d for x in range(-13, 1)]
     assert all(b < a for a, b in zip(zd, zd[1:]))                                    # climbing
     assert by_x[0].z_d < flat_cmd - 3.0               # over the step half the rise is climbed
