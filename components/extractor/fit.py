@@ -55,6 +55,7 @@ _Z = cython.declare(cython.Py_ssize_t, 4 * CAPACITY)    # seabed depth (m)
 _TF = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)   # ping time if the fit uses the point, else -inf
 _T = cython.declare(cython.Py_ssize_t, 8 * CAPACITY)    # ping time (s); -inf once forgotten
 _TMAX = cython.declare(cython.Py_ssize_t, 10 * CAPACITY)  # latest ping time among points 0..k
+_G = cython.declare(cython.Py_ssize_t, 12 * CAPACITY)   # weight of the point's range sensitivity (E2)
 # rows of the work table (one ping's slice of the point table, column i = point j0 + i)
 _S = cython.declare(cython.Py_ssize_t, 0)               # along track (m)
 _C = cython.declare(cython.Py_ssize_t, 2 * CAPACITY)    # across track (m)
@@ -78,7 +79,7 @@ class SeabedEstimator:
     """
 
     _p: object              # the extractor's parameters
-    _A: object              # the point table, array('d') of 6 rows x _N
+    _A: object              # the point table, array('d') of 7 rows x _N
     _P: object              # the work table, array('d') of 4 rows x _N
     _M: object              # normal matrix (upper triangle) of the last fit, then of the one being made
     _n: cython.Py_ssize_t   # stored points (columns in use)
@@ -95,6 +96,7 @@ class SeabedEstimator:
     _huber: cython.double
     _base: cython.double
     _ksig: cython.double
+    _geo: cython.bint
     _noise: cython.double
     _climb: cython.double
     # the last fit's frame, coefficients and span (valid while _fit is not None)
@@ -116,10 +118,11 @@ class SeabedEstimator:
         self._huber = HUBER_K * p.outlier_sigma
         self._base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
         self._ksig = p.outlier_gate * p.outlier_sigma
+        self._geo = p.fit_geometry_weight != 0
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
         self._climb = p.preview_climb_deg * math.pi / 180.0
         self._obstacles = ObstacleCheck(p.obstacle_confirm)
-        self._A = array("d", bytes(8 * 6 * _N))
+        self._A = array("d", bytes(8 * 7 * _N))
         self._P = array("d", bytes(8 * 4 * _N))
         self._M = array("d", bytes(8 * 20))
         self.reset()
@@ -176,11 +179,11 @@ class SeabedEstimator:
     @cython.locals(k=cython.Py_ssize_t, r=cython.Py_ssize_t)
     @cython.cfunc
     def _store(self, A: cython.double[::1], X: cython.double, Y: cython.double, Z: cython.double,
-               t: cython.double, fit: cython.bint) -> cython.void:
+               t: cython.double, fit: cython.bint, g: cython.double) -> cython.void:
         """Store a point in the point table ``A`` (this estimator's)."""
         n: cython.Py_ssize_t = self._n
         if n == _N:                        # full: keep the newest CAPACITY
-            for r in range(0, 6 * _N, _N):
+            for r in range(0, 7 * _N, _N):
                 for k in range(_CAP):
                     A[r + k] = A[r + n - _CAP + k]
             n = _CAP
@@ -189,6 +192,7 @@ class SeabedEstimator:
         A[_Z + n] = Z
         A[_TF + n] = t if fit else -_INF
         A[_T + n] = t
+        A[_G + n] = g
         A[_TMAX + n] = t if n == 0 or t > A[_TMAX + n - 1] else A[_TMAX + n - 1]
         self._n = n + 1
 
@@ -268,14 +272,14 @@ class SeabedEstimator:
                 accepted.append(i)
                 self._obstacles.accepted(ping, i)
                 self._rejected[i] = []
-                self._store(A, X, Y, Z, t, True)
+                self._store(A, X, Y, Z, t, True, self._geometry_weight(phi))
             else:
                 self._rejected_outliers += 1
                 history.append((ping, X, Y, Z))
                 self._rejected[i] = history
                 if Z < zp:   # closer than the fit: a possible obstacle, for the envelope once confirmed
                     for q in self._obstacles.observe(ping, i, X, Y, Z, x, y, base):
-                        self._store(A, q[0], q[1], q[2], t, False)
+                        self._store(A, q[0], q[1], q[2], t, False, 1.0)
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
@@ -318,7 +322,7 @@ class SeabedEstimator:
             P[_C + i] = c
             tf = A[_TF + j]
             if s >= lo and s <= hi and tf >= tmin:
-                P[_W + i] = exp((tf - t) * inv_tau - (c * c) * inv_cross2)         # (E2)
+                P[_W + i] = exp((tf - t) * inv_tau - (c * c) * inv_cross2) * A[_G + j]   # (E2)
                 z = A[_Z + j]
                 k += 1
                 smin = s if s < smin else smin
@@ -352,6 +356,19 @@ class SeabedEstimator:
         fit = self._fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
         return fit
 
+    @cython.cfunc
+    def _geometry_weight(self, phi: cython.double) -> cython.double:
+        """(E2) ``g = 1 / max(sin phi - a1 cos phi, GRAZING)^2`` with the last
+        fit's slope a1 (0 before the first fit): a range error moves the hit
+        along its ray, its depth residual by that factor; 1 with
+        ``fit_geometry_weight`` 0."""
+        if not self._geo:
+            return 1.0
+        b: cython.double = self._f1 if self._fit is not None else 0.0
+        den: cython.double = sin(phi) - b * cos(phi)
+        den = den if den > _GRAZING else _GRAZING
+        return 1.0 / (den * den)
+
     @cython.locals(j=cython.Py_ssize_t, j0=cython.Py_ssize_t, hi=cython.Py_ssize_t)
     @cython.cfunc
     def _first_young(self, A: cython.double[::1], n: cython.Py_ssize_t, tmin: cython.double
@@ -383,7 +400,7 @@ class SeabedEstimator:
         for i in range(m):
             if P[_W + i] >= 0.0:
                 b1 = P[_S + i] * _INV_S
-                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i]))
+                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i])) * sqrt(A[_G + j0 + i])
                 P[_R + i] = r
                 rmax = r if r > rmax else rmax
         if not rmax > huber:

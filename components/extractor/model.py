@@ -162,6 +162,10 @@ class ExtractorParams:
     fit_memory: float = param(30.0, "s", "estimator: hit points older than this are not used", "docs/conventions.md D18")
     fit_age_tau: float = param(10.0, "s", "estimator: weight exp(-age / fit_age_tau) of a stored hit point",
                                "docs/conventions.md D18")
+    fit_geometry_weight: int = param(1, "1", "estimator: 1 = weight a hit point in the fit by its range "
+                                     "sensitivity, 1 / max(sin(alpha - theta) - a1 cos(alpha - theta), 0.25)^2 "
+                                     "(a range error moves the hit along its ray; a slanted beam's depth moves "
+                                     "less); 0 = every beam alike", "docs/conventions.md D23")
     fit_cross: float = param(10.0, "m", "estimator: weight exp(-(c / fit_cross)^2) of a hit point c metres "
                              "across the current track", "docs/conventions.md D18")
     fit_margin: float = param(0.15, "m", "estimator: the command keeps the vehicle this much above h_d",
@@ -220,6 +224,8 @@ class ExtractorParams:
         if isinstance(self.obstacle_confirm, bool) or not isinstance(self.obstacle_confirm, int) \
                 or self.obstacle_confirm < 0:
             raise ParameterError("obstacle_confirm", self.obstacle_confirm, "must be an integer >= 0")
+        if self.fit_geometry_weight not in (0, 1):
+            raise ParameterError("fit_geometry_weight", self.fit_geometry_weight, "must be 0 (off) or 1 (on)")
         if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
             raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):

@@ -16,16 +16,21 @@ return h agrees when
 
 * it is of the same beam and no return of that beam was accepted since
   (the beam has kept seeing something closer than the fitted seabed), or
-* it is of any beam and lies within ``tol + travel_h`` of the new return
-  (3-D distance; ``tol`` the gate's threshold in metres of range,
+* it is of another beam and lies within ``tol + travel_h`` of the new
+  return (3-D distance; ``tol`` the gate's threshold in metres of range,
   ``travel_h`` how far the vehicle moved since h was taken).        (E3b)
+
+A return of the same beam accepted after h is the beam's own evidence
+against h: its next ray, which passes a few decimetres above h and beyond it
+(the vehicle moved on), found the fitted seabed, so nothing solid stands
+there; such an h confirms nothing, however near it lies.
 
 Then the new return and the agreeing ones not yet passed on go to the
 envelope. With ``need = 2`` a real obstacle binds the envelope one second
 (two pings at 2 Hz) after it is first seen. A spike passes only when the
 same beam gives two more closer spikes before its next accepted return, or
-two spikes land within ``tol + travel`` of it: at 5 % spikes per ping and
-beam (half of them closer) about (0.025)^2 per spike.
+two spikes of the other beams land within ``tol + travel`` of it: at 5 %
+spikes per ping and beam (half of them closer) about (0.025)^2 per spike.
 ``need = 0`` passes every closer return on at once.
 """
 from __future__ import annotations
@@ -65,8 +70,9 @@ class ObstacleCheck:
         since = self._accepted[beam]
         agree = []
         for h in held:
-            if h[1] == beam and h[0] > since:
-                agree.append(h)
+            if h[1] == beam:
+                if h[0] > since:
+                    agree.append(h)
             elif math.sqrt((X - h[2]) ** 2 + (Y - h[3]) ** 2 + (Z - h[4]) ** 2) \
                     <= tol + math.hypot(xv - h[5], yv - h[6]):
                 agree.append(h)
