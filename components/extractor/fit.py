@@ -1,19 +1,15 @@
 # cython: boundscheck=False, wraparound=False, initializedcheck=False
 """The seabed estimator's per-ping work (the extractor's ``method = 1``):
 the memory of accepted hit points, the outlier gate (E3), the weighted fit
-(E1)-(E2) with its Huber reweighting, and the climb envelope (E4). The
-method, its equations and its constants are stated in
-:mod:`components.extractor.estimator`.
+(E1)-(E2) with its Huber reweighting, and the climb envelope (E4), as stated
+in :mod:`components.extractor.estimator`.
 
-Written in Cython's pure-Python mode (:mod:`components._compiled`): it runs
-as ordinary Python, and when ``tfcosim build`` could compile it the compiled
-copy runs the same loops, the same expressions in the same order, in C
-doubles, to the same last bit. The point table and the work table are flat
-``array('d')`` buffers allocated once; a ping loops over the slice of the
-last ``fit_memory`` seconds (found by bisection) and allocates nothing per
-point. The sums of (E1)'s normal equations are sequential sums over the
-points in table order. The annotations (``cython.double``,
-``cython.double[::1]``) and ``cython.locals`` only matter to the compiler.
+Cython's pure-Python mode (:mod:`components._compiled`): the compiled copy
+runs the same expressions in the same order in C doubles, to the same last
+bit. The point and work tables are flat ``array('d')`` buffers allocated
+once; a ping loops over the slice of the last ``fit_memory`` seconds (found
+by bisection), allocating nothing per point; the sums of (E1)'s normal
+equations run in table order.
 """
 import math
 from array import array
@@ -24,15 +20,16 @@ except ImportError:               # no Cython here: the same code as plain Pytho
     from .. import _cython_shim as cython
 
 if cython.compiled:
-    from cython.cimports.libc.math import atan, cos, exp, sin, sqrt, tan
+    from cython.cimports.libc.math import cos, exp, sin, sqrt
 else:
-    from math import atan, cos, exp, sin, sqrt, tan
+    from math import cos, exp, sin, sqrt
 
 from .obstacle_check import ObstacleCheck
+from .hits import climb_geometry
 from .normal_equations import leverage, solve_e1
 from .robust import CONFIRM_PINGS, GRAZING
 from .estimator import (
-    CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_CLIMB_LEFT, MIN_POINTS,
+    CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_POINTS,
     PLAUSIBLE_DEPTH, S_SCALE, SeabedFit)
 
 __all__ = ["SeabedEstimator", "solve_e1", "COMPILED"]
@@ -65,17 +62,12 @@ _R = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)    # |residual| of a fit po
 
 @cython.cclass
 class SeabedEstimator:
-    """Memory of accepted hit points and the local seabed fit
-    (:mod:`components.extractor.estimator`); ``params`` is the extractor's
-    parameter set (``fit_*``, ``outlier_*``, ``preview_*`` fields of
-    :class:`components.extractor.ExtractorParams`).
-
-    The point table holds the stored points in the order they were stored
-    (columns ``0 .. n - 1``, rows ``_X`` .. ``_TMAX`` above); it fills up to
-    2 :data:`CAPACITY` columns, then the newest CAPACITY move down, so the
-    newest CAPACITY points count. :meth:`update_fit` works on the slice of
-    the last ``fit_memory`` seconds and leaves its along- and across-track
-    coordinates in the work table for :meth:`envelope` (same ping).
+    """Memory of accepted hit points and the local seabed fit; ``params``: the
+    extractor's :class:`components.extractor.ExtractorParams`. The point table
+    holds the stored points in storage order (columns ``0 .. n - 1``, rows
+    ``_X`` .. ``_G``); it fills up to 2 :data:`CAPACITY` columns, then the
+    newest CAPACITY move down. :meth:`update_fit` leaves the slice's along-
+    and across-track coordinates in the work table for :meth:`envelope`.
     """
 
     _p: object              # the extractor's parameters
@@ -158,23 +150,6 @@ class SeabedEstimator:
     def stored(self) -> int:
         """Columns of the point table in use (at most 2 :data:`CAPACITY`)."""
         return self._n
-
-    @cython.locals(phi=cython.double, di=cython.double, horiz=cython.double, i=cython.Py_ssize_t,
-                   cp=cython.double, sp=cython.double)
-    def hit_points(self, d, valid, alpha, x: cython.double, y: cython.double, z: cython.double,
-                   theta: cython.double, psi: cython.double) -> list:
-        """World-frame hit points (eq 7 in 3-D) of the valid beams:
-        ``[(i, X, Y, Z, phi), ...]`` with ``phi = alpha_i - theta``."""
-        cp = cos(psi)
-        sp = sin(psi)
-        out = []
-        for i in range(3):
-            if valid[i]:
-                phi = alpha[i] - theta
-                di = d[i]
-                horiz = di * cos(phi)
-                out.append((i, x + horiz * cp, y + horiz * sp, z + di * sin(phi), phi))   # eq (7)
-        return out
 
     @cython.locals(k=cython.Py_ssize_t, r=cython.Py_ssize_t)
     @cython.cfunc
@@ -489,7 +464,7 @@ class SeabedEstimator:
         horizon: cython.double = p.preview_horizon
         cross: cython.double = p.fit_cross
         noise: cython.double = self._noise
-        radius, s_arc, _, tg = self._climb_geometry(u, a1)
+        radius, s_arc, _, tg = climb_geometry(u, a1, p.preview_curvature_gain, self._climb)
         r2: cython.double = radius * radius
         best: cython.double = _INF
         sb: cython.double = 0.0
@@ -520,16 +495,3 @@ class SeabedEstimator:
         if not found:
             return None
         return best, (sb / sqrt(r2 - sb * sb) if sb < s_arc else tg)
-
-    @cython.ccall
-    def _climb_geometry(self, u: cython.double, a1: cython.double
-                        ) -> tuple[cython.double, cython.double, cython.double, cython.double]:
-        """Climb profile f(s) of (E4) relative to the path of depth slope
-        ``a1``: a circular arc of radius ``R = 1 / (preview_curvature_gain u)``
-        up to the climb that is left before the path slope reaches gamma,
-        then a straight line. Returns ``(R, s_arc, f(s_arc), f' beyond)``."""
-        us: cython.double = u if u > 0.1 else 0.1
-        radius: cython.double = 1.0 / (self._p.preview_curvature_gain * us)
-        g: cython.double = self._climb - atan(-a1)
-        g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
-        return radius, radius * sin(g), radius * (1.0 - cos(g)), tan(g)

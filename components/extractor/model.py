@@ -75,6 +75,7 @@ from . import search as bottom_search
 from .robust import GRAZING
 from .paper import altitude, depth_command, select_slope, slopes, track_hits
 from .returns import return_angles
+from .hits import hit_points
 from .gate import OutlierGate, StuckBeamCheck
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
@@ -409,7 +410,7 @@ class TerrainExtractor:
         valid = [i in idx for i in range(3)]
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
-        hits = est.hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
+        hits = hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
         idx = est.gate(hits, t, ping[0], ping[1])
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)

@@ -188,12 +188,6 @@ def test_seabed_fit_bit_identical(both, opts):
     if opts["outlier_gate"] > 0:
         assert a.rejected_outliers > 10
     for _ in range(2000):
-        d = (rng.uniform(0, 60), rng.uniform(0, 60), rng.uniform(0, 60))
-        v = [rng.random() < 0.8 for _ in range(3)]
-        al = (rng.uniform(0, 1), rng.uniform(1, 2), rng.uniform(2, 3))
-        pose = [rng.uniform(-500, 500), rng.uniform(-500, 500), rng.uniform(0, 200), rng.uniform(-0.5, 0.5),
-                rng.uniform(-4, 4)]
-        assert a.hit_points(d, v, al, *pose) == b.hit_points(d, v, al, *pose)
         m = [rng.uniform(-2, 2) for _ in range(14)]
         m[0], m[4], m[7], m[9] = (abs(v) + 1.0 for v in (m[0], m[4], m[7], m[9]))
         assert py.solve_e1(*m) == c.solve_e1(*m)

@@ -127,9 +127,11 @@ def test_a_spike_is_rejected_and_does_not_move_the_fit():
     spiky, ext = fly(sb, poses, sounder=SounderParams(spike_prob=0.15, spike_range=10.0, seed=4))
     assert ext._est.rejected_outliers > 0
     # spikes within the gate (2.5 m) enter the fit with a Huber weight of at most
-    # 0.75 m / residual, among ~30 points: each moves the fit by a few cm
+    # 0.75 m / (residual x sqrt(g)), among ~30 points once the first pings are in:
+    # each moves the fit by a few cm; among the first dozen points (a slanted
+    # beam's point counts up to 4x, E2) by up to a third of a metre
     err = [abs(o.z_seabed - sb.depth(x, y)) for (x, y, *_), o in zip(poses, spiky)]
-    assert max(err) < 0.25
+    assert max(err[6:]) < 0.15 and max(err) < 0.35
     # a spike closer than the fit may lift the command through the climb envelope
     # (the safe side); none makes it deeper than the clean run's by more than that
     assert max(b.z_d - a.z_d for a, b in zip(clean, spiky)) < 0.25
@@ -152,15 +154,15 @@ def test_pings_without_returns_are_bridged_then_lost():
 def test_climb_envelope_starts_before_a_step():
     # level flight at 10 m towards a 6 m step at x = 0: the fit starts rising as the
     # forward beam's hits climb the face (the gate takes them in: the fit's own
-    # uncertainty 20 m ahead widens it, E3); once the beam sees the top (about
-    # 7 m before the step at this altitude) the climb envelope (E4) binds as well
+    # uncertainty 20 m ahead widens it, E3, and a slanted beam's point counts
+    # more, E2); from about 4 m before the step the climb envelope (E4) binds as well
     sb = StepSeabed(rise=6.0)
     poses = straight(60, x0=-40.0)
     outs, _ = fly(sb, poses)
     flat_cmd = sb.d0 - H_D - 0.15
     by_x = {round(x): o for (x, *_), o in zip(poses, outs)}
     assert all(by_x[x].delta_h == pytest.approx(0.15) for x in range(-20, -7))     # fit only
-    assert all(by_x[x].delta_h > 0.165 for x in range(-6, 2))                        # envelope binds
+    assert all(by_x[x].delta_h > 0.165 for x in range(-4, 2))                        # envelope binds
     zd = [by_x[x].z_d for x in range(-13, 1)]
     assert all(b < a for a, b in zip(zd, zd[1:]))                                    # climbing
     assert by_x[0].z_d < flat_cmd - 3.0               # over the step half the rise is climbed
@@ -183,16 +185,17 @@ def test_memory_is_bounded():
 def _fit_by_definition(points, x, y, psi, t, p):
     """(E1)-(E2) with one Huber reweighting, written from the module docstring:
     weighted least squares by numpy's lstsq on the sqrt(w)-scaled rows plus the
-    ridge rows, over the stored points (X, Y, Z, T) in the window."""
+    ridge rows, over the stored points (X, Y, Z, T, g) in the window (g the
+    range-sensitivity weight; the Huber weight acts on the residual times sqrt(g))."""
     from tfcosim_physics.extractor.estimator import (
         HUBER_K, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE)
-    X, Y, Z, T = (np.array(v) for v in zip(*points))
+    X, Y, Z, T, G = (np.array(v) for v in zip(*points))
     s = (X - x) * math.cos(psi) + (Y - y) * math.sin(psi)
     c = -(X - x) * math.sin(psi) + (Y - y) * math.cos(psi)
     keep = (s >= -p.fit_behind) & (s <= p.fit_ahead) & (T >= t - p.fit_memory)
-    s, c, Z, T = s[keep], c[keep], Z[keep], T[keep]
+    s, c, Z, T, G = s[keep], c[keep], Z[keep], T[keep], G[keep]
     B = np.column_stack([np.ones_like(s), s / S_SCALE, (s / S_SCALE) ** 2, c])
-    w0 = np.exp(-(t - T) / p.fit_age_tau) * np.exp(-(c / p.fit_cross) ** 2)
+    w0 = np.exp(-(t - T) / p.fit_age_tau) * np.exp(-(c / p.fit_cross) ** 2) * G
 
     def wls(w):
         ridge = np.sqrt(np.array([RIDGE_SLOPE, RIDGE_CURVATURE, RIDGE_CROSS]) * w.sum())
@@ -200,7 +203,7 @@ def _fit_by_definition(points, x, y, psi, t, p):
         rhs = np.concatenate([Z * np.sqrt(w), np.zeros(3)])
         return np.linalg.lstsq(rows, rhs, rcond=None)[0]
     b = wls(w0)
-    r = np.abs(Z - B @ b)
+    r = np.abs(Z - B @ b) * np.sqrt(G)
     b = wls(w0 * np.minimum(1.0, HUBER_K * p.outlier_sigma / np.maximum(r, 1e-12)))
     return b[0], b[1] / S_SCALE, b[2] / S_SCALE ** 2, b[3], keep.sum()
 
@@ -214,7 +217,7 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
     est = SeabedEstimator(p)
     rng = np.random.default_rng(5)
     x, y, psi = 30.0, -20.0, 0.7
-    stored = []
+    stored, phis = [], []
     for ping in range(200):                                   # 600 points > CAPACITY
         t = 0.5 * ping
         hits = []
@@ -222,9 +225,11 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
             X, Y = x + rng.uniform(-30.0, 35.0), y + rng.uniform(-25.0, 25.0)
             Z = 80.0 + 0.05 * X - 0.02 * Y + 0.001 * (X - x) ** 2 + rng.normal(0.0, 0.3)
             Z += 4.0 * (rng.random() < 0.05)                  # a spike now and then
-            hits.append((i, X, Y, Z, 1.0))
+            hits.append((i, X, Y, Z, rng.uniform(0.3, 2.8)))
         est.gate(hits, t)
-        stored += [(X, Y, Z, t) for _, X, Y, Z, _ in hits]
+        # no fit yet when they were stored: the weight 1 / max(sin phi, 0.25)^2
+        stored += [(X, Y, Z, t, 1.0 / max(math.sin(phi), 0.25) ** 2) for _, X, Y, Z, phi in hits]
+        phis += [h[4] for h in hits]
     assert est.rejected_outliers == 0                         # gate off: every hit stored
     fit = est.update_fit(x, y, psi, t)
     a0, a1, a2, a3, n = _fit_by_definition(stored[-CAPACITY:], x, y, psi, t, p)
@@ -234,7 +239,7 @@ def test_the_fit_is_the_weighted_least_squares_of_its_definition():
     p2 = ExtractorParams(method=1, outlier_gate=0.0, fit_memory=20.0)
     est2 = SeabedEstimator(p2)
     for k in range(0, len(stored), 3):
-        est2.gate([(i, *stored[k + i][:3], 1.0) for i in range(3)], stored[k][3])
+        est2.gate([(i, *stored[k + i][:3], phis[k + i]) for i in range(3)], stored[k][3])
     fit2 = est2.update_fit(x, y, psi, t)
     b0, b1, b2, b3, n2 = _fit_by_definition(stored, x, y, psi, t, p2)
     assert fit2.n == n2 < n

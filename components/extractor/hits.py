@@ -1,0 +1,38 @@
+"""The seabed estimator's geometry outside its per-point loops
+(:mod:`components.extractor.fit`, equations in
+:mod:`components.extractor.estimator`): where the beams hit (eq 7 in 3-D)
+and the climb profile of the envelope (E4). Plain Python, called once per
+ping; the same IEEE double operations wherever the fit itself runs."""
+from math import atan, cos, sin, tan
+
+from .estimator import MIN_CLIMB_LEFT
+
+__all__ = ["hit_points", "climb_geometry"]
+
+
+def hit_points(d, valid, alpha, x: float, y: float, z: float, theta: float, psi: float) -> list:
+    """World-frame hit points (eq 7 in 3-D) of the valid beams:
+    ``[(i, X, Y, Z, phi), ...]`` with ``phi = alpha_i - theta``."""
+    cp = cos(psi)
+    sp = sin(psi)
+    out = []
+    for i in range(3):
+        if valid[i]:
+            phi = alpha[i] - theta
+            di = d[i]
+            horiz = di * cos(phi)
+            out.append((i, x + horiz * cp, y + horiz * sp, z + di * sin(phi), phi))   # eq (7)
+    return out
+
+
+def climb_geometry(u: float, a1: float, curvature_gain: float, climb: float):
+    """Climb profile f(s) of (E4) relative to the path of depth slope ``a1``:
+    a circular arc of radius ``R = 1 / (curvature_gain u)`` (u at least
+    0.1 m/s) up to the climb that is left before the path slope reaches
+    ``climb`` (rad, at least MIN_CLIMB_LEFT), then a straight line. Returns
+    ``(R, s_arc, f(s_arc), f' beyond)``."""
+    us = u if u > 0.1 else 0.1
+    radius = 1.0 / (curvature_gain * us)
+    g = climb - atan(-a1)
+    g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
+    return radius, radius * sin(g), radius * (1.0 - cos(g)), tan(g)
