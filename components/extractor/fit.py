@@ -78,6 +78,7 @@ class SeabedEstimator:
     _j0: cython.Py_ssize_t  # first column and length of the last update_fit's slice
     _m: cython.Py_ssize_t
     _ping: cython.Py_ssize_t
+    _dropped: cython.Py_ssize_t     # points moved out of the table so far
     _rejected: list         # per beam: [(ping, X, Y, Z), ...] of its recently rejected returns
     _obstacles: object      # closer returns held back from the envelope until confirmed (E3b)
     _fit: object            # the last SeabedFit, or None
@@ -128,6 +129,7 @@ class SeabedEstimator:
         self._rejected = [[], [], []]
         self._obstacles.reset()
         self._ping = 0
+        self._dropped = 0
         self._rejected_outliers = 0
         self._restarts = 0
 
@@ -154,22 +156,41 @@ class SeabedEstimator:
     @cython.locals(k=cython.Py_ssize_t, r=cython.Py_ssize_t)
     @cython.cfunc
     def _store(self, A: cython.double[::1], X: cython.double, Y: cython.double, Z: cython.double,
-               t: cython.double, fit: cython.bint, g: cython.double) -> cython.void:
-        """Store a point in the point table ``A`` (this estimator's)."""
+               t: cython.double, fit: cython.bint, g: cython.double, env: cython.bint) -> cython.Py_ssize_t:
+        """Store a point in the point table ``A`` (this estimator's), for the
+        fit and/or the envelope; returns its number (column + points dropped)."""
         n: cython.Py_ssize_t = self._n
         if n == _N:                        # full: keep the newest CAPACITY
             for r in range(0, 7 * _N, _N):
                 for k in range(_CAP):
                     A[r + k] = A[r + n - _CAP + k]
             n = _CAP
+            self._dropped += _N - _CAP
         A[_X + n] = X
         A[_Y + n] = Y
         A[_Z + n] = Z
         A[_TF + n] = t if fit else -_INF
-        A[_T + n] = t
+        A[_T + n] = t if env else -_INF
         A[_G + n] = g
         A[_TMAX + n] = t if n == 0 or t > A[_TMAX + n - 1] else A[_TMAX + n - 1]
         self._n = n + 1
+        return n + self._dropped
+
+    @cython.locals(k=cython.Py_ssize_t, j=cython.Py_ssize_t)
+    def _confirmed(self, points, t: cython.double) -> None:
+        """Confirmed closer returns (E3b) count for the envelope: a stored
+        accepted one from now on (its ping time), a rejected one stored as an
+        envelope point."""
+        A: cython.double[::1] = self._A
+        refs = self._obstacles.refs
+        for k in range(len(points)):
+            j = refs[k]
+            if j < 0:
+                q = points[k]
+                self._store(A, q[0], q[1], q[2], t, False, 1.0, True)
+            elif j >= self._dropped:
+                j -= self._dropped
+                A[_T + j] = A[_TF + j]
 
     @cython.locals(dx=cython.double, dy=cython.double, ds=cython.double, j=cython.Py_ssize_t)
     @cython.cfunc
@@ -194,7 +215,7 @@ class SeabedEstimator:
                    phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
                    s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
                    dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t,
-                   b1=cython.double, lev=cython.double)
+                   b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t)
     def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0) -> list:
         """Accept or reject each new hit ``(i, X, Y, Z, phi)`` of the vehicle
         at ``(x, y)`` against the last fit (E3); stores the accepted ones and
@@ -209,6 +230,7 @@ class SeabedEstimator:
         A: cython.double[::1] = self._A
         M: cython.double[::1] = self._M
         ksig: cython.double = self._ksig
+        noise: cython.double = self._noise
         margin: cython.double = base - ksig
         self._ping += 1
         ping: cython.Py_ssize_t = self._ping
@@ -245,16 +267,21 @@ class SeabedEstimator:
                     self._forget_near(X, Y, Z, b, den, base)
             if ok:
                 accepted.append(i)
-                self._obstacles.accepted(ping, i)
                 self._rejected[i] = []
-                self._store(A, X, Y, Z, t, True, self._geometry_weight(phi))
+                # accepted, but more than ENVELOPE_NOISE sigma above the fit: it would bind the
+                # envelope (E4), so, like a rejected closer return, only once confirmed (E3b)
+                env = not (judge and zp - Z > noise)
+                ref = self._store(A, X, Y, Z, t, True, self._geometry_weight(phi), env)
+                if env:
+                    self._obstacles.accepted(ping, i)
+                else:
+                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base, ref), t)
             else:
                 self._rejected_outliers += 1
                 history.append((ping, X, Y, Z))
                 self._rejected[i] = history
                 if Z < zp:   # closer than the fit: a possible obstacle, for the envelope once confirmed
-                    for q in self._obstacles.observe(ping, i, X, Y, Z, x, y, base):
-                        self._store(A, q[0], q[1], q[2], t, False, 1.0)
+                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base), t)
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
@@ -393,7 +420,7 @@ class SeabedEstimator:
         """The stored points contradict each other (e.g. a host that fed all-zero
         inputs before the first exchange): start again from this ping's hits."""
         for j in range(n):
-            if A[_T + j] < t:
+            if A[_T + j] < t and A[_TF + j] < t:
                 A[_TF + j] = -_INF
                 A[_T + j] = -_INF
         self._fit = None

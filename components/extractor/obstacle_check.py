@@ -44,7 +44,7 @@ __all__ = ["ObstacleCheck"]
 
 class ObstacleCheck:
     """Held-back closer returns ``[ping, beam, X, Y, Z, x_vehicle, y_vehicle,
-    passed]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
+    passed, ref]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
     and, per beam, the ping of its last accepted return."""
 
     def __init__(self, need: int):
@@ -52,6 +52,7 @@ class ObstacleCheck:
         self.reset()
 
     def reset(self) -> None:
+        self.refs: list = []
         self._held: list = []
         self._accepted = [-1, -1, -1]
 
@@ -60,11 +61,14 @@ class ObstacleCheck:
         self._accepted[beam] = ping
 
     def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
-                tol: float) -> list:
+                tol: float, ref: int = -1) -> list:
         """A closer return ``(X, Y, Z)`` of beam ``beam`` at ping ``ping``,
         taken from the vehicle at ``(xv, yv)``; returns the points
-        ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b)."""
+        ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b).
+        ``ref``: the caller's reference of a return it stored already
+        (-1: none); :attr:`refs` then lists the returned points' references."""
         if self.need <= 0:
+            self.refs = [ref]
             return [(X, Y, Z)]
         held = [h for h in self._held if ping - h[0] <= CONFIRM_PINGS]
         since = self._accepted[beam]
@@ -77,13 +81,16 @@ class ObstacleCheck:
                     <= tol + math.hypot(xv - h[5], yv - h[6]):
                 agree.append(h)
         out = []
+        refs = self.refs = []
         passed = len(agree) >= self.need
         if passed:
             out.append((X, Y, Z))
+            refs.append(ref)
             for h in agree:
                 if not h[7]:
                     h[7] = True
                     out.append((h[2], h[3], h[4]))
-        held.append([ping, beam, X, Y, Z, xv, yv, passed])
+                    refs.append(h[8])
+        held.append([ping, beam, X, Y, Z, xv, yv, passed, ref])
         self._held = held
         return out
