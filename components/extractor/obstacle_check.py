@@ -1,9 +1,11 @@
 """Confirmation of a possible obstacle by its geometry across pings and beams
-(the seabed estimator's gate, ``components.seabed_fit``; equation E3b in
-``components.seabed_estimator``).
+(the seabed estimator's gate, :mod:`components.extractor.fit`; equation E3b
+in :mod:`components.extractor.estimator`).
 
-A return the gate (E3) rejects as *closer* than the fit is either a real
-obstacle (a step, a pinnacle, a flank the fit lags behind) or a multipath
+A return the gate (E3) rejects as *closer* than the fit, or accepts but
+finds more than ``ENVELOPE_NOISE`` sigma above it (so that it would bind the
+envelope), is either a real obstacle (a step, a pinnacle, a flank the fit
+lags behind, the floor beyond a crest the fit extrapolates) or a multipath
 spike. A real obstacle is solid: the next pings of the same beam hit it
 again (the ray sweeps over its surface as the vehicle moves and pitches, so
 the hits need not be near each other), and the other beams see it where it
@@ -23,7 +25,9 @@ return h agrees when
 A return of the same beam accepted after h is the beam's own evidence
 against h: its next ray, which passes a few decimetres above h and beyond it
 (the vehicle moved on), found the fitted seabed, so nothing solid stands
-there; such an h confirms nothing, however near it lies.
+there; such an h confirms nothing, however near it lies. The same beam's
+unbroken chain needs no nearness: a ray sweeping over a surface while the
+vehicle pitches moves its hit by metres a ping (over a crest, 15 m).
 
 Then the new return and the agreeing ones not yet passed on go to the
 envelope. With ``need = 2`` a real obstacle binds the envelope one second
