@@ -1,15 +1,11 @@
 # cython: boundscheck=False, wraparound=False, initializedcheck=False
-"""The seabed estimator's per-ping work (the extractor's ``method = 1``):
-the memory of accepted hit points, the outlier gate (E3), the weighted fit
-(E1)-(E2) with its Huber reweighting, and the climb envelope (E4), as stated
-in :mod:`components.extractor.estimator`.
-
-Cython's pure-Python mode (:mod:`components._compiled`): the compiled copy
-runs the same expressions in the same order in C doubles, to the same last
-bit. The point and work tables are flat ``array('d')`` buffers allocated
-once; a ping loops over the slice of the last ``fit_memory`` seconds (found
-by bisection), allocating nothing per point; the sums of (E1)'s normal
-equations run in table order.
+"""The seabed estimator's per-ping work (the extractor's ``method = 1``): the
+memory of accepted hit points, the gate (E3), the weighted fit (E1)-(E2) with
+its Huber reweighting and the climb envelope (E4) of
+:mod:`components.extractor.estimator`. Cython's pure-Python mode
+(:mod:`components._compiled`): the compiled copy gives the same numbers to
+the last bit. Flat ``array('d')`` tables allocated once; a ping loops over
+the slice of the last ``fit_memory`` seconds, allocating nothing per point.
 """
 import math
 from array import array
@@ -25,7 +21,7 @@ else:
     from math import cos, exp, sin, sqrt
 
 from .obstacle_check import ObstacleCheck
-from .hits import climb_geometry
+from .hits import climb_geometry, geometry_weight
 from .normal_equations import leverage, solve_e1
 from .robust import CONFIRM_PINGS, GRAZING
 from .estimator import (
@@ -157,8 +153,7 @@ class SeabedEstimator:
     @cython.cfunc
     def _store(self, A: cython.double[::1], X: cython.double, Y: cython.double, Z: cython.double,
                t: cython.double, fit: cython.bint, g: cython.double, env: cython.bint) -> cython.Py_ssize_t:
-        """Store a point in the point table ``A`` (this estimator's), for the
-        fit and/or the envelope; returns its number (column + points dropped)."""
+        """Store a point in ``A`` for the fit and/or the envelope; returns its number (column + dropped)."""
         n: cython.Py_ssize_t = self._n
         if n == _N:                        # full: keep the newest CAPACITY
             for r in range(0, 7 * _N, _N):
@@ -179,8 +174,7 @@ class SeabedEstimator:
     @cython.locals(k=cython.Py_ssize_t, j=cython.Py_ssize_t)
     def _confirmed(self, points, t: cython.double) -> None:
         """Confirmed closer returns (E3b) count for the envelope: a stored
-        accepted one from now on (its ping time), a rejected one stored as an
-        envelope point."""
+        accepted one from now on, a rejected one stored as an envelope point."""
         A: cython.double[::1] = self._A
         refs = self._obstacles.refs
         for k in range(len(points)):
@@ -215,12 +209,12 @@ class SeabedEstimator:
                    phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
                    s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
                    dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t,
-                   b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t)
+                   b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t,
+                   g=cython.double)
     def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0) -> list:
-        """Accept or reject each new hit ``(i, X, Y, Z, phi)`` of the vehicle
-        at ``(x, y)`` against the last fit (E3); stores the accepted ones and
-        returns their beam indices; a rejected closer one counts for the
-        envelope once confirmed (E3b)."""
+        """Judge each new hit ``(i, X, Y, Z, phi)`` of the vehicle at ``(x, y)``
+        against the last fit (E3); stores the accepted ones, returns their beam
+        indices; a closer one counts for the envelope once confirmed (E3b)."""
         base: cython.double = self._base
         p = self._p
         slope_k: cython.double = p.outlier_slope
@@ -271,7 +265,8 @@ class SeabedEstimator:
                 # accepted, but more than ENVELOPE_NOISE sigma above the fit: it would bind the
                 # envelope (E4), so, like a rejected closer return, only once confirmed (E3b)
                 env = not (judge and zp - Z > noise)
-                ref = self._store(A, X, Y, Z, t, True, self._geometry_weight(phi), env)
+                g = geometry_weight(phi, self._f1 if self._fit is not None else 0.0) if self._geo else 1.0
+                ref = self._store(A, X, Y, Z, t, True, g, env)
                 if env:
                     self._obstacles.accepted(ping, i)
                 else:
@@ -358,26 +353,12 @@ class SeabedEstimator:
         fit = self._fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
         return fit
 
-    @cython.cfunc
-    def _geometry_weight(self, phi: cython.double) -> cython.double:
-        """(E2) ``g = 1 / max(sin phi - a1 cos phi, GRAZING)^2`` with the last
-        fit's slope a1 (0 before the first fit): a range error moves the hit
-        along its ray, its depth residual by that factor; 1 with
-        ``fit_geometry_weight`` 0."""
-        if not self._geo:
-            return 1.0
-        b: cython.double = self._f1 if self._fit is not None else 0.0
-        den: cython.double = sin(phi) - b * cos(phi)
-        den = den if den > _GRAZING else _GRAZING
-        return 1.0 / (den * den)
-
     @cython.locals(j=cython.Py_ssize_t, j0=cython.Py_ssize_t, hi=cython.Py_ssize_t)
     @cython.cfunc
     def _first_young(self, A: cython.double[::1], n: cython.Py_ssize_t, tmin: cython.double
                      ) -> cython.Py_ssize_t:
-        """The first stored point that can be as young as ``tmin`` (every point
-        before it is older), among the newest CAPACITY: bisection (left) of the
-        running maximum of T."""
+        """The first of the newest CAPACITY points that can be as young as
+        ``tmin``: bisection (left) of the running maximum of T."""
         j0 = 0
         hi = n
         while j0 < hi:
@@ -435,12 +416,10 @@ class SeabedEstimator:
     def _weighted_fit(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
                       m: cython.Py_ssize_t
                       ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
-        """(E1) by weighted least squares over the fit points of the slice
-        (weight ``w >= 0`` in the work table): the normal equations ``M b = r``,
-        ``M = sum w B B^T``, ``r = sum w z B`` with ``B = (1, s / S_SCALE,
-        (s / S_SCALE)^2, c)``, summed in table order, then solved
-        (:func:`solve_e1`). Returns ``(ok, b0, b1, b2, b3)`` in the scaled
-        coordinates."""
+        """(E1) by weighted least squares over the slice's fit points (``w >= 0``):
+        ``M b = r``, ``M = sum w B B^T`` (kept in ``_M[10:]``), ``r = sum w z B``,
+        ``B = (1, s / S_SCALE, (s / S_SCALE)^2, c)``, solved by :func:`solve_e1`;
+        ``(ok, b0, b1, b2, b3)`` in the scaled coordinates."""
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
         for i in range(m):
             w = P[_W + i]
@@ -476,14 +455,10 @@ class SeabedEstimator:
                    c=cython.double, q=cython.double, rise=cython.double, v=cython.double,
                    i=cython.Py_ssize_t, j=cython.Py_ssize_t)
     def envelope(self, t: cython.double, u: cython.double, a1: cython.double):
-        """Eq (E4) over the stored points ahead, with the along/across-track
-        coordinates of the last :meth:`update_fit` (same ping); ``a1`` is
-        the fitted depth slope at the vehicle (the path the command follows).
-
-        Returns ``(z_env, fprime)``: the envelope depth (m) and ``f'(s)`` at
-        the binding point, so that the envelope's rate is ``v (a1 - f')``
-        for an along-track speed ``v``; ``None`` when no stored point lies
-        ahead within the horizon."""
+        """Eq (E4) over the stored points ahead (coordinates of the last
+        :meth:`update_fit`, same ping); ``a1`` the fitted depth slope at the
+        vehicle. ``(z_env, f'(s))`` at the binding point (the envelope's rate is
+        ``v (a1 - f')`` at along-track speed ``v``); ``None`` with none ahead."""
         A: cython.double[::1] = self._A
         P: cython.double[::1] = self._P
         p = self._p

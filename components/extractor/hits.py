@@ -1,13 +1,15 @@
 """The seabed estimator's geometry outside its per-point loops
 (:mod:`components.extractor.fit`, equations in
-:mod:`components.extractor.estimator`): where the beams hit (eq 7 in 3-D)
-and the climb profile of the envelope (E4). Plain Python, called once per
+:mod:`components.extractor.estimator`): where the beams hit (eq 7 in 3-D),
+a hit's weight by its range sensitivity (E2) and the climb profile of the
+envelope (E4). Plain Python, called once per
 ping; the same IEEE double operations wherever the fit itself runs."""
 from math import atan, cos, sin, tan
 
 from .estimator import MIN_CLIMB_LEFT
+from .robust import GRAZING
 
-__all__ = ["hit_points", "climb_geometry"]
+__all__ = ["hit_points", "geometry_weight", "climb_geometry"]
 
 
 def hit_points(d, valid, alpha, x: float, y: float, z: float, theta: float, psi: float) -> list:
@@ -23,6 +25,17 @@ def hit_points(d, valid, alpha, x: float, y: float, z: float, theta: float, psi:
             horiz = di * cos(phi)
             out.append((i, x + horiz * cp, y + horiz * sp, z + di * sin(phi), phi))   # eq (7)
     return out
+
+
+def geometry_weight(phi: float, a1: float) -> float:
+    """(E2) ``g = 1 / max(sin phi - a1 cos phi, GRAZING)^2`` of a hit of
+    depression ``phi`` on a seabed of depth slope ``a1``: a range error moves
+    the hit along its ray and its depth residual by that factor, so a slanted
+    beam's depth is known better than the vertical one's (4x the weight at
+    30 deg on a level seabed); a grazing one counts at most 16x."""
+    den = sin(phi) - a1 * cos(phi)
+    den = den if den > GRAZING else GRAZING
+    return 1.0 / (den * den)
 
 
 def climb_geometry(u: float, a1: float, curvature_gain: float, climb: float):
