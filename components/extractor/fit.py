@@ -88,8 +88,7 @@ class SeabedEstimator:
     _geo: cython.bint
     _noise: cython.double
     _climb: cython.double
-    # the last fit's frame, coefficients and span (valid while _fit is not None)
-    _fx: cython.double
+    _fx: cython.double      # the last fit: frame, coefficients, span (while _fit is not None)
     _fy: cython.double
     _fc: cython.double
     _fs: cython.double
@@ -211,10 +210,10 @@ class SeabedEstimator:
                    dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t,
                    b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t,
                    g=cython.double)
-    def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0) -> list:
-        """Judge each new hit ``(i, X, Y, Z, phi)`` of the vehicle at ``(x, y)``
-        against the last fit (E3); stores the accepted ones, returns their beam
-        indices; a closer one counts for the envelope once confirmed (E3b)."""
+    def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0,
+             z: cython.double = math.nan) -> list:
+        """Judge each new hit ``(i, X, Y, Z, phi)`` of the vehicle at ``(x, y, z)`` against the last fit
+        (E3); stores the accepted ones, returns their beams; a closer one counts once confirmed (E3b)."""
         base: cython.double = self._base
         p = self._p
         slope_k: cython.double = p.outlier_slope
@@ -231,6 +230,8 @@ class SeabedEstimator:
         accepted = []
         for hit in hits:
             i, X, Y, Z, phi = hit
+            if z == z:                     # the ray from the vehicle at (x, y, z): free water (E3b)
+                self._obstacles.ray(x, y, z, X, Y, Z, base)
             if not judge:
                 ok, zp, b, den = True, Z, 0.0, 1.0
             else:
@@ -383,7 +384,7 @@ class SeabedEstimator:
         for i in range(m):
             if P[_W + i] >= 0.0:
                 b1 = P[_S + i] * _INV_S
-                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i])) * sqrt(A[_G + j0 + i])
+                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i])) * A[_G + j0 + i]
                 P[_R + i] = r
                 rmax = r if r > rmax else rmax
         if not rmax > huber:

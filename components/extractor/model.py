@@ -411,7 +411,7 @@ class TerrainExtractor:
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
-        idx = est.gate(hits, t, ping[0], ping[1])
+        idx = est.gate(hits, t, ping[0], ping[1], ping[2])
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)

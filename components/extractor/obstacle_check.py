@@ -41,14 +41,14 @@ from __future__ import annotations
 
 import math
 
-from .robust import CONFIRM_PINGS
+from .robust import CONFIRM_PINGS, FREE_RAY_RADIUS
 
 __all__ = ["ObstacleCheck"]
 
 
 class ObstacleCheck:
     """Held-back closer returns ``[ping, beam, X, Y, Z, x_vehicle, y_vehicle,
-    passed, ref]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
+    passed, ref, void]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
     and, per beam, the ping of its last accepted return."""
 
     def __init__(self, need: int):
@@ -64,6 +64,23 @@ class ObstacleCheck:
         """Beam ``beam`` returned from the fitted seabed at ping ``ping``."""
         self._accepted[beam] = ping
 
+    def ray(self, ox: float, oy: float, oz: float, X: float, Y: float, Z: float, tol: float) -> None:
+        """A return at ``(X, Y, Z)`` of a ray from ``(ox, oy, oz)``: held returns
+        not yet passed on that the ray went by within FREE_RAY_RADIUS, ending
+        more than ``tol`` beyond them, stood in free water: void (E3b)."""
+        ex, ey, ez = X - ox, Y - oy, Z - oz
+        d = math.sqrt(ex * ex + ey * ey + ez * ez)
+        if not d > 0.0:
+            return
+        ex, ey, ez = ex / d, ey / d, ez / d
+        for h in self._held:
+            if h[7] or h[9]:
+                continue
+            px, py, pz = h[2] - ox, h[3] - oy, h[4] - oz
+            tp = px * ex + py * ey + pz * ez
+            if tp > 0.0 and d > tp + tol and px * px + py * py + pz * pz - tp * tp <= FREE_RAY_RADIUS ** 2:
+                h[9] = True
+
     def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
                 tol: float, ref: int = -1) -> list:
         """A closer return ``(X, Y, Z)`` of beam ``beam`` at ping ``ping``,
@@ -78,6 +95,8 @@ class ObstacleCheck:
         since = self._accepted[beam]
         agree = []
         for h in held:
+            if h[9]:
+                continue                   # a later ray went through it: free water
             if h[1] == beam:
                 if h[0] > since:
                     agree.append(h)
@@ -95,6 +114,6 @@ class ObstacleCheck:
                     h[7] = True
                     out.append((h[2], h[3], h[4]))
                     refs.append(h[8])
-        held.append([ping, beam, X, Y, Z, xv, yv, passed, ref])
+        held.append([ping, beam, X, Y, Z, xv, yv, passed, ref, False])
         self._held = held
         return out

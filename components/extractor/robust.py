@@ -5,13 +5,19 @@ fit, ``components.extractor.fit``), and the median they are defined with.
 """
 from __future__ import annotations
 
-__all__ = ["median", "GRAZING", "CONFIRM_PINGS", "MIN_LINE_POINTS"]
+__all__ = ["median", "GRAZING", "CONFIRM_PINGS", "MIN_LINE_POINTS", "FREE_RAY_RADIUS"]
 
 #: Floor of the range sensitivity sin(phi) - b cos(phi) of an outlier gate: a
 #: beam grazing the seabed is judged by at most 4x its depth residual.
 GRAZING = 0.25
 #: Rejected returns older than this many pings do not confirm a new one.
 CONFIRM_PINGS = 4
+#: A held closer return (the seabed estimator's E3b) that a later ray passed
+#: within this distance (m), ending more than the gate's threshold beyond it,
+#: was not solid: the vehicle climbs seabed features, not objects under a
+#: metre across (the next ray of the same beam passes u T tan(alpha - theta),
+#: 0.6-0.9 m at 2-3 m/s, from the previous one's hits).
+FREE_RAY_RADIUS = 1.0
 #: Fewest points a Theil-Sen line is fitted to (with fewer there is no basis
 #: for a judgement and the gate accepts).
 MIN_LINE_POINTS = 5

@@ -127,7 +127,7 @@ def test_a_spike_is_rejected_and_does_not_move_the_fit():
     spiky, ext = fly(sb, poses, sounder=SounderParams(spike_prob=0.15, spike_range=10.0, seed=4))
     assert ext._est.rejected_outliers > 0
     # spikes within the gate (2.5 m) enter the fit with a Huber weight of at most
-    # 0.75 m / (residual x sqrt(g)), among ~30 points once the first pings are in:
+    # 0.75 m / (residual x g), among ~30 points once the first pings are in:
     # each moves the fit by a few cm; among the first dozen points (a slanted
     # beam's point counts up to 4x, E2) by up to a third of a metre
     err = [abs(o.z_seabed - sb.depth(x, y)) for (x, y, *_), o in zip(poses, spiky)]
@@ -186,7 +186,8 @@ def _fit_by_definition(points, x, y, psi, t, p):
     """(E1)-(E2) with one Huber reweighting, written from the module docstring:
     weighted least squares by numpy's lstsq on the sqrt(w)-scaled rows plus the
     ridge rows, over the stored points (X, Y, Z, T, g) in the window (g the
-    range-sensitivity weight; the Huber weight acts on the residual times sqrt(g))."""
+    range-sensitivity weight; the Huber weight acts on the residual times g, so
+    that no point moves the fit by more than a vertical beam's point could)."""
     from tfcosim_physics.extractor.estimator import (
         HUBER_K, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, S_SCALE)
     X, Y, Z, T, G = (np.array(v) for v in zip(*points))
@@ -203,7 +204,7 @@ def _fit_by_definition(points, x, y, psi, t, p):
         rhs = np.concatenate([Z * np.sqrt(w), np.zeros(3)])
         return np.linalg.lstsq(rows, rhs, rcond=None)[0]
     b = wls(w0)
-    r = np.abs(Z - B @ b) * np.sqrt(G)
+    r = np.abs(Z - B @ b) * G
     b = wls(w0 * np.minimum(1.0, HUBER_K * p.outlier_sigma / np.maximum(r, 1e-12)))
     return b[0], b[1] / S_SCALE, b[2] / S_SCALE ** 2, b[3], keep.sum()
 
