@@ -26,10 +26,16 @@ current heading: ``s = (X - x) cos psi + (Y - y) sin psi`` along track,
 fitted by weighted least squares to the stored points with
 ``-fit_behind <= s <= fit_ahead`` and ``age <= fit_memory``, weights
 
-    w_j = exp(-age_j / fit_age_tau) exp(-(c_j / fit_cross)^2) r_j     (E2)
+    w_j = exp(-age_j / fit_age_tau) exp(-(c_j / fit_cross)^2) g_j r_j     (E2)
 
-with ``r_j`` the robust (Huber) weight of point j's residual from the
-unweighted fit (one reweighting; scale ``outlier_sigma``). Small ridge terms
+with ``g_j = 1 / max(sin phi_j - a1 cos phi_j, 0.25)^2`` the inverse square
+of the hit's range sensitivity (``phi_j = alpha - theta`` of its beam, ``a1``
+the last fit's depth slope when it was stored; ``fit_geometry_weight = 0``:
+1): a range error moves the hit along its ray and its depth residual by that
+factor, so a slanted beam's depth counts more; and ``r_j`` the robust
+(Huber) weight of its residual from the first fit times ``g_j`` (one
+reweighting; scale ``outlier_sigma``), so that no point moves the fit by
+more than a vertical beam's point could. Small ridge terms
 hold ``a2`` and ``a3`` at 0 when the points do not determine them (a straight
 track has no cross-track spread). A point old or far across carries little
 weight, so on a turning track the points near the path dominate.
@@ -43,17 +49,24 @@ again from the next hits.
 Outliers: a new hit is compared with the last fit (world frame, so it is
 valid after the vehicle moved); it is rejected when its *range* residual
 
-    |Z_i - Z_fit(X_i, Y_i)| / max(sin phi_i - b cos phi_i, 0.25)
-        > outlier_gate outlier_sigma + outlier_margin + outlier_slope extrapolation   (E3)
+    |Z_i - Z_fit(X_i, Y_i)| / den_i > outlier_gate outlier_sigma sqrt(1 + q_i / den_i^2)
+                                      + outlier_margin + outlier_slope extrapolation   (E3)
 
-(``phi_i = alpha_i - theta``, ``b = a1`` the fitted depth slope; the
-extrapolation is how far the point lies beyond the fitted span along
+(``den_i = max(sin phi_i - b cos phi_i, 0.25)``, ``phi_i = alpha_i -
+theta``, ``b = a1`` the fitted depth slope; ``q_i = B^T M^-1 B`` the fit's
+own variance factor at the hit, M the last fit's normal matrix with its
+ridge terms and ``B = (1, s / S_SCALE, (s / S_SCALE)^2, c)``: the residual
+of a new point against a fitted prediction has the variance sigma^2 (1 +
+q); the extrapolation is how far the point lies beyond the fitted span along
 track). A rejected return closer than the fit (a possible obstacle) is kept
 for the climb envelope (E4), not for the fit, once its geometry across
 pings and beams confirms it (E3b, :mod:`components.extractor.obstacle_check`): with
 ``obstacle_confirm = 2`` the same beam keeps returning short on the next two
 pings, or two returns of any beam lie within the gate's threshold plus the
-distance travelled of it. A multipath spike is one random range of one
+distance travelled of it; a return that a later ray went through (within
+``FREE_RAY_RADIUS``, ending beyond it) confirms nothing. An accepted return
+more than ``ENVELOPE_NOISE`` sigma above the fit enters the fit at once and
+the envelope only once confirmed the same way. A multipath spike is one random range of one
 ray, which the next ray passes. A rejected return
 is accepted after all when ``outlier_confirm``
 (closer returns: ``outlier_confirm_closer``) rejected returns of the same beam

@@ -4,7 +4,9 @@ wavelengths, step heights, a pinnacle, other seeds), CI-sized here, the
 100-seed studies as ``slow``. Targets at 2 m/s: no contact; too close at
 most 0.75 m (1.0 m at steps, with spikes among real obstacles); stern plane
 saturated at most 5 % after settling; with multipath spikes (5 % per ping
-and beam, +-10 m) max |error| at most 1.0 m. A target not met is a strict
+and beam, +-10 m) max |error| at most 1.0 m; with 0.5 m range noise and
+50 % dropout at 2 and 3 m/s max |error| at most 1.0 m and at most 0.5 m too
+close. A target not met is a strict
 xfail with the measured number (docs/results.md, "Seabeds it was not tuned
 on").
 """
@@ -35,8 +37,8 @@ def test_spikes_on_table3(name):
     assert max(r["sat"] for r in rows) <= 0.05
 
 
-@pytest.mark.parametrize("name", [_xf("spikes_pinnacle", "the pinnacle alone is passed 1.19 m too close"),
-                                  _xf("spikes_step2", "1.22 m too close over 4 seeds (the step alone 1.09 m)")])
+@pytest.mark.parametrize("name", ["spikes_pinnacle",
+                                  _xf("spikes_step2", "1.10 m too close over 4 seeds (the step alone 1.05 m)")])
 def test_a_real_obstacle_among_spikes_is_climbed(name):
     rows = _runs(name, CI_SEEDS)
     assert not any(r["collided"] for r in rows)
@@ -54,22 +56,56 @@ def test_noise_and_dropout(name):
 
 @pytest.mark.parametrize("name", [
     "ridge10", "ridge20", "sin4x80", "rough0.5_7", "h_d3", "h_d30",
-    _xf("pinnacle", "1.19 m too close on its far side"),
-    _xf("step2", "1.09 m too close after the step down"),
-    _xf("step4", "1.54 m too close"),
-    _xf("sin3x40", "1.15 m too close, stern plane saturated 56 % (a 25 deg, 40 m sinusoid)")])
+    _xf("pinnacle", "0.84 m too close on its far side"),
+    _xf("step2", "1.05 m too close after the step down"),
+    _xf("step4", "1.31 m too close"),
+    _xf("sin3x40", "3.18 m too close, stern plane saturated 57 % (a 25 deg, 40 m sinusoid)")])
 def test_no_contact_and_never_much_too_close(name):
     (r,) = _runs(name, [0])
     assert not r["collided"]
     assert r["max_error_below_m"] <= CASES[name].limit_close
 
 
+#: the 100-seed targets (validation seeds 1000-1099) not met: (case, target) -> measured
+HUNDRED_MEASURED = {
+    ("noise_u3", "too_close"): "0.64 m too close (seed 1044)",
+    ("spikes_pinnacle", "too_close"): "1.11 m too close (seed 1014)",
+    ("spikes_step2", "too_close"): "1.14 m too close (seed 1068)",
+}
+HUNDRED = [(n, t) for n in ("noise_u2", "noise_u3", "spikes_t3") for t in ("contact", "error", "saturation")] \
+    + [(n, "too_close") for n in ("noise_u2", "noise_u3", "spikes_pinnacle", "spikes_step2")] \
+    + [(n, "contact") for n in ("spikes_pinnacle", "spikes_step2")]
+
+
+@pytest.fixture(scope="module")
+def hundred():
+    cache = {}
+
+    def rows(name):
+        if name not in cache:
+            cache[name] = _runs(name, list(VALIDATION_SEEDS))
+        return cache[name]
+    return rows
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["noise_u2", "noise_u3", "spikes_t3"])
-def test_hundred_seeds(name):
-    rows = _runs(name, list(VALIDATION_SEEDS))
-    assert not any(r["collided"] for r in rows)
-    assert max(r["max_abs_altitude_error_m"] for r in rows) <= 1.0
-    assert max(r["sat"] for r in rows) <= 0.05
-    if name.startswith("noise"):
-        assert max(r["max_error_below_m"] for r in rows) <= 0.5
+@pytest.mark.parametrize("name,target", [
+    pytest.param(n, t, id=f"{n}-{t}", marks=[pytest.mark.xfail(strict=True, reason="not met: "
+                                                               + HUNDRED_MEASURED[(n, t)])]
+                 if (n, t) in HUNDRED_MEASURED else []) for n, t in HUNDRED])
+def test_hundred_seeds(hundred, name, target):
+    """Over the 100 validation seeds, the worst seed: no contact; max |err| <= 1.0 m;
+    stern plane saturated <= 5 %; too close <= 0.5 m with noise, <= 1.0 m at a real
+    obstacle among spikes. ``pytest -m slow tests/tfcosim/test_estimator_generalises.py``
+    (about 10 min on one core), or the distribution with
+    ``python -m tfcosim_benchmarks.estimator_cases validation --seeds 100``."""
+    rows = hundred(name)
+    if target == "contact":
+        assert not any(r["collided"] for r in rows)
+    elif target == "error":
+        assert max(r["max_abs_altitude_error_m"] for r in rows) <= 1.0
+    elif target == "saturation":
+        assert max(r["sat"] for r in rows) <= 0.05
+    else:
+        limit = 0.5 if name.startswith("noise") else CASES[name].limit_close
+        assert max(r["max_error_below_m"] or 0.0 for r in rows) <= limit
