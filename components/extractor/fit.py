@@ -172,8 +172,7 @@ class SeabedEstimator:
 
     @cython.locals(k=cython.Py_ssize_t, j=cython.Py_ssize_t)
     def _confirmed(self, points, t: cython.double) -> None:
-        """Confirmed closer returns (E3b) count for the envelope: a stored
-        accepted one from now on, a rejected one stored as an envelope point."""
+        """Confirmed returns (E3b) count for the envelope: stored ones from now on, rejected ones stored."""
         A: cython.double[::1] = self._A
         refs = self._obstacles.refs
         for k in range(len(points)):
@@ -219,7 +218,8 @@ class SeabedEstimator:
         slope_k: cython.double = p.outlier_slope
         confirm: cython.Py_ssize_t = p.outlier_confirm
         confirm_closer: cython.Py_ssize_t = p.outlier_confirm_closer
-        judge: cython.bint = self._fit is not None and self._p.outlier_gate > 0.0
+        gate_on: cython.bint = self._p.outlier_gate > 0.0
+        judge: cython.bint = self._fit is not None and gate_on
         A: cython.double[::1] = self._A
         M: cython.double[::1] = self._M
         ksig: cython.double = self._ksig
@@ -263,9 +263,9 @@ class SeabedEstimator:
             if ok:
                 accepted.append(i)
                 self._rejected[i] = []
-                # accepted, but more than ENVELOPE_NOISE sigma above the fit: it would bind the
-                # envelope (E4), so, like a rejected closer return, only once confirmed (E3b)
-                env = not (judge and zp - Z > noise)
+                # more than ENVELOPE_NOISE sigma above the fit, or with the gate on and no fit yet to
+                # judge it: for the envelope (E4), like a rejected closer return, once confirmed (E3b)
+                env = judge and zp - Z <= noise if gate_on else True
                 g = geometry_weight(phi, self._f1 if self._fit is not None else 0.0) if self._geo else 1.0
                 ref = self._store(A, X, Y, Z, t, True, g, env)
                 if env:
