@@ -1,19 +1,11 @@
 # cython: boundscheck=False, wraparound=False, initializedcheck=False
-"""The seabed estimator's per-ping work (the extractor's ``method = 1``):
-the memory of accepted hit points, the outlier gate (E3), the weighted fit
-(E1)-(E2) with its Huber reweighting, and the climb envelope (E4). The
-method, its equations and its constants are stated in
-:mod:`components.extractor.estimator`.
-
-Written in Cython's pure-Python mode (:mod:`components._compiled`): it runs
-as ordinary Python, and when ``tfcosim build`` could compile it the compiled
-copy runs the same loops, the same expressions in the same order, in C
-doubles, to the same last bit. The point table and the work table are flat
-``array('d')`` buffers allocated once; a ping loops over the slice of the
-last ``fit_memory`` seconds (found by bisection) and allocates nothing per
-point. The sums of (E1)'s normal equations are sequential sums over the
-points in table order. The annotations (``cython.double``,
-``cython.double[::1]``) and ``cython.locals`` only matter to the compiler.
+"""The seabed estimator's per-ping work (the extractor's ``method = 1``): the
+memory of accepted hit points, the gate (E3), the weighted fit (E1)-(E2) with
+its Huber reweighting and the climb envelope (E4) of
+:mod:`components.extractor.estimator`. Cython's pure-Python mode
+(:mod:`components._compiled`): the compiled copy gives the same numbers to
+the last bit. Flat ``array('d')`` tables allocated once; a ping loops over
+the slice of the last ``fit_memory`` seconds, allocating nothing per point.
 """
 import math
 from array import array
@@ -24,15 +16,16 @@ except ImportError:               # no Cython here: the same code as plain Pytho
     from .. import _cython_shim as cython
 
 if cython.compiled:
-    from cython.cimports.libc.math import atan, cos, exp, sin, sqrt, tan
+    from cython.cimports.libc.math import cos, exp, sin, sqrt
 else:
-    from math import atan, cos, exp, sin, sqrt, tan
+    from math import cos, exp, sin, sqrt
 
 from .obstacle_check import ObstacleCheck
-from .normal_equations import solve_e1
+from .hits import climb_geometry, geometry_weight
+from .normal_equations import leverage, solve_e1
 from .robust import CONFIRM_PINGS, GRAZING
 from .estimator import (
-    CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_CLIMB_LEFT, MIN_POINTS,
+    CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_POINTS,
     PLAUSIBLE_DEPTH, S_SCALE, SeabedFit)
 
 __all__ = ["SeabedEstimator", "solve_e1", "COMPILED"]
@@ -55,6 +48,7 @@ _Z = cython.declare(cython.Py_ssize_t, 4 * CAPACITY)    # seabed depth (m)
 _TF = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)   # ping time if the fit uses the point, else -inf
 _T = cython.declare(cython.Py_ssize_t, 8 * CAPACITY)    # ping time (s); -inf once forgotten
 _TMAX = cython.declare(cython.Py_ssize_t, 10 * CAPACITY)  # latest ping time among points 0..k
+_G = cython.declare(cython.Py_ssize_t, 12 * CAPACITY)   # weight of the point's range sensitivity (E2)
 # rows of the work table (one ping's slice of the point table, column i = point j0 + i)
 _S = cython.declare(cython.Py_ssize_t, 0)               # along track (m)
 _C = cython.declare(cython.Py_ssize_t, 2 * CAPACITY)    # across track (m)
@@ -64,26 +58,23 @@ _R = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)    # |residual| of a fit po
 
 @cython.cclass
 class SeabedEstimator:
-    """Memory of accepted hit points and the local seabed fit
-    (:mod:`components.extractor.estimator`); ``params`` is the extractor's
-    parameter set (``fit_*``, ``outlier_*``, ``preview_*`` fields of
-    :class:`components.extractor.ExtractorParams`).
-
-    The point table holds the stored points in the order they were stored
-    (columns ``0 .. n - 1``, rows ``_X`` .. ``_TMAX`` above); it fills up to
-    2 :data:`CAPACITY` columns, then the newest CAPACITY move down, so the
-    newest CAPACITY points count. :meth:`update_fit` works on the slice of
-    the last ``fit_memory`` seconds and leaves its along- and across-track
-    coordinates in the work table for :meth:`envelope` (same ping).
+    """Memory of accepted hit points and the local seabed fit; ``params``: the
+    extractor's :class:`components.extractor.ExtractorParams`. The point table
+    holds the stored points in storage order (columns ``0 .. n - 1``, rows
+    ``_X`` .. ``_G``); it fills up to 2 :data:`CAPACITY` columns, then the
+    newest CAPACITY move down. :meth:`update_fit` leaves the slice's along-
+    and across-track coordinates in the work table for :meth:`envelope`.
     """
 
     _p: object              # the extractor's parameters
-    _A: object              # the point table, array('d') of 6 rows x _N
+    _A: object              # the point table, array('d') of 7 rows x _N
     _P: object              # the work table, array('d') of 4 rows x _N
+    _M: object              # normal matrix (upper triangle) of the last fit, then of the one being made
     _n: cython.Py_ssize_t   # stored points (columns in use)
     _j0: cython.Py_ssize_t  # first column and length of the last update_fit's slice
     _m: cython.Py_ssize_t
     _ping: cython.Py_ssize_t
+    _dropped: cython.Py_ssize_t     # points moved out of the table so far
     _rejected: list         # per beam: [(ping, X, Y, Z), ...] of its recently rejected returns
     _obstacles: object      # closer returns held back from the envelope until confirmed (E3b)
     _fit: object            # the last SeabedFit, or None
@@ -93,10 +84,11 @@ class SeabedEstimator:
     _inv_cross2: cython.double
     _huber: cython.double
     _base: cython.double
+    _ksig: cython.double
+    _geo: cython.bint
     _noise: cython.double
     _climb: cython.double
-    # the last fit's frame, coefficients and span (valid while _fit is not None)
-    _fx: cython.double
+    _fx: cython.double      # the last fit: frame, coefficients, span (while _fit is not None)
     _fy: cython.double
     _fc: cython.double
     _fs: cython.double
@@ -113,11 +105,14 @@ class SeabedEstimator:
         self._inv_cross2 = 1.0 / (p.fit_cross * p.fit_cross)
         self._huber = HUBER_K * p.outlier_sigma
         self._base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
+        self._ksig = p.outlier_gate * p.outlier_sigma
+        self._geo = p.fit_geometry_weight != 0
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
         self._climb = p.preview_climb_deg * math.pi / 180.0
         self._obstacles = ObstacleCheck(p.obstacle_confirm)
-        self._A = array("d", bytes(8 * 6 * _N))
+        self._A = array("d", bytes(8 * 7 * _N))
         self._P = array("d", bytes(8 * 4 * _N))
+        self._M = array("d", bytes(8 * 20))
         self.reset()
 
     def reset(self) -> None:
@@ -129,6 +124,7 @@ class SeabedEstimator:
         self._rejected = [[], [], []]
         self._obstacles.reset()
         self._ping = 0
+        self._dropped = 0
         self._rejected_outliers = 0
         self._restarts = 0
 
@@ -152,41 +148,41 @@ class SeabedEstimator:
         """Columns of the point table in use (at most 2 :data:`CAPACITY`)."""
         return self._n
 
-    @cython.locals(phi=cython.double, di=cython.double, horiz=cython.double, i=cython.Py_ssize_t,
-                   cp=cython.double, sp=cython.double)
-    def hit_points(self, d, valid, alpha, x: cython.double, y: cython.double, z: cython.double,
-                   theta: cython.double, psi: cython.double) -> list:
-        """World-frame hit points (eq 7 in 3-D) of the valid beams:
-        ``[(i, X, Y, Z, phi), ...]`` with ``phi = alpha_i - theta``."""
-        cp = cos(psi)
-        sp = sin(psi)
-        out = []
-        for i in range(3):
-            if valid[i]:
-                phi = alpha[i] - theta
-                di = d[i]
-                horiz = di * cos(phi)
-                out.append((i, x + horiz * cp, y + horiz * sp, z + di * sin(phi), phi))   # eq (7)
-        return out
-
     @cython.locals(k=cython.Py_ssize_t, r=cython.Py_ssize_t)
     @cython.cfunc
     def _store(self, A: cython.double[::1], X: cython.double, Y: cython.double, Z: cython.double,
-               t: cython.double, fit: cython.bint) -> cython.void:
-        """Store a point in the point table ``A`` (this estimator's)."""
+               t: cython.double, fit: cython.bint, g: cython.double, env: cython.bint) -> cython.Py_ssize_t:
+        """Store a point in ``A`` for the fit and/or the envelope; returns its number (column + dropped)."""
         n: cython.Py_ssize_t = self._n
         if n == _N:                        # full: keep the newest CAPACITY
-            for r in range(0, 6 * _N, _N):
+            for r in range(0, 7 * _N, _N):
                 for k in range(_CAP):
                     A[r + k] = A[r + n - _CAP + k]
             n = _CAP
+            self._dropped += _N - _CAP
         A[_X + n] = X
         A[_Y + n] = Y
         A[_Z + n] = Z
         A[_TF + n] = t if fit else -_INF
-        A[_T + n] = t
+        A[_T + n] = t if env else -_INF
+        A[_G + n] = g
         A[_TMAX + n] = t if n == 0 or t > A[_TMAX + n - 1] else A[_TMAX + n - 1]
         self._n = n + 1
+        return n + self._dropped
+
+    @cython.locals(k=cython.Py_ssize_t, j=cython.Py_ssize_t)
+    def _confirmed(self, points, t: cython.double) -> None:
+        """Confirmed returns (E3b) count for the envelope: stored ones from now on, rejected ones stored."""
+        A: cython.double[::1] = self._A
+        refs = self._obstacles.refs
+        for k in range(len(points)):
+            j = refs[k]
+            if j < 0:
+                q = points[k]
+                self._store(A, q[0], q[1], q[2], t, False, 1.0, True)
+            elif j >= self._dropped:
+                j -= self._dropped
+                A[_T + j] = A[_TF + j]
 
     @cython.locals(dx=cython.double, dy=cython.double, ds=cython.double, j=cython.Py_ssize_t)
     @cython.cfunc
@@ -210,24 +206,32 @@ class SeabedEstimator:
     @cython.locals(i=cython.Py_ssize_t, X=cython.double, Y=cython.double, Z=cython.double,
                    phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
                    s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
-                   dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t)
-    def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0) -> list:
-        """Accept or reject each new hit ``(i, X, Y, Z, phi)`` of the vehicle
-        at ``(x, y)`` against the last fit (E3); stores the accepted ones and
-        returns their beam indices; a rejected closer one counts for the
-        envelope once confirmed (E3b)."""
+                   dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t,
+                   b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t,
+                   g=cython.double)
+    def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0,
+             z: cython.double = math.nan) -> list:
+        """Judge each new hit ``(i, X, Y, Z, phi)`` of the vehicle at ``(x, y, z)`` against the last fit
+        (E3); stores the accepted ones, returns their beams; a closer one counts once confirmed (E3b)."""
         base: cython.double = self._base
         p = self._p
         slope_k: cython.double = p.outlier_slope
         confirm: cython.Py_ssize_t = p.outlier_confirm
         confirm_closer: cython.Py_ssize_t = p.outlier_confirm_closer
-        judge: cython.bint = self._fit is not None and self._p.outlier_gate > 0.0
+        gate_on: cython.bint = self._p.outlier_gate > 0.0
+        judge: cython.bint = self._fit is not None and gate_on
         A: cython.double[::1] = self._A
+        M: cython.double[::1] = self._M
+        ksig: cython.double = self._ksig
+        noise: cython.double = self._noise
+        margin: cython.double = base - ksig
         self._ping += 1
         ping: cython.Py_ssize_t = self._ping
         accepted = []
         for hit in hits:
             i, X, Y, Z, phi = hit
+            if z == z:                     # the ray from the vehicle at (x, y, z): free water (E3b)
+                self._obstacles.ray(x, y, z, X, Y, Z, base)
             if not judge:
                 ok, zp, b, den = True, Z, 0.0, 1.0
             else:
@@ -240,7 +244,11 @@ class SeabedEstimator:
                 den = sin(phi) - b * cos(phi)
                 den = den if den > _GRAZING else _GRAZING
                 extra = s - self._fsmax if s > self._fsmax else (self._fsmin - s if s < self._fsmin else 0.0)
-                ok = abs(Z - zp) / den <= base + slope_k * extra          # (E3)
+                # the fit's own depth variance at the hit, sigma^2 q (q = B^T M^-1 B, E3)
+                b1 = s * _INV_S
+                lev = leverage(M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8], M[9],
+                             1.0, b1, b1 * b1, -dx * self._fs + dy * self._fc)
+                ok = abs(Z - zp) / den <= ksig * sqrt(1.0 + lev / (den * den)) + margin + slope_k * extra  # (E3)
             history = [h for h in self._rejected[i] if ping - h[0] <= _CONFIRM_PINGS]
             if not ok:
                 agree = 0
@@ -254,16 +262,22 @@ class SeabedEstimator:
                     self._forget_near(X, Y, Z, b, den, base)
             if ok:
                 accepted.append(i)
-                self._obstacles.accepted(ping, i)
                 self._rejected[i] = []
-                self._store(A, X, Y, Z, t, True)
+                # more than ENVELOPE_NOISE sigma above the fit, or with the gate on and no fit yet to
+                # judge it: for the envelope (E4), like a rejected closer return, once confirmed (E3b)
+                env = judge and zp - Z <= noise if gate_on else True
+                g = geometry_weight(phi, self._f1 if self._fit is not None else 0.0) if self._geo else 1.0
+                ref = self._store(A, X, Y, Z, t, True, g, env)
+                if env:
+                    self._obstacles.accepted(ping, i)
+                else:
+                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base, ref), t)
             else:
                 self._rejected_outliers += 1
                 history.append((ping, X, Y, Z))
                 self._rejected[i] = history
                 if Z < zp:   # closer than the fit: a possible obstacle, for the envelope once confirmed
-                    for q in self._obstacles.observe(ping, i, X, Y, Z, x, y, base):
-                        self._store(A, q[0], q[1], q[2], t, False)
+                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base), t)
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
@@ -307,7 +321,7 @@ class SeabedEstimator:
             P[_C + i] = c
             tf = A[_TF + j]
             if s >= lo and s <= hi and tf >= tmin:
-                P[_W + i] = exp((tf - t) * inv_tau - (c * c) * inv_cross2)         # (E2)
+                P[_W + i] = exp((tf - t) * inv_tau - (c * c) * inv_cross2) * A[_G + j]   # (E2)
                 z = A[_Z + j]
                 k += 1
                 smin = s if s < smin else smin
@@ -337,6 +351,9 @@ class SeabedEstimator:
             self._restart(A, n, t)
             return None
         self._fx, self._fy, self._fc, self._fs = x, y, cp, sp
+        M: cython.double[::1] = self._M
+        for i in range(10):
+            M[i] = M[10 + i]
         self._f0, self._f1, self._f2, self._f3 = a0, a1, a2, a3
         self._fsmin, self._fsmax = smin, smax
         fit = self._fit = SeabedFit(x, y, cp, sp, a0, a1, a2, a3, smin, smax, k, t - tnew)
@@ -346,9 +363,8 @@ class SeabedEstimator:
     @cython.cfunc
     def _first_young(self, A: cython.double[::1], n: cython.Py_ssize_t, tmin: cython.double
                      ) -> cython.Py_ssize_t:
-        """The first stored point that can be as young as ``tmin`` (every point
-        before it is older), among the newest CAPACITY: bisection (left) of the
-        running maximum of T."""
+        """The first of the newest CAPACITY points that can be as young as
+        ``tmin``: bisection (left) of the running maximum of T."""
         j0 = 0
         hi = n
         while j0 < hi:
@@ -373,7 +389,7 @@ class SeabedEstimator:
         for i in range(m):
             if P[_W + i] >= 0.0:
                 b1 = P[_S + i] * _INV_S
-                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i]))
+                r = abs(A[_Z + j0 + i] - (a0 + a1 * b1 + a2 * (b1 * b1) + a3 * P[_C + i])) * A[_G + j0 + i]
                 P[_R + i] = r
                 rmax = r if r > rmax else rmax
         if not rmax > huber:
@@ -391,7 +407,7 @@ class SeabedEstimator:
         """The stored points contradict each other (e.g. a host that fed all-zero
         inputs before the first exchange): start again from this ping's hits."""
         for j in range(n):
-            if A[_T + j] < t:
+            if A[_T + j] < t and A[_TF + j] < t:
                 A[_TF + j] = -_INF
                 A[_T + j] = -_INF
         self._fit = None
@@ -406,12 +422,10 @@ class SeabedEstimator:
     def _weighted_fit(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
                       m: cython.Py_ssize_t
                       ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
-        """(E1) by weighted least squares over the fit points of the slice
-        (weight ``w >= 0`` in the work table): the normal equations ``M b = r``,
-        ``M = sum w B B^T``, ``r = sum w z B`` with ``B = (1, s / S_SCALE,
-        (s / S_SCALE)^2, c)``, summed in table order, then solved
-        (:func:`solve_e1`). Returns ``(ok, b0, b1, b2, b3)`` in the scaled
-        coordinates."""
+        """(E1) by weighted least squares over the slice's fit points (``w >= 0``):
+        ``M b = r``, ``M = sum w B B^T`` (kept in ``_M[10:]``), ``r = sum w z B``,
+        ``B = (1, s / S_SCALE, (s / S_SCALE)^2, c)``, solved by :func:`solve_e1`;
+        ``(ok, b0, b1, b2, b3)`` in the scaled coordinates."""
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
         for i in range(m):
             w = P[_W + i]
@@ -438,20 +452,19 @@ class SeabedEstimator:
             wb = c * w
             m33 += wb * c
             r3 += wb * z
+        M: cython.double[::1] = self._M
+        M[10], M[11], M[12], M[13], M[14] = m00, m01, m02, m03, m11
+        M[15], M[16], M[17], M[18], M[19] = m12, m13, m22, m23, m33
         return solve_e1(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, r0, r1, r2, r3)
 
     @cython.locals(radius=cython.double, s_arc=cython.double, tg=cython.double, s=cython.double,
                    c=cython.double, q=cython.double, rise=cython.double, v=cython.double,
                    i=cython.Py_ssize_t, j=cython.Py_ssize_t)
     def envelope(self, t: cython.double, u: cython.double, a1: cython.double):
-        """Eq (E4) over the stored points ahead, with the along/across-track
-        coordinates of the last :meth:`update_fit` (same ping); ``a1`` is
-        the fitted depth slope at the vehicle (the path the command follows).
-
-        Returns ``(z_env, fprime)``: the envelope depth (m) and ``f'(s)`` at
-        the binding point, so that the envelope's rate is ``v (a1 - f')``
-        for an along-track speed ``v``; ``None`` when no stored point lies
-        ahead within the horizon."""
+        """Eq (E4) over the stored points ahead (coordinates of the last
+        :meth:`update_fit`, same ping); ``a1`` the fitted depth slope at the
+        vehicle. ``(z_env, f'(s))`` at the binding point (the envelope's rate is
+        ``v (a1 - f')`` at along-track speed ``v``); ``None`` with none ahead."""
         A: cython.double[::1] = self._A
         P: cython.double[::1] = self._P
         p = self._p
@@ -459,7 +472,7 @@ class SeabedEstimator:
         horizon: cython.double = p.preview_horizon
         cross: cython.double = p.fit_cross
         noise: cython.double = self._noise
-        radius, s_arc, _, tg = self._climb_geometry(u, a1)
+        radius, s_arc, _, tg = climb_geometry(u, a1, p.preview_curvature_gain, self._climb)
         r2: cython.double = radius * radius
         best: cython.double = _INF
         sb: cython.double = 0.0
@@ -490,16 +503,3 @@ class SeabedEstimator:
         if not found:
             return None
         return best, (sb / sqrt(r2 - sb * sb) if sb < s_arc else tg)
-
-    @cython.ccall
-    def _climb_geometry(self, u: cython.double, a1: cython.double
-                        ) -> tuple[cython.double, cython.double, cython.double, cython.double]:
-        """Climb profile f(s) of (E4) relative to the path of depth slope
-        ``a1``: a circular arc of radius ``R = 1 / (preview_curvature_gain u)``
-        up to the climb that is left before the path slope reaches gamma,
-        then a straight line. Returns ``(R, s_arc, f(s_arc), f' beyond)``."""
-        us: cython.double = u if u > 0.1 else 0.1
-        radius: cython.double = 1.0 / (self._p.preview_curvature_gain * us)
-        g: cython.double = self._climb - atan(-a1)
-        g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
-        return radius, radius * sin(g), radius * (1.0 - cos(g)), tan(g)

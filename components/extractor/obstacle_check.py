@@ -1,9 +1,11 @@
 """Confirmation of a possible obstacle by its geometry across pings and beams
-(the seabed estimator's gate, ``components.seabed_fit``; equation E3b in
-``components.seabed_estimator``).
+(the seabed estimator's gate, :mod:`components.extractor.fit`; equation E3b
+in :mod:`components.extractor.estimator`).
 
-A return the gate (E3) rejects as *closer* than the fit is either a real
-obstacle (a step, a pinnacle, a flank the fit lags behind) or a multipath
+A return the gate (E3) rejects as *closer* than the fit, or accepts but
+finds more than ``ENVELOPE_NOISE`` sigma above it (so that it would bind the
+envelope), is either a real obstacle (a step, a pinnacle, a flank the fit
+lags behind, the floor beyond a crest the fit extrapolates) or a multipath
 spike. A real obstacle is solid: the next pings of the same beam hit it
 again (the ray sweeps over its surface as the vehicle moves and pitches, so
 the hits need not be near each other), and the other beams see it where it
@@ -16,30 +18,37 @@ return h agrees when
 
 * it is of the same beam and no return of that beam was accepted since
   (the beam has kept seeing something closer than the fitted seabed), or
-* it is of any beam and lies within ``tol + travel_h`` of the new return
-  (3-D distance; ``tol`` the gate's threshold in metres of range,
+* it is of another beam and lies within ``tol + travel_h`` of the new
+  return (3-D distance; ``tol`` the gate's threshold in metres of range,
   ``travel_h`` how far the vehicle moved since h was taken).        (E3b)
+
+A return of the same beam accepted after h is the beam's own evidence
+against h: its next ray, which passes a few decimetres above h and beyond it
+(the vehicle moved on), found the fitted seabed, so nothing solid stands
+there; such an h confirms nothing, however near it lies. The same beam's
+unbroken chain needs no nearness: a ray sweeping over a surface while the
+vehicle pitches moves its hit by metres a ping (over a crest, 15 m).
 
 Then the new return and the agreeing ones not yet passed on go to the
 envelope. With ``need = 2`` a real obstacle binds the envelope one second
 (two pings at 2 Hz) after it is first seen. A spike passes only when the
 same beam gives two more closer spikes before its next accepted return, or
-two spikes land within ``tol + travel`` of it: at 5 % spikes per ping and
-beam (half of them closer) about (0.025)^2 per spike.
+two spikes of the other beams land within ``tol + travel`` of it: at 5 %
+spikes per ping and beam (half of them closer) about (0.025)^2 per spike.
 ``need = 0`` passes every closer return on at once.
 """
 from __future__ import annotations
 
 import math
 
-from .robust import CONFIRM_PINGS
+from .robust import CONFIRM_PINGS, FREE_RAY_RADIUS
 
 __all__ = ["ObstacleCheck"]
 
 
 class ObstacleCheck:
     """Held-back closer returns ``[ping, beam, X, Y, Z, x_vehicle, y_vehicle,
-    passed]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
+    passed, ref, void]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
     and, per beam, the ping of its last accepted return."""
 
     def __init__(self, need: int):
@@ -47,6 +56,7 @@ class ObstacleCheck:
         self.reset()
 
     def reset(self) -> None:
+        self.refs: list = []
         self._held: list = []
         self._accepted = [-1, -1, -1]
 
@@ -54,30 +64,56 @@ class ObstacleCheck:
         """Beam ``beam`` returned from the fitted seabed at ping ``ping``."""
         self._accepted[beam] = ping
 
+    def ray(self, ox: float, oy: float, oz: float, X: float, Y: float, Z: float, tol: float) -> None:
+        """A return at ``(X, Y, Z)`` of a ray from ``(ox, oy, oz)``: held returns
+        not yet passed on that the ray went by within FREE_RAY_RADIUS, ending
+        more than ``tol`` beyond them, stood in free water: void (E3b)."""
+        ex, ey, ez = X - ox, Y - oy, Z - oz
+        d = math.sqrt(ex * ex + ey * ey + ez * ez)
+        if not d > 0.0:
+            return
+        ex, ey, ez = ex / d, ey / d, ez / d
+        for h in self._held:
+            if h[7] or h[9]:
+                continue
+            px, py, pz = h[2] - ox, h[3] - oy, h[4] - oz
+            tp = px * ex + py * ey + pz * ez
+            if tp > 0.0 and d > tp + tol and px * px + py * py + pz * pz - tp * tp <= FREE_RAY_RADIUS ** 2:
+                h[9] = True
+
     def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
-                tol: float) -> list:
+                tol: float, ref: int = -1) -> list:
         """A closer return ``(X, Y, Z)`` of beam ``beam`` at ping ``ping``,
         taken from the vehicle at ``(xv, yv)``; returns the points
-        ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b)."""
+        ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b).
+        ``ref``: the caller's reference of a return it stored already
+        (-1: none); :attr:`refs` then lists the returned points' references."""
         if self.need <= 0:
+            self.refs = [ref]
             return [(X, Y, Z)]
         held = [h for h in self._held if ping - h[0] <= CONFIRM_PINGS]
         since = self._accepted[beam]
         agree = []
         for h in held:
-            if h[1] == beam and h[0] > since:
-                agree.append(h)
+            if h[9]:
+                continue                   # a later ray went through it: free water
+            if h[1] == beam:
+                if h[0] > since:
+                    agree.append(h)
             elif math.sqrt((X - h[2]) ** 2 + (Y - h[3]) ** 2 + (Z - h[4]) ** 2) \
                     <= tol + math.hypot(xv - h[5], yv - h[6]):
                 agree.append(h)
         out = []
+        refs = self.refs = []
         passed = len(agree) >= self.need
         if passed:
             out.append((X, Y, Z))
+            refs.append(ref)
             for h in agree:
                 if not h[7]:
                     h[7] = True
                     out.append((h[2], h[3], h[4]))
-        held.append([ping, beam, X, Y, Z, xv, yv, passed])
+                    refs.append(h[8])
+        held.append([ping, beam, X, Y, Z, xv, yv, passed, ref, False])
         self._held = held
         return out
