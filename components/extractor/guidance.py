@@ -53,8 +53,9 @@ multipath spike, or a long return the gate let through, claims no rock.
 
 The curvature lead (E6, in the extractor's command): the command rate is the
 fitted seabed's slope ``curvature_lead`` seconds ahead along the path,
-``v (a1 + 2 a2 v curvature_lead)``; it takes out part of the controller's
-lag (its command prefilter ``tau_zd``) where the seabed curves. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
+``v (a1 + 2 a2 v curvature_lead)``. The controller's command prefilter
+(time constant ``tau_zd``) lags a command of constant curvature c by
+``c tau_zd²``; with the slope fed ``tau_zd / 2`` ahead it does not lag. Rays are kept in a ring of :data:`RAY_CAPACITY` in the world frame,
 allocated once; a ray is used while it is younger than ``fit_memory`` and
 within :data:`RAY_CROSS` of the current track (the part of it that is).
 Only rays that point ahead (the forward beam, the middle beam when

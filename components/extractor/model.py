@@ -166,7 +166,8 @@ class ExtractorParams:
     curvature_lead: float = param(0.0, "s",
                                   "estimator: the command rate is the fitted seabed's slope this long ahead "
                                   "along the path, u cos(theta) (a1 + 2 a2 u cos(theta) lead) (0 = the slope "
-                                  "under the vehicle)", "docs/conventions.md D22: the controller's prefilter tau_zd")
+                                  "under the vehicle)", "docs/conventions.md D22: tau_zd / 2 cancels the steady "
+                                  "lag of the controller's command prefilter on a curved command")
     method: int = param(METHOD_PAPER, "1",
                         "0 = the paper's slope extractor (eq 6-9), 1 = seabed estimate from remembered hit "
                         "points (components/extractor/estimator.py)", "docs/conventions.md D18")

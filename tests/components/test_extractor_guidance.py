@@ -210,3 +210,22 @@ def test_curvature_lead_feeds_the_fitted_curvature_forward():
     assert o1.z_d_rate - o0.z_d_rate == pytest.approx(u * 2.0 * f0.a2 * u * lead, rel=1e-9)
     assert o1.z_d == o0.z_d                                  # the depth command itself is unchanged
 
+
+
+@pytest.mark.parametrize("lead_fraction,lag_factor", [(0.5, 0.0), (0.0, 1.0)])
+def test_half_the_prefilter_time_constant_cancels_its_lag_on_a_curved_command(lead_fraction, lag_factor):
+    """The controller's command prefilter z_r'' = w^2 (z_c - z_r) + 2 w (r - z_r')
+    (w = 1 / tau_zd) fed z_c = a t^2 / 2 with the rate r = z_c' + a lead settles
+    at z_r - z_c = (2 w a lead - a) / w^2: no lag for lead = tau_zd / 2 (E6's
+    mission value), a tau_zd^2 behind without the lead. (The prefilter holds a
+    ramp between calls: the rate given is the chord's, the slope mid-step.)"""
+    from tfcosim_physics.controller import BacksteppingController, ControllerParams
+    tau, a, dt = 1.0, 0.2, 0.02
+    ctl = BacksteppingController(ControllerParams(tau_zd=tau))
+    lead = lead_fraction * tau
+    t = 0.0
+    for _ in range(int(20 * tau / dt)):
+        z_r, _ = ctl.reference_model(0.5 * a * t * t, a * (t + 0.5 * dt) + a * lead, 0.0, dt)
+        t += dt
+    z_r, _ = ctl.reference_model(0.5 * a * t * t, a * (t + 0.5 * dt) + a * lead, 0.0, dt)
+    assert z_r - 0.5 * a * t * t == pytest.approx(-lag_factor * a * tau * tau, abs=a * dt)   # O(dt) of the hold

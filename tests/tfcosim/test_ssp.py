@@ -359,7 +359,7 @@ def test_read_default_parameters(archive, tmp_path):
     assert p[("controller", "c1")] == 0.2 and p[("extractor", "T")] == 0.5
     assert len(p) == 6 + 1 + (1 + 13) + (3 + 8)
     assert p[("extractor", "search_descent_rate")] == 0.5
-    assert p[("extractor", "pitchover")] == 1 and p[("extractor", "curvature_lead")] == 1.0
+    assert p[("extractor", "pitchover")] == 1 and p[("extractor", "curvature_lead")] == 0.5
     assert p[("extractor", "pitchover_curvature_gain")] == 0.015 and p[("extractor", "pitchover_allowance")] == 0.3
     assert p[("controller", "tau_zd")] == 1.0
     assert p[("extractor", "outlier_gate")] == 3.0
