@@ -30,6 +30,12 @@ def _numbers(row):
     return {k: v for k, v in row.items() if k not in PLACE}
 
 
+def rows_worker(res):
+    """The one worker (host:pid) of the rows a run_plan executed."""
+    (w,) = {res["rows"][i]["worker"] for i in res["executed"]}
+    return w
+
+
 def _study(ssp_path, out, *extra):
     return cli.main(["study", "montecarlo", "--fast", "--quiet", "--ssp", str(ssp_path), "--out", str(out),
                      *extra])
@@ -188,12 +194,17 @@ def test_montecarlo_failure_and_resume(ssp_path, tmp_path):
         assert row["terrain"].startswith("random7:")
     workers = {rows[s["run_id"]]["worker"] for s in specs[:4]}
     assert all(w.rsplit(":", 1)[1] != str(os.getpid()) for w in workers)     # ran in worker processes
+    tm = r1["timing"]                     # every worker warmed before its first mission, stamped apart
+    assert tm["missions"] == 5 and set(tm["per_worker"]) <= {rows[s["run_id"]]["worker"] for s in first}
+    assert all("warmup_s" in p for p in tm["per_worker"].values()) and tm["between_missions_s"] >= 0
+    assert sum(p["missions"] for p in tm["per_worker"].values()) == 5
     mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "rows").iterdir()}
     assert len(mtimes) == 5
 
     # second invocation with the full plan: only the two new runs execute
     r2 = run_plan(out, specs + [bad], ssp_path, workers=0, quiet=True)
     assert sorted(r2["executed"]) == sorted(s["run_id"] for s in specs[4:])
+    assert r2["timing"]["missions"] == 2 and list(r2["timing"]["per_worker"]) == [rows_worker(r2)]
     assert sorted(r2["skipped"]) == sorted(s["run_id"] for s in first)
     for name, m in mtimes.items():
         assert (out / "rows" / name).stat().st_mtime_ns == m, name
@@ -328,6 +339,14 @@ def test_study_on_an_external_dask_cluster_equals_the_in_process_study(ssp_path,
     assert used == pids                                 # both workers ran missions, this process none
     summ = json.loads((out / "summary.json").read_text())
     assert summ["scheduler"] == address and summ["failed_runs"] == 0
+    assert summ["timing"]["missions"] == 4 and set(summ["timing"]["per_worker"]) == {r["worker"] for r in remote.values()}
+    assert "Worker time per mission" in (out / "montecarlo.md").read_text()
+    from dask.distributed import Client
+    from tfcosim.studies.mc_dask import PROFILER_CALLBACKS
+    with Client(address, timeout=60) as c:           # the study paused the workers' profilers, then resumed them
+        running = c.run(lambda dask_worker: [dask_worker.periodic_callbacks[k].is_running()
+                                             for k in PROFILER_CALLBACKS])
+    assert list(running.values()) == [[True, True]] * 2
 
     local = run_plan(tmp_path / "local", plan(2, seed=5, fast=True), ssp_path, workers=0, quiet=True)["rows"]
     assert sorted(local) == sorted(remote)

@@ -205,6 +205,9 @@ class _FinishedRuns:
     def __init__(self, out: Path, rows: Dict[str, Dict[str, object]], total: int, quiet: bool):
         self.out, self.rows = out, rows
         self.executed: List[str] = []
+        #: the stamps of the missions and of the workers' warm-ups (:mod:`tfcosim.studies.mc_timing`)
+        self.stamps: List[Dict[str, object]] = []
+        self.warmups: List[Dict[str, object]] = []
         self.n_failed = 0
         try:
             from tqdm import tqdm
@@ -212,8 +215,12 @@ class _FinishedRuns:
         except ImportError:  # pragma: no cover
             self.bar = None
 
-    def record(self, s: Mapping[str, object], row: Dict[str, object]) -> None:
-        """Write a finished run's trace and row, and count it."""
+    def record(self, s: Mapping[str, object], row: Dict[str, object],
+               stamp: Optional[Mapping[str, object]] = None) -> None:
+        """Write a finished run's trace and row, and count it (``stamp``: its
+        task's clocks, kept for the worker time per mission)."""
+        if stamp is not None:
+            self.stamps.append(dict(stamp))
         _write_trace(self.out, str(s["run_id"]), row)
         _write_row(self.out, s, row)       # the row last: a row on disk means the run is complete
         self.rows[str(s["run_id"])] = row
@@ -242,8 +249,13 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
     LocalCluster of ``workers`` single-threaded processes. With ``trace_dt``
     each run also writes ``out/traces/<run_id>.npz`` (see :func:`run_one`).
 
-    Returns ``{"executed": [run ids], "skipped": [run ids], "rows": {id: row}}``.
+    Returns ``{"executed": [run ids], "skipped": [run ids], "rows": {id: row},
+    "timing": ...}``; ``timing``: the worker time per mission of the runs
+    executed (:func:`tfcosim.studies.mc_timing.worker_time`, None if none ran)
+    with ``plan_wall_s``, this call's wall time (the cluster's start, the
+    warm-ups and the writing of the rows included).
     """
+    t_start = _time.perf_counter()
     out = Path(out)
     ids = _check_run_options(specs, workers, trace_dt)
     on_dask = bool(workers or scheduler)
@@ -258,7 +270,7 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
     if not quiet and skipped:
         print(f"montecarlo: {len(skipped)} run(s) already in {out / 'rows'}, skipped", flush=True)
     if not todo:
-        return {"executed": [], "skipped": skipped, "rows": dict(done)}
+        return {"executed": [], "skipped": skipped, "rows": dict(done), "timing": None}
     blob = Path(ssp).read_bytes()
     from ..cosim.batch import archive_sha
     sha = archive_sha(blob)
@@ -268,7 +280,11 @@ def run_plan(out: Path, specs: Sequence[Mapping[str, object]], ssp: Path, schedu
         run_on_dask(run_one, todo, sha, blob, trace_dt, scheduler, workers, finished)
     else:
         _run_in_this_process(todo, sha, ssp, trace_dt, finished)
-    return {"executed": finished.executed, "skipped": skipped, "rows": finished.rows}
+    from .mc_timing import worker_time
+    timing = worker_time(finished.stamps, finished.warmups)
+    if timing is not None:
+        timing["plan_wall_s"] = _time.perf_counter() - t_start
+    return {"executed": finished.executed, "skipped": skipped, "rows": finished.rows, "timing": timing}
 
 
 def _check_run_options(specs: Sequence[Mapping[str, object]], workers, trace_dt) -> List[str]:
@@ -288,9 +304,10 @@ def _check_run_options(specs: Sequence[Mapping[str, object]], workers, trace_dt)
 def _run_in_this_process(todo, sha: str, ssp, trace_dt, finished: _FinishedRuns) -> None:
     """One run after the other in this process (``--workers 0``)."""
     from ..cosim.batch import close_sessions
+    from .mc_timing import stamped
     try:
         for s in todo:
-            finished.record(s, run_one(dict(s), sha, None, str(ssp), trace_dt=trace_dt))
+            finished.record(s, *stamped(run_one, dict(s), sha, None, str(ssp), trace_dt=trace_dt))
     finally:
         close_sessions()                   # the command line leaves with os._exit: no atexit
         finished.close()

@@ -213,6 +213,9 @@ def _report(summ: Mapping[str, object], command: str, failed: Sequence[Mapping[s
     if "water_ranges" in summ:
         md += ("\nWater and sensors drawn per mission (uniform): "
                + ", ".join(f"{k} {a:g}..{b:g}" for k, (a, b) in summ["water_ranges"].items()) + ".\n")
+    if summ.get("timing"):
+        from .mc_timing import timing_line
+        md += "\n" + timing_line(summ["timing"])
     if failed:
         md += "\nFailed runs:\n\n" + "".join(f"- `{r['run_id']}`: {r.get('reason', '')}\n" for r in failed)
     return md
@@ -231,5 +234,6 @@ def run_montecarlo_study(ctx) -> Dict[str, object]:
                    retry_failed=ctx.retry_failed, quiet=ctx.quiet, trace_dt=TRACE_DT_S)
     return aggregate(ctx.out, specs, res["rows"], quiet=ctx.quiet, command=command_line(ctx),
                      extra={"executed": len(res["executed"]), "skipped": len(res["skipped"]),
+                            "timing": res["timing"],
                             "scheduler": ctx.scheduler or (f"LocalCluster({ctx.workers} processes)" if ctx.workers
                                                           else "in this process")})
