@@ -30,6 +30,9 @@ def test_worker_time_per_mission_of_hand_made_stamps():
     assert r["in_missions_wall_s"] == pytest.approx(4.8 / 4)
     assert r["in_missions_cpu_s"] == pytest.approx(3.65 / 4)
     assert r["between_missions_s"] == pytest.approx(0.2)          # A's two gaps of 0.1 s, B none
+    assert r["in_missions_thread_cpu_s"] is None                  # the stamps have no thread CPU
+    threaded = [dict(s, thread_cpu_s=0.5) for s in STAMPS]
+    assert worker_time(threaded)["in_missions_thread_cpu_s"] == pytest.approx(0.5)
     assert r["warmup_wall_s"] == {"max": pytest.approx(2.2), "sum": pytest.approx(3.7)}
     assert r["warmup_cpu_s"] == {"max": pytest.approx(1.2), "sum": pytest.approx(2.2)}
     a = r["per_worker"]["h:1"]
@@ -54,4 +57,4 @@ def test_stamped_returns_the_result_and_this_process_s_clocks():
     out, st = stamped(lambda a, b=0: a + b, 2, b=3)
     assert out == 5
     assert st["worker"].rsplit(":", 1)[1] == str(os.getpid())
-    assert st["t1"] >= st["t0"] and st["c1"] >= st["c0"]
+    assert st["t1"] >= st["t0"] and st["c1"] >= st["c0"] and st["thread_cpu_s"] >= 0

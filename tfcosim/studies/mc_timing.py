@@ -33,11 +33,13 @@ __all__ = ["stamped", "worker_time", "overhead_ratio", "timing_line"]
 def stamped(run: Callable, *args, **kwargs) -> Tuple[object, Dict[str, object]]:
     """``(run(*args, **kwargs), stamp)``: the stamp holds this process's id
     (``worker`` = host:pid), the wall clock ``t0``/``t1`` and the process's
-    CPU time ``c0``/``c1`` (s) at the start and the end of the call."""
-    t0, c0 = _time.time(), _time.process_time()
+    CPU time ``c0``/``c1`` (s) at the start and the end of the call, and the
+    CPU time of the calling thread alone (``thread_cpu_s``: the mission
+    without the rest of the process, e.g. a dask worker's event loop)."""
+    t0, c0, h0 = _time.time(), _time.process_time(), _time.thread_time()
     out = run(*args, **kwargs)
     return out, {"worker": f"{socket.gethostname()}:{os.getpid()}", "t0": t0, "t1": _time.time(),
-                 "c0": c0, "c1": _time.process_time()}
+                 "c0": c0, "c1": _time.process_time(), "thread_cpu_s": _time.thread_time() - h0}
 
 
 def worker_time(stamps: Iterable[Mapping[str, object]],
@@ -48,7 +50,9 @@ def worker_time(stamps: Iterable[Mapping[str, object]],
 
     Returns ``missions``, ``workers``, ``wall_per_mission_s`` and
     ``cpu_per_mission_s`` (the spans over the missions), ``in_missions_wall_s``
-    and ``in_missions_cpu_s`` (the stamped calls themselves, per mission),
+    and ``in_missions_cpu_s`` (the stamped calls themselves, per mission;
+    ``in_missions_thread_cpu_s``: the calling thread's CPU alone, None if a
+    stamp lacks it),
     ``between_missions_s`` (span minus the calls, summed over the workers:
     what the worker spent on other work or waiting between missions),
     ``warmup_wall_s`` / ``warmup_cpu_s`` (the largest warm-up of a worker, the
@@ -78,6 +82,8 @@ def worker_time(stamps: Iterable[Mapping[str, object]],
             "cpu_per_mission_s": sum(p["cpu_s"] for p in per.values()) / n,
             "in_missions_wall_s": sum(p["calls_s"] for p in per.values()) / n,
             "in_missions_cpu_s": sum(p["calls_cpu_s"] for p in per.values()) / n,
+            "in_missions_thread_cpu_s": (sum(float(s["thread_cpu_s"]) for ss in by.values() for s in ss) / n
+                                         if all("thread_cpu_s" in s for ss in by.values() for s in ss) else None),
             "between_missions_s": sum(p["span_s"] - p["calls_s"] for p in per.values()),
             "warmup_wall_s": {"max": max((a for a, _ in wu), default=None), "sum": sum(a for a, _ in wu)},
             "warmup_cpu_s": {"max": max((b for _, b in wu), default=None), "sum": sum(b for _, b in wu)},
