@@ -71,6 +71,32 @@ def test_decimate_keeps_every_kth_row_and_the_last():
     assert decimate(0, 5).tolist() == []
 
 
+def test_the_profiler_switch_stops_and_restarts_a_worker_s_callbacks():
+    from types import SimpleNamespace
+    from tfcosim.studies.mc_dask import PROFILER_CALLBACKS, _profiler_switch
+
+    class PC:
+        def __init__(self):
+            self.running = True
+
+        def start(self):
+            self.running = True
+
+        def stop(self):
+            self.running = False
+
+        def is_running(self):
+            return self.running
+
+    pcs = {k: PC() for k in PROFILER_CALLBACKS}
+    other = PC()                                          # e.g. the heartbeat: left alone
+    w = SimpleNamespace(periodic_callbacks={**pcs, "heartbeat": other})
+    assert _profiler_switch(False, dask_worker=w) is True
+    assert [pc.running for pc in pcs.values()] == [False, False] and other.running
+    assert _profiler_switch(True, dask_worker=w) is True and all(pc.running for pc in pcs.values())
+    assert _profiler_switch(False, dask_worker=SimpleNamespace(periodic_callbacks={})) is False
+
+
 def test_plan_is_prefix_stable_and_pairs_the_systems():
     a, b = plan(2, seed=4), plan(3, seed=4)
     assert b[:4] == a
@@ -339,7 +365,8 @@ def test_study_on_an_external_dask_cluster_equals_the_in_process_study(ssp_path,
     assert used == pids                                 # both workers ran missions, this process none
     summ = json.loads((out / "summary.json").read_text())
     assert summ["scheduler"] == address and summ["failed_runs"] == 0
-    assert summ["timing"]["missions"] == 4 and set(summ["timing"]["per_worker"]) == {r["worker"] for r in remote.values()}
+    tm = summ["timing"]
+    assert tm["missions"] == 4 and set(tm["per_worker"]) == {r["worker"] for r in remote.values()}
     assert "Worker time per mission" in (out / "montecarlo.md").read_text()
     from dask.distributed import Client
     from tfcosim.studies.mc_dask import PROFILER_CALLBACKS

@@ -118,7 +118,7 @@ def warm_worker(run: Callable, spec: Mapping[str, object], sha: str, blob) -> Di
 
 def _warm(client, run: Callable, spec: Mapping[str, object], sha: str, blob_f) -> List[Dict[str, object]]:
     """Warm every worker present (one task pinned to each) and wait; their stamps."""
-    addrs = list(client.scheduler_info().get("workers", {}))
+    addrs = list(client.ncores())                  # every worker (scheduler_info may list only a few)
     token = f"{sha[:8]}-{int(_time.time() * 1e3) % 10 ** 9}"
     futs = [client.submit(warm_worker, run, dict(spec), sha, blob_f, key=f"tfcosim-mc-warm-{i}-{token}",
                           workers=[a], allow_other_workers=False, pure=False) for i, a in enumerate(addrs)]
