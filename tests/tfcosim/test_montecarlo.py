@@ -71,9 +71,9 @@ def test_decimate_keeps_every_kth_row_and_the_last():
     assert decimate(0, 5).tolist() == []
 
 
-def test_the_profiler_switch_stops_and_restarts_a_worker_s_callbacks():
+def test_the_callbacks_switch_stops_and_restarts_a_worker_s_callbacks():
     from types import SimpleNamespace
-    from tfcosim.studies.mc_dask import PROFILER_CALLBACKS, _profiler_switch
+    from tfcosim.studies.mc_dask import QUIET_CALLBACKS, _callbacks_switch
 
     class PC:
         def __init__(self):
@@ -88,13 +88,13 @@ def test_the_profiler_switch_stops_and_restarts_a_worker_s_callbacks():
         def is_running(self):
             return self.running
 
-    pcs = {k: PC() for k in PROFILER_CALLBACKS}
+    pcs = {k: PC() for k in QUIET_CALLBACKS}
     other = PC()                                          # e.g. the heartbeat: left alone
     w = SimpleNamespace(periodic_callbacks={**pcs, "heartbeat": other})
-    assert _profiler_switch(False, dask_worker=w) is True
-    assert [pc.running for pc in pcs.values()] == [False, False] and other.running
-    assert _profiler_switch(True, dask_worker=w) is True and all(pc.running for pc in pcs.values())
-    assert _profiler_switch(False, dask_worker=SimpleNamespace(periodic_callbacks={})) is False
+    assert _callbacks_switch(False, dask_worker=w) is True
+    assert not any(pc.running for pc in pcs.values()) and other.running
+    assert _callbacks_switch(True, dask_worker=w) is True and all(pc.running for pc in pcs.values())
+    assert _callbacks_switch(False, dask_worker=SimpleNamespace(periodic_callbacks={})) is False
 
 
 def test_plan_is_prefix_stable_and_pairs_the_systems():
@@ -369,11 +369,11 @@ def test_study_on_an_external_dask_cluster_equals_the_in_process_study(ssp_path,
     assert tm["missions"] == 4 and set(tm["per_worker"]) == {r["worker"] for r in remote.values()}
     assert "Worker time per mission" in (out / "montecarlo.md").read_text()
     from dask.distributed import Client
-    from tfcosim.studies.mc_dask import PROFILER_CALLBACKS
-    with Client(address, timeout=60) as c:           # the study paused the workers' profilers, then resumed them
+    from tfcosim.studies.mc_dask import QUIET_CALLBACKS
+    with Client(address, timeout=60) as c:           # the study paused the workers' dashboard work, then resumed it
         running = c.run(lambda dask_worker: [dask_worker.periodic_callbacks[k].is_running()
-                                             for k in PROFILER_CALLBACKS])
-    assert list(running.values()) == [[True, True]] * 2
+                                             for k in QUIET_CALLBACKS])
+    assert list(running.values()) == [[True] * len(QUIET_CALLBACKS)] * 2
 
     local = run_plan(tmp_path / "local", plan(2, seed=5, fast=True), ssp_path, workers=0, quiet=True)["rows"]
     assert sorted(local) == sorted(remote)

@@ -6,10 +6,12 @@ The SSP archive is shipped to the workers as bytes (``client.scatter``), so a
 remote cluster needs the ``tfcosim`` package but no shared file system
 (docs/montecarlo.md). Before the first mission every worker present is
 warmed (:func:`warm_worker`: the imports, the system read, the FMUs
-instantiated, by a one-second mission whose row is dropped) and its
-statistical profiler is paused for the study (the dask worker samples every
-thread's stack every 10 ms, which cost a third more CPU per mission) and
-resumed at the end. Each mission task returns its row and a stamp of the
+instantiated, by a one-second mission whose row is dropped), and the
+worker's periodic work for its dashboard is paused for the study and
+resumed at the end (:data:`QUIET_CALLBACKS`: the statistical profiler, which
+samples every thread's stack every 10 ms, the event loop's health ticks and
+the system monitor; their cost grows with the wall time, so with the load of
+the machine). Each mission task returns its row and a stamp of the
 worker's clocks (:func:`tfcosim.studies.mc_timing.stamped`), so the study
 reports the worker time per mission. A task lost by dask (a killed worker,
 ...) becomes a failed row on the client, like a run that failed in the
@@ -25,12 +27,14 @@ from .mc_plan import expected_length
 from .mc_timing import stamped
 from .tables import StudyError
 
-__all__ = ["require_distributed", "run_on_dask", "warm_worker", "WARM_STOP_S", "PROFILER_CALLBACKS"]
+__all__ = ["require_distributed", "run_on_dask", "warm_worker", "WARM_STOP_S", "QUIET_CALLBACKS"]
 
 #: simulated seconds of the warm-up mission (enough to instantiate, initialise and step every FMU)
 WARM_STOP_S = 1.0
-#: the dask worker's periodic callbacks of its statistical profiler, paused during a study
-PROFILER_CALLBACKS = ("profile", "profile-cycle")
+#: the dask worker's periodic callbacks paused during a study: its statistical profiler,
+#: the event loop's health ticks and the system monitor (dashboard figures; the memory
+#: limits are checked by the worker's memory monitor, which keeps running, and the heartbeats)
+QUIET_CALLBACKS = ("profile", "profile-cycle", "tick", "ticks", "monitor")
 
 
 def require_distributed() -> None:
@@ -53,7 +57,7 @@ def run_on_dask(run: Callable, todo: Sequence[Mapping[str, object]], sha: str, b
     futures: Dict[str, Tuple[object, Mapping[str, object]]] = {}
     paused: List[str] = []
     try:
-        paused = _set_profilers(client, False)
+        paused = _set_quiet(client, False)
         blob_f = client.scatter(blob, broadcast=True)
         finished.warmups.extend(_warm(client, run, todo[0], sha, blob_f))
         _submit(client, futures, run, todo, sha, blob_f, trace_dt)
@@ -66,7 +70,7 @@ def run_on_dask(run: Callable, todo: Sequence[Mapping[str, object]], sha: str, b
         finished.close()
         try:
             if paused and cluster is None:
-                _set_profilers(client, True, paused)     # a cluster of the user's: as it was
+                _set_quiet(client, True, paused)     # a cluster of the user's: as it was
         finally:
             client.close()
             if cluster is not None:
@@ -84,10 +88,10 @@ def _connect(scheduler: Optional[str], workers: int):
     return Client(cluster), cluster
 
 
-def _profiler_switch(on: bool, dask_worker=None) -> bool:
-    """On a worker: stop (``on`` False) or start its profiler's periodic
-    callbacks; True if it had them."""
-    pcs = [dask_worker.periodic_callbacks.get(k) for k in PROFILER_CALLBACKS]
+def _callbacks_switch(on: bool, dask_worker=None) -> bool:
+    """On a worker: stop (``on`` False) or start its :data:`QUIET_CALLBACKS`;
+    True if it had any."""
+    pcs = [dask_worker.periodic_callbacks.get(k) for k in QUIET_CALLBACKS]
     pcs = [pc for pc in pcs if pc is not None]
     for pc in pcs:
         if on and not pc.is_running():
@@ -97,12 +101,12 @@ def _profiler_switch(on: bool, dask_worker=None) -> bool:
     return bool(pcs)
 
 
-def _set_profilers(client, on: bool, workers: Optional[Sequence[str]] = None) -> List[str]:
-    """Pause (``on`` False) or resume the profilers of ``workers`` (default:
-    every worker present); the workers that have one."""
+def _set_quiet(client, on: bool, workers: Optional[Sequence[str]] = None) -> List[str]:
+    """Pause (``on`` False) or resume the :data:`QUIET_CALLBACKS` of
+    ``workers`` (default: every worker present); the workers that have any."""
     try:
-        res = client.run(_profiler_switch, on, workers=list(workers) if workers else None, on_error="return")
-    except Exception:  # noqa: BLE001 - a worker that cannot be reached runs with its profiler
+        res = client.run(_callbacks_switch, on, workers=list(workers) if workers else None, on_error="return")
+    except Exception:  # noqa: BLE001 - a worker that cannot be reached keeps its callbacks
         return []
     return [w for w, had in res.items() if had is True]
 
