@@ -218,7 +218,8 @@ class SeabedEstimator:
         slope_k: cython.double = p.outlier_slope
         confirm: cython.Py_ssize_t = p.outlier_confirm
         confirm_closer: cython.Py_ssize_t = p.outlier_confirm_closer
-        gate_on: cython.bint = self._p.outlier_gate > 0.0
+        gate_on: cython.bint = p.outlier_gate > 0.0
+        at_once: cython.bint = p.obstacle_confirm == 0
         judge: cython.bint = self._fit is not None and gate_on
         A: cython.double[::1] = self._A
         M: cython.double[::1] = self._M
@@ -263,14 +264,13 @@ class SeabedEstimator:
             if ok:
                 accepted.append(i)
                 self._rejected[i] = []
-                # more than ENVELOPE_NOISE sigma above the fit, or with the gate on and no fit yet to
-                # judge it: for the envelope (E4), like a rejected closer return, once confirmed (E3b)
-                env = judge and zp - Z <= noise if gate_on else True
+                # > ENVELOPE_NOISE sigma above the fit: for the envelope once confirmed (E3b); unjudged: never
+                env = (judge and zp - Z <= noise) or not gate_on or (at_once and not judge)
                 g = geometry_weight(phi, self._f1 if self._fit is not None else 0.0) if self._geo else 1.0
                 ref = self._store(A, X, Y, Z, t, True, g, env)
                 if env:
                     self._obstacles.accepted(ping, i)
-                else:
+                elif judge:
                     self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base, ref), t)
             else:
                 self._rejected_outliers += 1

@@ -133,3 +133,22 @@ def test_a_return_inside_the_gate_but_well_above_the_fit_waits_for_confirmation(
     lift = [a.z_d - b.z_d for a, b in zip(clean[25:], held[25:])]
     assert max(lift) < 0.05
     assert max(a.z_d - b.z_d for a, b in zip(clean[25:], at_once[25:])) > 0.1   # 1.3 m less the 1 m allowance and the climb
+
+
+def test_a_spike_before_the_first_fit_does_not_bind_the_envelope():
+    # the forward beam returns 8 m short on the second ping, when there is no fit yet
+    # to judge it: it enters the first fits (1 m off at most, fading as the points
+    # come in) but never the climb envelope, which with obstacle_confirm = 0 (every
+    # closer return at once) lifts the command by almost 3 m
+    sb = PlaneSeabed(100.0, 0.0, 0.0)
+    poses = straight(30, z=90.0)
+    clean = _fly_with(sb, poses)
+    true = 10.0 / math.sin(30.0 * DEG)
+    held = [a.z_d - b.z_d for a, b in zip(clean, _fly_with(sb, poses, inject=(1, 0, true - 8.0)))]
+    at_once = [a.z_d - b.z_d for a, b in zip(clean, _fly_with(sb, poses, inject=(1, 0, true - 8.0),
+                                                              obstacle_confirm=0))]
+    assert max(held) < 1.1 and max(held[12:]) < 0.1
+    assert max(at_once[8:]) > 2.5
+    # one ping later the first fit judges it: neither the fit nor the envelope takes it
+    later = _fly_with(sb, poses, inject=(2, 0, true - 8.0))
+    assert max(a.z_d - b.z_d for a, b in zip(clean, later)) < 0.01
