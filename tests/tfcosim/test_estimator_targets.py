@@ -79,17 +79,13 @@ def test_profile2d_never_half_a_metre_too_close(sources_archive, tmp_path, speed
     assert s["max_error_below_m"] <= 0.5
 
 
-@pytest.mark.parametrize("speed,target_met", [(2, True), (3, False)])
-def test_noise_and_dropout_ten_seeds(sources_archive, tmp_path, speed, target_met):
+@pytest.mark.parametrize("speed", [2, 3])
+def test_noise_and_dropout_ten_seeds(sources_archive, tmp_path, speed):
     rows = [mission(sources_archive, tmp_path, [f"speed{speed}"],
                     {"sounders.noise_std": 0.5, "sounders.dropout_prob": 0.5, "sounders.seed": seed})
             for seed in range(1, 11)]
     assert not any(r["collided"] for r in rows)
     assert min(r["min_clearance_m"] for r in rows) > 9.0
-    assert max(r["max_abs_altitude_error_m"] for r in rows) <= 1.0     # 0.80 / 0.96 m
-    assert max(r["sat"] for r in rows) <= 0.05                          # 3.2 / 1.5 %
-    below = max(r["max_error_below_m"] for r in rows)
-    if target_met:
-        assert below <= 0.5                                             # 0.44 m
-    else:   # not met at 3 m/s: 0.61 m on one seed (docs/results.md); the median stays well inside
-        assert below > 0.5 and np.median([r["max_error_below_m"] for r in rows]) <= 0.5
+    assert max(r["max_abs_altitude_error_m"] for r in rows) <= 1.0     # 0.57 / 0.72 m at 2 / 3 m/s
+    assert max(r["sat"] for r in rows) <= 0.05                          # 0.4 / 0.2 %
+    assert max(r["max_error_below_m"] for r in rows) <= 0.5             # 0.27 / 0.36 m (3 m/s: 0.61 m before D23)
