@@ -71,7 +71,7 @@ def test_profile2d_max_error(sources_archive, tmp_path, speed):
     assert s["max_abs_altitude_error_m"] <= 3.0                 # 2.18 / 1.89 / 2.10 m
 
 
-@pytest.mark.xfail(strict=True, reason="not met: 1.28-2.18 m below h_d at the 6 m step, which the forward "
+@pytest.mark.xfail(strict=True, reason="not met: 1.45-2.33 m below h_d at the 6 m step, which the forward "
                                        "beam sees only ~7 m ahead (docs/results.md)")
 @pytest.mark.parametrize("speed", [2])
 def test_profile2d_never_half_a_metre_too_close(sources_archive, tmp_path, speed):
