@@ -66,7 +66,7 @@ TARGETS = {
     "montecarlo_400_min_fmpy": ("Monte Carlo 200 + 200 missions on 2 workers, through the FMUs (min)", "<=", 4.0),
 }
 #: sections besides the mission rows (each can be left out with --skip)
-SECTIONS = ("micro", "components", "batch", "profile", "csv", "process", "startup", "grid")
+SECTIONS = ("micro", "components", "batch", "mc-workers", "profile", "csv", "process", "startup", "grid")
 EXIT_OURS_FAILED = 3
 #: one line for `tfcosim --help` (this module is the `bench` subcommand, registered in
 #: pyproject.toml under the entry-point group tfcosim.commands)
@@ -364,6 +364,16 @@ def run_benchmark(args) -> Dict:
                 res["startup"] = run_startup(sstop, runs, str(snapshot), warmup=not tiny)
             except Exception as x:  # noqa: BLE001
                 res["startup"] = {"unavailable": _err(x)}
+        if "mc-workers" not in skip:
+            if tiny:   # whole missions in a cluster of two workers: not a tiny run's business
+                res["mc-workers"] = {"unavailable": "tiny run: not measured (python -m benchmarks.mc_workers)"}
+            else:
+                from .mc_workers import run_mc_workers
+                _log(args, "bench: Monte Carlo worker time per mission, 8 missions on 2 workers")
+                try:
+                    res["mc-workers"] = run_mc_workers(ctx.ssp_path, runs=4, workers=2)
+                except Exception as x:  # noqa: BLE001
+                    res["mc-workers"] = {"unavailable": _err(x)}
         if "grid" not in skip:
             from .memory import grid_section
             n_grid, gstop = (300, TINY_STOP) if tiny else (3000, 300.0)

@@ -64,6 +64,12 @@ def side_by_side(res: Dict) -> Dict:
         rows[eng] = {"cpu_per_mission_s": row["cpu_per_mission_s"], "simulated_s": sim, "mission_row": key,
                      "one_mission_s": one, "ratio": row["cpu_per_mission_s"] / one if one else None}
     out["montecarlo"] = rows
+    w = res.get("mc-workers") or {}
+    out["mc_workers"] = {"why": _why(w), "missions": w.get("missions"), "workers": w.get("workers"),
+                         "engines": {e: {"wall": (w[e].get("ratio") or {}).get("wall"),
+                                         "cpu": (w[e].get("ratio") or {}).get("cpu"),
+                                         "same_rows": w[e].get("same_rows")}
+                                     for e in ("fmpy", "reference") if isinstance(w.get(e), dict)}}
     g = res.get("grid") or {}
     out["grid"] = {"why": _why(g), "n": g.get("n"), "bytes_per_cell": g.get("bytes_per_cell"),
                    "bytes_per_cell_over_baseline": g.get("bytes_per_cell_over_baseline"),
@@ -104,6 +110,14 @@ def format_side_by_side(d: Dict) -> List[str]:
                          f"({r['simulated_s']:.0f} s simulated), {_f(r['ratio'])}x one mission of the "
                          f"{r['mission_row']} row (target <= 1.2)")
     L.append("  Monte Carlo: " + "; ".join(parts))
+    w = d.get("mc_workers") or {"why": "not run"}
+    if w.get("why"):
+        L.append(f"  Monte Carlo study, worker time per mission: {w['why']}")
+    else:
+        L.append(f"  Monte Carlo study, {w['missions']} missions on {w['workers']} workers, worker time per mission "
+                 "over one in-process mission (target <= 1.2): "
+                 + "; ".join(f"--engine {e} {_f(r['wall'])}x wall, {_f(r['cpu'])}x processor time"
+                             + ("" if r["same_rows"] else " (rows differ!)") for e, r in w["engines"].items()))
     g = d["grid"]
     if g["why"]:
         L.append(f"  memory per grid cell: {g['why']}")

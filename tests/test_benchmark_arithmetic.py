@@ -219,7 +219,10 @@ def test_the_headline_figures_come_from_their_sections():
                                   "after_last_step": {"median_s": 0.05}}},
            "montecarlo": {"reference": {"cpu_per_mission_s": 0.72, "simulated_s": 600.0},
                           "fmpy": {"unavailable": "RuntimeError: no FMUs"}},
-           "grid": {"unavailable": "OSError: disk full"}}
+           "grid": {"unavailable": "OSError: disk full"},
+           "mc-workers": {"missions": 8, "workers": 2,
+                          "fmpy": {"ratio": {"wall": 2.1, "cpu": 1.11}, "same_rows": True},
+                          "reference": {"ratio": {"wall": 2.7, "cpu": 1.28}, "same_rows": False}}}
     d = side_by_side(res)
     assert (d["process"]["libcosim_over_ours"], d["process"]["ecos_over_ours"]) == (2.5, 1.6)
     assert d["process"]["plots_mission"] == 1.7 and d["process"]["why"] is None
@@ -235,6 +238,9 @@ def test_the_headline_figures_come_from_their_sections():
     text = "\n".join(format_side_by_side(d))
     for needle in ("libcosim 2.50x", "Ecos 1.60x", "default mission 1.70x", "exec to the first step 0.550 s",
                    "1.20x one mission of the reference row", "fmpy: RuntimeError: no FMUs",
-                   "memory per grid cell: OSError: disk full"):
+                   "memory per grid cell: OSError: disk full", "8 missions on 2 workers",
+                   "--engine fmpy 2.10x wall, 1.11x processor time;",
+                   "--engine reference 2.70x wall, 1.28x processor time (rows differ!)"):
         assert needle in text, needle
     assert side_by_side({})["process"]["why"] == "not run"
+    assert side_by_side({})["mc_workers"]["why"] == "not run"
