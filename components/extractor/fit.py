@@ -1,12 +1,10 @@
 # cython: boundscheck=False, wraparound=False, initializedcheck=False
-"""The seabed estimator's per-ping work (the extractor's ``method = 1``): the
-memory of accepted hit points, the gate (E3), the weighted fit (E1)-(E2) with
-its Huber reweighting and the climb envelope (E4) of
-:mod:`components.extractor.estimator`. Cython's pure-Python mode
-(:mod:`components._compiled`): the compiled copy gives the same numbers to
-the last bit. Flat ``array('d')`` tables allocated once; a ping loops over
-the slice of the last ``fit_memory`` seconds, allocating nothing per point.
-"""
+"""The seabed estimator's per-ping work (``method = 1``): the memory of accepted hit
+points, the gate (E3), the weighted fit (E1)-(E2) with its Huber reweighting and the
+climb envelope (E4) of :mod:`components.extractor.estimator`. Cython's pure-Python
+mode (:mod:`components._compiled`): the compiled copy gives the same numbers to the
+last bit. Flat ``array('d')`` tables allocated once; a ping loops over the slice of
+the last ``fit_memory`` seconds, allocating nothing per point."""
 import math
 from array import array
 
@@ -207,8 +205,7 @@ class SeabedEstimator:
                    phi=cython.double, zp=cython.double, b=cython.double, den=cython.double,
                    s=cython.double, dx=cython.double, dy=cython.double, extra=cython.double,
                    dsc=cython.double, ok=cython.bint, agree=cython.Py_ssize_t, need=cython.Py_ssize_t,
-                   b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t,
-                   g=cython.double)
+                   b1=cython.double, lev=cython.double, env=cython.bint, ref=cython.Py_ssize_t, g=cython.double)
     def gate(self, hits, t: cython.double, x: cython.double = 0.0, y: cython.double = 0.0,
              z: cython.double = math.nan) -> list:
         """Judge each new hit ``(i, X, Y, Z, phi)`` of the vehicle at ``(x, y, z)`` against the last fit
@@ -282,8 +279,8 @@ class SeabedEstimator:
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,
                    s=cython.double, c=cython.double, z=cython.double, tf=cython.double, ok=cython.bint,
-                   a0=cython.double, a1=cython.double, a2=cython.double, a3=cython.double,
-                   gap=cython.double, reach=cython.double)
+                   a0=cython.double, a1=cython.double, a2=cython.double, a3=cython.double, gap=cython.double,
+                   reach=cython.double)
     def update_fit(self, x: cython.double, y: cython.double, psi: cython.double, t: cython.double):
         """Fit eq (E1) around the vehicle at (x, y) heading psi at time t;
         ``None`` (and :attr:`fit` unchanged) when too few points support it."""
@@ -342,9 +339,7 @@ class SeabedEstimator:
                 return None
         a1 = a1 / S_SCALE
         a2 = a2 / (S_SCALE * S_SCALE)
-        # the depth under the vehicle may lie beyond its points' depths by what the
-        # fitted slope and curvature carry it over the gap between them and the vehicle
-        gap = smin if smin > 0.0 else (-smax if smax < 0.0 else 0.0)
+        gap = smin if smin > 0.0 else (-smax if smax < 0.0 else 0.0)    # points to the vehicle
         reach = PLAUSIBLE_DEPTH + gap * (abs(a1) + abs(a2) * gap)
         if abs(a1) > p.slope_max or abs(2.0 * a2) > CURVATURE_MAX \
                 or not (zmin - reach <= a0 and a0 <= zmax + reach):
@@ -375,8 +370,7 @@ class SeabedEstimator:
                 hi = j
         return j0 if j0 > n - _CAP else n - _CAP
 
-    @cython.locals(i=cython.Py_ssize_t, b1=cython.double, r=cython.double, rmax=cython.double,
-                   huber=cython.double)
+    @cython.locals(i=cython.Py_ssize_t, b1=cython.double, r=cython.double, rmax=cython.double, huber=cython.double)
     @cython.cfunc
     def _reweight(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
                   m: cython.Py_ssize_t, a0: cython.double, a1: cython.double, a2: cython.double,

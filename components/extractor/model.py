@@ -129,8 +129,7 @@ class ExtractorParams:
                                 "outlier gate k: a return whose range residual against the seabed line fitted "
                                 "to earlier accepted hit points exceeds k*outlier_sigma + outlier_margin is "
                                 "rejected (0 = off)", "docs/reliability.md; mission value 3")
-    outlier_sigma: float = param(0.5, "m",
-                                 "range noise standard deviation assumed by the outlier gate",
+    outlier_sigma: float = param(0.5, "m", "range noise standard deviation assumed by the outlier gate",
                                  "docs/reliability.md: the largest sounder noise considered (0.5 m)")
     outlier_margin: float = param(1.0, "m",
                                   "constant allowance of the outlier gate (heave, dead reckoning, "
@@ -199,8 +198,7 @@ class ExtractorParams:
     stuck_pings: int = param(6, "1",
                              "with the outlier gate on, a beam whose range repeats exactly for this many "
                              "pings while the vehicle's depth or pitch or another beam's range changes is "
-                             "rejected as stuck (0 = no check)",
-                             "docs/reliability.md: 3 s at 2 Hz")
+                             "rejected as stuck (0 = no check)", "docs/reliability.md: 3 s at 2 Hz")
     beam_width_deg: float = param(0.0, "deg", "estimator: full cone angle of the sounders' beams; a "
                                   "return is placed along the cone direction nearest the fitted seabed's "
                                   "normal (0 = along the beam axis)", "same as the sounders")
@@ -241,19 +239,13 @@ class ExtractorParams:
             check_finite(n, getattr(self, n))
             if getattr(self, n) < 0:
                 raise ParameterError(n, getattr(self, n), "must be >= 0")
-        if isinstance(self.outlier_confirm, bool) or not isinstance(self.outlier_confirm, int) \
-                or self.outlier_confirm < 1:
-            raise ParameterError("outlier_confirm", self.outlier_confirm, "must be an integer >= 1")
-        if isinstance(self.outlier_confirm_closer, bool) or not isinstance(self.outlier_confirm_closer, int) \
-                or self.outlier_confirm_closer < 1:
-            raise ParameterError("outlier_confirm_closer", self.outlier_confirm_closer, "must be an integer >= 1")
-        if isinstance(self.obstacle_confirm, bool) or not isinstance(self.obstacle_confirm, int) \
-                or self.obstacle_confirm < 0:
-            raise ParameterError("obstacle_confirm", self.obstacle_confirm, "must be an integer >= 0")
+        for n, lo in (("outlier_confirm", 1), ("outlier_confirm_closer", 1), ("obstacle_confirm", 0),
+                      ("stuck_pings", 0)):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ParameterError(n, v, f"must be an integer >= {lo}")
         if self.fit_geometry_weight not in (0, 1):
             raise ParameterError("fit_geometry_weight", self.fit_geometry_weight, "must be 0 (off) or 1 (on)")
-        if isinstance(self.stuck_pings, bool) or not isinstance(self.stuck_pings, int) or self.stuck_pings < 0:
-            raise ParameterError("stuck_pings", self.stuck_pings, "must be an integer >= 0")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
             raise ParameterError("method", self.method, "must be 0 (paper, eq 6-9) or 1 (seabed estimator)")
         for n in ("fit_behind", "fit_ahead", "fit_memory", "fit_age_tau", "fit_cross", "fit_bridge"):
