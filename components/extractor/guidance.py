@@ -66,6 +66,8 @@ from __future__ import annotations
 import math
 from array import array
 
+from .hits import arc_profile
+
 __all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "CONFIRM_NOISE", "CONFIRM_RAYS",
            "SPAN_MARGIN", "dive_profile"]
 
@@ -86,10 +88,9 @@ CONFIRM_NOISE = 2.0
 MIN_DIVE_LEFT = math.radians(5.0)
 
 
-def dive_profile(radius: float, gamma: float):
-    """``(s_arc, g(s_arc), tan γ)`` of the arc-then-line descent g(s) of (E5)
-    for an arc of ``radius`` (m) turning down through ``gamma`` (rad)."""
-    return radius * math.sin(gamma), radius * (1.0 - math.cos(gamma)), math.tan(gamma)
+#: ``(s_arc, g(s_arc), tan γ)`` of the arc-then-line descent g(s) of (E5): the
+#: climb envelope's arc (E4) turned down
+dive_profile = arc_profile
 
 
 class FreeWater:

@@ -9,7 +9,7 @@ from math import atan, cos, sin, tan
 from .estimator import MIN_CLIMB_LEFT
 from .robust import GRAZING
 
-__all__ = ["hit_points", "geometry_weight", "climb_geometry"]
+__all__ = ["hit_points", "geometry_weight", "climb_geometry", "arc_profile"]
 
 
 def hit_points(d, valid, alpha, x: float, y: float, z: float, theta: float, psi: float) -> list:
@@ -48,4 +48,12 @@ def climb_geometry(u: float, a1: float, curvature_gain: float, climb: float):
     radius = 1.0 / (curvature_gain * us)
     g = climb - atan(-a1)
     g = g if g > MIN_CLIMB_LEFT else MIN_CLIMB_LEFT
-    return radius, radius * sin(g), radius * (1.0 - cos(g)), tan(g)
+    return (radius,) + arc_profile(radius, g)
+
+
+def arc_profile(radius: float, gamma: float):
+    """``(s_arc, f(s_arc), tan gamma)`` of an arc of ``radius`` (m) turning through
+    ``gamma`` (rad) from the tangent, then a line: where the arc ends along
+    track, how far it has left the tangent there, and the line's slope (the
+    climb of E4 and the descent of E5 alike)."""
+    return radius * sin(gamma), radius * (1.0 - cos(gamma)), tan(gamma)

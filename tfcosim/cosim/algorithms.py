@@ -196,47 +196,41 @@ class Jacobi:
         """Tick ``n`` from the plan after ``after`` on (``after`` completed its
         step and asked to terminate): the later due components step, then the
         gets and transfers of the tick, as in :meth:`step`."""
-        ns0, dns = self.ns0, self.dns
-        t = (ns0 + n * dns) / 1e9
         due = self.due[n % self.period]
-        for p in due[due.index(after) + 1:]:
-            for call, label in zip(p.jsets, p.jset_labels):
-                st = call()
-                if st > OK_OR_WARNING:
-                    p.fail(label, st, t)
-            p.t_arg.value = t
-            p.h_arg.value = (ns0 + (n + p.ratio) * dns) / 1e9 - t
-            st = p.do_step()
-            if st > OK_OR_WARNING:
-                p.fail("fmi2DoStep", st, t)
+        self._step_plans(due[due.index(after) + 1:], n)
         n1 = n + 1
         phase = n1 % self.period
         for p in self.due[phase]:
             p.ports.pull(p.fail, self.t0 + n1 * self.dt)
-        for Y, a, b, V in self.feed:
-            Y[a:b] = V[n]
-        for move in self.moves[phase]:
-            move()
+        self._transfer(n, phase)
 
     def step(self, n: int) -> None:
-        ns0, dns = self.ns0, self.dns
-        t = (ns0 + n * dns) / 1e9
-        for p in self.due[n % self.period]:
-            for call, label in zip(p.jsets, p.jset_labels):
-                st = call()
-                if st > OK_OR_WARNING:
-                    p.fail(label, st, t)
-            p.t_arg.value = t
-            p.h_arg.value = (ns0 + (n + p.ratio) * dns) / 1e9 - t
-            st = p.do_step()
-            if st > OK_OR_WARNING:
-                p.fail("fmi2DoStep", st, t)
+        self._step_plans(self.due[n % self.period], n)
         n1 = n + 1
         phase = n1 % self.period
         for p in self.due[phase]:
             for call in p.gets:
                 if call() > OK_OR_WARNING:
                     p.ports.pull(p.fail, self.t0 + n1 * self.dt)
+        self._transfer(n, phase)
+
+    def _step_plans(self, plans: Sequence[Plan], n: int) -> None:
+        """Set the inputs of ``plans`` from their buffers and step each from tick ``n``."""
+        ns0, dns = self.ns0, self.dns
+        t = (ns0 + n * dns) / 1e9
+        for p in plans:
+            for call, label in zip(p.jsets, p.jset_labels):
+                st = call()
+                if st > OK_OR_WARNING:
+                    p.fail(label, st, t)
+            p.t_arg.value = t
+            p.h_arg.value = (ns0 + (n + p.ratio) * dns) / 1e9 - t
+            st = p.do_step()
+            if st > OK_OR_WARNING:
+                p.fail("fmi2DoStep", st, t)
+
+    def _transfer(self, n: int, phase: int) -> None:
+        """After tick ``n``: the input table's next values, then the transfers of ``phase``."""
         for Y, a, b, V in self.feed:
             Y[a:b] = V[n]
         for move in self.moves[phase]:
