@@ -37,7 +37,8 @@ factor, so a slanted beam's depth counts more; and ``r_j`` the robust
 reweighting; scale ``outlier_sigma``), so that no point moves the fit by
 more than a vertical beam's point could. Small ridge terms
 hold ``a2`` and ``a3`` at 0 when the points do not determine them (a straight
-track has no cross-track spread). A point old or far across carries little
+track has no cross-track spread); with fewer than ``MIN_POINTS_CURVED`` points
+that cannot tell the curvature from the slope the fit is a line (D24). A point old or far across carries little
 weight, so on a turning track the points near the path dominate.
 
 A fit steeper than ``slope_max``, curved more than ``CURVATURE_MAX`` or with
@@ -110,14 +111,29 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-__all__ = ["SeabedFit", "CAPACITY", "MIN_POINTS", "HUBER_K", "RIDGE_SLOPE", "RIDGE_CURVATURE", "RIDGE_CROSS",
-           "S_SCALE", "INV_S_SCALE", "CURVATURE_MAX", "PLAUSIBLE_DEPTH", "ENVELOPE_NOISE", "MIN_CLIMB_LEFT"]
+__all__ = ["SeabedFit", "CAPACITY", "MIN_POINTS", "MIN_POINTS_CURVED", "VIF_MAX", "LINE_RIDGE", "HUBER_K", "RIDGE_SLOPE",
+           "RIDGE_CURVATURE", "RIDGE_CROSS", "S_SCALE", "INV_S_SCALE", "CURVATURE_MAX", "PLAUSIBLE_DEPTH",
+           "ENVELOPE_NOISE", "MIN_CLIMB_LEFT"]
 
 #: Stored hit points: 3 beams x 120 pings (60 s at 2 Hz). The fit window and
 #: fit_memory select far fewer; the ring only bounds memory and work.
 CAPACITY = 360
 #: Points the fit needs at least (a0, a1 and one more for a check).
 MIN_POINTS = 3
+#: With fewer points than MIN_POINTS_CURVED (a0, a1, a2 and two residuals
+#: that could show one of them is wrong) the fit is a line (a2 held at 0 by
+#: the ridge LINE_RIDGE, relative to the sum of the weights) where fitting
+#: the curvature would inflate the variance of the slope at the vehicle by
+#: more than VIF_MAX (the variance inflation factor; 10 is the usual threshold
+#: of serious collinearity): the first three or four hits, two of them 1.5 m
+#: apart under the vehicle, one of those 3 sigma long, otherwise bend the fit
+#: through their noise and its slope by 20 deg on a flat seabed, which the
+#: command rate feeds forward. One ping's three beams (one hit ahead, one
+#: under, one behind) tell slope and curvature apart and keep the quadratic,
+#: whose depth under the vehicle is the middle beam's.
+MIN_POINTS_CURVED = 5
+VIF_MAX = 10.0
+LINE_RIDGE = 1e6
 #: Huber threshold in units of fit_sigma.
 HUBER_K = 1.5
 #: Ridge weights (relative to the sum of the weights) holding the slope (a

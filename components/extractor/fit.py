@@ -20,11 +20,10 @@ else:
 
 from .obstacle_check import ObstacleCheck
 from .hits import climb_geometry, geometry_weight
-from .normal_equations import leverage, solve_e1
+from .normal_equations import collinear, leverage, solve_e1
 from .robust import CONFIRM_PINGS, GRAZING
-from .estimator import (
-    CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, MIN_POINTS,
-    PLAUSIBLE_DEPTH, S_SCALE, SeabedFit)
+from .estimator import (CAPACITY, CURVATURE_MAX, ENVELOPE_NOISE, HUBER_K, INV_S_SCALE, LINE_RIDGE, MIN_POINTS,
+                        MIN_POINTS_CURVED, PLAUSIBLE_DEPTH, S_SCALE, SeabedFit)
 
 __all__ = ["SeabedEstimator", "solve_e1", "COMPILED"]
 
@@ -35,6 +34,7 @@ COMPILED = cython.compiled
 _N = cython.declare(cython.Py_ssize_t, 2 * CAPACITY)     # columns of the point table
 _CAP = cython.declare(cython.Py_ssize_t, CAPACITY)
 _MIN_POINTS = cython.declare(cython.Py_ssize_t, MIN_POINTS)
+_MIN_CURVED = cython.declare(cython.Py_ssize_t, MIN_POINTS_CURVED)
 _INV_S = cython.declare(cython.double, INV_S_SCALE)
 _GRAZING = cython.declare(cython.double, GRAZING)
 _CONFIRM_PINGS = cython.declare(cython.Py_ssize_t, CONFIRM_PINGS)
@@ -86,6 +86,7 @@ class SeabedEstimator:
     _geo: cython.bint
     _noise: cython.double
     _climb: cython.double
+    _line: cython.bint      # this ping's fit is a line (E1's order, decided on its first pass)
     _fx: cython.double      # the last fit: frame, coefficients, span (while _fit is not None)
     _fy: cython.double
     _fc: cython.double
@@ -186,8 +187,7 @@ class SeabedEstimator:
     @cython.cfunc
     def _forget_near(self, X: cython.double, Y: cython.double, Z: cython.double, b: cython.double,
                      den: cython.double, tol: cython.double) -> cython.void:
-        """Drop stored points within ``outlier_window`` of (X, Y) that disagree
-        with a confirmed new point (the seabed changed there)."""
+        """Drop stored points within ``outlier_window`` of (X, Y) that disagree with a confirmed new one."""
         A: cython.double[::1] = self._A
         w: cython.double = self._p.outlier_window
         cp: cython.double = self._fc
@@ -330,11 +330,11 @@ class SeabedEstimator:
                 P[_W + i] = -1.0
         if k < _MIN_POINTS:
             return None
-        ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
+        ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m, k < _MIN_CURVED, True)
         if not ok:                         # the points do not determine the fit (all weights ~0)
             return None
         if self._reweight(A, P, j0, m, a0, a1, a2, a3):
-            ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m)
+            ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m, k < _MIN_CURVED, False)
             if not ok:
                 return None
         a1 = a1 / S_SCALE
@@ -358,10 +358,8 @@ class SeabedEstimator:
     @cython.cfunc
     def _first_young(self, A: cython.double[::1], n: cython.Py_ssize_t, tmin: cython.double
                      ) -> cython.Py_ssize_t:
-        """The first of the newest CAPACITY points that can be as young as
-        ``tmin``: bisection (left) of the running maximum of T."""
-        j0 = 0
-        hi = n
+        """The first of the newest CAPACITY points that can be as young as ``tmin`` (bisection of TMAX)."""
+        j0, hi = 0, n
         while j0 < hi:
             j = (j0 + hi) // 2
             if A[_TMAX + j] < tmin:
@@ -414,12 +412,12 @@ class SeabedEstimator:
                    r0=cython.double, r1=cython.double, r2=cython.double, r3=cython.double)
     @cython.cfunc
     def _weighted_fit(self, A: cython.double[::1], P: cython.double[::1], j0: cython.Py_ssize_t,
-                      m: cython.Py_ssize_t
+                      m: cython.Py_ssize_t, few: cython.bint, decide: cython.bint
                       ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
-        """(E1) by weighted least squares over the slice's fit points (``w >= 0``):
-        ``M b = r``, ``M = sum w B B^T`` (kept in ``_M[10:]``), ``r = sum w z B``,
-        ``B = (1, s / S_SCALE, (s / S_SCALE)^2, c)``, solved by :func:`solve_e1`;
-        ``(ok, b0, b1, b2, b3)`` in the scaled coordinates."""
+        """(E1) by weighted least squares over the slice's fit points (``w >= 0``): ``M b = r``,
+        ``M = sum w B B^T`` (kept in ``_M[10:]``), ``r = sum w z B``, ``B = (1, s / S_SCALE, (s /
+        S_SCALE)^2, c)``, solved by :func:`solve_e1`; ``(ok, b0, b1, b2, b3)`` in the scaled coordinates.
+        A ``decide`` pass sets whether this ping's fit is a line (``few`` points, :func:`collinear`)."""
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
         for i in range(m):
             w = P[_W + i]
@@ -446,6 +444,9 @@ class SeabedEstimator:
             wb = c * w
             m33 += wb * c
             r3 += wb * z
+        if decide:   # (E1): a line where too few points to check a curvature cannot tell it from the slope
+            self._line = few and collinear(m00, m01, m02, m03, m11, m12, m13, m22, m23, m33)
+        m22 += LINE_RIDGE * m00 if self._line else 0.0
         M: cython.double[::1] = self._M
         M[10], M[11], M[12], M[13], M[14] = m00, m01, m02, m03, m11
         M[15], M[16], M[17], M[18], M[19] = m12, m13, m22, m23, m33

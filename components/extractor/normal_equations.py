@@ -10,9 +10,9 @@ order wherever it runs."""
 # give the same no-op decorators, and importing it costs a run 15-25 ms.
 from .. import _cython_shim as cython
 
-from .estimator import RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE
+from .estimator import LINE_RIDGE, RIDGE_CROSS, RIDGE_CURVATURE, RIDGE_SLOPE, VIF_MAX
 
-__all__ = ["solve_e1", "leverage"]
+__all__ = ["solve_e1", "leverage", "collinear"]
 
 
 @cython.locals(k=cython.double, f=cython.double, x0=cython.double, x1=cython.double, x2=cython.double,
@@ -72,3 +72,19 @@ def leverage(a00: cython.double, a01: cython.double, a02: cython.double, a03: cy
     if not ok:
         return float("inf")
     return b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
+
+
+@cython.locals(q=cython.double, q_line=cython.double)
+@cython.ccall
+def collinear(a00: cython.double, a01: cython.double, a02: cython.double, a03: cython.double,
+              m11: cython.double, m12: cython.double, m13: cython.double, m22: cython.double,
+              m23: cython.double, m33: cython.double) -> cython.bint:
+    """True when fitting the curvature inflates the variance of the slope at
+    the vehicle, ``e1^T M^-1 e1``, by more than ``VIF_MAX`` over a line's
+    (``M`` with ``LINE_RIDGE`` on ``m22``): the points lie too close together
+    or too far to one side for the slope and the curvature to be told apart."""
+    if a00 <= 0.0:
+        return False
+    q = leverage(a00, a01, a02, a03, m11, m12, m13, m22, m23, m33, 0.0, 1.0, 0.0, 0.0)
+    q_line = leverage(a00, a01, a02, a03, m11, m12, m13, m22 + LINE_RIDGE * a00, m23, m33, 0.0, 1.0, 0.0, 0.0)
+    return q > VIF_MAX * q_line
