@@ -19,12 +19,17 @@ from typing import List, Optional
 
 from .robust import CONFIRM_PINGS, GRAZING
 
-__all__ = ["OutlierGate", "StuckBeamCheck", "STUCK_POSE_Z", "STUCK_POSE_THETA"]
+__all__ = ["OutlierGate", "StuckBeamCheck", "STUCK_POSE_Z", "STUCK_POSE_THETA", "SLANTED", "MEMORY_EXTRAPOLATION"]
 
 #: Stuck check: a change of depth (m) or pitch (rad) between pings after which
 #: a real range cannot repeat bit for bit.
 STUCK_POSE_Z = 1e-4
 STUCK_POSE_THETA = 1e-6
+#: With the gate on, a beam further than this from vertical (rad) does not give
+#: the altitude while the stored hit points cover the seabed under the vehicle ...
+SLANTED = math.radians(30.0)
+#: ... within this extrapolation distance (m).
+MEMORY_EXTRAPOLATION = 2.0
 
 
 class OutlierGate:
@@ -85,7 +90,13 @@ class OutlierGate:
 class StuckBeamCheck:
     """A range that repeats bit for bit for ``stuck_pings - 1`` pings while
     the vehicle's depth or pitch changed, or while another beam accepted on
-    both pings changed its range, is stuck."""
+    both pings changed its range, is stuck.
+
+    For the seabed estimator (:meth:`hold`) the hits of a repeated range are
+    held back until the beam's range changes (then they are released, late)
+    and dropped when the beam is found stuck: a frozen range placed with the
+    poses of later pings puts its hits up to a metre off the seabed once the
+    pitch changes, and the fit would keep them for ``fit_memory``."""
 
     def __init__(self, stuck_pings: int):
         self.stuck_pings = stuck_pings
@@ -96,6 +107,8 @@ class StuckBeamCheck:
         self._same = [0, 0, 0]                # per beam: pings with an exactly repeated range
         self._acc_prev = set()                # beams accepted on the previous ping
         self._pose_prev = (None, None)        # (z, theta) at the previous ping
+        self._held = [[], [], []]             # per beam: hits of its repeated range, held back
+        self._moved = False                   # the vehicle's depth or pitch changed since the last ping
         self.rejected = 0
 
     def filter(self, d, valid, accepted: List[int], z: float, theta: float) -> List[int]:
@@ -113,9 +126,29 @@ class StuckBeamCheck:
             else:
                 self._same[i] = 0
             self._last_d[i] = d[i]
-        self._acc_prev, self._pose_prev = set(accepted), (z, theta)
+        self._acc_prev, self._pose_prev, self._moved = set(accepted), (z, theta), moved
         if self.stuck_pings >= 2:
             for i in [i for i in accepted if self._same[i] >= self.stuck_pings - 1]:
                 accepted.remove(i)
                 self.rejected += 1
+                self._held[i] = []
         return accepted
+
+    def hold(self, hits: list):
+        """``(now, late)``: of this ping's hits ``(i, X, Y, Z, phi)`` (after
+        :meth:`filter`) those of beams whose range did not repeat while the
+        vehicle moved, and the held-back hits of those beams from earlier
+        pings; such a repeated range's hit is held back."""
+        if self.stuck_pings < 2:
+            return hits, []
+        now, late = [], []
+        for h in hits:
+            i = h[0]
+            if self._same[i] >= 1 and self._moved:
+                self._held[i].append(h)
+            else:
+                now.append(h)
+                if self._held[i]:
+                    late.extend(self._held[i])
+                    self._held[i] = []
+        return now, late

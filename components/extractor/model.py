@@ -76,7 +76,7 @@ from .robust import GRAZING
 from .paper import altitude, depth_command, select_slope, slopes, track_hits
 from .returns import return_angles
 from .hits import hit_points
-from .gate import OutlierGate, StuckBeamCheck
+from .gate import MEMORY_EXTRAPOLATION as _MEMORY_EXTRAPOLATION, SLANTED as _SLANTED, OutlierGate, StuckBeamCheck
 from .guidance import FreeWater
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
@@ -430,6 +430,10 @@ class TerrainExtractor:
         if p.outlier_gate > 0.0:
             idx = self._stuck.filter(d, valid, list(idx), z, theta)
         hits = hit_points(d, [i in idx for i in range(3)], self._return_angles(ping[3]), *ping)
+        if p.outlier_gate > 0.0:                   # a repeated range waits (StuckBeamCheck.hold)
+            hits, late = self._stuck.hold(hits)
+            if late:                               # released: stored late, no ray from here to them
+                est.gate(late, t)
         prev = est.fit                             # the fit the gate judges against
         idx = est.gate(hits, t, ping[0], ping[1], ping[2])
         if p.pitchover:
@@ -490,10 +494,3 @@ class TerrainExtractor:
         self._last_z_d = z_d
         return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,
                                0.0, 0.0, 0.0)
-
-
-#: With the gate on, a beam further than this from vertical (rad) does not give
-#: the altitude while the stored hit points cover the seabed under the vehicle.
-_SLANTED = math.radians(30.0)
-#: ... within this extrapolation distance (m).
-_MEMORY_EXTRAPOLATION = 2.0

@@ -282,3 +282,35 @@ def test_track_memory_line_and_envelope_are_the_scalar_rule():
             mem.forget_near(q, zq, 0.0, 1.0, 1.0, 10.0)
             S = [math.inf if -10.0 <= sj - q <= 10.0 and abs(zj - zq) > 1.0 else sj for sj, zj in zip(S, Z)]
     assert mem.slots()[0] == S and math.inf in S
+
+
+def test_a_stuck_beams_repeated_hits_never_reach_the_seabed_fit():
+    # the forward beam freezes at its first reading while the vehicle pitches: placed
+    # with the later poses its hits lie up to a metre off the flat seabed. They are
+    # held back while the range repeats and dropped once the beam is found stuck, so
+    # the estimator's outputs are those of a run whose forward beam went silent after
+    # its first return (bit for bit)
+    sb = FlatSeabed(DEPTH)
+    params = ExtractorParams(method=1, **GATE)
+    pitch = [0.03 * math.sin(0.3 * k) for k in range(60)]
+
+    def run(stuck):
+        snd = SounderArray(SounderParams(stuck_beam=1 if stuck else 0), sb)
+        ext = TerrainExtractor(params)
+        outs = []
+        for k, th in enumerate(pitch):
+            x = -200.0 + U * DT * k
+            r = snd.measure(x, 0.0, Z, th, 0.0)
+            v1 = r.valid1 if stuck or k == 0 else False
+            outs.append(ext.update(r.d1, r.d2, r.d3, v1, r.valid2, r.valid3, Z, th, U,
+                                   dt=DT if k else 0.0, x=x))
+        return outs, ext
+
+    stuck, ext = run(True)
+    silent, _ = run(False)
+    assert ext.rejected_stuck > 0
+    assert [(o.z_seabed, o.z_d, o.seabed_slope) for o in stuck] == [(o.z_seabed, o.z_d, o.seabed_slope) for o in silent]
+    # what the held-back hits would have done: a frozen 20 m range at 1.7 deg of pitch
+    # places its hit 0.5 m above the seabed
+    d = 10.0 / math.sin(math.radians(30.0))
+    assert DEPTH - (Z + d * math.sin(math.radians(30.0) - max(pitch))) > 0.4
