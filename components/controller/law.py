@@ -19,9 +19,9 @@ except ImportError:               # no Cython here: the same code as plain Pytho
     from .. import _cython_shim as cython
 
 if cython.compiled:
-    from cython.cimports.libc.math import asin, atan2, exp, isfinite, sin, sqrt
+    from cython.cimports.libc.math import asin, atan2, cos, exp, isfinite, sin, sqrt
 else:
-    from math import asin, atan2, exp, isfinite, sin, sqrt
+    from math import asin, atan2, cos, exp, isfinite, sin, sqrt
 
 COMPILED = cython.compiled
 """True when this is the compiled copy."""
@@ -54,7 +54,7 @@ class Law:
                  "pull_2k", "m5", "m3_m1", "M_q", "M_qq", "g2_coef", "M_ds", "ds_max", "xg", "yg",
                  "goal_r", "k_psi", "r_max", "m6_kr", "m1_m2", "N_r", "N_rr", "N_dr", "dr_max",
                  "m1_ku", "u_ref", "X_u", "X_uu", "m3", "tau_max", "w_zd", "extrapolate",
-                 "extrapolate_max", "held", "age", "ref", "output", "course") if not cython.compiled else ()
+                 "extrapolate_max", "held", "age", "ref", "output", "course", "acc") if not cython.compiled else ()
     c1: cython.double
     c2: cython.double
     neg_c3: cython.double
@@ -94,6 +94,7 @@ class Law:
     held: object             # (z_d, z_d_rate) last seen, or None
     age: cython.double       # s since they last changed
     ref: object              # prefilter (z_r, z_r', z_c, z_c') after the last call, or None
+    acc: cython.double       # the smoothed acceleration of the prefilter's reference (m/s^2)
     output: object
     course: cython.bint      # steer the course over the ground (input chi), not the heading
 
@@ -136,10 +137,15 @@ class Law:
         self.held = None
         self.age = 0.0
         self.ref = None
+        self.acc = 0.0
 
     def prefilter_state(self):
         """``(z_r, z_r', z_c, z_c')`` of the prefilter after the last call, or None."""
         return self.ref
+
+    def prefilter_acceleration(self) -> float:
+        """The smoothed acceleration of the prefilter's reference after the last call (m/s^2)."""
+        return self.acc
 
     @cython.ccall
     def reference_model(self, z_c: cython.double, z_c_rate: cython.double, z: cython.double,
@@ -187,9 +193,12 @@ class Law:
     @cython.ccall
     def depth_law(self, z_d: cython.double, z: cython.double, theta: cython.double,
                   q: cython.double, u: cython.double, w: cython.double,
-                  z_d_rate: cython.double = 0.0) -> tuple[cython.double, cython.double, cython.double]:
+                  z_d_rate: cython.double = 0.0, z_d_acc: cython.double = 0.0
+                  ) -> tuple[cython.double, cython.double, cython.double]:
         """Stern-plane command of eq (21) before fin saturation:
-        ``(delta_s, alpha1, z_e)`` (rad unsaturated, rad, m)."""
+        ``(delta_s, alpha1, z_e)`` (rad unsaturated, rad, m); ``z_d_acc``
+        (m/s^2) the command's acceleration (the prefilter's), whose share of
+        alpha_1' is the feed-forward pitch's own rate."""
         c1: cython.double = self.c1
         c2: cython.double = self.c2
         theta_max: cython.double = self.theta_max
@@ -214,7 +223,9 @@ class Law:
             alpha1_dot = 0.0                            # a saturated command has no derivative term
         else:
             alpha1 = raw
-            alpha1_dot = -c1 * (zdr + u * sin(theta))   # alpha_1' = -c1 z_e', z_e' = z_d' + u sin(theta)
+            alpha1_dot = -c1 * (zdr + u * sin(theta))   # alpha_1' = ff' - c1 z_e', z_e' = z_d' + u sin(theta)
+            if z_d_acc and -self.sin_theta_max < -zdr / us < self.sin_theta_max:
+                alpha1_dot -= z_d_acc / (us * cos(ff))  # ff' = d/dt asin(-z_d'/u) at constant u
         theta_e: cython.double = theta - alpha1                     # eq (13)
         theta_e_dot: cython.double = q - alpha1_dot
         q_e: cython.double = q + c2 * theta_e                       # eq (15)
@@ -241,6 +252,7 @@ class Law:
                 if not math.isfinite(val):
                     raise ValueError(f"input {name}={val!r} is not finite")
         rate: cython.double = z_d_rate
+        acc: cython.double = 0.0
         z_cmd: cython.double
         if self.extrapolate:
             z_cmd = self.effective_command(z_d, z_d_rate, dt)
@@ -250,10 +262,16 @@ class Law:
             extrapolating: cython.bint = self.extrapolate and self.age < self.extrapolate_max
             slope: cython.double = z_d_rate if (extrapolating and self.ff) else 0.0
             z_cmd, rate = self.reference_model(z_cmd, slope, z, dt)
+            if self.ff:
+                # the prefilter's acceleration at the latched input, which steps at every new
+                # command, smoothed over the prefilter's time constant: a third-order reference
+                acc = self.w_zd * (self.w_zd * (self.ref[2] - z_cmd) + 2.0 * (self.ref[3] - rate))
+                self.acc += (acc - self.acc) * (1.0 - exp(-self.w_zd * dt))
+                acc = self.acc
         ds: cython.double
         alpha1: cython.double
         z_e: cython.double
-        ds, alpha1, z_e = self.depth_law(z_cmd, z, theta, q, u, w, rate)
+        ds, alpha1, z_e = self.depth_law(z_cmd, z, theta, q, u, w, rate, acc)
         lim: cython.double = self.ds_max
         ds = lim if ds > lim else (-lim if ds < -lim else ds)
 

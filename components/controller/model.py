@@ -179,3 +179,8 @@ class BacksteppingController:
     def prefilter_state(self):
         """``(z_r, z_r', z_c, z_c')`` of the ``tau_zd`` prefilter after the last call, or None."""
         return self._law.prefilter_state()
+
+    @property
+    def prefilter_acceleration(self) -> float:
+        """The smoothed acceleration of the prefilter's reference (m/s^2) the law used last."""
+        return self._law.prefilter_acceleration()

@@ -179,7 +179,8 @@ def test_prefilter_step_response_is_critically_damped(tau, dt):
 
 def test_prefilter_rate_output_is_consistent_and_feeds_the_law():
     """z_r' is the derivative of z_r (trapezoid check on a fine grid), follows a
-    ramp command without lag in the limit, and the law uses (z_r, z_r')."""
+    ramp command without lag in the limit, and the law uses (z_r, z_r') and the
+    reference's smoothed acceleration."""
     p = ControllerParams(tau_zd=0.8, zd_extrapolate=1, extrapolate_max=100.0)
     ctl = BacksteppingController(p, V)
     dt, rate, z = 0.001, -0.5, 50.0
@@ -191,7 +192,7 @@ def test_prefilter_rate_output_is_consistent_and_feeds_the_law():
         zs.append(z_r)
         vs.append(v_r)
         assert out.z_e == pytest.approx(z_r - z, abs=1e-12)
-        ref = ctl.depth_law(z_r, z, 0.05, 0.01, 2.0, 0.1, v_r)[0]
+        ref = ctl.depth_law(z_r, z, 0.05, 0.01, 2.0, 0.1, v_r, ctl.prefilter_acceleration)[0]
         assert out.delta_s == pytest.approx(max(-V.delta_s_max, min(V.delta_s_max, ref)), abs=1e-12)
     zs, vs = np.array(zs), np.array(vs)
     assert np.max(np.abs(np.diff(zs) - 0.5 * dt * (vs[1:] + vs[:-1]))) < 1e-9
@@ -219,3 +220,40 @@ def test_prefilter_off_is_unchanged_and_reset_clears_it():
 def test_bad_prefilter_parameter(value):
     with pytest.raises(ParameterError, match="tau_zd"):
         ControllerParams(tau_zd=value)
+
+
+@pytest.mark.parametrize("rate,acc,u", [(-0.4, 0.2, 2.0), (0.3, -0.15, 3.0), (0.0, 0.1, 1.0)])
+def test_the_command_acceleration_enters_alpha1_dot_as_the_feedforward_pitch_rate(rate, acc, u):
+    # alpha_1 = asin(-z_d'/u) - c1 z_e; its derivative has, besides -c1 z_e', the
+    # feed-forward pitch's own rate -z_d''/(u cos(asin(-z_d'/u))). In eq (21) it
+    # enters through -c2 theta_e' (theta_e' = q - alpha_1'), so delta_s moves by
+    # m5 c2 (-z_d'' / (u cos ff)) / (u^2 M_ds)
+    p = ControllerParams()
+    ctl = BacksteppingController(p, V)
+    args = (50.02, 50.0, 0.05, 0.01, u, 0.05)
+    ds0 = ctl.depth_law(*args, rate, 0.0)[0]
+    ds1 = ctl.depth_law(*args, rate, acc)[0]
+    ff = math.asin(-rate / u)
+    m5 = V.Iy - V.M_qdot
+    expected = m5 * p.c2 * (-acc / (u * math.cos(ff))) / (u * u * V.M_ds)
+    assert ds1 - ds0 == pytest.approx(expected, rel=1e-9)
+
+
+def test_the_smoothed_prefilter_acceleration_is_the_reference_acceleration_on_a_parabola():
+    # a command of constant acceleration a (z_c = a t^2 / 2, z_c' = a t, updated at
+    # 2 Hz and extrapolated along its rate in between, as in the mission): once the
+    # transients have died the prefilter's reference accelerates at a on average, and
+    # so does its smoothed acceleration
+    a, dt = 0.08, 0.02
+    ctl = BacksteppingController(ControllerParams(tau_zd=1.0, zd_extrapolate=1, extrapolate_max=1.0), V)
+    acc = []
+    for n in range(2000):
+        t = n * dt
+        t_c = math.floor(t / 0.5) * 0.5                       # the 2 Hz command
+        ctl.update(0.5 * a * t_c * t_c, 50.0, 0.0, 0.0, 2.0, 0.0, 0, 0, 0, 0, z_d_rate=a * t_c,
+                   dt=0.0 if n == 0 else dt)
+        acc.append(ctl.prefilter_acceleration)
+    # (sampled at the start of each 50 Hz step, after the reference's acceleration stepped
+    # by 2 w a 0.5 s at an update and decays: the mean lies dt/2 2 w a above, 2 %)
+    assert np.mean(acc[1000:]) == pytest.approx(a, rel=0.04)
+    assert np.ptp(acc[1000:]) < 0.5 * a                      # smooth: no step at each update
