@@ -42,7 +42,8 @@ from typing import Dict
 __all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
 
 #: the modules of this package written for Cython's pure-Python mode (dotted, below the package)
-COMPILED_MODULES = ("vehicle.eom", "controller.law", "seabed.gaussian_sum", "extractor.fit", "extractor.memory")
+COMPILED_MODULES = ("vehicle.eom", "controller.law", "seabed.gaussian_sum", "extractor.fit", "extractor.memory",
+                    "extractor.window")
 #: environment variable: set to 1 to run the Python sources only
 ENV_PURE = "TFCOSIM_PURE_PYTHON"
 #: bump when the compiler flags change (tfcosim/build/compile_physics.py)

@@ -57,7 +57,8 @@ _R = cython.declare(cython.Py_ssize_t, 6 * CAPACITY)    # |residual| of a fit po
 @cython.cclass
 class SeabedEstimator:
     """Memory of accepted hit points and the local seabed fit; ``params``: the
-    extractor's :class:`components.extractor.ExtractorParams`. The point table
+    extractor's :class:`components.extractor.ExtractorParams`; ``window``: an
+    :class:`components.extractor.window.AdaptiveWindow` (E1w) or None. The point table
     holds the stored points in storage order (columns ``0 .. n - 1``, rows
     ``_X`` .. ``_G``); it fills up to 2 :data:`CAPACITY` columns, then the
     newest CAPACITY move down. :meth:`update_fit` leaves the slice's along-
@@ -65,6 +66,7 @@ class SeabedEstimator:
     """
 
     _p: object              # the extractor's parameters
+    _win: object            # the adaptive window (E1w, components.extractor.window) or None: the fixed one
     _A: object              # the point table, array('d') of 7 rows x _N
     _P: object              # the work table, array('d') of 4 rows x _N
     _M: object              # normal matrix (upper triangle) of the last fit, then of the one being made
@@ -97,8 +99,9 @@ class SeabedEstimator:
     _fsmin: cython.double
     _fsmax: cython.double
 
-    def __init__(self, params):
+    def __init__(self, params, window=None):
         p = self._p = params
+        self._win = window
         self._inv_tau = 1.0 / p.fit_age_tau
         self._inv_cross2 = 1.0 / (p.fit_cross * p.fit_cross)
         self._huber = HUBER_K * p.outlier_sigma
@@ -115,16 +118,11 @@ class SeabedEstimator:
 
     def reset(self) -> None:
         """Forget every point and the fit."""
-        self._n = 0
-        self._j0 = 0
-        self._m = 0
+        self._n = self._j0 = self._m = 0
         self._fit = None
         self._rejected = [[], [], []]
         self._obstacles.reset()
-        self._ping = 0
-        self._dropped = 0
-        self._rejected_outliers = 0
-        self._restarts = 0
+        self._ping = self._dropped = self._rejected_outliers = self._restarts = 0
 
     @property
     def fit(self):
@@ -419,7 +417,9 @@ class SeabedEstimator:
         """(E1) by weighted least squares over the slice's fit points (``w >= 0``):
         ``M b = r``, ``M = sum w B B^T`` (kept in ``_M[10:]``), ``r = sum w z B``,
         ``B = (1, s / S_SCALE, (s / S_SCALE)^2, c)``, solved by :func:`solve_e1`;
-        ``(ok, b0, b1, b2, b3)`` in the scaled coordinates."""
+        ``(ok, b0, b1, b2, b3)`` in the scaled coordinates; with ``window``, its nested windows' fit."""
+        if self._win is not None:
+            return self._win.fit(A, P, self._M, j0, m)
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
         for i in range(m):
             w = P[_W + i]

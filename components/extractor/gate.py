@@ -19,12 +19,18 @@ from typing import List, Optional
 
 from .robust import CONFIRM_PINGS, GRAZING
 
-__all__ = ["OutlierGate", "StuckBeamCheck", "STUCK_POSE_Z", "STUCK_POSE_THETA"]
+__all__ = ["OutlierGate", "StuckBeamCheck", "STUCK_POSE_Z", "STUCK_POSE_THETA", "SLANTED",
+           "MEMORY_EXTRAPOLATION"]
 
 #: Stuck check: a change of depth (m) or pitch (rad) between pings after which
 #: a real range cannot repeat bit for bit.
 STUCK_POSE_Z = 1e-4
 STUCK_POSE_THETA = 1e-6
+#: A beam further than this from vertical (rad) does not give the altitude
+#: while the stored hit points cover the seabed under the vehicle ...
+SLANTED = math.radians(30.0)
+#: ... within this extrapolation distance (m).
+MEMORY_EXTRAPOLATION = 2.0
 
 
 class OutlierGate:
@@ -80,6 +86,21 @@ class OutlierGate:
                 self.rejected += 1
                 self._rejected[i] = history + [(ping, si, zi)]
         return accepted
+
+    def altitude(self, s: float, phi: float, phi2: float, z: float, h: float) -> float:
+        """The altitude at along-track position ``s`` and depth ``z`` when the
+        beam that gave ``h`` (at ``phi = alpha - theta``) is slanted: what the
+        middle beam (at ``phi2``) would have measured, from the memory's line
+        through the accepted hit points around the vehicle (earlier
+        forward-beam hits), if they cover it; else ``h``."""
+        if abs(phi - 0.5 * math.pi) <= SLANTED:
+            return h
+        mem = self.memory.line(s, self.p.outlier_window, self.p.slope_max)
+        if mem is not None and mem[2] <= MEMORY_EXTRAPOLATION:
+            den = math.sin(phi2) - mem[1] * math.cos(phi2)
+            if den > GRAZING and mem[0] > z:
+                return (mem[0] - z) / den * math.sin(phi2)
+        return h
 
 
 class StuckBeamCheck:

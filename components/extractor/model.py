@@ -72,7 +72,6 @@ from .. import _compiled
 from .._posehistory import PoseHistory
 from .._params import ParameterError, check_finite, check_positive, check_range, param
 from . import search as bottom_search
-from .robust import GRAZING
 from .paper import altitude, depth_command, select_slope, slopes, track_hits
 from .returns import return_angles
 from .hits import hit_points
@@ -182,6 +181,10 @@ class ExtractorParams:
                                      "sensitivity, 1 / max(sin(alpha - theta) - a1 cos(alpha - theta), 0.25)^2 "
                                      "(a range error moves the hit along its ray; a slanted beam's depth moves "
                                      "less); 0 = every beam alike", "docs/conventions.md D23")
+    fit_window: int = param(0, "1", "estimator: 1 = the depth, slope and curvature under the vehicle from the "
+                            "largest of the windows 0.4, 0.6, 1 x (fit_behind, fit_ahead) whose confidence "
+                            "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
+                            "0 = the full window", "docs/conventions.md D24")
     fit_cross: float = param(10.0, "m", "estimator: weight exp(-(c / fit_cross)^2) of a hit point c metres "
                              "across the current track", "docs/conventions.md D18")
     fit_margin: float = param(0.15, "m", "estimator: the command keeps the vehicle this much above h_d",
@@ -244,8 +247,9 @@ class ExtractorParams:
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ParameterError(n, v, f"must be an integer >= {lo}")
-        if self.fit_geometry_weight not in (0, 1):
-            raise ParameterError("fit_geometry_weight", self.fit_geometry_weight, "must be 0 (off) or 1 (on)")
+        for n in ("fit_geometry_weight", "fit_window"):
+            if getattr(self, n) not in (0, 1):
+                raise ParameterError(n, getattr(self, n), "must be 0 (off) or 1 (on)")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
             raise ParameterError("method", self.method, "must be 0 (paper, eq 6-9) or 1 (seabed estimator)")
         for n in ("fit_behind", "fit_ahead", "fit_memory", "fit_age_tau", "fit_cross", "fit_bridge"):
@@ -293,7 +297,8 @@ class TerrainExtractor:
         self._alpha = (p.alpha1_deg * DEG, p.alpha2_deg * DEG, p.alpha3_deg * DEG)
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
         # method 1's estimator, the hit points along track (gate, preview): compiled copies if built
-        self._est = _compiled.load(_TOP, "extractor.fit").SeabedEstimator(p)
+        self._win = _compiled.load(_TOP, "extractor.window").AdaptiveWindow(p) if p.fit_window else None
+        self._est = _compiled.load(_TOP, "extractor.fit").SeabedEstimator(p, self._win)
         self._memory = _compiled.load(_TOP, "extractor.memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
@@ -387,8 +392,8 @@ class TerrainExtractor:
         if not idx:
             return self._lost(z, u, dt)
         h, ib = altitude(d, idx, a, theta)                              # eq (6)
-        if gate and abs(a[ib] - theta - 0.5 * math.pi) > _SLANTED:
-            h = self._altitude_from_memory(z, theta, h)
+        if gate:
+            h = self._gate.altitude(self._s, a[ib] - theta, a[1] - theta, z, h)
         k_ab, k_bc, k_ac, k, case = slopes(idx, s_hit, z_hit, p.slope_max)   # eq (8)-(9)
         if p.mode == MODE_ALTIMETER:
             k = 0.0
@@ -406,19 +411,6 @@ class TerrainExtractor:
         self._search.lock()
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
                                z + h, k, 0.0)
-
-    def _altitude_from_memory(self, z, theta, h):
-        """Only slanted beams left (gate on): what the middle beam would have
-        measured, from the line through the accepted hit points around the
-        vehicle (earlier forward-beam hits), if they cover it; else ``h``."""
-        p, a = self.params, self._alpha
-        mem = self._memory.line(self._s, p.outlier_window, p.slope_max)
-        if mem is not None and mem[2] <= _MEMORY_EXTRAPOLATION:
-            phi2 = a[1] - theta
-            den = math.sin(phi2) - mem[1] * math.cos(phi2)
-            if den > GRAZING and mem[0] > z:
-                return (mem[0] - z) / den * math.sin(phi2)
-        return h
 
     def _update_estimator(self, d, idx, z, theta, u, x, y, psi, dt, ping):
         """``method = 1``: command from the seabed fit of
@@ -440,22 +432,24 @@ class TerrainExtractor:
         fit = est.update_fit(x, y, psi, t)
         if fit is None or fit.newest_age > p.fit_bridge or fit.s_max < -p.fit_extrapolate:
             return self._lost(z, u, dt)
-        z_sb = fit.a0                              # seabed depth under the vehicle (E1)
+        # seabed depth (E1), slope and half the curvature under the vehicle: the full window's or (E1w)'s
+        win = self._win
+        z_sb, a1, a2 = (fit.a0, fit.a1, fit.a2) if win is None else (win.a0, win.a1, win.a2)
         h = z_sb - z                               # vertical altitude
         v_track = u * math.cos(theta)              # along-track speed
         z_d = z_sb - p.h_d - p.fit_margin
-        z_d_rate = v_track * fit.a1                # d(z_sb)/dt along the track
+        z_d_rate = v_track * a1                    # d(z_sb)/dt along the track
         if p.curvature_lead > 0.0:                 # (E6): the fitted curvature fed forward
-            z_d_rate += v_track * 2.0 * fit.a2 * v_track * p.curvature_lead
+            z_d_rate += v_track * 2.0 * a2 * v_track * p.curvature_lead
         if p.pitchover:                            # (E5)
-            z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1, dt)
+            z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, a1, dt)
         if p.preview:
-            env = est.envelope(t, u, fit.a1)       # (E4)
+            env = est.envelope(t, u, a1)           # (E4)
             if env is not None:
                 z_env = env[0] + p.preview_margin - p.h_d
                 if z_env < z_d:
                     z_d = z_env
-                    z_d_rate = v_track * (fit.a1 - env[1])
+                    z_d_rate = v_track * (a1 - env[1])
         if p.pitchover:
             self._free.remember(z_d, z_d_rate / v_track if v_track > 0.1 else None)
         delta_h = z_sb - p.h_d - z_d
@@ -463,7 +457,7 @@ class TerrainExtractor:
         self._last_z_d = z_d
         self._search.lock()
         return ExtractorOutput(h, k_ab, k_bc, k_ac, delta_h, case, h_e, z_d, True, z_d_rate,
-                               z_sb, -fit.a1, -2.0 * fit.a2)
+                               z_sb, -a1, -2.0 * a2)
 
     def _return_angles(self, theta: float):
         """The beam axes, or with ``beam_width_deg`` where the cones' returns
@@ -490,10 +484,3 @@ class TerrainExtractor:
         self._last_z_d = z_d
         return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,
                                0.0, 0.0, 0.0)
-
-
-#: With the gate on, a beam further than this from vertical (rad) does not give
-#: the altitude while the stored hit points cover the seabed under the vehicle.
-_SLANTED = math.radians(30.0)
-#: ... within this extrapolation distance (m).
-_MEMORY_EXTRAPOLATION = 2.0
