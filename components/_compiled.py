@@ -1,13 +1,14 @@
 """The compiled copy of a physics module, used only if it was built from the
 module's exact source.
 
-Five modules of this package carry the hot loops of every simulation: the
+Six modules of this package carry the hot loops of every simulation: the
 vehicle's equations of motion with their RK4 step
 (:mod:`components.vehicle.eom`), the depth controller's law
 (:mod:`components.controller.law`), the sum of the paper's Gaussian seabed
 features that the sounders' ray cast evaluates
 (:mod:`components.seabed.gaussian_sum`), the seabed estimator's memory,
-gate, fit and envelope (:mod:`components.extractor.fit`) and the paper
+gate, fit and envelope (:mod:`components.extractor.fit`), the fit's
+adaptive window (:mod:`components.extractor.window`) and the paper
 method's memory of hit points (:mod:`components.extractor.memory`). They are
 written in Cython's
 pure-Python mode: they run as ordinary Python, and ``tfcosim build`` also

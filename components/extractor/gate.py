@@ -5,7 +5,8 @@ options are on, besides the memory of hit points
 position and the preview's envelope).
 
 * :class:`OutlierGate` -- the range-residual gate against the memory's
-  line, with confirmation of a repeated change;
+  line, with confirmation of a repeated change, and the altitude from that
+  line when only slanted beams are left;
 * :class:`StuckBeamCheck` -- rejects a beam whose range repeats bit for bit
   while the geometry changed.
 

@@ -58,8 +58,8 @@ Degraded modes are documented in ``docs/conventions.md`` (D10).
 Where the code is: eq (6)-(9) in :mod:`components.extractor.paper`
 (:func:`track_hits`, :func:`altitude`, :func:`slopes`, :func:`select_slope`,
 :func:`depth_command`, re-exported here); the hit memory, its line and
-envelope in :mod:`components.extractor.memory`, the gate and stuck-beam check
-in :mod:`components.extractor.gate`; ``method = 1`` in
+envelope in :mod:`components.extractor.memory`, the gate, stuck-beam check and
+slanted-beam altitude in :mod:`components.extractor.gate`; ``method = 1`` in
 :mod:`components.extractor.estimator` (its code: :mod:`components.extractor.fit`).
 """
 from __future__ import annotations
@@ -181,10 +181,6 @@ class ExtractorParams:
                                      "sensitivity, 1 / max(sin(alpha - theta) - a1 cos(alpha - theta), 0.25)^2 "
                                      "(a range error moves the hit along its ray; a slanted beam's depth moves "
                                      "less); 0 = every beam alike", "docs/conventions.md D23")
-    fit_window: int = param(0, "1", "estimator: 1 = the depth, slope and curvature under the vehicle from the "
-                            "largest of the windows 0.4, 0.6, 1 x (fit_behind, fit_ahead) whose confidence "
-                            "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
-                            "0 = the full window", "docs/conventions.md D24")
     fit_cross: float = param(10.0, "m", "estimator: weight exp(-(c / fit_cross)^2) of a hit point c metres "
                              "across the current track", "docs/conventions.md D18")
     fit_margin: float = param(0.15, "m", "estimator: the command keeps the vehicle this much above h_d",
@@ -205,6 +201,11 @@ class ExtractorParams:
     beam_width_deg: float = param(0.0, "deg", "estimator: full cone angle of the sounders' beams; a "
                                   "return is placed along the cone direction nearest the fitted seabed's "
                                   "normal (0 = along the beam axis)", "same as the sounders")
+
+    fit_window: int = param(0, "1", "estimator: 1 = the depth, slope and curvature under the vehicle from the "
+                            "largest of the windows 0.4, 0.6, 1 x (fit_behind, fit_ahead) whose confidence "
+                            "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
+                            "0 = the full window", "docs/conventions.md D24")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
