@@ -1,6 +1,6 @@
 """The compiled physics (components/_compiled.py, tfcosim/build/compile_physics.py):
 the compiled copies of vehicle.eom, controller.law, seabed.gaussian_sum,
-extractor.fit and extractor.memory give the same numbers as their Python sources
+extractor.fit, extractor.window and extractor.memory give the same numbers as their Python sources
 to the last bit, an
 edited source never runs a stale copy, and TFCOSIM_PURE_PYTHON turns the
 copies off."""
@@ -194,19 +194,54 @@ def test_seabed_fit_bit_identical(both, opts):
 
 
 @needs_compiler
-def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monkeypatch):
-    """The extractor with method = 1 on the Table 3 seabed: compiled and
-    source give the same outputs ping for ping; a deep copy (an FMU state)
-    of the compiled one continues exactly like it."""
+def test_adaptive_window_bit_identical(both):
+    """The fit's adaptive window (E1w): the same sums, coefficients, choice
+    and noise estimate, compiled and source, on random tables."""
+    from array import array
+
+    from tfcosim_physics.extractor import ExtractorParams
+    from tfcosim_physics.extractor.estimator import CAPACITY
+    py, c = both["extractor.window"]
+    p = ExtractorParams(method=1)
+    rng = random.Random(13)
+    a, b = py.AdaptiveWindow(p), c.AdaptiveWindow(p)
+    scales = set()
+    for _ in range(300):
+        m = rng.randint(0, 120)
+        A, P = array("d", bytes(8 * 14 * CAPACITY)), array("d", bytes(8 * 8 * CAPACITY))
+        wl, amp, noise = rng.uniform(20.0, 200.0), rng.uniform(0.0, 5.0), rng.choice([0.0, 0.1, 0.5])
+        for i in range(m):
+            s = rng.uniform(-20.0, 30.0)
+            P[i], P[2 * CAPACITY + i] = s, rng.uniform(-5.0, 5.0)
+            P[4 * CAPACITY + i] = rng.uniform(0.0, 4.0) if -15.0 <= s <= 25.0 else -1.0
+            A[4 * CAPACITY + i] = 90.0 + amp * math.cos(6.283 * s / wl) + rng.gauss(0.0, noise)
+            A[12 * CAPACITY + i] = rng.choice([1.0, 4.0, 16.0])
+        Ma, Mb = array("d", bytes(160)), array("d", bytes(160))
+        assert a.fit(A, P, Ma, 0, m) == b.fit(A, P, Mb, 0, m)
+        assert Ma == Mb
+        assert (a.a0, a.a1, a.a2, a.scale, a.sigma) == (b.a0, b.a1, b.a2, b.scale, b.sigma)
+        scales.add(a.scale)
+    assert scales == {0.4, 0.6, 1.0}
+
+
+@needs_compiler
+@pytest.mark.parametrize("fit_window", [0, 1])
+def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monkeypatch, fit_window):
+    """The extractor with method = 1 on the Table 3 seabed (the fixed and the
+    adaptive window): compiled and source give the same outputs ping for
+    ping; a deep copy (an FMU state) of the compiled one continues exactly
+    like it."""
     import copy
 
     from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
     from tfcosim_physics.seabed import load_seabed
     from tfcosim_physics.sounders import SounderArray, SounderParams
-    p = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, fit_margin=0.15)
+    p = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, fit_margin=0.15,
+                        fit_window=fit_window)
     py, c = both["extractor.fit"]
     fast = TerrainExtractor(p)
     assert type(fast._est) is c.SeabedEstimator
+    assert fit_window == 0 or type(fast._win) is both["extractor.window"][1].AdaptiveWindow
     monkeypatch.setenv(_compiled.ENV_PURE, "1")
     slow = TerrainExtractor(p)
     assert type(slow._est) is py.SeabedEstimator
