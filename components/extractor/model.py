@@ -314,6 +314,8 @@ class TerrainExtractor:
         self._t = 0.0                       # time since the first ping (s)
         self._poses = PoseHistory()         # the navigation poses of the pings, for late readings
         self._est.reset()
+        if self._win is not None:
+            self._win.reset()
         self._first = True
         self._memory.reset()
         self._gate.reset()
@@ -430,6 +432,8 @@ class TerrainExtractor:
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
+        if self._win is not None:
+            self._win.new_ping()
         fit = est.update_fit(x, y, psi, t)
         if fit is None or fit.newest_age > p.fit_bridge or fit.s_max < -p.fit_extrapolate:
             return self._lost(z, u, dt)

@@ -57,7 +57,7 @@ from .normal_equations import leverage, solve_e1
 from .estimator import CAPACITY, INV_S_SCALE
 
 __all__ = ["AdaptiveWindow", "SCALES", "GAMMA", "SIGMA_FLOOR", "WINDOW_MIN_POINTS", "WINDOW_MIN_SPAN",
-           "SIGMA_MIN_POINTS", "COMPILED"]
+           "SIGMA_MIN_POINTS", "SIGMA_PINGS", "COMPILED"]
 
 COMPILED = cython.compiled
 """True when this is the compiled copy."""
@@ -78,6 +78,9 @@ WINDOW_MIN_SPAN = 0.25
 #: Points of the window whose residuals give the noise: 8 degrees of freedom
 #: (the estimate's relative standard deviation 1 / sqrt(2 * 8) = 25 %).
 SIGMA_MIN_POINTS = 12
+#: Pings over which the noise estimate is pooled (5 s at 2 Hz): the noise of
+#: the sounders changes slowly, a window's residuals from ping to ping.
+SIGMA_PINGS = 10.0
 
 _CAP = cython.declare(cython.Py_ssize_t, CAPACITY)
 _INV_S = cython.declare(cython.double, INV_S_SCALE)
@@ -113,6 +116,8 @@ class AdaptiveWindow:
     _a2: cython.double
     _scale: cython.double
     _sigma: cython.double
+    _s2: cython.double      # the pooled sigma^2 (-1: none yet) and its value at the start of this ping
+    _s2_prev: cython.double
 
     def __init__(self, params, scales=SCALES, gamma=GAMMA):
         self._nk = len(scales)
@@ -122,6 +127,7 @@ class AdaptiveWindow:
         self._T = array("d", bytes(8 * _ROW * self._nk))
         self._gamma = gamma
         self._a0 = self._a1 = self._a2 = self._scale = self._sigma = 0.0
+        self.reset()
 
     @property
     def a0(self) -> float:
@@ -239,7 +245,7 @@ class AdaptiveWindow:
         V: cython.double[::1] = self._h
         g: cython.double = self._gamma
         nk: cython.Py_ssize_t = self._nk
-        sig2 = -1.0
+        sig2 = self._noise(T)
         lo0 = lo1 = -_INF
         hi0 = hi1 = _INF
         self._a0, self._a1, self._a2, self._scale = f0 + zref, f1 * _INV_S, f2 * (_INV_S * _INV_S), 1.0
@@ -252,8 +258,6 @@ class AdaptiveWindow:
             ok, c0, c1, c2, c3 = _solve(T, o, h)
             if not ok:
                 continue
-            if sig2 < 0.0:                 # the noise, from the smallest window with enough points
-                sig2 = self._noise(T, o, h, k)
             d0 = g * sqrt(sig2 * _lev(T, o, h, 1.0, 0.0))
             d1 = g * sqrt(sig2 * _lev(T, o, h, 0.0, 1.0)) / h      # of c1, the slope per S_SCALE
             lo0 = c0 - d0 if c0 - d0 > lo0 else lo0
@@ -265,27 +269,44 @@ class AdaptiveWindow:
             self._a0, self._a1, self._a2 = c0 + zref, c1 * _INV_S, c2 * (_INV_S * _INV_S)
             self._scale = h
 
-    @cython.locals(j=cython.Py_ssize_t, q=cython.Py_ssize_t, n=cython.double, sig2=cython.double,
+    @cython.locals(k=cython.Py_ssize_t, q=cython.Py_ssize_t, n=cython.double, s2=cython.double,
                    ok=cython.bint, c0=cython.double, c1=cython.double, c2=cython.double, c3=cython.double)
     @cython.cfunc
-    def _noise(self, T: cython.double[::1], o: cython.Py_ssize_t, h: cython.double,
-               k: cython.Py_ssize_t) -> cython.double:
-        """``sigma^2`` (E1w) from the residuals of the smallest window from
-        ``k`` on with SIGMA_MIN_POINTS points (the full window if none has),
-        at least SIGMA_FLOOR^2."""
+    def _noise(self, T: cython.double[::1]) -> cython.double:
+        """``sigma^2`` (E1w): this ping's estimate from the residuals of the
+        smallest window but the full one with SIGMA_MIN_POINTS points, pooled
+        over the pings (an exponential average over SIGMA_PINGS); the full
+        window's residuals (biased by the seabed's shape) only until a smaller
+        window has given one; at least SIGMA_FLOOR^2."""
         V: cython.double[::1] = self._h
-        q = o
-        for j in range(k, self._nk):
-            q = j * _ROW
-            h = V[j]
-            if T[q + 15] >= _SIGMA_POINTS:
-                break
-        n = T[q + 15]
-        ok, c0, c1, c2, c3 = _solve(T, q, h)
-        sig2 = _rss(T, q, c0, c1, c2, c3) / (T[q + 16] * (1.0 - 4.0 / n)) if ok and n > 4.0 else 0.0
-        sig2 = sig2 if sig2 > SIGMA_FLOOR * SIGMA_FLOOR else SIGMA_FLOOR * SIGMA_FLOOR
-        self._sigma = sqrt(sig2)
-        return sig2
+        nk: cython.Py_ssize_t = self._nk
+        s2 = -1.0
+        for k in range(nk):
+            q = k * _ROW
+            n = T[q + 15]
+            if n >= _SIGMA_POINTS and (k < nk - 1 or self._s2_prev < 0.0):
+                ok, c0, c1, c2, c3 = _solve(T, q, V[k])
+                if ok:
+                    s2 = _rss(T, q, c0, c1, c2, c3) / (T[q + 16] * (1.0 - 4.0 / n))
+                    break
+        if s2 < 0.0:
+            s2 = self._s2_prev
+        elif self._s2_prev >= 0.0 and k < nk - 1:
+            s2 = self._s2_prev + (s2 - self._s2_prev) * (1.0 / SIGMA_PINGS)
+        self._s2 = s2
+        s2 = s2 if s2 > SIGMA_FLOOR * SIGMA_FLOOR else SIGMA_FLOOR * SIGMA_FLOOR
+        self._sigma = sqrt(s2)
+        return s2
+
+    def new_ping(self) -> None:
+        """A new ping: the noise estimate of the last one is the pooled one's
+        start (the fit may be made twice per ping, before and after its Huber
+        reweighting; the last one counts)."""
+        self._s2_prev = self._s2
+
+    def reset(self) -> None:
+        """Forget the noise estimate."""
+        self._s2 = self._s2_prev = -1.0
 
 
 @cython.locals(u=cython.double, u2=cython.double, ok=cython.bint, c0=cython.double, c1=cython.double,
