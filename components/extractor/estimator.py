@@ -95,6 +95,13 @@ a ping visits only the points of the last ``fit_memory`` seconds (one slice
 of the table, found by bisection): the cost of one ping does not grow with
 the length of the mission, and nothing is allocated per point.
 
+With ``fit_window = 1`` (an option, off by default) the depth, slope and curvature under the vehicle
+that the command uses come from the largest of the nested windows 0.4, 0.6
+and 1 times ``-fit_behind .. fit_ahead`` whose confidence intervals still
+intersect those of the smaller ones (E1w, :mod:`components.extractor.window`):
+a short-wavelength seabed the full window's quadratic cannot follow shrinks
+the window, range noise keeps it; the fit's record stays the full window's.
+
 The guidance over the seabed ahead (D22) adds the mirror of (E4) for the
 pitch-over, an envelope over the free water the beams prove (E5,
 :mod:`components.extractor.guidance`), and the fitted curvature fed forward

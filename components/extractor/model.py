@@ -205,7 +205,8 @@ class ExtractorParams:
     fit_window: int = param(0, "1", "estimator: 1 = the depth, slope and curvature under the vehicle from the "
                             "largest of the windows 0.4, 0.6, 1 x (fit_behind, fit_ahead) whose confidence "
                             "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
-                            "0 = the full window", "docs/conventions.md D24")
+                            "0 = the full window",
+                            "docs/conventions.md D24: follows short seabeds closer, works the stern plane harder")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
