@@ -38,8 +38,9 @@ reweighting; scale ``outlier_sigma``), so that no point moves the fit by
 more than a vertical beam's point could. Small ridge terms
 hold ``a2`` and ``a3`` at 0 when the points do not determine them (a straight
 track has no cross-track spread); with fewer than ``MIN_POINTS_CURVED`` points
-that cannot tell the curvature from the slope the fit is a line (D24). A point old or far across carries little
-weight, so on a turning track the points near the path dominate.
+that cannot tell the curvature from the slope the fit is a line (D24). A point
+old or far across carries little weight, so on a turning track the points
+near the path dominate.
 
 A fit steeper than ``slope_max``, curved more than ``CURVATURE_MAX`` or with
 a depth under the vehicle outside the depths of its points is implausible
@@ -95,6 +96,13 @@ The estimator has bounded memory (the newest ``CAPACITY`` points count) and
 a ping visits only the points of the last ``fit_memory`` seconds (one slice
 of the table, found by bisection): the cost of one ping does not grow with
 the length of the mission, and nothing is allocated per point.
+
+With ``fit_window = 1`` (an option, off by default) the depth, slope and curvature under the vehicle
+that the command uses come from the largest of the nested windows 0.4, 0.6
+and 1 times ``-fit_behind .. fit_ahead`` whose confidence intervals still
+intersect those of the smaller ones (E1w, :mod:`components.extractor.window`):
+a short-wavelength seabed the full window's quadratic cannot follow shrinks
+the window, range noise keeps it; the fit's record stays the full window's.
 
 The guidance over the seabed ahead (D22) adds the mirror of (E4) for the
 pitch-over, an envelope over the free water the beams prove (E5,
