@@ -15,52 +15,32 @@ coordinate ``s`` forward of the vehicle:
 * eq (9) selects one slope, ``delta_h = u T k``, ``h_e = h_d + delta_h - h``
   and the depth command ``z_d = z - h_e``.
 
-Optional seabed preview (``preview = 1``, off by default = the paper's
-literal extractor): every valid hit point is stored in a small ring buffer in
-along-track coordinates ``S`` (the vehicle's along-track position is dead-
-reckoned, ``S += u cos(theta) dt`` with ``dt`` the time since the previous
-ping). The command is then limited by a safety envelope over the known seabed
-ahead, ``z_env = min_j (z_j - h_d + m + tan(gamma) (S_j - S))`` (``m =
-preview_margin``) over the stored
-points with ``0 <= S_j - S <= preview_horizon``, and ``z_d = min(z_d, z_env)``
-(shallower wins), so the vehicle starts climbing ``preview_horizon`` metres
-(at most) before a cliff or flank at the climb slope ``gamma =
-preview_climb_deg``. While the envelope is the binding term the command rate
-is that of the envelope, ``-u cos(theta) tan(gamma)``. The along-track
-coordinate assumes a straight track (the heading changes slowly on the
-missions here).
+Optional seabed preview (``preview = 1``, off by default): the valid hit points are stored in along-track
+coordinates ``S`` (dead-reckoned, ``S += u cos(theta) dt``; a straight track
+assumed) and the command is limited to the safety envelope over those
+ahead, ``z_d = min(z_d, min_j (z_j - h_d + preview_margin + tan(gamma) (S_j - S)))``
+over ``0 <= S_j - S <= preview_horizon``, ``gamma = preview_climb_deg``
+(shallower wins); while it binds the command rate is ``-u cos(theta) tan(gamma)``.
 
 Optional outlier rejection (``outlier_gate = k > 0``, off by default; the
-full rule and its measured effect are in ``docs/reliability.md``): accepted
-hit points ``(S_j, z_j)`` are kept in the same ring buffer (only accepted
-ones). A new hit point ``(S_i, z_i)`` of beam i is compared with a Theil-Sen
-line through the stored points near it (within ``outlier_window`` of the
-stored point nearest to ``S_i``, at most 15, at least 5, else it is accepted
-unjudged) and rejected when its range residual
-
-    |z_i - z_line(S_i)| / max(sin(phi_i) - b cos(phi_i), 0.25)
-        > k * outlier_sigma + outlier_margin + outlier_slope * extrapolation
-
-(``phi_i = alpha_i - theta``, ``b`` the line's depth slope). A rejected
-return is accepted after all when ``outlier_confirm`` (closer returns:
-``outlier_confirm_closer``) rejected returns of the same beam in the last 4
-pings agree with it: a real change of the seabed repeats, a spike does not;
-the stored points near it that contradict it are then forgotten. A range
-that repeats bit for bit for ``stuck_pings - 1`` pings while the vehicle's
-depth or pitch changed, or another accepted beam's range changed, is
-rejected as stuck. Rejected beams degrade the extractor exactly like missing
-returns (fewer beams; none: hold and climb, ``bottom_lock`` false); when
-only beams more than 30 deg from vertical are left, the altitude is what the
-middle beam would measure against the stored seabed around the vehicle.
-
-Degraded modes are documented in ``docs/conventions.md`` (D10).
+rule in :mod:`components.extractor.gate`, its measured effect in
+``docs/reliability.md``): a new hit point is rejected when its range residual
+against a Theil-Sen line through the accepted points near it exceeds
+``k outlier_sigma + outlier_margin + outlier_slope * extrapolation``, and
+accepted after all when ``outlier_confirm`` (closer: ``outlier_confirm_closer``)
+rejected returns of the same beam in the last 4 pings agree with it; a range
+repeating bit for bit for ``stuck_pings - 1`` pings is rejected as stuck.
+Rejected beams degrade the extractor like missing returns (none: hold and
+climb, ``bottom_lock`` false); with only beams more than 30 deg from vertical
+left, the altitude is the middle beam's against the stored seabed
+(degraded modes: ``docs/conventions.md`` D10).
 
 Where the code is: eq (6)-(9) in :mod:`components.extractor.paper`
 (:func:`track_hits`, :func:`altitude`, :func:`slopes`, :func:`select_slope`,
 :func:`depth_command`, re-exported here); the hit memory, its line and
 envelope in :mod:`components.extractor.memory`, the gate and stuck-beam check
-in :mod:`components.extractor.gate`; ``method = 1`` in
-:mod:`components.extractor.estimator` (its code: :mod:`components.extractor.fit`).
+in :mod:`components.extractor.gate`; ``method = 1`` in :mod:`components.extractor.estimator`
+(its code: :mod:`components.extractor.fit`; guidance: ``guidance``, ``steps``).
 """
 from __future__ import annotations
 
@@ -78,6 +58,7 @@ from .returns import return_angles
 from .hits import hit_points
 from .gate import OutlierGate, StuckBeamCheck
 from .guidance import FreeWater
+from .steps import DropAhead
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -163,6 +144,12 @@ class ExtractorParams:
     pitchover_allowance: float = param(0.3, "m",
                                        "estimator's pitch-over envelope: how far above h_d the path may pass "
                                        "over the seabed the free water proves", "docs/conventions.md D22")
+    drop_guidance: int = param(0, "1", "estimator: 1 = at a drop ahead steeper than the vehicle can descend, "
+                               "start down before it, balancing too high after the edge against too close "
+                               "before it (E7, components/extractor/steps.py), 0 = off", "docs/conventions.md D24")
+    drop_allowance: float = param(0.9, "m", "drop guidance (E7): how far below h_d the path may come over "
+                                  "the seabed before a drop", "docs/conventions.md D24: the 1.0 m too-close "
+                                  "limit at steps less the controller's tracking error on the dive")
     curvature_lead: float = param(0.0, "s",
                                   "estimator: the command rate is the fitted seabed's slope this long ahead "
                                   "along the path, u cos(theta) (a1 + 2 a2 u cos(theta) lead) (0 = the slope "
@@ -228,6 +215,11 @@ class ExtractorParams:
         check_finite("pitchover_allowance", self.pitchover_allowance)
         if self.pitchover_allowance < 0:
             raise ParameterError("pitchover_allowance", self.pitchover_allowance, "must be >= 0")
+        if self.drop_guidance not in (0, 1):
+            raise ParameterError("drop_guidance", self.drop_guidance, "must be 0 (off) or 1 (on)")
+        check_finite("drop_allowance", self.drop_allowance)
+        if not 0.0 <= self.drop_allowance < self.h_d:
+            raise ParameterError("drop_allowance", self.drop_allowance, "must lie in [0, h_d)")
         check_finite("curvature_lead", self.curvature_lead)
         if self.curvature_lead < 0:
             raise ParameterError("curvature_lead", self.curvature_lead, "must be >= 0")
@@ -298,6 +290,7 @@ class TerrainExtractor:
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
         self._free = FreeWater(p)
+        self._drop = DropAhead(p)
         self._search = bottom_search.BottomSearch(p.search_descent_rate, p.search_range_max, p.h_d,
                                                   p.preview_curvature_gain)
         self.reset()
@@ -314,6 +307,7 @@ class TerrainExtractor:
         self._stuck.reset()
         self._search.reset()
         self._free.reset()
+        self._drop.reset()
 
     @property
     def rejected_outliers(self) -> int:
@@ -434,6 +428,8 @@ class TerrainExtractor:
         idx = est.gate(hits, t, ping[0], ping[1], ping[2])
         if p.pitchover:
             self._free.store(ping[0], ping[1], ping[2], hits, idx, t, ping[4], prev)
+        if p.drop_guidance:
+            self._drop.store(hits, idx, t)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
         k_ab, k_bc, k_ac, _, case = slopes(idx, s_hit, z_hit, p.slope_max)
@@ -449,6 +445,8 @@ class TerrainExtractor:
             z_d_rate += v_track * 2.0 * fit.a2 * v_track * p.curvature_lead
         if p.pitchover:                            # (E5)
             z_d, z_d_rate = self._free.pitch_over(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1, dt)
+        if p.drop_guidance:                        # (E7)
+            z_d, z_d_rate = self._drop.command(z_d, z_d_rate, x, y, psi, t, u, v_track, fit.a1)
         if p.preview:
             env = est.envelope(t, u, fit.a1)       # (E4)
             if env is not None:

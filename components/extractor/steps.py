@@ -1,0 +1,172 @@
+"""The drop guidance (E7) of the seabed estimator (``method = 1`` with
+``drop_guidance = 1``): where the seabed ahead drops away faster than the
+vehicle can descend (a cliff or a step down), start the descent before the
+edge so that the error is balanced between too high after the edge and too
+close before it — the trade the battery's physical bound makes.
+
+Of a drop of height H the vehicle's dive can make up only what its arc and
+flight-path limit allow before it gets there: over the upper level up to the
+edge the path may come closer than h_d, beyond the edge it is too high. For a
+command depth ``z`` now (the path then holds the depth slope ``p`` or bends
+down from it on the dive arc ``g(s)`` of E5), over the accepted hit points
+``(s_j, Z_j)`` ahead:
+
+    too high beyond the edge   E_hi(z) = A - h_d - z,   A = max_j (Z_j - p s_j - g(s_j))
+    too close before it        E_lo(z) = z - (B - h_d), B = min_k (Z_k - p s_k)      (E7)
+
+``g(s)``: the arc of radius ``R = 1 / (pitchover_curvature_gain u)`` that
+turns down until the path dives at ``preview_climb_deg``, then the line
+(:func:`components.extractor.hits.arc_profile`, as E5). The two errors are
+balanced at ``z* = (A + B) / 2 - h_d``, each ``(A - B) / 2``. A deep point
+within the fit's noise of the dive is no drop (the mirror of E4's
+``ENVELOPE_NOISE`` allowance, ``n = ENVELOPE_NOISE outlier_sigma``), and the
+path comes no closer than ``drop_allowance`` over the near seabed:
+
+    z_drop = min((A - n + B) / 2 - h_d,  B - h_d + drop_allowance)
+
+and the command is deepened to ``z_drop`` where that is deeper. On a flat or
+smoothly curved seabed within the dive's reach ``A <= B`` and ``z_drop``
+lies ``n / 2`` above the seabed's command: nothing changes. At a drop of
+height H seen ``s_e`` ahead, ``A - B = H - g(s_e)``: the command starts down
+once ``g(s_e) < H - n`` and reaches the edge ``min((H - n) / 2,
+drop_allowance)`` below h_d; past the edge the points ahead are the lower
+level and ``z_drop`` is its command less ``n / 2``, ahead of the fit, which
+smears the step over its window.
+
+``A`` is the :data:`DROP_CONFIRM`-th largest of its terms, not the largest: a
+drop is a level of many hits (the forward beam adds one a ping), a multipath
+spike the gate let through one hit. ``B`` is the smallest (a shallow spike
+only makes the command shallower). Which points count: the hits the gate
+accepted (a deeper return beyond the gate is accepted only once the same
+beam's returns confirm it), younger than ``fit_memory``, within
+``fit_cross`` of the track, from :data:`S_UNDER` behind the vehicle (the
+seabed under its hull) to ``preview_horizon`` ahead. They are kept in a ring
+of :data:`DROP_CAPACITY` in the world frame, allocated once.
+"""
+from __future__ import annotations
+
+import math
+from array import array
+
+from .estimator import ENVELOPE_NOISE
+from .hits import arc_profile
+
+__all__ = ["DropAhead", "DROP_CAPACITY", "DROP_CONFIRM", "S_UNDER", "MIN_DIVE_LEFT", "drop_terms"]
+
+#: Accepted hits kept (3 beams x 60 pings, 30 s at 2 Hz: fit_memory).
+DROP_CAPACITY = 180
+#: The deep side of a drop is the 3rd deepest term of A: three hits, three pings of the forward beam.
+DROP_CONFIRM = 3
+#: Hits up to this far (m) behind the vehicle count for the near seabed B (under the hull).
+S_UNDER = 1.0
+#: Smallest dive angle (rad) the arc allows beyond the current path slope (as E5).
+MIN_DIVE_LEFT = math.radians(5.0)
+
+
+def drop_ahead(points, count: int, p: float, noise: float, confirm: int = DROP_CONFIRM):
+    """``(B, H, s_e)`` of (E7) over the first ``count`` ``points``
+    ``[(s, Z, tan phi), ...]`` in the frame of the vehicle (s along track,
+    ahead positive; ``phi`` the depression of the hit's ray): ``B`` the
+    smallest depth from :data:`S_UNDER` behind on (the near seabed), ``H``
+    the height of the drop and ``s_e`` the nearest the edge can be (at least
+    0). A point ahead is deep when it lies more than ``noise`` below the
+    near seabed carried along the fitted slope ``p`` (a slope the vehicle
+    follows is no drop: ``Z - p s - min(Z - p s) > noise``), and counts when
+    ``confirm - 1`` other deep points lie within ``noise`` of its depth; its
+    ray came down to B no earlier than ``s - (Z - B) / tan phi``. Of the
+    counted points the one whose edge can be nearest gives ``H = Z - B`` and
+    s_e. ``None`` without a counted point."""
+    b = bp = math.inf
+    for k in range(count):
+        s, z, _ = points[k]
+        if s >= -S_UNDER:
+            b = z if z < b else b
+            bp = z - p * s if z - p * s < bp else bp
+    best, height = math.inf, 0.0
+    for k in range(count):
+        s, z, tphi = points[k]
+        if not (s > 0.0 and z - p * s - bp > noise):
+            continue
+        agree = 0
+        for j in range(count):
+            sj, zj, _ = points[j]
+            agree += sj > 0.0 and zj - p * sj - bp > noise and abs(zj - p * sj - z + p * s) <= noise
+        if agree < confirm:                    # itself included
+            continue
+        edge = s - (z - b) / tphi if tphi > 0.0 else s
+        if edge < best:
+            best, height = edge, z - b
+    if best == math.inf:
+        return None
+    return b, height, (best if best > 0.0 else 0.0)
+
+
+def drop_offset(height: float, s_e: float, allowance: float, radius: float):
+    """(E7) How far below h_d over the near seabed the command lies with the
+    edge of a drop of ``height`` (m) ``s_e`` (m) ahead, and its rate of
+    change per metre travelled: ``delta = d* (1 + cos(pi s_e / S)) / 2`` over
+    the last ``S = pi sqrt(d* radius / 2)`` metres, ``d* = min(allowance,
+    height / 2)`` (the errors before and after the edge balanced); level at
+    both ends and nowhere curved more than ``1 / radius``."""
+    target = allowance if allowance < 0.5 * height else 0.5 * height
+    span = math.pi * math.sqrt(0.5 * target * radius)
+    if target <= 0.0 or s_e >= span:
+        return 0.0, 0.0
+    w = math.pi * s_e / span
+    return 0.5 * target * (1.0 + math.cos(w)), 0.5 * target * math.pi / span * math.sin(w)
+
+
+class DropAhead:
+    """The accepted hits and the drop guidance (E7) over them; ``params``:
+    the extractor's parameters (``drop_allowance``, ``pitchover_curvature_gain``,
+    ``preview_horizon``, ``fit_memory``, ``fit_cross``, ``outlier_sigma``, ``h_d``)."""
+
+    def __init__(self, params):
+        p = self._p = params
+        self._noise = ENVELOPE_NOISE * p.outlier_sigma
+        self._H = array("d", bytes(8 * 5 * DROP_CAPACITY))    # X, Y, Z, t, tan phi; one row per field
+        self._work = [None] * DROP_CAPACITY                    # (s, Z, tan phi) of one ping's points
+        self.reset()
+
+    def reset(self) -> None:
+        self._n = 0            # hits stored so far (the write position is n % capacity)
+
+    def store(self, hits, accepted, t: float) -> None:
+        """Keep the hits ``(i, X, Y, Z, phi)`` of beams the gate ``accepted`` at time ``t``."""
+        H, C = self._H, DROP_CAPACITY
+        for hit in hits:
+            if hit[0] in accepted:
+                k = self._n % C
+                H[k], H[k + C], H[k + 2 * C], H[k + 3 * C] = hit[1], hit[2], hit[3], t
+                H[k + 4 * C] = math.tan(hit[4]) if hit[4] < 1.5 else 1e3
+                self._n += 1
+
+    def command(self, z_d: float, z_d_rate: float, x: float, y: float, psi: float, t: float,
+                u: float, v: float, a1: float):
+        """The command ``(z_d, z_d_rate)`` deepened to ``z_drop = B - h_d +
+        delta`` (E7, :func:`drop_ahead`, :func:`drop_offset`) where that is
+        deeper, for the vehicle at ``(x, y)`` heading ``psi`` at time ``t``,
+        speed ``u`` (the arc's radius ``1 / (pitchover_curvature_gain u)``),
+        along-track speed ``v`` (the rate ``v d(delta)/d(travel)``); ``a1``
+        the fitted depth slope (:func:`drop_ahead`)."""
+        p = self._p
+        n = self._n if self._n < DROP_CAPACITY else DROP_CAPACITY
+        H, C, work = self._H, DROP_CAPACITY, self._work
+        cp, sp = math.cos(psi), math.sin(psi)
+        tmin, horizon, cross = t - p.fit_memory, p.preview_horizon, p.fit_cross
+        m = 0
+        for k in range(n):
+            if H[k + 3 * C] < tmin:
+                continue
+            dx, dy = H[k] - x, H[k + C] - y
+            s = cp * dx + sp * dy
+            if s <= horizon and abs(cp * dy - sp * dx) <= cross:
+                work[m] = (s, H[k + 2 * C], H[k + 4 * C])
+                m += 1
+        terms = drop_ahead(work, m, a1, self._noise)
+        if terms is None:
+            return z_d, z_d_rate
+        us = u if u > 0.1 else 0.1
+        delta, per_m = drop_offset(terms[1], terms[2], p.drop_allowance, 1.0 / (p.pitchover_curvature_gain * us))
+        z_drop = terms[0] - p.h_d + delta
+        return (z_drop, v * per_m) if delta > 0.0 and z_drop > z_d else (z_d, z_d_rate)
