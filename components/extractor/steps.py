@@ -63,42 +63,49 @@ S_UNDER = 1.0
 MIN_DIVE_LEFT = math.radians(5.0)
 
 
-def drop_ahead(points, count: int, p: float, noise: float, confirm: int = DROP_CONFIRM):
+def drop_ahead(points, count: int, p: float, noise: float, radius: float, gamma: float,
+               confirm: int = DROP_CONFIRM):
     """``(B, H, s_e)`` of (E7) over the first ``count`` ``points``
     ``[(s, Z, tan phi), ...]`` in the frame of the vehicle (s along track,
     ahead positive; ``phi`` the depression of the hit's ray): ``B`` the
     smallest depth from :data:`S_UNDER` behind on (the near seabed), ``H``
     the height of the drop and ``s_e`` the nearest the edge can be (at least
-    0). A point ahead is deep when it lies more than ``noise`` below the
-    near seabed carried along the fitted slope ``p`` (a slope the vehicle
-    follows is no drop: ``Z - p s - min(Z - p s) > noise``), and counts when
-    ``confirm - 1`` other deep points lie within ``noise`` of its depth; its
-    ray came down to B no earlier than ``s - (Z - B) / tan phi``. Of the
-    counted points the one whose edge can be nearest gives ``H = Z - B`` and
-    s_e. ``None`` without a counted point."""
+    0). A point's ray came down to B no earlier than ``e = s - (Z - B) / tan
+    phi``; the point is deep when, placed there, it lies more than ``noise``
+    below what the vehicle reaches diving from the near seabed along the
+    fitted slope ``p`` (``Z - p e - g(e) - min(Z - p s) > noise``, ``g`` the
+    arc of ``radius`` turning through ``gamma``, then the line: a slope or a
+    curve the vehicle follows is no drop), and counts when ``confirm - 1``
+    other deep points lie within ``noise`` of its depth. Of the counted
+    points the one whose edge can be nearest gives ``H = Z - B`` and s_e.
+    ``None`` without a counted point."""
+    s_arc, g_arc, tg = arc_profile(radius, gamma)
     b = bp = math.inf
     for k in range(count):
         s, z, _ = points[k]
         if s >= -S_UNDER:
             b = z if z < b else b
             bp = z - p * s if z - p * s < bp else bp
-    best, height = math.inf, 0.0
+    deep = []
     for k in range(count):
         s, z, tphi = points[k]
-        if not (s > 0.0 and z - p * s - bp > noise):
+        if s <= 0.0 or z - b <= noise:
             continue
+        e = s - (z - b) / tphi if tphi > 0.0 else s
+        e = e if e > 0.0 else 0.0
+        g = radius - math.sqrt(radius * radius - e * e) if e < s_arc else g_arc + (e - s_arc) * tg
+        if z - p * e - g - bp > noise:
+            deep.append((z, e))
+    best, height = math.inf, 0.0
+    for z, e in deep:
         agree = 0
-        for j in range(count):
-            sj, zj, _ = points[j]
-            agree += sj > 0.0 and zj - p * sj - bp > noise and abs(zj - p * sj - z + p * s) <= noise
-        if agree < confirm:                    # itself included
-            continue
-        edge = s - (z - b) / tphi if tphi > 0.0 else s
-        if edge < best:
-            best, height = edge, z - b
+        for other in deep:
+            agree += abs(other[0] - z) <= noise
+        if agree >= confirm and e < best:      # itself included
+            best, height = e, z - b
     if best == math.inf:
         return None
-    return b, height, (best if best > 0.0 else 0.0)
+    return b, height, best
 
 
 def drop_offset(height: float, s_e: float, allowance: float, radius: float):
@@ -124,6 +131,7 @@ class DropAhead:
     def __init__(self, params):
         p = self._p = params
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
+        self._climb = math.radians(p.preview_climb_deg)
         self._H = array("d", bytes(8 * 5 * DROP_CAPACITY))    # X, Y, Z, t, tan phi; one row per field
         self._work = [None] * DROP_CAPACITY                    # (s, Z, tan phi) of one ping's points
         self.reset()
@@ -147,8 +155,8 @@ class DropAhead:
         delta`` (E7, :func:`drop_ahead`, :func:`drop_offset`) where that is
         deeper, for the vehicle at ``(x, y)`` heading ``psi`` at time ``t``,
         speed ``u`` (the arc's radius ``1 / (pitchover_curvature_gain u)``),
-        along-track speed ``v`` (the rate ``v d(delta)/d(travel)``); ``a1``
-        the fitted depth slope (:func:`drop_ahead`)."""
+        along-track speed ``v``, fitted depth slope ``a1`` (:func:`drop_ahead`;
+        the rate ``v (a1 + d(delta)/d(travel))``)."""
         p = self._p
         n = self._n if self._n < DROP_CAPACITY else DROP_CAPACITY
         H, C, work = self._H, DROP_CAPACITY, self._work
@@ -163,10 +171,12 @@ class DropAhead:
             if s <= horizon and abs(cp * dy - sp * dx) <= cross:
                 work[m] = (s, H[k + 2 * C], H[k + 4 * C])
                 m += 1
-        terms = drop_ahead(work, m, a1, self._noise)
+        us = u if u > 0.1 else 0.1
+        radius = 1.0 / (p.pitchover_curvature_gain * us)
+        gam = self._climb - math.atan(a1)
+        terms = drop_ahead(work, m, a1, self._noise, radius, gam if gam > MIN_DIVE_LEFT else MIN_DIVE_LEFT)
         if terms is None:
             return z_d, z_d_rate
-        us = u if u > 0.1 else 0.1
-        delta, per_m = drop_offset(terms[1], terms[2], p.drop_allowance, 1.0 / (p.pitchover_curvature_gain * us))
+        delta, per_m = drop_offset(terms[1], terms[2], p.drop_allowance, radius)
         z_drop = terms[0] - p.h_d + delta
-        return (z_drop, v * per_m) if delta > 0.0 and z_drop > z_d else (z_d, z_d_rate)
+        return (z_drop, v * (a1 + per_m)) if delta > 0.0 and z_drop > z_d else (z_d, z_d_rate)
