@@ -50,6 +50,7 @@ from array import array
 
 from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
+from .robust import CONFIRM_PINGS
 
 __all__ = ["DropAhead", "DROP_CAPACITY", "DROP_CONFIRM", "S_UNDER", "MIN_DIVE_LEFT", "drop_terms"]
 
@@ -63,49 +64,41 @@ S_UNDER = 1.0
 MIN_DIVE_LEFT = math.radians(5.0)
 
 
-def drop_ahead(points, count: int, p: float, noise: float, radius: float, gamma: float,
-               confirm: int = DROP_CONFIRM):
-    """``(B, H, s_e)`` of (E7) over the first ``count`` ``points``
-    ``[(s, Z, tan phi), ...]`` in the frame of the vehicle (s along track,
-    ahead positive; ``phi`` the depression of the hit's ray): ``B`` the
-    smallest depth from :data:`S_UNDER` behind on (the near seabed), ``H``
-    the height of the drop and ``s_e`` the nearest the edge can be (at least
-    0). A point's ray came down to B no earlier than ``e = s - (Z - B) / tan
-    phi``; the point is deep when, placed there, it lies more than ``noise``
-    below what the vehicle reaches diving from the near seabed along the
-    fitted slope ``p`` (``Z - p e - g(e) - min(Z - p s) > noise``, ``g`` the
+def drop_ahead(points, p: float, noise: float, radius: float, gamma: float, confirm: int = DROP_CONFIRM):
+    """``(B, H, s_e)`` of (E7) over ``points`` ``[(s, Z, tan phi), ...]``
+    sorted by ``s`` (along track in the frame of the vehicle, ahead positive;
+    ``phi`` the depression of the hit's ray), from :data:`S_UNDER` behind
+    on. A point ahead is compared with the seabed between the vehicle and
+    it: ``b`` the shallowest depth there, ``b_p`` the shallowest relative to
+    the path along the fitted depth slope ``p`` (``Z - p s``). Its ray came
+    down to ``b`` no earlier than ``e = s - (Z - b) / tan phi``; it is deep
+    when, placed there, it lies more than ``noise`` below what the vehicle
+    reaches diving along the path (``Z - p e - g(e) - b_p > noise``, ``g`` the
     arc of ``radius`` turning through ``gamma``, then the line: a slope or a
     curve the vehicle follows is no drop), and counts when ``confirm - 1``
     other deep points lie within ``noise`` of its depth. Of the counted
-    points the one whose edge can be nearest gives ``H = Z - B`` and s_e.
-    ``None`` without a counted point."""
+    points the one whose edge can be nearest gives ``B = b``, ``H = Z - b``
+    and ``s_e = max(e, 0)``; ``None`` without one."""
     s_arc, g_arc, tg = arc_profile(radius, gamma)
     b = bp = math.inf
-    for k in range(count):
-        s, z, _ = points[k]
-        if s >= -S_UNDER:
-            b = z if z < b else b
-            bp = z - p * s if z - p * s < bp else bp
     deep = []
-    for k in range(count):
-        s, z, tphi = points[k]
-        if s <= 0.0 or z - b <= noise:
-            continue
-        e = s - (z - b) / tphi if tphi > 0.0 else s
-        e = e if e > 0.0 else 0.0
-        g = radius - math.sqrt(radius * radius - e * e) if e < s_arc else g_arc + (e - s_arc) * tg
-        if z - p * e - g - bp > noise:
-            deep.append((z, e))
-    best, height = math.inf, 0.0
-    for z, e in deep:
+    for s, z, tphi in points:
+        if s > 0.0 and z - b > noise:
+            e = s - (z - b) / tphi if tphi > 0.0 else s
+            e = e if e > 0.0 else 0.0
+            g = radius - math.sqrt(radius * radius - e * e) if e < s_arc else g_arc + (e - s_arc) * tg
+            if z - p * e - g - bp > noise:
+                deep.append((z, e, b))
+        b = z if z < b else b
+        bp = z - p * s if z - p * s < bp else bp
+    best = None
+    for z, e, b_before in deep:
         agree = 0
         for other in deep:
             agree += abs(other[0] - z) <= noise
-        if agree >= confirm and e < best:      # itself included
-            best, height = e, z - b
-    if best == math.inf:
-        return None
-    return b, height, best
+        if agree >= confirm and (best is None or e < best[2]):      # itself included
+            best = (b, z - b_before, e)
+    return best
 
 
 def drop_offset(height: float, s_e: float, allowance: float, radius: float):
@@ -137,17 +130,39 @@ class DropAhead:
         self.reset()
 
     def reset(self) -> None:
-        self._n = 0            # hits stored so far (the write position is n % capacity)
+        self._n = 0                    # hits stored so far (the write position is n % capacity)
+        self._pending = [[], [], []]   # per beam: its rejected hits of the last CONFIRM_PINGS pings
+        self._ping = 0
 
     def store(self, hits, accepted, t: float) -> None:
-        """Keep the hits ``(i, X, Y, Z, phi)`` of beams the gate ``accepted`` at time ``t``."""
-        H, C = self._H, DROP_CAPACITY
+        """Keep the hits ``(i, X, Y, Z, phi)`` of the beams the gate
+        ``accepted`` at time ``t``, with the same beam's rejected hits of the
+        last :data:`~components.extractor.robust.CONFIRM_PINGS` pings that lie
+        within ``ENVELOPE_NOISE outlier_sigma`` of the accepted one's depth: the
+        gate accepts a changed seabed once such returns confirm it, and they
+        came from the same seabed (a multipath spike between them does not
+        agree and is dropped)."""
+        self._ping += 1
         for hit in hits:
-            if hit[0] in accepted:
-                k = self._n % C
-                H[k], H[k + C], H[k + 2 * C], H[k + 3 * C] = hit[1], hit[2], hit[3], t
-                H[k + 4 * C] = math.tan(hit[4]) if hit[4] < 1.5 else 1e3
-                self._n += 1
+            i, X, Y, Z, phi = hit
+            tphi = math.tan(phi) if phi < 1.5 else 1e3
+            pend = self._pending[i]
+            if i in accepted:
+                for q in pend:
+                    if self._ping - q[0] <= CONFIRM_PINGS and abs(q[3] - Z) <= self._noise:
+                        self._keep(q[1], q[2], q[3], q[4], q[5])
+                pend.clear()
+                self._keep(X, Y, Z, t, tphi)
+            else:
+                pend.append((self._ping, X, Y, Z, t, tphi))
+                if len(pend) > CONFIRM_PINGS:
+                    del pend[0]
+
+    def _keep(self, X: float, Y: float, Z: float, t: float, tphi: float) -> None:
+        H, C = self._H, DROP_CAPACITY
+        k = self._n % C
+        H[k], H[k + C], H[k + 2 * C], H[k + 3 * C], H[k + 4 * C] = X, Y, Z, t, tphi
+        self._n += 1
 
     def command(self, z_d: float, z_d_rate: float, x: float, y: float, psi: float, t: float,
                 u: float, v: float, a1: float):
@@ -168,15 +183,17 @@ class DropAhead:
                 continue
             dx, dy = H[k] - x, H[k + C] - y
             s = cp * dx + sp * dy
-            if s <= horizon and abs(cp * dy - sp * dx) <= cross:
+            if -S_UNDER <= s <= horizon and abs(cp * dy - sp * dx) <= cross:
                 work[m] = (s, H[k + 2 * C], H[k + 4 * C])
                 m += 1
+        points = work[:m]
+        points.sort()
         us = u if u > 0.1 else 0.1
         radius = 1.0 / (p.pitchover_curvature_gain * us)
         gam = self._climb - math.atan(a1)
-        terms = drop_ahead(work, m, a1, self._noise, radius, gam if gam > MIN_DIVE_LEFT else MIN_DIVE_LEFT)
+        terms = drop_ahead(points, a1, self._noise, radius, gam if gam > MIN_DIVE_LEFT else MIN_DIVE_LEFT)
         if terms is None:
             return z_d, z_d_rate
         delta, per_m = drop_offset(terms[1], terms[2], p.drop_allowance, radius)
         z_drop = terms[0] - p.h_d + delta
-        return (z_drop, v * (a1 + per_m)) if delta > 0.0 and z_drop > z_d else (z_d, z_d_rate)
+        return (z_drop, v * per_m) if delta > 0.0 and z_drop > z_d else (z_d, z_d_rate)
