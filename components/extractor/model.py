@@ -147,9 +147,9 @@ class ExtractorParams:
     drop_guidance: int = param(0, "1", "estimator: 1 = at a drop ahead steeper than the vehicle can descend, "
                                "start down before it, balancing too high after the edge against too close "
                                "before it (E7, components/extractor/steps.py), 0 = off", "docs/conventions.md D24")
-    drop_allowance: float = param(0.9, "m", "drop guidance (E7): how far below h_d the path may come over "
-                                  "the seabed before a drop", "docs/conventions.md D24: the 1.0 m too-close "
-                                  "limit at steps less the controller's tracking error on the dive")
+    drop_allowance: float = param(0.75, "m", "drop guidance (E7): how far below h_d the path may come over "
+                                  "the seabed before a drop", "docs/conventions.md D24: the battery's too-close "
+                                  "limit off steps (a cliff and a canyon rim look alike ahead)")
     curvature_lead: float = param(0.0, "s",
                                   "estimator: the command rate is the fitted seabed's slope this long ahead "
                                   "along the path, u cos(theta) (a1 + 2 a2 u cos(theta) lead) (0 = the slope "
