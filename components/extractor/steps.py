@@ -70,33 +70,39 @@ def drop_ahead(points, p: float, noise: float, radius: float, gamma: float, conf
     ``phi`` the depression of the hit's ray), from :data:`S_UNDER` behind
     on. A point ahead is compared with the seabed between the vehicle and
     it: ``b`` the shallowest depth there, ``b_p`` the shallowest relative to
-    the path along the fitted depth slope ``p`` (``Z - p s``). Its ray came
-    down to ``b`` no earlier than ``e = s - (Z - b) / tan phi``; it is deep
-    when, placed there, it lies more than ``noise`` below what the vehicle
-    reaches diving along the path (``Z - p e - g(e) - b_p > noise``, ``g`` the
-    arc of ``radius`` turning through ``gamma``, then the line: a slope or a
-    curve the vehicle follows is no drop), and counts when ``confirm - 1``
-    other deep points lie within ``noise`` of its depth. Of the counted
+    the path along the fitted depth slope ``p`` (``Z - p s``). Its edge
+    lies beyond the hit before it along track, and beyond where its ray came
+    down to ``b``: ``e = max(s - (Z - b) / tan phi, s_before)``. A point
+    more than ``noise`` below ``b`` is deep when, placed at ``e``, it lies more
+    than ``noise`` below what the vehicle reaches diving along the path
+    (``Z - p e - g(e) - b_p > noise``, ``g`` the arc of ``radius`` turning
+    through ``gamma``, then the line: a slope or a curve the vehicle follows
+    is no drop), and counts when ``confirm - 1`` other points below the
+    seabed before them lie within ``noise`` of its depth (a level of hits). Of the counted
     points the one whose edge can be nearest gives ``B = b``, ``H = Z - b``
     and ``s_e = max(e, 0)``; ``None`` without one."""
     s_arc, g_arc, tg = arc_profile(radius, gamma)
     b = bp = math.inf
-    deep = []
+    prev = -math.inf
+    below = []                                 # (Z, e, b, deep) of the points below the seabed before them
     for s, z, tphi in points:
         if s > 0.0 and z - b > noise:
             e = s - (z - b) / tphi if tphi > 0.0 else s
+            e = e if e > prev else prev            # the seabed is seen up to the hit before
             e = e if e > 0.0 else 0.0
             g = radius - math.sqrt(radius * radius - e * e) if e < s_arc else g_arc + (e - s_arc) * tg
-            if z - p * e - g - bp > noise:
-                deep.append((z, e, b))
+            below.append((z, e, b, z - p * e - g - bp > noise))
         b = z if z < b else b
         bp = z - p * s if z - p * s < bp else bp
+        prev = s
     best = None
-    for z, e, b_before in deep:
+    for z, e, b_before, deep in below:
+        if not deep or (best is not None and e >= best[2]):
+            continue
         agree = 0
-        for other in deep:
+        for other in below:
             agree += abs(other[0] - z) <= noise
-        if agree >= confirm and (best is None or e < best[2]):      # itself included
+        if agree >= confirm:                   # itself included
             best = (b, z - b_before, e)
     return best
 

@@ -40,19 +40,19 @@ def test_step_found_with_its_height_and_edge():
     """A 3 m drop 6 m ahead seen by the 30 deg beam: H = 3 m, the nearest edge where the first
     deep hit's ray came down to the upper level, s_first - H / tan 30 = 6 m."""
     pts = _step_points(6.0, 3.0)
-    b, height, edge = drop_ahead(pts, len(pts), 0.0, 1.0, R, GAM)
+    b, height, edge = drop_ahead(sorted(pts), 0.0, 1.0, R, GAM)
     assert (b, height) == (100.0, 3.0)
     assert edge == pytest.approx(6.0, abs=1e-9)
 
 
 def test_no_drop_far_ahead_nor_from_one_spike_nor_on_a_followable_slope():
     pts = _step_points(20.0, 3.0)                           # the dive reaches 3 m in 20 m
-    assert drop_ahead(pts, len(pts), 0.0, 1.0, R, GAM) is None
+    assert drop_ahead(sorted(pts), 0.0, 1.0, R, GAM) is None
     pts = _step_points(6.0, 3.0, n_deep=DROP_CONFIRM - 1)   # fewer deep hits than DROP_CONFIRM
-    assert drop_ahead(pts, len(pts), 0.0, 1.0, R, GAM) is None
+    assert drop_ahead(sorted(pts), 0.0, 1.0, R, GAM) is None
     slope = 0.2                                             # a plane sloping down, the fit along it
     pts = [(float(s), 100.0 + slope * s, T30) for s in range(-1, 25)]
-    assert drop_ahead(pts, len(pts), slope, 1.0, R, GAM) is None
+    assert drop_ahead(sorted(pts), slope, 1.0, R, GAM) is None
 
 
 def test_off_by_default_and_bad_values():
@@ -72,3 +72,87 @@ def test_flat_seabed_command_unchanged():
         a = off.update(*d, True, True, True, 90.0, 0.0, 2.0, dt=0.5, x=k * 1.0)
         b = on.update(*d, True, True, True, 90.0, 0.0, 2.0, dt=0.5, x=k * 1.0)
         assert (a.z_d, a.z_d_rate) == (b.z_d, b.z_d_rate)
+
+
+def test_near_seabed_is_the_shallowest_ahead():
+    """B is the shallowest hit from S_UNDER behind to the horizon: a rise beyond the drop keeps
+    the command above it (the path must clear it too)."""
+    pts = _step_points(6.0, 3.0) + [(30.0, 99.0, T30)]
+    b, height, _ = drop_ahead(sorted(pts), 0.0, 1.0, R, GAM)
+    assert (b, height) == (99.0, 3.0)
+
+
+# --- the extractor over a drop: ranges ray-cast on a two-level seabed
+UPPER, DROP, EDGE, ZV = 100.0, 3.0, 60.0, 90.0
+ALPHA = [math.radians(a) for a in (30.0, 90.0, 150.0)]
+MISSION = dict(method=1, preview=1, preview_climb_deg=30.0, outlier_gate=3.0, pitchover=1, curvature_lead=0.5)
+
+
+def _range(x, alpha, drop=DROP):
+    """Slant range of a beam at ``alpha`` (from the body x axis, level vehicle at depth ZV) to the
+    seabed UPPER before EDGE and UPPER + drop beyond it."""
+    dx, dz = math.cos(alpha), math.sin(alpha)
+    t_u = (UPPER - ZV) / dz
+    if x + t_u * dx < EDGE:
+        return t_u
+    t_l = (UPPER + drop - ZV) / dz
+    if dx < 0.0 and x + t_l * dx < EDGE:            # the back beam on the riser
+        return (EDGE - x) / dx
+    return t_l
+
+
+def _fly(params, xs, drop=DROP, spikes=None):
+    ext = TerrainExtractor(params)
+    out = []
+    for k, x in enumerate(xs):
+        d = [_range(x, a, drop) for a in ALPHA]
+        if spikes is not None:
+            d = [di + (spikes.uniform(-10, 10) if spikes.random() < 0.05 else 0.0) for di in d]
+        o = ext.update(*d, True, True, True, ZV, 0.0, 2.0, dt=0.5 if k else 0.0, x=x)
+        out.append((o.z_d, o.z_d_rate))
+    return out
+
+
+def test_descent_before_a_drop_follows_the_closed_form():
+    """Before a 3 m drop the command lies d* (1 + cos(pi s_e / S)) / 2 below h_d over the upper
+    level, d* = min(drop_allowance, H / 2) = 0.75 m, s_e the edge's distance as the forward
+    beam's first deep hit bounds it (between the true edge and 1 m beyond, the hits 1 m apart);
+    deeper only where the estimator's own command (the fit, E5) is deeper; unchanged far off."""
+    xs = [float(k) for k in range(0, int(EDGE))]
+    off = _fly(ExtractorParams(**MISSION), xs)
+    on = _fly(ExtractorParams(drop_guidance=1, drop_allowance=0.75, **MISSION), xs)
+    span = math.pi * math.sqrt(0.5 * 0.75 * R)
+    h_d = ExtractorParams().h_d
+    binds = []
+    for x, (z_off, _), (z_on, _) in zip(xs, off, on):
+        s_true = EDGE - x
+        if s_true > span + 1.0:
+            assert z_on == z_off
+            continue
+        lo = UPPER - h_d + drop_offset(DROP, s_true + 1.0, 0.75, R)[0]
+        hi = UPPER - h_d + drop_offset(DROP, s_true, 0.75, R)[0]
+        assert z_on >= min(lo, z_off) - 1e-9 and z_on <= max(hi, z_off) + 1e-9
+        if z_on > z_off:
+            binds.append(z_on - (UPPER - h_d))
+    assert len(binds) >= 5
+
+
+def test_two_metre_drop_bounded_and_spikes_do_not_trigger():
+    """A 2 m drop: within the closed form of d* = min(0.75, H / 2) = 0.75 m where it binds; a drop
+    the dive reaches within the noise allowance does not bind at all (1 m: H - g(e) <= 1 m).
+    Multipath spikes (5 % per ping and beam, +-10 m) on the upper level alone: the command is
+    the estimator's, bit for bit."""
+    import random
+    xs = [float(k) for k in range(0, int(EDGE))]
+    off = _fly(ExtractorParams(**MISSION), xs, drop=2.0)
+    on = _fly(ExtractorParams(drop_guidance=1, drop_allowance=0.75, **MISSION), xs, drop=2.0)
+    h_d = ExtractorParams().h_d
+    for x, a, b in zip(xs, on, off):                 # within the closed form of d* = 0.6 m
+        hi = UPPER - h_d + drop_offset(2.0, EDGE - x, 0.75, R)[0]
+        assert a[0] <= max(hi, b[0]) + 1e-9
+    assert any(a[0] > b[0] for a, b in zip(on, off))
+    assert _fly(ExtractorParams(drop_guidance=1, **MISSION), xs, drop=1.0) == _fly(ExtractorParams(**MISSION), xs, drop=1.0)
+    xs = [float(k) for k in range(0, 40)]
+    off = _fly(ExtractorParams(**MISSION), xs, drop=0.0, spikes=random.Random(7))
+    on = _fly(ExtractorParams(drop_guidance=1, **MISSION), xs, drop=0.0, spikes=random.Random(7))
+    assert on == off
