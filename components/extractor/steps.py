@@ -52,7 +52,8 @@ from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
 from .robust import CONFIRM_PINGS
 
-__all__ = ["DropAhead", "DROP_CAPACITY", "DROP_CONFIRM", "S_UNDER", "MIN_DIVE_LEFT", "drop_terms"]
+__all__ = ["DropAhead", "DROP_CAPACITY", "DROP_CONFIRM", "DROP_CURVATURE_GAIN", "S_UNDER", "MIN_DIVE_LEFT",
+           "drop_ahead", "drop_offset"]
 
 #: Accepted hits kept (3 beams x 60 pings, 30 s at 2 Hz: fit_memory).
 DROP_CAPACITY = 180
@@ -60,6 +61,10 @@ DROP_CAPACITY = 180
 DROP_CONFIRM = 3
 #: Hits up to this far (m) behind the vehicle count for the near seabed B (under the hull).
 S_UNDER = 1.0
+#: Path curvature per m/s of speed (s/m^2) the vehicle reaches with the stern plane at its limit,
+#: measured (docs/conventions.md D19; the mission's arc gains are half of it): a drop is what a dive
+#: on this arc cannot follow.
+DROP_CURVATURE_GAIN = 0.031
 #: Smallest dive angle (rad) the arc allows beyond the current path slope (as E5).
 MIN_DIVE_LEFT = math.radians(5.0)
 
@@ -179,6 +184,8 @@ class DropAhead:
         along-track speed ``v``, fitted depth slope ``a1`` (:func:`drop_ahead`;
         the rate ``v (a1 + d(delta)/d(travel))``)."""
         p = self._p
+        if a1 < 0.0:                           # climbing: a crest and a cliff look alike (E5's case)
+            return z_d, z_d_rate
         n = self._n if self._n < DROP_CAPACITY else DROP_CAPACITY
         H, C, work = self._H, DROP_CAPACITY, self._work
         cp, sp = math.cos(psi), math.sin(psi)
@@ -195,11 +202,11 @@ class DropAhead:
         points = work[:m]
         points.sort()
         us = u if u > 0.1 else 0.1
-        radius = 1.0 / (p.pitchover_curvature_gain * us)
         gam = self._climb - math.atan(a1)
-        terms = drop_ahead(points, a1, self._noise, radius, gam if gam > MIN_DIVE_LEFT else MIN_DIVE_LEFT)
+        terms = drop_ahead(points, a1, self._noise, 1.0 / (DROP_CURVATURE_GAIN * us),
+                           gam if gam > MIN_DIVE_LEFT else MIN_DIVE_LEFT)
         if terms is None:
             return z_d, z_d_rate
-        delta, per_m = drop_offset(terms[1], terms[2], p.drop_allowance, radius)
+        delta, per_m = drop_offset(terms[1], terms[2], p.drop_allowance, 1.0 / (p.pitchover_curvature_gain * us))
         z_drop = terms[0] - p.h_d + delta
         return (z_drop, v * per_m) if delta > 0.0 and z_drop > z_d else (z_d, z_d_rate)
