@@ -71,45 +71,57 @@ MIN_DIVE_LEFT = math.radians(5.0)
 
 def drop_ahead(points, p: float, noise: float, radius: float, gamma: float, confirm: int = DROP_CONFIRM):
     """``(B, H, s_e)`` of (E7) over ``points`` ``[(s, Z, tan phi), ...]``
-    sorted by ``s`` (along track in the frame of the vehicle, ahead positive;
-    ``phi`` the depression of the hit's ray), from :data:`S_UNDER` behind
-    on. A point ahead is compared with the seabed between the vehicle and
-    it: ``b`` the shallowest depth there, ``b_p`` the shallowest relative to
-    the path along the fitted depth slope ``p`` (``Z - p s``). Its edge
-    lies beyond the hit before it along track, and beyond where its ray came
-    down to ``b``: ``e = max(s - (Z - b) / tan phi, s_before)``. A point
-    more than ``noise`` below ``b`` is deep when, placed at ``e``, it lies more
-    than ``noise`` below what the vehicle reaches diving along the path
-    (``Z - p e - g(e) - b_p > noise``, ``g`` the arc of ``radius`` turning
-    through ``gamma``, then the line: a slope or a curve the vehicle follows
-    is no drop), and counts when ``confirm - 1`` other points below the
-    seabed before them lie within ``noise`` of its depth (a level of hits). Of the counted
-    points the one whose edge can be nearest gives ``B = b``, ``H = Z - b``
-    and ``s_e = max(e, 0)``; ``None`` without one."""
+    sorted by ``s`` (along track in the frame of the vehicle, ahead positive,
+    from :data:`S_UNDER` behind; ``phi`` the depression of the hit's ray).
+    ``B`` is the shallowest of all (the seabed the path passes over).
+
+    An edge lies between two successive hits ``k`` and ``k + 1`` (``s_k <
+    s_{k+1}``, the latter ahead): the seabed is seen at ``z_k`` (the deeper of
+    ``Z_k`` and ``Z_{k-1}``: one shallow spike is not the seabed) up to
+    ``s_k``, and the ray of hit ``k + 1`` came down to ``b`` (the second
+    shallowest before it) no earlier than ``s_{k+1} - (Z_{k+1} - b) / tan phi``,
+    so the edge is ``e = max(s_k, s_{k+1} - (Z_{k+1} - b) / tan phi, 0)`` ahead
+    at the nearest. It is a drop when hit ``k + 1``, placed there, lies more
+    than ``noise`` below what the vehicle reaches diving from ``z_k`` along the
+    fitted depth slope ``p``: ``Z_{k+1} > z_k + p d + g(d) + noise``, ``d = e -
+    s_k``, ``g`` the arc of ``radius`` turning through ``gamma``, then the line
+    (a slope or a curve the vehicle follows is no drop), and when the
+    ``confirm - 1`` hits after it lie within ``noise`` of ``Z_{k+1}`` and
+    below that floor as well (one level of hits beyond one edge; a multipath
+    spike is one hit). The nearest such edge gives ``s_e = e`` and ``H =
+    Z_{k+1} - b``; ``None`` without one."""
     s_arc, g_arc, tg = arc_profile(radius, gamma)
-    b = bp = math.inf
-    prev = -math.inf
-    below = []                                 # (Z, e, b, deep) of the points below the seabed before them
-    for s, z, tphi in points:
-        if s > 0.0 and z - b > noise:
-            e = s - (z - b) / tphi if tphi > 0.0 else s
-            e = e if e > prev else prev            # the seabed is seen up to the hit before
-            e = e if e > 0.0 else 0.0
-            g = radius - math.sqrt(radius * radius - e * e) if e < s_arc else g_arc + (e - s_arc) * tg
-            below.append((z, e, b, z - p * e - g - bp > noise))
-        b = z if z < b else b
-        bp = z - p * s if z - p * s < bp else bp
-        prev = s
+    n = len(points)
+    b = b1 = math.inf                          # the second smallest depth so far, the smallest
     best = None
-    for z, e, b_before, deep in below:
-        if not deep or (best is not None and e >= best[2]):
+    for k in range(n - confirm):
+        s0, z0, _ = points[k]
+        b, b1 = (b1, z0) if z0 < b1 else ((z0, b1) if z0 < b else (b, b1))
+        s, z, tphi = points[k + 1]
+        if s <= 0.0 or s <= s0 or not z - b > noise:
             continue
-        agree = 0
-        for other in below:
-            agree += abs(other[0] - z) <= noise
-        if agree >= confirm:                   # itself included
-            best = (b, z - b_before, e)
-    return best
+        z0 = z0 if k == 0 or z0 > points[k - 1][1] else points[k - 1][1]
+        e = s - (z - b) / tphi if tphi > 0.0 else s
+        e = e if e > s0 else s0
+        e = e if e > 0.0 else 0.0
+        if best is not None and e >= best[1]:
+            continue
+        d = e - s0 if e > s0 else 0.0
+        floor = z0 + p * d + noise + (radius - math.sqrt(radius * radius - d * d) if d < s_arc
+                                      else g_arc + (d - s_arc) * tg)
+        if z <= floor:
+            continue
+        ok = True
+        for m in range(k + 2, k + 1 + confirm):
+            zm = points[m][1]
+            ok = ok and zm > floor and abs(zm - z) <= noise
+        if ok:
+            best = (z - b, e)
+    if best is None:
+        return None
+    for q in points:                           # the shallowest of all
+        b1 = q[1] if q[1] < b1 else b1
+    return b1, best[0], best[1]
 
 
 def drop_offset(height: float, s_e: float, allowance: float, radius: float):

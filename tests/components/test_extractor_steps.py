@@ -45,13 +45,25 @@ def test_step_found_with_its_height_and_edge():
     assert edge == pytest.approx(6.0, abs=1e-9)
 
 
-def test_no_drop_far_ahead_nor_from_one_spike_nor_on_a_followable_slope():
-    pts = _step_points(20.0, 3.0)                           # the dive reaches 3 m in 20 m
-    assert drop_ahead(sorted(pts), 0.0, 1.0, R, GAM) is None
+def test_far_drop_found_but_not_yet_flown():
+    """A cliff is a cliff however far ahead: found 20 m ahead, it moves the command only
+    within the span S = pi sqrt(d* R / 2) of its edge (11.1 m here)."""
+    pts = _step_points(20.0, 3.0)
+    b, height, edge = drop_ahead(sorted(pts), 0.0, 1.0, R, GAM)
+    assert (b, height, edge) == (100.0, 3.0, pytest.approx(20.0))
+    assert drop_offset(height, edge, 0.75, R) == (0.0, 0.0)
+
+
+def test_no_drop_from_spikes_small_drops_or_a_followable_slope():
     pts = _step_points(6.0, 3.0, n_deep=DROP_CONFIRM - 1)   # fewer deep hits than DROP_CONFIRM
     assert drop_ahead(sorted(pts), 0.0, 1.0, R, GAM) is None
-    slope = 0.2                                             # a plane sloping down, the fit along it
+    pts = _step_points(6.0, 1.0)                            # within the noise allowance (1 m)
+    assert drop_ahead(sorted(pts), 0.0, 1.0, R, GAM) is None
+    slope = 0.2                                             # a plane sloping down, the fit along it,
     pts = [(float(s), 100.0 + slope * s, T30) for s in range(-1, 25)]
+    assert drop_ahead(sorted(pts), slope, 1.0, R, GAM) is None
+    pts[5] = (pts[5][0], pts[5][1] - 0.9, T30)              # with a shallow spike (the edge's seabed),
+    pts[7] = (pts[7][0], pts[7][1] + 0.9, T30)              # and a deep one beyond it
     assert drop_ahead(sorted(pts), slope, 1.0, R, GAM) is None
 
 
