@@ -147,6 +147,7 @@ class DropAhead:
     def __init__(self, params):
         p = self._p = params
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
+        self._jump = ENVELOPE_NOISE * math.sqrt(2.0) * p.outlier_sigma   # of a difference of two hits
         self._climb = math.radians(p.preview_climb_deg)
         self._H = array("d", bytes(8 * 5 * DROP_CAPACITY))    # X, Y, Z, t, tan phi; one row per field
         self._work = [None] * DROP_CAPACITY                    # (s, Z, tan phi) of one ping's points
@@ -215,7 +216,7 @@ class DropAhead:
         points.sort()
         us = u if u > 0.1 else 0.1
         gam = self._climb - math.atan(a1)
-        terms = drop_ahead(points, a1, self._noise, 1.0 / (DROP_CURVATURE_GAIN * us),
+        terms = drop_ahead(points, a1, self._jump, 1.0 / (DROP_CURVATURE_GAIN * us),
                            gam if gam > MIN_DIVE_LEFT else MIN_DIVE_LEFT)
         if terms is None:
             return z_d, z_d_rate
