@@ -1,47 +1,48 @@
 """The drop guidance (E7) of the seabed estimator (``method = 1`` with
 ``drop_guidance = 1``): where the seabed ahead drops away faster than the
-vehicle can descend (a cliff or a step down), start the descent before the
-edge so that the error is balanced between too high after the edge and too
-close before it — the trade the battery's physical bound makes.
+vehicle can dive (a cliff, a step down), start the descent before the edge
+so that the error is balanced between too close before the edge and too
+high after it — the trade the battery's physical bound makes.
 
-Of a drop of height H the vehicle's dive can make up only what its arc and
-flight-path limit allow before it gets there: over the upper level up to the
-edge the path may come closer than h_d, beyond the edge it is too high. For a
-command depth ``z`` now (the path then holds the depth slope ``p`` or bends
-down from it on the dive arc ``g(s)`` of E5), over the accepted hit points
-``(s_j, Z_j)`` ahead:
+At a drop of height H the path that holds h_d up to the edge is H too high
+just past it, whatever it does next; a path that comes down delta before
+the edge is delta too close there and H - delta too high after it. The two
+are balanced at delta = H / 2, and the path comes no closer than
+``drop_allowance`` (the too-close limit the battery sets off steps: ahead
+of it a cliff and a canyon's rim look alike):
 
-    too high beyond the edge   E_hi(z) = A - h_d - z,   A = max_j (Z_j - p s_j - g(s_j))
-    too close before it        E_lo(z) = z - (B - h_d), B = min_k (Z_k - p s_k)      (E7)
+    d* = min(drop_allowance, H / 2)
+    delta(s_e) = d* (1 + cos(pi s_e / S)) / 2   for s_e < S = pi sqrt(d* R / 2), else 0
+    z_drop = B - h_d + delta(s_e)                                         (E7)
 
-``g(s)``: the arc of radius ``R = 1 / (pitchover_curvature_gain u)`` that
-turns down until the path dives at ``preview_climb_deg``, then the line
-(:func:`components.extractor.hits.arc_profile`, as E5). The two errors are
-balanced at ``z* = (A + B) / 2 - h_d``, each ``(A - B) / 2``. A deep point
-within the fit's noise of the dive is no drop (the mirror of E4's
-``ENVELOPE_NOISE`` allowance, ``n = ENVELOPE_NOISE outlier_sigma``), and the
-path comes no closer than ``drop_allowance`` over the near seabed:
+``s_e`` the distance to the edge, ``B`` the shallowest hit the path passes
+over (from :data:`S_UNDER` behind to ``preview_horizon`` ahead: a rise
+beyond the drop counts as well), ``R = 1 / (pitchover_curvature_gain u)``
+the arc the closed loop follows (E5's): the descent is level at both ends
+and nowhere curved more than 1 / R. The command is deepened to ``z_drop``
+where that is deeper, with the rate ``v d(delta)/d(travel)``; while the
+fitted slope says the path climbs nothing is done (nose-up, the forward
+beam looks over every crest at a grazing angle, so a crest and a cliff look
+alike: the pitch-over envelope E5 bends the path over it).
 
-    z_drop = min((A - n + B) / 2 - h_d,  B - h_d + drop_allowance)
+Finding a drop (:func:`drop_ahead`): an edge lies between two successive
+hits along track, the seabed seen up to the first; the second's ray came
+down to the seabed before it no earlier than ``(Z - b) / tan phi`` short of
+the hit, which bounds how near the edge can be. It is a drop when the
+second hit, placed at that nearest edge, is deeper than the vehicle can
+reach diving from the seabed at the first hit on the arc of its own
+measured curvature :data:`DROP_CURVATURE_GAIN` ``u`` (twice E5's: what the
+vehicle could follow at its limit is left to the fit and E5) by more than
+the noise of a difference of two hits, ``2 sqrt(2) outlier_sigma``; and
+when the :data:`DROP_CONFIRM` ``- 1`` hits after it lie at the same level
+(one level beyond one edge; a multipath spike is one hit, a shallow spike
+at the edge is not taken for the seabed there).
 
-and the command is deepened to ``z_drop`` where that is deeper. On a flat or
-smoothly curved seabed within the dive's reach ``A <= B`` and ``z_drop``
-lies ``n / 2`` above the seabed's command: nothing changes. At a drop of
-height H seen ``s_e`` ahead, ``A - B = H - g(s_e)``: the command starts down
-once ``g(s_e) < H - n`` and reaches the edge ``min((H - n) / 2,
-drop_allowance)`` below h_d; past the edge the points ahead are the lower
-level and ``z_drop`` is its command less ``n / 2``, ahead of the fit, which
-smears the step over its window.
-
-``A`` is the :data:`DROP_CONFIRM`-th largest of its terms, not the largest: a
-drop is a level of many hits (the forward beam adds one a ping), a multipath
-spike the gate let through one hit. ``B`` is the smallest (a shallow spike
-only makes the command shallower). Which points count: the hits the gate
-accepted (a deeper return beyond the gate is accepted only once the same
-beam's returns confirm it), younger than ``fit_memory``, within
-``fit_cross`` of the track, from :data:`S_UNDER` behind the vehicle (the
-seabed under its hull) to ``preview_horizon`` ahead. They are kept in a ring
-of :data:`DROP_CAPACITY` in the world frame, allocated once.
+Which hits count: those the gate accepted, with the same beam's rejected
+returns of the last few pings that confirmed them (a deeper seabed is
+accepted only once its returns repeat; they came from it), younger than
+``fit_memory``, within ``fit_cross`` of the track; kept in a ring of
+:data:`DROP_CAPACITY` in the world frame, allocated once.
 """
 from __future__ import annotations
 
@@ -57,13 +58,13 @@ __all__ = ["DropAhead", "DROP_CAPACITY", "DROP_CONFIRM", "DROP_CURVATURE_GAIN", 
 
 #: Accepted hits kept (3 beams x 60 pings, 30 s at 2 Hz: fit_memory).
 DROP_CAPACITY = 180
-#: The deep side of a drop is the 3rd deepest term of A: three hits, three pings of the forward beam.
+#: Hits at the level beyond an edge that make a drop: three pings of the forward beam.
 DROP_CONFIRM = 3
-#: Hits up to this far (m) behind the vehicle count for the near seabed B (under the hull).
+#: Hits up to this far (m) behind the vehicle count for the seabed B the path passes over (under the hull).
 S_UNDER = 1.0
 #: Path curvature per m/s of speed (s/m^2) the vehicle reaches with the stern plane at its limit,
-#: measured (docs/conventions.md D19; the mission's arc gains are half of it): a drop is what a dive
-#: on this arc cannot follow.
+#: measured (docs/conventions.md D19; the mission's arc gains are half of it; the battery's bound:
+#: 1/14.1 m at 2 m/s): a drop is what a dive on this arc cannot follow.
 DROP_CURVATURE_GAIN = 0.031
 #: Smallest dive angle (rad) the arc allows beyond the current path slope (as E5).
 MIN_DIVE_LEFT = math.radians(5.0)
@@ -142,7 +143,8 @@ def drop_offset(height: float, s_e: float, allowance: float, radius: float):
 class DropAhead:
     """The accepted hits and the drop guidance (E7) over them; ``params``:
     the extractor's parameters (``drop_allowance``, ``pitchover_curvature_gain``,
-    ``preview_horizon``, ``fit_memory``, ``fit_cross``, ``outlier_sigma``, ``h_d``)."""
+    ``preview_climb_deg``, ``preview_horizon``, ``fit_memory``, ``fit_cross``,
+    ``outlier_sigma``, ``h_d``)."""
 
     def __init__(self, params):
         p = self._p = params
