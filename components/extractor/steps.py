@@ -38,11 +38,12 @@ when the :data:`DROP_CONFIRM` ``- 1`` hits after it lie at the same level
 (one level beyond one edge; a multipath spike is one hit, a shallow spike
 at the edge is not taken for the seabed there).
 
-Which hits count: those the gate accepted, with the same beam's rejected
-returns of the last few pings that confirmed them (a deeper seabed is
-accepted only once its returns repeat; they came from it), younger than
-``fit_memory``, within ``fit_cross`` of the track; kept in a ring of
-:data:`DROP_CAPACITY` in the world frame, allocated once.
+Which hits count: those whose ray points ahead (:data:`AHEAD`) that the
+gate accepted, with the same beam's rejected returns of the last few pings
+that confirmed them (a deeper seabed is accepted only once its returns
+repeat; they came from it), younger than ``fit_memory``, within
+``fit_cross`` of the track; kept in a ring of :data:`DROP_CAPACITY` in the
+world frame, allocated once.
 """
 from __future__ import annotations
 
@@ -53,11 +54,15 @@ from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
 from .robust import CONFIRM_PINGS
 
-__all__ = ["DropAhead", "DROP_CAPACITY", "DROP_CONFIRM", "DROP_CURVATURE_GAIN", "S_UNDER", "MIN_DIVE_LEFT",
+__all__ = ["DropAhead", "DROP_CAPACITY", "AHEAD", "DROP_CONFIRM", "DROP_CURVATURE_GAIN", "S_UNDER", "MIN_DIVE_LEFT",
            "drop_ahead", "drop_offset"]
 
-#: Accepted hits kept (3 beams x 60 pings, 30 s at 2 Hz: fit_memory).
-DROP_CAPACITY = 180
+#: Hits kept: those whose ray points ahead (the forward beam's, the middle beam's nose-up), 48 s
+#: of one beam at 2 Hz; fit_memory (30 s) selects fewer. The seabed under the vehicle is where the
+#: forward beam hit it before; a hit behind the vehicle from the start cannot show a drop ahead.
+DROP_CAPACITY = 96
+#: Depression (rad) below which a hit's ray points ahead.
+AHEAD = 1.5
 #: Hits at the level beyond an edge that make a drop: three pings of the forward beam.
 DROP_CONFIRM = 3
 #: Hits up to this far (m) behind the vehicle count for the seabed B the path passes over (under the hull).
@@ -151,8 +156,8 @@ class DropAhead:
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
         self._jump = ENVELOPE_NOISE * math.sqrt(2.0) * p.outlier_sigma   # of a difference of two hits
         self._climb = math.radians(p.preview_climb_deg)
-        self._H = array("d", bytes(8 * 5 * DROP_CAPACITY))    # X, Y, Z, t, tan phi; one row per field
-        self._work = [None] * DROP_CAPACITY                    # (s, Z, tan phi) of one ping's points
+        # the ring: north, east, depth (m), ping time (s), tan of the ray's depression
+        self._X, self._Y, self._Z, self._T, self._P = (array("d", bytes(8 * DROP_CAPACITY)) for _ in range(5))
         self.reset()
 
     def reset(self) -> None:
@@ -161,8 +166,8 @@ class DropAhead:
         self._ping = 0
 
     def store(self, hits, accepted, t: float) -> None:
-        """Keep the hits ``(i, X, Y, Z, phi)`` of the beams the gate
-        ``accepted`` at time ``t``, with the same beam's rejected hits of the
+        """Keep the hits ``(i, X, Y, Z, phi)`` whose ray points ahead (``phi <
+        AHEAD``) of the beams the gate ``accepted`` at time ``t``, with the same beam's rejected hits of the
         last :data:`~components.extractor.robust.CONFIRM_PINGS` pings that lie
         within ``ENVELOPE_NOISE outlier_sigma`` of the accepted one's depth: the
         gate accepts a changed seabed once such returns confirm it, and they
@@ -171,7 +176,9 @@ class DropAhead:
         self._ping += 1
         for hit in hits:
             i, X, Y, Z, phi = hit
-            tphi = math.tan(phi) if phi < 1.5 else 1e3
+            if not phi < AHEAD:
+                continue
+            tphi = math.tan(phi)
             pend = self._pending[i]
             if i in accepted:
                 for q in pend:
@@ -185,9 +192,8 @@ class DropAhead:
                     del pend[0]
 
     def _keep(self, X: float, Y: float, Z: float, t: float, tphi: float) -> None:
-        H, C = self._H, DROP_CAPACITY
-        k = self._n % C
-        H[k], H[k + C], H[k + 2 * C], H[k + 3 * C], H[k + 4 * C] = X, Y, Z, t, tphi
+        k = self._n % DROP_CAPACITY
+        self._X[k], self._Y[k], self._Z[k], self._T[k], self._P[k] = X, Y, Z, t, tphi
         self._n += 1
 
     def command(self, z_d: float, z_d_rate: float, x: float, y: float, psi: float, t: float,
@@ -196,25 +202,23 @@ class DropAhead:
         delta`` (E7, :func:`drop_ahead`, :func:`drop_offset`) where that is
         deeper, for the vehicle at ``(x, y)`` heading ``psi`` at time ``t``,
         speed ``u`` (the arc's radius ``1 / (pitchover_curvature_gain u)``),
-        along-track speed ``v``, fitted depth slope ``a1`` (:func:`drop_ahead`;
-        the rate ``v (a1 + d(delta)/d(travel))``)."""
+        along-track speed ``v`` (the rate ``v d(delta)/d(travel)``), fitted
+        depth slope ``a1`` (:func:`drop_ahead`)."""
         p = self._p
         if a1 < 0.0:                           # climbing: a crest and a cliff look alike (E5's case)
             return z_d, z_d_rate
         n = self._n if self._n < DROP_CAPACITY else DROP_CAPACITY
-        H, C, work = self._H, DROP_CAPACITY, self._work
+        X, Y, Z, T, P = self._X, self._Y, self._Z, self._T, self._P
         cp, sp = math.cos(psi), math.sin(psi)
         tmin, horizon, cross = t - p.fit_memory, p.preview_horizon, p.fit_cross
-        m = 0
+        points = []
         for k in range(n):
-            if H[k + 3 * C] < tmin:
-                continue
-            dx, dy = H[k] - x, H[k + C] - y
+            dx, dy = X[k] - x, Y[k] - y
             s = cp * dx + sp * dy
-            if -S_UNDER <= s <= horizon and abs(cp * dy - sp * dx) <= cross:
-                work[m] = (s, H[k + 2 * C], H[k + 4 * C])
-                m += 1
-        points = work[:m]
+            if -S_UNDER <= s <= horizon and T[k] >= tmin and -cross <= cp * dy - sp * dx <= cross:
+                points.append((s, Z[k], P[k]))
+        if len(points) <= DROP_CONFIRM:
+            return z_d, z_d_rate
         points.sort()
         us = u if u > 0.1 else 0.1
         gam = self._climb - math.atan(a1)

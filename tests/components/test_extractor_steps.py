@@ -168,3 +168,17 @@ def test_two_metre_drop_bounded_and_spikes_do_not_trigger():
     off = _fly(ExtractorParams(**MISSION), xs, drop=0.0, spikes=random.Random(7))
     on = _fly(ExtractorParams(drop_guidance=1, **MISSION), xs, drop=0.0, spikes=random.Random(7))
     assert on == off
+
+
+def test_store_keeps_the_returns_that_confirmed_a_change():
+    """A deeper seabed is accepted once its returns repeat: the rejected returns of the same beam
+    that agree with the accepted one (within 2 sigma) are kept with it; a spike between is not."""
+    from components.extractor.steps import DropAhead
+    drop = DropAhead(ExtractorParams())
+    hit = lambda x, z: (0, x, 0.0, z, math.radians(30.0))
+    drop.store([hit(10.0, 103.0)], [], 0.0)           # rejected (the gate wants confirmation)
+    drop.store([hit(11.0, 109.0)], [], 0.5)           # rejected: a spike
+    drop.store([hit(12.0, 103.2)], [], 1.0)           # rejected
+    drop.store([hit(13.0, 103.1)], [0], 1.5)          # accepted: the two that agree are kept too
+    assert drop._n == 3
+    assert sorted(drop._Z[:3]) == [103.0, 103.1, 103.2]
