@@ -93,7 +93,7 @@ def drop_ahead(points, p: float, noise: float, radius: float, gamma: float, conf
     s_k``, ``g`` the arc of ``radius`` turning through ``gamma``, then the line
     (a slope or a curve the vehicle follows is no drop), and when the
     ``confirm - 1`` hits after it lie within ``noise`` of ``Z_{k+1}`` and
-    below that floor as well (one level of hits beyond one edge; a multipath
+    deeper than that as well (one level of hits beyond one edge; a multipath
     spike is one hit). The nearest such edge gives ``s_e = e`` and ``H =
     Z_{k+1} - b``; ``None`` without one."""
     s_arc, g_arc, tg = arc_profile(radius, gamma)
