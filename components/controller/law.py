@@ -261,8 +261,9 @@ class Law:
         if self.w_zd:
             extrapolating: cython.bint = self.extrapolate and self.age < self.extrapolate_max
             slope: cython.double = z_d_rate if (extrapolating and self.ff) else 0.0
+            start: cython.bint = self.ref is None    # the reference starts at rest: no acceleration yet
             z_cmd, rate = self.reference_model(z_cmd, slope, z, dt)
-            if self.ff:
+            if self.ff and not start:
                 # the prefilter's acceleration at the latched input, which steps at every new
                 # command, smoothed over the prefilter's time constant: a third-order reference
                 acc = self.w_zd * (self.w_zd * (self.ref[2] - z_cmd) + 2.0 * (self.ref[3] - rate))

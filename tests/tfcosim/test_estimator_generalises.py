@@ -38,7 +38,7 @@ def test_spikes_on_table3(name):
 
 
 @pytest.mark.parametrize("name", ["spikes_pinnacle",
-                                  _xf("spikes_step2", "1.10 m too close over 4 seeds (the step alone 1.05 m)")])
+                                  _xf("spikes_step2", "1.04 m too close over 4 seeds (the step alone 0.99 m)")])
 def test_a_real_obstacle_among_spikes_is_climbed(name):
     rows = _runs(name, CI_SEEDS)
     assert not any(r["collided"] for r in rows)
@@ -56,10 +56,10 @@ def test_noise_and_dropout(name):
 
 @pytest.mark.parametrize("name", [
     "ridge10", "ridge20", "sin4x80", "rough0.5_7", "h_d3", "h_d30",
-    _xf("pinnacle", "0.84 m too close on its far side"),
-    _xf("step2", "1.05 m too close after the step down"),
-    _xf("step4", "1.31 m too close"),
-    _xf("sin3x40", "3.18 m too close, stern plane saturated 57 % (a 25 deg, 40 m sinusoid)")])
+    _xf("pinnacle", "0.78 m too close on its far side"),
+    "step2",
+    _xf("step4", "1.28 m too close"),
+    _xf("sin3x40", "3.40 m too close, stern plane saturated 57 % (a 25 deg, 40 m sinusoid)")])
 def test_no_contact_and_never_much_too_close(name):
     (r,) = _runs(name, [0])
     assert not r["collided"]
