@@ -59,6 +59,7 @@ from .hits import hit_points
 from .gate import OutlierGate, StuckBeamCheck
 from .guidance import FreeWater
 from .steps import DropAhead
+from .rises import RiseAhead, check_rise_params
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -195,6 +196,11 @@ class ExtractorParams:
                             "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
                             "0 = the full window",
                             "docs/conventions.md D26: follows short seabeds closer, works the stern plane harder")
+    rise_guidance: int = param(0, "1", "estimator: 1 = at a wall ahead steeper than the vehicle can climb, climb "
+                               "late and hard, balancing too high before it against too close after it (E8, "
+                               "components/extractor/rises.py), 0 = off", "docs/conventions.md D28")
+    rise_allowance: float = param(0.75, "m", "rise guidance (E8): how far below h_d the path may come just past "
+                                  "a wall", "docs/conventions.md D28: the battery's too-close limit off steps")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
@@ -226,6 +232,7 @@ class ExtractorParams:
         check_finite("drop_allowance", self.drop_allowance)
         if not 0.0 <= self.drop_allowance < self.h_d:
             raise ParameterError("drop_allowance", self.drop_allowance, "must lie in [0, h_d)")
+        check_rise_params(self)
         check_finite("curvature_lead", self.curvature_lead)
         if self.curvature_lead < 0:
             raise ParameterError("curvature_lead", self.curvature_lead, "must be >= 0")
@@ -298,7 +305,7 @@ class TerrainExtractor:
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
         self._free = FreeWater(p)
-        self._drop = DropAhead(p)
+        self._drop, self._rise = DropAhead(p), RiseAhead(p)
         self._search = bottom_search.BottomSearch(p.search_descent_rate, p.search_range_max, p.h_d,
                                                   p.preview_curvature_gain)
         self.reset()
@@ -429,7 +436,7 @@ class TerrainExtractor:
         idx = est.gate(hits, t, ping[0], ping[1], ping[2])
         if p.pitchover:
             self._free.store(ping[0], ping[1], ping[2], hits, idx, t, ping[4], prev)
-        if p.drop_guidance:
+        if p.drop_guidance or p.rise_guidance:
             self._drop.store(hits, idx, t)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
@@ -459,6 +466,8 @@ class TerrainExtractor:
                 if z_env < z_d:
                     z_d = z_env
                     z_d_rate = v_track * (a1 - env[1])
+        if p.rise_guidance:                        # (E8)
+            z_d, z_d_rate = self._rise.command(z_d, z_d_rate, self._drop, x, y, psi, t, u, v_track)
         if p.pitchover:
             self._free.remember(z_d, z_d_rate / v_track if v_track > 0.1 else None)
         delta_h = z_sb - p.h_d - z_d

@@ -1,0 +1,175 @@
+"""The rise guidance (E8) of the seabed estimator (``method = 1`` with
+``rise_guidance = 1``): where the seabed ahead rises as a wall (a step up, a
+cliff) faster than the vehicle can climb, climb late and hard instead of
+early and gently, so that the error is balanced between too high before the
+edge and too close after it — the trade the battery's physical bound makes.
+
+At a rise of height H the path that holds h_d up to the edge is H too close
+just past it, whatever it does next; a path that is c above h_d at the edge
+is c too high there and H - c too close after it. The two are balanced at
+c = H / 2, and the path comes no closer than ``rise_allowance`` (the
+too-close limit):
+
+    c* = max(H / 2, H - rise_allowance)
+    c(s_e) = r(S - s_e) for s_e < S, else 0,   r(S) = c*
+    z_rise = B - h_d - fit_margin - c(s_e)                                (E8)
+
+``r(x)`` the climb along an arc of radius ``R = 1 / (RISE_CURVATURE_GAIN u)``
+from level up to the climb angle ``preview_climb_deg``, then the line at that
+angle (the vehicle arrives at the edge climbing, as the bound's path does);
+``s_e`` the distance to the wall, ``B`` the shallowest hit the path passes
+over before it (from :data:`~components.extractor.steps.S_UNDER` behind),
+``H = B - Z_top``, ``Z_top`` the shallowest hit at or beyond the wall within
+``preview_horizon`` (a higher rise beyond counts as well). While a rise is
+found the command is ``z_rise`` with the rate ``v dc/ds_e``: it replaces the
+fit's command, which smears the wall over its window and climbs from where
+the forward beam first hits the wall's foot, and the climb envelope E4,
+whose arc (half the vehicle's curvature) and whose noise allowance make the
+path climb early and then overshoot; ``z_rise`` is itself an envelope over
+every hit ahead (the shallowest counted at the wall).
+
+Finding a wall (:func:`rise_ahead`): the forward beam's ray, sweeping up a
+wall's face as the vehicle comes nearer, puts the hits of successive pings
+at one along-track position at ever shallower depths — a vertical set of
+hits: the wall's top is at least as high as the highest of them, and the
+face is seen before the top. A wall is :data:`RISE_CONFIRM` or more hits
+within :data:`RISE_WIDTH` along track, of as many pings, each ping's hit
+shallower than the one before, spanning in depth more than the vehicle
+climbs over that width at ``preview_climb_deg`` plus the noise of a
+difference of two hits, ``2 sqrt(2) outlier_sigma``. A slope or a curve the
+vehicle follows is no wall (its hits of successive pings lie a metre apart
+along track at 2 m/s); a multipath spike is one hit, and two spikes at one
+place do not climb with time.
+
+The hits are those of the drop guidance's ring
+(:class:`components.extractor.steps.DropAhead`: the forward-pointing hits the
+gate accepted and the rejected returns that confirmed them).
+"""
+from __future__ import annotations
+
+import math
+
+from .estimator import ENVELOPE_NOISE
+from .hits import arc_profile
+from .steps import DROP_CAPACITY, S_UNDER
+
+__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset"]
+
+#: Hits of as many pings that make a wall: three pings of the forward beam (1.5 s at 2 Hz).
+RISE_CONFIRM = 3
+#: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the
+#: placement noise of a hit (a 0.5 m range error along a 30 deg ray moves it 0.43 m along track).
+RISE_WIDTH = 1.0
+#: Path curvature per m/s of speed (s/m^2) of the climb's arc: the mission's arc gains (E4, E5), half of
+#: what the vehicle reaches with the stern plane at its limit (docs/conventions.md D19).
+RISE_CURVATURE_GAIN = 0.015
+
+
+def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM):
+    """``(B, Z_top, s_w)`` of (E8) over ``points`` ``[(s, Z, T), ...]`` sorted
+    by ``s`` (along track, ahead positive, from S_UNDER behind; ``T`` the
+    ping time), or ``None``. The wall is at the nearest ``s_w = s_i > 0``
+    whose window ``s_i <= s <= s_i + width`` holds ``confirm`` or more hits
+    of distinct pings, each later ping's hit shallower than the earlier one's,
+    spanning more than ``noise + width tan_climb`` in depth. ``B`` the
+    shallowest hit before ``s_w``, ``Z_top`` the shallowest at or beyond it."""
+    n = len(points)
+    for i in range(n):
+        s0 = points[i][0]
+        if s0 <= 0.0:
+            continue
+        win = []
+        j = i
+        while j < n and points[j][0] <= s0 + width:
+            win.append((points[j][2], points[j][1]))
+            j += 1
+        if len(win) < confirm:
+            continue
+        win.sort()
+        chain, last_t, last_z, zmax, found = 0, -math.inf, math.inf, -math.inf, False
+        for t, z in win:                     # a run of ever shallower hits, ping after ping
+            if t > last_t and z < last_z:
+                chain, last_t, last_z = chain + 1, t, z
+                zmax = z if chain == 1 else zmax
+            elif t > last_t:                 # not shallower: start again from this hit
+                chain, last_t, last_z, zmax = 1, t, z, z
+            found = found or (chain >= confirm and zmax - last_z > noise + width * tan_climb)
+        if not found:
+            continue
+        before = [q[1] for q in points[:i]]
+        beyond = min(q[1] for q in points[i:])
+        return (min(before) if before else zmax), beyond, s0
+    return None
+
+
+def rise_offset(height: float, s_e: float, allowance: float, radius: float, climb: float):
+    """(E8) How far above h_d over the seabed before a rise of ``height`` (m)
+    the command lies with the wall ``s_e`` (m) ahead, and its change per metre
+    of ``s_e``: ``c(s_e) = r(S - s_e)``, ``r`` the arc of ``radius`` from
+    level to the ``climb`` angle (rad), then the line; ``S`` where ``r`` reaches
+    ``c* = max(height / 2, height - allowance)``. ``(0, 0)`` from ``S`` on."""
+    target = 0.5 * height if 0.5 * height >= height - allowance else height - allowance
+    if target <= 0.0:
+        return 0.0, 0.0
+    s_arc, g_arc, tg = arc_profile(radius, climb)
+    span = (math.sqrt(target * (2.0 * radius - target)) if target <= g_arc
+            else s_arc + (target - g_arc) / tg)
+    x = span - s_e
+    if x <= 0.0:
+        return 0.0, 0.0
+    if x < s_arc:
+        root = math.sqrt(radius * radius - x * x)
+        return radius - root, -x / root
+    return g_arc + (x - s_arc) * tg, -tg
+
+
+class RiseAhead:
+    """The rise guidance (E8) over the drop guidance's ring of hits; ``params``:
+    the extractor's parameters (``rise_allowance``, ``preview_climb_deg``,
+    ``preview_horizon``, ``fit_memory``, ``fit_cross``, ``fit_margin``,
+    ``outlier_sigma``, ``h_d``)."""
+
+    def __init__(self, params):
+        p = self._p = params
+        self._jump = ENVELOPE_NOISE * math.sqrt(2.0) * p.outlier_sigma   # of a difference of two hits
+        self._climb = math.radians(p.preview_climb_deg)
+        self._tan_climb = math.tan(self._climb)
+
+    def command(self, z_d: float, z_d_rate: float, ring, x: float, y: float, psi: float, t: float,
+                u: float, v: float):
+        """The command ``(z_d, z_d_rate)``, or ``(z_rise, v dc/ds_e)`` (E8)
+        while a wall lies ahead in ``ring`` (a
+        :class:`~components.extractor.steps.DropAhead`), for the vehicle at
+        ``(x, y)`` heading ``psi`` at time ``t``, speed ``u``, along-track
+        speed ``v``."""
+        p = self._p
+        n = ring._n if ring._n < DROP_CAPACITY else DROP_CAPACITY
+        X, Y, Z, T = ring._X, ring._Y, ring._Z, ring._T
+        cp, sp = math.cos(psi), math.sin(psi)
+        tmin, horizon, cross = t - p.fit_memory, p.preview_horizon, p.fit_cross
+        points = []
+        for k in range(n):
+            dx, dy = X[k] - x, Y[k] - y
+            s = cp * dx + sp * dy
+            if -S_UNDER <= s <= horizon and T[k] >= tmin and -cross <= cp * dy - sp * dx <= cross:
+                points.append((s, Z[k], T[k]))
+        if len(points) < RISE_CONFIRM:
+            return z_d, z_d_rate
+        points.sort()
+        wall = rise_ahead(points, self._jump, self._tan_climb)
+        if wall is None:
+            return z_d, z_d_rate
+        base, top, s_e = wall
+        us = u if u > 0.1 else 0.1
+        c, per_m = rise_offset(base - top, s_e, p.rise_allowance, 1.0 / (RISE_CURVATURE_GAIN * us), self._climb)
+        return base - p.h_d - p.fit_margin - c, v * per_m
+
+
+def check_rise_params(p) -> None:
+    """Reject bad values of the rise guidance's parameters (``rise_guidance``, ``rise_allowance``)."""
+    from .._params import ParameterError, check_finite
+    if p.rise_guidance not in (0, 1):
+        raise ParameterError("rise_guidance", p.rise_guidance, "must be 0 (off) or 1 (on)")
+    check_finite("rise_allowance", p.rise_allowance)
+    if not 0.0 <= p.rise_allowance < p.h_d:
+        raise ParameterError("rise_allowance", p.rise_allowance, "must lie in [0, h_d)")
