@@ -68,11 +68,12 @@ RISE_CURVATURE_GAIN = 0.015
 def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM):
     """``(B, Z_top, s_w)`` of (E8) over ``points`` ``[(s, Z, T), ...]`` sorted
     by ``s`` (along track, ahead positive, from S_UNDER behind; ``T`` the
-    ping time), or ``None``. The wall is at the nearest ``s_w = s_i > 0``
-    whose window ``s_i <= s <= s_i + width`` holds ``confirm`` or more hits
-    of distinct pings, each later ping's hit shallower than the earlier one's,
-    spanning more than ``noise + width tan_climb`` in depth. ``B`` the
-    shallowest hit before ``s_w``, ``Z_top`` the shallowest at or beyond it."""
+    ping time), or ``None``. A wall is found in the nearest window ``s_i <=
+    s <= s_i + width`` (``s_i > 0``) that holds ``confirm`` or more hits of
+    distinct pings, each later ping's hit shallower than the earlier one's,
+    spanning more than ``noise + width tan_climb`` in depth; ``s_w`` the
+    nearest of them above the first (the face; the first may be its foot). ``B`` the shallowest hit before ``s_w``, ``Z_top`` the
+    shallowest at or beyond it."""
     n = len(points)
     for i in range(n):
         s0 = points[i][0]
@@ -81,24 +82,26 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
         win = []
         j = i
         while j < n and points[j][0] <= s0 + width:
-            win.append((points[j][2], points[j][1]))
+            win.append((points[j][2], points[j][1], points[j][0]))
             j += 1
         if len(win) < confirm:
             continue
         win.sort()
-        chain, last_t, last_z, zmax, found = 0, -math.inf, math.inf, -math.inf, False
-        for t, z in win:                     # a run of ever shallower hits, ping after ping
+        chain, last_t, last_z, zmax, found = 0, -math.inf, math.inf, -math.inf, None
+        for t, z, s in win:                  # a run of ever shallower hits, ping after ping
             if t > last_t and z < last_z:
-                chain, last_t, last_z = chain + 1, t, z
+                chain, last_t, last_z, s1 = chain + 1, t, z, (math.inf if chain == 0 else min(s1, s))
                 zmax = z if chain == 1 else zmax
             elif t > last_t:                 # not shallower: start again from this hit
-                chain, last_t, last_z, zmax = 1, t, z, z
-            found = found or (chain >= confirm and zmax - last_z > noise + width * tan_climb)
-        if not found:
+                chain, last_t, last_z, zmax, s1 = 1, t, z, z, math.inf
+            if found is None and chain >= confirm and zmax - last_z > noise + width * tan_climb:
+                found = (zmax, s1)
+        if found is None:
             continue
-        before = [q[1] for q in points[:i]]
-        beyond = min(q[1] for q in points[i:])
-        return (min(before) if before else zmax), beyond, s0
+        s_w = found[1]                       # the nearest hit of the face
+        before = [q[1] for q in points if q[0] < s_w]
+        beyond = min(q[1] for q in points if q[0] >= s_w)
+        return (min(before) if before else found[0]), beyond, s_w
     return None
 
 
