@@ -59,10 +59,10 @@ __all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_CURVATURE_GAIN", "ri
 RISE_CONFIRM = 3
 #: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the
 #: placement noise of a hit (a 0.5 m range error along a 30 deg ray moves it 0.43 m along track).
-RISE_WIDTH = 1.0
+RISE_WIDTH = float(__import__('os').environ.get('RISE_WIDTH', '1.0'))
 #: Path curvature per m/s of speed (s/m^2) of the climb's arc: the mission's arc gains (E4, E5), half of
 #: what the vehicle reaches with the stern plane at its limit (docs/conventions.md D19).
-RISE_CURVATURE_GAIN = 0.015
+RISE_CURVATURE_GAIN = float(__import__('os').environ.get('RISE_GAIN', '0.015'))
 
 
 def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM):
@@ -96,12 +96,17 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
                 chain, last_t, last_z, zmax, s1 = 1, t, z, z, math.inf
             if found is None and chain >= confirm and zmax - last_z > noise + width * tan_climb:
                 found = (zmax, s1)
-        if found is None:
-            continue
+        if found is None or (i > 0 and abs(found[0] - points[i - 1][1]) > noise):
+            continue                         # the face's foot is not the seabed before it
         s_w = found[1]                       # the nearest hit of the face
         before = [q[1] for q in points if q[0] < s_w]
         beyond = min(q[1] for q in points if q[0] >= s_w)
-        return (min(before) if before else found[0]), beyond, s_w
+        if before and not min(before) - beyond > noise:
+            continue                         # no higher than the seabed the path passes over
+        face = min(q[1] for q in points if s_w <= q[0] <= s_w + width)
+        top = any(q[0] > s_w + width and q[1] <= face + noise for q in points)
+        near = min(q[0] for q in points if q[0] >= s_w and q[1] <= beyond + 0.5 * noise)
+        return (min(before) if before else found[0]), beyond, s_w, top, near - s_w
     return None
 
 
@@ -162,10 +167,15 @@ class RiseAhead:
         wall = rise_ahead(points, self._jump, self._tan_climb)
         if wall is None:
             return z_d, z_d_rate
-        base, top, s_e = wall
+        base, top, s_e, seen, ramp = wall
         us = u if u > 0.1 else 0.1
+        if __import__('os').environ.get('RISE_RAMP'):
+            base -= ramp * self._tan_climb
         c, per_m = rise_offset(base - top, s_e, p.rise_allowance, 1.0 / (RISE_CURVATURE_GAIN * us), self._climb)
-        return base - p.h_d - p.fit_margin - c, v * per_m
+        z_rise = base - p.h_d - p.fit_margin - c
+        if seen or z_rise < z_d:
+            return z_rise, v * per_m
+        return z_d, z_d_rate
 
 
 def check_rise_params(p) -> None:

@@ -44,10 +44,10 @@ def test_offset_closed_form():
 
 
 def test_wall_found_with_its_base_top_and_position():
-    b, top, s_w = rise_ahead(_wall_points(12.0, 3.0), NOISE, T30)
-    assert (b, top, s_w) == (100.0, 97.0, 12.0)
+    b, top, s_w, seen, ramp = rise_ahead(_wall_points(12.0, 3.0), NOISE, T30)
+    assert (b, top, s_w, seen, ramp) == (100.0, 97.0, 12.0, True, 0.0)
     # the face alone, its top not yet seen: the wall is at least as high as the highest face hit
-    b, top, s_w = rise_ahead(_wall_points(12.0, 3.0, n_top=0), NOISE, T30)
+    b, top, s_w, _ = rise_ahead(_wall_points(12.0, 3.0, n_top=0), NOISE, T30)
     assert (b, s_w) == (100.0, 12.0) and top == pytest.approx(100.0 - 4 * 0.577)
 
 
