@@ -47,8 +47,8 @@ def test_wall_found_with_its_base_top_and_position():
     b, top, s_w, seen, ramp = rise_ahead(_wall_points(12.0, 3.0), NOISE, T30)
     assert (b, top, s_w, seen, ramp) == (100.0, 97.0, 12.0, True, 0.0)
     # the face alone, its top not yet seen: the wall is at least as high as the highest face hit
-    b, top, s_w, _ = rise_ahead(_wall_points(12.0, 3.0, n_top=0), NOISE, T30)
-    assert (b, s_w) == (100.0, 12.0) and top == pytest.approx(100.0 - 4 * 0.577)
+    b, top, s_w, seen, _ = rise_ahead(_wall_points(12.0, 3.0, n_top=0), NOISE, T30)
+    assert (b, s_w, seen) == (100.0, 12.0, False) and top == pytest.approx(100.0 - 4 * 0.577)
 
 
 def test_no_wall_from_spikes_small_walls_or_a_followable_slope():
