@@ -33,8 +33,8 @@ wall's face as the vehicle comes nearer, puts the hits of successive pings
 at one along-track position at ever shallower depths — a vertical set of
 hits: the wall's top is at least as high as the highest of them, and the
 face is seen before the top. A wall is :data:`RISE_CONFIRM` or more hits
-within :data:`RISE_WIDTH` along track, of as many pings, each ping's hit
-shallower than the one before, spanning in depth more than the vehicle
+within :data:`RISE_WIDTH` along track, of as many pings at most
+:data:`RISE_GAP` apart, each ping's hit shallower than the one before, spanning in depth more than the vehicle
 climbs over that width at ``preview_climb_deg`` plus the noise of a
 difference of two hits, ``2 sqrt(2) outlier_sigma``. A slope or a curve the
 vehicle follows is no wall (its hits of successive pings lie a metre apart
@@ -53,24 +53,27 @@ from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
 from .steps import DROP_CAPACITY, S_UNDER
 
-__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset"]
+__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset"]
 
 #: Hits of as many pings that make a wall: three pings of the forward beam (1.5 s at 2 Hz).
 RISE_CONFIRM = 3
+#: Longest time (s) between two successive hits of a wall's face: two pings at 2 Hz (one may be lost).
+RISE_GAP = 1.0
 #: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the
 #: placement noise of a hit (a 0.5 m range error along a 30 deg ray moves it 0.43 m along track).
-RISE_WIDTH = float(__import__('os').environ.get('RISE_WIDTH', '1.0'))
+RISE_WIDTH = 1.0
 #: Path curvature per m/s of speed (s/m^2) of the climb's arc: the mission's arc gains (E4, E5), half of
 #: what the vehicle reaches with the stern plane at its limit (docs/conventions.md D19).
 RISE_CURVATURE_GAIN = float(__import__('os').environ.get('RISE_GAIN', '0.015'))
 
 
-def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM):
+def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM,
+               gap: float = RISE_GAP):
     """``(B, Z_top, s_w)`` of (E8) over ``points`` ``[(s, Z, T), ...]`` sorted
     by ``s`` (along track, ahead positive, from S_UNDER behind; ``T`` the
     ping time), or ``None``. A wall is found in the nearest window ``s_i <=
     s <= s_i + width`` (``s_i > 0``) that holds ``confirm`` or more hits of
-    distinct pings, each later ping's hit shallower than the earlier one's,
+    pings at most ``gap`` (s) apart, each later ping's hit shallower than the earlier one's,
     spanning more than ``noise + width tan_climb`` in depth; ``s_w`` the
     nearest of them above the first (the face; the first may be its foot). ``B`` the shallowest hit before ``s_w``, ``Z_top`` the
     shallowest at or beyond it."""
@@ -89,7 +92,7 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
         win.sort()
         chain, last_t, last_z, zmax, found = 0, -math.inf, math.inf, -math.inf, None
         for t, z, s in win:                  # a run of ever shallower hits, ping after ping
-            if t > last_t and z < last_z:
+            if t > last_t and z < last_z and t - last_t <= gap:
                 chain, last_t, last_z, s1 = chain + 1, t, z, (math.inf if chain == 0 else min(s1, s))
                 zmax = z if chain == 1 else zmax
             elif t > last_t:                 # not shallower: start again from this hit
@@ -105,8 +108,7 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
             continue                         # no higher than the seabed the path passes over
         face = min(q[1] for q in points if s_w <= q[0] <= s_w + width)
         top = any(q[0] > s_w + width and q[1] <= face + noise for q in points)
-        near = min(q[0] for q in points if q[0] >= s_w and q[1] <= beyond + 0.5 * noise)
-        return (min(before) if before else found[0]), beyond, s_w, top, near - s_w
+        return (min(before) if before else found[0]), beyond, s_w, top
     return None
 
 
@@ -167,10 +169,8 @@ class RiseAhead:
         wall = rise_ahead(points, self._jump, self._tan_climb)
         if wall is None:
             return z_d, z_d_rate
-        base, top, s_e, seen, ramp = wall
+        base, top, s_e, seen = wall
         us = u if u > 0.1 else 0.1
-        if __import__('os').environ.get('RISE_RAMP'):
-            base -= ramp * self._tan_climb
         c, per_m = rise_offset(base - top, s_e, p.rise_allowance, 1.0 / (RISE_CURVATURE_GAIN * us), self._climb)
         z_rise = base - p.h_d - p.fit_margin - c
         if seen or z_rise < z_d:

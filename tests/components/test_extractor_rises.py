@@ -44,10 +44,10 @@ def test_offset_closed_form():
 
 
 def test_wall_found_with_its_base_top_and_position():
-    b, top, s_w, seen, ramp = rise_ahead(_wall_points(12.0, 3.0), NOISE, T30)
-    assert (b, top, s_w, seen, ramp) == (100.0, 97.0, 12.0, True, 0.0)
+    b, top, s_w, seen = rise_ahead(_wall_points(12.0, 3.0), NOISE, T30)
+    assert (b, top, s_w, seen) == (100.0, 97.0, 12.0, True)
     # the face alone, its top not yet seen: the wall is at least as high as the highest face hit
-    b, top, s_w, seen, _ = rise_ahead(_wall_points(12.0, 3.0, n_top=0), NOISE, T30)
+    b, top, s_w, seen = rise_ahead(_wall_points(12.0, 3.0, n_top=0), NOISE, T30)
     assert (b, s_w, seen) == (100.0, 12.0, False) and top == pytest.approx(100.0 - 4 * 0.577)
 
 
@@ -58,6 +58,11 @@ def test_no_wall_from_spikes_small_walls_or_a_followable_slope():
     pts = [(float(s), 100.0, -30.0 + s) for s in range(-1, 12)]
     pts += [(12.0, 100.0 - 3.0 + k * 0.8, 0.5 * k) for k in range(5)]
     assert rise_ahead(sorted(pts), NOISE, T30) is None
+    # a climbing set of hits at one place, but of pings seconds apart: no ray sweeping up a face
+    pts = [(float(s), 100.0, -30.0 + s) for s in range(-1, 12)]
+    pts += [(12.0, 100.0 - k * 1.5, 3.0 * k) for k in range(4)]
+    assert rise_ahead(sorted(pts), NOISE, T30) is None
+    assert rise_ahead(sorted(pts), NOISE, T30, gap=3.0) is not None
     # a plane rising at 25 deg, one forward hit a metre ahead per ping: followable, no wall
     pts = [(float(s), 100.0 - math.tan(math.radians(25.0)) * s, 0.5 * s) for s in range(-1, 30)]
     assert rise_ahead(sorted(pts), NOISE, T30) is None
