@@ -325,6 +325,7 @@ class TerrainExtractor:
         self._search.reset()
         self._free.reset()
         self._drop.reset()
+        self._rise.reset()
 
     @property
     def rejected_outliers(self) -> int:

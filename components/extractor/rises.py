@@ -24,9 +24,15 @@ over before it (from :data:`~components.extractor.steps.S_UNDER` behind),
 found the command is ``z_rise`` with the rate ``v dc/ds_e``: it replaces the
 fit's command, which smears the wall over its window and climbs from where
 the forward beam first hits the wall's foot, and the climb envelope E4,
-whose arc (half the vehicle's curvature) and whose noise allowance make the
-path climb early and then overshoot; ``z_rise`` is itself an envelope over
-every hit ahead (the shallowest counted at the wall).
+whose noise allowance (1 m) lets the path meet the top too close unless it
+climbed early; ``z_rise`` is itself an envelope over every hit ahead (the
+shallowest counted at the wall). It replaces them only once the wall's top
+is seen (a hit beyond the face as high as the face's highest, within the
+noise) and when the wall was found before its climb began (``c = 0`` at
+:data:`RISE_WIDTH` beyond where the first ping that found it placed it): while the face is still open the wall may be
+higher than its highest hit, and a wall found late leaves a command that
+already climbs, which a deeper one would pull back down; then the command
+is only raised to ``z_rise`` where that is shallower.
 
 Finding a wall (:func:`rise_ahead`): the forward beam's ray, sweeping up a
 wall's face as the vehicle comes nearer, puts the hits of successive pings
@@ -64,7 +70,7 @@ RISE_GAP = 1.0
 RISE_WIDTH = 1.0
 #: Path curvature per m/s of speed (s/m^2) of the climb's arc: the mission's arc gains (E4, E5), half of
 #: what the vehicle reaches with the stern plane at its limit (docs/conventions.md D19).
-RISE_CURVATURE_GAIN = float(__import__('os').environ.get('RISE_GAIN', '0.015'))
+RISE_CURVATURE_GAIN = 0.015
 
 
 def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM,
@@ -144,6 +150,10 @@ class RiseAhead:
         self._jump = ENVELOPE_NOISE * math.sqrt(2.0) * p.outlier_sigma   # of a difference of two hits
         self._climb = math.radians(p.preview_climb_deg)
         self._tan_climb = math.tan(self._climb)
+        self.reset()
+
+    def reset(self) -> None:
+        self._early = None             # the wall ahead was found before its climb began (None: no wall)
 
     def command(self, z_d: float, z_d_rate: float, ring, x: float, y: float, psi: float, t: float,
                 u: float, v: float):
@@ -163,17 +173,19 @@ class RiseAhead:
             s = cp * dx + sp * dy
             if -S_UNDER <= s <= horizon and T[k] >= tmin and -cross <= cp * dy - sp * dx <= cross:
                 points.append((s, Z[k], T[k]))
-        if len(points) < RISE_CONFIRM:
-            return z_d, z_d_rate
         points.sort()
-        wall = rise_ahead(points, self._jump, self._tan_climb)
+        wall = rise_ahead(points, self._jump, self._tan_climb) if len(points) >= RISE_CONFIRM else None
         if wall is None:
+            self._early = None
             return z_d, z_d_rate
         base, top, s_e, seen = wall
         us = u if u > 0.1 else 0.1
-        c, per_m = rise_offset(base - top, s_e, p.rise_allowance, 1.0 / (RISE_CURVATURE_GAIN * us), self._climb)
+        radius = 1.0 / (RISE_CURVATURE_GAIN * us)
+        c, per_m = rise_offset(base - top, s_e, p.rise_allowance, radius, self._climb)
+        if self._early is None:                # found less than RISE_WIDTH into its climb?
+            self._early = rise_offset(base - top, s_e + RISE_WIDTH, p.rise_allowance, radius, self._climb)[0] == 0.0
         z_rise = base - p.h_d - p.fit_margin - c
-        if seen or z_rise < z_d:
+        if (seen and self._early) or z_rise < z_d:
             return z_rise, v * per_m
         return z_d, z_d_rate
 
