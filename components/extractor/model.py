@@ -41,7 +41,7 @@ Where the code is: eq (6)-(9) in :mod:`components.extractor.paper`
 envelope in :mod:`components.extractor.memory`, the gate, stuck-beam check and
 slanted-beam altitude in :mod:`components.extractor.gate`; ``method = 1`` in
 :mod:`components.extractor.estimator` (its code: :mod:`components.extractor.fit`;
-guidance: ``guidance``, ``steps``).
+guidance: ``guidance``, ``steps``, ``rises``).
 """
 from __future__ import annotations
 
@@ -196,9 +196,8 @@ class ExtractorParams:
                             "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
                             "0 = the full window",
                             "docs/conventions.md D26: follows short seabeds closer, works the stern plane harder")
-    rise_guidance: int = param(0, "1", "estimator: 1 = at a wall ahead steeper than the vehicle can climb, climb "
-                               "late and hard, balancing too high before it against too close after it (E8, "
-                               "components/extractor/rises.py), 0 = off", "docs/conventions.md D28")
+    rise_guidance: int = param(0, "1", "estimator: 1 = climb late and hard at a wall ahead, balancing too high "
+                               "before it against too close after it (E8, rises.py)", "docs/conventions.md D28")
     rise_allowance: float = param(0.75, "m", "rise guidance (E8): how far below h_d the path may come just past "
                                   "a wall", "docs/conventions.md D28: the battery's too-close limit off steps")
 
@@ -221,14 +220,10 @@ class ExtractorParams:
         check_range("preview_climb_deg", self.preview_climb_deg, 0.0, 90.0)
         check_positive("preview_horizon", self.preview_horizon)
         check_positive("preview_curvature_gain", self.preview_curvature_gain)
-        if self.pitchover not in (0, 1):
-            raise ParameterError("pitchover", self.pitchover, "must be 0 (off) or 1 (on)")
         check_positive("pitchover_curvature_gain", self.pitchover_curvature_gain)
         check_finite("pitchover_allowance", self.pitchover_allowance)
         if self.pitchover_allowance < 0:
             raise ParameterError("pitchover_allowance", self.pitchover_allowance, "must be >= 0")
-        if self.drop_guidance not in (0, 1):
-            raise ParameterError("drop_guidance", self.drop_guidance, "must be 0 (off) or 1 (on)")
         check_finite("drop_allowance", self.drop_allowance)
         if not 0.0 <= self.drop_allowance < self.h_d:
             raise ParameterError("drop_allowance", self.drop_allowance, "must lie in [0, h_d)")
@@ -249,7 +244,7 @@ class ExtractorParams:
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ParameterError(n, v, f"must be an integer >= {lo}")
-        for n in ("fit_geometry_weight", "fit_window"):
+        for n in ("fit_geometry_weight", "fit_window", "pitchover", "drop_guidance", "rise_guidance"):
             if getattr(self, n) not in (0, 1):
                 raise ParameterError(n, getattr(self, n), "must be 0 (off) or 1 (on)")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):

@@ -75,14 +75,18 @@ RISE_CURVATURE_GAIN = 0.015
 
 def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH, confirm: int = RISE_CONFIRM,
                gap: float = RISE_GAP):
-    """``(B, Z_top, s_w)`` of (E8) over ``points`` ``[(s, Z, T), ...]`` sorted
-    by ``s`` (along track, ahead positive, from S_UNDER behind; ``T`` the
-    ping time), or ``None``. A wall is found in the nearest window ``s_i <=
-    s <= s_i + width`` (``s_i > 0``) that holds ``confirm`` or more hits of
-    pings at most ``gap`` (s) apart, each later ping's hit shallower than the earlier one's,
-    spanning more than ``noise + width tan_climb`` in depth; ``s_w`` the
-    nearest of them above the first (the face; the first may be its foot). ``B`` the shallowest hit before ``s_w``, ``Z_top`` the
-    shallowest at or beyond it."""
+    """``(B, Z_top, s_w, seen)`` of (E8) over ``points`` ``[(s, Z, T), ...]``
+    sorted by ``s`` (along track, ahead positive, from S_UNDER behind; ``T``
+    the ping time), or ``None``. A wall is found in the nearest window ``s_i
+    <= s <= s_i + width`` (``s_i > 0``) that holds ``confirm`` or more hits
+    of pings at most ``gap`` (s) apart, each later ping's hit shallower than
+    the earlier one's, spanning more than ``noise + width tan_climb`` in
+    depth, whose first lies within ``noise`` of the hit before the window (the
+    face's foot is the seabed before it); ``s_w`` the nearest of them above
+    the first. ``B`` the shallowest hit before ``s_w`` (more than ``noise``
+    deeper than ``Z_top``), ``Z_top`` the shallowest at or beyond it;
+    ``seen`` whether a hit beyond the window lies within ``noise`` of the
+    face's highest or above it (the top)."""
     n = len(points)
     for i in range(n):
         s0 = points[i][0]
@@ -191,10 +195,8 @@ class RiseAhead:
 
 
 def check_rise_params(p) -> None:
-    """Reject bad values of the rise guidance's parameters (``rise_guidance``, ``rise_allowance``)."""
+    """Reject a bad ``rise_allowance`` (``rise_guidance`` is checked with the other switches)."""
     from .._params import ParameterError, check_finite
-    if p.rise_guidance not in (0, 1):
-        raise ParameterError("rise_guidance", p.rise_guidance, "must be 0 (off) or 1 (on)")
     check_finite("rise_allowance", p.rise_allowance)
     if not 0.0 <= p.rise_allowance < p.h_d:
         raise ParameterError("rise_allowance", p.rise_allowance, "must lie in [0, h_d)")
