@@ -41,7 +41,7 @@ Where the code is: eq (6)-(9) in :mod:`components.extractor.paper`
 envelope in :mod:`components.extractor.memory`, the gate, stuck-beam check and
 slanted-beam altitude in :mod:`components.extractor.gate`; ``method = 1`` in
 :mod:`components.extractor.estimator` (its code: :mod:`components.extractor.fit`;
-guidance: ``guidance``, ``steps``).
+guidance: ``guidance``, ``steps``, ``rises``).
 """
 from __future__ import annotations
 
@@ -59,6 +59,7 @@ from .hits import hit_points
 from .gate import OutlierGate, StuckBeamCheck
 from .guidance import FreeWater
 from .steps import DropAhead
+from .rises import RiseAhead, check_rise_params
 
 _TOP = __package__.rsplit(".", 1)[0]     # the physics package, under whatever name it was imported
 __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slope",
@@ -195,6 +196,10 @@ class ExtractorParams:
                             "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
                             "0 = the full window",
                             "docs/conventions.md D26: follows short seabeds closer, works the stern plane harder")
+    rise_guidance: int = param(0, "1", "estimator: 1 = climb late and hard at a wall ahead, balancing too high "
+                               "before it against too close after it (E8, rises.py)", "docs/conventions.md D28")
+    rise_allowance: float = param(0.75, "m", "rise guidance (E8): how far below h_d the path may come just past "
+                                  "a wall", "docs/conventions.md D28: the battery's too-close limit off steps")
 
     def __post_init__(self):
         for n in ("alpha1_deg", "alpha2_deg", "alpha3_deg"):
@@ -215,17 +220,14 @@ class ExtractorParams:
         check_range("preview_climb_deg", self.preview_climb_deg, 0.0, 90.0)
         check_positive("preview_horizon", self.preview_horizon)
         check_positive("preview_curvature_gain", self.preview_curvature_gain)
-        if self.pitchover not in (0, 1):
-            raise ParameterError("pitchover", self.pitchover, "must be 0 (off) or 1 (on)")
         check_positive("pitchover_curvature_gain", self.pitchover_curvature_gain)
         check_finite("pitchover_allowance", self.pitchover_allowance)
         if self.pitchover_allowance < 0:
             raise ParameterError("pitchover_allowance", self.pitchover_allowance, "must be >= 0")
-        if self.drop_guidance not in (0, 1):
-            raise ParameterError("drop_guidance", self.drop_guidance, "must be 0 (off) or 1 (on)")
         check_finite("drop_allowance", self.drop_allowance)
         if not 0.0 <= self.drop_allowance < self.h_d:
             raise ParameterError("drop_allowance", self.drop_allowance, "must lie in [0, h_d)")
+        check_rise_params(self)
         check_finite("curvature_lead", self.curvature_lead)
         if self.curvature_lead < 0:
             raise ParameterError("curvature_lead", self.curvature_lead, "must be >= 0")
@@ -242,7 +244,7 @@ class ExtractorParams:
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ParameterError(n, v, f"must be an integer >= {lo}")
-        for n in ("fit_geometry_weight", "fit_window"):
+        for n in ("fit_geometry_weight", "fit_window", "pitchover", "drop_guidance", "rise_guidance"):
             if getattr(self, n) not in (0, 1):
                 raise ParameterError(n, getattr(self, n), "must be 0 (off) or 1 (on)")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
@@ -298,7 +300,7 @@ class TerrainExtractor:
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
         self._free = FreeWater(p)
-        self._drop = DropAhead(p)
+        self._drop, self._rise = DropAhead(p), RiseAhead(p)
         self._search = bottom_search.BottomSearch(p.search_descent_rate, p.search_range_max, p.h_d,
                                                   p.preview_curvature_gain)
         self.reset()
@@ -318,6 +320,7 @@ class TerrainExtractor:
         self._search.reset()
         self._free.reset()
         self._drop.reset()
+        self._rise.reset()
 
     @property
     def rejected_outliers(self) -> int:
@@ -429,7 +432,7 @@ class TerrainExtractor:
         idx = est.gate(hits, t, ping[0], ping[1], ping[2])
         if p.pitchover:
             self._free.store(ping[0], ping[1], ping[2], hits, idx, t, ping[4], prev)
-        if p.drop_guidance:
+        if p.drop_guidance or p.rise_guidance:
             self._drop.store(hits, idx, t)
         # the paper's slopes of this ping, for the record (not used for the command)
         s_hit, z_hit = track_hits(d, idx, a, z, theta)
@@ -459,6 +462,8 @@ class TerrainExtractor:
                 if z_env < z_d:
                     z_d = z_env
                     z_d_rate = v_track * (a1 - env[1])
+        if p.rise_guidance:                        # (E8)
+            z_d, z_d_rate = self._rise.command(z_d, z_d_rate, self._drop, x, y, psi, t, u, v_track)
         if p.pitchover:
             self._free.remember(z_d, z_d_rate / v_track if v_track > 0.1 else None)
         delta_h = z_sb - p.h_d - z_d
