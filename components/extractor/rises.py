@@ -57,7 +57,7 @@ import math
 
 from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
-from .steps import DROP_CAPACITY, S_UNDER
+from .steps import S_UNDER
 
 __all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset"]
 
@@ -167,17 +167,7 @@ class RiseAhead:
         ``(x, y)`` heading ``psi`` at time ``t``, speed ``u``, along-track
         speed ``v``."""
         p = self._p
-        n = ring._n if ring._n < DROP_CAPACITY else DROP_CAPACITY
-        X, Y, Z, T = ring._X, ring._Y, ring._Z, ring._T
-        cp, sp = math.cos(psi), math.sin(psi)
-        tmin, horizon, cross = t - p.fit_memory, p.preview_horizon, p.fit_cross
-        points = []
-        for k in range(n):
-            dx, dy = X[k] - x, Y[k] - y
-            s = cp * dx + sp * dy
-            if -S_UNDER <= s <= horizon and T[k] >= tmin and -cross <= cp * dy - sp * dx <= cross:
-                points.append((s, Z[k], T[k]))
-        points.sort()
+        points = ring.ahead(x, y, psi, t, times=True)
         wall = rise_ahead(points, self._jump, self._tan_climb) if len(points) >= RISE_CONFIRM else None
         if wall is None:
             self._early = None

@@ -196,6 +196,26 @@ class DropAhead:
         self._X[k], self._Y[k], self._Z[k], self._T[k], self._P[k] = X, Y, Z, t, tphi
         self._n += 1
 
+    def ahead(self, x: float, y: float, psi: float, t: float, times: bool = False) -> list:
+        """The kept hits from ``S_UNDER`` behind to ``preview_horizon`` ahead of the
+        vehicle at ``(x, y)`` heading ``psi``, at most ``fit_memory`` old at time
+        ``t`` and within ``fit_cross`` of the track, sorted along track:
+        ``(s, Z, tan of the ray's depression)``, or with ``times`` ``(s, Z, ping time)``."""
+        p = self._p
+        n = self._n if self._n < DROP_CAPACITY else DROP_CAPACITY
+        X, Y, Z, T = self._X, self._Y, self._Z, self._T
+        third = T if times else self._P
+        cp, sp = math.cos(psi), math.sin(psi)
+        tmin, horizon, cross = t - p.fit_memory, p.preview_horizon, p.fit_cross
+        points = []
+        for k in range(n):
+            dx, dy = X[k] - x, Y[k] - y
+            s = cp * dx + sp * dy
+            if -S_UNDER <= s <= horizon and T[k] >= tmin and -cross <= cp * dy - sp * dx <= cross:
+                points.append((s, Z[k], third[k]))
+        points.sort()
+        return points
+
     def command(self, z_d: float, z_d_rate: float, x: float, y: float, psi: float, t: float,
                 u: float, v: float, a1: float):
         """The command ``(z_d, z_d_rate)`` deepened to ``z_drop = B - h_d +
@@ -207,19 +227,9 @@ class DropAhead:
         p = self._p
         if a1 < 0.0:                           # climbing: a crest and a cliff look alike (E5's case)
             return z_d, z_d_rate
-        n = self._n if self._n < DROP_CAPACITY else DROP_CAPACITY
-        X, Y, Z, T, P = self._X, self._Y, self._Z, self._T, self._P
-        cp, sp = math.cos(psi), math.sin(psi)
-        tmin, horizon, cross = t - p.fit_memory, p.preview_horizon, p.fit_cross
-        points = []
-        for k in range(n):
-            dx, dy = X[k] - x, Y[k] - y
-            s = cp * dx + sp * dy
-            if -S_UNDER <= s <= horizon and T[k] >= tmin and -cross <= cp * dy - sp * dx <= cross:
-                points.append((s, Z[k], P[k]))
+        points = self.ahead(x, y, psi, t)
         if len(points) <= DROP_CONFIRM:
             return z_d, z_d_rate
-        points.sort()
         us = u if u > 0.1 else 0.1
         gam = self._climb - math.atan(a1)
         terms = drop_ahead(points, a1, self._jump, 1.0 / (DROP_CURVATURE_GAIN * us),
