@@ -6,6 +6,7 @@ import pytest
 
 from components.extractor import ExtractorParams, TerrainExtractor
 from components.extractor.rises import RISE_CONFIRM, RISE_CURVATURE_GAIN, rise_ahead, rise_offset
+from test_extractor_steps import fly_ranges
 
 R = 1.0 / (RISE_CURVATURE_GAIN * 2.0)      # the climb arc at 2 m/s
 GAM = math.radians(30.0)
@@ -97,15 +98,7 @@ def _range(x, alpha, rise):
 
 
 def _fly(params, xs, rise, spikes=None):
-    ext = TerrainExtractor(params)
-    out = []
-    for k, x in enumerate(xs):
-        d = [_range(x, a, rise) for a in ALPHA]
-        if spikes is not None:
-            d = [di + (spikes.uniform(-10, 10) if spikes.random() < 0.05 else 0.0) for di in d]
-        o = ext.update(*d, True, True, True, ZV, 0.0, 2.0, dt=0.5 if k else 0.0, x=x)
-        out.append((o.z_d, o.z_d_rate))
-    return out
+    return fly_ranges(params, xs, lambda x, a: _range(x, a, rise), spikes)
 
 
 def test_climb_before_a_wall_follows_the_closed_form():

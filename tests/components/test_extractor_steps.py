@@ -114,10 +114,17 @@ def _range(x, alpha, drop=DROP):
 
 
 def _fly(params, xs, drop=DROP, spikes=None):
+    return fly_ranges(params, xs, lambda x, a: _range(x, a, drop), spikes)
+
+
+def fly_ranges(params, xs, range_of, spikes=None):
+    """The extractor flown level at depth ZV along ``xs`` at 2 m/s, 2 Hz, with the ranges
+    ``range_of(x, alpha)`` (plus the sounders' spikes, 5 % x +-10 m, drawn from ``spikes``):
+    ``[(z_d, z_d_rate), ...]``."""
     ext = TerrainExtractor(params)
     out = []
     for k, x in enumerate(xs):
-        d = [_range(x, a, drop) for a in ALPHA]
+        d = [range_of(x, a) for a in ALPHA]
         if spikes is not None:
             d = [di + (spikes.uniform(-10, 10) if spikes.random() < 0.05 else 0.0) for di in d]
         o = ext.update(*d, True, True, True, ZV, 0.0, 2.0, dt=0.5 if k else 0.0, x=x)
