@@ -4,7 +4,7 @@ import random
 
 import pytest
 
-from components.extractor import ExtractorParams, TerrainExtractor
+from components.extractor import ExtractorParams
 from components.extractor.rises import RISE_CONFIRM, RISE_CURVATURE_GAIN, rise_ahead, rise_offset
 from test_extractor_steps import fly_ranges
 
