@@ -44,6 +44,11 @@ then uses ``z_r`` as the depth command and ``z_r'`` as its rate
 (feed-forward and ``alpha_1'``). The state starts at the measured depth at
 the first call after ``reset`` (``z_r = z``, ``z_r' = 0``), so a step of the
 command gives ``z_r = z + (z_d - z)(1 - (1 + w t) exp(-w t))``.
+With the feed-forward on, ``alpha_1'`` also carries the feed-forward pitch's
+own rate, ``-z_r''/(u cos(asin(-z_r'/u)))`` (``docs/conventions.md`` D25):
+``z_r''`` is the reference's acceleration at the latched input, which steps
+at every command update, smoothed by a first-order lag of time constant
+``tau_zd`` (zero at the first call: the reference starts at rest).
 
 Heading: line-of-sight to ``(x_goal, y_goal)`` with a model-based yaw-rate
 loop. Speed: model-based surge loop to ``u_ref``.
