@@ -90,7 +90,29 @@ def test_validation_target(rows, case, target):
     assert target_checks(row)[target] is None, target_checks(row)[target]
 
 
-if __name__ == "__main__":      # rewrite MEASURED from a run of the validation set
+README = __import__("pathlib").Path(__file__).resolve().parents[2] / "README.md"
+
+
+def readme_table(rows) -> str:
+    """The README's case-by-case table of the validation set from the battery's rows."""
+    def short(row):
+        missed = [t for t, v in target_checks(row).items() if v] if row.get("followable", True) else ["followable"]
+        return "pass" if not missed else "misses: " + ", ".join(t.replace("_", " ") for t in missed)
+    lines = ["| case | bound (m) | ours (m) | too close (m) | stern plane saturated | targets |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['case']} | {r['bound_m']:.2f} | {r['max_abs_altitude_error_m']:.2f} | "
+                     f"{max(0.0, r['max_error_below_m']):.2f} | "
+                     f"{100 * r['stern_plane_saturation_fraction_settled']:.1f} % | {short(r)} |")
+    return "\n".join(lines) + "\n"
+
+
+def test_the_readme_quotes_the_table(rows):
+    # the README's table is this run's, case by case (python tests/tfcosim/test_battery_targets.py rewrites it)
+    assert readme_table([rows[n] for n in VALIDATION]) in README.read_text()
+
+
+if __name__ == "__main__":      # rewrite MEASURED and the README's table from a run of the validation set
     import sys
     import tempfile
     from pathlib import Path
@@ -100,7 +122,12 @@ if __name__ == "__main__":      # rewrite MEASURED from a run of the validation 
     (tmp / "work").mkdir()
     base, schedule = load_mission(pack_sources(tmp), work=tmp / "work")
     lines = ["MEASURED = {"]
-    for r in run_battery(cases("validation"), base, schedule, workers=2, quiet=True):
+    run = run_battery(cases("validation"), base, schedule, workers=2, quiet=True)
+    text = README.read_text()
+    a = text.index("| case | bound (m) | ours (m) | too close (m) | stern plane saturated | targets |")
+    b = text.index("\n\n", a) + 1
+    README.write_text(text[:a] + readme_table(run) + text[b:])
+    for r in run:
         missed = {k: v for k, v in target_checks(r).items() if v} if r.get("followable", True) else {}
         if missed:
             lines.append(f'    "{r["case"]}": {{' + ",\n                ".join(f'"{k}": "{v}"' for k, v in missed.items()) + "},")
