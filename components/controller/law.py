@@ -152,7 +152,8 @@ class Law:
                         dt: cython.double) -> tuple[cython.double, cython.double]:
         """Advance the depth-command prefilter by ``dt`` (s) with the input of
         the previous call held, then latch ``(z_c, z_c_rate)`` for the next
-        interval. Returns ``(z_r, z_r_rate)`` (m, m/s) at the current time."""
+        interval. Returns ``(z_r, z_r_rate)`` (m, m/s) at the current time; the smoothed
+        acceleration is :meth:`prefilter_acceleration`."""
         z_r: cython.double
         v_r: cython.double
         zc0: cython.double
@@ -171,6 +172,11 @@ class Law:
                 ex: cython.double = exp(-w * dt)
                 z_r = zc0 + s0 * dt + (e0 + b * dt) * ex
                 v_r = s0 + (ev0 - w * b * dt) * ex
+                # the reference's acceleration at the new input, which steps at every command
+                # update, smoothed over the prefilter's time constant (a third-order reference,
+                # D25); it starts at rest with the reference
+                a: cython.double = w * (w * (z_c - z_r) + 2.0 * (z_c_rate - v_r))
+                self.acc += (a - self.acc) * (1.0 - ex)
         self.ref = (z_r, v_r, z_c, z_c_rate)
         return z_r, v_r
 
@@ -261,13 +267,8 @@ class Law:
         if self.w_zd:
             extrapolating: cython.bint = self.extrapolate and self.age < self.extrapolate_max
             slope: cython.double = z_d_rate if (extrapolating and self.ff) else 0.0
-            start: cython.bint = self.ref is None    # the reference starts at rest: no acceleration yet
             z_cmd, rate = self.reference_model(z_cmd, slope, z, dt)
-            if self.ff and not start:
-                # the prefilter's acceleration at the latched input, which steps at every new
-                # command, smoothed over the prefilter's time constant: a third-order reference
-                acc = self.w_zd * (self.w_zd * (self.ref[2] - z_cmd) + 2.0 * (self.ref[3] - rate))
-                self.acc += (acc - self.acc) * (1.0 - exp(-self.w_zd * dt))
+            if self.ff:
                 acc = self.acc
         ds: cython.double
         alpha1: cython.double
