@@ -108,6 +108,11 @@ class BottomSearch:
         """One ping: did any beam return?"""
         self._blind = 0 if returns else self._blind + 1
 
+    @property
+    def locked(self) -> bool:
+        """Bottom lock at least once since the start."""
+        return self._locked
+
     def lock(self) -> None:
         """The extractor has bottom lock: no search from now on."""
         self._locked = True

@@ -68,8 +68,10 @@ def test_extractor_descends_at_the_search_rate_until_it_sees_the_bottom(method):
         zs.append(zs[-1] + (max(o.z_d_rate, 0.0) * DT if not o.bottom_lock else 0.0))
     lock = [o.bottom_lock for o in outs]
     first = lock.index(True)
-    # two blind pings (hold), then the search: z_d one ping's descent below the vehicle, rate 0.5 m/s
-    assert [o.z_d_rate for o in outs[:bs.SEARCH_CONFIRM_PINGS - 1]] == [-ExtractorParams().lost_climb_rate]
+    # two blind pings (the paper's method climbs, the estimator holds level before its first lock),
+    # then the search: z_d one ping's descent below the vehicle, rate 0.5 m/s
+    held = -ExtractorParams().lost_climb_rate if method == 0 else 0.0
+    assert [o.z_d_rate for o in outs[:bs.SEARCH_CONFIRM_PINGS - 1]] == [held]
     searching = [o for o in outs[bs.SEARCH_CONFIRM_PINGS - 1:first] if o.z_d_rate > 0]
     assert len(searching) > 20 and all(o.z_d_rate == 0.5 for o in searching)
     # lock once the middle beam reaches the seabed: the altitude came below 25 m, above h_d / 2
@@ -99,3 +101,34 @@ def test_search_off_by_default_keeps_the_paper_behaviour():
     outs = _pings(TerrainExtractor(ExtractorParams()), snd, lambda k: 60.0, 10)
     rate = ExtractorParams().lost_climb_rate
     assert [o.z_d for o in outs] == pytest.approx([60.0 - rate * DT * k for k in range(10)], abs=1e-12)
+
+
+def _acquire(altitude, dropout=0.0, seed=0):
+    """The estimator's pings from a level start ``altitude`` above a flat seabed."""
+    snd = SounderArray(SounderParams(dropout_prob=dropout, seed=seed), FlatSeabed(100.0))
+    ext = TerrainExtractor(ExtractorParams(method=1))
+    return _pings(ext, snd, lambda k: 100.0 - altitude, 12)
+
+
+def test_the_estimator_holds_level_until_its_first_lock_and_locks_on_eight_points():
+    from tfcosim_physics.extractor.model import ACQUIRE_POINTS
+    # the seabed at h_d: no reason to climb; the start depth is held until the fit has
+    # ACQUIRE_POINTS points, then the command is the fit's. Level at 10 m the backward
+    # beam hits 10 / tan(30 deg) = 17.3 m behind, outside fit_behind (15 m): two points a ping
+    outs = _acquire(10.0)
+    first = [o.bottom_lock for o in outs].index(True)
+    assert 10.0 / math.tan(math.radians(30.0)) > ExtractorParams().fit_behind
+    assert first == math.ceil(ACQUIRE_POINTS / 2) - 1
+    assert all(o.z_d == 90.0 and o.z_d_rate == 0.0 for o in outs[:first])
+    assert outs[first].z_seabed == pytest.approx(100.0, abs=1e-6)
+    # with dropout the lock waits for the points, still holding level
+    late = _acquire(10.0, dropout=0.5, seed=3)
+    first_late = [o.bottom_lock for o in late].index(True)
+    assert first_late > first and all(o.z_d == 90.0 for o in late[:first_late])
+
+
+def test_the_estimator_climbs_before_its_first_lock_when_the_seabed_is_nearer_than_half_h_d():
+    outs = _acquire(4.0)                       # below h_d / 2 = 5 m: climb at once, as when lock is lost
+    rate = ExtractorParams().lost_climb_rate
+    assert outs[0].z_d == 96.0 and outs[1].z_d == pytest.approx(96.0 - rate * DT)
+    assert outs[1].z_d_rate == -rate

@@ -132,11 +132,13 @@ def test_a_spike_is_rejected_and_does_not_move_the_fit():
     # 0.75 m / (residual x g), among ~30 points once the first pings are in:
     # each moves the fit by a few cm; among the first dozen points (a slanted
     # beam's point counts up to 4x, E2) by up to a third of a metre
-    err = [abs(o.z_seabed - sb.depth(x, y)) for (x, y, *_), o in zip(poses, spiky)]
+    # (the first lock waits for ACQUIRE_POINTS points: three pings of three beams)
+    assert [o.bottom_lock for o in spiky[:4]] == [False, False, False, True] and all(o.bottom_lock for o in spiky[3:])
+    err = [abs(o.z_seabed - sb.depth(x, y)) if o.bottom_lock else 0.0 for (x, y, *_), o in zip(poses, spiky)]
     assert max(err[6:]) < 0.15 and max(err) < 0.35
     # a spike closer than the fit may lift the command through the climb envelope
     # (the safe side); none makes it deeper than the clean run's by more than that
-    assert max(b.z_d - a.z_d for a, b in zip(clean, spiky)) < 0.25
+    assert max(b.z_d - a.z_d for a, b in zip(clean, spiky) if a.bottom_lock and b.bottom_lock) < 0.25
 
 
 def test_pings_without_returns_are_bridged_then_lost():

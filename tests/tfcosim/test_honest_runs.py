@@ -78,8 +78,13 @@ def test_bottom_search_finds_a_seabed_beyond_the_sounders_range(sources_archive,
     t, z, lock = d["time"], d["vehicle.z"], d["extractor.bottom_lock"]
     k_lock = int(np.argmax(lock > 0.5))
     assert 20.0 < t[k_lock] < 60.0
-    # the descent rate between 10 s and lock: the mission's 0.5 m/s (within 5 %)
-    a, b = int(10.0 / 0.02), k_lock - 1
+    # the descent rate between 10 s and the first return: the mission's 0.5 m/s (within 5 %);
+    # from there to lock the start of the estimator holds level (8 points, one beam in range)
+    seen = (d["sounders.valid1"] + d["sounders.valid2"] + d["sounders.valid3"]) > 0.5
+    k_seen = int(np.argmax(seen))
+    # (the descent stops: less than half the search rate on average from one second after the return)
+    assert k_seen < k_lock and np.ptp(z[k_seen + 50:k_lock]) < 0.25 * (t[k_lock] - t[k_seen + 50])
+    a, b = int(10.0 / 0.02), k_seen
     rate = (z[b] - z[a]) / (t[b] - t[a])
     assert rate == pytest.approx(0.5, rel=0.05)
     assert d["altitude_true"][k_lock] < 25.0
@@ -88,7 +93,9 @@ def test_bottom_search_finds_a_seabed_beyond_the_sounders_range(sources_archive,
 
 
 def test_without_the_search_the_mission_never_settles_and_fails(sources_archive, tmp_path):
-    r, s = run(sources_archive, tmp_path / "r", "--set", "sounders.range_max=25",
+    # held level at its start depth (40 m above the flat start) the vehicle comes within 15 m of
+    # Table 3's hills and locks there; with a 12 m range it never does
+    r, s = run(sources_archive, tmp_path / "r", "--set", "sounders.range_max=12",
                "--set", "extractor.search_descent_rate=0")
     assert r.returncode == 3
     assert s["status"] == "failed" and s["settle_time_s"] is None and s["reached_goal"]
