@@ -496,7 +496,7 @@ class TerrainExtractor:
         none), moving it up by lost_climb_rate times the time since the
         previous ping ``dt``. Before the first lock: with no returns for
         some pings, search for the bottom (:mod:`components.extractor.search`);
-        otherwise the estimator (``method = 1``) holds the depth level, and
+        otherwise the estimator (``method = 1``) holds the current depth, and
         climbs only once a return shows the seabed nearer than h_d / 2 (D10)."""
         p = self.params
         self._free.remember(None, None)
@@ -506,8 +506,8 @@ class TerrainExtractor:
             return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, cmd[0], False, cmd[1], 0.0, 0.0, 0.0)
         last = z if self._last_z_d is None else self._last_z_d
         if p.method == METHOD_ESTIMATOR and not self._search.locked and not self._near:
-            self._last_z_d = last
-            return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, last, False, 0.0, 0.0, 0.0, 0.0)
+            self._last_z_d = z              # level at the current depth (not a host's first, zero inputs)
+            return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z, False, 0.0, 0.0, 0.0, 0.0)
         z_d = min(last, z) - p.lost_climb_rate * dt
         self._last_z_d = z_d
         return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,

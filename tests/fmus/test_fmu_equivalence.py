@@ -56,7 +56,7 @@ def _poses(n=30):
     seabed = load_seabed("table3")
     poses = []
     for k in range(n):
-        s = -400.0 + 25.0 * k
+        s = -400.0 + 4.0 * k           # 5.7 m a ping: the fit window holds the 8 points of a first lock
         z = seabed.depth(s, s + 3.0) - 12.0 + 3.0 * math.sin(0.3 * k)
         poses.append(dict(x=s, y=s + 3.0, z=z, theta=0.08 * math.sin(0.5 * k),
                           psi=math.pi / 4 + 0.05 * math.cos(k)))
@@ -105,8 +105,9 @@ def test_terrain_extractor_equals_component(open_fmu, extra):
     for g, w in zip(got, want):
         assert_close(g, w)
     assert {g["feature_case"] for g in got} - {0}      # real slope cases occurred
-    if extra.get("method") == 1:      # the fit gives the command (until 10 m per ping outrun it)
-        assert all(g["bottom_lock"] for g in got[1:6]) and got[3]["seabed_curvature"] != 0.0
+    if extra.get("method") == 1:      # the fit gives the command from its first lock on 8 points
+        assert [g["bottom_lock"] for g in got[:4]] == [False, False, False, True]
+        assert all(g["bottom_lock"] for g in got[3:]) and got[5]["seabed_curvature"] != 0.0
     else:
         assert not got[7]["bottom_lock"] and got[6]["bottom_lock"]
 

@@ -108,7 +108,9 @@ def hover_and_zoom(op: Opened, fid: str, point=None):
     page.wait_for_function(f"document.querySelector('#{fid} .hoverlayer').textContent.trim().length > 0")
     text = page.evaluate(f"document.querySelector('#{fid} .hoverlayer').textContent")
     assert re.search(r"\d", text), text
-    assert not re.search(r"\.\d{9}", text), text          # rounded for reading, not float32 digits (10.26300048828125)
+    # rounded for reading (7 significant digits), not float32 digits (10.26300048828125)
+    digits = [m.group(1).lstrip("0") + m.group(2) for m in re.finditer(r"(\d+)\.(\d+)", text)]
+    assert max(len(d.lstrip("0")) for d in digits) <= 7 if digits else True, text
     op.hover_texts.append(text)
     before = page.evaluate(f"document.getElementById('{fid}')._fullLayout.xaxis.range.slice()")
     cy = box["y"] + box["height"] * 0.5
