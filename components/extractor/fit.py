@@ -416,8 +416,8 @@ class SeabedEstimator:
         ``M = sum w B B^T`` (kept in ``_M[10:]``), ``r = sum w z B``, ``B = (1, s / S_SCALE, (s /
         S_SCALE)^2, c)``, solved by :func:`solve_e1`; ``(ok, b0, b1, b2, b3)`` in the scaled coordinates.
         A ``decide`` pass sets whether it is a line (``few`` points, :func:`collinear`); or the window's."""
-        if self._win is not None:
-            return self._win.fit(A, P, self._M, j0, m)
+        if self._win is not None:      # (E1w): every window, each with D24's order for its own points
+            return self._win.fit(A, P, self._M, j0, m, decide)
         m00 = m01 = m02 = m03 = m11 = m12 = m13 = m22 = m23 = m33 = r0 = r1 = r2 = r3 = 0.0
         for i in range(m):
             w = P[_W + i]

@@ -53,8 +53,8 @@ if cython.compiled:
 else:
     from math import sqrt
 
-from .normal_equations import leverage, solve_e1
-from .estimator import CAPACITY, INV_S_SCALE
+from .normal_equations import collinear, leverage, solve_e1
+from .estimator import CAPACITY, INV_S_SCALE, LINE_RIDGE, MIN_POINTS_CURVED
 
 __all__ = ["AdaptiveWindow", "SCALES", "GAMMA", "SIGMA_FLOOR", "WINDOW_MIN_POINTS", "WINDOW_MIN_SPAN",
            "SIGMA_MIN_POINTS", "SIGMA_PINGS", "COMPILED"]
@@ -87,6 +87,8 @@ _INV_S = cython.declare(cython.double, INV_S_SCALE)
 _INF = cython.declare(cython.double, math.inf)
 _MIN_POINTS = cython.declare(cython.double, WINDOW_MIN_POINTS)
 _SIGMA_POINTS = cython.declare(cython.double, SIGMA_MIN_POINTS)
+_MIN_CURVED = cython.declare(cython.double, MIN_POINTS_CURVED)
+_LINE = cython.declare(cython.double, LINE_RIDGE)
 # the layout of components.extractor.fit's tables: rows of its work table P (one
 # ping's slice, column i = point j0 + i) and of its point table A
 _S = cython.declare(cython.Py_ssize_t, 0)               # along track (m)
@@ -109,6 +111,7 @@ class AdaptiveWindow:
     _lo: object             # the windows' bounds along track (m)
     _hi: object
     _h: object              # their scales
+    _line: object           # per window 1.0 where its fit is a line (D24's order, decided on the first pass)
     _nk: cython.Py_ssize_t
     _gamma: cython.double
     _a0: cython.double      # the chosen window's coefficients (m, 1, 1/m) and its scale
@@ -118,15 +121,17 @@ class AdaptiveWindow:
     _sigma: cython.double
     _s2: cython.double      # the pooled sigma^2 (-1: none yet) and its value at the start of this ping
     _s2_prev: cython.double
+    _zref: cython.double    # the depth the last fit's sums are relative to (m)
 
     def __init__(self, params, scales=SCALES, gamma=GAMMA):
         self._nk = len(scales)
         self._lo = array("d", [-params.fit_behind * h for h in scales])
         self._hi = array("d", [params.fit_ahead * h for h in scales])
         self._h = array("d", scales)
+        self._line = array("d", bytes(8 * self._nk))
         self._T = array("d", bytes(8 * _ROW * self._nk))
         self._gamma = gamma
-        self._a0 = self._a1 = self._a2 = self._scale = self._sigma = 0.0
+        self._a0 = self._a1 = self._a2 = self._scale = self._sigma = self._zref = 0.0
         self.reset()
 
     @property
@@ -159,12 +164,16 @@ class AdaptiveWindow:
                    z=cython.double, wb=cython.double, zref=cython.double, first=cython.bint, ok=cython.bint,
                    b0=cython.double, b3=cython.double)
     def fit(self, A: cython.double[::1], P: cython.double[::1], M: cython.double[::1],
-            j0: cython.Py_ssize_t, m: cython.Py_ssize_t):
+            j0: cython.Py_ssize_t, m: cython.Py_ssize_t, decide: cython.bint = True):
         """(E1) over the fit points of ``P`` (``w >= 0``, the slice ``j0 ..
         j0 + m`` of ``A``) in every window; the full window's normal matrix
-        goes to ``M[10:20]`` and its ``(ok, b0, b1, b2, b3)`` (scaled
-        coordinates, as :func:`solve_e1`) is returned; the window at the
-        vehicle is chosen by (E1w)."""
+        (with its ridge terms' line hold, as the fixed window's) goes to
+        ``M[10:20]`` and its ``(ok, b0, b1, b2, b3)`` (scaled coordinates, as
+        :func:`solve_e1`) is returned; the window at the vehicle is chosen by
+        (E1w). Each window's fit is a line where D24's rule says so for its
+        own points (fewer than MIN_POINTS_CURVED that cannot tell the
+        curvature from the slope), decided on a ``decide`` pass and kept
+        through the Huber reweighting's."""
         T: cython.double[::1] = self._T
         L: cython.double[::1] = self._lo
         H: cython.double[::1] = self._hi
@@ -221,10 +230,14 @@ class AdaptiveWindow:
                 T[o + r] += T[o - _ROW + r]
             T[o + 17] = T[o - _ROW + 17] if T[o - _ROW + 17] < T[o + 17] else T[o + 17]
             T[o + 18] = T[o - _ROW + 18] if T[o - _ROW + 18] > T[o + 18] else T[o + 18]
+        self._zref = zref
+        if decide:
+            self._order(T)
         o = (nk - 1) * _ROW
         for r in range(10):
             M[10 + r] = T[o + r]
-        ok, b0, b1, b2, b3 = _solve(T, o, 1.0)
+        M[17] += _LINE * T[o] if self._line[nk - 1] != 0.0 else 0.0
+        ok, b0, b1, b2, b3 = _solve(T, o, 1.0, self._line[nk - 1])
         if not ok:
             return False, 0.0, 0.0, 0.0, 0.0
         self._choose(T, zref, b0, b1, b2)
@@ -233,7 +246,7 @@ class AdaptiveWindow:
     @cython.locals(k=cython.Py_ssize_t, o=cython.Py_ssize_t, sig2=cython.double, d0=cython.double,
                    d1=cython.double, lo0=cython.double, hi0=cython.double, lo1=cython.double,
                    hi1=cython.double, n=cython.double, h=cython.double, ok=cython.bint, c0=cython.double, c1=cython.double,
-                   c2=cython.double, c3=cython.double)
+                   c2=cython.double, c3=cython.double, ln=cython.double)
     @cython.cfunc
     def _choose(self, T: cython.double[::1], zref: cython.double, f0: cython.double, f1: cython.double,
                 f2: cython.double) -> cython.void:
@@ -243,6 +256,7 @@ class AdaptiveWindow:
         L: cython.double[::1] = self._lo
         H: cython.double[::1] = self._hi
         V: cython.double[::1] = self._h
+        Q: cython.double[::1] = self._line
         g: cython.double = self._gamma
         nk: cython.Py_ssize_t = self._nk
         sig2 = self._noise(T)
@@ -255,11 +269,12 @@ class AdaptiveWindow:
             if n < _MIN_POINTS or T[o + 18] - T[o + 17] < WINDOW_MIN_SPAN * (H[k] - L[k]):
                 continue
             h = V[k]
-            ok, c0, c1, c2, c3 = _solve(T, o, h)
+            ln = Q[k]
+            ok, c0, c1, c2, c3 = _solve(T, o, h, ln)
             if not ok:
                 continue
-            d0 = g * sqrt(sig2 * _lev(T, o, h, 1.0, 0.0))
-            d1 = g * sqrt(sig2 * _lev(T, o, h, 0.0, 1.0)) / h      # of c1, the slope per S_SCALE
+            d0 = g * sqrt(sig2 * _lev(T, o, h, ln, 1.0, 0.0))
+            d1 = g * sqrt(sig2 * _lev(T, o, h, ln, 0.0, 1.0)) / h      # of c1, the slope per S_SCALE
             lo0 = c0 - d0 if c0 - d0 > lo0 else lo0
             hi0 = c0 + d0 if c0 + d0 < hi0 else hi0
             lo1 = c1 - d1 if c1 - d1 > lo1 else lo1
@@ -279,13 +294,14 @@ class AdaptiveWindow:
         window's residuals (biased by the seabed's shape) only until a smaller
         window has given one; at least SIGMA_FLOOR^2."""
         V: cython.double[::1] = self._h
+        Q: cython.double[::1] = self._line
         nk: cython.Py_ssize_t = self._nk
         s2 = -1.0
         for k in range(nk):
             q = k * _ROW
             n = T[q + 15]
             if n >= _SIGMA_POINTS and (k < nk - 1 or self._s2_prev < 0.0):
-                ok, c0, c1, c2, c3 = _solve(T, q, V[k])
+                ok, c0, c1, c2, c3 = _solve(T, q, V[k], Q[k])
                 if ok:
                     s2 = _rss(T, q, c0, c1, c2, c3) / (T[q + 16] * (1.0 - 4.0 / n))
                     break
@@ -297,6 +313,40 @@ class AdaptiveWindow:
         s2 = s2 if s2 > SIGMA_FLOOR * SIGMA_FLOOR else SIGMA_FLOOR * SIGMA_FLOOR
         self._sigma = sqrt(s2)
         return s2
+
+    @cython.locals(o=cython.Py_ssize_t, ok=cython.bint, c0=cython.double, c1=cython.double, c2=cython.double,
+                   c3=cython.double)
+    def window_fit(self, k: cython.Py_ssize_t):
+        """``(ok, a0, a1, a2, line, points)`` of window ``k`` (0 the smallest) in
+        the last :meth:`fit`: its depth (m), slope (1) and half curvature (1/m)
+        at the vehicle, whether D24 held it a line, and its points; for
+        inspection, not used by the command."""
+        if k < 0 or k >= self._nk:
+            raise IndexError(k)
+        T: cython.double[::1] = self._T
+        Q: cython.double[::1] = self._line
+        o = k * _ROW
+        ok, c0, c1, c2, c3 = _solve(T, o, self._h[k], Q[k])
+        return ok, c0 + self._zref, c1 * _INV_S, c2 * (_INV_S * _INV_S), Q[k] != 0.0, int(T[o + 15])
+
+    @cython.locals(k=cython.Py_ssize_t, o=cython.Py_ssize_t, h=cython.double, u=cython.double,
+                   u2=cython.double)
+    @cython.cfunc
+    def _order(self, T: cython.double[::1]) -> cython.void:
+        """D24 in each window: its fit is a line while it has fewer than
+        MIN_POINTS_CURVED points whose design cannot tell the curvature from
+        the slope (:func:`collinear`, in the window's scaled coordinates)."""
+        Q: cython.double[::1] = self._line
+        V: cython.double[::1] = self._h
+        for k in range(self._nk):
+            o = k * _ROW
+            Q[k] = 0.0
+            if T[o + 15] < _MIN_CURVED:
+                u = 1.0 / V[k]
+                u2 = u * u
+                if collinear(T[o], T[o + 1] * u, T[o + 2] * u2, T[o + 3], T[o + 4] * u2, T[o + 5] * (u2 * u),
+                             T[o + 6] * u, T[o + 7] * (u2 * u2), T[o + 8] * u2, T[o + 9]):
+                    Q[k] = 1.0
 
     def new_ping(self) -> None:
         """A new ping: the noise estimate of the last one is the pooled one's
@@ -312,33 +362,36 @@ class AdaptiveWindow:
 @cython.locals(u=cython.double, u2=cython.double, ok=cython.bint, c0=cython.double, c1=cython.double,
                c2=cython.double, c3=cython.double)
 @cython.cfunc
-def _solve(T: cython.double[::1], o: cython.Py_ssize_t, h: cython.double
+def _solve(T: cython.double[::1], o: cython.Py_ssize_t, h: cython.double, line: cython.double
            ) -> tuple[cython.bint, cython.double, cython.double, cython.double, cython.double]:
     """(E1) of the window of scale ``h`` whose sums start at ``T[o]``, solved
     in along-track coordinates scaled by ``h`` (``s / (h S_SCALE)``), so that
     the ridge terms of :func:`solve_e1` hold the slope and curvature of every
     window alike relative to its length; coefficients returned in the fit's
-    scaled coordinates (``s / S_SCALE``). ``h = 1``: exactly :func:`solve_e1`."""
+    scaled coordinates (``s / S_SCALE``). ``h = 1``: exactly :func:`solve_e1`.
+    ``line`` nonzero: the curvature held at 0 (D24, LINE_RIDGE)."""
     u = 1.0 / h
     u2 = u * u
     ok, c0, c1, c2, c3 = solve_e1(T[o], T[o + 1] * u, T[o + 2] * u2, T[o + 3], T[o + 4] * u2,
-                                  T[o + 5] * (u2 * u), T[o + 6] * u, T[o + 7] * (u2 * u2), T[o + 8] * u2,
+                                  T[o + 5] * (u2 * u), T[o + 6] * u,
+                                  T[o + 7] * (u2 * u2) + (_LINE * T[o] if line != 0.0 else 0.0), T[o + 8] * u2,
                                   T[o + 9], T[o + 10], T[o + 11] * u, T[o + 12] * u2, T[o + 13])
     return ok, c0, c1 * u, c2 * u2, c3
 
 
 @cython.locals(u=cython.double, u2=cython.double)
 @cython.cfunc
-def _lev(T: cython.double[::1], o: cython.Py_ssize_t, h: cython.double, e0: cython.double,
-         e1: cython.double) -> cython.double:
+def _lev(T: cython.double[::1], o: cython.Py_ssize_t, h: cython.double, line: cython.double,
+         e0: cython.double, e1: cython.double) -> cython.double:
     """``e^T M^-1 e`` of the window of scale ``h`` at ``T[o]`` (its scaled
-    coordinates, as :func:`_solve`) for ``e = (e0, e1, 0, 0)``: the variance
-    factor of the depth (``e0 = 1``) or of the slope per ``h S_SCALE``
-    metres (``e1 = 1``) at the vehicle."""
+    coordinates and line hold, as :func:`_solve`) for ``e = (e0, e1, 0,
+    0)``: the variance factor of the depth (``e0 = 1``) or of the slope per
+    ``h S_SCALE`` metres (``e1 = 1``) at the vehicle."""
     u = 1.0 / h
     u2 = u * u
     return leverage(T[o], T[o + 1] * u, T[o + 2] * u2, T[o + 3], T[o + 4] * u2, T[o + 5] * (u2 * u),
-                    T[o + 6] * u, T[o + 7] * (u2 * u2), T[o + 8] * u2, T[o + 9], e0, e1, 0.0, 0.0)
+                    T[o + 6] * u, T[o + 7] * (u2 * u2) + (_LINE * T[o] if line != 0.0 else 0.0), T[o + 8] * u2,
+                    T[o + 9], e0, e1, 0.0, 0.0)
 
 
 @cython.locals(q=cython.double)
