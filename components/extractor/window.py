@@ -121,6 +121,7 @@ class AdaptiveWindow:
     _sigma: cython.double
     _s2: cython.double      # the pooled sigma^2 (-1: none yet) and its value at the start of this ping
     _s2_prev: cython.double
+    _pooled: cython.double  # pings whose noise estimate the pooled one holds
     _zref: cython.double    # the depth the last fit's sums are relative to (m)
 
     def __init__(self, params, scales=SCALES, gamma=GAMMA):
@@ -263,6 +264,8 @@ class AdaptiveWindow:
         lo0 = lo1 = -_INF
         hi0 = hi1 = _INF
         self._a0, self._a1, self._a2, self._scale = f0 + zref, f1 * _INV_S, f2 * (_INV_S * _INV_S), 1.0
+        if self._pooled < SIGMA_PINGS:     # sigma not yet pooled over its pings: intervals not to be trusted
+            return
         for k in range(nk):
             o = k * _ROW
             n = T[o + 15]
@@ -353,10 +356,12 @@ class AdaptiveWindow:
         start (the fit may be made twice per ping, before and after its Huber
         reweighting; the last one counts)."""
         self._s2_prev = self._s2
+        self._pooled += 1.0 if self._s2 >= 0.0 else 0.0
 
     def reset(self) -> None:
         """Forget the noise estimate."""
         self._s2 = self._s2_prev = -1.0
+        self._pooled = 0.0
 
 
 @cython.locals(u=cython.double, u2=cython.double, ok=cython.bint, c0=cython.double, c1=cython.double,

@@ -221,6 +221,8 @@ def test_adaptive_window_bit_identical(both):
         assert Ma == Mb
         assert (a.a0, a.a1, a.a2, a.scale, a.sigma) == (b.a0, b.a1, b.a2, b.scale, b.sigma)
         scales.add(a.scale)
+        a.new_ping()
+        b.new_ping()
     assert scales == {0.4, 0.6, 1.0}
 
 

@@ -41,10 +41,14 @@ def tables(s, z, w=None, g=None, c=None):
     return A, P, array("d", bytes(8 * 20))
 
 
-def choose(s, z, **kw):
-    """(window after the choice, ok, b0..b3 of the full window, M)."""
+def choose(s, z, pings=int(W.SIGMA_PINGS), **kw):
+    """(window after the choice, ok, b0..b3 of the full window, M); the same
+    points seen on ``pings`` pings before (the noise estimate pooled over them)."""
     win = W.AdaptiveWindow(P_)
     A, P, M = tables(s, z, **kw)
+    for _ in range(pings):
+        win.fit(A, P, M, 0, len(s))
+        win.new_ping()
     out = win.fit(A, P, M, 0, len(s))
     return win, out, M
 
@@ -146,6 +150,15 @@ def test_the_chosen_coefficients_are_the_weighted_least_squares_of_that_window(w
     assert (b0, b1 / S_SCALE, b2 / S_SCALE ** 2) == pytest.approx((f0, f1, f2), rel=1e-9, abs=1e-9)
     inside = (s >= -P_.fit_behind) & (s <= P_.fit_ahead)
     assert M[10] == pytest.approx(w[inside].sum(), rel=1e-12)   # its normal matrix, for the gate (E3)
+
+
+def test_until_the_noise_is_pooled_over_its_pings_the_full_window_stays():
+    # a short sinusoid that shrinks the window once sigma is known: on the first
+    # SIGMA_PINGS pings (sigma from 8 degrees of freedom, 25 % scatter) the full one
+    s = grid()
+    z = 100.0 + 2.0 * np.cos(2 * math.pi * s / 30.0)
+    scales = [choose(s, z, pings=n)[0].scale for n in range(int(W.SIGMA_PINGS) + 1)]
+    assert scales[:-1] == [1.0] * int(W.SIGMA_PINGS) and scales[-1] < 1.0
 
 
 def test_a_window_without_support_takes_no_part():
