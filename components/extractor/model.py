@@ -456,13 +456,12 @@ class TerrainExtractor:
         if p.drop_guidance:                        # (E7)
             z_d, z_d_rate = self._drop.command(z_d, z_d_rate, x, y, psi, t, u, v_track, a1)
         if p.preview:
-            b1 = fit.a1                            # (E4) relative to the full window's path, as the record
-            env = est.envelope(t, u, b1)
+            env = est.envelope(t, u, a1)           # (E4)
             if env is not None:
                 z_env = env[0] + p.preview_margin - p.h_d
                 if z_env < z_d:
                     z_d = z_env
-                    z_d_rate = v_track * (b1 - env[1])
+                    z_d_rate = v_track * (a1 - env[1])
         if p.rise_guidance:                        # (E8)
             z_d, z_d_rate = self._rise.command(z_d, z_d_rate, self._drop, x, y, psi, t, u, v_track)
         if p.pitchover:
