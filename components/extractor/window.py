@@ -30,7 +30,18 @@ the estimate does not depend on how the weights are scaled. Under 0.5 m range
 noise the intervals are wide and the full window stays; on a smooth,
 noiselessly measured seabed they are narrow and the window shrinks where the
 seabed curves. A window with fewer than WINDOW_MIN_POINTS points, or whose
-points span less than WINDOW_MIN_SPAN of its length, takes no part.
+points span less than WINDOW_MIN_SPAN of its length, takes no part. Until
+the noise estimate has been pooled over SIGMA_PINGS pings (the first seconds
+of a mission, or after a reset) the full window is kept: one window's 8
+degrees of freedom scatter sigma by 25 %, and an underestimated sigma makes
+the intervals too narrow, so that a small window's noise would pass for the
+seabed's shape.
+
+Each window's fit has the fixed window's order (D24): a line while it holds
+fewer than MIN_POINTS_CURVED points whose design cannot tell the curvature
+from the slope, decided on the fit's first pass and kept through its Huber
+reweighting; the full window's normal matrix carries that line hold into the
+gate (E3) as the fixed window's does.
 
 The fit's record (:class:`components.extractor.estimator.SeabedFit`: the
 outlier gate, the envelopes, the plausibility check) stays the full window's:
