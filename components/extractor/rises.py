@@ -59,7 +59,8 @@ from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
 from .steps import S_UNDER
 
-__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset"]
+__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset",
+           "swept_over"]
 
 #: Hits of as many pings that make a wall: three pings of the forward beam (1.5 s at 2 Hz).
 RISE_CONFIRM = 3
@@ -100,26 +101,58 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
         if len(win) < confirm:
             continue
         win.sort()
-        chain, last_t, last_z, zmax, found = 0, -math.inf, math.inf, -math.inf, None
+        chain, last_t, last_z, zmax, found, run, s1, s_last = 0, -math.inf, math.inf, -math.inf, None, 0, 0.0, 0.0
         for t, z, s in win:                  # a run of ever shallower hits, ping after ping
             if t > last_t and z < last_z and t - last_t <= gap:
                 chain, last_t, last_z, s1 = chain + 1, t, z, (math.inf if chain == 0 else min(s1, s))
                 zmax = z if chain == 1 else zmax
             elif t > last_t:                 # not shallower: start again from this hit
-                chain, last_t, last_z, zmax, s1 = 1, t, z, z, math.inf
+                chain, last_t, last_z, zmax, s1, run = 1, t, z, z, math.inf, run + 1
+            else:
+                continue
             if found is None and chain >= confirm and zmax - last_z > noise + width * tan_climb:
-                found = (zmax, s1)
+                found = (zmax, s1, run)
+            if found is not None and found[2] == run:
+                t_top, s_last = t, s          # the face's highest hit so far
         if found is None or (i > 0 and abs(found[0] - points[i - 1][1]) > noise):
             continue                         # the face's foot is not the seabed before it
+        if swept_over(points, t_top, s_last + noise):
+            continue                         # a ray went over the face before its top was hit
         s_w = found[1]                       # the nearest hit of the face
-        before = [q[1] for q in points if q[0] < s_w]
-        beyond = min(q[1] for q in points if q[0] >= s_w)
-        if before and not min(before) - beyond > noise:
-            continue                         # no higher than the seabed the path passes over
+        before = min((q[1] for q in points if q[0] < s_w), default=math.inf)
         face = min(q[1] for q in points if s_w <= q[0] <= s_w + width)
-        top = any(q[0] > s_w + width and q[1] <= face + noise for q in points)
-        return (min(before) if before else found[0]), beyond, s_w, top
+        far = [q[1] for q in points if q[0] > s_w + width]
+        beyond = min(face, second_shallowest(far))
+        if before < math.inf and not before - beyond > noise:
+            continue                         # no higher than the seabed the path passes over
+        top = any(z <= face + noise for z in far)
+        return (before if before < math.inf else found[0]), beyond, s_w, top
     return None
+
+
+def second_shallowest(depths) -> float:
+    """The second smallest of ``depths`` (the only one if one, ``inf`` if none):
+    a multipath spike is one hit, a seabed is hit by several pings."""
+    b1 = b2 = math.inf
+    for z in depths:
+        if z < b1:
+            b1, b2 = z, b1
+        elif z < b2:
+            b2 = z
+    return b2 if b2 < math.inf else b1
+
+
+def swept_over(points, t_top: float, s_beyond: float) -> bool:
+    """Whether a hit of ``points`` ``[(s, Z, T), ...]`` lies beyond ``s_beyond``
+    from a ping before ``t_top``: the ray of that ping went over where the
+    face stands before the face's highest hit (at ``t_top``) was taken. The
+    forward beam sweeps up a face in time (each later ray, from nearer, meets
+    the face higher) and passes over it only once above its top; a run of
+    spikes among hits of the seabed beyond has no such order."""
+    for q in points:
+        if q[0] > s_beyond and q[2] < t_top:
+            return True
+    return False
 
 
 def rise_offset(height: float, s_e: float, allowance: float, radius: float, climb: float):
