@@ -65,7 +65,7 @@ __all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATUR
 #: Hits of as many pings that make a wall: three pings of the forward beam (1.5 s at 2 Hz).
 RISE_CONFIRM = 3
 #: Longest time (s) between two successive hits of a wall's face: two pings at 2 Hz (one may be lost).
-RISE_GAP = 1.0
+RISE_GAP = 1.5
 #: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the
 #: placement noise of a hit (a 0.5 m range error along a 30 deg ray moves it 0.43 m along track).
 RISE_WIDTH = 1.0
@@ -191,6 +191,7 @@ class RiseAhead:
 
     def reset(self) -> None:
         self._early = None             # the wall ahead was found before its climb began (None: no wall)
+        self._replaced = False         # (E8) has replaced a shallower command for this wall
 
     def command(self, z_d: float, z_d_rate: float, ring, x: float, y: float, psi: float, t: float,
                 u: float, v: float):
@@ -203,7 +204,7 @@ class RiseAhead:
         points = ring.ahead(x, y, psi, t, times=True)
         wall = rise_ahead(points, self._jump, self._tan_climb) if len(points) >= RISE_CONFIRM else None
         if wall is None:
-            self._early = None
+            self._early, self._replaced = None, False
             return z_d, z_d_rate
         base, top, s_e, seen = wall
         us = u if u > 0.1 else 0.1
@@ -212,7 +213,10 @@ class RiseAhead:
         if self._early is None:                # found less than RISE_WIDTH into its climb?
             self._early = rise_offset(base - top, s_e + RISE_WIDTH, p.rise_allowance, radius, self._climb)[0] == 0.0
         z_rise = base - p.h_d - p.fit_margin - c
+        if seen and self._early and not self._replaced and z_rise > z_d + self._jump:
+            self._early = False                # the command already climbs: pulling it down reverses the loop
         if (seen and self._early) or z_rise < z_d:
+            self._replaced = self._replaced or z_rise > z_d
             return z_rise, v * per_m
         return z_d, z_d_rate
 
