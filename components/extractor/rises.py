@@ -62,8 +62,10 @@ from .steps import S_UNDER
 __all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset",
            "swept_over"]
 
-#: Hits of as many pings that make a wall: three pings of the forward beam (1.5 s at 2 Hz).
-RISE_CONFIRM = 3
+#: Hits of as many pings that make a wall: a face spanning more than 2 m in depth is swept by the
+#: forward beam at most v T tan(30 deg) = 0.58 m per ping at 2 m/s, in at least four pings; a run of
+#: three is made by two spikes and a hit of a flank between them (Table 3 with spikes, two seeds in 150).
+RISE_CONFIRM = 4
 #: Longest time (s) between two successive hits of a wall's face: two pings at 2 Hz (one may be lost).
 RISE_GAP = 1.5
 #: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the

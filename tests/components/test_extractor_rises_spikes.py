@@ -23,18 +23,39 @@ FLANK = [(3.89, 78.56, 258.5), (4.92, 78.33, 259.0), (5.96, 78.11, 259.5), (7.00
 def test_spikes_on_a_flank_are_no_wall_a_ray_went_over_before_the_top_hit():
     """The ray of ping 263.0, between the run's hits, ended 1.6 m beyond its highest hit (of
     263.5): a forward beam sweeping up a face meets it higher each ping and passes over it only
-    after its highest hit. Without that ray the same hits are a wall."""
+    after its highest hit. Without that ray the same hits make a three-hit wall."""
     assert rise_ahead(FLANK, NOISE, T30) is None
+    assert rise_ahead(FLANK, NOISE, T30, confirm=3) is None
     assert swept_over(FLANK, 263.5, 11.96 + NOISE)
     without = [q for q in FLANK if q[2] != 263.0]
-    wall = rise_ahead(without, NOISE, T30)
+    wall = rise_ahead(without, NOISE, T30, confirm=3)
     assert wall is not None and 11.0 < wall[2] < 12.0
+
+
+# A gentler flank (hills with spikes): a long return (ping 55.0) and a short one (56.5) around the
+# flank's hit of 55.5, the ray of 56.0 ending only 0.7 m beyond: three hits in order, 2.07 m deep.
+HILL = [(13.13, 91.33, 54.0), (14.22, 91.07, 54.5), (16.48, 90.56, 55.5), (17.00, 89.42, 56.5),
+        (17.44, 91.49, 55.0), (17.73, 90.29, 56.0)]
+
+
+def test_three_hits_are_no_face_four_are():
+    """Three ever shallower hits in order can be two spikes and a flank's hit between them; a
+    face spanning the 2 m a wall needs is swept in four pings or more at up to 3 m/s (the
+    forward ray climbs it 1.5 m tan 30 deg = 0.87 m a ping): four such hits are a wall."""
+    assert rise_ahead(HILL, NOISE, T30, confirm=3) is not None
+    assert rise_ahead(HILL, NOISE, T30) is None
+    climb = 1.5 * T30
+    assert 3 * climb > NOISE + T30 > 2 * climb                 # three steps span it, two do not
+    pts = [(float(s), 100.0, -30.0 + s) for s in range(-1, 12)]
+    pts += [(12.0, 100.0 - k * climb, 0.5 * k) for k in range(4)]
+    pts += [(13.0 + k, 97.0, 2.0 + 0.5 * k) for k in range(3)]
+    assert rise_ahead(sorted(pts), NOISE, T30)[:3] == (100.0, 97.0, 12.0)
 
 
 def test_a_face_is_swept_in_order_and_may_lose_two_pings():
     """A real face: every ray beyond it came after its highest hit (no sweep over), also with
     two pings of the face lost (1.5 s between two of its hits); three lost break it."""
-    pts = _wall_points(12.0, 3.0)
+    pts = _wall_points(12.0, 3.0, n_face=6)
     face = [q for q in pts if q[0] == 12.0]
     assert not swept_over(pts, max(q[2] for q in face), 12.0 + NOISE)
     lost2 = [q for q in pts if not (q[0] == 12.0 and q[2] in (1.0, 1.5))]     # pings 1.0, 1.5 lost
