@@ -19,8 +19,11 @@ from level up to the climb angle ``preview_climb_deg``, then the line at that
 angle (the vehicle arrives at the edge climbing, as the bound's path does);
 ``s_e`` the distance to the wall, ``B`` the shallowest hit the path passes
 over before it (from :data:`~components.extractor.steps.S_UNDER` behind),
-``H = B - Z_top``, ``Z_top`` the shallowest hit at or beyond the wall within
-``preview_horizon`` (a higher rise beyond counts as well). While a rise is
+``H = B - Z_top``, ``Z_top`` the face's highest hit or, beyond the face
+within ``preview_horizon``, the second shallowest hit there if that is
+higher (a higher rise beyond counts as well; one short spike above the top,
+seen a second before the edge, would make the plan climb its height more
+at once, and the vehicle overshoot the top). While a rise is
 found the command is ``z_rise`` with the rate ``v dc/ds_e``: it replaces the
 fit's command, which smears the wall over its window and climbs from where
 the forward beam first hits the wall's foot, and the climb envelope E4,
@@ -32,7 +35,11 @@ noise) and when the wall was found before its climb began (``c = 0`` at
 :data:`RISE_WIDTH` beyond where the first ping that found it placed it): while the face is still open the wall may be
 higher than its highest hit, and a wall found late leaves a command that
 already climbs, which a deeper one would pull back down; then the command
-is only raised to ``z_rise`` where that is shallower.
+is only raised to ``z_rise`` where that is shallower. So also where, the
+first time it would replace it, ``z_rise`` lies deeper than the command by
+more than the noise of a difference of two hits: the envelope E4 already
+climbs to the top, and pulling the command down reverses the loop just
+before the edge.
 
 Finding a wall (:func:`rise_ahead`): the forward beam's ray, sweeping up a
 wall's face as the vehicle comes nearer, puts the hits of successive pings
@@ -45,7 +52,14 @@ climbs over that width at ``preview_climb_deg`` plus the noise of a
 difference of two hits, ``2 sqrt(2) outlier_sigma``. A slope or a curve the
 vehicle follows is no wall (its hits of successive pings lie a metre apart
 along track at 2 m/s); a multipath spike is one hit, and two spikes at one
-place do not climb with time.
+place do not climb with time. The face is swept in order
+(:func:`swept_over`): each later ray, from nearer, meets it higher, and the
+rays pass over it only after its highest hit — a hit more than the noise
+beyond that hit from an earlier ping went over where the face would stand.
+Spikes among the hits of a rising flank have no such order: a long return,
+the flank's hit and a short return, pings 0.5 to 1 s apart, make three
+ever shallower hits within a metre, while the rays between them end on the
+flank beyond.
 
 The hits are those of the drop guidance's ring
 (:class:`components.extractor.steps.DropAhead`: the forward-pointing hits the
@@ -66,7 +80,8 @@ __all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATUR
 #: forward beam at most v T tan(30 deg) = 0.58 m per ping at 2 m/s, in at least four pings; a run of
 #: three is made by two spikes and a hit of a flank between them (Table 3 with spikes, two seeds in 150).
 RISE_CONFIRM = 4
-#: Longest time (s) between two successive hits of a wall's face: two pings at 2 Hz (one may be lost).
+#: Longest time (s) between two successive hits of a wall's face: three pings at 2 Hz (two may be lost:
+#: spikes the gate rejects; a 3 m step among spikes lost two and was found only at its edge).
 RISE_GAP = 1.5
 #: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the
 #: placement noise of a hit (a 0.5 m range error along a 30 deg ray moves it 0.43 m along track).
