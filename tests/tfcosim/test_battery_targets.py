@@ -37,8 +37,8 @@ MEASURED = {
                 "saturation": "stern plane saturated 10.4 % > 5 %"},
     "v-step+2": {"error": "max err 1.70 m > 1.36 m (bound 0.86 m)"},
     "v-step-4": {"error": "max err 3.38 m > 3.21 m (bound 2.71 m)"},
-    "v-step+5": {"too_close": "1.97 m too close > 1 m",
-                "saturation": "stern plane saturated 6.6 % > 5 %"},
+    "v-step+5": {"too_close": "1.32 m too close > 1 m",
+                "saturation": "stern plane saturated 5.6 % > 5 %"},
     "v-step-5": {"error": "max err 4.36 m > 4.21 m (bound 3.71 m)",
                 "saturation": "stern plane saturated 5.2 % > 5 %"},
     "v-canyon-d15-w45-x60": {"too_close": "3.68 m too close > 0.75 m",
@@ -53,8 +53,6 @@ MEASURED = {
     "v-noise-u2-1": {"error": "max err 0.63 m > 0.50 m (bound 0.00 m)"},
     "v-noise-u3-0": {"error": "max err 0.56 m > 0.50 m (bound 0.00 m)"},
     "v-noise-u3-1": {"error": "max err 0.51 m > 0.50 m (bound 0.00 m)"},
-    "v-spikes-step+3": {"error": "max err 2.29 m > 2.21 m (bound 1.71 m)",
-                "saturation": "stern plane saturated 5.2 % > 5 %"},
 }
 
 VALIDATION = [c.name for c in cases("validation")]
