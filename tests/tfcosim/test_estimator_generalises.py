@@ -58,7 +58,7 @@ def test_noise_and_dropout(name):
     "ridge10", "ridge20", "sin4x80", "rough0.5_7", "h_d3", "h_d30",
     _xf("pinnacle", "0.78 m too close on its far side"),
     "step2",
-    _xf("step4", "1.28 m too close"),
+    "step4",
     _xf("sin3x40", "3.40 m too close, stern plane saturated 57 % (a 25 deg, 40 m sinusoid)")])
 def test_no_contact_and_never_much_too_close(name):
     (r,) = _runs(name, [0])
