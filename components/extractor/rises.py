@@ -100,9 +100,12 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
     of pings at most ``gap`` (s) apart, each later ping's hit shallower than
     the earlier one's, spanning more than ``noise + width tan_climb`` in
     depth, whose first lies within ``noise`` of the hit before the window (the
-    face's foot is the seabed before it); ``s_w`` the nearest of them above
-    the first. ``B`` the shallowest hit before ``s_w`` (more than ``noise``
-    deeper than ``Z_top``), ``Z_top`` the shallowest at or beyond it;
+    face's foot is the seabed before it) and that was swept in order (no hit
+    more than ``noise`` beyond its highest from an earlier ping,
+    :func:`swept_over`); ``s_w`` the nearest of them above the first. ``B``
+    the shallowest hit before ``s_w`` (more than ``noise`` deeper than
+    ``Z_top``), ``Z_top`` the shallowest hit within ``width`` from ``s_w``
+    (the face's highest) or, if higher, the second shallowest beyond that;
     ``seen`` whether a hit beyond the window lies within ``noise`` of the
     face's highest or above it (the top)."""
     n = len(points)
