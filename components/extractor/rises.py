@@ -19,8 +19,11 @@ from level up to the climb angle ``preview_climb_deg``, then the line at that
 angle (the vehicle arrives at the edge climbing, as the bound's path does);
 ``s_e`` the distance to the wall, ``B`` the shallowest hit the path passes
 over before it (from :data:`~components.extractor.steps.S_UNDER` behind),
-``H = B - Z_top``, ``Z_top`` the shallowest hit at or beyond the wall within
-``preview_horizon`` (a higher rise beyond counts as well). While a rise is
+``H = B - Z_top``, ``Z_top`` the face's highest hit or, beyond the face
+within ``preview_horizon``, the second shallowest hit there if that is
+higher (a higher rise beyond counts as well; one short spike above the top,
+seen a second before the edge, would make the plan climb its height more
+at once, and the vehicle overshoot the top). While a rise is
 found the command is ``z_rise`` with the rate ``v dc/ds_e``: it replaces the
 fit's command, which smears the wall over its window and climbs from where
 the forward beam first hits the wall's foot, and the climb envelope E4,
@@ -32,7 +35,11 @@ noise) and when the wall was found before its climb began (``c = 0`` at
 :data:`RISE_WIDTH` beyond where the first ping that found it placed it): while the face is still open the wall may be
 higher than its highest hit, and a wall found late leaves a command that
 already climbs, which a deeper one would pull back down; then the command
-is only raised to ``z_rise`` where that is shallower.
+is only raised to ``z_rise`` where that is shallower. So also where, the
+first time it would replace it, ``z_rise`` lies deeper than the command by
+more than the noise of a difference of two hits: the envelope E4 already
+climbs to the top, and pulling the command down reverses the loop just
+before the edge.
 
 Finding a wall (:func:`rise_ahead`): the forward beam's ray, sweeping up a
 wall's face as the vehicle comes nearer, puts the hits of successive pings
@@ -45,7 +52,14 @@ climbs over that width at ``preview_climb_deg`` plus the noise of a
 difference of two hits, ``2 sqrt(2) outlier_sigma``. A slope or a curve the
 vehicle follows is no wall (its hits of successive pings lie a metre apart
 along track at 2 m/s); a multipath spike is one hit, and two spikes at one
-place do not climb with time.
+place do not climb with time. The face is swept in order
+(:func:`swept_over`): each later ray, from nearer, meets it higher, and the
+rays pass over it only after its highest hit — a hit more than the noise
+beyond that hit from an earlier ping went over where the face would stand.
+Spikes among the hits of a rising flank have no such order: a long return,
+the flank's hit and a short return, pings 0.5 to 1 s apart, make three
+ever shallower hits within a metre, while the rays between them end on the
+flank beyond.
 
 The hits are those of the drop guidance's ring
 (:class:`components.extractor.steps.DropAhead`: the forward-pointing hits the
@@ -59,12 +73,16 @@ from .estimator import ENVELOPE_NOISE
 from .hits import arc_profile
 from .steps import S_UNDER
 
-__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset"]
+__all__ = ["RiseAhead", "RISE_CONFIRM", "RISE_WIDTH", "RISE_GAP", "RISE_CURVATURE_GAIN", "rise_ahead", "rise_offset",
+           "swept_over"]
 
-#: Hits of as many pings that make a wall: three pings of the forward beam (1.5 s at 2 Hz).
-RISE_CONFIRM = 3
-#: Longest time (s) between two successive hits of a wall's face: two pings at 2 Hz (one may be lost).
-RISE_GAP = 1.0
+#: Hits of as many pings that make a wall: a face spanning more than 2 m in depth is swept by the
+#: forward beam at most v T tan(30 deg) = 0.58 m per ping at 2 m/s, in at least four pings; a run of
+#: three is made by two spikes and a hit of a flank between them (Table 3 with spikes, two seeds in 150).
+RISE_CONFIRM = 4
+#: Longest time (s) between two successive hits of a wall's face: three pings at 2 Hz (two may be lost:
+#: spikes the gate rejects; a 3 m step among spikes lost two and was found only at its edge).
+RISE_GAP = 1.5
 #: Along-track width (m) within which a wall's hits lie: the grid cell of a vertical step plus the
 #: placement noise of a hit (a 0.5 m range error along a 30 deg ray moves it 0.43 m along track).
 RISE_WIDTH = 1.0
@@ -82,9 +100,12 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
     of pings at most ``gap`` (s) apart, each later ping's hit shallower than
     the earlier one's, spanning more than ``noise + width tan_climb`` in
     depth, whose first lies within ``noise`` of the hit before the window (the
-    face's foot is the seabed before it); ``s_w`` the nearest of them above
-    the first. ``B`` the shallowest hit before ``s_w`` (more than ``noise``
-    deeper than ``Z_top``), ``Z_top`` the shallowest at or beyond it;
+    face's foot is the seabed before it) and that was swept in order (no hit
+    more than ``noise`` beyond its highest from an earlier ping,
+    :func:`swept_over`); ``s_w`` the nearest of them above the first. ``B``
+    the shallowest hit before ``s_w`` (more than ``noise`` deeper than
+    ``Z_top``), ``Z_top`` the shallowest hit within ``width`` from ``s_w``
+    (the face's highest) or, if higher, the second shallowest beyond that;
     ``seen`` whether a hit beyond the window lies within ``noise`` of the
     face's highest or above it (the top)."""
     n = len(points)
@@ -100,26 +121,58 @@ def rise_ahead(points, noise: float, tan_climb: float, width: float = RISE_WIDTH
         if len(win) < confirm:
             continue
         win.sort()
-        chain, last_t, last_z, zmax, found = 0, -math.inf, math.inf, -math.inf, None
+        chain, last_t, last_z, zmax, found, run, s1, s_last = 0, -math.inf, math.inf, -math.inf, None, 0, 0.0, 0.0
         for t, z, s in win:                  # a run of ever shallower hits, ping after ping
             if t > last_t and z < last_z and t - last_t <= gap:
                 chain, last_t, last_z, s1 = chain + 1, t, z, (math.inf if chain == 0 else min(s1, s))
                 zmax = z if chain == 1 else zmax
             elif t > last_t:                 # not shallower: start again from this hit
-                chain, last_t, last_z, zmax, s1 = 1, t, z, z, math.inf
+                chain, last_t, last_z, zmax, s1, run = 1, t, z, z, math.inf, run + 1
+            else:
+                continue
             if found is None and chain >= confirm and zmax - last_z > noise + width * tan_climb:
-                found = (zmax, s1)
+                found = (zmax, s1, run)
+            if found is not None and found[2] == run:
+                t_top, s_last = t, s          # the face's highest hit so far
         if found is None or (i > 0 and abs(found[0] - points[i - 1][1]) > noise):
             continue                         # the face's foot is not the seabed before it
+        if swept_over(points, t_top, s_last + noise):
+            continue                         # a ray went over the face before its top was hit
         s_w = found[1]                       # the nearest hit of the face
-        before = [q[1] for q in points if q[0] < s_w]
-        beyond = min(q[1] for q in points if q[0] >= s_w)
-        if before and not min(before) - beyond > noise:
-            continue                         # no higher than the seabed the path passes over
+        before = min((q[1] for q in points if q[0] < s_w), default=math.inf)
         face = min(q[1] for q in points if s_w <= q[0] <= s_w + width)
-        top = any(q[0] > s_w + width and q[1] <= face + noise for q in points)
-        return (min(before) if before else found[0]), beyond, s_w, top
+        far = [q[1] for q in points if q[0] > s_w + width]
+        beyond = min(face, second_shallowest(far))
+        if before < math.inf and not before - beyond > noise:
+            continue                         # no higher than the seabed the path passes over
+        top = any(z <= face + noise for z in far)
+        return (before if before < math.inf else found[0]), beyond, s_w, top
     return None
+
+
+def second_shallowest(depths) -> float:
+    """The second smallest of ``depths`` (the only one if one, ``inf`` if none):
+    a multipath spike is one hit, a seabed is hit by several pings."""
+    b1 = b2 = math.inf
+    for z in depths:
+        if z < b1:
+            b1, b2 = z, b1
+        elif z < b2:
+            b2 = z
+    return b2 if b2 < math.inf else b1
+
+
+def swept_over(points, t_top: float, s_beyond: float) -> bool:
+    """Whether a hit of ``points`` ``[(s, Z, T), ...]`` lies beyond ``s_beyond``
+    from a ping before ``t_top``: the ray of that ping went over where the
+    face stands before the face's highest hit (at ``t_top``) was taken. The
+    forward beam sweeps up a face in time (each later ray, from nearer, meets
+    the face higher) and passes over it only once above its top; a run of
+    spikes among hits of the seabed beyond has no such order."""
+    for q in points:
+        if q[0] > s_beyond and q[2] < t_top:
+            return True
+    return False
 
 
 def rise_offset(height: float, s_e: float, allowance: float, radius: float, climb: float):
@@ -158,6 +211,7 @@ class RiseAhead:
 
     def reset(self) -> None:
         self._early = None             # the wall ahead was found before its climb began (None: no wall)
+        self._replaced = False         # (E8) has replaced a shallower command for this wall
 
     def command(self, z_d: float, z_d_rate: float, ring, x: float, y: float, psi: float, t: float,
                 u: float, v: float):
@@ -170,7 +224,7 @@ class RiseAhead:
         points = ring.ahead(x, y, psi, t, times=True)
         wall = rise_ahead(points, self._jump, self._tan_climb) if len(points) >= RISE_CONFIRM else None
         if wall is None:
-            self._early = None
+            self._early, self._replaced = None, False
             return z_d, z_d_rate
         base, top, s_e, seen = wall
         us = u if u > 0.1 else 0.1
@@ -179,7 +233,10 @@ class RiseAhead:
         if self._early is None:                # found less than RISE_WIDTH into its climb?
             self._early = rise_offset(base - top, s_e + RISE_WIDTH, p.rise_allowance, radius, self._climb)[0] == 0.0
         z_rise = base - p.h_d - p.fit_margin - c
+        if seen and self._early and not self._replaced and z_rise > z_d + self._jump:
+            self._early = False                # the command already climbs: pulling it down reverses the loop
         if (seen and self._early) or z_rise < z_d:
+            self._replaced = self._replaced or z_rise > z_d
             return z_rise, v * per_m
         return z_d, z_d_rate
 

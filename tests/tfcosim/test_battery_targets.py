@@ -36,8 +36,7 @@ MEASURED = {
                 "saturation": "stern plane saturated 9.6 % > 5 %"},
     "v-step+2": {"error": "max err 1.70 m > 1.36 m (bound 0.86 m)"},
     "v-step-4": {"error": "max err 3.38 m > 3.21 m (bound 2.71 m)"},
-    "v-step+5": {"too_close": "1.97 m too close > 1 m",
-                "saturation": "stern plane saturated 5.9 % > 5 %"},
+    "v-step+5": {"too_close": "1.32 m too close > 1 m"},
     "v-step-5": {"error": "max err 4.36 m > 4.21 m (bound 3.71 m)"},
     "v-canyon-d15-w45-x60": {"too_close": "3.68 m too close > 0.75 m",
                 "error": "max err 5.61 m > 4.66 m (bound 4.16 m)",
@@ -48,7 +47,6 @@ MEASURED = {
     "v-u0.5": {"too_close": "2.30 m too close > 0.75 m",
                 "error": "max err 4.19 m > 2.87 m (bound 2.37 m)",
                 "saturation": "stern plane saturated 67.9 % > 5 %"},
-    "v-spikes-step+3": {"error": "max err 2.29 m > 2.21 m (bound 1.71 m)"},
 }
 
 VALIDATION = [c.name for c in cases("validation")]
