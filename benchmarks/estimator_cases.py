@@ -266,10 +266,17 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=None, help="number of seeds (default 50 / 100)")
     ap.add_argument("--only", default="", help="comma-separated case names")
     ap.add_argument("--set-param", action="append", default=[], help="component.name=value")
+    ap.add_argument("--first-seed", type=int, default=None,
+                    help="first seed (default 0 / 1000); other seeds than the set's own, e.g. 1100 for "
+                         "the next hundred validation seeds")
     a = ap.parse_args(argv)
     cases = TUNING if a.set == "tuning" else VALIDATION
     seeds = TUNING_SEEDS if a.set == "tuning" else VALIDATION_SEEDS
-    if a.seeds is not None:
+    if a.first_seed is not None:
+        if a.set == "validation" and a.first_seed < 1000:
+            ap.error("--first-seed: validation seeds start at 1000 (below are the tuning seeds)")
+        seeds = range(a.first_seed, a.first_seed + (a.seeds if a.seeds is not None else len(seeds)))
+    elif a.seeds is not None:
         seeds = seeds[:a.seeds]
     if a.only:
         keep = set(a.only.split(","))

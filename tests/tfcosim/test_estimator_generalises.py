@@ -68,8 +68,10 @@ def test_no_contact_and_never_much_too_close(name):
 
 #: the 100-seed targets (validation seeds 1000-1099) not met: (case, target) -> measured
 HUNDRED_MEASURED = {
-    ("noise_u3", "too_close"): "0.58 m too close (seed 1093)",
-    ("spikes_step2", "too_close"): "1.08 m too close (seed 1096)",
+    ("noise_u3", "error"): "max |err| 2.51 m (seed 1057: a fit slope of 0.19 on a level stretch)",
+    ("noise_u3", "too_close"): "0.61 m too close (seed 1044)",
+    ("spikes_pinnacle", "too_close"): "1.11 m too close (seed 1038)",
+    ("spikes_step2", "too_close"): "1.45 m too close (seed 1064)",
 }
 HUNDRED = [(n, t) for n in ("noise_u2", "noise_u3", "spikes_t3") for t in ("contact", "error", "saturation")] \
     + [(n, "too_close") for n in ("noise_u2", "noise_u3", "spikes_pinnacle", "spikes_step2")] \
