@@ -38,7 +38,7 @@ def test_spikes_on_table3(name):
 
 
 @pytest.mark.parametrize("name", ["spikes_pinnacle",
-                                  _xf("spikes_step2", "1.04 m too close over 4 seeds (the step alone 0.99 m)")])
+                                  _xf("spikes_step2", "1.04 m too close over 4 seeds (the step alone 0.98 m)")])
 def test_a_real_obstacle_among_spikes_is_climbed(name):
     rows = _runs(name, CI_SEEDS)
     assert not any(r["collided"] for r in rows)
@@ -59,7 +59,7 @@ def test_noise_and_dropout(name):
     _xf("pinnacle", "0.78 m too close on its far side"),
     "step2",
     "step4",
-    _xf("sin3x40", "3.40 m too close, stern plane saturated 57 % (a 25 deg, 40 m sinusoid)")])
+    _xf("sin3x40", "3.06 m too close, stern plane saturated 59 % (a 25 deg, 40 m sinusoid)")])
 def test_no_contact_and_never_much_too_close(name):
     (r,) = _runs(name, [0])
     assert not r["collided"]
