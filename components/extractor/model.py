@@ -67,10 +67,6 @@ __all__ = ["ExtractorParams", "ExtractorOutput", "TerrainExtractor", "select_slo
            "MODE_THREE_SOUNDERS", "MODE_ALTIMETER", "METHOD_PAPER", "METHOD_ESTIMATOR"]
 
 DEG = math.pi / 180.0
-#: The estimator's first bottom lock waits for a fit of this many points (D10): with range
-#: noise outlier_sigma = 0.5 m the depth under the vehicle of a line through 8 points
-#: scatters about 0.2 m, inside the +-0.25 m settling band; from 3 points (MIN_POINTS) 0.4 m.
-ACQUIRE_POINTS = 8
 MODE_THREE_SOUNDERS = 0
 MODE_ALTIMETER = 1
 METHOD_PAPER = 0
@@ -318,7 +314,6 @@ class TerrainExtractor:
         if self._win is not None:
             self._win.reset()
         self._first = True
-        self._near = False                  # before the first lock: a return nearer than h_d seen
         self._memory.reset()
         self._gate.reset()
         self._stuck.reset()
@@ -375,10 +370,7 @@ class TerrainExtractor:
         if p.mode == MODE_ALTIMETER:
             valid[0] = valid[2] = False
         idx = [i for i in range(3) if valid[i] and d[i] > 0.0]
-        self._search.observe(bool(idx))
-        if not self._search.locked:     # before the first lock: a return nearer than h_d / 2?
-            a = self._alpha
-            self._near = any(d[i] * math.sin(a[i] - theta) < 0.5 * p.h_d for i in idx)
+        self._search.observe(bool(idx), d, idx, self._alpha, theta)
         if p.method == METHOD_ESTIMATOR:
             ping = (x, y, z, theta, psi)
             self._poses.add(self._t, ping)
@@ -449,7 +441,7 @@ class TerrainExtractor:
             self._win.new_ping()
         fit = est.update_fit(x, y, psi, t)
         if fit is None or fit.newest_age > p.fit_bridge or fit.s_max < -p.fit_extrapolate \
-                or (fit.n < ACQUIRE_POINTS and not self._search.locked):
+                or (fit.n < bottom_search.ACQUIRE_POINTS and not self._search.locked):
             return self._lost(z, u, dt)
         # seabed depth (E1), slope and half the curvature under the vehicle: the full window's or (E1w)'s
         win = self._win
@@ -493,22 +485,16 @@ class TerrainExtractor:
 
     def _lost(self, z: float, u: float, dt: float) -> ExtractorOutput:
         """No altitude: hold the last command (the current depth if there is
-        none), moving it up by lost_climb_rate times the time since the
-        previous ping ``dt``. Before the first lock: with no returns for
-        some pings, search for the bottom (:mod:`components.extractor.search`);
-        otherwise the estimator (``method = 1``) holds the current depth, and
-        climbs only once a return shows the seabed nearer than h_d / 2 (D10)."""
+        none) and move it up by lost_climb_rate dt. Before the first lock:
+        search for the bottom after pings without returns (:mod:`components.extractor.search`),
+        else the estimator holds the current depth unless a return is nearer than h_d / 2 (D10)."""
         p = self.params
         self._free.remember(None, None)
         cmd = self._search.command(z, u, dt)
-        if cmd is not None:
-            self._last_z_d = cmd[0]
-            return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, cmd[0], False, cmd[1], 0.0, 0.0, 0.0)
-        last = z if self._last_z_d is None else self._last_z_d
-        if p.method == METHOD_ESTIMATOR and not self._search.locked and not self._near:
-            self._last_z_d = z              # level at the current depth (not a host's first, zero inputs)
-            return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z, False, 0.0, 0.0, 0.0, 0.0)
-        z_d = min(last, z) - p.lost_climb_rate * dt
-        self._last_z_d = z_d
-        return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, z_d, False, -p.lost_climb_rate,
-                               0.0, 0.0, 0.0)
+        if cmd is None and p.method == METHOD_ESTIMATOR and not self._search.locked and not self._search.near:
+            cmd = (z, 0.0)                  # level at the current depth (not a host's first, zero inputs)
+        if cmd is None:
+            z_d = min(z if self._last_z_d is None else self._last_z_d, z) - p.lost_climb_rate * dt
+            cmd = (z_d, -p.lost_climb_rate)
+        self._last_z_d = cmd[0]
+        return ExtractorOutput(0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, cmd[0], False, cmd[1], 0.0, 0.0, 0.0)

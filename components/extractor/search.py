@@ -37,8 +37,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["LOCK_PINGS", "SEARCH_PATH_MAX", "SEARCH_CONFIRM_PINGS", "safe_search_rate", "search_rate",
-           "BottomSearch"]
+__all__ = ["LOCK_PINGS", "SEARCH_PATH_MAX", "SEARCH_CONFIRM_PINGS", "ACQUIRE_POINTS", "safe_search_rate",
+           "search_rate", "BottomSearch"]
 
 #: Pings after the first return before the estimator has lock (measured on
 #: the missions: lock at the third ping with returns).
@@ -49,6 +49,10 @@ SEARCH_PATH_MAX = math.radians(15.0)
 #: Consecutive pings without any return (before the first lock) that start
 #: the search: one lost ping at the start is a dropout, not a missing bottom.
 SEARCH_CONFIRM_PINGS = 2
+#: The estimator's first bottom lock waits for a fit of this many points (D10): with range
+#: noise outlier_sigma = 0.5 m the depth under the vehicle of a line through 8 points
+#: scatters about 0.2 m, inside the +-0.25 m settling band; from 3 points (MIN_POINTS) 0.4 m.
+ACQUIRE_POINTS = 8
 
 
 def _margin(w: float, u: float, range_max: float, h_d: float, ping_period: float, curvature_gain: float) -> float:
@@ -103,10 +107,15 @@ class BottomSearch:
         self._z_d = None
         self._locked = False      # bottom lock at least once since the start
         self._blind = 0           # pings in a row without any return
+        self.near = False         # before the first lock: a return showed the seabed nearer than h_d / 2
 
-    def observe(self, returns: bool) -> None:
-        """One ping: did any beam return?"""
+    def observe(self, returns: bool, d=(), idx=(), alpha=(), theta: float = 0.0) -> None:
+        """One ping: did any beam return? Before the first lock, the ranges
+        ``d`` of the beams ``idx`` (installed at ``alpha``, pitch ``theta``)
+        tell whether the seabed is nearer than h_d / 2 (:attr:`near`)."""
         self._blind = 0 if returns else self._blind + 1
+        if not self._locked:
+            self.near = any(d[i] * math.sin(alpha[i] - theta) < 0.5 * self.h_d for i in idx)
 
     @property
     def locked(self) -> bool:

@@ -111,7 +111,7 @@ def _acquire(altitude, dropout=0.0, seed=0):
 
 
 def test_the_estimator_holds_level_until_its_first_lock_and_locks_on_eight_points():
-    from tfcosim_physics.extractor.model import ACQUIRE_POINTS
+    from tfcosim_physics.extractor.search import ACQUIRE_POINTS
     # the seabed at h_d: no reason to climb; the start depth is held until the fit has
     # ACQUIRE_POINTS points, then the command is the fit's. Level at 10 m the backward
     # beam hits 10 / tan(30 deg) = 17.3 m behind, outside fit_behind (15 m): two points a ping
