@@ -40,8 +40,9 @@ import math
 __all__ = ["LOCK_PINGS", "SEARCH_PATH_MAX", "SEARCH_CONFIRM_PINGS", "ACQUIRE_POINTS", "safe_search_rate",
            "search_rate", "BottomSearch"]
 
-#: Pings after the first return before the estimator has lock (measured on
-#: the missions: lock at the third ping with returns).
+#: Pings after the first return that S1 allows for the descent to stop (lock came at the third
+#: ping with returns; since D10 the estimator holds level from the first return until its
+#: lock on ACQUIRE_POINTS points, so S1 is on the safe side).
 LOCK_PINGS = 2
 #: Steepest search path (rad): 15 deg, half the mission's 30 deg pitch limit,
 #: so the descent leaves the controller pitch authority to spare.
