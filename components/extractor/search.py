@@ -12,8 +12,9 @@ Safe rate (flat seabed, vertical plane). Descending on a path angle
 ``gamma = asin(w / u)`` with the nose down by about ``gamma``, the middle
 beam first returns at an altitude ``R cos(gamma)`` (``R``: the sounders'
 range_max). In the worst case that altitude is crossed just after a ping and
-lock needs :data:`LOCK_PINGS` more pings, each ``T`` seconds apart: lock at
-``R cos(gamma) - w T (1 + LOCK_PINGS)``. From there the vehicle levels out
+the descent command ends :data:`LOCK_PINGS` pings later, each ``T`` seconds
+apart (the estimator holds level from the first return, D10, so this is on
+the safe side): at ``R cos(gamma) - w T (1 + LOCK_PINGS)``. From there the vehicle levels out
 on its pull-out curvature ``kappa = k u`` (``k``: the curvature gain of the
 climb envelope and the controller's pull-out limit, D18/D19), losing
 ``(1 - cos(gamma)) / kappa`` of altitude. The search rate is the largest
