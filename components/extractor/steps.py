@@ -36,7 +36,12 @@ vehicle could follow at its limit is left to the fit and E5) by more than
 the noise of a difference of two hits, ``2 sqrt(2) outlier_sigma``; and
 when the :data:`DROP_CONFIRM` ``- 1`` hits after it lie at the same level
 (one level beyond one edge; a multipath spike is one hit, a shallow spike
-at the edge is not taken for the seabed there).
+at the edge is not taken for the seabed there). Each of these hits must
+also lie below the seabed before the edge continued along its fitted slope
+to the hit's own place, by more than that noise (no arc here): on a
+descending flank the first hit's floor is the flank's depth at the nearest
+edge, so a few noisy hits farther down the flank lay below it although they
+lie on the flank's line; a lower level lies below that line everywhere.
 
 Which hits count: those whose ray points ahead (:data:`AHEAD`) that the
 gate accepted, with the same beam's rejected returns of the last few pings
@@ -94,7 +99,10 @@ def drop_ahead(points, p: float, noise: float, radius: float, gamma: float, conf
     (a slope or a curve the vehicle follows is no drop), and when the
     ``confirm - 1`` hits after it lie within ``noise`` of ``Z_{k+1}`` and
     deeper than that as well (one level of hits beyond one edge; a multipath
-    spike is one hit). The nearest such edge gives ``s_e = e`` and ``H =
+    spike is one hit); each of these ``confirm`` hits ``m`` must moreover lie
+    below the flank's line, ``Z_m > z_k + p (s_m - s_k) + noise`` (a noisy
+    hit far down a descending flank is below the floor at the nearest edge,
+    not below the flank). The nearest such edge gives ``s_e = e`` and ``H =
     Z_{k+1} - b``; ``None`` without one."""
     s_arc, g_arc, tg = arc_profile(radius, gamma)
     n = len(points)
@@ -118,9 +126,9 @@ def drop_ahead(points, p: float, noise: float, radius: float, gamma: float, conf
         if z <= floor:
             continue
         ok = True
-        for m in range(k + 2, k + 1 + confirm):
-            zm = points[m][1]
-            ok = ok and zm > floor and abs(zm - z) <= noise
+        for m in range(k + 1, k + 1 + confirm):  # the lower level, each hit below the flank's line
+            sm, zm, _ = points[m]
+            ok = ok and zm > floor and abs(zm - z) <= noise and zm > z0 + p * (sm - s0) + noise
         if ok:
             best = (z - b, e)
     if best is None:
