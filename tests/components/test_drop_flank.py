@@ -39,9 +39,9 @@ def _flank_hits(errs, keep, phi):
 @pytest.mark.parametrize("phi_deg", [30.0, 50.0])    # level, and pitched down along the flank (30 + 20 deg)
 def test_noisy_descending_flank_gives_no_drop(phi_deg):
     """A range error e moves a hit by e (sin phi - p cos phi) off the flank's line (p its slope):
-    at most 2 sigma 0.53 = 0.53 m at phi = 50 deg, so two hits differ by less than E7's 2 sqrt(2)
-    sigma about the line, however far apart. 300 seeded flanks, range errors uniform within
-    +-2 sigma, each ping lost with probability 1/2: no drop."""
+    at most 2 sigma x 0.53 = 0.53 m at phi = 50 deg, so the residuals of two hits differ by at most
+    1.06 m < 2 sqrt(2) sigma = 1.41 m (E7's allowance), however far apart the hits are. 300 seeded
+    flanks, range errors uniform within +-2 sigma, each ping lost with probability 1/2: no drop."""
     phi = math.radians(phi_deg)
     rng = random.Random(22)
     for _ in range(300):
@@ -54,9 +54,9 @@ def test_noisy_descending_flank_gives_no_drop(phi_deg):
 
 def test_flank_after_a_gap_is_deeper_than_the_first_hits_floor_yet_no_drop():
     """The worst case on the flank: a hit 2 sigma short, then five pings lost, then hits 2 sigma
-    long. The first hit after the gap lies deeper than the hit before it plus the allowance (what
-    the floor at the nearest edge alone tests, the edge at that hit: the slope over the gap is
-    not in it), yet all lie on the flank's line within the noise: no drop."""
+    long. The first hit after the gap lies more than the allowance below the hit before it (the
+    floor at the nearest edge, which is that hit here, so the flank's fall over the gap is not in
+    the floor), yet every hit lies on the flank's line within the noise: no drop."""
     phi = math.radians(50.0)
     errs = [0.0] * 10 + [-2.0 * SIGMA] + [0.0] * 5 + [2.0 * SIGMA] * 10
     keep = [True] * 11 + [False] * 5 + [True] * 10
