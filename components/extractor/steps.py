@@ -40,8 +40,9 @@ at the edge is not taken for the seabed there). Each of these hits must
 also lie below the seabed before the edge continued along its fitted slope
 to the hit's own place, by more than that noise (no arc here): on a
 descending flank the first hit's floor is the flank's depth at the nearest
-edge, so a few noisy hits farther down the flank lay below it although they
-lie on the flank's line; a lower level lies below that line everywhere.
+edge, and hits farther down the flank (metres on where returns were lost)
+lie below it by the flank's fall alone, although on the flank's line; a
+lower level lies below that line everywhere.
 
 Which hits count: those whose ray points ahead (:data:`AHEAD`) that the
 gate accepted, with the same beam's rejected returns of the last few pings
