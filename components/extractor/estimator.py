@@ -66,7 +66,8 @@ pings and beams confirms it (E3b, :mod:`components.extractor.obstacle_check`): w
 ``obstacle_confirm = 2`` the same beam keeps returning short on the next two
 pings, or two returns of any beam lie within the gate's threshold plus the
 distance travelled of it; a return that a later ray went through (within
-``FREE_RAY_RADIUS``, ending beyond it) confirms nothing. An accepted return
+``FREE_RAY_RADIUS``, ending beyond it) confirms nothing, nor one whose own ray
+went by the new return that way. An accepted return
 more than ``ENVELOPE_NOISE`` sigma above the fit enters the fit at once and
 the envelope only once confirmed the same way. A multipath spike is one random range of one
 ray, which the next ray passes. A rejected return

@@ -266,13 +266,13 @@ class SeabedEstimator:
                 if env:
                     self._obstacles.accepted(ping, i)
                 elif judge:
-                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base, ref), t)
+                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base, ref, z), t)
             else:
                 self._rejected_outliers += 1
                 history.append((ping, X, Y, Z))
                 self._rejected[i] = history
                 if Z < zp:   # closer than the fit: a possible obstacle, for the envelope once confirmed
-                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base), t)
+                    self._confirmed(self._obstacles.observe(ping, i, X, Y, Z, x, y, base, -1, z), t)
         return accepted
 
     @cython.locals(i=cython.Py_ssize_t, j=cython.Py_ssize_t, dx=cython.double, dy=cython.double,

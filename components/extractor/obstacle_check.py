@@ -27,7 +27,15 @@ against h: its next ray, which passes a few decimetres above h and beyond it
 (the vehicle moved on), found the fitted seabed, so nothing solid stands
 there; such an h confirms nothing, however near it lies. The same beam's
 unbroken chain needs no nearness: a ray sweeping over a surface while the
-vehicle pitches moves its hit by metres a ping (over a crest, 15 m).
+vehicle pitches moves its hit by metres a ping (over a crest, 15 m). Nor
+does an h confirm a return its own ray went by (within FREE_RAY_RADIUS,
+ending more than ``tol`` beyond it): that ray saw through where the return
+stands. A multipath spike short of the seabed lies in the free water of its
+beam's previous rays (the vehicle moves ``u T`` a ping, the rays stay within
+a metre of each other for two pings); a wall's face swept upwards by them
+lies at their ends, less than ``tol`` beyond (a chain of returns slightly
+above a fit that lags, as after a drop, would otherwise confirm the next
+short spike of its beam for the climb envelope).
 
 Then the new return and the agreeing ones not yet passed on go to the
 envelope. With ``need = 2`` a real obstacle binds the envelope one second
@@ -82,9 +90,10 @@ class ObstacleCheck:
                 h[9] = True
 
     def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
-                tol: float, ref: int = -1) -> list:
+                tol: float, ref: int = -1, zv: float = math.nan) -> list:
         """A closer return ``(X, Y, Z)`` of beam ``beam`` at ping ``ping``,
-        taken from the vehicle at ``(xv, yv)``; returns the points
+        taken from the vehicle at ``(xv, yv, zv)`` (``zv`` NaN: its depth
+        unknown, no ray of it kept); returns the points
         ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b).
         ``ref``: the caller's reference of a return it stored already
         (-1: none); :attr:`refs` then lists the returned points' references."""
@@ -95,8 +104,8 @@ class ObstacleCheck:
         since = self._accepted[beam]
         agree = []
         for h in held:
-            if h[9]:
-                continue                   # a later ray went through it: free water
+            if h[9] or _through(h, X, Y, Z, tol):
+                continue                   # a later ray went through it, or its ray through this one
             if h[1] == beam:
                 if h[0] > since:
                     agree.append(h)
@@ -114,6 +123,22 @@ class ObstacleCheck:
                     h[7] = True
                     out.append((h[2], h[3], h[4]))
                     refs.append(h[8])
-        held.append([ping, beam, X, Y, Z, xv, yv, passed, ref, False])
+        held.append([ping, beam, X, Y, Z, xv, yv, passed, ref, False, zv])
         self._held = held
         return out
+
+
+def _through(h, X: float, Y: float, Z: float, tol: float) -> bool:
+    """The ray of the held return ``h`` (from the vehicle where it was taken to
+    it) went by ``(X, Y, Z)`` within FREE_RAY_RADIUS and ended more than
+    ``tol`` beyond it: it saw through where that return stands (E3b)."""
+    ox, oy, oz = h[5], h[6], h[10]
+    if oz != oz:
+        return False
+    ex, ey, ez = h[2] - ox, h[3] - oy, h[4] - oz
+    d = math.sqrt(ex * ex + ey * ey + ez * ez)
+    if not d > 0.0:
+        return False
+    px, py, pz = X - ox, Y - oy, Z - oz
+    tp = (px * ex + py * ey + pz * ez) / d
+    return tp > 0.0 and d > tp + tol and px * px + py * py + pz * pz - tp * tp <= FREE_RAY_RADIUS ** 2

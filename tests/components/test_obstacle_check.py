@@ -32,6 +32,44 @@ def test_one_return_is_held_two_agreeing_ones_pass_it_on():
     assert oc.observe(13, 0, 23.0, 0.0, 95.0, 3.0, 0.0, TOL) == [(23.0, 0.0, 95.0)]
 
 
+def _forward_hit(xv, zv, rng, depression_deg=30.0):
+    """(X, Z) of a forward-beam return of range ``rng`` from the vehicle at (xv, zv)."""
+    a = math.radians(depression_deg)
+    return xv + rng * math.cos(a), zv + rng * math.sin(a)
+
+
+def test_a_short_return_inside_the_chains_own_rays_is_not_confirmed():
+    # two forward returns from a level seabed 10 m down (20 m range), held as closer than
+    # a fit that lies 0.5 m too deep; the next ping's return is a multipath spike 6 m short.
+    # The earlier rays went by the spike's point (0.5 m and 1.0 m off them, the vehicle
+    # moving 1 m a ping) and ended 6 m beyond it: it stands in their free water
+    oc = ObstacleCheck(2)
+    for k, xv in enumerate((0.0, 1.0)):
+        X, Z = _forward_hit(xv, 90.0, 20.0)
+        assert oc.observe(10 + k, 0, X, 0.0, Z, xv, 0.0, TOL, -1, 90.0) == []
+    X, Z = _forward_hit(2.0, 90.0, 14.0)
+    assert oc.observe(12, 0, X, 0.0, Z, 2.0, 0.0, TOL, -1, 90.0) == []
+    # without the vehicle's depth (no rays kept) the same chain confirms the spike
+    oc = ObstacleCheck(2)
+    for k, xv in enumerate((0.0, 1.0)):
+        X, Z = _forward_hit(xv, 90.0, 20.0)
+        oc.observe(10 + k, 0, X, 0.0, Z, xv, 0.0, TOL)
+    X, Z = _forward_hit(2.0, 90.0, 14.0)
+    assert len(oc.observe(12, 0, X, 0.0, Z, 2.0, 0.0, TOL)) == 3
+
+
+def test_a_wall_face_swept_upwards_is_still_confirmed():
+    # a vertical face at X = 20 m: each ray, from nearer, meets it higher; every earlier
+    # ray ends at the face, below the later hit and less than the gate threshold beyond it
+    oc = ObstacleCheck(2)
+    out = []
+    for k, xv in enumerate((0.0, 1.0, 2.0)):
+        rng = (20.0 - xv) / math.cos(math.radians(30.0))
+        X, Z = _forward_hit(xv, 90.0, rng)
+        out = oc.observe(10 + k, 0, X, 0.0, Z, xv, 0.0, TOL, -1, 90.0)
+    assert len(out) == 3
+
+
 def test_need_zero_passes_every_return_at_once():
     assert ObstacleCheck(0).observe(1, 1, 5.0, 6.0, 7.0, 0.0, 0.0, TOL) == [(5.0, 6.0, 7.0)]
 
