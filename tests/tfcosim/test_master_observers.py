@@ -35,15 +35,22 @@ def test_signal_at_a_simulated_time_stops_at_the_next_chunk(mock_fmus, signame, 
     dt = 0.02
     sig = getattr(signal, signame)
     hook = _at(5.0, lambda: os.kill(os.getpid(), sig))
+    inherited = signal.getsignal(sig)
+    if inherited is signal.SIG_IGN:      # a background job ignores SIGINT, and the guard respects that
+        signal.signal(sig, signal.default_int_handler)
     before = signal.getsignal(sig)
-    out = Master(_system(mock_fmus, dt)).run(60.0, observers=[hook])
+    try:
+        out = Master(_system(mock_fmus, dt)).run(60.0, observers=[hook])
+        after = signal.getsignal(sig)
+    finally:
+        signal.signal(sig, inherited)
     assert hook.done == [pytest.approx(CHUNK * dt)]
     assert out.status == "interrupted" and out.signum == sig
     assert out.reason == f"interrupted by {who} at t=10 s"
     assert out.t_end == pytest.approx(2 * CHUNK * dt)
     assert len(out.time) == 2 * CHUNK + 1
     np.testing.assert_array_equal(out.data["probe.n_steps"], np.arange(2 * CHUNK + 1))
-    assert signal.getsignal(sig) is before and live_instances() == 0
+    assert after is before and live_instances() == 0
 
 
 def test_monitor_and_observers_stop_in_order(mock_fmus):
