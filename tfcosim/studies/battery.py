@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import time as _time
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
@@ -225,7 +226,7 @@ def cases(set_name: str = "all", names: Optional[List[str]] = None, seeds: int =
 # ---------------------------------------------------------------------------
 #: result columns a case records (the evaluation's inputs)
 _COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "vehicle.theta", "controller.delta_s",
-            "extractor.bottom_lock")
+            "extractor.bottom_lock", "extractor.z_d", "extractor.z_seabed")
 #: stop time = margin × track length / speed + slack (s); the run ends at the goal
 _STOP_MARGIN, _STOP_SLACK_S = 1.15, 60.0
 
@@ -324,8 +325,10 @@ def target_failures(row: Mapping[str, object]) -> List[str]:
     return [m for m in target_checks(row).values() if m]
 
 
-def run_case(case: BatteryCase, base: Mapping[str, Mapping[str, object]], schedule) -> Dict[str, object]:
-    """Fly one case and compute its bound; never raises (a failure is a row)."""
+def run_case(case: BatteryCase, base: Mapping[str, Mapping[str, object]], schedule,
+             traces: Optional[Path] = None) -> Dict[str, object]:
+    """Fly one case and compute its bound; never raises (a failure is a row).
+    ``traces``: a folder for the case's figure (:mod:`tfcosim.studies.battery_traces`)."""
     from tfcosim_physics.vehicle import VehicleParams
     from tfcosim_physics.vehicle.limits import vertical_limits
     from .bound import error_bound, track_profile
@@ -364,5 +367,12 @@ def run_case(case: BatteryCase, base: Mapping[str, Mapping[str, object]], schedu
     fails = target_failures(row) if row.get("followable") is not False else []
     row["verdict"] = ("not followable" if row.get("followable") is False
                       else "pass" if not fails else "fail: " + "; ".join(fails))
+    if traces is not None and row["status"] == "ok":
+        from .battery_traces import plot_case, trace_path
+        try:
+            plot_case(trace_path(traces, case.name), case, time, data, alt, row, vp.delta_s_max)
+        except Exception as e:  # noqa: BLE001 - the flight's row stands without its figure
+            row["warnings"] = "; ".join(filter(None, [str(row.get("warnings") or ""),
+                                                      f"trace figure not written: {type(e).__name__}: {e}"]))
     row["wall_time_s"] = round(_time.perf_counter() - t0, 2)
     return row

@@ -52,8 +52,9 @@ def _expected(c: BatteryCase) -> float:
 
 
 def run_battery(todo: Sequence[BatteryCase], base, schedule, workers: int = 2,
-                quiet: bool = False) -> List[Dict[str, object]]:
-    """Rows of ``todo`` (in its order), run in ``workers`` processes (0: here)."""
+                quiet: bool = False, traces: Optional[Path] = None) -> List[Dict[str, object]]:
+    """Rows of ``todo`` (in its order), run in ``workers`` processes (0: here);
+    ``traces``: a folder for each case's figure (``--traces``)."""
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 0:
         raise StudyError(f"--workers {workers!r}: must be a non-negative integer (0: in this process)")
     try:
@@ -73,12 +74,12 @@ def run_battery(todo: Sequence[BatteryCase], base, schedule, workers: int = 2,
         order = sorted(todo, key=_expected, reverse=True)
         if workers == 0:
             for c in order:
-                record(run_case(c, base, schedule))
+                record(run_case(c, base, schedule, traces))
         else:
             import multiprocessing as mp
             from concurrent.futures import ProcessPoolExecutor, as_completed
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("fork")) as ex:
-                futs = [ex.submit(run_case, c, base, schedule) for c in order]
+                futs = [ex.submit(run_case, c, base, schedule, traces) for c in order]
                 for f in as_completed(futs):
                     record(f.result())
     finally:
@@ -191,7 +192,11 @@ def run_battery_study(ctx) -> Dict[str, object]:
     ctx.out.mkdir(parents=True, exist_ok=True)
     t0 = _time.perf_counter()
     base, schedule = load_mission(ctx.ssp or default_ssp_path(), ctx.parameter_sets, ctx.out)
-    rows = run_battery(todo, base, schedule, ctx.workers, ctx.quiet)
+    traces = None
+    if ctx.traces:
+        traces = ctx.out / "traces"
+        traces.mkdir(exist_ok=True)
+    rows = run_battery(todo, base, schedule, ctx.workers, ctx.quiet, traces)
     summ = write_report(ctx.out, rows, command_line(ctx), quiet=ctx.quiet)
     summ["wall_time_s"] = round(_time.perf_counter() - t0, 1)
     write_json(ctx.out / "summary.json", summ)

@@ -375,6 +375,10 @@ def add_arguments(parser) -> None:
     bt.add_argument("--seeds", type=int, default=1,
                     help="fly every battery case with noisy, dropping or spiking beams with this many seeds "
                          "(default 1)")
+    bt.add_argument("--traces", action="store_true",
+                    help="also draw each case's flight (seabed, its estimate, the command and the track; the "
+                         "altitude error against the bound and the too-close limit; pitch; stern plane) to "
+                         "OUT/traces/<case>.png")
 
 
 def _default_out(name: str) -> Path:
@@ -386,7 +390,7 @@ def _argv_from_args(args) -> List[str]:
     out = ["study", args.name]
     if args.out:
         out += ["--out", str(args.out)]
-    for flag in ("fast", "quiet", "retry_failed", "no_baseline", "water"):
+    for flag in ("fast", "quiet", "retry_failed", "no_baseline", "water", "traces"):
         if getattr(args, flag, False):
             out.append("--" + flag.replace("_", "-"))
     if args.engine != "fmpy":
@@ -423,10 +427,10 @@ def main(args) -> int:
                        water=bool(getattr(args, "water", False)),
                        parameter_sets=tuple(getattr(args, "parameter_set", None) or ()),
                        set_name=getattr(args, "set_name", "all"), case_names=tuple(getattr(args, "case", ()) or ()),
-                       seeds=getattr(args, "seeds", 1))
+                       seeds=getattr(args, "seeds", 1), traces=bool(getattr(args, "traces", False)))
     if args.name != "battery" and (getattr(args, "set_name", "all") != "all" or getattr(args, "case", None)
-                                   or getattr(args, "seeds", 1) != 1):
-        raise StudyError("--set-name, --case and --seeds apply to the battery study only")
+                                   or getattr(args, "seeds", 1) != 1 or getattr(args, "traces", False)):
+        raise StudyError("--set-name, --case, --seeds and --traces apply to the battery study only")
     if args.name != "montecarlo" and (args.runs is not None or args.scheduler):
         raise StudyError("--runs and --scheduler apply to the montecarlo study only")
     if args.name == "montecarlo" and ctx.parameter_sets:

@@ -50,6 +50,8 @@ class StudyContext:
     set_name: str = "all"
     case_names: Sequence[str] = ()
     seeds: int = 1
+    #: battery: write each case's figure to ``out/traces/<case>.png``
+    traces: bool = False
 
     def say(self, msg: str) -> None:
         if not self.quiet:
