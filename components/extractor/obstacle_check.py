@@ -76,17 +76,8 @@ class ObstacleCheck:
         """A return at ``(X, Y, Z)`` of a ray from ``(ox, oy, oz)``: held returns
         not yet passed on that the ray went by within FREE_RAY_RADIUS, ending
         more than ``tol`` beyond them, stood in free water: void (E3b)."""
-        ex, ey, ez = X - ox, Y - oy, Z - oz
-        d = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if not d > 0.0:
-            return
-        ex, ey, ez = ex / d, ey / d, ez / d
         for h in self._held:
-            if h[7] or h[9]:
-                continue
-            px, py, pz = h[2] - ox, h[3] - oy, h[4] - oz
-            tp = px * ex + py * ey + pz * ez
-            if tp > 0.0 and d > tp + tol and px * px + py * py + pz * pz - tp * tp <= FREE_RAY_RADIUS ** 2:
+            if not (h[7] or h[9]) and _went_by(ox, oy, oz, X, Y, Z, h[2], h[3], h[4], tol):
                 h[9] = True
 
     def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
@@ -130,15 +121,21 @@ class ObstacleCheck:
 
 def _through(h, X: float, Y: float, Z: float, tol: float) -> bool:
     """The ray of the held return ``h`` (from the vehicle where it was taken to
-    it) went by ``(X, Y, Z)`` within FREE_RAY_RADIUS and ended more than
-    ``tol`` beyond it: it saw through where that return stands (E3b)."""
-    ox, oy, oz = h[5], h[6], h[10]
-    if oz != oz:
-        return False
-    ex, ey, ez = h[2] - ox, h[3] - oy, h[4] - oz
+    it) went by ``(X, Y, Z)`` and saw beyond it (:func:`_went_by`; no ray
+    without the vehicle's depth)."""
+    return h[10] == h[10] and _went_by(h[5], h[6], h[10], h[2], h[3], h[4], X, Y, Z, tol)
+
+
+def _went_by(ox: float, oy: float, oz: float, X: float, Y: float, Z: float,
+             px: float, py: float, pz: float, tol: float) -> bool:
+    """The ray from ``(ox, oy, oz)`` to its return at ``(X, Y, Z)`` passed the
+    point ``(px, py, pz)`` within FREE_RAY_RADIUS and ended more than ``tol``
+    beyond it: free water where the point stands (E3b)."""
+    ex, ey, ez = X - ox, Y - oy, Z - oz
     d = math.sqrt(ex * ex + ey * ey + ez * ez)
     if not d > 0.0:
         return False
-    px, py, pz = X - ox, Y - oy, Z - oz
-    tp = (px * ex + py * ey + pz * ez) / d
+    ex, ey, ez = ex / d, ey / d, ez / d
+    px, py, pz = px - ox, py - oy, pz - oz
+    tp = px * ex + py * ey + pz * ez
     return tp > 0.0 and d > tp + tol and px * px + py * py + pz * pz - tp * tp <= FREE_RAY_RADIUS ** 2
