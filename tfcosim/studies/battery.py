@@ -226,7 +226,9 @@ def cases(set_name: str = "all", names: Optional[List[str]] = None, seeds: int =
 # ---------------------------------------------------------------------------
 #: result columns a case records (the evaluation's inputs)
 _COLUMNS = ("vehicle.x", "vehicle.y", "vehicle.z", "vehicle.theta", "controller.delta_s",
-            "extractor.bottom_lock", "extractor.z_d", "extractor.z_seabed")
+            "extractor.bottom_lock")
+#: and those a case's figure adds (``--traces``)
+_TRACE_COLUMNS = ("extractor.z_d", "extractor.z_seabed")
 #: stop time = margin × track length / speed + slack (s); the run ends at the goal
 _STOP_MARGIN, _STOP_SLACK_S = 1.15, 60.0
 
@@ -243,14 +245,16 @@ def case_parameters(case: BatteryCase, base: Mapping[str, Mapping[str, object]],
     return p
 
 
-def _fly(case: BatteryCase, params, seabed, schedule):
-    """Run the reference loop until the goal (or the stop time): (time, columns)."""
+def _fly(case: BatteryCase, params, seabed, schedule, extra: Tuple[str, ...] = ()):
+    """Run the reference loop until the goal (or the stop time): (time, columns),
+    the :data:`_COLUMNS` and ``extra``."""
     from tfcosim_physics.sounders import SounderArray
     from ..mission.evaluate import GOAL_TOLERANCE_M
     from ..engines.reference_loop import build_system, columns, reference_blocks
     sysm = build_system(params)
     sysm = sysm._replace(sounders=SounderArray(sysm.sounders.params, seabed), seabed=seabed)
-    idx = [columns().index(c) for c in _COLUMNS]
+    names = tuple(_COLUMNS) + tuple(extra)
+    idx = [columns().index(c) for c in names]
     ix, iy = idx[0], idx[1]
     stop = _STOP_MARGIN * case.length / case.speed + _STOP_SLACK_S
     blocks = []
@@ -262,7 +266,7 @@ def _fly(case: BatteryCase, params, seabed, schedule):
         if near.size:
             break
     out = np.concatenate(blocks)
-    return schedule.time(np.arange(len(out))), {c: out[:, i] for i, c in enumerate(_COLUMNS)}
+    return schedule.time(np.arange(len(out))), {c: out[:, i] for i, c in enumerate(names)}
 
 
 def _warnings(case: BatteryCase, b, s_prof, metrics) -> List[str]:
@@ -343,7 +347,7 @@ def run_case(case: BatteryCase, base: Mapping[str, Mapping[str, object]], schedu
     try:
         seabed = seabed_of(case)
         params = case_parameters(case, base, seabed)
-        time, data = _fly(case, params, seabed, schedule)
+        time, data = _fly(case, params, seabed, schedule, _TRACE_COLUMNS if traces is not None else ())
         vp = VehicleParams(**{k: v for k, v in params["vehicle"].items()
                               if k in VehicleParams.__dataclass_fields__})
         alt = altitude_true(seabed, data["vehicle.x"], data["vehicle.y"], data["vehicle.z"])
@@ -370,7 +374,7 @@ def run_case(case: BatteryCase, base: Mapping[str, Mapping[str, object]], schedu
     if traces is not None and row["status"] == "ok":
         from .battery_traces import plot_case, trace_path
         try:
-            plot_case(trace_path(traces, case.name), case, time, data, alt, row, vp.delta_s_max)
+            plot_case(trace_path(traces, case.name), case, data, alt, row, vp.delta_s_max)
         except Exception as e:  # noqa: BLE001 - the flight's row stands without its figure
             row["warnings"] = "; ".join(filter(None, [str(row.get("warnings") or ""),
                                                       f"trace figure not written: {type(e).__name__}: {e}"]))

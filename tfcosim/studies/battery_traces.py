@@ -22,6 +22,7 @@ from typing import Mapping, Optional
 import numpy as np
 
 from ..plots.common import decimate, new_figure, save
+from .figures import along_track
 
 __all__ = ["trace_path", "plot_case"]
 
@@ -34,18 +35,14 @@ def trace_path(folder: Path, case_name: str) -> Path:
     return Path(folder) / (re.sub(r"[^A-Za-z0-9.+-]", "_", case_name) + ".png")
 
 
-def _along(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-
-
-def plot_case(path: Path, case, time: np.ndarray, data: Mapping[str, np.ndarray], altitude: np.ndarray,
+def plot_case(path: Path, case, data: Mapping[str, np.ndarray], altitude: np.ndarray,
               row: Mapping[str, object], delta_s_max: float, dpi: int = DPI) -> Path:
     """Write ``case``'s figure to ``path``: ``data`` the flight's columns (vehicle.x,
     .y, .z, .theta, controller.delta_s and, where present, extractor.z_d and
     extractor.z_seabed), ``altitude`` the true altitude at every sample,
     ``row`` its battery row (bound, verdict), ``delta_s_max`` the stern
     plane's limit (rad)."""
-    s = _along(data["vehicle.x"], data["vehicle.y"])
+    s = along_track(data)
     z = data["vehicle.z"]
     seabed = z + altitude
     h_d = float(case.h_d)
