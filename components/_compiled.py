@@ -1,14 +1,15 @@
 """The compiled copy of a physics module, used only if it was built from the
 module's exact source.
 
-Six modules of this package carry the hot loops of every simulation: the
+Seven modules of this package carry the hot loops of every simulation: the
 vehicle's equations of motion with their RK4 step
 (:mod:`components.vehicle.eom`), the depth controller's law
 (:mod:`components.controller.law`), the sum of the paper's Gaussian seabed
 features that the sounders' ray cast evaluates
 (:mod:`components.seabed.gaussian_sum`), the seabed estimator's memory,
 gate, fit and envelope (:mod:`components.extractor.fit`), the fit's
-adaptive window (:mod:`components.extractor.window`) and the paper
+adaptive window (:mod:`components.extractor.window`), its slope-break test
+(:mod:`components.extractor.kink`) and the paper
 method's memory of hit points (:mod:`components.extractor.memory`). They are
 written in Cython's
 pure-Python mode: they run as ordinary Python, and ``tfcosim build`` also
@@ -44,7 +45,7 @@ __all__ = ["COMPILED_MODULES", "key", "compiled_path", "load", "ENV_PURE"]
 
 #: the modules of this package written for Cython's pure-Python mode (dotted, below the package)
 COMPILED_MODULES = ("vehicle.eom", "controller.law", "seabed.gaussian_sum", "extractor.fit", "extractor.memory",
-                    "extractor.window")
+                    "extractor.window", "extractor.kink")
 #: environment variable: set to 1 to run the Python sources only
 ENV_PURE = "TFCOSIM_PURE_PYTHON"
 #: bump when the compiler flags change (tfcosim/build/compile_physics.py)

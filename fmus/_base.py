@@ -92,20 +92,30 @@ def prefer_bundled_components(resources_dir: str) -> None:
     imported once, from the first FMU's ``resources/``. Hosts such as
     ``fmpy.simulate_fmu`` delete that folder after the run; the next FMU
     would then fail to import a submodule it needs. Modules already imported
-    stay in memory; anything imported later comes from this FMU's copy.
+    stay in memory; anything imported later comes from this FMU's copy —
+    also below an already imported subpackage (``extractor``), whose own
+    search path is the first FMU's folder too.
     """
-    pkg = sys.modules.get(BUNDLED_PACKAGE)
     bundled = os.path.join(resources_dir, BUNDLED_PACKAGE)
-    if pkg is not None and os.path.isdir(bundled):
-        paths = getattr(pkg, "__path__", None)
-        if paths is not None and not isinstance(paths, list):
-            return   # a namespace package: leave it
-        if paths is not None and (not paths or paths[0] != bundled):
-            try:
-                paths.remove(bundled)
-            except ValueError:
-                pass
-            paths.insert(0, bundled)
+    if BUNDLED_PACKAGE not in sys.modules or not os.path.isdir(bundled):
+        return
+    prefix = BUNDLED_PACKAGE + "."
+    for name, mod in list(sys.modules.items()):
+        if name == BUNDLED_PACKAGE or name.startswith(prefix):
+            _search_first(mod, os.path.join(bundled, *name.split(".")[1:]))
+
+
+def _search_first(pkg, folder: str) -> None:
+    """Put ``folder`` first on a package's search path (a module or a namespace package: left alone)."""
+    paths = getattr(pkg, "__path__", None)
+    if not isinstance(paths, list) or not os.path.isdir(folder):
+        return
+    if not paths or paths[0] != folder:
+        try:
+            paths.remove(folder)
+        except ValueError:
+            pass
+        paths.insert(0, folder)
 
 
 class TableSlave(Fmi2Slave, abc.ABC):

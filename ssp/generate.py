@@ -83,7 +83,7 @@ MISSION_EXTRACTOR = (("method", 1), ("T", 0.5), ("preview", 1), ("preview_climb_
                      ("preview_horizon", 40.0), ("preview_curvature_gain", 0.015), ("fit_margin", 0.15),
                      ("outlier_gate", 3.0), ("search_descent_rate", 0.5), ("pitchover", 1),
                      ("pitchover_curvature_gain", 0.015), ("pitchover_allowance", 0.3), ("curvature_lead", 0.5),
-                     ("rise_guidance", 1), ("drop_guidance", 1))
+                     ("rise_guidance", 1), ("drop_guidance", 1), ("fit_break", 1))
 MISSION_CONTROLLER = (("c1", 0.2), ("c2", 3.5), ("c3", 1.0), ("p2", 20.0), ("theta_max", math.radians(30.0)),
                       ("zd_extrapolate", 1), ("tau_zd", 1.0), ("pullout_curvature_gain", 0.015))
 #: The first round's mission values: the paper's slope extractor with the seabed

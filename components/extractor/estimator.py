@@ -104,6 +104,11 @@ and 1 times ``-fit_behind .. fit_ahead`` whose confidence intervals still
 intersect those of the smaller ones (E1w, :mod:`components.extractor.window`):
 a short-wavelength seabed the full window's quadratic cannot follow shrinks
 the window, range noise keeps it; the fit's record stays the full window's.
+With ``fit_break = 1`` (on in the mission) they come from the fit after a
+slope break behind the vehicle where an F test finds one that a cubic term
+would not explain (E1k, :mod:`components.extractor.kink`): past a foot, a
+crest or a rim the points before it no longer hold the old slope; the climb
+envelope (E4) keeps the window's slope as its tangent.
 
 The guidance over the seabed ahead (D22) adds the mirror of (E4) for the
 pitch-over, an envelope over the free water the beams prove (E5,

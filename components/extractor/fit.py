@@ -67,6 +67,7 @@ class SeabedEstimator:
 
     _p: object              # the extractor's parameters
     _win: object            # the adaptive window (E1w, components.extractor.window) or None: the fixed one
+    _brk: object            # the slope-break test (E1k, components.extractor.kink) or None
     _A: object              # the point table, array('d') of 7 rows x _N
     _P: object              # the work table, array('d') of 4 rows x _N
     _M: object              # normal matrix (upper triangle) of the last fit, then of the one being made
@@ -100,20 +101,18 @@ class SeabedEstimator:
     _fsmin: cython.double
     _fsmax: cython.double
 
-    def __init__(self, params, window=None):
+    def __init__(self, params, window=None, slope_break=None):
         p = self._p = params
-        self._win = window
-        self._inv_tau = 1.0 / p.fit_age_tau
-        self._inv_cross2 = 1.0 / (p.fit_cross * p.fit_cross)
+        self._win, self._brk = window, slope_break
+        self._inv_tau, self._inv_cross2 = 1.0 / p.fit_age_tau, 1.0 / (p.fit_cross * p.fit_cross)
         self._huber = HUBER_K * p.outlier_sigma
-        self._base = p.outlier_gate * p.outlier_sigma + p.outlier_margin
         self._ksig = p.outlier_gate * p.outlier_sigma
+        self._base = self._ksig + p.outlier_margin
         self._geo = p.fit_geometry_weight != 0
         self._noise = ENVELOPE_NOISE * p.outlier_sigma
         self._climb = p.preview_climb_deg * math.pi / 180.0
         self._obstacles = ObstacleCheck(p.obstacle_confirm)
-        self._A = array("d", bytes(8 * 7 * _N))
-        self._P = array("d", bytes(8 * 4 * _N))
+        self._A, self._P = array("d", bytes(8 * 7 * _N)), array("d", bytes(8 * 4 * _N))
         self._M = array("d", bytes(8 * 20))
         self.reset()
 
@@ -157,9 +156,7 @@ class SeabedEstimator:
                     A[r + k] = A[r + n - _CAP + k]
             n = _CAP
             self._dropped += _N - _CAP
-        A[_X + n] = X
-        A[_Y + n] = Y
-        A[_Z + n] = Z
+        A[_X + n], A[_Y + n], A[_Z + n] = X, Y, Z
         A[_TF + n] = t if fit else -_INF
         A[_T + n] = t if env else -_INF
         A[_G + n] = g
@@ -335,6 +332,8 @@ class SeabedEstimator:
             ok, a0, a1, a2, a3 = self._weighted_fit(A, P, j0, m, k < _MIN_CURVED, False)
             if not ok:
                 return None
+        if self._brk is not None:          # (E1k) on the final weights and coefficients
+            self._brk.find(A, P, self._M, j0, m, a0, a1, a2, a3)
         a1 = a1 / S_SCALE
         a2 = a2 / (S_SCALE * S_SCALE)
         gap = smin if smin > 0.0 else (-smax if smax < 0.0 else 0.0)    # points to the vehicle

@@ -22,18 +22,10 @@ ahead, ``z_d = min(z_d, min_j (z_j - h_d + preview_margin + tan(gamma) (S_j - S)
 over ``0 <= S_j - S <= preview_horizon``, ``gamma = preview_climb_deg``
 (shallower wins); while it binds the command rate is ``-u cos(theta) tan(gamma)``.
 
-Optional outlier rejection (``outlier_gate = k > 0``, off by default; the
-rule in :mod:`components.extractor.gate`, its measured effect in
-``docs/reliability.md``): a new hit point is rejected when its range residual
-against a Theil-Sen line through the accepted points near it exceeds
-``k outlier_sigma + outlier_margin + outlier_slope * extrapolation``, and
-accepted after all when ``outlier_confirm`` (closer: ``outlier_confirm_closer``)
-rejected returns of the same beam in the last 4 pings agree with it; a range
-repeating bit for bit for ``stuck_pings - 1`` pings is rejected as stuck.
-Rejected beams degrade the extractor like missing returns (none: hold and
-climb, ``bottom_lock`` false); with only beams more than 30 deg from vertical
-left, the altitude is the middle beam's against the stored seabed
-(degraded modes: ``docs/conventions.md`` D10).
+Optional outlier rejection (``outlier_gate = k > 0``, off by default): the
+rules (residual against a Theil-Sen line, confirmation, stuck ranges) are in
+:mod:`components.extractor.gate`, their effect in ``docs/reliability.md``;
+rejected beams degrade the extractor like missing returns (D10).
 
 Where the code is: eq (6)-(9) in :mod:`components.extractor.paper`
 (:func:`track_hits`, :func:`altitude`, :func:`slopes`, :func:`select_slope`,
@@ -196,6 +188,10 @@ class ExtractorParams:
                             "intervals intersect those of the smaller ones (E1w, components/extractor/window.py); "
                             "0 = the full window",
                             "docs/conventions.md D26: follows short seabeds closer, works the stern plane harder")
+    fit_break: int = param(0, "1", "estimator: 1 = the depth, slope and curvature under the vehicle from the "
+                           "fit after a slope break behind the vehicle where an F test finds one (E1k, "
+                           "components/extractor/kink.py); 0 = the fit over the whole window",
+                           "docs/conventions.md D29: a passed foot, crest or rim is history")
     rise_guidance: int = param(0, "1", "estimator: 1 = climb late and hard at a wall ahead, balancing too high "
                                "before it against too close after it (E8, rises.py)", "docs/conventions.md D28")
     rise_allowance: float = param(0.75, "m", "rise guidance (E8): how far below h_d the path may come just past "
@@ -244,7 +240,7 @@ class ExtractorParams:
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:
                 raise ParameterError(n, v, f"must be an integer >= {lo}")
-        for n in ("fit_geometry_weight", "fit_window", "pitchover", "drop_guidance", "rise_guidance"):
+        for n in ("fit_geometry_weight", "fit_window", "fit_break", "pitchover", "drop_guidance", "rise_guidance"):
             if getattr(self, n) not in (0, 1):
                 raise ParameterError(n, getattr(self, n), "must be 0 (off) or 1 (on)")
         if self.method not in (METHOD_PAPER, METHOD_ESTIMATOR):
@@ -295,7 +291,8 @@ class TerrainExtractor:
         self._tan_climb = math.tan(p.preview_climb_deg * DEG)
         # method 1's estimator, the hit points along track (gate, preview): compiled copies if built
         self._win = _compiled.load(_TOP, "extractor.window").AdaptiveWindow(p) if p.fit_window else None
-        self._est = _compiled.load(_TOP, "extractor.fit").SeabedEstimator(p, self._win)
+        self._brk = _compiled.load(_TOP, "extractor.kink").SlopeBreak() if p.fit_break else None
+        self._est = _compiled.load(_TOP, "extractor.fit").SeabedEstimator(p, self._win, self._brk)
         self._memory = _compiled.load(_TOP, "extractor.memory").TrackMemory()
         self._gate = OutlierGate(p, self._memory)
         self._stuck = StuckBeamCheck(p.stuck_pings)
@@ -311,16 +308,12 @@ class TerrainExtractor:
         self._t = 0.0                       # time since the first ping (s)
         self._poses = PoseHistory()         # the navigation poses of the pings, for late readings
         self._est.reset()
-        if self._win is not None:
-            self._win.reset()
+        for part in (self._win, self._brk):
+            if part is not None:
+                part.reset()
         self._first = True
-        self._memory.reset()
-        self._gate.reset()
-        self._stuck.reset()
-        self._search.reset()
-        self._free.reset()
-        self._drop.reset()
-        self._rise.reset()
+        for part in (self._memory, self._gate, self._stuck, self._search, self._free, self._drop, self._rise):
+            part.reset()
 
     @property
     def rejected_outliers(self) -> int:
@@ -446,6 +439,9 @@ class TerrainExtractor:
         # seabed depth (E1), slope and half the curvature under the vehicle: the full window's or (E1w)'s
         win = self._win
         z_sb, a1, a2 = (fit.a0, fit.a1, fit.a2) if win is None else (win.a0, win.a1, win.a2)
+        a1_path = a1                               # E4's tangent and rate: a path rounds a break (D29)
+        if self._brk is not None and self._brk.found:      # (E1k): after a slope break behind
+            z_sb, a1, a2 = self._brk.a0, self._brk.a1, self._brk.a2
         h = z_sb - z                               # vertical altitude
         v_track = u * math.cos(theta)              # along-track speed
         z_d = z_sb - p.h_d - p.fit_margin
@@ -457,12 +453,12 @@ class TerrainExtractor:
         if p.drop_guidance:                        # (E7)
             z_d, z_d_rate = self._drop.command(z_d, z_d_rate, x, y, psi, t, u, v_track, a1)
         if p.preview:
-            env = est.envelope(t, u, a1)           # (E4)
+            env = est.envelope(t, u, a1_path)      # (E4)
             if env is not None:
                 z_env = env[0] + p.preview_margin - p.h_d
                 if z_env < z_d:
                     z_d = z_env
-                    z_d_rate = v_track * (a1 - env[1])
+                    z_d_rate = v_track * (a1_path - env[1])
         if p.rise_guidance:                        # (E8)
             z_d, z_d_rate = self._rise.command(z_d, z_d_rate, self._drop, x, y, psi, t, u, v_track)
         if p.pitchover:

@@ -1,6 +1,7 @@
 """The compiled physics (components/_compiled.py, tfcosim/build/compile_physics.py):
 the compiled copies of vehicle.eom, controller.law, seabed.gaussian_sum,
-extractor.fit, extractor.window and extractor.memory give the same numbers as their Python sources
+extractor.fit, extractor.window, extractor.kink and extractor.memory give the same numbers as their
+Python sources
 to the last bit, an
 edited source never runs a stale copy, and TFCOSIM_PURE_PYTHON turns the
 copies off."""
@@ -227,8 +228,54 @@ def test_adaptive_window_bit_identical(both):
 
 
 @needs_compiler
-@pytest.mark.parametrize("fit_window", [0, 1])
-def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monkeypatch, fit_window):
+def test_slope_break_bit_identical(both):
+    """The slope-break test (E1k): the same choice, statistics and coefficients,
+    compiled and source, on random tables of kinked and smooth seabeds."""
+    from array import array
+
+    from tfcosim_physics.extractor.estimator import CAPACITY
+    from tfcosim_physics.extractor.normal_equations import solve_e1
+    py, c = both["extractor.kink"]
+    rng = random.Random(29)
+    a, b = py.SlopeBreak(), c.SlopeBreak()
+    found = 0
+    for _ in range(300):
+        m = rng.randint(0, 90)
+        A, P, M = array("d", bytes(8 * 14 * CAPACITY)), array("d", bytes(8 * 8 * CAPACITY)), array("d", bytes(160))
+        sk, p0, p1, noise = rng.uniform(-12.0, 0.0), rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), \
+            rng.choice([0.0, 0.0, 0.1, 0.5])
+        sums = [0.0] * 14
+        for i in range(m):
+            s, cr = rng.uniform(-15.0, 25.0), rng.uniform(-5.0, 5.0)
+            w = rng.uniform(0.0, 2.0) if rng.random() < 0.9 else -1.0
+            P[i], P[2 * CAPACITY + i], P[4 * CAPACITY + i] = s, cr, w
+            z = 90.0 + (p1 * (s - sk) if s >= sk else p0 * (s - sk)) + rng.gauss(0.0, noise)
+            A[4 * CAPACITY + i] = z
+            if w >= 0.0:
+                q = s / 10.0
+                basis = (1.0, q, q * q, cr)
+                k = 0
+                for u in range(4):
+                    for v in range(u, 4):
+                        sums[k] += w * basis[u] * basis[v]
+                        k += 1
+                for u in range(4):
+                    sums[10 + u] += w * basis[u] * z
+        for k in range(10):
+            M[10 + k] = sums[k]
+        ok, b0, b1, b2, b3 = solve_e1(*sums)
+        if not ok:
+            continue
+        assert a.find(A, P, M, 0, m, b0, b1, b2, b3) == b.find(A, P, M, 0, m, b0, b1, b2, b3)
+        assert (a.found, a.a0, a.a1, a.a2, a.s_break, a.f_statistic, a.drops) == \
+            (b.found, b.a0, b.a1, b.a2, b.s_break, b.f_statistic, b.drops)
+        found += a.found
+    assert 20 < found < 280
+
+
+@needs_compiler
+@pytest.mark.parametrize("fit_window,fit_break", [(0, 0), (1, 0), (0, 1)])
+def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monkeypatch, fit_window, fit_break):
     """The extractor with method = 1 on the Table 3 seabed (the fixed and the
     adaptive window): compiled and source give the same outputs ping for
     ping; a deep copy (an FMU state) of the compiled one continues exactly
@@ -239,11 +286,12 @@ def test_the_compiled_estimator_is_what_the_extractor_runs_and_copies(both, monk
     from tfcosim_physics.seabed import load_seabed
     from tfcosim_physics.sounders import SounderArray, SounderParams
     p = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, fit_margin=0.15,
-                        fit_window=fit_window)
+                        fit_window=fit_window, fit_break=fit_break)
     py, c = both["extractor.fit"]
     fast = TerrainExtractor(p)
     assert type(fast._est) is c.SeabedEstimator
     assert fit_window == 0 or type(fast._win) is both["extractor.window"][1].AdaptiveWindow
+    assert fit_break == 0 or type(fast._brk) is both["extractor.kink"][1].SlopeBreak
     monkeypatch.setenv(_compiled.ENV_PURE, "1")
     slow = TerrainExtractor(p)
     assert type(slow._est) is py.SeabedEstimator

@@ -141,3 +141,37 @@ def test_fmus_run_one_after_another_in_one_process(fmu_paths, tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert list(out) == order
+
+
+_AGAIN = textwrap.dedent("""
+    import json, sys
+    sys.path.extend(json.loads(sys.argv[1]))
+    from fmpy import simulate_fmu
+    path = sys.argv[2]
+    inputs = {"d1": 23.0, "d2": 10.0, "d3": 20.5, "valid1": True, "valid2": True, "valid3": True,
+              "z": 55.0, "u": 2.0}
+    first = simulate_fmu(path, stop_time=2.0, step_size=0.5, start_values=inputs)
+    # the first folder is gone; this run needs modules the first never imported
+    again = simulate_fmu(path, stop_time=4.0, step_size=0.5,
+                         start_values={**inputs, "method": 1, "fit_window": 1, "fit_break": 1})
+    import tfcosim_components.extractor as ext
+    print(json.dumps({"z_d": [float(first["z_d"][-1]), float(again["z_d"][-1])],
+                      "loaded": sorted(m for m in sys.modules if m.startswith("tfcosim_components.extractor.")),
+                      "search": ext.__path__[0]}))
+""")
+
+
+def test_a_second_fmu_imports_what_the_first_never_did(fmu_paths, tmp_path):
+    """The extractor FMU flown twice in one process (fmpy.simulate_fmu deletes
+    the first extraction folder): the second run, with the estimator's adaptive
+    window and slope break on, imports their modules below the already
+    imported ``extractor`` subpackage from its own folder."""
+    (tmp_path / "again.py").write_text(_AGAIN)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    res = subprocess.run([sys.executable, "-I", "-S", "again.py", json.dumps(_site_dirs()),
+                          str(fmu_paths["TerrainExtractor"])],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert "tfcosim_components.extractor.window" in out["loaded"]     # imported by the second run only
+    assert all(40.0 < z < 70.0 for z in out["z_d"])

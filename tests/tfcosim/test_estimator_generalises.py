@@ -37,8 +37,7 @@ def test_spikes_on_table3(name):
     assert max(r["sat"] for r in rows) <= 0.05
 
 
-@pytest.mark.parametrize("name", ["spikes_pinnacle",
-                                  _xf("spikes_step2", "1.04 m too close over 4 seeds (the step alone 0.98 m)")])
+@pytest.mark.parametrize("name", ["spikes_pinnacle", "spikes_step2"])
 def test_a_real_obstacle_among_spikes_is_climbed(name):
     rows = _runs(name, CI_SEEDS)
     assert not any(r["collided"] for r in rows)
@@ -56,10 +55,10 @@ def test_noise_and_dropout(name):
 
 @pytest.mark.parametrize("name", [
     "ridge10", "ridge20", "sin4x80", "rough0.5_7", "h_d3", "h_d30",
-    _xf("pinnacle", "0.78 m too close on its far side"),
+    "pinnacle",
     "step2",
     "step4",
-    _xf("sin3x40", "3.06 m too close, stern plane saturated 59 % (a 25 deg, 40 m sinusoid)")])
+    _xf("sin3x40", "3.54 m too close, stern plane saturated 57 % (a 25 deg, 40 m sinusoid)")])
 def test_no_contact_and_never_much_too_close(name):
     (r,) = _runs(name, [0])
     assert not r["collided"]
@@ -70,8 +69,7 @@ def test_no_contact_and_never_much_too_close(name):
 HUNDRED_MEASURED = {
     ("noise_u3", "error"): "max |err| 2.51 m (seed 1057: a fit slope of 0.19 on a level stretch)",
     ("noise_u3", "too_close"): "0.61 m too close (seed 1044)",
-    ("spikes_pinnacle", "too_close"): "1.11 m too close (seed 1038)",
-    ("spikes_step2", "too_close"): "1.45 m too close (seed 1064)",
+    ("spikes_step2", "too_close"): "1.42 m too close (seed 1064)",
 }
 HUNDRED = [(n, t) for n in ("noise_u2", "noise_u3", "spikes_t3") for t in ("contact", "error", "saturation")] \
     + [(n, "too_close") for n in ("noise_u2", "noise_u3", "spikes_pinnacle", "spikes_step2")] \

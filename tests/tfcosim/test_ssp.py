@@ -353,19 +353,21 @@ def test_read_default_parameters(archive, tmp_path):
     assert p[("sounders", "terrain")] == "table3"
     # the mission's method (docs/results.md): the seabed estimator with its climb
     # envelope, outlier gate, bottom search and the guidance over the seabed ahead
-    # (15 extractor values, docs/conventions.md D22, D27, D28) and the tuned depth loop (8 controller values)
+    # (16 extractor values, docs/conventions.md D22, D27, D28, D29) and the tuned depth loop (8 controller values)
     assert p[("extractor", "method")] == 1 and p[("extractor", "preview")] == 1
     assert p[("controller", "zd_extrapolate")] == 1 and p[("controller", "pullout_curvature_gain")] == 0.015
     assert p[("controller", "c1")] == 0.2 and p[("extractor", "T")] == 0.5
-    assert len(p) == 6 + 1 + (1 + 15) + (3 + 8)
+    assert len(p) == 6 + 1 + (1 + 16) + (3 + 8)
     assert p[("extractor", "search_descent_rate")] == 0.5
     assert p[("extractor", "pitchover")] == 1 and p[("extractor", "curvature_lead")] == 0.5
     assert p[("extractor", "rise_guidance")] == 1 and p[("extractor", "drop_guidance")] == 1
+    assert p[("extractor", "fit_break")] == 1
     assert p[("extractor", "pitchover_curvature_gain")] == 0.015 and p[("extractor", "pitchover_allowance")] == 0.3
     assert p[("controller", "tau_zd")] == 1.0
     assert p[("extractor", "outlier_gate")] == 3.0
     integers = {("extractor", "preview"), ("extractor", "method"), ("extractor", "pitchover"),
-                ("extractor", "rise_guidance"), ("extractor", "drop_guidance"), ("controller", "zd_extrapolate")}
+                ("extractor", "rise_guidance"), ("extractor", "drop_guidance"), ("extractor", "fit_break"),
+                ("controller", "zd_extrapolate")}
     assert all(isinstance(v, int) for k, v in p.items() if k in integers)
     assert all(isinstance(v, float) for k, v in p.items()
                if k != ("sounders", "terrain") and k not in integers)
@@ -766,7 +768,7 @@ def test_osp_system_structure(archive, tmp_path, fmus):
     assert ivs[("sounders", "terrain")] == ("String", "table3")
     assert ivs[("extractor", "mode")] == ("Integer", "1")
     assert ivs[("extractor", "rise_guidance")] == ("Integer", "1")
-    assert len(ivs) == 6 + 1 + (1 + 15 + 1) + (3 + 8)   # the default set and mode = 1
+    assert len(ivs) == 6 + 1 + (1 + 16 + 1) + (3 + 8)   # the default set and mode = 1
     pairs = set()
     for vc in root.iter(f"{OSP_IS}VariableConnection"):
         a, b = vc.findall(f"{OSP_IS}Variable")
