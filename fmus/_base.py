@@ -97,25 +97,12 @@ def prefer_bundled_components(resources_dir: str) -> None:
     search path is the first FMU's folder too.
     """
     bundled = os.path.join(resources_dir, BUNDLED_PACKAGE)
-    if BUNDLED_PACKAGE not in sys.modules or not os.path.isdir(bundled):
-        return
-    prefix = BUNDLED_PACKAGE + "."
     for name, mod in list(sys.modules.items()):
-        if name == BUNDLED_PACKAGE or name.startswith(prefix):
-            _search_first(mod, os.path.join(bundled, *name.split(".")[1:]))
-
-
-def _search_first(pkg, folder: str) -> None:
-    """Put ``folder`` first on a package's search path (a module or a namespace package: left alone)."""
-    paths = getattr(pkg, "__path__", None)
-    if not isinstance(paths, list) or not os.path.isdir(folder):
-        return
-    if not paths or paths[0] != folder:
-        try:
-            paths.remove(folder)
-        except ValueError:
-            pass
-        paths.insert(0, folder)
+        if name == BUNDLED_PACKAGE or name.startswith(BUNDLED_PACKAGE + "."):
+            folder = os.path.join(bundled, *name.split(".")[1:])
+            paths = getattr(mod, "__path__", None)     # a module has none; a namespace package's is no list
+            if isinstance(paths, list) and os.path.isdir(folder) and paths[:1] != [folder]:
+                paths[:] = [folder] + [p for p in paths if p != folder]
 
 
 class TableSlave(Fmi2Slave, abc.ABC):

@@ -104,6 +104,14 @@ class SlopeBreak:
     _f: cython.double
     _cubic: cython.double
     _best: cython.double
+    _rss: cython.double     # this ping's sums (_scatter) and the last column's Schur terms (_drop)
+    _sw: cython.double
+    _sww: cython.double
+    _smin: cython.double
+    _g0: cython.double
+    _g1: cython.double
+    _g2: cython.double
+    _beta: cython.double
 
     def __init__(self):
         self.reset()
@@ -111,6 +119,7 @@ class SlopeBreak:
     def reset(self) -> None:
         self._found = False
         self._a0 = self._a1 = self._a2 = self._sk = self._f = self._cubic = self._best = 0.0
+        self._rss = self._sw = self._sww = self._smin = self._g0 = self._g1 = self._g2 = self._beta = 0.0
 
     @property
     def found(self) -> bool:
@@ -147,15 +156,6 @@ class SlopeBreak:
         """Its F statistic (0 when no candidate had support on both sides)."""
         return self._f
 
-    @cython.locals(i=cython.Py_ssize_t, n_b=cython.Py_ssize_t, n_a=cython.Py_ssize_t, w=cython.double,
-                   s=cython.double, q=cython.double, c=cython.double, r=cython.double, h=cython.double,
-                   wh=cython.double, rss=cython.double, sw=cython.double, sww=cython.double,
-                   smin=cython.double, smax=cython.double, sk=cython.double, lo=cython.double,
-                   hi=cython.double, hr=cython.double, h0=cython.double, h1=cython.double, h2=cython.double,
-                   h3=cython.double, hh=cython.double, den=cython.double, d=cython.double, best=cython.double,
-                   beta=cython.double, g0=cython.double, g1=cython.double, g2=cython.double, g3=cython.double,
-                   k0=cython.double, k1=cython.double, k2=cython.double, rest=cython.double, ok=cython.bint,
-                   cubic=cython.double)
     def find(self, A: cython.double[::1], P: cython.double[::1], M: cython.double[::1], j0: cython.Py_ssize_t,
              m: cython.Py_ssize_t, b0: cython.double, b1: cython.double, b2: cython.double,
              b3: cython.double) -> cython.bint:
@@ -163,86 +163,31 @@ class SlopeBreak:
         table of the ping's slice ``j0 .. j0 + m - 1``, ``M[10:20]`` the fit's
         normal matrix, ``b0 .. b3`` its coefficients (scaled coordinates);
         the result is kept in unscaled units. Returns :attr:`found`."""
-        rss = sw = sww = 0.0
-        hr = h0 = h1 = h2 = h3 = hh = 0.0   # first the cubic term's sums: a smooth bend's
-        smin = 1e300
-        smax = -1e300
-        for i in range(m):
-            w = P[_W + i]
-            if w < 0.0:
-                continue
-            s = P[_S + i]
-            q = s * _INV_S
-            r = A[_Z + j0 + i] - (b0 + b1 * q + b2 * q * q + b3 * P[_C + i])
-            rss += w * r * r
-            h = q * q * q
-            wh = w * h
-            hr += wh * r
-            h0 += wh
-            h1 += wh * q
-            h2 += wh * q * q
-            h3 += wh * P[_C + i]
-            hh += wh * h
-            sw += w
-            sww += w * w
-            smin = s if s < smin else smin
-            smax = s if s > smax else smax
+        cubic: cython.double = self._scatter(A, P, M, j0, m, b0, b1, b2, b3)
         self._found = False
         self._a0, self._a1, self._a2 = b0, b1 * _INV_S, b2 * _INV_S * _INV_S
         self._sk = self._f = 0.0
-        if not sww > 0.0:
+        if not self._sww > 0.0:
             return False
-        ok, g0, g1, g2, g3 = solve_e1(M[10], M[11], M[12], M[13], M[14], M[15], M[16], M[17],
-                                      M[18], M[19], h0, h1, h2, h3)
-        den = hh - (h0 * g0 + h1 * g1 + h2 * g2 + h3 * g3)
-        cubic = hr * hr / den if ok and den > 1e-9 * hh else 0.0
-        best = beta = k0 = k1 = k2 = 0.0
-        sk = 0.0
-        while sk - _MIN_SPAN >= smin:
-            n_b = n_a = 0
-            hr = h0 = h1 = h2 = h3 = hh = 0.0
-            lo = sk
-            hi = sk
-            for i in range(m):
-                w = P[_W + i]
-                if w < 0.0:
-                    continue
-                s = P[_S + i]
-                if s >= sk:
-                    n_a += 1
-                    hi = s if s > hi else hi
-                    continue
-                q = s * _INV_S
-                h = (sk - s) * _INV_S
-                c = P[_C + i]
-                r = A[_Z + j0 + i] - (b0 + b1 * q + b2 * q * q + b3 * c)
-                wh = w * h
-                hr += wh * r
-                h0 += wh
-                h1 += wh * q
-                h2 += wh * q * q
-                h3 += wh * c
-                hh += wh * h
-                n_b += 1
-                lo = s if s < lo else lo
-            if n_b >= _MIN_N and n_a >= _MIN_N and sk - lo >= _MIN_SPAN and hi - sk >= _MIN_SPAN:
-                ok, g0, g1, g2, g3 = solve_e1(M[10], M[11], M[12], M[13], M[14], M[15], M[16], M[17],
-                                              M[18], M[19], h0, h1, h2, h3)
-                den = hh - (h0 * g0 + h1 * g1 + h2 * g2 + h3 * g3)
-                if ok and den > 1e-9 * hh:
-                    d = hr * hr / den
-                    if d > best:
-                        best = d
-                        beta = hr / den
-                        k0, k1, k2 = g0, g1, g2
-                        self._sk = sk
+        best: cython.double = 0.0
+        beta: cython.double = 0.0
+        k0: cython.double = 0.0
+        k1: cython.double = 0.0
+        k2: cython.double = 0.0
+        d: cython.double
+        sk: cython.double = 0.0
+        while sk - _MIN_SPAN >= self._smin:
+            d = self._hinge(A, P, M, j0, m, sk, b0, b1, b2, b3)
+            if d > best:
+                best, beta, k0, k1, k2 = d, self._beta, self._g0, self._g1, self._g2
+                self._sk = sk
             sk -= _STEP
         self._best, self._cubic = best, cubic
-        n_eff: cython.double = sw * sw / sww
+        n_eff: cython.double = self._sw * self._sw / self._sww
         if not (best > 0.0 and n_eff > 5.0):
             return False
-        rest = rss - best
-        rest = rest if rest > _FLOOR2 * sw else _FLOOR2 * sw
+        rest: cython.double = self._rss - best
+        rest = rest if rest > _FLOOR2 * self._sw else _FLOOR2 * self._sw
         self._f = best * (n_eff - 5.0) / rest
         if self._f <= _F or best <= cubic:     # no break, or a smooth bend (a cubic's) fits as well
             return False
@@ -253,3 +198,92 @@ class SlopeBreak:
         self._a1 = (b1 - lam * k1 * beta) * _INV_S
         self._a2 = (b2 - lam * k2 * beta) * _INV_S * _INV_S
         return True
+
+    @cython.locals(i=cython.Py_ssize_t, w=cython.double, s=cython.double, q=cython.double, r=cython.double,
+                   h=cython.double, wh=cython.double, hr=cython.double, h0=cython.double, h1=cython.double,
+                   h2=cython.double, h3=cython.double, hh=cython.double)
+    @cython.cfunc
+    def _scatter(self, A: cython.double[::1], P: cython.double[::1], M: cython.double[::1],
+                 j0: cython.Py_ssize_t, m: cython.Py_ssize_t, b0: cython.double, b1: cython.double,
+                 b2: cython.double, b3: cython.double) -> cython.double:
+        """The fit points' weighted residual sum, sum of weights and of their
+        squares, smallest along-track position (kept), and the drop a cubic
+        term over all of them would bring (returned): a smooth bend's."""
+        self._rss = self._sw = self._sww = 0.0
+        hr = h0 = h1 = h2 = h3 = hh = 0.0
+        self._smin = 1e300
+        for i in range(m):
+            w = P[_W + i]
+            if w < 0.0:
+                continue
+            s = P[_S + i]
+            q = s * _INV_S
+            r = A[_Z + j0 + i] - (b0 + b1 * q + b2 * q * q + b3 * P[_C + i])
+            self._rss += w * r * r
+            h = q * q * q
+            wh = w * h
+            hr += wh * r
+            h0 += wh
+            h1 += wh * q
+            h2 += wh * q * q
+            h3 += wh * P[_C + i]
+            hh += wh * h
+            self._sw += w
+            self._sww += w * w
+            self._smin = s if s < self._smin else self._smin
+        return self._drop(M, hr, h0, h1, h2, h3, hh)
+
+    @cython.locals(i=cython.Py_ssize_t, n_b=cython.Py_ssize_t, n_a=cython.Py_ssize_t, w=cython.double,
+                   s=cython.double, q=cython.double, c=cython.double, r=cython.double, h=cython.double,
+                   wh=cython.double, lo=cython.double, hi=cython.double, hr=cython.double, h0=cython.double,
+                   h1=cython.double, h2=cython.double, h3=cython.double, hh=cython.double)
+    @cython.cfunc
+    def _hinge(self, A: cython.double[::1], P: cython.double[::1], M: cython.double[::1],
+               j0: cython.Py_ssize_t, m: cython.Py_ssize_t, sk: cython.double, b0: cython.double,
+               b1: cython.double, b2: cython.double, b3: cython.double) -> cython.double:
+        """(E1k)'s drop of the residual sum for the break at ``sk`` (0 without
+        KINK_MIN_POINTS points spanning KINK_MIN_SPAN on either side)."""
+        n_b = n_a = 0
+        hr = h0 = h1 = h2 = h3 = hh = 0.0
+        lo = hi = sk
+        for i in range(m):
+            w = P[_W + i]
+            if w < 0.0:
+                continue
+            s = P[_S + i]
+            if s >= sk:
+                n_a += 1
+                hi = s if s > hi else hi
+                continue
+            q = s * _INV_S
+            h = (sk - s) * _INV_S
+            c = P[_C + i]
+            r = A[_Z + j0 + i] - (b0 + b1 * q + b2 * q * q + b3 * c)
+            wh = w * h
+            hr += wh * r
+            h0 += wh
+            h1 += wh * q
+            h2 += wh * q * q
+            h3 += wh * c
+            hh += wh * h
+            n_b += 1
+            lo = s if s < lo else lo
+        if n_b >= _MIN_N and n_a >= _MIN_N and sk - lo >= _MIN_SPAN and hi - sk >= _MIN_SPAN:
+            return self._drop(M, hr, h0, h1, h2, h3, hh)
+        return 0.0
+
+    @cython.locals(ok=cython.bint, g3=cython.double, den=cython.double)
+    @cython.cfunc
+    def _drop(self, M: cython.double[::1], hr: cython.double, h0: cython.double, h1: cython.double,
+              h2: cython.double, h3: cython.double, hh: cython.double) -> cython.double:
+        """The drop ``(sum w h r)^2 / D`` of an added column with the sums
+        ``hr = sum w h r``, ``h0 .. h3 = sum w h B``, ``hh = sum w h^2`` (Schur
+        complement of ``M``); its coefficient and ``g = M^-1 m_h`` kept. 0 when
+        the column adds nothing the fit's own could not (D ~ 0)."""
+        ok, self._g0, self._g1, self._g2, g3 = solve_e1(M[10], M[11], M[12], M[13], M[14], M[15], M[16],
+                                                        M[17], M[18], M[19], h0, h1, h2, h3)
+        den = hh - (h0 * self._g0 + h1 * self._g1 + h2 * self._g2 + h3 * g3)
+        if not (ok and den > 1e-9 * hh):
+            return 0.0
+        self._beta = hr / den
+        return hr * hr / den
