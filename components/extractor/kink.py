@@ -48,6 +48,8 @@ record (the gate E3, the envelopes, the plausibility check) stays (E1)'s.
 Cython's pure-Python mode (:mod:`components._compiled`); one pass over the
 fit's points per candidate, nothing allocated per ping.
 """
+from array import array
+
 try:
     import cython
 except ImportError:               # no Cython here: the same code as plain Python
@@ -112,8 +114,10 @@ class SlopeBreak:
     _g1: cython.double
     _g2: cython.double
     _beta: cython.double
+    _r: object              # the fit points' residuals of this ping (E1's), array('d') allocated once
 
     def __init__(self):
+        self._r = array("d", bytes(8 * 2 * CAPACITY))
         self.reset()
 
     def reset(self) -> None:
@@ -177,7 +181,7 @@ class SlopeBreak:
         d: cython.double
         sk: cython.double = 0.0
         while sk - _MIN_SPAN >= self._smin:
-            d = self._hinge(A, P, M, j0, m, sk, b0, b1, b2, b3)
+            d = self._hinge(P, M, m, sk)
             if d > best:
                 best, beta, k0, k1, k2 = d, self._beta, self._g0, self._g1, self._g2
                 self._sk = sk
@@ -208,7 +212,9 @@ class SlopeBreak:
                  b2: cython.double, b3: cython.double) -> cython.double:
         """The fit points' weighted residual sum, sum of weights and of their
         squares, smallest along-track position (kept), and the drop a cubic
-        term over all of them would bring (returned): a smooth bend's."""
+        term over all of them would bring (returned): a smooth bend's; the
+        residuals kept for :meth:`_hinge`."""
+        R: cython.double[::1] = self._r
         self._rss = self._sw = self._sww = 0.0
         hr = h0 = h1 = h2 = h3 = hh = 0.0
         self._smin = 1e300
@@ -219,6 +225,7 @@ class SlopeBreak:
             s = P[_S + i]
             q = s * _INV_S
             r = A[_Z + j0 + i] - (b0 + b1 * q + b2 * q * q + b3 * P[_C + i])
+            R[i] = r
             self._rss += w * r * r
             h = q * q * q
             wh = w * h
@@ -234,15 +241,15 @@ class SlopeBreak:
         return self._drop(M, hr, h0, h1, h2, h3, hh)
 
     @cython.locals(i=cython.Py_ssize_t, n_b=cython.Py_ssize_t, n_a=cython.Py_ssize_t, w=cython.double,
-                   s=cython.double, q=cython.double, c=cython.double, r=cython.double, h=cython.double,
-                   wh=cython.double, lo=cython.double, hi=cython.double, hr=cython.double, h0=cython.double,
-                   h1=cython.double, h2=cython.double, h3=cython.double, hh=cython.double)
+                   s=cython.double, q=cython.double, h=cython.double, wh=cython.double, lo=cython.double,
+                   hi=cython.double, hr=cython.double, h0=cython.double, h1=cython.double, h2=cython.double,
+                   h3=cython.double, hh=cython.double)
     @cython.cfunc
-    def _hinge(self, A: cython.double[::1], P: cython.double[::1], M: cython.double[::1],
-               j0: cython.Py_ssize_t, m: cython.Py_ssize_t, sk: cython.double, b0: cython.double,
-               b1: cython.double, b2: cython.double, b3: cython.double) -> cython.double:
+    def _hinge(self, P: cython.double[::1], M: cython.double[::1], m: cython.Py_ssize_t,
+               sk: cython.double) -> cython.double:
         """(E1k)'s drop of the residual sum for the break at ``sk`` (0 without
         KINK_MIN_POINTS points spanning KINK_MIN_SPAN on either side)."""
+        R: cython.double[::1] = self._r
         n_b = n_a = 0
         hr = h0 = h1 = h2 = h3 = hh = 0.0
         lo = hi = sk
@@ -257,14 +264,12 @@ class SlopeBreak:
                 continue
             q = s * _INV_S
             h = (sk - s) * _INV_S
-            c = P[_C + i]
-            r = A[_Z + j0 + i] - (b0 + b1 * q + b2 * q * q + b3 * c)
             wh = w * h
-            hr += wh * r
+            hr += wh * R[i]
             h0 += wh
             h1 += wh * q
             h2 += wh * q * q
-            h3 += wh * c
+            h3 += wh * P[_C + i]
             hh += wh * h
             n_b += 1
             lo = s if s < lo else lo
