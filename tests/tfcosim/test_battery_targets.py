@@ -47,6 +47,18 @@ MEASURED = {
     "v-u0.5": {"too_close": "2.40 m too close > 0.75 m",
                 "error": "max err 4.17 m > 2.87 m (bound 2.37 m)",
                 "saturation": "stern plane saturated 67.2 % > 5 %"},
+    "v-ridge16-h12-noise": {"error": "max err 3.72 m > 0.78 m (bound 0.28 m)",
+                "saturation": "stern plane saturated 7.4 % > 5 %"},
+    "v-ridge14-h9-spikes": {"error": "max err 1.34 m > 0.72 m (bound 0.22 m)",
+                "saturation": "stern plane saturated 7.4 % > 5 %"},
+    "v-step+3.5-noise": {"error": "max err 2.80 m > 2.71 m (bound 2.21 m)",
+                "saturation": "stern plane saturated 7.9 % > 5 %"},
+    "v-step-3-u3": {"error": "max err 2.40 m > 2.21 m (bound 1.71 m)"},
+    "v-sin-a3-l90-noise": {"error": "max err 0.53 m > 0.50 m (bound 0.00 m)"},
+    "v-canyon-d12-w30-x40-noise": {"error": "max err 0.82 m > 0.61 m (bound 0.11 m)"},
+    "v-rough-0.4-spikes": {"error": "max err 0.60 m > 0.57 m (bound 0.07 m)"},
+    "v-hd20-noise": {"saturation": "stern plane saturated 14.3 % > 5 %"},
+    "v-ridge10-h15-u1": {"saturation": "stern plane saturated 6.0 % > 5 %"},
 }
 
 VALIDATION = [c.name for c in cases("validation")]
