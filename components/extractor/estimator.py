@@ -72,8 +72,9 @@ more than ``ENVELOPE_NOISE`` sigma above the fit enters the fit at once and
 the envelope only once confirmed the same way. A multipath spike is one random range of one
 ray, which the next ray passes. A rejected return
 is accepted after all when ``outlier_confirm``
-(closer returns: ``outlier_confirm_closer``) rejected returns of the same beam
-in the last 4 pings agree with it: a real change of the seabed repeats, a
+(closer returns: ``outlier_confirm_closer``) rejected returns among the same
+beam's last 4 returns agree with it (a ping without a return of that beam does
+not count): a real change of the seabed repeats, a
 spike does not; the stored points near it that contradict it are then
 dropped. Stuck beams are rejected by the extractor before this stage.
 

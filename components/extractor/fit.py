@@ -74,9 +74,8 @@ class SeabedEstimator:
     _n: cython.Py_ssize_t   # stored points (columns in use)
     _j0: cython.Py_ssize_t  # first column and length of the last update_fit's slice
     _m: cython.Py_ssize_t
-    _ping: cython.Py_ssize_t
     _dropped: cython.Py_ssize_t     # points moved out of the table so far
-    _rejected: list         # per beam: [(ping, X, Y, Z), ...] of its recently rejected returns
+    _rejected: list         # per beam: [(its return count, X, Y, Z), ...] of its recently rejected returns
     _obstacles: object      # closer returns held back from the envelope until confirmed (E3b)
     _fit: object            # the last SeabedFit, or None
     _rejected_outliers: cython.Py_ssize_t
@@ -122,7 +121,7 @@ class SeabedEstimator:
         self._fit = None
         self._rejected = [[], [], []]
         self._obstacles.reset()
-        self._ping = self._dropped = self._rejected_outliers = self._restarts = 0
+        self._dropped = self._rejected_outliers = self._restarts = 0
 
     @property
     def fit(self):
@@ -218,11 +217,11 @@ class SeabedEstimator:
         ksig: cython.double = self._ksig
         noise: cython.double = self._noise
         margin: cython.double = base - ksig
-        self._ping += 1
-        ping: cython.Py_ssize_t = self._ping
+        ping: cython.Py_ssize_t
         accepted = []
         for hit in hits:
             i, X, Y, Z, phi = hit
+            ping = self._obstacles.returned(i)   # the beam's own clock: a missing return is no evidence
             if z == z:                     # the ray from the vehicle at (x, y, z): free water (E3b)
                 self._obstacles.ray(x, y, z, X, Y, Z, base)
             if not judge:

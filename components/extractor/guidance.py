@@ -67,6 +67,7 @@ import math
 from array import array
 
 from .hits import arc_profile
+from .robust import CONFIRM_PINGS
 
 __all__ = ["FreeWater", "RAY_CAPACITY", "RAY_CROSS", "RAY_MIN_LENGTH", "MIN_DIVE_LEFT", "CONFIRM_NOISE", "CONFIRM_RAYS",
            "SPAN_MARGIN", "dive_profile"]
@@ -113,6 +114,7 @@ class FreeWater:
     def reset(self) -> None:
         self._n = 0          # rays stored so far (the ring's write position is n % capacity)
         self._pending = [[], [], []]   # per beam: the last pings' agreeing rays, awaiting confirmation
+        self._silent = [0, 0, 0]       # per beam: pings since its last return
         self._slope = None   # depth slope of the last command along track (None: none yet)
         self._next = None    # the arc's slope at the next ping while the envelope binds
         self._z_dive = None  # the envelope's command of this ping when it binds
@@ -157,7 +159,7 @@ class FreeWater:
     def store(self, x: float, y: float, z: float, hits, accepted, t: float, psi: float, fit=None) -> None:
         """Take the rays of this ping from the pose ``(x, y, z)`` (heading
         ``psi``) to its hits ``(i, X, Y, Z, phi)``; keep a ray once the same
-        beam's returns of the next :data:`CONFIRM_RAYS` pings each end near
+        beam's next :data:`CONFIRM_RAYS` returns each end near
         the one before (:meth:`_near`): a real surface is seen again where it
         is, a multipath spike (one random range of one ray, independent from
         ping to ping) mostly is not. A kept ray counts no further along track
@@ -170,7 +172,9 @@ class FreeWater:
         grazing ray, which returns from some 75 m; nearer, a return the fit
         contradicts is taken for a spike until the gate accepts the change
         (spikes that agree by chance, two or three in a row, do happen: one
-        mission in eight at 5 % per ping and beam)."""
+        mission in eight at 5 % per ping and beam). A ping without a return
+        of the beam (a dropout) is no evidence either way: the chain waits
+        for the next return, up to :data:`CONFIRM_PINGS` silent pings."""
         cp, sp = math.cos(psi), math.sin(psi)
         seen = [False, False, False]
         for hit in hits:
@@ -191,9 +195,13 @@ class FreeWater:
                 chain.append(new)
             else:
                 chain.clear()
-        for i in range(3):                       # a beam without a return this ping breaks its chain
-            if not seen[i]:
-                self._pending[i].clear()
+        for i in range(3):                       # a missing return is no evidence: only a beam
+            if seen[i]:                          # silent for longer than CONFIRM_PINGS breaks its chain
+                self._silent[i] = 0
+            else:
+                self._silent[i] += 1
+                if self._silent[i] > CONFIRM_PINGS:
+                    self._pending[i].clear()
 
     def _near(self, old, new) -> bool:
         """Two successive returns of one beam agree: their ends lie within the

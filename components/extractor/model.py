@@ -117,7 +117,7 @@ class ExtractorParams:
                                  "(change of seabed slope when extrapolating)", "docs/reliability.md")
     outlier_confirm: int = param(2, "1",
                                  "a return the gate rejects as farther than predicted is accepted when this many "
-                                 "rejected returns of the same beam in the last 4 pings agree with it (a real "
+                                 "rejected returns among the same beam's last 4 returns agree with it (a real "
                                  "change of the seabed repeats, a multipath spike does not)",
                                  "docs/reliability.md")
     outlier_confirm_closer: int = param(2, "1",
@@ -125,7 +125,7 @@ class ExtractorParams:
                                         "obstacle)", "docs/reliability.md")
     obstacle_confirm: int = param(2, "1",
                                   "estimator: a return closer than the fit counts for the climb envelope once this "
-                                  "many closer returns of the last 4 pings (any beam) agree with it in position "
+                                  "many closer returns, each among its beam's last 4 returns, agree with it in position "
                                   "(0 = at once)", "docs/conventions.md D20: a spike is not seen twice")
     pitchover: int = param(0, "1",
                            "estimator: 1 = the pitch-over envelope over the free water the beams prove (E5, "

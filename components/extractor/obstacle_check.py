@@ -13,7 +13,8 @@ is when they pass over it. A spike is one range drawn at random along one
 ray: the next ray of that beam passes it and returns from the seabed behind
 it, which the gate accepts. So a closer return is held back from the climb
 envelope (E4) until ``need`` earlier held-back returns of the last
-:data:`components.robust.CONFIRM_PINGS` pings agree with it, where a held
+:data:`components.robust.CONFIRM_PINGS` returns of their beams agree with it (a
+ping without a return of a beam does not count: a dropout is no evidence), where a held
 return h agrees when
 
 * it is of the same beam and no return of that beam was accepted since
@@ -56,8 +57,8 @@ __all__ = ["ObstacleCheck"]
 
 class ObstacleCheck:
     """Held-back closer returns ``[ping, beam, X, Y, Z, x_vehicle, y_vehicle,
-    passed, ref, void]`` of the last :data:`CONFIRM_PINGS` pings (a few dozen at most)
-    and, per beam, the ping of its last accepted return."""
+    passed, ref, void]`` of their beams' last :data:`CONFIRM_PINGS` returns (a few dozen at most)
+    and, per beam, its clock (the count of its returns, :meth:`returned`) at its last accepted return."""
 
     def __init__(self, need: int):
         self.need = int(need)
@@ -67,10 +68,18 @@ class ObstacleCheck:
         self.refs: list = []
         self._held: list = []
         self._accepted = [-1, -1, -1]
+        self._clock = [0, 0, 0]
+
+    def returned(self, beam: int) -> int:
+        """Beam ``beam`` gave a return this ping: its clock, the count of its
+        returns so far (the ``ping`` of :meth:`accepted` and :meth:`observe`)."""
+        self._clock[beam] += 1
+        return self._clock[beam]
 
     def accepted(self, ping: int, beam: int) -> None:
-        """Beam ``beam`` returned from the fitted seabed at ping ``ping``."""
+        """Beam ``beam`` returned from the fitted seabed at its clock ``ping``."""
         self._accepted[beam] = ping
+        self._clock[beam] = ping if ping > self._clock[beam] else self._clock[beam]
 
     def ray(self, ox: float, oy: float, oz: float, X: float, Y: float, Z: float, tol: float) -> None:
         """A return at ``(X, Y, Z)`` of a ray from ``(ox, oy, oz)``: held returns
@@ -82,7 +91,7 @@ class ObstacleCheck:
 
     def observe(self, ping: int, beam: int, X: float, Y: float, Z: float, xv: float, yv: float,
                 tol: float, ref: int = -1, zv: float = math.nan) -> list:
-        """A closer return ``(X, Y, Z)`` of beam ``beam`` at ping ``ping``,
+        """A closer return ``(X, Y, Z)`` of beam ``beam`` at its clock ``ping``,
         taken from the vehicle at ``(xv, yv, zv)`` (``zv`` NaN: its depth
         unknown, no ray of it kept); returns the points
         ``[(X, Y, Z), ...]`` that now count for the climb envelope (E3b).
@@ -91,7 +100,9 @@ class ObstacleCheck:
         if self.need <= 0:
             self.refs = [ref]
             return [(X, Y, Z)]
-        held = [h for h in self._held if ping - h[0] <= CONFIRM_PINGS]
+        clock = self._clock
+        clock[beam] = ping if ping > clock[beam] else clock[beam]
+        held = [h for h in self._held if clock[h[1]] - h[0] <= CONFIRM_PINGS]
         since = self._accepted[beam]
         agree = []
         for h in held:

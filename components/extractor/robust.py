@@ -10,7 +10,8 @@ __all__ = ["median", "GRAZING", "CONFIRM_PINGS", "MIN_LINE_POINTS", "FREE_RAY_RA
 #: Floor of the range sensitivity sin(phi) - b cos(phi) of an outlier gate: a
 #: beam grazing the seabed is judged by at most 4x its depth residual.
 GRAZING = 0.25
-#: Rejected returns older than this many pings do not confirm a new one.
+#: Rejected returns older than this many returns of their beam do not confirm a new one (a ping
+#: without a return of that beam, a dropout, is no evidence either way and does not count).
 CONFIRM_PINGS = 4
 #: A held closer return (the seabed estimator's E3b) that a later ray passed
 #: within this distance (m), ending more than the gate's threshold beyond it,

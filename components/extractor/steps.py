@@ -171,32 +171,33 @@ class DropAhead:
 
     def reset(self) -> None:
         self._n = 0                    # hits stored so far (the write position is n % capacity)
-        self._pending = [[], [], []]   # per beam: its rejected hits of the last CONFIRM_PINGS pings
-        self._ping = 0
+        self._pending = [[], [], []]   # per beam: its rejected hits of its last CONFIRM_PINGS returns
+        self._clock = [0, 0, 0]        # per beam: its returns so far (a missing return is no evidence)
 
     def store(self, hits, accepted, t: float) -> None:
         """Keep the hits ``(i, X, Y, Z, phi)`` whose ray points ahead (``phi <
         AHEAD``) of the beams the gate ``accepted`` at time ``t``, with the same beam's rejected hits of the
-        last :data:`~components.extractor.robust.CONFIRM_PINGS` pings that lie
+        last :data:`~components.extractor.robust.CONFIRM_PINGS` returns that lie
         within ``ENVELOPE_NOISE outlier_sigma`` of the accepted one's depth: the
         gate accepts a changed seabed once such returns confirm it, and they
         came from the same seabed (a multipath spike between them does not
-        agree and is dropped)."""
-        self._ping += 1
+        agree and is dropped). The pings are counted per beam, its returns:
+        a ping without one is no evidence either way."""
         for hit in hits:
             i, X, Y, Z, phi = hit
+            self._clock[i] += 1
             if not phi < AHEAD:
                 continue
             tphi = math.tan(phi)
             pend = self._pending[i]
             if i in accepted:
                 for q in pend:
-                    if self._ping - q[0] <= CONFIRM_PINGS and abs(q[3] - Z) <= self._noise:
+                    if self._clock[i] - q[0] <= CONFIRM_PINGS and abs(q[3] - Z) <= self._noise:
                         self._keep(q[1], q[2], q[3], q[4], q[5])
                 pend.clear()
                 self._keep(X, Y, Z, t, tphi)
             else:
-                pend.append((self._ping, X, Y, Z, t, tphi))
+                pend.append((self._clock[i], X, Y, Z, t, tphi))
                 if len(pend) > CONFIRM_PINGS:
                     del pend[0]
 

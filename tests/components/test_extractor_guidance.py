@@ -12,6 +12,7 @@ from tfcosim_physics.extractor import ExtractorParams, TerrainExtractor
 from tfcosim_physics.extractor.guidance import (CONFIRM_RAYS, FreeWater, MIN_DIVE_LEFT, RAY_CAPACITY,
                                                  SPAN_MARGIN, dive_profile)
 from tfcosim_physics._params import ParameterError
+from tfcosim_physics.extractor.robust import CONFIRM_PINGS
 
 P = ExtractorParams(method=1, outlier_gate=3.0, preview=1, preview_climb_deg=30.0, pitchover=1,
                     pitchover_curvature_gain=0.015, pitchover_allowance=0.3)
@@ -111,6 +112,24 @@ def test_a_ray_counts_only_when_the_next_returns_confirm_it():
         fw.store(0.0, 0.0, 80.0, [hit(0.0, 80.0, d)], [0], 0.5 * k, 0.0)
     assert fw._n == 1
     assert fw._R[3 * RAY_CAPACITY] == pytest.approx((28.0 - SHORTEN) * math.cos(ang), rel=1e-12)
+
+
+def test_a_dropout_does_not_break_a_chain_but_a_long_silence_does():
+    ang = math.radians(15.0)
+
+    def hit(x, d=70.0):
+        return (0, x + d * math.cos(ang), 0.0, 80.0 + d * math.sin(ang), ang)
+    # far returns at pings 0, 2, 4 (silent pings between: dropouts): the first is kept
+    fw = FreeWater(P)
+    for k in range(5):
+        fw.store(k, 0.0, 80.0, [hit(k)] if k % 2 == 0 else [], [0], 0.5 * k, 0.0)
+    assert fw._n == 1
+    # the same returns CONFIRM_PINGS + 1 silent pings apart: each chain broken, nothing kept
+    fw = FreeWater(P)
+    gap = CONFIRM_PINGS + 2
+    for k in range(2 * gap + 1):
+        fw.store(k, 0.0, 80.0, [hit(k)] if k % gap == 0 else [], [0], 0.5 * k, 0.0)
+    assert fw._n == 0
 
 
 def test_a_return_the_gate_rejected_counts_only_far_beyond_the_fit():

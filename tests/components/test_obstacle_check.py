@@ -104,6 +104,26 @@ def test_held_returns_older_than_the_window_do_not_count():
     assert oc.observe(11 + CONFIRM_PINGS + 1, 0, 21.0, 0.0, 95.0, 0.0, 0.0, TOL) == []
 
 
+def test_the_window_counts_the_beams_returns_not_pings():
+    # beam 0 returns at every third ping only (dropouts between), closer each time: with the
+    # window in pings the first would be 6 pings old at the third; counted in the beam's
+    # returns it is 2 returns old and the third return confirms both
+    oc = ObstacleCheck(2)
+    out = []
+    for k in range(3):
+        for _ in range(2):
+            oc.returned(1)                     # the middle beam's returns of the pings between
+        out = oc.observe(oc.returned(0), 0, 20.0 + 3.0 * k, 0.0, 95.0, 3.0 * k, 0.0, TOL)
+    assert len(out) == 3
+    # but CONFIRM_PINGS more returns of the beam from the seabed in between end the window
+    oc = ObstacleCheck(2)
+    oc.observe(oc.returned(0), 0, 20.0, 0.0, 95.0, 0.0, 0.0, TOL)
+    oc.observe(oc.returned(0), 0, 20.5, 0.0, 95.0, 0.0, 0.0, TOL)
+    for _ in range(CONFIRM_PINGS):
+        oc.returned(0)
+    assert oc.observe(oc.returned(0), 0, 21.0, 0.0, 95.0, 0.0, 0.0, TOL) == []
+
+
 def _fly_with(seabed, poses, inject=None, **params):
     """Ping at the poses; ``inject = (ping, beam, range)`` replaces one range,
     ``inject = (first_ping, beam, None, shorten)`` shortens that beam's ranges
