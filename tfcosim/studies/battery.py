@@ -162,15 +162,6 @@ def _catalogue() -> List[BatteryCase]:
         add(T, f"noise-u{u:g}", "hills", speed=u, faults=noise, length=500.0)
     add(T, "spikes", "hills", faults=spikes, length=500.0)
     add(T, "stuck1", "hills", faults=(("stuck_beam", 1),), length=500.0)
-    # faults and speeds on the shaped seabeds (the sounders' faults above fly over the hills only)
-    add(T, "ridge12-h8-noise", "ridge", {"flank_deg": 12.0, "height": 8.0}, faults=noise)
-    add(T, "step+2.5-noise", "step", {"rise": 2.5}, faults=noise)
-    add(T, "step+4-u1", "step", {"rise": 4.0}, speed=1.0)
-    add(T, "sin-a4-l80-noise", "sinusoid", {"amplitude": 4.0, "wavelength": 80.0, "periods": 3}, faults=noise)
-    add(T, "canyon-d10-w35-x50-noise", "canyon", {"depth": 10.0, "wall_deg": 35.0, "floor": 25.0,
-                                                  "cross_deg": 50.0}, faults=noise)
-    add(T, "rough-0.7-spikes", "rough", {"rms": 0.7, "corr": 6.0}, faults=spikes, length=500.0)
-    add(T, "hd25-noise", "hills", h_d=25.0, faults=noise, length=500.0, altitude_case=True)
     # --- validation: other geometry, other seeds
     V = "validation"
     add(V, "flat-u3", "flat", speed=3.0)
@@ -198,6 +189,24 @@ def _catalogue() -> List[BatteryCase]:
     add(V, "spikes", "hills", faults=spikes, length=500.0)
     add(V, "spikes-step+3", "step", {"rise": 3.0}, faults=spikes)
     add(V, "stuck3", "hills", faults=(("stuck_beam", 3),), length=500.0)
+    _shaped_faults(add, noise, spikes)
+    out.sort(key=lambda c: SETS.index(c.set))      # stable: each set in the order added
+    return out
+
+
+def _shaped_faults(add, noise, spikes) -> None:
+    """The sounders' faults and other speeds on the shaped seabeds (the faults of
+    :func:`_catalogue` fly over the hills only), both sets: each case's seed counts
+    within its own set, so adding them last keeps every other case's."""
+    T, V = "tuning", "validation"
+    add(T, "ridge12-h8-noise", "ridge", {"flank_deg": 12.0, "height": 8.0}, faults=noise)
+    add(T, "step+2.5-noise", "step", {"rise": 2.5}, faults=noise)
+    add(T, "step+4-u1", "step", {"rise": 4.0}, speed=1.0)
+    add(T, "sin-a4-l80-noise", "sinusoid", {"amplitude": 4.0, "wavelength": 80.0, "periods": 3}, faults=noise)
+    add(T, "canyon-d10-w35-x50-noise", "canyon", {"depth": 10.0, "wall_deg": 35.0, "floor": 25.0,
+                                                  "cross_deg": 50.0}, faults=noise)
+    add(T, "rough-0.7-spikes", "rough", {"rms": 0.7, "corr": 6.0}, faults=spikes, length=500.0)
+    add(T, "hd25-noise", "hills", h_d=25.0, faults=noise, length=500.0, altitude_case=True)
     add(V, "ridge16-h12-noise", "ridge", {"flank_deg": 16.0, "height": 12.0}, faults=noise)
     add(V, "ridge14-h9-spikes", "ridge", {"flank_deg": 14.0, "height": 9.0}, faults=spikes)
     add(V, "step+3.5-noise", "step", {"rise": 3.5}, faults=noise)
@@ -208,7 +217,6 @@ def _catalogue() -> List[BatteryCase]:
     add(V, "rough-0.4-spikes", "rough", {"rms": 0.4, "corr": 4.0}, faults=spikes, length=500.0)
     add(V, "hd20-noise", "hills", h_d=20.0, faults=noise, length=500.0, altitude_case=True)
     add(V, "ridge10-h15-u1", "ridge", {"flank_deg": 10.0, "height": 15.0}, speed=1.0)
-    return out
 
 
 #: every case of both sets
