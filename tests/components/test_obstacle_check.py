@@ -105,17 +105,7 @@ def test_held_returns_older_than_the_window_do_not_count():
 
 
 def test_the_window_counts_the_beams_returns_not_pings():
-    # beam 0 returns at every third ping only (dropouts between), closer each time: with the
-    # window in pings the first would be 6 pings old at the third; counted in the beam's
-    # returns it is 2 returns old and the third return confirms both
-    oc = ObstacleCheck(2)
-    out = []
-    for k in range(3):
-        for _ in range(2):
-            oc.returned(1)                     # the middle beam's returns of the pings between
-        out = oc.observe(oc.returned(0), 0, 20.0 + 3.0 * k, 0.0, 95.0, 3.0 * k, 0.0, TOL)
-    assert len(out) == 3
-    # but CONFIRM_PINGS more returns of the beam from the seabed in between end the window
+    # CONFIRM_PINGS more returns of the beam (from the seabed) end a held return's window
     oc = ObstacleCheck(2)
     oc.observe(oc.returned(0), 0, 20.0, 0.0, 95.0, 0.0, 0.0, TOL)
     oc.observe(oc.returned(0), 0, 20.5, 0.0, 95.0, 0.0, 0.0, TOL)
@@ -141,6 +131,27 @@ def _fly_with(seabed, poses, inject=None, **params):
         outs.append(ext.update(*d, r.valid1, r.valid2, r.valid3, z, th, 2.0, dt=DT if k else 0.0,
                                x=x, y=y, psi=psi))
     return outs
+
+
+def test_a_persistent_obstacle_seen_through_dropouts_binds_at_its_third_return():
+    # the block of the test below, but the forward beam returns only at every third ping from
+    # ping 25 on (pings 25, 28, 31, ...; dropouts between). Counted in pings, the return of
+    # ping 25 is 6 pings old at ping 31 and no longer confirms; counted in the beam's returns
+    # it is two returns old, and the third return, at ping 31, passes all three (D30)
+    sb = PlaneSeabed(100.0, 0.0, 0.0)
+    poses = straight(40, z=90.0)
+    flat = sb.depth(0.0, 0.0) - H_D - 0.15
+    ext = TerrainExtractor(ExtractorParams(**EST))
+    snd = SounderArray(SounderParams(), sb)
+    lift = None
+    for k, (x, y, z, th, psi) in enumerate(poses):
+        r = snd.measure(x, y, z, th, psi)
+        v1 = r.valid1 and (k < 25 or (k - 25) % 3 == 0)
+        o = ext.update(r.d1 - (6.0 if k >= 25 else 0.0), r.d2, r.d3, v1, r.valid2, r.valid3, z, th, 2.0,
+                       dt=DT if k else 0.0, x=x, y=y, psi=psi)
+        if lift is None and o.z_d < flat - 0.05:
+            lift = k
+    assert lift == 31
 
 
 @pytest.mark.parametrize("beam", [0, 1])
